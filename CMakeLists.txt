@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.25)
+project(sanrl VERSION 0.1.0 DESCRIPTION "Spreading activation networks with reinforcement learning"
+        LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SANRL_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(SANRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SANRL_BUILD_TESTS "Build the test suites" ON)
+option(SANRL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+include(cmake/options.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS program_options)
+
+# Libraries first (one per folder, arrows one way: agent <- sim <- api <- server),
+# then the thin executables that wire them.
+add_subdirectory(agent)
+add_subdirectory(sim)
+add_subdirectory(storage)
+add_subdirectory(robot_bridge)
+add_subdirectory(api)
+add_subdirectory(server)
+add_subdirectory(cli)
+
+if(SANRL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SANRL_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,13 @@
+# sanrl::agent — the network, spreading activation, action selection, the learners and the
+# World interface. No I/O, no HTTP.
+add_library(sanrl_agent
+  json_document.cpp
+  network.cpp
+  spreading.cpp
+  learner.cpp
+  world.cpp
+  episode.cpp)
+add_library(sanrl::agent ALIAS sanrl_agent)
+target_link_libraries(sanrl_agent
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json sanrl_options_public
+  PRIVATE sanrl_options)

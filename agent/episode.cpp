@@ -1,0 +1,45 @@
+#include "agent/episode.hpp"
+
+#include <stdexcept>
+
+#include "agent/random.hpp"
+
+namespace sanrl::agent {
+
+EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
+                          EpisodeMode mode, EpisodeObserver* observer, EpisodeLimits limits) {
+  EpisodeResult result;
+  world.reset(mix_seed(episode_seed, 0));
+  learner.begin_episode(mix_seed(episode_seed, 1), mode);
+
+  State state = binding.sense(world);
+  bool must_decide = true;
+  while (!world.episode_over()) {
+    if (must_decide) {
+      if (auto d = learner.decide(state)) {
+        ++result.decisions;
+        if (!d->executable) ++result.wasted_decisions;
+        if (d->explored) ++result.explored_decisions;
+        if (observer) observer->on_decision(state, *d, learner.activation());
+        world.start(binding.behaviour[d->module]);
+      } else {
+        world.stop();  // nothing executable: wait for the state to change
+      }
+      must_decide = false;
+    }
+    world.tick();
+    if (++result.ticks > limits.max_ticks) throw std::runtime_error("episode exceeded its tick limit");
+    if (observer) observer->on_tick(world);
+    if (world.episode_over()) break;
+    State next = binding.sense(world);
+    must_decide = world.halted() || next != state;
+    state = std::move(next);
+  }
+
+  for (auto c : binding.component) result.components.push_back(world.reward_component(c));
+  result.reward = combine_reward(result.components, learner.priorities());
+  learner.end_episode(result.reward);
+  return result;
+}
+
+}  // namespace sanrl::agent

@@ -1,0 +1,40 @@
+#pragma once
+// One episode of an agent in a world: decisions at the start, whenever the discrete state
+// changes, and when the running behaviour halts; the behaviour runs tick by tick between.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "agent/learner.hpp"
+#include "agent/world.hpp"
+
+namespace sanrl::agent {
+
+struct EpisodeResult {
+  double reward = 0;               // combined under the priorities the episode ran with
+  std::vector<double> components;  // by goal index
+  std::size_t decisions = 0;
+  std::size_t wasted_decisions = 0;  // decisions for a module that was not executable
+  std::size_t explored_decisions = 0;
+  std::size_t ticks = 0;
+};
+
+// Watches an episode (the daemon's stream, a trajectory recorder); default: nothing.
+class EpisodeObserver {
+ public:
+  virtual ~EpisodeObserver() = default;
+  virtual void on_decision(const State& /*s*/, const Decision& /*d*/, std::span<const double> /*activation*/) {}
+  virtual void on_tick(const World& /*world*/) {}
+};
+
+struct EpisodeLimits {
+  std::size_t max_ticks = 10'000'000;  // a guard against a world that never ends
+};
+
+// The world and the learner each get their own stream from episode_seed, so an episode is
+// a function of the seed and the Q-table it starts from.
+EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
+                          EpisodeMode mode, EpisodeObserver* observer = nullptr, EpisodeLimits limits = {});
+
+}  // namespace sanrl::agent

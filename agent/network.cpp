@@ -1,0 +1,388 @@
+#include "agent/network.hpp"
+
+#include "agent/json_document.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <initializer_list>
+#include <unordered_map>
+#include <unordered_set>
+
+#include <nlohmann/json.hpp>
+
+namespace sanrl::agent {
+namespace {
+
+using nlohmann::json;
+
+std::string quote(std::string_view s) { return json(std::string(s)).dump(); }
+
+std::string join_keys(std::initializer_list<std::string_view> keys) {
+  std::string out;
+  for (auto k : keys) {
+    if (!out.empty()) out += ", ";
+    out += k;
+  }
+  return out;
+}
+
+std::string describe(const json& j) {
+  switch (j.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::string: return "a string";
+    case json::value_t::array: return "an array";
+    case json::value_t::object: return "an object";
+    case json::value_t::discarded: return "nothing";
+    default: return "a number";
+  }
+}
+
+// Walks a document keeping the path of the value being checked; the first problem wins.
+class Checker {
+ public:
+  std::optional<Error> error;
+
+  bool fail(std::string path, std::string message) {
+    if (!error) error = Error{std::move(path), std::move(message)};
+    return false;
+  }
+
+  bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
+              std::initializer_list<std::string_view> required) {
+    if (!j.is_object()) return fail(path.empty() ? "(document)" : path, "expected an object, got " + describe(j));
+    for (const auto& [key, value] : j.items()) {
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+        return fail(child(path, key), "unknown key (expected one of " + join_keys(allowed) + ")");
+    }
+    for (auto key : required) {
+      if (!j.contains(key)) return fail(child(path, std::string(key)), "missing required key");
+    }
+    return true;
+  }
+
+  bool string(const json& j, const std::string& path) {
+    return j.is_string() || fail(path, "expected a string, got " + describe(j));
+  }
+
+  bool name(const json& j, const std::string& path, std::string_view what) {
+    if (!string(j, path)) return false;
+    if (!is_valid_name(j.get_ref<const std::string&>()))
+      return fail(path, "invalid " + std::string(what) + " name " + quote(j.get_ref<const std::string&>()) +
+                            " (use letters, digits, '_', '-' or '.')");
+    return true;
+  }
+
+  bool array(const json& j, const std::string& path) {
+    return j.is_array() || fail(path, "expected an array, got " + describe(j));
+  }
+
+  bool number(const json& j, const std::string& path, double& out) {
+    if (!j.is_number()) return fail(path, "expected a number, got " + describe(j));
+    out = j.get<double>();
+    if (!std::isfinite(out)) return fail(path, "must be a finite number");
+    return true;
+  }
+
+  static std::string child(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  static std::string index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
+};
+
+// Reads a literal list, de-duplicated, rejecting a literal beside its negation.
+bool read_literals(Checker& check, const Network& net, const json& j, const std::string& path,
+                   std::vector<LiteralIndex>& out) {
+  if (!check.array(j, path)) return false;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const auto item_path = Checker::index(path, i);
+    if (!check.string(j[i], item_path)) return false;
+    const auto& text = j[i].get_ref<const std::string&>();
+    auto literal = net.parse_literal(text);
+    if (!literal) {
+      const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
+      return check.fail(item_path, "unknown condition " + quote(cond));
+    }
+    if (std::find(out.begin(), out.end(), negation_of(*literal)) != out.end())
+      return check.fail(item_path, quote(text) + " contradicts " + quote(net.literal_name(negation_of(*literal))) +
+                                       " in the same list");
+    if (std::find(out.begin(), out.end(), *literal) == out.end()) out.push_back(*literal);
+  }
+  return true;
+}
+
+void add_unique(std::vector<LiteralIndex>& list, LiteralIndex l) {
+  if (std::find(list.begin(), list.end(), l) == list.end()) list.push_back(l);
+}
+
+bool read_params(Checker& check, const json& j, SpreadingParams& p) {
+  const std::string path = "params";
+  if (!check.object(j, path, {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"}, {})) return false;
+  struct Field {
+    const char* key;
+    double* value;
+    bool positive;  // > 0 rather than >= 0
+  };
+  const Field fields[] = {{"pi", &p.pi, true},       {"theta", &p.theta, true}, {"phi", &p.phi, false},
+                          {"zeta", &p.zeta, true},   {"delta", &p.delta, false}, {"omega", &p.omega, false},
+                          {"theta_decay", &p.theta_decay, true}};
+  for (const auto& f : fields) {
+    if (!j.contains(f.key)) continue;
+    const auto field_path = Checker::child(path, f.key);
+    double v = 0;
+    if (!check.number(j[f.key], field_path, v)) return false;
+    if (f.positive ? v <= 0 : v < 0)
+      return check.fail(field_path, std::string("must be ") + (f.positive ? "> 0" : ">= 0"));
+    *f.value = v;
+  }
+  if (p.theta_decay >= 1) return check.fail("params.theta_decay", "must be < 1 (the threshold must fall)");
+  return true;
+}
+
+}  // namespace
+
+bool is_valid_name(std::string_view name) {
+  if (name.empty() || name.size() > 128) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+           c == '.';
+  });
+}
+
+std::optional<std::string> priority_error(double value) {
+  if (!std::isfinite(value)) return "must be a finite number";
+  if (value < 0) return "must be >= 0";
+  return std::nullopt;
+}
+
+std::optional<std::size_t> Network::find_condition(std::string_view n) const {
+  for (std::size_t i = 0; i < conditions.size(); ++i)
+    if (conditions[i] == n) return i;
+  return std::nullopt;
+}
+
+std::optional<std::size_t> Network::find_module(std::string_view n) const {
+  for (std::size_t i = 0; i < modules.size(); ++i)
+    if (modules[i].name == n) return i;
+  return std::nullopt;
+}
+
+std::optional<std::size_t> Network::find_goal(std::string_view n) const {
+  for (std::size_t i = 0; i < goals.size(); ++i)
+    if (goals[i].name == n) return i;
+  return std::nullopt;
+}
+
+std::string Network::literal_name(LiteralIndex l) const {
+  return (is_negated(l) ? "!" : "") + conditions.at(condition_of(l));
+}
+
+std::optional<LiteralIndex> Network::parse_literal(std::string_view text) const {
+  const bool negated = !text.empty() && text.front() == '!';
+  if (negated) text.remove_prefix(1);
+  auto c = find_condition(text);
+  if (!c) return std::nullopt;
+  return literal_of(*c, negated);
+}
+
+bool Network::executable(std::size_t module, const State& s) const {
+  const auto& pre = modules[module].pre;
+  return std::all_of(pre.begin(), pre.end(), [&](LiteralIndex l) { return s.holds(l); });
+}
+
+std::vector<std::string> Network::true_conditions(const State& s) const {
+  std::vector<std::string> out;
+  for (std::size_t c = 0; c < conditions.size(); ++c)
+    if (s.condition(c)) out.push_back(conditions[c]);
+  return out;
+}
+
+std::vector<double> Network::default_priorities() const {
+  std::vector<double> w;
+  w.reserve(goals.size());
+  for (const auto& g : goals) w.push_back(g.priority);
+  return w;
+}
+
+Result<Network> parse_network(std::string_view json_text) {
+  auto document = parse_json_document(json_text);
+  if (!document) return document.error();
+  return network_from_json(document.value());
+}
+
+Result<Network> network_from_json(const json& doc) {
+  Checker check;
+  Network net;
+  auto failed = [&]() -> Result<Network> { return *check.error; };
+
+  if (!check.object(doc, "", {"name", "conditions", "modules", "goals", "params"},
+                    {"name", "conditions", "modules", "goals"}))
+    return failed();
+  if (!check.name(doc["name"], "name", "network")) return failed();
+  net.name = doc["name"].get<std::string>();
+
+  const auto& conds = doc["conditions"];
+  if (!check.array(conds, "conditions")) return failed();
+  if (conds.empty()) return Error{"conditions", "a network needs at least one condition"};
+  for (std::size_t i = 0; i < conds.size(); ++i) {
+    const auto path = Checker::index("conditions", i);
+    if (!check.name(conds[i], path, "condition")) return failed();
+    const auto& n = conds[i].get_ref<const std::string&>();
+    if (net.find_condition(n)) return Error{path, "duplicate condition " + quote(n)};
+    net.conditions.push_back(n);
+  }
+
+  const auto& mods = doc["modules"];
+  if (!check.array(mods, "modules")) return failed();
+  if (mods.empty()) return Error{"modules", "a network needs at least one competence module"};
+  for (std::size_t i = 0; i < mods.size(); ++i) {
+    const auto path = Checker::index("modules", i);
+    const auto& m = mods[i];
+    if (!check.object(m, path, {"name", "pre", "add", "del"}, {"name", "pre", "add"})) return failed();
+    CompetenceModule module;
+    if (!check.name(m["name"], path + ".name", "module")) return failed();
+    module.name = m["name"].get<std::string>();
+    if (net.find_module(module.name)) return Error{path + ".name", "duplicate module name " + quote(module.name)};
+    if (!read_literals(check, net, m["pre"], path + ".pre", module.pre)) return failed();
+    if (!read_literals(check, net, m["add"], path + ".add", module.add)) return failed();
+    if (m.contains("del") && !read_literals(check, net, m["del"], path + ".del", module.del)) return failed();
+    // Completion: a_x implies deleting the negations, d_x implies adding them.
+    for (std::size_t k = 0; k < module.del.size(); ++k) {
+      if (std::find(module.add.begin(), module.add.end(), module.del[k]) != module.add.end())
+        return Error{Checker::index(path + ".del", k),
+                     quote(net.literal_name(module.del[k])) + " is also in add: a module cannot both make a "
+                                                               "literal true and false"};
+    }
+    const auto add = module.add;
+    const auto del = module.del;
+    for (auto l : add) add_unique(module.del, negation_of(l));
+    for (auto l : del) add_unique(module.add, negation_of(l));
+    net.modules.push_back(std::move(module));
+  }
+
+  const auto& goals = doc["goals"];
+  if (!check.array(goals, "goals")) return failed();
+  for (std::size_t i = 0; i < goals.size(); ++i) {
+    const auto path = Checker::index("goals", i);
+    const auto& g = goals[i];
+    if (!check.object(g, path, {"name", "literal", "priority"}, {"name", "literal"})) return failed();
+    Goal goal;
+    if (!check.name(g["name"], path + ".name", "goal")) return failed();
+    goal.name = g["name"].get<std::string>();
+    if (net.find_goal(goal.name)) return Error{path + ".name", "duplicate goal name " + quote(goal.name)};
+    if (!check.string(g["literal"], path + ".literal")) return failed();
+    const auto& text = g["literal"].get_ref<const std::string&>();
+    auto literal = net.parse_literal(text);
+    if (!literal) {
+      const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
+      return Error{path + ".literal", "unknown condition " + quote(cond)};
+    }
+    for (const auto& other : net.goals) {
+      if (other.literal == *literal)
+        return Error{path + ".literal", "the goal " + quote(other.name) + " already has the literal " + quote(text)};
+    }
+    goal.literal = *literal;
+    if (g.contains("priority")) {
+      if (!check.number(g["priority"], path + ".priority", goal.priority)) {
+        // JSON cannot write NaN or infinity, but 1e999 parses to infinity.
+        return failed();
+      }
+      if (auto why = priority_error(goal.priority)) return Error{path + ".priority", *why};
+    }
+    net.goals.push_back(std::move(goal));
+  }
+
+  if (doc.contains("params") && !read_params(check, doc["params"], net.params)) return failed();
+  return net;
+}
+
+json to_json(const Network& net) {
+  auto literals = [&](const std::vector<LiteralIndex>& ls) {
+    json out = json::array();
+    for (auto l : ls) out.push_back(net.literal_name(l));
+    return out;
+  };
+  json modules = json::array();
+  for (const auto& m : net.modules)
+    modules.push_back({{"name", m.name}, {"pre", literals(m.pre)}, {"add", literals(m.add)}, {"del", literals(m.del)}});
+  json goals = json::array();
+  for (const auto& g : net.goals)
+    goals.push_back({{"name", g.name}, {"literal", net.literal_name(g.literal)}, {"priority", g.priority}});
+  const auto& p = net.params;
+  return {{"name", net.name},
+          {"conditions", net.conditions},
+          {"modules", modules},
+          {"goals", goals},
+          {"params",
+           {{"pi", p.pi}, {"theta", p.theta}, {"phi", p.phi}, {"zeta", p.zeta}, {"delta", p.delta},
+            {"omega", p.omega}, {"theta_decay", p.theta_decay}}}};
+}
+
+namespace {
+std::vector<std::string_view> split(std::string_view text, char sep) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    auto end = text.find(sep, start);
+    if (end == std::string_view::npos) end = text.size();
+    out.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return out;
+}
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+}  // namespace
+
+Result<State> parse_state(const Network& net, std::string_view literals) {
+  State s(net.conditions.size());
+  std::vector<int> seen(net.conditions.size(), -1);  // -1 unseen, 0 false, 1 true
+  if (trim(literals).empty()) return s;
+  const auto items = split(literals, ',');
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const auto item = trim(items[i]);
+    const std::string path;  // the message quotes the item itself
+    if (item.empty()) return Error{path, "empty literal at position " + std::to_string(i + 1)};
+    auto l = net.parse_literal(item);
+    if (!l) {
+      const auto cond = item.front() == '!' ? item.substr(1) : item;
+      return Error{path, "unknown condition " + quote(cond)};
+    }
+    const auto c = condition_of(*l);
+    const int value = is_negated(*l) ? 0 : 1;
+    if (seen[c] != -1 && seen[c] != value)
+      return Error{path, quote(item) + " contradicts " + quote(net.literal_name(negation_of(*l)))};
+    seen[c] = value;
+    s.set(c, value == 1);
+  }
+  return s;
+}
+
+Result<std::vector<double>> parse_priorities(const Network& net, std::string_view text) {
+  auto w = net.default_priorities();
+  if (trim(text).empty()) return w;
+  for (auto raw : split(text, ',')) {
+    const auto item = trim(raw);
+    const auto eq = item.find('=');
+    if (eq == std::string_view::npos) return Error{"", "expected NAME=VALUE, got " + quote(item)};
+    const auto name = trim(item.substr(0, eq));
+    const auto value_text = trim(item.substr(eq + 1));
+    auto g = net.find_goal(name);
+    if (!g) return Error{"", "unknown goal " + quote(name)};
+    double value = 0;
+    const auto* first = value_text.data();
+    const auto* last = first + value_text.size();
+    auto [ptr, ec] = std::from_chars(first, last, value);
+    if (value_text.empty() || ec != std::errc() || ptr != last)
+      return Error{std::string(name), "not a number: " + quote(value_text)};
+    if (auto why = priority_error(value)) return Error{std::string(name), *why};
+    w[*g] = value;
+  }
+  return w;
+}
+
+}  // namespace sanrl::agent

@@ -1,0 +1,87 @@
+#pragma once
+// The network model of ALGORITHM.md §1 and its JSON file format, loaded and validated.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "agent/result.hpp"
+#include "agent/state.hpp"
+
+namespace sanrl::agent {
+
+// x = (c_x, a_x, d_x): the literal lists are de-duplicated, and a_x / d_x are completed
+// (adding l deletes !l, deleting l adds !l) when the network is loaded.
+struct CompetenceModule {
+  std::string name;
+  std::vector<LiteralIndex> pre;  // c_x
+  std::vector<LiteralIndex> add;  // a_x
+  std::vector<LiteralIndex> del;  // d_x
+};
+
+struct Goal {
+  std::string name;       // what users address priorities by
+  LiteralIndex literal;   // the literal to make (or keep) true
+  double priority = 1.0;  // w_j >= 0, the default priority
+};
+
+// Maes' parameters (her example values), plus SAN-RL's ω and the threshold decay.
+struct SpreadingParams {
+  double pi = 20;            // mean activation
+  double theta = 45;         // initial threshold θ
+  double phi = 20;           // activation per true literal
+  double zeta = 70;          // activation per goal (Maes' γ)
+  double delta = 50;         // activation taken per protected goal
+  double omega = 20;         // weight of the learned value function
+  double theta_decay = 0.9;  // θ ← decay·θ when nothing can be selected
+};
+
+class Network {
+ public:
+  std::string name;
+  std::vector<std::string> conditions;
+  std::vector<CompetenceModule> modules;
+  std::vector<Goal> goals;
+  SpreadingParams params;
+
+  [[nodiscard]] std::optional<std::size_t> find_condition(std::string_view name) const;
+  [[nodiscard]] std::optional<std::size_t> find_module(std::string_view name) const;
+  [[nodiscard]] std::optional<std::size_t> find_goal(std::string_view name) const;
+
+  // "Enemy" or "!Enemy".
+  [[nodiscard]] std::string literal_name(LiteralIndex l) const;
+  [[nodiscard]] std::optional<LiteralIndex> parse_literal(std::string_view text) const;
+
+  // executable(x, t) = 1 iff c_x ⊆ S(t).
+  [[nodiscard]] bool executable(std::size_t module, const State& s) const;
+
+  // A state written as the list of its true conditions, the same way everywhere.
+  [[nodiscard]] std::vector<std::string> true_conditions(const State& s) const;
+
+  [[nodiscard]] std::vector<double> default_priorities() const;
+};
+
+// Parses and validates a network file. Every rejection names the offending path.
+Result<Network> parse_network(std::string_view json_text);
+Result<Network> network_from_json(const nlohmann::json& document);
+
+// The network in its file format (completed lists written out, all params explicit).
+nlohmann::json to_json(const Network& network);
+
+// A name a user can type on the command line: non-empty, no separators, no leading '!'.
+bool is_valid_name(std::string_view name);
+
+// Parses "Enemy,!AtTarget": the listed conditions are true, negated or unlisted ones
+// false. Errors name the item.
+Result<State> parse_state(const Network& network, std::string_view literals);
+
+// Parses "reach_target=1.1,stay_safe=1.0" over the network's default priorities.
+Result<std::vector<double>> parse_priorities(const Network& network, std::string_view text);
+
+// Validates one priority value: finite and >= 0.
+std::optional<std::string> priority_error(double value);
+
+}  // namespace sanrl::agent

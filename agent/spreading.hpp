@@ -1,0 +1,138 @@
+#pragma once
+// Spreading activation (ALGORITHM.md §2) and action selection (§3).
+//
+// The link structures are fixed when a network is loaded. Successor and predecessor links
+// run module -> literal -> module, so they are kept as sparse module×literal matrices and a
+// cycle is a few sparse products (a link set M(j) shared by many modules costs O(|M(j)|),
+// not O(|M(j)|²)). Conflictor links need the pairwise min(·, α_y) of step 6, so they are kept
+// as explicit module pairs.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include "agent/network.hpp"
+#include "agent/random.hpp"
+#include "agent/state.hpp"
+
+namespace sanrl::agent {
+
+class SpreadingNetwork {
+ public:
+  explicit SpreadingNetwork(Network network);
+
+  [[nodiscard]] const Network& network() const { return net_; }
+  [[nodiscard]] std::size_t module_count() const { return net_.modules.size(); }
+  [[nodiscard]] std::size_t literal_count() const { return 2 * net_.conditions.size(); }
+  // Module-to-module links (successor, predecessor, conflictor), counted per ordered pair.
+  [[nodiscard]] std::size_t successor_links() const { return successor_links_; }
+  [[nodiscard]] std::size_t conflictor_links() const { return conflicts_.size(); }
+
+ private:
+  friend class ActionSelector;
+  using SparseRows = Eigen::SparseMatrix<double, Eigen::RowMajor, std::int32_t>;
+
+  // A conflictor link x -> y: some j in c_x ∩ d_y (x takes from y while j holds).
+  struct ConflictorLink {
+    std::uint32_t x, y;
+    std::uint32_t begin, end;  // its literals in conflict_literals_
+    std::int32_t reverse;      // index of the link y -> x, or -1
+  };
+  struct ConflictLiteral {
+    LiteralIndex j;
+    double weight;  // 1 / |U(j)| / |d_y|
+  };
+
+  Network net_;
+  SparseRows pre_by_module_;   // n×L, 1/|c_x| where j ∈ c_x
+  SparseRows add_by_module_;   // n×L, 1/|a_x| where j ∈ a_x
+  SparseRows del_by_module_;   // n×L, 1/|d_x| where j ∈ d_x
+  SparseRows pre_by_literal_;  // L×n, 1 where x ∈ M(j)
+  SparseRows add_by_literal_;  // L×n, 1 where x ∈ A(j)
+  Eigen::VectorXd inv_m_, inv_a_, inv_u_;  // 1/|M(j)|, 1/|A(j)|, 1/|U(j)| (0 for empty sets)
+  std::vector<ConflictorLink> conflicts_;
+  std::vector<ConflictLiteral> conflict_literals_;
+  // j ∈ c_x ∩ a_x: a module never spreads to itself, so this is taken back out of step 4.
+  struct SelfLink {
+    std::uint32_t x;
+    LiteralIndex j;
+    double weight;  // 1 / |A(j)| / |a_x|
+  };
+  std::vector<SelfLink> self_achieving_;
+  std::size_t successor_links_ = 0;
+};
+
+// What one check of the candidates after a cycle found.
+struct SelectionCheck {
+  double theta = 0;                       // the threshold the candidates were checked against
+  std::optional<std::size_t> selected;    // the module chosen, if any
+  bool explored = false;                  // chosen by ε-exploration instead of the winner
+};
+
+struct Selection {
+  std::size_t module = 0;
+  bool explored = false;
+  std::size_t cycles = 0;  // spreading cycles this decision took
+};
+
+// One agent's activation state over a shared SpreadingNetwork: α, θ, and the situation
+// (everything that depends on S(t), the priorities and Q(s,·) but not on α).
+class ActionSelector {
+ public:
+  static constexpr std::size_t k_max_cycles = 1000;
+
+  explicit ActionSelector(std::shared_ptr<const SpreadingNetwork> network);
+
+  // Back to rest: all activations 0, θ at its initial value.
+  void reset();
+
+  // Fixes the inputs of the cycles that follow; q_row is Q(s,·) (empty: no value function).
+  void situate(const State& s, std::span<const double> priorities, std::span<const double> q_row = {});
+
+  // Steps 1-8 once.
+  void spread_cycle();
+
+  // After a cycle: the executable modules with α >= θ are candidates; with none, θ decays.
+  // A chosen module is reset to 0 and θ to its initial value.
+  SelectionCheck check_candidates(double epsilon, Rng& rng);
+
+  // Cycles until a module is chosen, at most k_max_cycles; nullopt when no module is
+  // executable (then no cycle is run: nothing could ever be chosen) or none was chosen.
+  std::optional<Selection> decide(double epsilon, Rng& rng);
+
+  [[nodiscard]] const Eigen::VectorXd& activation() const { return alpha_; }
+  [[nodiscard]] double theta() const { return theta_; }
+  [[nodiscard]] bool executable(std::size_t x) const { return executable_mask_[static_cast<Eigen::Index>(x)] != 0; }
+  [[nodiscard]] const std::vector<std::uint32_t>& executable_modules() const { return executable_; }
+  [[nodiscard]] const SpreadingNetwork& network() const { return *net_; }
+
+ private:
+  struct ActiveConflict {
+    std::uint32_t x, y;
+    double weight;      // (δ/ζ) Σ_{j ∈ c_x ∩ d_y ∩ S} 1/|U(j)|/|d_y|
+    bool mutual;        // y also holds a true precondition that x deletes
+  };
+
+  std::shared_ptr<const SpreadingNetwork> net_;
+  Eigen::VectorXd alpha_;
+  double theta_ = 0;
+
+  // The situation.
+  Eigen::VectorXd executable_mask_, non_executable_mask_;
+  Eigen::VectorXd external_input_;  // steps 1 + 2 − 3 + 7
+  Eigen::VectorXd backward_gain_;   // per literal: (1 − s_j) / |A(j)|
+  Eigen::VectorXd forward_gain_;    // per literal: (1 − s_j) (φ/ζ) / |M(j)|
+  Eigen::VectorXd self_backward_;   // per module: what step 4 would give itself, per unit α
+  std::vector<ActiveConflict> conflicts_;
+  std::vector<std::uint32_t> executable_;
+
+  // Scratch, kept to avoid allocating per cycle.
+  Eigen::VectorXd by_module_, by_literal_, spread_;
+};
+
+}  // namespace sanrl::agent

@@ -1,0 +1,55 @@
+#include "agent/world.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <optional>
+
+namespace sanrl::agent {
+namespace {
+std::optional<std::size_t> find(const std::vector<std::string>& names, const std::string& name) {
+  auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end()) return std::nullopt;
+  return static_cast<std::size_t>(it - names.begin());
+}
+}  // namespace
+
+Result<WorldBinding> WorldBinding::bind(const Network& net, const World& world) {
+  WorldBinding b;
+  const auto conditions = world.condition_names();
+  for (std::size_t c = 0; c < net.conditions.size(); ++c) {
+    auto i = find(conditions, net.conditions[c]);
+    if (!i) return Error{"conditions[" + std::to_string(c) + "]", "the world has no condition \"" + net.conditions[c] + "\""};
+    b.condition.push_back(*i);
+  }
+  const auto behaviours = world.behaviour_names();
+  for (std::size_t x = 0; x < net.modules.size(); ++x) {
+    auto i = find(behaviours, net.modules[x].name);
+    if (!i) return Error{"modules[" + std::to_string(x) + "].name", "the world has no behaviour \"" + net.modules[x].name + "\""};
+    b.behaviour.push_back(*i);
+  }
+  const auto rewards = world.reward_literals();
+  for (std::size_t g = 0; g < net.goals.size(); ++g) {
+    const auto literal = net.literal_name(net.goals[g].literal);
+    auto i = find(rewards, literal);
+    if (!i) return Error{"goals[" + std::to_string(g) + "].literal", "the world has no reward component for \"" + literal + "\""};
+    b.component.push_back(*i);
+  }
+  return b;
+}
+
+State WorldBinding::sense(const World& world) const {
+  State s(condition.size());
+  for (std::size_t c = 0; c < condition.size(); ++c) s.set(c, world.condition(condition[c]));
+  return s;
+}
+
+double combine_reward(std::span<const double> components, std::span<const double> priorities) {
+  if (components.empty()) return 0;
+  const double total = std::accumulate(priorities.begin(), priorities.end(), 0.0);
+  double r = 0;
+  for (std::size_t g = 0; g < components.size(); ++g)
+    r += (total > 0 ? priorities[g] / total : 1.0 / static_cast<double>(components.size())) * components[g];
+  return r;
+}
+
+}  // namespace sanrl::agent

@@ -1,0 +1,55 @@
+#pragma once
+// What a world offers an agent, so the learners run against any world: the simulator, a
+// robot behind a bridge, or a scripted world in a test.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "agent/network.hpp"
+#include "agent/result.hpp"
+
+namespace sanrl::agent {
+
+class World {
+ public:
+  virtual ~World() = default;
+
+  // Names the network binds to: its conditions, its modules' behaviours, and the goal
+  // literal each reward component measures ("AtTarget", "!Enemy").
+  [[nodiscard]] virtual std::vector<std::string> condition_names() const = 0;
+  [[nodiscard]] virtual std::vector<std::string> behaviour_names() const = 0;
+  [[nodiscard]] virtual std::vector<std::string> reward_literals() const = 0;
+
+  // A new episode, its randomness drawn from the seed.
+  virtual void reset(std::uint64_t episode_seed) = 0;
+  // Conditions, sensed at the current tick.
+  [[nodiscard]] virtual bool condition(std::size_t i) const = 0;
+  // Starts a behaviour; one that is not executable idles (1 s in the navigation world) and halts.
+  virtual void start(std::size_t behaviour) = 0;
+  // No behaviour runs (no module was executable).
+  virtual void stop() = 0;
+  // One control tick.
+  virtual void tick() = 0;
+  [[nodiscard]] virtual bool halted() const = 0;
+  [[nodiscard]] virtual bool episode_over() const = 0;
+  // Component i of the reward, in [-1, 0], valid once the episode is over.
+  [[nodiscard]] virtual double reward_component(std::size_t i) const = 0;
+};
+
+// How a network's conditions, modules and goals map onto a world's names.
+struct WorldBinding {
+  std::vector<std::size_t> condition;  // network condition -> world condition
+  std::vector<std::size_t> behaviour;  // module -> world behaviour
+  std::vector<std::size_t> component;  // goal -> world reward component
+
+  static Result<WorldBinding> bind(const Network& network, const World& world);
+
+  [[nodiscard]] State sense(const World& world) const;
+};
+
+// The episode's scalar reward: Σ_g (p_g / Σp) · component_g (equal weights when Σp = 0).
+double combine_reward(std::span<const double> components, std::span<const double> priorities);
+
+}  // namespace sanrl::agent

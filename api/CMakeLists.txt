@@ -1,0 +1,4 @@
+# sanrl::api — filled by a later issue (see ARCHITECTURE.md); an INTERFACE target for now
+# so the layout and the dependency arrows exist from the start.
+add_library(sanrl_api INTERFACE)
+add_library(sanrl::api ALIAS sanrl_api)

@@ -1,0 +1,171 @@
+// The cost of spreading activation (ALGORITHM.md §2) and of a decision (§3) on random
+// networks of N modules with about 10 module-to-module links each, against the floor one
+// cycle cannot beat: a sparse matrix-vector product with as many nonzeros as links.
+//
+// Items processed are link traversals: links per cycle times cycles (the floor: nonzeros).
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <unordered_set>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <benchmark/benchmark.h>
+
+#include "agent/network.hpp"
+#include "agent/random.hpp"
+#include "agent/spreading.hpp"
+#include "agent/state.hpp"
+#include "bench/network_generator.hpp"
+
+namespace {
+
+using namespace sanrl;
+
+constexpr std::uint64_t k_seed = 20020101;
+constexpr double k_epsilon = 0.1;
+constexpr std::uint64_t k_state_attempts = 100;
+
+using FloorMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+
+// One network size: the network, a situation in which a decision can be made, and the
+// floor matrix. Built once per N and shared by the benchmarks (they are called many times).
+struct BenchCase {
+  std::shared_ptr<const agent::SpreadingNetwork> network;
+  agent::State state;
+  std::vector<double> priorities;
+  std::size_t links = 0;  // 2·successor + conflictor: every module-to-module link
+  double links_per_module = 0;
+  FloorMatrix floor;
+};
+
+// The first state (seeded) in which the selector can choose a module.
+agent::State decidable_state(const std::shared_ptr<const agent::SpreadingNetwork>& network,
+                             const std::vector<double>& priorities) {
+  for (std::uint64_t attempt = 0; attempt < k_state_attempts; ++attempt) {
+    auto s = bench::random_state(network->network(), agent::mix_seed(k_seed, 1 + attempt));
+    agent::ActionSelector probe(network);
+    probe.situate(s, priorities);
+    agent::Rng rng(agent::mix_seed(k_seed, 1000 + attempt));
+    if (probe.decide(k_epsilon, rng)) return s;
+  }
+  throw std::runtime_error("no state in which a module can be chosen");
+}
+
+// n×n, exactly `nonzeros` distinct random positions (Floyd's sampling; at most n²).
+FloorMatrix random_sparse(std::size_t n, std::size_t nonzeros, std::uint64_t seed) {
+  agent::Rng rng(seed);
+  const std::uint64_t cells = static_cast<std::uint64_t>(n) * n;
+  const std::uint64_t k = std::min<std::uint64_t>(nonzeros, cells);
+  std::unordered_set<std::uint64_t> chosen;
+  chosen.reserve(static_cast<std::size_t>(k));
+  for (std::uint64_t j = cells - k; j < cells; ++j) {
+    const auto t = rng.below(j + 1);
+    chosen.insert(chosen.contains(t) ? j : t);
+  }
+  std::vector<std::uint64_t> cells_sorted(chosen.begin(), chosen.end());
+  std::sort(cells_sorted.begin(), cells_sorted.end());  // the hash order is not portable
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(cells_sorted.size());
+  for (auto cell : cells_sorted)
+    triplets.emplace_back(static_cast<int>(cell / n), static_cast<int>(cell % n), rng.uniform());
+  FloorMatrix a(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+  a.setFromTriplets(triplets.begin(), triplets.end());
+  a.makeCompressed();
+  return a;
+}
+
+const BenchCase& bench_case(std::size_t n) {
+  static std::map<std::size_t, std::unique_ptr<BenchCase>> cases;
+  auto& slot = cases[n];
+  if (!slot) {
+    auto c = std::make_unique<BenchCase>();
+    bench::GeneratorParams params;
+    params.modules = n;
+    params.seed = k_seed;
+    c->network = std::make_shared<const agent::SpreadingNetwork>(bench::random_network(params));
+    c->priorities = c->network->network().default_priorities();
+    c->state = decidable_state(c->network, c->priorities);
+    c->links = 2 * c->network->successor_links() + c->network->conflictor_links();
+    c->links_per_module = static_cast<double>(c->links) / static_cast<double>(n);
+    c->floor = random_sparse(n, c->links, agent::mix_seed(k_seed, 2));
+    slot = std::move(c);
+  }
+  return *slot;
+}
+
+void add_link_counters(benchmark::State& st, const BenchCase& c) {
+  st.counters["links"] = static_cast<double>(c.links);
+  st.counters["links_per_module"] = c.links_per_module;
+}
+
+std::size_t modules_of(const benchmark::State& st) { return static_cast<std::size_t>(st.range(0)); }
+
+void BM_SpreadCycle(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  agent::ActionSelector selector(c.network);
+  selector.situate(c.state, c.priorities);
+  for (auto _ : st) {
+    selector.spread_cycle();
+    benchmark::DoNotOptimize(selector.activation().data());
+    benchmark::ClobberMemory();
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(c.links));
+  add_link_counters(st, c);
+}
+
+// One decision from the activations the previous one left, as an agent runs.
+void BM_Decision(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  agent::ActionSelector selector(c.network);
+  selector.situate(c.state, c.priorities);
+  agent::Rng rng(agent::mix_seed(k_seed, 3));
+  std::int64_t cycles = 0;
+  for (auto _ : st) {
+    auto selection = selector.decide(k_epsilon, rng);
+    if (!selection) {
+      st.SkipWithError("no module was chosen");
+      break;
+    }
+    cycles += static_cast<std::int64_t>(selection->cycles);
+    benchmark::DoNotOptimize(selection);
+    benchmark::ClobberMemory();
+  }
+  st.SetItemsProcessed(cycles * static_cast<std::int64_t>(c.links));
+  st.counters["cycles_per_decision"] = benchmark::Counter(static_cast<double>(cycles), benchmark::Counter::kAvgIterations);
+  add_link_counters(st, c);
+}
+
+void BM_SparseMatVecFloor(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  const auto n = c.floor.rows();
+  agent::Rng rng(agent::mix_seed(k_seed, 4));
+  Eigen::VectorXd x(n), y = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 0; i < n; ++i) x[i] = rng.uniform();
+  for (auto _ : st) {
+    y.noalias() = c.floor * x;
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(c.floor.nonZeros()));
+  st.counters["nonzeros"] = static_cast<double>(c.floor.nonZeros());
+  add_link_counters(st, c);
+}
+
+void module_counts(benchmark::internal::Benchmark* b) {
+  for (std::int64_t n : {10, 100, 1000, 10000}) b->Arg(n);
+}
+
+}  // namespace
+
+BENCHMARK(BM_SpreadCycle)->Apply(module_counts);
+BENCHMARK(BM_Decision)->Apply(module_counts);
+BENCHMARK(BM_SparseMatVecFloor)->Apply(module_counts);
+
+BENCHMARK_MAIN();

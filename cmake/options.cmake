@@ -1,0 +1,26 @@
+# Warnings and sanitizers as INTERFACE targets, linked PRIVATE by every project target.
+add_library(sanrl_warnings INTERFACE)
+target_compile_options(sanrl_warnings INTERFACE
+  -Wall -Wextra -Wshadow -Wconversion -Wsign-conversion -Wpedantic
+  -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
+  -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+if(SANRL_WARNINGS_AS_ERRORS)
+  target_compile_options(sanrl_warnings INTERFACE -Werror)
+endif()
+
+add_library(sanrl_sanitizers INTERFACE)
+if(SANRL_SANITIZE)
+  target_compile_options(sanrl_sanitizers INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(sanrl_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_library(sanrl_options INTERFACE)
+target_link_libraries(sanrl_options INTERFACE sanrl_warnings sanrl_sanitizers)
+# Includes start at the project root: #include "agent/network.hpp".
+target_include_directories(sanrl_options INTERFACE ${PROJECT_SOURCE_DIR})
+
+# What users of a project library need: the root include path (no warnings flags).
+add_library(sanrl_options_public INTERFACE)
+target_include_directories(sanrl_options_public INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(sanrl_options_public INTERFACE sanrl_sanitizers)

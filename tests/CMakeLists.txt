@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(sanrl_test_support STATIC support/process.cpp)
+target_link_libraries(sanrl_test_support PUBLIC sanrl_options_public PRIVATE sanrl_options)
+
+# Engine suites against the agent library's public interface.
+add_executable(agent_tests
+  agent/selection_test.cpp
+  agent/learner_test.cpp)
+target_link_libraries(agent_tests PRIVATE sanrl::agent GTest::gtest_main sanrl_options)
+gtest_discover_tests(agent_tests DISCOVERY_MODE PRE_TEST)
+
+# The command line as a user meets it: the real `sanrl` binary, its output and exit code.
+add_executable(cli_tests
+  cli/spread_test.cpp
+  cli/validation_test.cpp)
+target_link_libraries(cli_tests PRIVATE sanrl_test_support nlohmann_json::nlohmann_json GTest::gtest_main
+                                        sanrl_options)
+target_compile_definitions(cli_tests PRIVATE
+  SANRL_CLI="$<TARGET_FILE:sanrl>"
+  SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(cli_tests sanrl)
+gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST)
+
+# Smoke tests of the real binaries.
+add_test(NAME sanrl.help COMMAND sanrl --help)
+add_test(NAME sanrl.version COMMAND sanrl --version)
+set_tests_properties(sanrl.version PROPERTIES PASS_REGULAR_EXPRESSION "^sanrl ${PROJECT_VERSION}")
+add_test(NAME sanrl.no_arguments COMMAND sanrl)
+set_tests_properties(sanrl.no_arguments PROPERTIES WILL_FAIL TRUE)

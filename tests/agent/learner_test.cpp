@@ -1,0 +1,193 @@
+// The learners against a scripted world whose decisions are known in advance.
+#include <cmath>
+#include <memory>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "agent/episode.hpp"
+#include "agent/learner.hpp"
+#include "tests/support/scripted_world.hpp"
+
+namespace {
+
+using namespace sanrl::agent;
+using sanrl::test::ScriptedWorld;
+
+std::shared_ptr<const SpreadingNetwork> navigation() {
+  auto net = network_from_json(nlohmann::json::parse(R"({
+    "name": "navigation",
+    "conditions": ["AtTarget", "Enemy"],
+    "modules": [
+      {"name": "GoToTarget", "pre": ["!AtTarget"], "add": ["AtTarget"]},
+      {"name": "Hide", "pre": ["Enemy"], "add": ["!Enemy"]}
+    ],
+    "goals": [
+      {"name": "reach_target", "literal": "AtTarget"},
+      {"name": "stay_safe", "literal": "!Enemy"}
+    ]
+  })"));
+  EXPECT_TRUE(net.ok());
+  return std::make_shared<const SpreadingNetwork>(std::move(net).value());
+}
+
+constexpr std::size_t k_go = 0, k_hide = 1;  // module indices in navigation()
+constexpr double k_time = -0.4, k_health = -0.2, k_reward = -0.3;  // equal priorities: the mean
+
+State state(const Network& n, const char* literals) { return parse_state(n, literals).value(); }
+
+struct Harness {
+  std::shared_ptr<const SpreadingNetwork> net = navigation();
+  ScriptedWorld world;
+  WorldBinding binding;
+  std::unique_ptr<Learner> learner;
+
+  Harness(LearnerKind kind, std::vector<ScriptedWorld::Step> script, std::size_t behaviour_ticks,
+          LearnerParams params = {0.9, 0.1, 0.0})
+      : world(std::move(script), behaviour_ticks, k_time, k_health),
+        binding(WorldBinding::bind(net->network(), world).value()),
+        learner(make_learner(kind, net, params, 42)) {}
+
+  EpisodeResult run(std::uint64_t seed, EpisodeMode mode = EpisodeMode::train) {
+    return run_episode(*learner, world, binding, seed, mode);
+  }
+  const Network& network() const { return net->network(); }
+};
+
+// {Enemy} for 3 ticks, then {} until the target at tick 6: decisions (s1, x1), ({}, Go).
+TEST(SanRl, UpdatesEachPairOfTheHistoryByItsDiscountFromTheEnd) {
+  Harness h(LearnerKind::san_rl, {{0, false, true}, {3, false, false}, {6, true, false}}, 100);
+  const auto result = h.run(1);
+  EXPECT_DOUBLE_EQ(result.reward, k_reward);
+  EXPECT_EQ(result.decisions, 2U);
+  const auto& n = h.network();
+  const auto& q = h.learner->q_table();
+  const auto first = h.world.started().at(0) == 0 ? k_hide : k_go;  // world behaviour 0 is Hide
+  // i = 1 for the first pair, i = 0 for the last: α γ^i r from Q = 0.
+  EXPECT_NEAR(q.value(state(n, "Enemy"), first), 0.1 * 0.9 * k_reward, 1e-12);
+  EXPECT_NEAR(q.value(state(n, ""), k_go), 0.1 * k_reward, 1e-12);
+  EXPECT_EQ(q.value(state(n, "Enemy"), first == k_go ? k_hide : k_go), 0.0);
+  EXPECT_EQ(q.value(state(n, ""), k_hide), 0.0) << "Hide is never executable in {}";
+
+  // A second episode moves each value a step α toward γ^i r again.
+  h.run(2);
+  EXPECT_NEAR(q.value(state(n, ""), k_go), -0.03 + 0.1 * (k_reward + 0.03), 1e-12);
+}
+
+// Four decisions: ({Enemy},x1) ({},Go) ({Enemy},x3) ({},Go), i = 3, 2, 1, 0; the repeated
+// pair ({},Go) is updated twice in order, first with γ^2 r, then with r.
+TEST(SanRl, DiscountGrowsWithDistanceFromTheEnd) {
+  Harness h(LearnerKind::san_rl,
+            {{0, false, true}, {2, false, false}, {4, false, true}, {6, false, false}, {8, true, false}}, 100);
+  const auto result = h.run(5);
+  ASSERT_EQ(result.decisions, 4U);
+  const auto& started = h.world.started();
+  const auto& n = h.network();
+  const auto& q = h.learner->q_table();
+  const double r = k_reward, a = 0.1, g = 0.9;
+  const double go_after_first = a * g * g * r;
+  EXPECT_NEAR(q.value(state(n, ""), k_go), go_after_first + a * (r - go_after_first), 1e-12);
+  const auto x1 = started[0] == 0 ? k_hide : k_go;
+  const auto x3 = started[2] == 0 ? k_hide : k_go;
+  if (x1 == x3) {
+    const double after = a * g * g * g * r;
+    EXPECT_NEAR(q.value(state(n, "Enemy"), x1), after + a * (g * r - after), 1e-12);
+  } else {
+    EXPECT_NEAR(q.value(state(n, "Enemy"), x1), a * g * g * g * r, 1e-12);
+    EXPECT_NEAR(q.value(state(n, "Enemy"), x3), a * g * r, 1e-12);
+  }
+}
+
+TEST(SanRl, TestEpisodesDoNotLearn) {
+  Harness h(LearnerKind::san_rl, {{0, false, true}, {3, false, false}, {6, true, false}}, 100);
+  h.run(1, EpisodeMode::test);
+  EXPECT_EQ(h.learner->q_table().states(), 0U);
+}
+
+TEST(SanRl, NeverStartsABehaviourThatIsNotExecutable) {
+  Harness h(LearnerKind::san_rl, {{0, false, false}, {2, false, true}, {5, false, false}, {9, true, false}}, 2,
+            {0.9, 0.1, 0.5});
+  for (std::uint64_t e = 0; e < 200; ++e) {
+    const auto result = h.run(e);
+    EXPECT_EQ(result.wasted_decisions, 0U);
+  }
+  EXPECT_EQ(h.learner->q_table().value(state(h.network(), ""), k_hide), 0.0);
+}
+
+TEST(SanRl, SameSeedSameQTable) {
+  auto train = [](std::uint64_t seed) {
+    Harness h(LearnerKind::san_rl, {{0, false, true}, {3, false, false}, {6, true, false}}, 100, {0.9, 0.1, 0.3});
+    h.learner = make_learner(LearnerKind::san_rl, h.net, {0.9, 0.1, 0.3}, seed);
+    for (std::uint64_t e = 0; e < 30; ++e) h.run(mix_seed(seed, e));
+    return h.learner->q_table();
+  };
+  EXPECT_EQ(train(9), train(9));
+  EXPECT_NE(train(9), train(10));
+}
+
+// Q({Enemy}, Hide) = 0.5 and Q({}, Go) = 0.2 make greedy choices known: Hide, then Go.
+TEST(QLearning, OneStepUpdateAfterEveryDecisionAndTerminalTargetIsTheReward) {
+  Harness h(LearnerKind::q_learning, {{0, false, true}, {3, false, false}, {6, true, false}}, 100);
+  const auto& n = h.network();
+  auto& q = h.learner->q_table();
+  q.at(state(n, "Enemy"), k_hide) = 0.5;
+  q.at(state(n, ""), k_go) = 0.2;
+  const auto result = h.run(1);
+  EXPECT_EQ(result.decisions, 2U);
+  EXPECT_EQ(result.wasted_decisions, 0U);
+  EXPECT_NEAR(q.value(state(n, "Enemy"), k_hide), 0.5 + 0.1 * (0.9 * 0.2 - 0.5), 1e-12);
+  EXPECT_NEAR(q.value(state(n, ""), k_go), 0.2 + 0.1 * (k_reward - 0.2), 1e-12);
+}
+
+// Q({}, Hide) = 0.9 makes it pick Hide where Hide cannot run: the behaviour halts after 3
+// ticks and it chooses again in the same state, at ticks 0, 3, 6 and 9, until the target.
+TEST(QLearning, PicksNonExecutableModulesAndCountsTheWaste) {
+  Harness h(LearnerKind::q_learning, {{0, false, false}, {10, true, false}}, 3);
+  const auto& n = h.network();
+  auto& q = h.learner->q_table();
+  q.at(state(n, ""), k_hide) = 0.9;
+  const auto result = h.run(1);
+  EXPECT_EQ(result.decisions, 4U);
+  EXPECT_EQ(result.wasted_decisions, 4U);
+  double v = 0.9;
+  for (int i = 0; i < 3; ++i) v += 0.1 * (0.9 * v - v);  // s' = s: max Q(s,·) is Hide itself
+  v += 0.1 * (k_reward - v);
+  EXPECT_NEAR(q.value(state(n, ""), k_hide), v, 1e-12);
+}
+
+TEST(Learner, PrioritiesAreValidatedAndSteerTheGreedyChoice) {
+  auto net = navigation();
+  SanRlLearner learner(net, {}, 1);
+  const auto enemy = state(net->network(), "Enemy");
+  EXPECT_FALSE(learner.set_priorities({1.1, 1.0}));
+  EXPECT_EQ(learner.greedy_choice(enemy), k_go);
+  EXPECT_FALSE(learner.set_priorities({1.0, 1.1}));
+  EXPECT_EQ(learner.greedy_choice(enemy), k_hide);
+
+  auto negative = learner.set_priorities({-1.0, 1.0});
+  ASSERT_TRUE(negative);
+  EXPECT_EQ(negative->what(), "reach_target: must be >= 0");
+  EXPECT_TRUE(learner.set_priorities({1.0, std::nan("")}));
+  EXPECT_TRUE(learner.set_priorities({1.0}));
+  EXPECT_EQ(learner.priorities()[1], 1.1) << "a rejected change leaves the priorities as they were";
+}
+
+TEST(Learner, ParametersAreValidated) {
+  EXPECT_EQ(validate(LearnerParams{1.5, 0.1, 0.1})->path, "gamma");
+  EXPECT_EQ(validate(LearnerParams{0.9, -0.1, 0.1})->path, "alpha");
+  EXPECT_EQ(validate(LearnerParams{0.9, 0.1, std::nan("")})->path, "epsilon");
+  EXPECT_FALSE(validate(LearnerParams{}));
+  EXPECT_THROW(SanRlLearner(navigation(), LearnerParams{0.9, 2.0, 0.1}, 1), std::invalid_argument);
+}
+
+TEST(Reward, CombinedByTheCurrentPriorities) {
+  const double c[] = {-0.4, -0.2};
+  const double equal[] = {1.0, 1.0};
+  const double target[] = {1.1, 1.0};
+  const double none[] = {0.0, 0.0};
+  EXPECT_DOUBLE_EQ(combine_reward(c, equal), -0.3);
+  EXPECT_DOUBLE_EQ(combine_reward(c, target), (1.1 * -0.4 + 1.0 * -0.2) / 2.1);
+  EXPECT_DOUBLE_EQ(combine_reward(c, none), -0.3);
+}
+
+}  // namespace

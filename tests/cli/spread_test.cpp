@@ -1,0 +1,213 @@
+// `sanrl spread` against activations computed by hand from ALGORITHM.md §2-3.
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/process.hpp"
+
+namespace {
+
+using nlohmann::json;
+using sanrl::test::run_process;
+
+constexpr double k_tolerance = 1e-9;
+const std::string k_navigation = SANRL_SOURCE_DIR "/examples/networks/navigation.json";
+const std::string k_four_modules = SANRL_SOURCE_DIR "/tests/data/four_modules.json";
+
+json spread(std::vector<std::string> args) {
+  args.insert(args.begin(), {SANRL_CLI, "spread"});
+  const auto r = run_process(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  return json::parse(r.out);
+}
+
+struct ExpectedCycle {
+  std::vector<double> activation;  // in module order
+  double theta;
+  const char* selected;  // nullptr: none
+};
+
+void expect_cycles(const json& report, const std::vector<std::string>& modules,
+                   const std::vector<ExpectedCycle>& expected) {
+  const auto& cycles = report.at("cycles");
+  ASSERT_EQ(cycles.size(), expected.size());
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    SCOPED_TRACE("cycle " + std::to_string(k + 1));
+    const auto& c = cycles[k];
+    ASSERT_EQ(c.at("activation").size(), modules.size());
+    for (std::size_t x = 0; x < modules.size(); ++x)
+      EXPECT_NEAR(c.at("activation").at(modules[x]).get<double>(), expected[k].activation[x], k_tolerance)
+          << modules[x];
+    EXPECT_NEAR(c.at("theta").get<double>(), expected[k].theta, k_tolerance);
+    if (expected[k].selected) {
+      EXPECT_EQ(c.at("selected"), expected[k].selected);
+    } else {
+      EXPECT_TRUE(c.at("selected").is_null()) << c.at("selected");
+    }
+  }
+}
+
+// Navigation in {Enemy}, equal priorities: each module gets φ = 20 from its one true
+// precondition and ζ = 70 from its one unachieved goal; no links are active (neither
+// module's effects touch the other's preconditions), so both sit at π = 20 while θ falls
+// 45 · 0.9^k; at cycle 9 θ = 19.37 and the tie is broken by the seeded RNG.
+TEST(Spread, NavigationAtEqualPrioritiesIsATieUntilTheThresholdFalls) {
+  const auto report = spread({"--network", k_navigation, "--state", "Enemy", "--cycles", "10"});
+  const auto& cycles = report.at("cycles");
+  ASSERT_EQ(cycles.size(), 10U);
+  double theta = 45;
+  for (std::size_t k = 0; k < 9; ++k) {
+    EXPECT_NEAR(cycles[k]["activation"]["GoToTarget"].get<double>(), 20, k_tolerance);
+    EXPECT_NEAR(cycles[k]["activation"]["Hide"].get<double>(), 20, k_tolerance);
+    EXPECT_NEAR(cycles[k]["theta"].get<double>(), theta, k_tolerance);
+    if (k < 8) {
+      EXPECT_TRUE(cycles[k]["selected"].is_null());
+    }
+    theta *= 0.9;
+  }
+  const std::string winner = cycles[8]["selected"].get<std::string>();
+  const std::string loser = winner == "Hide" ? "GoToTarget" : "Hide";
+  // The winner restarts from 0: (0 + 90) and (20 + 90) scaled to mean 20 give 18 and 22,
+  // checked against the reset threshold.
+  EXPECT_NEAR(cycles[9]["activation"][winner].get<double>(), 18, k_tolerance);
+  EXPECT_NEAR(cycles[9]["activation"][loser].get<double>(), 22, k_tolerance);
+  EXPECT_NEAR(cycles[9]["theta"].get<double>(), 45, k_tolerance);
+}
+
+TEST(Spread, TieBreakIsSeeded) {
+  const auto a = spread({"--network", k_navigation, "--state", "Enemy", "--cycles", "40", "--seed", "7"});
+  const auto b = spread({"--network", k_navigation, "--state", "Enemy", "--cycles", "40", "--seed", "7"});
+  EXPECT_EQ(a, b);
+}
+
+// Raising reach_target by 0.1 gives GoToTarget 77 against Hide's 70: from rest
+// 97/187·40 and 90/187·40, and GoToTarget wins when θ first falls below it.
+TEST(Spread, RaisingTheTargetPriorityMakesGoToTargetWin) {
+  const auto report = spread({"--network", k_navigation, "--state", "Enemy", "--priorities", "reach_target=1.1",
+                              "--cycles", "9"});
+  const auto& c = report.at("cycles");
+  EXPECT_NEAR(c[0]["activation"]["GoToTarget"].get<double>(), 97.0 / 187.0 * 40.0, k_tolerance);
+  EXPECT_NEAR(c[0]["activation"]["Hide"].get<double>(), 90.0 / 187.0 * 40.0, k_tolerance);
+  // Cycle 2: (a + 97) and (b + 90), rescaled.
+  const double a1 = 97.0 / 187.0 * 40.0, b1 = 90.0 / 187.0 * 40.0;
+  const double a2 = (a1 + 97) * 40 / (a1 + 97 + b1 + 90), b2 = (b1 + 90) * 40 / (a1 + 97 + b1 + 90);
+  EXPECT_NEAR(c[1]["activation"]["GoToTarget"].get<double>(), a2, k_tolerance);
+  EXPECT_NEAR(c[1]["activation"]["Hide"].get<double>(), b2, k_tolerance);
+  EXPECT_EQ(c[8]["selected"], "GoToTarget");
+  const auto safe = spread({"--network", k_navigation, "--state", "Enemy", "--priorities", "stay_safe=1.1",
+                            "--cycles", "9"});
+  EXPECT_EQ(safe.at("cycles")[8]["selected"], "Hide");
+}
+
+// With only GoToTarget executable ({} : no enemy) Hide still receives its goal's 70 but is
+// never selected; GoToTarget is, once θ falls to its activation.
+TEST(Spread, NonExecutableModuleIsNeverSelected) {
+  const auto report = spread({"--network", k_navigation, "--state", "", "--cycles", "60"});
+  int selections = 0;
+  for (const auto& c : report.at("cycles")) {
+    if (c["selected"].is_null()) continue;
+    EXPECT_EQ(c["selected"], "GoToTarget");
+    ++selections;
+  }
+  EXPECT_GT(selections, 3);
+}
+
+// The four-module network (tests/data/four_modules.json), completed:
+//   Fetch   c={A}  a={B}      d={!B}       Deliver c={B}  a={C,!A} d={A,!C}
+//   Guard   c={!D} a={D}      d={!D}       Block   c={!B} a={C,!A} d={A,!C}
+// goals C (1.5) and D (0.5) unachieved, A (1.0) protected. Links: Fetch->Deliver successor
+// via B (and its predecessor Deliver->Fetch); conflictors Fetch->Deliver via A, and
+// Fetch<->Block both ways (A and !B); Guard deletes only its own precondition.
+// The expected values come from tests/reference/spread_reference.py, a plain-loop, exact
+// (Fraction) reading of ALGORITHM.md written without the engine's code.
+//
+// Cycle 1 in {A}, by hand: φ gives Fetch 20, Guard 20, Block 20, Deliver 0 (B false);
+// goals give Deliver 1.5·70/2/2 = 105/4, Block 105/4, Guard 0.5·70 = 35; the protected A is
+// taken from Deliver and Block, 1·50/2/2 = 25/2 each; links carry nothing from rest.
+// Sum 245/2 scaled to 80: Fetch 640/49, Deliver 440/49, Guard 1760/49, Block 1080/49.
+// Cycle 2 then exercises every link: Deliver -> Fetch backward 440/49, Fetch -> Deliver
+// forward (640/49)(2/7), Fetch takes (640/49)(5/7)/4 from Deliver, and in the mutual
+// Fetch<->Block conflict only the stronger Block inhibits, taking all of Fetch's 640/49.
+const std::vector<std::string> k_four = {"Fetch", "Deliver", "Guard", "Block"};
+
+TEST(Spread, FourModulesInStateA) {
+  expect_cycles(spread({"--network", k_four_modules, "--state", "A", "--cycles", "12"}), k_four,
+                {
+                    {{640.0 / 49, 440.0 / 49, 1760.0 / 49, 1080.0 / 49}, 45.0, nullptr},
+                    {{11.602407441181835, 9.660404887835126, 36.4005106693416, 22.336677001641437}, 40.5, nullptr},
+                    {{11.758272099111096, 9.773393084618684, 36.23389763261817, 22.234437183652055}, 36.45, nullptr},
+                    {{11.804595237247845, 9.826079873628272, 36.17253936790776, 22.196785521216125}, 32.805, "Guard"},
+                    {{14.407540280592839, 11.999420065122697, 26.567846622487128, 27.025193031797336}, 45.0, nullptr},
+                    {{12.695944098366823, 10.828680080303332, 32.3624871586961, 24.112888662633743}, 40.5, nullptr},
+                    {{12.209800412132317, 10.273210571907935, 34.600201141814715, 22.916787874145033}, 36.45, nullptr},
+                    {{11.997015969699863, 10.038619831257357, 35.507797940141785, 22.456566258900992}, 32.805, "Guard"},
+                    {{14.448660043017018, 12.060670963125608, 26.45515362656635, 27.035515367291026}, 45.0, nullptr},
+                    {{12.718698000139943, 10.85340894823036, 32.31384336038552, 24.114049691244176}, 40.5, nullptr},
+                    {{12.219327409640403, 10.283745401010211, 34.58018014167611, 22.916747047673272}, 36.45, nullptr},
+                    {{12.00107023572235, 10.043098287124659, 35.499507058101656, 22.456324419051334}, 32.805, "Guard"},
+                });
+}
+
+// {A, B}: Deliver is executable and Block is not; the B links are inactive (B holds) and
+// Fetch inhibits both Deliver and Block one way.
+TEST(Spread, FourModulesInStateAB) {
+  expect_cycles(spread({"--network", k_four_modules, "--state", "A,B", "--cycles", "12"}), k_four,
+                {
+                    {{13.061224489795919, 22.040816326530614, 35.91836734693877, 8.979591836734693}, 45.0, nullptr},
+                    {{13.369192793722139, 21.61735990863206, 36.76528018273588, 8.248167114909922}, 40.5, nullptr},
+                    {{13.50123419524368, 21.435802981539943, 37.12839403692011, 7.934568786296263}, 36.45, "Guard"},
+                    {{16.693261491729096, 26.29708122551122, 27.40583754897756, 9.603819733782125}, 45.0, nullptr},
+                    {{14.935834869890085, 23.228528455777266, 33.54294308844547, 8.29269358588718}, 40.5, nullptr},
+                    {{14.175212783483317, 22.036853227796975, 35.92629354440605, 7.8616404443136565}, 36.45, nullptr},
+                    {{13.84751161764034, 21.57871153309021, 36.84257693381958, 7.731199915449871}, 32.805, "Guard"},
+                    {{16.848790988251604, 26.31090647338935, 27.3781870532213, 9.462115485137744}, 45.0, nullptr},
+                    {{15.003382790334092, 23.229416206256563, 33.541167587486875, 8.226033415922473}, 40.5, nullptr},
+                    {{14.204358325001595, 22.035015323233612, 35.929969353532776, 7.830656998232016}, 36.45, nullptr},
+                    {{13.860051865794007, 21.576995548052498, 36.846008903895004, 7.716943682258492}, 32.805, "Guard"},
+                    {{16.855863025039188, 26.31023262971284, 27.37953474057432, 9.454369604673651}, 45.0, nullptr},
+                });
+}
+
+// Other priorities: protecting A (3.0) outweighs delivering C (0.2), so Deliver and Block
+// are clamped at 0 (0 + 7/2 − 75/2 < 0) and Guard wins every cycle at θ = 45.
+TEST(Spread, FourModulesWithProtectionOutweighingTheGoal) {
+  expect_cycles(spread({"--network", k_four_modules, "--state", "A", "--priorities", "deliver=0.2,guard=2,keep_a=3",
+                        "--cycles", "12"}),
+                k_four,
+                {
+                    {{8.88888888888889, 0.0, 71.11111111111111, 0.0}, 45.0, "Guard"},
+                    {{12.235294117647058, 0.0, 67.76470588235294, 0.0}, 45.0, "Guard"},
+                    {{13.414932680538556, 0.0, 66.58506731946144, 0.0}, 45.0, "Guard"},
+                    {{13.821035311985824, 0.0, 66.17896468801418, 0.0}, 45.0, "Guard"},
+                    {{13.95969648291084, 0.0, 66.04030351708916, 0.0}, 45.0, "Guard"},
+                    {{14.006908486125793, 0.0, 65.9930915138742, 0.0}, 45.0, "Guard"},
+                    {{14.022968048504422, 0.0, 65.97703195149558, 0.0}, 45.0, "Guard"},
+                    {{14.028429063098926, 0.0, 65.97157093690107, 0.0}, 45.0, "Guard"},
+                    {{14.030285861679673, 0.0, 65.96971413832033, 0.0}, 45.0, "Guard"},
+                    {{14.030917167617508, 0.0, 65.9690828323825, 0.0}, 45.0, "Guard"},
+                    {{14.03113180698691, 0.0, 65.9688681930131, 0.0}, 45.0, "Guard"},
+                    {{14.031204782473562, 0.0, 65.96879521752643, 0.0}, 45.0, "Guard"},
+                });
+}
+
+TEST(Spread, ThresholdFallsByTheDecayAndResetsAfterASelection) {
+  const auto report = spread({"--network", k_four_modules, "--state", "A", "--cycles", "40"});
+  const auto& cycles = report.at("cycles");
+  for (std::size_t k = 0; k + 1 < cycles.size(); ++k) {
+    const double theta = cycles[k]["theta"].get<double>();
+    const double next = cycles[k + 1]["theta"].get<double>();
+    if (cycles[k]["selected"].is_null()) {
+      EXPECT_NEAR(next, 0.9 * theta, k_tolerance) << "cycle " << k + 1;
+    } else {
+      EXPECT_NEAR(next, 45, k_tolerance) << "cycle " << k + 1;
+      EXPECT_GE(cycles[k]["activation"][cycles[k]["selected"].get<std::string>()].get<double>(), theta);
+    }
+  }
+}
+
+}  // namespace

@@ -1,0 +1,212 @@
+// Every rejection of a network file, a state or a priority, through `sanrl spread` as a user
+// meets it: a message on stderr naming the offending path, nothing on stdout, exit 2.
+#include <functional>
+#include <ostream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/process.hpp"
+
+namespace {
+
+using nlohmann::json;
+using sanrl::test::run_process;
+using sanrl::test::TempDir;
+
+json navigation() {
+  return json::parse(R"({
+    "name": "navigation",
+    "conditions": ["AtTarget", "Enemy"],
+    "modules": [
+      {"name": "GoToTarget", "pre": ["!AtTarget"], "add": ["AtTarget"]},
+      {"name": "Hide", "pre": ["Enemy"], "add": ["!Enemy"], "del": []}
+    ],
+    "goals": [
+      {"name": "reach_target", "literal": "AtTarget", "priority": 1.0},
+      {"name": "stay_safe", "literal": "!Enemy", "priority": 1.0}
+    ],
+    "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50, "omega": 20, "theta_decay": 0.9}
+  })");
+}
+
+struct Rejection {
+  const char* name;
+  std::function<void(json&)> edit;
+  const char* message;  // must appear in stderr
+};
+
+void PrintTo(const Rejection& r, std::ostream* os) { *os << r.name; }
+
+class NetworkRejection : public ::testing::TestWithParam<Rejection> {};
+
+TEST_P(NetworkRejection, NamesThePathAndPrintsNothing) {
+  TempDir dir;
+  json doc = navigation();
+  GetParam().edit(doc);
+  const auto file = dir.write("net.json", doc.dump(2));
+  const auto r = run_process({SANRL_CLI, "spread", "--network", file, "--state", "Enemy"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find(GetParam().message), std::string::npos) << "stderr: " << r.err;
+  EXPECT_NE(r.err.find(file), std::string::npos) << "the message names the file: " << r.err;
+}
+
+const Rejection k_rejections[] = {
+    {"unknown_condition_in_pre", [](json& d) { d["modules"][1]["pre"][0] = "Enemi"; },
+     R"(modules[1].pre[0]: unknown condition "Enemi")"},
+    {"unknown_negated_condition", [](json& d) { d["modules"][0]["add"][0] = "!AtTargett"; },
+     R"(modules[0].add[0]: unknown condition "AtTargett")"},
+    {"unknown_condition_in_goal", [](json& d) { d["goals"][1]["literal"] = "!Foe"; },
+     R"(goals[1].literal: unknown condition "Foe")"},
+    {"unknown_top_level_key", [](json& d) { d["colour"] = "red"; }, "colour: unknown key"},
+    {"unknown_module_key", [](json& d) { d["modules"][0]["prio"] = 1; }, "modules[0].prio: unknown key"},
+    {"unknown_goal_key", [](json& d) { d["goals"][0]["weight"] = 1; }, "goals[0].weight: unknown key"},
+    {"unknown_param", [](json& d) { d["params"]["gamma"] = 0.9; }, "params.gamma: unknown key"},
+    {"duplicate_module", [](json& d) { d["modules"][1]["name"] = "GoToTarget"; },
+     R"(modules[1].name: duplicate module name "GoToTarget")"},
+    {"duplicate_condition", [](json& d) { d["conditions"][1] = "AtTarget"; },
+     R"(conditions[1]: duplicate condition "AtTarget")"},
+    {"duplicate_goal", [](json& d) { d["goals"][1]["name"] = "reach_target"; },
+     R"(goals[1].name: duplicate goal name "reach_target")"},
+    {"two_goals_one_literal", [](json& d) { d["goals"][1]["literal"] = "AtTarget"; },
+     "goals[1].literal: the goal \"reach_target\" already has the literal"},
+    {"literal_and_negation_in_pre", [](json& d) { d["modules"][1]["pre"].push_back("!Enemy"); },
+     R"(modules[1].pre[1]: "!Enemy" contradicts "Enemy" in the same list)"},
+    {"literal_and_negation_in_add", [](json& d) { d["modules"][0]["add"].push_back("!AtTarget"); },
+     R"(modules[0].add[1]: "!AtTarget" contradicts "AtTarget" in the same list)"},
+    {"literal_in_add_and_del", [](json& d) { d["modules"][1]["del"] = {"!Enemy"}; },
+     R"(modules[1].del[0]: "!Enemy" is also in add)"},
+    {"negative_priority", [](json& d) { d["goals"][0]["priority"] = -0.5; }, "goals[0].priority: must be >= 0"},
+    {"string_priority", [](json& d) { d["goals"][0]["priority"] = "high"; },
+     "goals[0].priority: expected a number, got a string"},
+    {"module_without_name", [](json& d) { d["modules"][0].erase("name"); }, "modules[0].name: missing required key"},
+    {"module_with_empty_name", [](json& d) { d["modules"][0]["name"] = ""; }, "modules[0].name: invalid module name"},
+    {"pre_not_a_list", [](json& d) { d["modules"][0]["pre"] = "!AtTarget"; },
+     "modules[0].pre: expected an array, got a string"},
+    {"literal_not_a_string", [](json& d) { d["modules"][0]["pre"][0] = 3; },
+     "modules[0].pre[0]: expected a string, got a number"},
+    {"no_modules", [](json& d) { d["modules"] = json::array(); }, "modules: a network needs at least one"},
+    {"missing_goals", [](json& d) { d.erase("goals"); }, "goals: missing required key"},
+    {"not_an_object", [](json& d) { d = json::array({1, 2}); }, "expected an object, got an array"},
+    {"zero_theta", [](json& d) { d["params"]["theta"] = 0; }, "params.theta: must be > 0"},
+    {"negative_delta", [](json& d) { d["params"]["delta"] = -1; }, "params.delta: must be >= 0"},
+    {"theta_decay_one", [](json& d) { d["params"]["theta_decay"] = 1.0; }, "params.theta_decay: must be < 1"},
+    {"param_not_a_number", [](json& d) { d["params"]["pi"] = true; }, "params.pi: expected a number, got a boolean"},
+};
+
+INSTANTIATE_TEST_SUITE_P(Cli, NetworkRejection, ::testing::ValuesIn(k_rejections),
+                         [](const auto& p) { return std::string(p.param.name); });
+
+// Files that cannot be written with the JSON library above, because they are not JSON or
+// hold numbers JSON has no value for.
+struct RawRejection {
+  const char* name;
+  const char* text;
+  const char* message;
+};
+
+void PrintTo(const RawRejection& r, std::ostream* os) { *os << r.name; }
+
+class RawNetworkRejection : public ::testing::TestWithParam<RawRejection> {};
+
+TEST_P(RawNetworkRejection, NamesTheProblem) {
+  TempDir dir;
+  const auto file = dir.write("net.json", GetParam().text);
+  const auto r = run_process({SANRL_CLI, "spread", "--network", file, "--state", "Enemy"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find(GetParam().message), std::string::npos) << "stderr: " << r.err;
+}
+
+const RawRejection k_raw[] = {
+    {"truncated", "{\"name\": \"navigation\",\n  \"conditions\": [", "not valid JSON (line 2"},
+    {"yaml", "name: navigation\nconditions: [A]\n", "not valid JSON (line 1, column"},
+    {"empty_file", "", "not valid JSON"},
+    {"nan_priority",
+     R"({"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"]}],
+         "goals":[{"name":"g","literal":"A","priority":NaN}]})",
+     "not valid JSON (line 2"},
+    {"infinite_priority",
+     R"({"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"]}],
+         "goals":[{"name":"g","literal":"A","priority":1e999}]})",
+     "goals[0].priority: not valid JSON (line 2, column"},
+    {"infinite_param",
+     R"({"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"]}],
+         "goals":[],"params":{"phi":-1e999}})",
+     "params.phi: not valid JSON (line 2"},
+};
+
+INSTANTIATE_TEST_SUITE_P(Cli, RawNetworkRejection, ::testing::ValuesIn(k_raw),
+                         [](const auto& p) { return std::string(p.param.name); });
+
+// Bad command-line values name the option.
+struct ArgumentRejection {
+  const char* name;
+  std::vector<std::string> args;
+  const char* message;
+};
+
+void PrintTo(const ArgumentRejection& r, std::ostream* os) { *os << r.name; }
+
+class ArgumentRejectionTest : public ::testing::TestWithParam<ArgumentRejection> {};
+
+TEST_P(ArgumentRejectionTest, NamesTheOption) {
+  std::vector<std::string> argv = {SANRL_CLI, "spread", "--network",
+                                   SANRL_SOURCE_DIR "/examples/networks/navigation.json"};
+  argv.insert(argv.end(), GetParam().args.begin(), GetParam().args.end());
+  const auto r = run_process(argv);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find(GetParam().message), std::string::npos) << "stderr: " << r.err;
+}
+
+const ArgumentRejection k_arguments[] = {
+    {"unknown_state_condition", {"--state", "Enemi"}, R"(--state: unknown condition "Enemi")"},
+    {"contradictory_state", {"--state", "Enemy,!Enemy"}, R"(--state: "!Enemy" contradicts "Enemy")"},
+    {"missing_state", {}, "'--state' is required"},
+    {"unknown_goal", {"--state", "Enemy", "--priorities", "speed=2"}, R"(--priorities: unknown goal "speed")"},
+    {"negative_priority", {"--state", "Enemy", "--priorities", "stay_safe=-1"},
+     "--priorities: stay_safe: must be >= 0"},
+    {"nan_priority", {"--state", "Enemy", "--priorities", "stay_safe=nan"},
+     "--priorities: stay_safe: must be a finite number"},
+    {"infinite_priority", {"--state", "Enemy", "--priorities", "reach_target=inf"},
+     "--priorities: reach_target: must be a finite number"},
+    {"priority_not_a_number", {"--state", "Enemy", "--priorities", "stay_safe=high"},
+     R"(--priorities: stay_safe: not a number: "high")"},
+    {"priority_without_value", {"--state", "Enemy", "--priorities", "stay_safe"},
+     R"(--priorities: expected NAME=VALUE, got "stay_safe")"},
+    {"zero_cycles", {"--state", "Enemy", "--cycles", "0"}, "--cycles: must be between 1 and 100000"},
+    {"cycles_not_a_number", {"--state", "Enemy", "--cycles", "ten"}, "'--cycles' is invalid"},
+    {"unknown_option", {"--state", "Enemy", "--epsilon", "0.5"}, "unrecognised option '--epsilon'"},
+};
+
+INSTANTIATE_TEST_SUITE_P(Cli, ArgumentRejectionTest, ::testing::ValuesIn(k_arguments),
+                         [](const auto& p) { return std::string(p.param.name); });
+
+TEST(Cli, MissingNetworkFileNamesTheOptionAndTheFile) {
+  const auto r = run_process({SANRL_CLI, "spread", "--network", "/nonexistent/net.json", "--state", "Enemy"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(R"(--network: cannot read "/nonexistent/net.json")"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UnknownCommandIsRejected) {
+  const auto r = run_process({SANRL_CLI, "sprad"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(R"(unknown command "sprad")"), std::string::npos) << r.err;
+}
+
+TEST(Cli, HelpAndVersion) {
+  const auto help = run_process({SANRL_CLI, "--help"});
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("spread"), std::string::npos);
+  const auto spread_help = run_process({SANRL_CLI, "spread", "--help"});
+  EXPECT_EQ(spread_help.exit_code, 0);
+  EXPECT_NE(spread_help.out.find("--priorities"), std::string::npos);
+  const auto version = run_process({SANRL_CLI, "--version"});
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.out.rfind("sanrl ", 0), 0U) << version.out;
+}
+
+}  // namespace
