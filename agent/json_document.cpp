@@ -35,11 +35,15 @@ class PathTrackingBuilder final : public nlohmann::json_sax<json> {
     std::string what = ex.what();
     if (auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
     if (ex.id == 406) {
-      what = "number out of range: " + token + " (numbers must be finite)";
+      // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on the chained operator+.
+      what = "number out of range: ";
+      what.append(token).append(" (numbers must be finite)");
     } else if (auto pos = what.find("syntax error"); pos != std::string::npos) {
       what = what.substr(pos);
     }
-    error = Error{path(), "not valid JSON (" + where(position) + "): " + what};
+    std::string message = "not valid JSON (";
+    message.append(where(position)).append("): ").append(what);
+    error = Error{path(), std::move(message)};
     return false;
   }
 
@@ -93,12 +97,15 @@ class PathTrackingBuilder final : public nlohmann::json_sax<json> {
       const auto& f = frames_[i];
       if (f.container->is_object()) {
         if (f.key.empty()) break;
-        p += (p.empty() ? "" : ".") + f.key;
+        if (!p.empty()) p += '.';
+        p += f.key;
       } else {
         // An outer array's element being read is its last; the innermost one's is the next.
         const bool innermost = i + 1 == frames_.size();
         const std::size_t size = f.container->size();
-        p += "[" + std::to_string(innermost ? size : size - 1) + "]";
+        p += '[';
+        p += std::to_string(innermost ? size : size - 1);
+        p += ']';
       }
     }
     return p;

@@ -92,14 +92,25 @@ class Checker {
 };
 
 // Reads a literal list, de-duplicated, rejecting a literal beside its negation.
-bool read_literals(Checker& check, const Network& net, const json& j, const std::string& path,
-                   std::vector<LiteralIndex>& out) {
+// Condition names to indices while loading: a network of 10,000 modules loads in linear time.
+using ConditionIndex = std::unordered_map<std::string_view, std::size_t>;
+
+std::optional<LiteralIndex> resolve_literal(const ConditionIndex& conditions, std::string_view text) {
+  const bool negated = !text.empty() && text.front() == '!';
+  if (negated) text.remove_prefix(1);
+  auto it = conditions.find(text);
+  if (it == conditions.end()) return std::nullopt;
+  return literal_of(it->second, negated);
+}
+
+bool read_literals(Checker& check, const Network& net, const ConditionIndex& conditions, const json& j,
+                   const std::string& path, std::vector<LiteralIndex>& out) {
   if (!check.array(j, path)) return false;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto item_path = Checker::index(path, i);
     if (!check.string(j[i], item_path)) return false;
     const auto& text = j[i].get_ref<const std::string&>();
-    auto literal = net.parse_literal(text);
+    auto literal = resolve_literal(conditions, text);
     if (!literal) {
       const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
       return check.fail(item_path, "unknown condition " + quote(cond));
@@ -229,9 +240,15 @@ Result<Network> network_from_json(const json& doc) {
     const auto path = Checker::index("conditions", i);
     if (!check.name(conds[i], path, "condition")) return failed();
     const auto& n = conds[i].get_ref<const std::string&>();
-    if (net.find_condition(n)) return Error{path, "duplicate condition " + quote(n)};
     net.conditions.push_back(n);
   }
+  // Indexed after the vector is complete, so the views stay valid.
+  ConditionIndex condition_index;
+  for (std::size_t i = 0; i < net.conditions.size(); ++i) {
+    if (!condition_index.emplace(net.conditions[i], i).second)
+      return Error{Checker::index("conditions", i), "duplicate condition " + quote(net.conditions[i])};
+  }
+  std::unordered_set<std::string> module_names;
 
   const auto& mods = doc["modules"];
   if (!check.array(mods, "modules")) return failed();
@@ -243,10 +260,12 @@ Result<Network> network_from_json(const json& doc) {
     CompetenceModule module;
     if (!check.name(m["name"], path + ".name", "module")) return failed();
     module.name = m["name"].get<std::string>();
-    if (net.find_module(module.name)) return Error{path + ".name", "duplicate module name " + quote(module.name)};
-    if (!read_literals(check, net, m["pre"], path + ".pre", module.pre)) return failed();
-    if (!read_literals(check, net, m["add"], path + ".add", module.add)) return failed();
-    if (m.contains("del") && !read_literals(check, net, m["del"], path + ".del", module.del)) return failed();
+    if (!module_names.insert(module.name).second)
+      return Error{path + ".name", "duplicate module name " + quote(module.name)};
+    if (!read_literals(check, net, condition_index, m["pre"], path + ".pre", module.pre)) return failed();
+    if (!read_literals(check, net, condition_index, m["add"], path + ".add", module.add)) return failed();
+    if (m.contains("del") && !read_literals(check, net, condition_index, m["del"], path + ".del", module.del))
+      return failed();
     // Completion: a_x implies deleting the negations, d_x implies adding them.
     for (std::size_t k = 0; k < module.del.size(); ++k) {
       if (std::find(module.add.begin(), module.add.end(), module.del[k]) != module.add.end())
@@ -273,7 +292,7 @@ Result<Network> network_from_json(const json& doc) {
     if (net.find_goal(goal.name)) return Error{path + ".name", "duplicate goal name " + quote(goal.name)};
     if (!check.string(g["literal"], path + ".literal")) return failed();
     const auto& text = g["literal"].get_ref<const std::string&>();
-    auto literal = net.parse_literal(text);
+    auto literal = resolve_literal(condition_index, text);
     if (!literal) {
       const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
       return Error{path + ".literal", "unknown condition " + quote(cond)};

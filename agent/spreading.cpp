@@ -70,12 +70,13 @@ SpreadingNetwork::SpreadingNetwork(Network network) : net_(std::move(network)) {
 
   // Successor links x -> y for j ∈ a_x ∩ c_y (x ≠ y), counted for reporting only.
   {
-    std::map<std::pair<std::uint32_t, std::uint32_t>, bool> pairs;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
     for (std::size_t j = 0; j < literals; ++j)
       for (auto x : in_add[j])
         for (auto y : in_pre[j])
-          if (x != y) pairs[{x, y}] = true;
-    successor_links_ = pairs.size();
+          if (x != y) pairs.emplace_back(x, y);
+    std::sort(pairs.begin(), pairs.end());
+    successor_links_ = static_cast<std::size_t>(std::unique(pairs.begin(), pairs.end()) - pairs.begin());
   }
 
   // Conflictor links x -> y for j ∈ c_x ∩ d_y (x ≠ y), with their literals.
@@ -120,6 +121,7 @@ ActionSelector::ActionSelector(std::shared_ptr<const SpreadingNetwork> network) 
   by_module_.resize(n);
   spread_.resize(n);
   by_literal_.resize(literals);
+  holds_.resize(literals);
   reset();
 }
 
@@ -137,24 +139,26 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
   if (priorities.size() != net.goals.size()) throw std::invalid_argument("priorities do not match the goals");
   if (!q_row.empty() && q_row.size() != n) throw std::invalid_argument("Q row does not match the modules");
 
-  Eigen::VectorXd holds(eix(literals));
+  auto& holds = holds_;
   for (std::size_t j = 0; j < literals; ++j) holds[eix(j)] = s.holds(static_cast<LiteralIndex>(j)) ? 1.0 : 0.0;
 
   executable_.clear();
   for (std::size_t x = 0; x < n; ++x) {
     const bool e = net.executable(x, s);
     executable_mask_[eix(x)] = e ? 1.0 : 0.0;
-    non_executable_mask_[eix(x)] = e ? 0.0 : 1.0;
     if (e) executable_.push_back(static_cast<std::uint32_t>(x));
   }
+  non_executable_mask_ = 1.0 - executable_mask_.array();
 
   // Step 1, from the state: φ Σ_{j ∈ S ∩ c_x} 1/|M(j)|/|c_x|.
   by_literal_ = p.phi * holds.cwiseProduct(net_->inv_m_);
   external_input_.noalias() = net_->pre_by_module_ * by_literal_;
 
   // Steps 2 and 3, from the goals and taken by the protected goals, scaled by priority.
-  Eigen::VectorXd achieve = Eigen::VectorXd::Zero(eix(literals));
-  Eigen::VectorXd protect = Eigen::VectorXd::Zero(eix(literals));
+  auto& achieve = backward_gain_;  // borrowed as scratch; set for real below
+  auto& protect = forward_gain_;
+  achieve.setZero();
+  protect.setZero();
   for (std::size_t g = 0; g < net.goals.size(); ++g) {
     const auto j = eix(net.goals[g].literal);
     if (holds[j] != 0) {
@@ -171,9 +175,8 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     external_input_ += p.omega * Eigen::Map<const Eigen::VectorXd>(q_row.data(), eix(n));
 
   // Steps 4 and 5 only spread for false literals.
-  const Eigen::VectorXd falsity = Eigen::VectorXd::Ones(eix(literals)) - holds;
-  backward_gain_ = falsity.cwiseProduct(net_->inv_a_);
-  forward_gain_ = (p.phi / p.zeta) * falsity.cwiseProduct(net_->inv_m_);
+  backward_gain_ = (1.0 - holds.array()) * net_->inv_a_.array();
+  forward_gain_ = (p.phi / p.zeta) * (1.0 - holds.array()) * net_->inv_m_.array();
 
   // A non-executable module never spreads backward to itself. (An executable one has no
   // false precondition, so step 5 never reaches itself.)
@@ -182,13 +185,16 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     if (non_executable_mask_[link.x] != 0 && holds[eix(link.j)] == 0) self_backward_[link.x] += link.weight;
 
   // Step 6: the conflictor links whose literal holds now, and which of them go both ways.
-  std::vector<double> weight(net_->conflicts_.size(), 0.0);
+  auto& weight = conflict_weight_;
+  weight.assign(net_->conflicts_.size(), 0.0);
   for (std::size_t k = 0; k < net_->conflicts_.size(); ++k) {
     const auto& link = net_->conflicts_[k];
+    double w = 0;
     for (auto i = link.begin; i < link.end; ++i) {
       const auto& cl = net_->conflict_literals_[i];
-      if (holds[eix(cl.j)] != 0) weight[k] += cl.weight;
+      w += cl.weight * holds[eix(cl.j)];  // branch-free: holds is 0 or 1
     }
+    weight[k] = w;
   }
   conflicts_.clear();
   for (std::size_t k = 0; k < net_->conflicts_.size(); ++k) {

@@ -131,8 +131,9 @@ class ActionSelector {
   std::vector<ActiveConflict> conflicts_;
   std::vector<std::uint32_t> executable_;
 
-  // Scratch, kept to avoid allocating per cycle.
-  Eigen::VectorXd by_module_, by_literal_, spread_;
+  // Scratch, kept to avoid allocating per cycle or per situation.
+  Eigen::VectorXd by_module_, by_literal_, spread_, holds_;
+  std::vector<double> conflict_weight_;
 };
 
 }  // namespace sanrl::agent

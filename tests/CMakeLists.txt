@@ -11,6 +11,14 @@ add_executable(agent_tests
 target_link_libraries(agent_tests PRIVATE sanrl::agent GTest::gtest_main sanrl_options)
 gtest_discover_tests(agent_tests DISCOVERY_MODE PRE_TEST)
 
+# The navigation world (sim/): mechanics, behaviours, reward, maps, calibration.
+file(GLOB sim_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*_test.cpp)
+if(sim_test_sources)
+  add_executable(sim_tests ${sim_test_sources})
+  target_link_libraries(sim_tests PRIVATE sanrl::sim GTest::gtest_main sanrl_options)
+  gtest_discover_tests(sim_tests DISCOVERY_MODE PRE_TEST)
+endif()
+
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests
   cli/spread_test.cpp
