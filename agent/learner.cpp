@@ -36,8 +36,14 @@ std::optional<Error> Learner::set_priorities(std::vector<double> priorities) {
   if (priorities.size() != goals.size()) return Error{"priorities", "expected one priority per goal"};
   for (std::size_t g = 0; g < goals.size(); ++g)
     if (auto why = priority_error(priorities[g])) return Error{goals[g].name, *why};
+  std::lock_guard lock(priorities_mutex_);
   priorities_ = std::move(priorities);
   return std::nullopt;
+}
+
+std::vector<double> Learner::priorities() const {
+  std::lock_guard lock(priorities_mutex_);
+  return priorities_;
 }
 
 void Learner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
@@ -57,7 +63,7 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
 }
 
 std::optional<Decision> SanRlLearner::decide(const State& s) {
-  selector_.situate(s, priorities_, q_.row(s));
+  selector_.situate(s, priorities(), q_.row(s));
   const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
   auto selection = selector_.decide(epsilon, rng_);
   if (!selection) return std::nullopt;
@@ -79,7 +85,7 @@ void SanRlLearner::end_episode(double reward) {
 
 std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
   ActionSelector from_rest(net_);
-  from_rest.situate(s, priorities_, q_.row(s));
+  from_rest.situate(s, priorities(), q_.row(s));
   Rng tie_breaker(0);
   auto selection = from_rest.decide(0.0, tie_breaker);
   if (!selection) return std::nullopt;

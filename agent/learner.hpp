@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <string_view>
@@ -51,8 +52,9 @@ class Learner {
   [[nodiscard]] const std::shared_ptr<const SpreadingNetwork>& spreading_network() const { return net_; }
   [[nodiscard]] const LearnerParams& params() const { return params_; }
 
-  // The current goal priorities, by goal index; the next decision uses them.
-  [[nodiscard]] std::span<const double> priorities() const { return priorities_; }
+  // The current goal priorities, by goal index; the next decision uses them. Safe to call
+  // from another thread while an episode runs (the daemon changes priorities mid-run).
+  [[nodiscard]] std::vector<double> priorities() const;
   std::optional<Error> set_priorities(std::vector<double> priorities);
 
   [[nodiscard]] const QTable& q_table() const { return q_; }
@@ -74,7 +76,8 @@ class Learner {
  protected:
   std::shared_ptr<const SpreadingNetwork> net_;
   LearnerParams params_;
-  std::vector<double> priorities_;
+  mutable std::mutex priorities_mutex_;
+  std::vector<double> priorities_;  // guarded by priorities_mutex_
   QTable q_;
   Rng rng_;
   EpisodeMode mode_ = EpisodeMode::train;

@@ -19,26 +19,37 @@ constexpr bool is_negated(LiteralIndex l) { return (l & 1U) != 0; }
 constexpr LiteralIndex negation_of(LiteralIndex l) { return l ^ 1U; }
 
 // The truth value of every condition; for each condition exactly one of c, !c holds.
+// Packed in bits, the first 64 inline: the episode loop senses a state every tick, and a
+// network of up to 64 conditions never allocates for it.
 class State {
  public:
   State() = default;
-  explicit State(std::size_t conditions) : truth_(conditions, 0) {}
+  explicit State(std::size_t conditions)
+      : size_(conditions), more_(conditions > 64 ? (conditions - 1) / 64 : 0, 0) {}
 
-  [[nodiscard]] std::size_t size() const { return truth_.size(); }
-  [[nodiscard]] bool condition(std::size_t c) const { return truth_[c] != 0; }
-  void set(std::size_t c, bool value) { truth_[c] = value ? 1 : 0; }
+  [[nodiscard]] std::size_t size() const { return size_; }
+  [[nodiscard]] bool condition(std::size_t c) const { return ((word(c / 64) >> (c % 64)) & 1U) != 0; }
+  void set(std::size_t c, bool value) {
+    std::uint64_t& w = c < 64 ? first_ : more_[c / 64 - 1];
+    const std::uint64_t bit = std::uint64_t{1} << (c % 64);
+    w = value ? (w | bit) : (w & ~bit);
+  }
   [[nodiscard]] bool holds(LiteralIndex l) const { return condition(condition_of(l)) != is_negated(l); }
 
   friend bool operator==(const State&, const State&) = default;
 
   [[nodiscard]] std::size_t hash() const {
-    std::size_t h = 1469598103934665603ULL;
-    for (auto b : truth_) h = (h ^ b) * 1099511628211ULL;
-    return h ^ truth_.size();
+    std::uint64_t h = first_ * 0x9E3779B97F4A7C15ULL ^ size_;
+    for (auto w : more_) h = (h ^ w) * 0x100000001B3ULL;
+    return static_cast<std::size_t>(h ^ (h >> 29));
   }
 
  private:
-  std::vector<std::uint8_t> truth_;
+  [[nodiscard]] std::uint64_t word(std::size_t w) const { return w == 0 ? first_ : more_[w - 1]; }
+
+  std::size_t size_ = 0;
+  std::uint64_t first_ = 0;
+  std::vector<std::uint64_t> more_;
 };
 
 struct StateHash {

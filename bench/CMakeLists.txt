@@ -4,3 +4,7 @@ find_package(benchmark REQUIRED)
 
 add_executable(sanrl_bench spreading_bench.cpp)
 target_link_libraries(sanrl_bench PRIVATE sanrl::agent benchmark::benchmark sanrl_options)
+
+# sanrl_sim_bench: simulator throughput with the SAN-RL agent deciding (ticks/s, episodes/s).
+add_executable(sanrl_sim_bench sim_bench.cpp)
+target_link_libraries(sanrl_sim_bench PRIVATE sanrl::agent sanrl::sim benchmark::benchmark sanrl_options)

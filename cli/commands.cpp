@@ -1,6 +1,9 @@
 #include "cli/commands.hpp"
 
 #include <cerrno>
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -15,6 +18,10 @@
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
 #include "cli/version.hpp"
+#include "sim/evaluate.hpp"
+#include "sim/map.hpp"
+#include "sim/policies.hpp"
+#include "sim/reproduce.hpp"
 
 namespace sanrl::cli {
 namespace po = boost::program_options;
@@ -33,6 +40,8 @@ Usage: sanrl <command> [options]
 
 Commands:
   spread     run spreading cycles of a network in a given state and print them as JSON
+  evaluate   measure a fixed policy (always-go, hide-when-enemy) on a map
+  reproduce  run the paper's experiments and write a report with figures
 
 Run 'sanrl <command> --help' for a command's options.
 Options:
@@ -48,10 +57,28 @@ std::string read_file(const std::string& option, const std::string& path) {
   return text.str();
 }
 
+// A network file, or the name of a built-in network ("navigation").
 agent::Network load_network(const std::string& path) {
-  auto network = agent::parse_network(read_file("--network", path));
+  const auto builtin = sim::builtin_network_json(path);
+  const bool is_file = builtin.empty() || std::filesystem::exists(path);
+  auto network = agent::parse_network(is_file ? read_file("--network", path) : std::string(builtin));
   if (!network) throw UsageError(path + ": " + network.error().what());
   return std::move(network).value();
+}
+
+// A map file, or the name of a built-in map ("paper", "fig6").
+sim::Map load_map(const std::string& path) {
+  auto builtin = sim::builtin_map(path);
+  if (builtin && !std::filesystem::exists(path)) return *builtin;
+  if (!std::filesystem::exists(path) && path.find('/') == std::string::npos &&
+      path.find(".json") == std::string::npos) {
+    std::string names;
+    for (const auto& n : sim::builtin_map_names()) names += (names.empty() ? "" : ", ") + n;
+    throw UsageError("--map: no built-in map \"" + path + "\" (built in: " + names + ") and no such file");
+  }
+  auto map = sim::parse_map(read_file("--map", path));
+  if (!map) throw UsageError(path + ": " + map.error().what());
+  return std::move(map).value();
 }
 
 // Parses a subcommand's options; returns false when --help was printed.
@@ -119,6 +146,79 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   return k_exit_ok;
 }
 
+int evaluate(const std::vector<std::string>& args, std::ostream& out) {
+  std::string map_name, policy_name, priorities_text;
+  long long episodes = 10000;
+  std::uint64_t seed = 1;
+  po::options_description desc("Options");
+  desc.add_options()("help,h", "print this help")("map", po::value(&map_name)->required(),
+                                                   "a built-in map (paper, fig6) or a map file")(
+      "policy", po::value(&policy_name)->required(), "always-go | hide-when-enemy")(
+      "episodes", po::value(&episodes)->default_value(10000), "test episodes, 1 to 10000000")(
+      "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default 1.0 each)")(
+      "seed", po::value(&seed)->default_value(1), "episode i is seeded from (seed, i)");
+  po::variables_map vm;
+  if (!parse_options(args, desc, vm, out,
+                     "Usage: sanrl evaluate --map paper|FILE --policy always-go|hide-when-enemy --episodes N "
+                     "[--priorities reach_target=1.1,stay_safe=1.0] [--seed S]\n\nRuns a fixed policy of the paper's "
+                     "Figure 5 on a map and prints its mean reward (95 % CI), reward components, death and reach "
+                     "rates and mean time as JSON.\n"))
+    return k_exit_ok;
+  if (episodes < 1 || episodes > 10'000'000) throw UsageError("--episodes: must be between 1 and 10000000");
+  const auto policy = sim::fixed_policy_from_string(policy_name);
+  if (!policy) throw UsageError("--policy: unknown policy \"" + policy_name + "\" (use always-go or hide-when-enemy)");
+  const auto map = load_map(map_name);
+  const auto network = load_network("navigation");
+  auto priorities = agent::parse_priorities(network, priorities_text);
+  if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
+  const auto result =
+      sim::evaluate_policy(map, *policy, priorities.value(), static_cast<std::size_t>(episodes), seed);
+  out << sim::to_json(result).dump(2) << "\n";
+  return k_exit_ok;
+}
+
+int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  sim::ReproduceOptions options;
+  long long runs = 30;
+  std::string dir = "sanrl-reproduce";
+  po::options_description desc("Options");
+  desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
+                                                   "independent runs of each learner, 1 to 1000")(
+      "seed", po::value(&options.seed)->default_value(1), "seed of the whole reproduction")(
+      "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
+      "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
+      "episodes per fixed policy for their reward levels");
+  po::variables_map vm;
+  if (!parse_options(args, desc, vm, out,
+                     "Usage: sanrl reproduce [--runs R] [--seed S] [--out DIR]\n\nReproduces section 4 of the paper "
+                     "(Figures 4-6, reconfiguration 4.4) and writes DIR/report.json, DIR/report.md, a CSV per curve and "
+                     "SVG figures.\n"))
+    return k_exit_ok;
+  if (runs < 1 || runs > 1000) throw UsageError("--runs: must be between 1 and 1000");
+  if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
+    throw UsageError("--policy-episodes: must be between 1 and 10000000");
+  options.runs = static_cast<std::size_t>(runs);
+  options.progress = [&err](const std::string& line) { err << line << std::endl; };
+
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw UsageError("--out: cannot create \"" + dir + "\": " + ec.message());
+  const auto started = std::chrono::steady_clock::now();
+  const auto result = sim::reproduce(options);
+  auto write = [&](const std::string& name, const std::string& contents) {
+    const auto path = std::filesystem::path(dir) / name;
+    std::ofstream file(path, std::ios::binary);
+    file << contents;
+    if (!file) throw std::runtime_error("cannot write " + path.string());
+  };
+  write("report.json", result.report.dump(2) + "\n");
+  for (const auto& [name, contents] : result.files) write(name, contents);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  err << "reproduce: wrote " << result.files.size() + 1 << " files to " << dir << " in " << std::fixed
+      << std::setprecision(1) << seconds << " s (report.md sets each result beside the paper's claim)" << std::endl;
+  return k_exit_ok;
+}
+
 }  // namespace
 
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
@@ -138,6 +238,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
     if (command == "spread") return spread(rest, out);
+    if (command == "evaluate") return evaluate(rest, out);
+    if (command == "reproduce") return reproduce(rest, out, err);
     err << "sanrl: unknown command \"" << command << "\"\n\n" << k_overview;
     return k_exit_usage;
   } catch (const UsageError& e) {

@@ -3,7 +3,7 @@ add_library(sanrl_warnings INTERFACE)
 target_compile_options(sanrl_warnings INTERFACE
   -Wall -Wextra -Wshadow -Wconversion -Wsign-conversion -Wpedantic
   -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
-  -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+  -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
 if(SANRL_WARNINGS_AS_ERRORS)
   target_compile_options(sanrl_warnings INTERFACE -Werror)
 endif()

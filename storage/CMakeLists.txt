@@ -1,4 +1,8 @@
-# sanrl::storage — filled by a later issue (see ARCHITECTURE.md); an INTERFACE target for now
-# so the layout and the dependency arrows exist from the start.
-add_library(sanrl_storage INTERFACE)
+# sanrl::storage — SQLite: the schema and its migrations, and the repositories of networks,
+# maps, agents, Q-tables, episodes and runs.
+find_package(SQLite3 REQUIRED)
+add_library(sanrl_storage sqlite.cpp store.cpp)
 add_library(sanrl::storage ALIAS sanrl_storage)
+target_link_libraries(sanrl_storage
+  PUBLIC nlohmann_json::nlohmann_json sanrl_options_public
+  PRIVATE SQLite::SQLite3 sanrl_options)

@@ -19,15 +19,22 @@ if(sim_test_sources)
   gtest_discover_tests(sim_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
+# Storage on real SQLite files.
+add_executable(storage_tests storage/store_test.cpp)
+target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)
+gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST)
+
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests
   cli/spread_test.cpp
-  cli/validation_test.cpp)
+  cli/validation_test.cpp
+  cli/experiments_test.cpp)
 target_link_libraries(cli_tests PRIVATE sanrl_test_support nlohmann_json::nlohmann_json GTest::gtest_main
                                         sanrl_options)
 target_compile_definitions(cli_tests PRIVATE
   SANRL_CLI="$<TARGET_FILE:sanrl>"
-  SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  $<$<CONFIG:Release>:SANRL_OPTIMIZED>)
 add_dependencies(cli_tests sanrl)
 gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST)
 

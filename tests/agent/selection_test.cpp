@@ -121,3 +121,27 @@ TEST(Selection, ChosenModuleRestartsFromZeroAndThresholdResets) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(State, HoldsBeyondTheFirstSixtyFourConditions) {
+  using namespace sanrl::agent;
+  State a(130), b(130);
+  a.set(3, true);
+  a.set(64, true);
+  a.set(129, true);
+  EXPECT_TRUE(a.condition(64));
+  EXPECT_TRUE(a.holds(literal_of(129, false)));
+  EXPECT_TRUE(a.holds(literal_of(128, true)));
+  EXPECT_FALSE(a == b);
+  b.set(3, true);
+  b.set(64, true);
+  b.set(129, true);
+  EXPECT_TRUE(a == b);
+  EXPECT_EQ(a.hash(), b.hash());
+  b.set(64, false);
+  EXPECT_FALSE(b.condition(64));
+  EXPECT_FALSE(a == b);
+}
+
+}  // namespace

@@ -1,0 +1,52 @@
+// Simulator throughput with the SAN-RL agent deciding, single thread: ticks/s and
+// episodes/s on the built-in maps, training and greedy test episodes.
+#include <memory>
+
+#include <benchmark/benchmark.h>
+
+#include "agent/agent.hpp"
+#include "agent/network.hpp"
+#include "agent/spreading.hpp"
+#include "sim/map.hpp"
+#include "sim/navigation_world.hpp"
+
+namespace {
+
+using namespace sanrl;
+
+void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerKind kind, agent::EpisodeMode mode) {
+  auto net = std::make_shared<const agent::SpreadingNetwork>(
+      agent::parse_network(sim::builtin_network_json("navigation")).value());
+  sim::NavigationWorld world(*sim::builtin_map(map_name));
+  const auto binding = agent::WorldBinding::bind(net->network(), world).value();
+  agent::Agent a(agent::make_learner(kind, net, {}, 7), 7);
+  // Learn a little first, so test episodes run a learned policy.
+  for (int e = 0; e < 50; ++e) a.run_episode(world, binding, agent::EpisodeMode::train);
+  std::size_t ticks = 0, episodes = 0, decisions = 0;
+  for (auto _ : state) {
+    const auto r = a.run_episode(world, binding, mode);
+    ticks += r.ticks;
+    decisions += r.decisions;
+    ++episodes;
+    benchmark::DoNotOptimize(r.reward);
+  }
+  state.counters["ticks_per_s"] = benchmark::Counter(static_cast<double>(ticks), benchmark::Counter::kIsRate);
+  state.counters["episodes_per_s"] = benchmark::Counter(static_cast<double>(episodes), benchmark::Counter::kIsRate);
+  state.counters["ticks_per_episode"] = static_cast<double>(ticks) / static_cast<double>(episodes);
+  state.counters["decisions_per_episode"] = static_cast<double>(decisions) / static_cast<double>(episodes);
+}
+
+void BM_SanRlTrainPaper(benchmark::State& s) { run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::train); }
+void BM_SanRlTestPaper(benchmark::State& s) { run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::test); }
+void BM_SanRlTestFig6(benchmark::State& s) { run_episodes(s, "fig6", agent::LearnerKind::san_rl, agent::EpisodeMode::test); }
+void BM_QLearningTrainPaper(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::q_learning, agent::EpisodeMode::train);
+}
+BENCHMARK(BM_SanRlTrainPaper);
+BENCHMARK(BM_SanRlTestPaper);
+BENCHMARK(BM_SanRlTestFig6);
+BENCHMARK(BM_QLearningTrainPaper);
+
+}  // namespace
+
+BENCHMARK_MAIN();

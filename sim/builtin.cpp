@@ -1,0 +1,110 @@
+// The built-in maps and network, as the JSON text a user would write: the maps go through
+// parse_map like a user's file (and are written out as examples/maps/*.json), the network
+// is examples/networks/navigation.json exactly.
+#include <stdexcept>
+
+#include "sim/map.hpp"
+
+namespace sanrl::sim {
+namespace {
+
+// The paper's map (§4.1, Figure 2; WORLD.md), calibrated: A = always-go and B =
+// hide-when-enemy (Figure 5) must be within 0.02 of each other with B ahead at priorities
+// 1.0 : 1.0, and A ahead at reach_target 1.1 : stay_safe 1.0, each with 95 % confidence.
+// Two numbers differ from WORLD.md's first guess; everything else is as written there.
+//
+// - hide_beta 10° -> 24°. Forced by the geometry, not by the criteria: Hide heads along the
+//   tangent to the 6 m fire circle turned β outward, so it closes in until the heading is
+//   square to the enemy, i.e. it orbits at r / cos β. With β = 10° that is 6.09 m, inside
+//   the 6.5 m sensor range: Hide never halts and B times out in every episode (measured).
+//   Hide escapes only for β > acos(6 / 6.5) = 22.6°. Over 23°..26° B's time barely moves
+//   (10.6-10.7 s); 24° leaves a margin above 22.6°.
+// - hit_k 0.9 m -> 1.0 m. With β = 24° alone, R(B) − R(A) at 1.0 : 1.0 was +0.0037
+//   (100,000 episodes per policy), inside (0, 0.02) but near its lower end, while the gap it
+//   must cross at 1.1 : 1.0 is only about 0.0105 wide. k = 1.0 (p = 1/6 at the 6 m edge,
+//   0.2 from 5 m in) makes A a little more dangerous and centres the difference in that
+//   window: exactly +0.0063 at 1.0 : 1.0 and −0.0040 at 1.1 : 1.0 (expected_outcome, which
+//   runs every hit/miss sequence; the sampled paired CIs agree, see
+//   tests/sim/calibration_test.cpp).
+//
+// B is not untouchable: turning away at the 6.5 m sensor edge takes it to 5.75 m (a
+// 0.8 m turning radius at 180 °/s), so the enemy's first shot comes at about 5.94 m and
+// hits about one time in six; it never dies. Seeds were never tuned.
+constexpr std::string_view k_paper_map = R"({
+  "name": "paper",
+  "start": {"x": 0, "y": 0},
+  "heading": 0,
+  "target": {"x": 20, "y": 0},
+  "target_radius": 0.5,
+  "enemies": [
+    {"position": {"x": 10, "y": 0}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2}
+  ],
+  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
+            "hide_beta": 24},
+  "tick": 0.05,
+  "time_limit": 60,
+  "idle_time": 1.0
+}
+)";
+
+// The transfer map (§4.3, Figure 6): twice as long, three enemies of the paper's kind. The
+// straight line from the start to the target runs through the fire ranges of the first two
+// (2 m and 3 m off the line); the third, 8 m off it, stands beside the way round the second,
+// so a robot that hides meets it too (and Hide steers from two enemies at once).
+constexpr std::string_view k_fig6_map = R"({
+  "name": "fig6",
+  "start": {"x": 0, "y": 0},
+  "heading": 0,
+  "target": {"x": 40, "y": 0},
+  "target_radius": 0.5,
+  "enemies": [
+    {"position": {"x": 10, "y": 2}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2},
+    {"position": {"x": 25, "y": -3}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2},
+    {"position": {"x": 31, "y": 8}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2}
+  ],
+  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
+            "hide_beta": 24},
+  "tick": 0.05,
+  "time_limit": 120,
+  "idle_time": 1.0
+}
+)";
+
+// The paper's network (Figure 3): examples/networks/navigation.json.
+constexpr std::string_view k_navigation_network = R"({
+  "name": "navigation",
+  "conditions": ["AtTarget", "Enemy"],
+  "modules": [
+    {"name": "GoToTarget", "pre": ["!AtTarget"], "add": ["AtTarget"]},
+    {"name": "Hide", "pre": ["Enemy"], "add": ["!Enemy"], "del": []}
+  ],
+  "goals": [
+    {"name": "reach_target", "literal": "AtTarget", "priority": 1.0},
+    {"name": "stay_safe", "literal": "!Enemy", "priority": 1.0}
+  ],
+  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
+             "omega": 20, "theta_decay": 0.9}
+}
+)";
+
+}  // namespace
+
+std::optional<Map> builtin_map(std::string_view name) {
+  std::string_view text;
+  if (name == "paper") text = k_paper_map;
+  else if (name == "fig6") text = k_fig6_map;
+  else return std::nullopt;
+  auto map = parse_map(text);
+  if (!map) throw std::logic_error("built-in map " + std::string(name) + " is invalid: " + map.error().what());
+  return std::move(map).value();
+}
+
+std::vector<std::string> builtin_map_names() { return {"paper", "fig6"}; }
+
+std::string_view builtin_network_json(std::string_view name) {
+  return name == "navigation" ? k_navigation_network : std::string_view{};
+}
+
+std::vector<std::string> builtin_network_names() { return {"navigation"}; }
+
+}  // namespace sanrl::sim

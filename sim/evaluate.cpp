@@ -1,0 +1,306 @@
+#include "sim/evaluate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/episode.hpp"
+#include "agent/network.hpp"
+#include "agent/random.hpp"
+#include "agent/spreading.hpp"
+
+namespace sanrl::sim {
+namespace {
+
+constexpr double k_z95 = 1.96;
+
+std::shared_ptr<const agent::SpreadingNetwork> navigation_network() {
+  auto network = agent::parse_network(builtin_network_json("navigation"));
+  if (!network) throw std::logic_error("built-in network navigation is invalid: " + network.error().what());
+  return std::make_shared<const agent::SpreadingNetwork>(std::move(network).value());
+}
+
+struct MeanSd {
+  double mean = 0, sd = 0;
+  Interval ci95;
+};
+
+// Two passes over the values (exact enough for any n here).
+MeanSd mean_sd(std::span<const double> values) {
+  MeanSd m;
+  const auto n = static_cast<double>(values.size());
+  if (values.empty()) return m;
+  for (double v : values) m.mean += v;
+  m.mean /= n;
+  double squares = 0;
+  for (double v : values) squares += (v - m.mean) * (v - m.mean);
+  m.sd = values.size() > 1 ? std::sqrt(squares / (n - 1)) : 0.0;
+  const double half = k_z95 * m.sd / std::sqrt(n);
+  m.ci95 = {m.mean - half, m.mean + half};
+  return m;
+}
+
+std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities) {
+  std::vector<double> r;
+  r.reserve(episodes.size());
+  for (const auto& e : episodes) r.push_back(agent::combine_reward(e.components, priorities));
+  return r;
+}
+
+// One priority per goal of the navigation network, each finite and >= 0.
+void check_priorities(const agent::Network& network, const std::vector<double>& priorities) {
+  const auto& goals = network.goals;
+  if (priorities.size() != goals.size())
+    throw std::invalid_argument("expected " + std::to_string(goals.size()) + " priorities, one per goal");
+  for (std::size_t g = 0; g < goals.size(); ++g)
+    if (auto why = agent::priority_error(priorities[g])) throw std::invalid_argument(goals[g].name + ": " + *why);
+}
+
+// Runs fixed-policy test episodes on one world.
+struct PolicyRunner {
+  FixedPolicy learner;
+  NavigationWorld world;
+  agent::WorldBinding binding;
+
+  PolicyRunner(const Map& map, FixedPolicyKind policy)
+      : learner(navigation_network(), policy), world(map), binding(bind(learner, world)) {}
+
+  static agent::WorldBinding bind(const FixedPolicy& learner, const NavigationWorld& world) {
+    auto b = agent::WorldBinding::bind(learner.network(), world);
+    if (!b) throw std::logic_error("the navigation network does not bind: " + b.error().what());
+    return std::move(b).value();
+  }
+
+  PolicyEpisode run(std::uint64_t episode_seed) {
+    auto r = agent::run_episode(learner, world, binding, episode_seed, agent::EpisodeMode::test);
+    return {std::move(r.components), world.outcome(), world.time(), r.decisions, world.hits()};
+  }
+};
+
+struct Branch {
+  double probability;
+  PolicyEpisode episode;
+};
+
+// Shot tree below `script` (the outcomes of the first shots): the run with every later shot
+// missing is one leaf, and each later shot hitting opens a subtree.
+void expand(PolicyRunner& runner, std::vector<bool> script, double probability, std::size_t max_branches,
+            std::vector<Branch>& out) {
+  runner.world.force_hit_outcomes(script);
+  PolicyEpisode episode = runner.run(0);
+  std::vector<double> p_hit;
+  for (const auto& shot : runner.world.shots()) p_hit.push_back(shot.p_hit);
+  double all_miss = probability;
+  for (std::size_t k = script.size(); k < p_hit.size(); ++k) {
+    if (p_hit[k] > 0) {
+      auto hit = script;
+      hit.resize(k, false);
+      hit.push_back(true);
+      expand(runner, std::move(hit), all_miss * p_hit[k], max_branches, out);
+    }
+    all_miss *= 1 - p_hit[k];
+  }
+  if (all_miss > 0) out.push_back({all_miss, std::move(episode)});
+  if (out.size() > max_branches)
+    throw std::length_error("more than " + std::to_string(max_branches) + " hit/miss sequences");
+}
+
+FixedPolicyKind policy_kind(std::string_view name) {
+  auto kind = fixed_policy_from_string(name);
+  if (!kind) throw std::invalid_argument("unknown policy \"" + std::string(name) + "\" (always-go, hide-when-enemy)");
+  return *kind;
+}
+
+PolicyComparison compare(const Map& map, std::span<const PolicyEpisode> a, std::span<const PolicyEpisode> b,
+                         std::vector<double> priorities, std::uint64_t seed) {
+  PolicyComparison c;
+  c.a = summarize(map, FixedPolicyKind::always_go, a, priorities, seed);
+  c.b = summarize(map, FixedPolicyKind::hide_when_enemy, b, priorities, seed);
+  const auto ra = rewards(a, priorities), rb = rewards(b, priorities);
+  std::vector<double> d(ra.size());
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = rb[i] - ra[i];
+  const auto m = mean_sd(d);
+  c.difference = m.mean;
+  c.difference_sd = m.sd;
+  c.ci95 = m.ci95;
+  return c;
+}
+
+}  // namespace
+
+std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
+                                      std::uint64_t seed) {
+  PolicyRunner runner(map, policy);
+  std::vector<PolicyEpisode> out;
+  out.reserve(episodes);
+  for (std::size_t i = 0; i < episodes; ++i) out.push_back(runner.run(agent::mix_seed(seed, i)));
+  return out;
+}
+
+EvaluationResult summarize(const Map& map, FixedPolicyKind policy, std::span<const PolicyEpisode> episodes,
+                           std::vector<double> priorities, std::uint64_t seed) {
+  const auto network = navigation_network();
+  const auto& goals = network->network().goals;
+  check_priorities(network->network(), priorities);
+
+  EvaluationResult r;
+  r.map = map.name;
+  r.policy = std::string(to_string(policy));
+  r.episodes = episodes.size();
+  r.seed = seed;
+  for (const auto& g : goals) r.goals.push_back(g.name);
+  r.mean_components.assign(goals.size(), 0.0);
+
+  const auto m = mean_sd(rewards(episodes, priorities));
+  r.mean_reward = m.mean;
+  r.reward_sd = m.sd;
+  r.ci95 = m.ci95;
+  r.priorities = std::move(priorities);
+  if (episodes.empty()) return r;
+
+  std::size_t dead = 0, reached = 0, timeout = 0;
+  double time = 0, time_reached = 0, decisions = 0, hits = 0;
+  for (const auto& e : episodes) {
+    for (std::size_t g = 0; g < goals.size(); ++g) r.mean_components[g] += e.components[g];
+    dead += e.outcome == Outcome::dead ? 1 : 0;
+    timeout += e.outcome == Outcome::timeout ? 1 : 0;
+    if (e.outcome == Outcome::reached) {
+      ++reached;
+      time_reached += e.time;
+    }
+    time += e.time;
+    decisions += static_cast<double>(e.decisions);
+    hits += static_cast<double>(e.hits);
+  }
+  const auto n = static_cast<double>(episodes.size());
+  for (auto& c : r.mean_components) c /= n;
+  r.death_rate = static_cast<double>(dead) / n;
+  r.reach_rate = static_cast<double>(reached) / n;
+  r.timeout_rate = static_cast<double>(timeout) / n;
+  r.mean_time = time / n;
+  r.mean_time_reached = reached > 0 ? time_reached / static_cast<double>(reached) : 0.0;
+  r.mean_decisions = decisions / n;
+  r.mean_hits = hits / n;
+  return r;
+}
+
+EvaluationResult evaluate_policy(const Map& map, FixedPolicyKind policy, std::vector<double> priorities,
+                                 std::size_t episodes, std::uint64_t seed) {
+  const auto runs = run_policy(map, policy, episodes, seed);
+  return summarize(map, policy, runs, std::move(priorities), seed);
+}
+
+EvaluationResult evaluate_policy(const Map& map, std::string_view policy, std::vector<double> priorities,
+                                 std::size_t episodes, std::uint64_t seed) {
+  return evaluate_policy(map, policy_kind(policy), std::move(priorities), episodes, seed);
+}
+
+PolicyComparison compare_policies(const Map& map, std::vector<double> priorities, std::size_t episodes,
+                                  std::uint64_t seed) {
+  return std::move(compare_policies(map, std::vector<std::vector<double>>{std::move(priorities)}, episodes, seed)
+                       .front());
+}
+
+std::vector<PolicyComparison> compare_policies(const Map& map, const std::vector<std::vector<double>>& priorities,
+                                               std::size_t episodes, std::uint64_t seed) {
+  const auto a = run_policy(map, FixedPolicyKind::always_go, episodes, seed);
+  const auto b = run_policy(map, FixedPolicyKind::hide_when_enemy, episodes, seed);
+  std::vector<PolicyComparison> out;
+  for (const auto& p : priorities) out.push_back(compare(map, a, b, p, seed));
+  return out;
+}
+
+ExpectedOutcome expected_outcome(const Map& map, FixedPolicyKind policy, std::vector<double> priorities,
+                                 std::size_t max_branches) {
+  PolicyRunner runner(map, policy);
+  const auto& goals = runner.learner.network().goals;
+  check_priorities(runner.learner.network(), priorities);
+  std::vector<Branch> branches;
+  expand(runner, {}, 1.0, max_branches, branches);
+
+  ExpectedOutcome e;
+  e.map = map.name;
+  e.policy = std::string(to_string(policy));
+  for (const auto& g : goals) e.goals.push_back(g.name);
+  e.branches = branches.size();
+  e.components.assign(goals.size(), 0.0);
+  double reached = 0, time_reached = 0, squares = 0;
+  for (const auto& [p, episode] : branches) {
+    const double r = agent::combine_reward(episode.components, priorities);
+    e.reward += p * r;
+    squares += p * r * r;
+    for (std::size_t g = 0; g < goals.size(); ++g) e.components[g] += p * episode.components[g];
+    e.death_rate += episode.outcome == Outcome::dead ? p : 0.0;
+    e.timeout_rate += episode.outcome == Outcome::timeout ? p : 0.0;
+    if (episode.outcome == Outcome::reached) {
+      reached += p;
+      time_reached += p * episode.time;
+    }
+    e.mean_time += p * episode.time;
+    e.mean_hits += p * static_cast<double>(episode.hits);
+  }
+  e.reach_rate = reached;
+  e.mean_time_reached = reached > 0 ? time_reached / reached : 0.0;
+  e.reward_sd = std::sqrt(std::max(0.0, squares - e.reward * e.reward));
+  e.priorities = std::move(priorities);
+  return e;
+}
+
+nlohmann::json to_json(const Interval& interval) { return nlohmann::json::array({interval.low, interval.high}); }
+
+nlohmann::json to_json(const EvaluationResult& r) {
+  nlohmann::json priorities = nlohmann::json::object(), components = nlohmann::json::object();
+  for (std::size_t g = 0; g < r.goals.size(); ++g) {
+    priorities[r.goals[g]] = r.priorities[g];
+    components[r.goals[g]] = r.mean_components[g];
+  }
+  return {{"map", r.map},
+          {"policy", r.policy},
+          {"episodes", r.episodes},
+          {"seed", r.seed},
+          {"priorities", priorities},
+          {"mean_reward", r.mean_reward},
+          {"reward_sd", r.reward_sd},
+          {"ci95", to_json(r.ci95)},
+          {"components", components},
+          {"death_rate", r.death_rate},
+          {"reach_rate", r.reach_rate},
+          {"timeout_rate", r.timeout_rate},
+          {"mean_time", r.mean_time},
+          {"mean_time_reached", r.mean_time_reached},
+          {"mean_decisions", r.mean_decisions},
+          {"mean_hits", r.mean_hits}};
+}
+
+nlohmann::json to_json(const PolicyComparison& c) {
+  return {{"a", to_json(c.a)},
+          {"b", to_json(c.b)},
+          {"difference", {{"of", "R(b) - R(a), paired by episode seed"}, {"mean", c.difference},
+                          {"sd", c.difference_sd}, {"ci95", to_json(c.ci95)}}}};
+}
+
+nlohmann::json to_json(const ExpectedOutcome& e) {
+  nlohmann::json priorities = nlohmann::json::object(), components = nlohmann::json::object();
+  for (std::size_t g = 0; g < e.goals.size(); ++g) {
+    priorities[e.goals[g]] = e.priorities[g];
+    components[e.goals[g]] = e.components[g];
+  }
+  return {{"map", e.map},
+          {"policy", e.policy},
+          {"priorities", priorities},
+          {"branches", e.branches},
+          {"reward", e.reward},
+          {"reward_sd", e.reward_sd},
+          {"components", components},
+          {"death_rate", e.death_rate},
+          {"reach_rate", e.reach_rate},
+          {"timeout_rate", e.timeout_rate},
+          {"mean_time", e.mean_time},
+          {"mean_time_reached", e.mean_time_reached},
+          {"mean_hits", e.mean_hits}};
+}
+
+}  // namespace sanrl::sim

@@ -1,0 +1,211 @@
+#include "sim/map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <initializer_list>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/json_document.hpp"
+#include "agent/network.hpp"
+#include "sim/navigation_world.hpp"
+
+namespace sanrl::sim {
+namespace {
+
+using agent::Error;
+using nlohmann::json;
+
+std::string describe(const json& j) {
+  switch (j.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::string: return "a string";
+    case json::value_t::array: return "an array";
+    case json::value_t::object: return "an object";
+    case json::value_t::discarded: return "nothing";
+    default: return "a number";
+  }
+}
+
+std::string child(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+// What a number must satisfy, and how the message says it.
+enum class Range { any, positive, non_negative, probability, slowdown, beta };
+
+const char* requirement(Range r) {
+  switch (r) {
+    case Range::positive: return "must be > 0";
+    case Range::non_negative: return "must be >= 0";
+    case Range::probability: return "must be in [0, 1]";
+    case Range::slowdown: return "must be in (0, 1]";
+    case Range::beta: return "must be in [0, 90] (degrees)";
+    case Range::any: break;
+  }
+  return "";
+}
+
+bool in_range(double v, Range r) {
+  switch (r) {
+    case Range::positive: return v > 0;
+    case Range::non_negative: return v >= 0;
+    case Range::probability: return v >= 0 && v <= 1;
+    case Range::slowdown: return v > 0 && v <= 1;
+    case Range::beta: return v >= 0 && v <= 90;
+    case Range::any: break;
+  }
+  return true;
+}
+
+// Walks a map document keeping the path of the value being checked; the first problem wins.
+class Checker {
+ public:
+  std::optional<Error> error;
+
+  bool fail(std::string path, std::string message) {
+    if (!error) error = Error{std::move(path), std::move(message)};
+    return false;
+  }
+
+  bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
+              std::initializer_list<std::string_view> required) {
+    if (!j.is_object()) return fail(path.empty() ? "(document)" : path, "expected an object, got " + describe(j));
+    for (const auto& [key, value] : j.items()) {
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+        std::string keys;
+        for (auto k : allowed) keys += (keys.empty() ? "" : ", ") + std::string(k);
+        return fail(child(path, key), "unknown key (expected one of " + keys + ")");
+      }
+    }
+    for (auto key : required)
+      if (!j.contains(key)) return fail(child(path, key), "missing required key");
+    return true;
+  }
+
+  // An optional number field of object j: left as it is when absent.
+  bool number(const json& j, const std::string& path, std::string_view key, double& out, Range range) {
+    const std::string k(key);
+    if (!j.contains(k)) return true;
+    const auto field = child(path, key);
+    const auto& v = j[k];
+    if (!v.is_number()) return fail(field, "expected a number, got " + describe(v));
+    const double x = v.get<double>();
+    if (!std::isfinite(x)) return fail(field, "must be a finite number");
+    if (!in_range(x, range)) return fail(field, requirement(range));
+    out = x;
+    return true;
+  }
+
+  bool point(const json& j, const std::string& path, Vec2& out) {
+    return object(j, path, {"x", "y"}, {"x", "y"}) && number(j, path, "x", out.x, Range::any) &&
+           number(j, path, "y", out.y, Range::any);
+  }
+};
+
+bool read_enemy(Checker& check, const json& j, const std::string& path, Enemy& e) {
+  return check.object(j, path, {"position", "fire_range", "fire_interval", "hit_k", "hit_p_max"}, {"position"}) &&
+         check.point(j["position"], child(path, "position"), e.position) &&
+         check.number(j, path, "fire_range", e.fire_range, Range::positive) &&
+         check.number(j, path, "fire_interval", e.fire_interval, Range::positive) &&
+         check.number(j, path, "hit_k", e.hit_k, Range::non_negative) &&
+         check.number(j, path, "hit_p_max", e.hit_p_max, Range::probability);
+}
+
+bool read_robot(Checker& check, const json& j, RobotParams& r) {
+  const std::string path = "robot";
+  return check.object(j, path,
+                      {"speed", "max_turn_rate", "sensor_range", "hit_damage", "hit_slowdown", "hide_beta"}, {}) &&
+         check.number(j, path, "speed", r.speed, Range::positive) &&
+         check.number(j, path, "max_turn_rate", r.max_turn_rate, Range::positive) &&
+         check.number(j, path, "sensor_range", r.sensor_range, Range::non_negative) &&
+         check.number(j, path, "hit_damage", r.hit_damage, Range::non_negative) &&
+         check.number(j, path, "hit_slowdown", r.hit_slowdown, Range::slowdown) &&
+         check.number(j, path, "hide_beta", r.hide_beta, Range::beta);
+}
+
+json point_json(const Vec2& p) { return {{"x", p.x}, {"y", p.y}}; }
+
+}  // namespace
+
+agent::Result<Map> parse_map(std::string_view json_text) {
+  auto document = agent::parse_json_document(json_text);
+  if (!document) return document.error();
+  return map_from_json(document.value());
+}
+
+agent::Result<Map> map_from_json(const json& doc) {
+  Checker check;
+  Map map;
+  auto failed = [&]() -> agent::Result<Map> { return *check.error; };
+
+  if (!check.object(doc, "",
+                    {"name", "start", "heading", "target", "target_radius", "enemies", "robot", "tick", "time_limit",
+                     "idle_time"},
+                    {"name", "start", "target"}))
+    return failed();
+
+  const auto& name = doc["name"];
+  if (!name.is_string()) return Error{"name", "expected a string, got " + describe(name)};
+  if (!agent::is_valid_name(name.get_ref<const std::string&>()))
+    return Error{"name", "invalid map name " + name.dump() + " (use letters, digits, '_', '-' or '.')"};
+  map.name = name.get<std::string>();
+
+  if (!check.point(doc["start"], "start", map.start) || !check.number(doc, "", "heading", map.heading, Range::any) ||
+      !check.point(doc["target"], "target", map.target) ||
+      !check.number(doc, "", "target_radius", map.target_radius, Range::positive))
+    return failed();
+
+  if (doc.contains("enemies")) {
+    const auto& enemies = doc["enemies"];
+    if (!enemies.is_array()) return Error{"enemies", "expected an array, got " + describe(enemies)};
+    for (std::size_t i = 0; i < enemies.size(); ++i) {
+      Enemy e;
+      if (!read_enemy(check, enemies[i], "enemies[" + std::to_string(i) + "]", e)) return failed();
+      map.enemies.push_back(e);
+    }
+  }
+  if (doc.contains("robot") && !read_robot(check, doc["robot"], map.robot)) return failed();
+  if (!check.number(doc, "", "tick", map.tick, Range::positive) ||
+      !check.number(doc, "", "time_limit", map.time_limit, Range::positive) ||
+      !check.number(doc, "", "idle_time", map.idle_time, Range::non_negative))
+    return failed();
+
+  // What only the fields together can say.
+  if (map.tick > map.time_limit) return Error{"tick", "must not exceed time_limit"};
+  if (std::hypot(map.target.x - map.start.x, map.target.y - map.start.y) <= map.target_radius)
+    return Error{"start", "already within target_radius of the target"};
+  if (!straight_line_time(map))
+    return Error{"time_limit", "GoToTarget does not reach the target within time_limit even without enemies"};
+  return map;
+}
+
+json to_json(const Map& map) {
+  json enemies = json::array();
+  for (const auto& e : map.enemies)
+    enemies.push_back({{"position", point_json(e.position)},
+                       {"fire_range", e.fire_range},
+                       {"fire_interval", e.fire_interval},
+                       {"hit_k", e.hit_k},
+                       {"hit_p_max", e.hit_p_max}});
+  const auto& r = map.robot;
+  return {{"name", map.name},
+          {"start", point_json(map.start)},
+          {"heading", map.heading},
+          {"target", point_json(map.target)},
+          {"target_radius", map.target_radius},
+          {"enemies", enemies},
+          {"robot",
+           {{"speed", r.speed},
+            {"max_turn_rate", r.max_turn_rate},
+            {"sensor_range", r.sensor_range},
+            {"hit_damage", r.hit_damage},
+            {"hit_slowdown", r.hit_slowdown},
+            {"hide_beta", r.hide_beta}}},
+          {"tick", map.tick},
+          {"time_limit", map.time_limit},
+          {"idle_time", map.idle_time}};
+}
+
+}  // namespace sanrl::sim

@@ -1,0 +1,206 @@
+#include "sim/navigation_world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+namespace sanrl::sim {
+namespace {
+
+constexpr double k_degree = std::numbers::pi / 180;
+// Simulated times are multiples of the tick; this absorbs their rounding when they are
+// compared with a reload or an idle time.
+constexpr double k_time_epsilon = 1e-9;
+
+// The unicycle: the command held for dt, integrated exactly (a straight line or an arc).
+Pose integrate(const Pose& p, const VelocityCommand& c, double dt) {
+  const double turn = c.angular * dt;
+  Pose next = p;
+  if (std::abs(turn) < 1e-12) {
+    next.position.x += c.linear * dt * std::cos(p.heading);
+    next.position.y += c.linear * dt * std::sin(p.heading);
+  } else {
+    const double radius = c.linear / c.angular;
+    next.position.x += radius * (std::sin(p.heading + turn) - std::sin(p.heading));
+    next.position.y -= radius * (std::cos(p.heading + turn) - std::cos(p.heading));
+  }
+  next.heading = wrap_angle(p.heading + turn);
+  return next;
+}
+
+}  // namespace
+
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::running: return "running";
+    case Outcome::reached: return "reached";
+    case Outcome::dead: return "dead";
+    case Outcome::timeout: return "timeout";
+  }
+  return "?";
+}
+
+std::optional<double> straight_line_time(const Map& map) {
+  Map empty = map;
+  empty.enemies.clear();
+  NavigationWorld world(std::move(empty), 0.0);
+  world.reset(0);
+  world.start(k_go_to_target);
+  while (!world.episode_over()) world.tick();
+  if (world.outcome() != Outcome::reached) return std::nullopt;
+  return world.time();
+}
+
+NavigationWorld::NavigationWorld(Map map, double min_time) : map_(std::move(map)), min_time_(min_time) {
+  reset(0);
+}
+
+NavigationWorld::NavigationWorld(Map map) : NavigationWorld(std::move(map), 0.0) {
+  const auto t = straight_line_time(map_);
+  if (!t) throw std::invalid_argument("map \"" + map_.name + "\": GoToTarget cannot reach the target in time");
+  min_time_ = *t;
+}
+
+void NavigationWorld::reset(std::uint64_t episode_seed) {
+  rng_.reseed(episode_seed);
+  pose_ = {map_.start, map_.heading * k_degree};
+  health_ = 1;
+  speed_factor_ = 1;
+  time_ = 0;
+  ticks_ = 0;
+  hits_ = 0;
+  outcome_ = Outcome::running;
+  behaviour_.reset();
+  behaviour_executable_ = true;
+  behaviour_started_ = 0;
+  halted_ = false;
+  in_range_.assign(map_.enemies.size(), 0);
+  next_shot_.assign(map_.enemies.size(), 0.0);  // loaded: the first shot may come at once
+  shots_.clear();
+  sense();
+}
+
+void NavigationWorld::sense() {
+  const auto distance = [&](const Vec2& p) {
+    const double dx = p.x - pose_.position.x, dy = p.y - pose_.position.y;
+    return std::sqrt(dx * dx + dy * dy);
+  };
+  at_target_ = distance(map_.target) <= map_.target_radius;
+  enemy_visible_ = false;
+  enemy_distance_.resize(map_.enemies.size());
+  for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
+    enemy_distance_[i] = distance(map_.enemies[i].position);
+    enemy_visible_ = enemy_visible_ || enemy_distance_[i] <= map_.robot.sensor_range;
+  }
+}
+
+bool NavigationWorld::condition(std::size_t i) const { return i == k_at_target ? at_target_ : enemy_visible_; }
+
+bool NavigationWorld::executable(std::size_t behaviour) const {
+  return behaviour == k_go_to_target ? !at_target_ : enemy_visible_;
+}
+
+void NavigationWorld::start(std::size_t behaviour) {
+  if (behaviour > k_hide) throw std::out_of_range("NavigationWorld: no behaviour " + std::to_string(behaviour));
+  behaviour_ = behaviour;
+  behaviour_executable_ = executable(behaviour);
+  behaviour_started_ = time_;
+  halted_ = false;
+}
+
+void NavigationWorld::stop() {
+  behaviour_.reset();
+  halted_ = false;
+}
+
+Percept NavigationWorld::percept() const {
+  Percept p{pose_, map_.target, {}};
+  for (std::size_t i = 0; i < map_.enemies.size(); ++i)
+    if (enemy_distance_[i] <= map_.robot.sensor_range) p.enemies.push_back(map_.enemies[i].position);
+  return p;
+}
+
+VelocityCommand NavigationWorld::command() {
+  if (!behaviour_ || !behaviour_executable_) return {};  // nothing runs, or idling: stand still
+  ControllerParams c;
+  c.speed = map_.robot.speed * speed_factor_;
+  c.max_turn_rate = map_.robot.max_turn_rate * k_degree;
+  c.hide_beta = map_.robot.hide_beta * k_degree;
+  c.tick = map_.tick;
+  percept_.pose = pose_;
+  percept_.target = map_.target;
+  percept_.enemies.clear();
+  if (*behaviour_ == k_go_to_target) return go_to_target(percept_, c);
+  // Hide steers around the fire circle of the nearest enemy it sees.
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
+    const double d = enemy_distance_[i];
+    if (d > map_.robot.sensor_range) continue;
+    percept_.enemies.push_back(map_.enemies[i].position);
+    if (d < nearest) {
+      nearest = d;
+      c.fire_range = map_.enemies[i].fire_range;
+    }
+  }
+  return hide(percept_, c);
+}
+
+void NavigationWorld::shoot() {
+  for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
+    const Enemy& e = map_.enemies[i];
+    const double d = enemy_distance_[i];
+    in_range_[i] = d <= e.fire_range ? 1 : 0;
+    if (!in_range_[i] || time_ + k_time_epsilon < next_shot_[i]) continue;
+    // A shot: the moment the robot is in range with the enemy's reload done.
+    const double p_hit = d > 0 ? std::min(e.hit_p_max, e.hit_k / d) : e.hit_p_max;
+    const std::size_t k = shots_.size();
+    const bool hit = forced_hits_ ? k < forced_hits_->size() && (*forced_hits_)[k] : rng_.bernoulli(p_hit);
+    shots_.push_back({time_, i, hit, d, p_hit});
+    next_shot_[i] = time_ + e.fire_interval;
+    if (hit) {
+      ++hits_;
+      health_ -= map_.robot.hit_damage;
+      speed_factor_ *= map_.robot.hit_slowdown;
+    }
+  }
+}
+
+void NavigationWorld::tick() {
+  if (episode_over()) return;
+  pose_ = integrate(pose_, command(), map_.tick);
+  ++ticks_;
+  time_ = static_cast<double>(ticks_) * map_.tick;
+  sense();
+  shoot();
+
+  if (health_ < 0) {
+    outcome_ = Outcome::dead;
+  } else if (at_target_) {
+    outcome_ = Outcome::reached;
+  } else if (time_ + k_time_epsilon >= map_.time_limit) {
+    outcome_ = Outcome::timeout;
+  }
+
+  if (behaviour_ && !halted_) {
+    const bool done = !behaviour_executable_ ? time_ - behaviour_started_ + k_time_epsilon >= map_.idle_time
+                                             : !executable(*behaviour_);  // AtTarget, or no enemy left in range
+    if (done) {
+      halted_ = true;
+      behaviour_.reset();
+    }
+  }
+}
+
+double NavigationWorld::reward_component(std::size_t i) const {
+  if (i == k_time_component) {
+    if (outcome_ != Outcome::reached) return -1;
+    // At most 0: only a path faster than GoToTarget's own could make it positive.
+    return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
+  }
+  if (outcome_ == Outcome::dead) return -1;
+  return std::clamp(-(1 - health_), -1.0, 0.0);
+}
+
+}  // namespace sanrl::sim

@@ -1,0 +1,119 @@
+#pragma once
+// The navigation world of the paper (§4.1, WORLD.md) as an agent::World: a unicycle robot,
+// a target, stationary enemies that shoot, in simulated time.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "agent/random.hpp"
+#include "agent/world.hpp"
+#include "sim/controllers.hpp"
+#include "sim/map.hpp"
+
+namespace sanrl::sim {
+
+enum class Outcome { running, reached, dead, timeout };
+const char* to_string(Outcome o);
+
+// Behaviour indices of the world (behaviour_names order).
+inline constexpr std::size_t k_go_to_target = 0;
+inline constexpr std::size_t k_hide = 1;
+// Condition indices (condition_names order) and reward components (reward_literals order).
+inline constexpr std::size_t k_at_target = 0;
+inline constexpr std::size_t k_enemy = 1;
+inline constexpr std::size_t k_time_component = 0;    // goal literal AtTarget
+inline constexpr std::size_t k_health_component = 1;  // goal literal !Enemy
+
+// The time GoToTarget takes from the start to the target on the map with its enemies
+// removed, tick by tick; nullopt when it does not get there within the time limit.
+std::optional<double> straight_line_time(const Map& map);
+
+struct Shot {
+  double time;          // s
+  std::size_t enemy;    // index in the map
+  bool hit;
+  double distance = 0;  // m, robot to enemy at the shot
+  double p_hit = 0;     // min(p_max, k / distance)
+};
+
+// One tick: the running behaviour's command (none while idling or stopped: the robot stands)
+// is integrated for `tick` s; the conditions are sensed at the new pose; every enemy with the
+// robot in its fire range and its reload done shoots; then the episode ends on death
+// (health < 0), else at the target, else at the time limit; then the behaviour halts if it
+// has idled for idle_time, or if GoToTarget is at the target, or Hide sees no enemy.
+class NavigationWorld final : public agent::World {
+ public:
+  // The map must be valid (parse_map); one whose target GoToTarget cannot reach in time is
+  // rejected with std::invalid_argument.
+  explicit NavigationWorld(Map map);
+
+  // agent::World
+  std::vector<std::string> condition_names() const override { return {"AtTarget", "Enemy"}; }
+  std::vector<std::string> behaviour_names() const override { return {"GoToTarget", "Hide"}; }
+  std::vector<std::string> reward_literals() const override { return {"AtTarget", "!Enemy"}; }
+  void reset(std::uint64_t episode_seed) override;
+  bool condition(std::size_t i) const override;
+  void start(std::size_t behaviour) override;
+  void stop() override;
+  void tick() override;
+  bool halted() const override { return halted_; }
+  bool episode_over() const override { return outcome_ != Outcome::running; }
+  double reward_component(std::size_t i) const override;
+
+  // What the world shows (stream frames, figures, tests).
+  const Map& map() const { return map_; }
+  const Pose& pose() const { return pose_; }
+  double health() const { return health_; }
+  double speed_factor() const { return speed_factor_; }
+  double time() const { return time_; }                 // s of simulated time
+  Outcome outcome() const { return outcome_; }
+  std::optional<std::size_t> behaviour() const { return behaviour_; }  // running, if any
+  const std::vector<Shot>& shots() const { return shots_; }           // this episode's
+  Percept percept() const;                                              // what the robot senses now
+  // The straight-line time to the target without enemies: GoToTarget run on the map with
+  // its enemies removed (the paper's own method), computed once at construction.
+  double min_time() const { return min_time_; }
+  // Enemy i's fire range holds the robot now.
+  bool in_fire_range(std::size_t enemy) const { return in_range_[enemy] != 0; }
+  // Hits taken this episode.
+  std::size_t hits() const { return hits_; }
+  // Ticks run this episode.
+  std::size_t ticks() const { return ticks_; }
+
+  // Analysis and tests: until cleared (nullopt), shot k of every episode (counted from its
+  // reset) hits iff outcomes[k], shots past the end miss, and nothing is drawn. The exact
+  // expectation over the shot tree (expected_outcome, sim/evaluate.hpp) is built on it.
+  void force_hit_outcomes(std::optional<std::vector<bool>> outcomes) { forced_hits_ = std::move(outcomes); }
+
+ private:
+  friend std::optional<double> straight_line_time(const Map& map);
+  NavigationWorld(Map map, double min_time);
+
+  void sense();  // the conditions and enemy distances at the current pose
+  bool executable(std::size_t behaviour) const;
+  VelocityCommand command();
+  void shoot();
+
+  Map map_;
+  double min_time_ = 0;
+  agent::Rng rng_;
+  Pose pose_;
+  double health_ = 1, speed_factor_ = 1, time_ = 0;
+  Outcome outcome_ = Outcome::running;
+  std::optional<std::size_t> behaviour_;
+  bool behaviour_executable_ = true;
+  double behaviour_started_ = 0;
+  bool halted_ = false;
+  std::size_t ticks_ = 0, hits_ = 0;
+  bool at_target_ = false, enemy_visible_ = false;  // the conditions, sensed every tick
+  std::vector<double> enemy_distance_;               // per enemy, at the current pose
+  Percept percept_;                                  // scratch for the controllers
+  std::vector<std::uint8_t> in_range_;  // per enemy: robot inside its fire range
+  std::vector<double> next_shot_;       // per enemy: time of its next shot while in range
+  std::vector<Shot> shots_;
+  std::optional<std::vector<bool>> forced_hits_;
+};
+
+}  // namespace sanrl::sim

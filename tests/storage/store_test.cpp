@@ -1,0 +1,111 @@
+// The store tells a story: a network and an agent are created, episodes are recorded with
+// the Q-values they changed, the file is reopened and everything is still there.
+#include <gtest/gtest.h>
+
+#include "storage/store.hpp"
+#include "tests/support/process.hpp"
+
+namespace {
+
+using namespace sanrl::storage;
+using nlohmann::json;
+
+AgentRecord new_agent() {
+  AgentRecord a;
+  a.name = "scout";
+  a.network = "navigation";
+  a.learner = "san-rl";
+  a.world = {{"kind", "sim"}, {"map", "paper"}};
+  a.params = json::object();
+  a.seed = 42;
+  a.priorities = {{"reach_target", 1.0}, {"stay_safe", 1.0}};
+  return a;
+}
+
+EpisodeRecord episode(std::int64_t agent, std::int64_t index, std::optional<std::int64_t> run) {
+  EpisodeRecord e;
+  e.agent_id = agent;
+  e.index = index;
+  e.run_id = run;
+  e.mode = index % 2 ? "test" : "train";
+  e.reward = -0.25;
+  e.components = {{"reach_target", -0.3}, {"stay_safe", -0.2}};
+  e.outcome = "reached";
+  e.duration = 9.5;
+  e.priorities = {{"reach_target", 1.0}, {"stay_safe", 1.0}};
+  e.decisions = 3;
+  e.ticks = 190;
+  return e;
+}
+
+TEST(Store, KeepsEverythingAcrossReopen) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  std::int64_t id = 0, run_id = 0;
+  {
+    Store store(path);
+    EXPECT_EQ(store.schema_version(), 1);
+    EXPECT_TRUE(store.put_network({"navigation", json{{"name", "navigation"}}, true}));
+    EXPECT_FALSE(store.put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
+    const auto agent = store.create_agent(new_agent());
+    id = agent.id;
+    EXPECT_GT(id, 0);
+    EXPECT_FALSE(agent.created_at.empty());
+    run_id = store.create_run({0, id, "train", "max", 10, 0, "running", "", "", ""}).id;
+    store.record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02}, {"[]", "GoToTarget", -0.03}});
+    store.record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05}});
+    store.set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
+  }
+  Store store(path);
+  EXPECT_EQ(store.schema_version(), 1) << "migrations are applied once";
+  const auto agent = store.agent(id);
+  ASSERT_TRUE(agent);
+  EXPECT_EQ(agent->episodes, 2);
+  EXPECT_EQ(agent->priorities["reach_target"], 1.1);
+  const auto q = store.q_values(id);
+  ASSERT_EQ(q.size(), 2U);
+  EXPECT_EQ(q[0].state, R"(["Enemy"])");
+  EXPECT_DOUBLE_EQ(q[0].value, -0.05) << "the later episode's value replaced the earlier";
+  EXPECT_EQ(store.episode_count(id, std::nullopt), 2);
+  EXPECT_EQ(store.episode_count(id, "test"), 1);
+  const auto page = store.episodes(id, std::nullopt, 1, 10);
+  ASSERT_EQ(page.size(), 1U);
+  EXPECT_EQ(page[0].index, 1);
+  EXPECT_EQ(page[0].components["stay_safe"], -0.2);
+  EXPECT_EQ(store.run(id, run_id)->completed, 2);
+  EXPECT_EQ(store.integrity_check(), "ok");
+}
+
+TEST(Store, UnfinishedRunsBecomeInterrupted) {
+  Store store(":memory:");
+  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
+  const auto id = store.create_agent(new_agent()).id;
+  const auto running = store.create_run({0, id, "train", "max", 10, 0, "running", "", "", ""}).id;
+  const auto done = store.create_run({0, id, "test", "max", 5, 0, "running", "", "", ""}).id;
+  store.set_run_status(done, "completed");
+  EXPECT_EQ(store.interrupt_unfinished_runs(), 1);
+  EXPECT_EQ(store.run(id, running)->status, "interrupted");
+  EXPECT_FALSE(store.run(id, running)->finished_at.empty());
+  EXPECT_EQ(store.run(id, done)->status, "completed");
+  EXPECT_FALSE(store.run(id + 1, running)) << "a run is addressed through its agent";
+}
+
+TEST(Store, DeletingAnAgentDeletesItsEpisodesAndValues) {
+  Store store(":memory:");
+  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
+  const auto id = store.create_agent(new_agent()).id;
+  store.record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03}});
+  EXPECT_TRUE(store.delete_agent(id));
+  EXPECT_FALSE(store.delete_agent(id));
+  EXPECT_FALSE(store.agent(id));
+  EXPECT_TRUE(store.q_values(id).empty());
+  EXPECT_EQ(store.episode_count(id, std::nullopt), 0);
+}
+
+TEST(Store, AnAgentNeedsAKnownNetwork) {
+  Store store(":memory:");
+  EXPECT_THROW(store.create_agent(new_agent()), SqliteError);
+  EXPECT_TRUE(store.agents().empty()) << "the failed insert left nothing behind";
+}
+
+}  // namespace
