@@ -29,7 +29,13 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
     }
     world.tick();
     if (++result.ticks > limits.max_ticks) throw std::runtime_error("episode exceeded its tick limit");
-    if (observer) observer->on_tick(world);
+    if (observer) {
+      observer->on_tick(world);
+      if (observer->cancelled()) {
+        result.cancelled = true;
+        return result;  // the learner's history is dropped at the next begin_episode
+      }
+    }
     if (world.episode_over()) break;
     State next = binding.sense(world);
     must_decide = world.halted() || next != state;

@@ -18,6 +18,7 @@ struct EpisodeResult {
   std::size_t wasted_decisions = 0;  // decisions for a module that was not executable
   std::size_t explored_decisions = 0;
   std::size_t ticks = 0;
+  bool cancelled = false;  // stopped by the observer: no reward, no update
 };
 
 // Watches an episode (the daemon's stream, a trajectory recorder); default: nothing.
@@ -26,6 +27,8 @@ class EpisodeObserver {
   virtual ~EpisodeObserver() = default;
   virtual void on_decision(const State& /*s*/, const Decision& /*d*/, std::span<const double> /*activation*/) {}
   virtual void on_tick(const World& /*world*/) {}
+  // Checked after every tick: true abandons the episode (a cancelled run, a shutdown).
+  [[nodiscard]] virtual bool cancelled() const { return false; }
 };
 
 struct EpisodeLimits {

@@ -200,7 +200,7 @@ double NavigationWorld::reward_component(std::size_t i) const {
     return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
   }
   if (outcome_ == Outcome::dead) return -1;
-  return std::clamp(-(1 - health_), -1.0, 0.0);
+  return std::clamp(health_ - 1, -1.0, 0.0);  // health − 1, not −(1 − health): no −0 in the output
 }
 
 }  // namespace sanrl::sim

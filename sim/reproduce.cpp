@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -364,14 +365,23 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
                           {"death", to_json(wilson(dead, n))},
                           {"always_go", {{"reach_rate", wilson(go_reached, n).mean}, {"death_rate", wilson(go_dead, n).mean}}},
                           {"episodes", n}};
-    TrajectoryRecorder rec(fig6.world), rec_go(fig6.world);
-    runs[0].trained.front()->run_episode(fig6.world, fig6.binding, EpisodeMode::test, &rec);
-    const std::string san_label = "SAN-RL trained on paper (run 0): " + std::string(to_string(fig6.world.outcome()));
+    // The figure shows a reaching episode (the first of up to 20) and says how typical it is.
+    std::optional<TrajectoryRecorder> rec;
+    std::size_t tried = 0;
+    while (tried < 20 && (!rec || fig6.world.outcome() != Outcome::reached)) {
+      rec.emplace(fig6.world);
+      runs[0].trained.front()->run_episode(fig6.world, fig6.binding, EpisodeMode::test, &*rec);
+      ++tried;
+    }
+    const std::string san_label = "SAN-RL trained on paper (run 0): " + std::string(to_string(fig6.world.outcome())) +
+                                  " (episode " + std::to_string(tried) + " tried; it reaches in " +
+                                  fmt(100 * wilson(reached, n).mean, 0) + " % of episodes)";
+    TrajectoryRecorder rec_go(fig6.world);
     always.run_episode(fig6.world, fig6.binding, EpisodeMode::test, &rec_go);
     const std::string go_label = "always GoToTarget: " + std::string(to_string(fig6.world.outcome()));
     out.files.emplace_back("fig6_transfer.svg",
                            svg::map_figure("Figure 6: the learned policy on a new map (fig6)", fig6_map,
-                                           {{san_label, rec.points, rec.hits, "#1f77b4"},
+                                           {{san_label, rec->points, rec->hits, "#1f77b4"},
                                             {go_label, rec_go.points, rec_go.hits, "#d62728"}}));
     progress("reproduce: transfer to fig6 done");
   }

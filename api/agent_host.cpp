@@ -1,0 +1,684 @@
+#include "api/agent_host.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <thread>
+
+#include "agent/episode.hpp"
+#include "agent/network.hpp"
+#include "agent/random.hpp"
+#include "sim/map.hpp"
+#include "sim/navigation_world.hpp"
+
+namespace sanrl::api {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+ApiError bad_request(std::string path, std::string message) {
+  return {400, "bad_request", std::move(message), std::move(path)};
+}
+ApiError not_found(std::string what) { return {404, "not_found", std::move(what), ""}; }
+ApiError conflict(std::string what) { return {409, "conflict", std::move(what), ""}; }
+ApiError invalid(std::string path, std::string message) {
+  return {422, "invalid_document", std::move(message), std::move(path)};
+}
+
+std::string join(const char* prefix, const std::string& path) {
+  return path.empty() ? prefix : std::string(prefix) + "." + path;
+}
+
+std::optional<ApiError> only_keys(const json& body, std::initializer_list<const char*> keys, const std::string& path) {
+  if (!body.is_object()) return bad_request(path, "expected a JSON object");
+  for (const auto& [key, value] : body.items()) {
+    bool known = false;
+    for (const char* k : keys) known = known || key == k;
+    if (!known) return bad_request(path.empty() ? key : path + "." + key, "unknown field");
+  }
+  return std::nullopt;
+}
+
+constexpr const char* k_learner_params[] = {"gamma", "alpha", "epsilon"};
+constexpr const char* k_san_params[] = {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"};
+
+}  // namespace
+
+json state_json(const agent::Network& network, const agent::State& s) { return network.true_conditions(s); }
+
+// ---- the hosted agent ----
+
+struct AgentHost::Hosted {
+  storage::AgentRecord record;  // guarded by AgentHost::mutex_
+  std::shared_ptr<const agent::SpreadingNetwork> net;
+  agent::LearnerKind kind = agent::LearnerKind::san_rl;
+  agent::LearnerParams params;
+  std::unique_ptr<agent::Learner> learner;  // the run thread's while a run is active
+  std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
+  std::atomic<bool> cancel{false};
+};
+
+namespace {
+
+agent::State parse_state_json(const agent::Network& net, const std::string& text) {
+  agent::State s(net.conditions.size());
+  for (const auto& name : json::parse(text)) {
+    if (auto c = net.find_condition(name.get<std::string>())) s.set(*c, true);
+  }
+  return s;
+}
+
+void load_q(agent::QTable& q, const agent::Network& net, const std::vector<storage::QValueRecord>& rows) {
+  for (const auto& r : rows) {
+    if (auto x = net.find_module(r.module)) q.at(parse_state_json(net, r.state), *x) = r.value;
+  }
+}
+
+json priorities_json(const agent::Network& net, const std::vector<double>& w) {
+  json out = json::object();
+  for (std::size_t g = 0; g < net.goals.size(); ++g) out[net.goals[g].name] = w[g];
+  return out;
+}
+
+// The world an agent names: {"kind":"sim","map":"paper"}.
+struct WorldSpec {
+  sim::Map map;
+};
+
+Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const std::string& path) {
+  if (!world.is_object()) return bad_request(path, "expected a JSON object");
+  if (!world.contains("kind") || !world["kind"].is_string()) return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
+  const auto kind = world["kind"].get<std::string>();
+  if (kind == "robot")
+    return invalid(path + ".kind", "robot worlds (the rosbridge bridge) are not available in this version");
+  if (kind != "sim") return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
+  if (auto e = only_keys(world, {"kind", "map"}, path)) return *e;
+  if (!world.contains("map") || !world["map"].is_string()) return bad_request(path + ".map", "expected a map name");
+  const auto name = world["map"].get<std::string>();
+  auto doc = store.map(name);
+  if (!doc) return not_found("no map \"" + name + "\"");
+  auto map = sim::map_from_json(doc->document);
+  if (!map.ok()) return invalid(path + ".map", map.error().what());
+  return WorldSpec{std::move(map).value()};
+}
+
+}  // namespace
+
+// Watches a running episode: stream frames, real-time pacing, cancellation.
+class AgentHost::RunObserver final : public agent::EpisodeObserver {
+ public:
+  RunObserver(AgentHost& host, Hosted& hosted, const sim::NavigationWorld& world, bool realtime, std::int64_t episode)
+      : host_(host), hosted_(hosted), world_(world), realtime_(realtime), episode_(episode), started_(Clock::now()) {}
+
+  void on_decision(const agent::State& s, const agent::Decision& d, std::span<const double> activation) override {
+    const auto id = hosted_.record.id;
+    if (!host_.frames_.has_subscribers(id)) return;
+    const auto& net = hosted_.net->network();
+    json act = json::object();
+    for (std::size_t x = 0; x < net.modules.size() && x < activation.size(); ++x) act[net.modules[x].name] = activation[x];
+    host_.publish(id, FrameKind::decision,
+                  {{"type", "decision"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()},
+                   {"state", state_json(net, s)}, {"activation", act}, {"module", net.modules[d.module].name},
+                   {"explored", d.explored}, {"executable", d.executable}});
+  }
+
+  void on_tick(const agent::World&) override {
+    const auto id = hosted_.record.id;
+    const auto now = Clock::now();
+    // Built at most 60 times a second and only when someone watches; each client's own
+    // rate is applied by the server.
+    if (now - last_tick_frame_ >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
+      last_tick_frame_ = now;
+      json enemies = json::array();
+      for (std::size_t i = 0; i < world_.map().enemies.size(); ++i) {
+        const auto& e = world_.map().enemies[i];
+        enemies.push_back({{"x", e.position.x}, {"y", e.position.y}, {"fire_range", e.fire_range},
+                           {"in_range", world_.in_fire_range(i)}});
+      }
+      const auto& pose = world_.pose();
+      const auto behaviour = world_.behaviour();
+      host_.publish(id, FrameKind::tick,
+                    {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()},
+                     {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
+                     {"health", world_.health()}, {"speed_factor", world_.speed_factor()}, {"enemies", enemies},
+                     {"conditions", {{"AtTarget", world_.condition(sim::k_at_target)}, {"Enemy", world_.condition(sim::k_enemy)}}},
+                     {"behaviour", behaviour ? json(world_.behaviour_names()[*behaviour]) : json(nullptr)},
+                     {"shots", world_.shots().size()}, {"hits", world_.hits()}});
+    }
+    if (realtime_) {
+      const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.time()));
+      if (due > now) std::this_thread::sleep_until(due);
+    }
+  }
+
+  [[nodiscard]] bool cancelled() const override { return hosted_.cancel.load(); }
+
+ private:
+  AgentHost& host_;
+  Hosted& hosted_;
+  const sim::NavigationWorld& world_;
+  bool realtime_;
+  std::int64_t episode_;
+  Clock::time_point started_, last_tick_frame_{};
+};
+
+// ---- start-up and shutdown ----
+
+AgentHost::AgentHost(storage::Store& store, Executor& executor, FrameSink& frames, Metrics& metrics)
+    : store_(store), executor_(executor), frames_(frames), metrics_(metrics) {}
+
+AgentHost::~AgentHost() { shutdown(); }
+
+void AgentHost::start() {
+  for (const auto& name : sim::builtin_network_names()) {
+    if (!store_.network(name)) {
+      auto net = agent::parse_network(sim::builtin_network_json(name));
+      store_.put_network({name, agent::to_json(net.value()), true});
+    }
+  }
+  for (const auto& name : sim::builtin_map_names()) {
+    if (!store_.map(name)) store_.put_map({name, sim::to_json(*sim::builtin_map(name)), true});
+  }
+  store_.interrupt_unfinished_runs();
+  for (auto& record : store_.agents()) {
+    const auto id = record.id;
+    auto hosted = build(std::move(record));
+    if (hosted.ok()) agents_[id] = std::move(hosted.value());
+  }
+}
+
+void AgentHost::shutdown() {
+  std::unique_lock lock(mutex_);
+  stopping_ = true;
+  for (auto& [id, h] : agents_) h->cancel = true;
+  runs_done_.wait_for(lock, std::chrono::seconds(4), [&] { return active_runs_ == 0; });
+}
+
+// Builds the in-memory agent from its record: network with its parameters, learner, Q.
+Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentRecord record) {
+  auto doc = store_.network(record.network);
+  if (!doc) return not_found("no network \"" + record.network + "\"");
+  json network_doc = doc->document;
+  agent::LearnerParams params;
+  for (const auto& [key, value] : record.params.items()) {
+    if (key == "gamma") params.gamma = value.get<double>();
+    else if (key == "alpha") params.alpha = value.get<double>();
+    else if (key == "epsilon") params.epsilon = value.get<double>();
+    else network_doc["params"][key] = value;
+  }
+  auto net = agent::network_from_json(network_doc);
+  if (!net.ok()) return bad_request(join("params", net.error().path), net.error().message);
+  auto h = std::make_shared<Hosted>();
+  h->kind = *agent::learner_kind_from_string(record.learner);
+  h->params = params;
+  h->net = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
+  h->learner = agent::make_learner(h->kind, h->net, params, record.seed);
+  const auto& network = h->net->network();
+  std::vector<double> w = network.default_priorities();
+  for (std::size_t g = 0; g < network.goals.size(); ++g)
+    if (record.priorities.contains(network.goals[g].name)) w[g] = record.priorities[network.goals[g].name].get<double>();
+  (void)h->learner->set_priorities(w);
+  load_q(h->learner->q_table(), network, store_.q_values(record.id));
+  h->record = std::move(record);
+  return h;
+}
+
+std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  auto it = agents_.find(id);
+  return it == agents_.end() ? nullptr : it->second;
+}
+
+bool AgentHost::has_agent(std::int64_t id) { return find(id) != nullptr; }
+
+void AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame) {
+  frames_.publish(agent, kind, std::make_shared<const std::string>(frame.dump()));
+}
+
+json AgentHost::health() {
+  std::lock_guard lock(mutex_);
+  return {{"status", stopping_ ? "stopping" : "ok"}, {"agents", agents_.size()}, {"active_runs", active_runs_}};
+}
+
+// ---- networks and maps ----
+
+namespace {
+json entry(const storage::NamedDocument& d, const char* field) {
+  return {{"name", d.name}, {"builtin", d.builtin}, {field, d.document}};
+}
+}  // namespace
+
+json AgentHost::list_networks() {
+  json items = json::array();
+  for (const auto& d : store_.networks()) items.push_back(entry(d, "network"));
+  return {{"items", items}};
+}
+
+Expected<json> AgentHost::get_network(const std::string& name) {
+  auto d = store_.network(name);
+  if (!d) return not_found("no network \"" + name + "\"");
+  return entry(*d, "network");
+}
+
+Expected<json> AgentHost::create_network(const json& body) {
+  auto net = agent::network_from_json(body);
+  if (!net.ok()) return invalid(net.error().path, net.error().what());
+  storage::NamedDocument doc{net.value().name, agent::to_json(net.value()), false};
+  if (!store_.put_network(doc)) return conflict("a network \"" + doc.name + "\" exists");
+  return entry(doc, "network");
+}
+
+json AgentHost::list_maps() {
+  json items = json::array();
+  for (const auto& d : store_.maps()) items.push_back(entry(d, "map"));
+  return {{"items", items}};
+}
+
+Expected<json> AgentHost::get_map(const std::string& name) {
+  auto d = store_.map(name);
+  if (!d) return not_found("no map \"" + name + "\"");
+  return entry(*d, "map");
+}
+
+Expected<json> AgentHost::create_map(const json& body) {
+  auto map = sim::map_from_json(body);
+  if (!map.ok()) return invalid(map.error().path, map.error().what());
+  storage::NamedDocument doc{map.value().name, sim::to_json(map.value()), false};
+  if (!store_.put_map(doc)) return conflict("a map \"" + doc.name + "\" exists");
+  return entry(doc, "map");
+}
+
+// ---- agents ----
+
+json AgentHost::agent_json(const Hosted& h) {
+  const auto& r = h.record;
+  json params = r.params;
+  params["gamma"] = h.params.gamma;
+  params["alpha"] = h.params.alpha;
+  params["epsilon"] = h.params.epsilon;
+  const auto& p = h.net->network().params;
+  params["pi"] = p.pi;
+  params["theta"] = p.theta;
+  params["phi"] = p.phi;
+  params["zeta"] = p.zeta;
+  params["delta"] = p.delta;
+  params["omega"] = p.omega;
+  params["theta_decay"] = p.theta_decay;
+  json run = nullptr;
+  if (h.run) {
+    run = {{"id", h.run->id}, {"mode", h.run->mode}, {"pace", h.run->pace}, {"episodes", h.run->episodes},
+           {"status", h.run->status}};
+  }
+  return {{"id", r.id},         {"name", r.name},         {"network", r.network},       {"learner", r.learner},
+          {"world", r.world},   {"params", params},       {"seed", r.seed},             {"priorities", r.priorities},
+          {"episodes", r.episodes}, {"run", run},         {"created_at", r.created_at}};
+}
+
+json AgentHost::list_agents() {
+  std::lock_guard lock(mutex_);
+  json items = json::array();
+  for (const auto& [id, h] : agents_) items.push_back(agent_json(*h));
+  return {{"items", items}};
+}
+
+Expected<json> AgentHost::create_agent(const json& body) {
+  if (auto e = only_keys(body, {"name", "network", "learner", "world", "params", "seed", "priorities"}, "")) return *e;
+  storage::AgentRecord r;
+  if (!body.contains("network") || !body["network"].is_string()) return bad_request("network", "expected a network name");
+  r.network = body["network"].get<std::string>();
+  if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"");
+  if (!body.contains("learner") || !body["learner"].is_string() ||
+      !agent::learner_kind_from_string(body["learner"].get<std::string>()))
+    return bad_request("learner", "expected \"san-rl\" or \"q-learning\"");
+  r.learner = body["learner"].get<std::string>();
+  if (body.contains("name")) {
+    if (!body["name"].is_string() || body["name"].get<std::string>().empty() || body["name"].get<std::string>().size() > 128)
+      return bad_request("name", "expected a string of 1 to 128 characters");
+    r.name = body["name"].get<std::string>();
+  } else {
+    r.name = r.network;
+  }
+  if (!body.contains("world")) return bad_request("world", "missing (for example {\"kind\":\"sim\",\"map\":\"paper\"})");
+  auto world = world_spec(store_, body["world"], "world");
+  if (!world.ok()) return world.error();
+  r.world = body["world"];
+  r.params = json::object();
+  if (body.contains("params")) {
+    const auto& p = body["params"];
+    if (!p.is_object()) return bad_request("params", "expected a JSON object");
+    for (const auto& [key, value] : p.items()) {
+      bool learner_key = false, san_key = false;
+      for (const char* k : k_learner_params) learner_key = learner_key || key == k;
+      for (const char* k : k_san_params) san_key = san_key || key == k;
+      if (!learner_key && !san_key) return bad_request("params." + key, "unknown field");
+      if (!value.is_number()) return bad_request("params." + key, "expected a number");
+      const double v = value.get<double>();
+      if (learner_key && (!std::isfinite(v) || v < 0 || v > 1)) return bad_request("params." + key, "must be a number in [0, 1]");
+      r.params[key] = v;
+    }
+  }
+  if (body.contains("seed")) {
+    const auto& s = body["seed"];
+    if (!s.is_number_integer() || (s.is_number_integer() && !s.is_number_unsigned() && s.get<std::int64_t>() < 0))
+      return bad_request("seed", "expected a non-negative integer");
+    r.seed = s.get<std::uint64_t>() & 0x7FFFFFFFFFFFFFFFULL;
+  } else {
+    std::random_device rd;
+    r.seed = ((std::uint64_t{rd()} << 32) | rd()) & 0x7FFFFFFFFFFFFFFFULL;
+  }
+  // Validate everything that depends on the network before anything is stored.
+  auto probe = build([&] {
+    auto copy = r;
+    copy.priorities = json::object();
+    return copy;
+  }());
+  if (!probe.ok()) return probe.error();
+  const auto& network = probe.value()->net->network();
+  sim::NavigationWorld test_world(world.value().map);
+  auto binding = agent::WorldBinding::bind(network, test_world);
+  if (!binding.ok()) return invalid(join("world", ""), "network \"" + r.network + "\" cannot run in this world: " +
+                                                           binding.error().what());
+  std::vector<double> w = network.default_priorities();
+  if (body.contains("priorities")) {
+    const auto& p = body["priorities"];
+    if (!p.is_object()) return bad_request("priorities", "expected a JSON object");
+    for (const auto& [key, value] : p.items()) {
+      auto g = network.find_goal(key);
+      if (!g) return bad_request("priorities." + key, "unknown goal \"" + key + "\"");
+      if (!value.is_number()) return bad_request("priorities." + key, "expected a number");
+      if (auto why = agent::priority_error(value.get<double>())) return bad_request("priorities." + key, *why);
+      w[*g] = value.get<double>();
+    }
+  }
+  r.priorities = priorities_json(network, w);
+  auto stored = store_.create_agent(r);
+  auto hosted = build(stored);
+  if (!hosted.ok()) return hosted.error();
+  std::lock_guard lock(mutex_);
+  agents_[stored.id] = hosted.value();
+  return agent_json(*hosted.value());
+}
+
+Expected<json> AgentHost::get_agent(std::int64_t id) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  std::lock_guard lock(mutex_);
+  return agent_json(*h);
+}
+
+Expected<json> AgentHost::delete_agent(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return not_found("no agent " + std::to_string(id));
+  if (it->second->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
+  store_.delete_agent(id);
+  agents_.erase(it);
+  return json(nullptr);
+}
+
+Expected<json> AgentHost::get_priorities(std::int64_t id) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  return priorities_json(h->net->network(), h->learner->priorities());
+}
+
+Expected<json> AgentHost::put_priorities(std::int64_t id, const json& body) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  if (!body.is_object()) return bad_request("", "expected a JSON object of goal priorities");
+  const auto& network = h->net->network();
+  auto w = h->learner->priorities();
+  for (const auto& [key, value] : body.items()) {
+    auto g = network.find_goal(key);
+    if (!g) return bad_request(key, "unknown goal \"" + key + "\"");
+    if (!value.is_number()) return bad_request(key, "expected a number");
+    if (auto why = agent::priority_error(value.get<double>())) return bad_request(key, *why);
+    w[*g] = value.get<double>();
+  }
+  const auto priorities = priorities_json(network, w);
+  {
+    std::lock_guard lock(mutex_);  // one writer at a time: store, then swap in
+    store_.set_priorities(id, priorities);
+    (void)h->learner->set_priorities(w);
+    h->record.priorities = priorities;
+  }
+  publish(id, FrameKind::priorities, {{"type", "priorities"}, {"agent_id", id}, {"priorities", priorities}});
+  return priorities;
+}
+
+Expected<json> AgentHost::put_world(std::int64_t id, const json& body) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  auto world = world_spec(store_, body, "world");
+  if (!world.ok()) return world.error();
+  sim::NavigationWorld test_world(world.value().map);
+  auto binding = agent::WorldBinding::bind(h->net->network(), test_world);
+  if (!binding.ok()) return invalid("world", binding.error().what());
+  std::lock_guard lock(mutex_);
+  if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
+  store_.set_world(id, body);
+  h->record.world = body;
+  return agent_json(*h);
+}
+
+// ---- runs ----
+
+namespace {
+json run_json(const storage::RunRecord& r) {
+  return {{"id", r.id},         {"agent_id", r.agent_id},   {"mode", r.mode},     {"pace", r.pace},
+          {"episodes", r.episodes}, {"completed", r.completed}, {"status", r.status}, {"error", r.error},
+          {"created_at", r.created_at}, {"finished_at", r.finished_at}};
+}
+}  // namespace
+
+Expected<json> AgentHost::start_run(std::int64_t id, const json& body) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  if (auto e = only_keys(body, {"mode", "episodes", "pace"}, "")) return *e;
+  storage::RunRecord run;
+  run.agent_id = id;
+  if (!body.contains("mode") || !body["mode"].is_string() ||
+      (body["mode"] != "train" && body["mode"] != "test"))
+    return bad_request("mode", "expected \"train\" or \"test\"");
+  run.mode = body["mode"].get<std::string>();
+  if (!body.contains("episodes") || !body["episodes"].is_number_integer() || body["episodes"].get<std::int64_t>() < 1 ||
+      body["episodes"].get<std::int64_t>() > 100000)
+    return bad_request("episodes", "expected an integer from 1 to 100000");
+  run.episodes = body["episodes"].get<std::int64_t>();
+  run.pace = "max";
+  if (body.contains("pace")) {
+    if (!body["pace"].is_string() || (body["pace"] != "max" && body["pace"] != "realtime"))
+      return bad_request("pace", "expected \"max\" or \"realtime\"");
+    run.pace = body["pace"].get<std::string>();
+  }
+  run.status = "queued";
+  storage::RunRecord stored;
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return ApiError{503, "unavailable", "the daemon is shutting down", ""};
+    if (h->run) return conflict("agent " + std::to_string(id) + " already has run " + std::to_string(h->run->id));
+    stored = store_.create_run(run);
+    h->run = stored;
+    h->cancel = false;
+    ++active_runs_;
+  }
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(stored)}});
+  executor_.post([this, h, stored] { execute_run(h, stored); });
+  return run_json(stored);
+}
+
+Expected<json> AgentHost::get_run(std::int64_t id, std::int64_t run) {
+  if (!find(id)) return not_found("no agent " + std::to_string(id));
+  auto r = store_.run(id, run);
+  if (!r) return not_found("no run " + std::to_string(run) + " of agent " + std::to_string(id));
+  return run_json(*r);
+}
+
+Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  auto r = store_.run(id, run);
+  if (!r) return not_found("no run " + std::to_string(run) + " of agent " + std::to_string(id));
+  std::lock_guard lock(mutex_);
+  if (h->run && h->run->id == run) h->cancel = true;
+  return run_json(*r);
+}
+
+void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
+  const auto id = run.agent_id;
+  std::string status = "completed", error;
+  try {
+    json world_doc;
+    {
+      std::lock_guard lock(mutex_);
+      world_doc = h->record.world;
+      h->run->status = "running";
+    }
+    store_.set_run_status(run.id, "running");
+    run.status = "running";
+    publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+    auto spec = world_spec(store_, world_doc, "world");
+    if (!spec.ok()) throw std::runtime_error(spec.error().message);
+    sim::NavigationWorld world(spec.value().map);
+    const auto binding = agent::WorldBinding::bind(h->net->network(), world).value();
+    const auto mode = run.mode == "train" ? agent::EpisodeMode::train : agent::EpisodeMode::test;
+    const auto& network = h->net->network();
+    for (std::int64_t k = 0; k < run.episodes; ++k) {
+      if (h->cancel) break;
+      std::int64_t index = 0;
+      {
+        std::lock_guard lock(mutex_);
+        index = h->record.episodes;
+      }
+      const agent::QTable before = h->learner->q_table();
+      RunObserver observer(*this, *h, world, run.pace == "realtime", index);
+      const auto result = agent::run_episode(*h->learner, world, binding,
+                                             agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
+                                             &observer);
+      if (result.cancelled) {
+        h->learner->q_table() = before;  // Q-learning updates mid-episode; the episode never happened
+        break;
+      }
+      // The Q-values the episode changed, by name.
+      std::vector<storage::QValueRecord> changed;
+      for (const auto& [state, row] : h->learner->q_table().rows()) {
+        const auto old = before.row(state);
+        for (std::size_t x = 0; x < row.size(); ++x)
+          if (row[x] != old[x]) changed.push_back({state_json(network, state).dump(), network.modules[x].name, row[x]});
+      }
+      storage::EpisodeRecord e;
+      e.agent_id = id;
+      e.index = index;
+      e.run_id = run.id;
+      e.mode = run.mode;
+      e.reward = result.reward;
+      e.components = json::object();
+      for (std::size_t g = 0; g < network.goals.size(); ++g) e.components[network.goals[g].name] = result.components[g];
+      e.outcome = sim::to_string(world.outcome());
+      e.duration = world.time();
+      e.priorities = priorities_json(network, h->learner->priorities());
+      e.decisions = static_cast<std::int64_t>(result.decisions);
+      e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);
+      e.ticks = static_cast<std::int64_t>(result.ticks);
+      const auto t0 = Clock::now();
+      store_.record_episode(e, changed);
+      metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
+      metrics_.episode(id, run.mode);
+      ++run.completed;
+      {
+        std::lock_guard lock(mutex_);
+        h->record.episodes = index + 1;
+        if (h->run) h->run->completed = run.completed;
+      }
+      publish(id, FrameKind::episode,
+              {{"type", "episode"}, {"agent_id", id}, {"episode", index}, {"run_id", run.id}, {"mode", run.mode},
+               {"reward", e.reward}, {"components", e.components}, {"outcome", e.outcome}, {"duration", e.duration},
+               {"decisions", e.decisions}, {"priorities", e.priorities}});
+      if (frames_.has_subscribers(id))
+        publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+    }
+    if (h->cancel) status = "cancelled";
+  } catch (const std::exception& ex) {
+    status = "failed";
+    error = ex.what();
+  }
+  try {
+    store_.set_run_status(run.id, status, error);
+  } catch (...) {  // the database is gone: the run shows as interrupted at the next start
+  }
+  run.status = status;
+  run.error = error;
+  {
+    std::lock_guard lock(mutex_);
+    h->run.reset();
+    h->cancel = false;
+    --active_runs_;
+  }
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+  runs_done_.notify_all();
+}
+
+// ---- reading back ----
+
+Expected<json> AgentHost::episodes(std::int64_t id, const std::optional<std::string>& mode, std::int64_t offset,
+                                   std::int64_t limit) {
+  if (!find(id)) return not_found("no agent " + std::to_string(id));
+  json items = json::array();
+  for (const auto& e : store_.episodes(id, mode, offset, limit)) {
+    items.push_back({{"index", e.index},
+                     {"run_id", e.run_id ? json(*e.run_id) : json(nullptr)},
+                     {"mode", e.mode},
+                     {"reward", e.reward},
+                     {"components", e.components},
+                     {"outcome", e.outcome},
+                     {"duration", e.duration},
+                     {"priorities", e.priorities},
+                     {"decisions", e.decisions},
+                     {"wasted_decisions", e.wasted_decisions},
+                     {"ticks", e.ticks}});
+  }
+  return json{{"total", store_.episode_count(id, mode)}, {"offset", offset}, {"limit", limit}, {"items", items}};
+}
+
+Expected<json> AgentHost::q_table(std::int64_t id) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  json modules = json::array();
+  for (const auto& m : h->net->network().modules) modules.push_back(m.name);
+  json entries = json::array();
+  // The stored table: always the one after the stored episodes, whatever a run is doing.
+  for (const auto& q : store_.q_values(id))
+    entries.push_back({{"state", json::parse(q.state)}, {"module", q.module}, {"value", q.value}});
+  return json{{"learner", h->record.learner}, {"modules", modules}, {"entries", entries}};
+}
+
+Expected<json> AgentHost::policy(std::int64_t id) {
+  auto h = find(id);
+  if (!h) return not_found("no agent " + std::to_string(id));
+  const auto& network = h->net->network();
+  // A learner of its own, from the stored Q-table and the current priorities, so reading
+  // the policy never touches the learner a run is using.
+  auto probe = agent::make_learner(h->kind, h->net, h->params, 0);
+  load_q(probe->q_table(), network, store_.q_values(id));
+  const auto w = h->learner->priorities();
+  (void)probe->set_priorities(w);
+  std::vector<agent::State> states;
+  const auto n = network.conditions.size();
+  if (n <= 10) {
+    for (std::uint32_t bits = 0; bits < (1U << n); ++bits) {
+      agent::State s(n);
+      for (std::size_t c = 0; c < n; ++c) s.set(c, ((bits >> c) & 1U) != 0);
+      states.push_back(s);
+    }
+  } else {  // too many states to list: the ones the agent has learned about
+    for (const auto& [state, row] : probe->q_table().rows()) states.push_back(state);
+  }
+  json items = json::array();
+  for (const auto& s : states) {
+    const auto choice = probe->greedy_choice(s);
+    items.push_back({{"state", state_json(network, s)}, {"module", choice ? json(network.modules[*choice].name) : json(nullptr)}});
+  }
+  return json{{"priorities", priorities_json(network, w)}, {"policy", items}};
+}
+
+}  // namespace sanrl::api

@@ -1,0 +1,128 @@
+#pragma once
+// The agent host: the agents the daemon keeps, their runs on a worker pool, and the
+// operations of the REST contract on them. It knows the algorithm and the storage, not
+// HTTP or sockets: the server gives it an Executor for runs and a FrameSink for streams.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/learner.hpp"
+#include "agent/spreading.hpp"
+#include "api/metrics.hpp"
+#include "storage/store.hpp"
+
+namespace sanrl::api {
+
+using nlohmann::json;
+
+// A failed request: its HTTP status, a stable code and a message (and the JSON path).
+struct ApiError {
+  int status = 400;
+  std::string code;
+  std::string message;
+  std::string path;
+};
+
+template <class T>
+class Expected {
+ public:
+  Expected(T value) : v_(std::move(value)) {}        // NOLINT: implicit, like std::expected
+  Expected(ApiError error) : v_(std::move(error)) {}  // NOLINT
+  [[nodiscard]] bool ok() const { return v_.index() == 0; }
+  [[nodiscard]] T& value() { return std::get<0>(v_); }
+  [[nodiscard]] const ApiError& error() const { return std::get<1>(v_); }
+
+ private:
+  std::variant<T, ApiError> v_;
+};
+
+enum class FrameKind { tick, decision, episode, priorities, run };
+
+// Where stream frames go: serialized once, fanned out by the server.
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  [[nodiscard]] virtual bool has_subscribers(std::int64_t agent) const = 0;
+  virtual void publish(std::int64_t agent, FrameKind kind, std::shared_ptr<const std::string> frame) = 0;
+};
+
+// Where runs execute (never on the network threads).
+class Executor {
+ public:
+  virtual ~Executor() = default;
+  virtual void post(std::function<void()> job) = 0;
+};
+
+class AgentHost {
+ public:
+  AgentHost(storage::Store& store, Executor& executor, FrameSink& frames, Metrics& metrics);
+  ~AgentHost();
+  AgentHost(const AgentHost&) = delete;
+  AgentHost& operator=(const AgentHost&) = delete;
+
+  // Seeds the built-in network and maps, marks runs a crash left unfinished as
+  // interrupted, and loads every agent with its Q-table.
+  void start();
+  // Cancels every run at once (the running episode is discarded) and waits for them.
+  void shutdown();
+
+  json health();
+
+  json list_networks();
+  Expected<json> get_network(const std::string& name);
+  Expected<json> create_network(const json& body);
+  json list_maps();
+  Expected<json> get_map(const std::string& name);
+  Expected<json> create_map(const json& body);
+
+  json list_agents();
+  Expected<json> create_agent(const json& body);
+  Expected<json> get_agent(std::int64_t id);
+  Expected<json> delete_agent(std::int64_t id);
+  Expected<json> get_priorities(std::int64_t id);
+  Expected<json> put_priorities(std::int64_t id, const json& body);
+  Expected<json> put_world(std::int64_t id, const json& body);
+  Expected<json> start_run(std::int64_t id, const json& body);
+  Expected<json> get_run(std::int64_t id, std::int64_t run);
+  Expected<json> cancel_run(std::int64_t id, std::int64_t run);
+  Expected<json> episodes(std::int64_t id, const std::optional<std::string>& mode, std::int64_t offset,
+                          std::int64_t limit);
+  Expected<json> q_table(std::int64_t id);
+  Expected<json> policy(std::int64_t id);
+  [[nodiscard]] bool has_agent(std::int64_t id);
+
+ private:
+  struct Hosted;
+  class RunObserver;
+
+  std::shared_ptr<Hosted> find(std::int64_t id);
+  json agent_json(const Hosted& h);  // caller holds mutex_
+  void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
+  void publish(std::int64_t agent, FrameKind kind, const json& frame);
+  Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
+
+  storage::Store& store_;
+  Executor& executor_;
+  FrameSink& frames_;
+  Metrics& metrics_;
+
+  std::mutex mutex_;
+  std::condition_variable runs_done_;
+  std::map<std::int64_t, std::shared_ptr<Hosted>> agents_;
+  int active_runs_ = 0;
+  bool stopping_ = false;
+};
+
+// A state as the list of its true conditions, the same way everywhere.
+json state_json(const agent::Network& network, const agent::State& s);
+
+}  // namespace sanrl::api

@@ -1,0 +1,80 @@
+#include "api/metrics.hpp"
+
+#include <cstdio>
+
+namespace sanrl::api {
+namespace {
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+}  // namespace
+
+void Histogram::observe(double seconds) {
+  for (std::size_t i = 0; i < k_bounds.size(); ++i)
+    if (seconds <= k_bounds[i]) ++buckets_[i];
+  ++count_;
+  sum_ += seconds;
+}
+
+void Histogram::render(std::string& out, const std::string& name, const std::string& labels) const {
+  const std::string sep = labels.empty() ? "" : ",";
+  for (std::size_t i = 0; i < k_bounds.size(); ++i)
+    out += name + "_bucket{" + labels + sep + "le=\"" + number(k_bounds[i]) + "\"} " + std::to_string(buckets_[i]) + "\n";
+  out += name + "_bucket{" + labels + sep + "le=\"+Inf\"} " + std::to_string(count_) + "\n";
+  const std::string braces = labels.empty() ? "" : "{" + labels + "}";
+  out += name + "_sum" + braces + " " + number(sum_) + "\n";
+  out += name + "_count" + braces + " " + std::to_string(count_) + "\n";
+}
+
+void Metrics::http_request(const std::string& route, int status, double seconds) {
+  std::lock_guard lock(mutex_);
+  ++requests_[{route, status}];
+  latency_[route].observe(seconds);
+}
+
+void Metrics::episode(std::int64_t agent, const std::string& mode) {
+  std::lock_guard lock(mutex_);
+  ++episodes_[{agent, mode}];
+}
+
+void Metrics::db_write(double seconds) {
+  std::lock_guard lock(mutex_);
+  db_write_.observe(seconds);
+}
+
+void Metrics::bridge_error(const std::string& kind) {
+  std::lock_guard lock(mutex_);
+  ++bridge_errors_[kind];
+}
+
+std::string Metrics::render() const {
+  std::lock_guard lock(mutex_);
+  std::string out;
+  out += "# HELP sanrl_http_requests_total HTTP requests by route and status.\n";
+  out += "# TYPE sanrl_http_requests_total counter\n";
+  for (const auto& [key, n] : requests_)
+    out += "sanrl_http_requests_total{route=\"" + key.first + "\",status=\"" + std::to_string(key.second) + "\"} " +
+           std::to_string(n) + "\n";
+  out += "# HELP sanrl_http_request_duration_seconds Time to handle a request, by route.\n";
+  out += "# TYPE sanrl_http_request_duration_seconds histogram\n";
+  for (const auto& [route, h] : latency_) h.render(out, "sanrl_http_request_duration_seconds", "route=\"" + route + "\"");
+  out += "# HELP sanrl_episodes_total Episodes run, by agent and mode.\n";
+  out += "# TYPE sanrl_episodes_total counter\n";
+  for (const auto& [key, n] : episodes_)
+    out += "sanrl_episodes_total{agent=\"" + std::to_string(key.first) + "\",mode=\"" + key.second + "\"} " +
+           std::to_string(n) + "\n";
+  out += "# HELP sanrl_websocket_clients Stream clients connected now.\n";
+  out += "# TYPE sanrl_websocket_clients gauge\n";
+  out += "sanrl_websocket_clients " + std::to_string(ws_clients_.load()) + "\n";
+  out += "# HELP sanrl_frames_dropped_total Stream frames dropped for slow clients.\n";
+  out += "# TYPE sanrl_frames_dropped_total counter\n";
+  out += "sanrl_frames_dropped_total " + std::to_string(frames_dropped_.load()) + "\n";
+  out += "# HELP sanrl_db_write_duration_seconds Time of one episode's database transaction.\n";
+  out += "# TYPE sanrl_db_write_duration_seconds histogram\n";
+  db_write_.render(out, "sanrl_db_write_duration_seconds", "");
+  return out;
+}
+
+}  // namespace sanrl::api

@@ -1,0 +1,49 @@
+#pragma once
+// The daemon's metrics in Prometheus text format (exposition 0.0.4). Counters and
+// histograms keyed by their label values; updates take one mutex, rendering copies.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <utility>
+
+namespace sanrl::api {
+
+class Histogram {
+ public:
+  static constexpr std::array<double, 12> k_bounds = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
+                                                      0.05,   0.1,   0.25,   0.5,   1.0,  2.5};
+  void observe(double seconds);
+  void render(std::string& out, const std::string& name, const std::string& labels) const;
+
+ private:
+  std::array<std::uint64_t, k_bounds.size()> buckets_{};
+  std::uint64_t count_ = 0;
+  double sum_ = 0;
+};
+
+class Metrics {
+ public:
+  void http_request(const std::string& route, int status, double seconds);
+  void episode(std::int64_t agent, const std::string& mode);
+  void db_write(double seconds);
+  void websocket_clients(int delta) { ws_clients_ += delta; }
+  void frame_dropped() { ++frames_dropped_; }
+  void bridge_error(const std::string& kind);
+
+  [[nodiscard]] std::string render() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::pair<std::string, int>, std::uint64_t> requests_;
+  std::map<std::string, Histogram> latency_;
+  std::map<std::pair<std::int64_t, std::string>, std::uint64_t> episodes_;
+  std::map<std::string, std::uint64_t> bridge_errors_;
+  Histogram db_write_;
+  std::atomic<int> ws_clients_{0};
+  std::atomic<std::uint64_t> frames_dropped_{0};
+};
+
+}  // namespace sanrl::api

@@ -1,0 +1,2067 @@
+openapi: 3.0.3
+info:
+  title: sanrld
+  version: 0.1.0
+  description: |
+    The REST and WebSocket interface of `sanrld`, the daemon that hosts SAN-RL agents
+    (spreading activation networks with reinforcement learning; see ALGORITHM.md, WORLD.md
+    and ARCHITECTURE.md in the design folder). One version: every path is under `/v1`
+    except `/metrics`.
+
+    ## Conventions
+    - **JSON everywhere.** Request and response bodies are `application/json` (UTF-8),
+      except `/metrics` (Prometheus text) and the WebSocket upgrade of `/stream`.
+    - **Errors** are always `{"error":{"code":…,"message":…,"path"?:…}}` (schema `Error`).
+      `code` follows the status one to one (400 `bad_request`, 401 `unauthorized`,
+      404 `not_found`, 405 `method_not_allowed`, 409 `conflict`, 413 `payload_too_large`,
+      415 `unsupported_media_type`, 422 `unprocessable`, 500 `internal`); `message` is for
+      people; `path`, when present, is a JSON path such as `modules[1].pre[0]` or
+      `params.gamma` that names the offending value (`(document)` for the whole body).
+    - **Authentication** (scheme `bearerAuth`) is optional. With a token configured
+      (`sanrld --token-file FILE`), every request that changes state (POST, PUT, DELETE)
+      must carry `Authorization: Bearer <token>`, else 401. GET requests, the WebSocket
+      stream and `/metrics` never need it. Without a token configured nothing needs it.
+    - **Limits.** A body over 1 MiB (1,048,576 bytes) is answered 413 without being read
+      further. A request with a body whose `Content-Type` is not `application/json`
+      (parameters such as `; charset=utf-8` are allowed) is answered 415.
+    - **Validation.** Malformed JSON, a value of the wrong type, an unknown field, an unknown
+      query parameter or a value out of range is 400 (with `path` where one value is at
+      fault). A network or map *document* that is valid JSON but breaks the document rules
+      (ALGORITHM.md §1, WORLD.md; including its unknown keys and wrong types) is 422 with
+      `path`. An unknown agent, network, map or run is 404, as is any unknown route. A
+      request that is valid but conflicts with the current state (a name that exists, an
+      active run) is 409.
+    - **Order of checks.** When several apply, the first of these answers: 401, 413, 415,
+      404 for the resource named in the URL, 400, 404 for resources named in the body, 422,
+      409. A request that is answered with an error never changes state.
+    - Timestamps are RFC 3339 UTC strings with milliseconds, e.g. `2024-05-01T12:00:00.000Z`.
+    - Names of networks, maps, conditions, modules and goals are 1 to 128 characters of
+      letters, digits, `_`, `-` and `.`.
+servers:
+  - url: http://127.0.0.1:8080
+    description: The default listen address binds to loopback only.
+tags:
+  - name: daemon
+    description: Health and metrics.
+  - name: networks
+    description: Spreading activation networks (read-only once stored).
+  - name: maps
+    description: Maps of the navigation world (read-only once stored).
+  - name: agents
+    description: 'Agents: a network, a learner, a world, priorities and a Q-table.'
+  - name: runs
+    description: Training and test runs.
+  - name: results
+    description: Episodes, Q-table and policy.
+  - name: stream
+    description: Live WebSocket frames.
+security:
+  - {}
+  - bearerAuth: []
+paths:
+  /v1/health:
+    get:
+      tags: [daemon]
+      operationId: getHealth
+      summary: Liveness and version
+      security: []
+      responses:
+        '200':
+          description: The daemon is up.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+              example:
+                status: ok
+                version: 0.1.0
+                agents: 2
+  /v1/networks:
+    get:
+      tags: [networks]
+      operationId: listNetworks
+      summary: All networks, built-in ones first
+      security: []
+      responses:
+        '200':
+          description: Every network, each as its completed document.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkList'
+    post:
+      tags: [networks]
+      operationId: createNetwork
+      summary: Store a network document
+      description: |
+        Validates the document (ALGORITHM.md §1) and stores it completed: every module's
+        `del` is present and holds the negations of its `add` (and `add` the negations of its
+        `del`), every goal has its `priority` (default 1.0) and `params` has all seven keys
+        (defaults π 20, θ 45, φ 20, ζ 70, δ 50, ω 20, θ decay 0.9). Networks are read-only
+        once stored.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NetworkDocument'
+            example:
+              name: nav2
+              conditions: [AtTarget, Enemy]
+              modules:
+                - name: GoToTarget
+                  pre: ['!AtTarget']
+                  add: [AtTarget]
+                - name: Hide
+                  pre: [Enemy]
+                  add: ['!Enemy']
+              goals:
+                - name: reach_target
+                  literal: AtTarget
+                - name: stay_safe
+                  literal: '!Enemy'
+                  priority: 1.0
+      responses:
+        '201':
+          description: Stored.
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkEntry'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: A network of that name exists (built-in names included).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: conflict
+                  message: network "navigation" already exists
+                  path: name
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
+  /v1/networks/{name}:
+    parameters:
+      - $ref: '#/components/parameters/NetworkName'
+    get:
+      tags: [networks]
+      operationId: getNetwork
+      summary: One network
+      security: []
+      responses:
+        '200':
+          description: The network.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkEntry'
+              example:
+                name: navigation
+                builtin: true
+                network:
+                  name: navigation
+                  conditions: [AtTarget, Enemy]
+                  modules:
+                    - name: GoToTarget
+                      pre: ['!AtTarget']
+                      add: [AtTarget]
+                      del: ['!AtTarget']
+                    - name: Hide
+                      pre: [Enemy]
+                      add: ['!Enemy']
+                      del: [Enemy]
+                  goals:
+                    - name: reach_target
+                      literal: AtTarget
+                      priority: 1.0
+                    - name: stay_safe
+                      literal: '!Enemy'
+                      priority: 1.0
+                  params:
+                    pi: 20
+                    theta: 45
+                    phi: 20
+                    zeta: 70
+                    delta: 50
+                    omega: 20
+                    theta_decay: 0.9
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/maps:
+    get:
+      tags: [maps]
+      operationId: listMaps
+      summary: All maps, built-in ones (`paper`, `fig6`) first
+      security: []
+      responses:
+        '200':
+          description: Every map, each as its completed document.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/MapList'
+    post:
+      tags: [maps]
+      operationId: createMap
+      summary: Store a map document
+      description: |
+        Validates the map (WORLD.md; `sim/map.hpp`) and stores it completed with every
+        default filled in. Besides the per-field ranges, a map is rejected (422) when `tick`
+        exceeds `time_limit` (path `tick`), when the start is already within `target_radius`
+        of the target (path `start`), or when GoToTarget cannot reach the target within
+        `time_limit` even without enemies (path `time_limit`). Maps are read-only once stored.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/MapDocument'
+            example:
+              name: corridor
+              start: {x: 0, y: 0}
+              target: {x: 30, y: 0}
+              enemies:
+                - position: {x: 15, y: 1}
+      responses:
+        '201':
+          description: Stored.
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/MapEntry'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: A map of that name exists (built-in names included).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: conflict
+                  message: map "paper" already exists
+                  path: name
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
+  /v1/maps/{name}:
+    parameters:
+      - $ref: '#/components/parameters/MapName'
+    get:
+      tags: [maps]
+      operationId: getMap
+      summary: One map
+      security: []
+      responses:
+        '200':
+          description: The map.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/MapEntry'
+              example:
+                name: paper
+                builtin: true
+                map:
+                  name: paper
+                  start: {x: 0, y: 0}
+                  heading: 0
+                  target: {x: 20, y: 0}
+                  target_radius: 0.5
+                  enemies:
+                    - position: {x: 10, y: 0}
+                      fire_range: 6.0
+                      fire_interval: 2.0
+                      hit_k: 1.0
+                      hit_p_max: 0.2
+                  robot:
+                    speed: 2.5
+                    max_turn_rate: 180
+                    sensor_range: 6.5
+                    hit_damage: 0.6
+                    hit_slowdown: 0.8
+                    hide_beta: 24
+                  tick: 0.05
+                  time_limit: 60
+                  idle_time: 1.0
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/agents:
+    get:
+      tags: [agents]
+      operationId: listAgents
+      summary: All agents, by id
+      security: []
+      responses:
+        '200':
+          description: Every agent.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/AgentList'
+    post:
+      tags: [agents]
+      operationId: createAgent
+      summary: Create an agent
+      description: |
+        Creates an agent of a stored network, with an empty Q-table and no episodes. The
+        network's goal priorities are the starting point; `priorities` overrides some of them
+        (unknown goal names are 400). `params` overrides the learner defaults (γ 0.9, α 0.1,
+        ε 0.1) and the network's spreading parameters; the agent shows every effective value.
+        Without `seed` the daemon draws one and shows it.
+
+        404 when `network` or the world's `map` is unknown. 422 when the network cannot run
+        in the world: every condition must be one the world senses, every module one of its
+        behaviours (the sim world senses `AtTarget` and `Enemy` and runs `GoToTarget` and
+        `Hide`); the `path` then points into the network document (e.g. `modules[2].name`,
+        `conditions[1]`) and the message names the network. A robot world is accepted by the
+        schema but answered 422 with path `world.kind` and message "not available in this
+        version".
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CreateAgentRequest'
+            example:
+              name: scout
+              network: navigation
+              learner: san-rl
+              world:
+                kind: sim
+                map: paper
+              params:
+                epsilon: 0.1
+              seed: 7
+      responses:
+        '201':
+          description: Created.
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Agent'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          description: The network or the map named in the body is unknown.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: not_found
+                  message: no map "papr"
+                  path: world.map
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/WorldMismatch'
+  /v1/agents/{id}:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [agents]
+      operationId: getAgent
+      summary: One agent
+      security: []
+      responses:
+        '200':
+          description: The agent.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Agent'
+              example:
+                id: 1
+                name: scout
+                network: navigation
+                learner: san-rl
+                world:
+                  kind: sim
+                  map: paper
+                params:
+                  gamma: 0.9
+                  alpha: 0.1
+                  epsilon: 0.1
+                  pi: 20
+                  theta: 45
+                  phi: 20
+                  zeta: 70
+                  delta: 50
+                  omega: 20
+                  theta_decay: 0.9
+                seed: 7
+                priorities:
+                  reach_target: 1.0
+                  stay_safe: 1.0
+                episodes: 200
+                run:
+                  id: 3
+                  agent_id: 1
+                  mode: train
+                  pace: max
+                  episodes: 200
+                  completed: 200
+                  status: completed
+                  error: ''
+                  created_at: '2024-05-01T12:00:00.000Z'
+                  finished_at: '2024-05-01T12:00:41.250Z'
+                created_at: '2024-05-01T11:59:00.000Z'
+        '404':
+          $ref: '#/components/responses/NotFound'
+    delete:
+      tags: [agents]
+      operationId: deleteAgent
+      summary: Delete an agent with its episodes, Q-table and runs
+      description: |
+        Refused (409) while the agent has an active (queued or running) run: cancel it first.
+        Open streams of the agent are closed with status 1001.
+      responses:
+        '204':
+          description: Deleted.
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/RunActive'
+  /v1/agents/{id}/priorities:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [agents]
+      operationId: getPriorities
+      summary: The agent's goal priorities
+      security: []
+      responses:
+        '200':
+          description: Every goal of the agent's network with its priority.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Priorities'
+              example:
+                reach_target: 1.0
+                stay_safe: 1.0
+        '404':
+          $ref: '#/components/responses/NotFound'
+    put:
+      tags: [agents]
+      operationId: updatePriorities
+      summary: Change goal priorities, at any time
+      description: |
+        Partial: only the listed goals change (`{}` changes nothing). Each value must be a
+        finite number >= 0; an unknown goal name is 400 with the goal name as `path`. The new
+        set is stored and swapped into the agent at once: the next decision of a running
+        episode uses it (no restart, no retraining), and a `priorities` frame goes to the
+        agent's stream. The reward of an episode is combined with the priorities in force at
+        its end (weights p / Σp; all equal when every priority is 0).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Priorities'
+            example:
+              reach_target: 1.1
+      responses:
+        '200':
+          description: The full set after the change.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Priorities'
+              example:
+                reach_target: 1.1
+                stay_safe: 1.0
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/agents/{id}/world:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    put:
+      tags: [agents]
+      operationId: setWorld
+      summary: Move the agent to another world
+      description: |
+        Replaces the agent's world; the Q-table and episodes stay (this is how a learned policy
+        is transferred, e.g. from `paper` to `fig6`). 404 for an unknown map (path `map`), 422
+        as for creation (paths into the network document, or `kind` for a robot world), 409
+        while a run is active.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/World'
+            example:
+              kind: sim
+              map: fig6
+      responses:
+        '200':
+          description: The agent in its new world.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Agent'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/RunActive'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/WorldMismatch'
+  /v1/agents/{id}/runs:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    post:
+      tags: [runs]
+      operationId: startRun
+      summary: Start a training or test run
+      description: |
+        Queues a run of `episodes` episodes on the run pool and answers at once (202). `train`
+        learns (ε-greedy, Q updated at the end of every episode); `test` runs greedily (ε = 0)
+        and never changes the Q-table. `pace` `max` runs as fast as the machine allows;
+        `realtime` keeps one second of simulated time to one second of wall-clock time, for
+        watching. Each finished episode is stored with its Q-values in one transaction. 409
+        when the agent already has an active (queued or running) run.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RunRequest'
+            example:
+              mode: train
+              episodes: 200
+      responses:
+        '202':
+          description: Accepted; the run is queued (or already running).
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Run'
+              example:
+                id: 4
+                agent_id: 1
+                mode: train
+                pace: max
+                episodes: 200
+                completed: 0
+                status: queued
+                error: ''
+                created_at: '2024-05-01T12:10:00.000Z'
+                finished_at: null
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/RunActive'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/agents/{id}/runs/{run}:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+      - $ref: '#/components/parameters/RunId'
+    get:
+      tags: [runs]
+      operationId: getRun
+      summary: One run of the agent
+      security: []
+      responses:
+        '200':
+          description: The run.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Run'
+        '404':
+          $ref: '#/components/responses/NotFound'
+    delete:
+      tags: [runs]
+      operationId: cancelRun
+      summary: Cancel a run
+      description: |
+        A queued run becomes `cancelled` at once. A running run stops at its current episode,
+        which is discarded (not stored, no Q update); the answer may still show `running`,
+        and the run becomes `cancelled` moments later (a `run` frame tells when). 409 for a run
+        that has already ended (`completed`, `cancelled`, `interrupted`, `failed`).
+      responses:
+        '202':
+          description: Cancellation accepted; the run as it is now.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Run'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          description: The run has already ended.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: conflict
+                  message: run 3 has already ended (completed)
+  /v1/agents/{id}/episodes:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [results]
+      operationId: listEpisodes
+      summary: The agent's stored episodes, oldest first
+      security: []
+      parameters:
+        - $ref: '#/components/parameters/EpisodeMode'
+        - $ref: '#/components/parameters/Offset'
+        - $ref: '#/components/parameters/Limit'
+      responses:
+        '200':
+          description: |
+            `total` counts every stored episode of the agent that matches `mode`; `items` is the
+            page `[offset, offset + limit)` of them in index order (empty past the end).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EpisodeList'
+              example:
+                total: 210
+                items:
+                  - index: 0
+                    run_id: 3
+                    mode: train
+                    reward: -0.1625
+                    components:
+                      reach_target: -0.325
+                      stay_safe: 0.0
+                    outcome: reached
+                    duration: 10.6
+                    priorities:
+                      reach_target: 1.0
+                      stay_safe: 1.0
+                    decisions: 4
+                    wasted_decisions: 0
+                    ticks: 212
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/agents/{id}/qtable:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [results]
+      operationId: getQTable
+      summary: The agent's learned values
+      security: []
+      responses:
+        '200':
+          description: |
+            The stored Q-table (always the one after the stored episodes). Only the
+            (state, module) pairs learned so far are listed; an absent pair is 0.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/QTable'
+              example:
+                modules: [GoToTarget, Hide]
+                entries:
+                  - state: []
+                    module: GoToTarget
+                    value: -0.19
+                  - state: [Enemy]
+                    module: Hide
+                    value: -0.2
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/agents/{id}/policy:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [results]
+      operationId: getPolicy
+      summary: The greedy policy under the current priorities
+      description: |
+        For every state (all 2^n condition vectors of the network's n conditions, in binary
+        order with the first condition as the lowest bit, starting from `[]`), the module the
+        agent would choose greedily (ε = 0) from rest (all activations 0, θ at its initial
+        value) under its current priorities and Q-table. `module` is null when the SAN agent
+        has no executable module in that state (the Q-learning baseline always names one).
+        Exact ties are broken by an RNG seeded from the agent's seed, so the answer is
+        reproducible.
+      security: []
+      responses:
+        '200':
+          description: The policy.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Policy'
+              example:
+                priorities:
+                  reach_target: 1.1
+                  stay_safe: 1.0
+                policy:
+                  - state: []
+                    module: GoToTarget
+                  - state: [AtTarget]
+                    module: null
+                  - state: [Enemy]
+                    module: GoToTarget
+                  - state: [AtTarget, Enemy]
+                    module: Hide
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/agents/{id}/stream:
+    parameters:
+      - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [stream]
+      operationId: openStream
+      summary: Watch the agent live (WebSocket)
+      description: |
+        A WebSocket upgrade (RFC 6455). The server sends JSON text frames, one object each,
+        with `type` and `agent_id` (schema `StreamFrame`); the client sends nothing (its
+        messages are ignored; pings are answered).
+
+        - `tick`: the world after a control tick, throttled to at most `tick_hz` frames per
+          wall-clock second (the latest tick wins).
+        - `decision`: every decision of the agent.
+        - `episode`: every stored episode (a cancelled episode sends none).
+        - `priorities`: after every change of the agent's priorities.
+        - `run`: whenever a run of the agent is queued or changes status.
+
+        Only `tick` frames are throttled. Each client has a bounded send queue: when it is
+        full, `tick` frames are dropped first (counted in `sanrl_frames_dropped_total`); a
+        client that still cannot keep up is closed with status 1008 ("client too slow"). A
+        slow client never slows an episode or another client. The stream is closed with 1001
+        when the agent is deleted or the daemon stops.
+      security: []
+      parameters:
+        - $ref: '#/components/parameters/TickHz'
+        - name: Upgrade
+          in: header
+          required: true
+          schema:
+            type: string
+            enum: [websocket]
+        - name: Sec-WebSocket-Key
+          in: header
+          required: true
+          schema:
+            type: string
+        - name: Sec-WebSocket-Version
+          in: header
+          required: true
+          schema:
+            type: string
+            enum: ['13']
+      x-websocket-frames:
+        - $ref: '#/components/schemas/TickFrame'
+        - $ref: '#/components/schemas/DecisionFrame'
+        - $ref: '#/components/schemas/EpisodeFrame'
+        - $ref: '#/components/schemas/PrioritiesFrame'
+        - $ref: '#/components/schemas/RunFrame'
+      responses:
+        '101':
+          description: Switching Protocols; frames of schema `StreamFrame` follow.
+          headers:
+            Upgrade:
+              schema:
+                type: string
+                enum: [websocket]
+            Connection:
+              schema:
+                type: string
+                enum: [Upgrade]
+            Sec-WebSocket-Accept:
+              schema:
+                type: string
+        '400':
+          description: '`tick_hz` out of range, an unknown query parameter, or a plain GET without a WebSocket upgrade.'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: bad_request
+                  message: tick_hz must be an integer from 1 to 60
+                  path: tick_hz
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /metrics:
+    get:
+      tags: [daemon]
+      operationId: getMetrics
+      summary: Prometheus metrics
+      description: |
+        Prometheus text exposition format 0.0.4. The metrics:
+
+        | name | type | labels | what |
+        |---|---|---|---|
+        | `sanrl_http_requests_total` | counter | `route`, `status` | HTTP requests answered; `route` is the route template (`/v1/agents/{id}`, or `unmatched`), `status` the status code |
+        | `sanrl_http_request_duration_seconds` | histogram | `route` | time from a request's last byte read to its response queued |
+        | `sanrl_episodes_total` | counter | `agent`, `mode` | episodes stored; `agent` is the agent id, `mode` `train` or `test` |
+        | `sanrl_websocket_clients` | gauge | | open stream connections |
+        | `sanrl_frames_dropped_total` | counter | | stream frames dropped for slow clients |
+        | `sanrl_db_write_duration_seconds` | histogram | | duration of one SQLite write transaction |
+      security: []
+      x-metrics:
+        - name: sanrl_http_requests_total
+          type: counter
+          labels: [route, status]
+        - name: sanrl_http_request_duration_seconds
+          type: histogram
+          labels: [route]
+        - name: sanrl_episodes_total
+          type: counter
+          labels: [agent, mode]
+        - name: sanrl_websocket_clients
+          type: gauge
+          labels: []
+        - name: sanrl_frames_dropped_total
+          type: counter
+          labels: []
+        - name: sanrl_db_write_duration_seconds
+          type: histogram
+          labels: []
+      responses:
+        '200':
+          description: The metrics.
+          content:
+            text/plain; version=0.0.4:
+              schema:
+                type: string
+              example: |
+                # HELP sanrl_websocket_clients Open stream connections.
+                # TYPE sanrl_websocket_clients gauge
+                sanrl_websocket_clients 1
+                # HELP sanrl_episodes_total Episodes stored.
+                # TYPE sanrl_episodes_total counter
+                sanrl_episodes_total{agent="1",mode="train"} 200
+components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: |
+        Only when the daemon has a token (`--token-file`): POST, PUT and DELETE need
+        `Authorization: Bearer <token>`, else 401.
+  headers:
+    Location:
+      description: The path of the created resource (e.g. `/v1/agents/1/runs/4`).
+      schema:
+        type: string
+  parameters:
+    AgentId:
+      name: id
+      in: path
+      required: true
+      description: The agent's id. An id that is not a positive integer matches no agent (404).
+      schema:
+        type: integer
+        format: int64
+        minimum: 1
+    RunId:
+      name: run
+      in: path
+      required: true
+      description: The run's id; a run of another agent is 404.
+      schema:
+        type: integer
+        format: int64
+        minimum: 1
+    NetworkName:
+      name: name
+      in: path
+      required: true
+      schema:
+        $ref: '#/components/schemas/Name'
+    MapName:
+      name: name
+      in: path
+      required: true
+      schema:
+        $ref: '#/components/schemas/Name'
+    EpisodeMode:
+      name: mode
+      in: query
+      required: false
+      description: Only episodes of this mode; both when absent.
+      schema:
+        $ref: '#/components/schemas/Mode'
+    Offset:
+      name: offset
+      in: query
+      required: false
+      schema:
+        type: integer
+        minimum: 0
+        default: 0
+    Limit:
+      name: limit
+      in: query
+      required: false
+      schema:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 100
+    TickHz:
+      name: tick_hz
+      in: query
+      required: false
+      description: At most this many `tick` frames per wall-clock second.
+      schema:
+        type: integer
+        minimum: 1
+        maximum: 60
+        default: 30
+  responses:
+    BadRequest:
+      description: Malformed JSON, a wrong type, an unknown field or a bad value; nothing changed.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: bad_request
+              message: must be in [0, 1]
+              path: params.gamma
+    Unauthorized:
+      description: A token is configured and the request has no `Authorization` header or the wrong token.
+      headers:
+        WWW-Authenticate:
+          schema:
+            type: string
+            example: Bearer
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unauthorized
+              message: missing or wrong bearer token
+    NotFound:
+      description: The agent, network, map or run is unknown.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: not_found
+              message: no agent 42
+    RunActive:
+      description: The agent has an active (queued or running) run.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: conflict
+              message: agent 1 has an active run (4)
+    PayloadTooLarge:
+      description: The body is over 1 MiB.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: payload_too_large
+              message: body over 1048576 bytes
+    UnsupportedMediaType:
+      description: The body's Content-Type is not application/json.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unsupported_media_type
+              message: Content-Type must be application/json
+    InvalidDocument:
+      description: The document is valid JSON but not a valid network or map; `path` names the offending value.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unprocessable
+              message: unknown condition "Enemi"
+              path: modules[1].pre[0]
+    WorldMismatch:
+      description: The network cannot run in that world, or the world kind is not available; `path` names where.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unprocessable
+              message: 'network "fly": the sim world has no behaviour "Fly"'
+              path: modules[2].name
+  schemas:
+    Error:
+      type: object
+      additionalProperties: false
+      required: [error]
+      properties:
+        error:
+          type: object
+          additionalProperties: false
+          required: [code, message]
+          properties:
+            code:
+              type: string
+              enum: [bad_request, unauthorized, not_found, method_not_allowed, conflict, payload_too_large, unsupported_media_type, unprocessable, internal]
+            message:
+              type: string
+            path:
+              type: string
+              description: JSON path of the offending value; always present for 422.
+    Name:
+      type: string
+      minLength: 1
+      maxLength: 128
+      pattern: '^[A-Za-z0-9_.-]+$'
+    Literal:
+      type: string
+      description: A condition name, or `!` and a condition name for its negation.
+      pattern: '^!?[A-Za-z0-9_.-]{1,128}$'
+    State:
+      type: array
+      description: A state, written as the list of its true conditions in the network's condition order (`[]` when all are false).
+      items:
+        $ref: '#/components/schemas/Name'
+    Mode:
+      type: string
+      enum: [train, test]
+    Learner:
+      type: string
+      enum: [san-rl, q-learning]
+    Outcome:
+      type: string
+      enum: [reached, dead, timeout]
+    Priorities:
+      type: object
+      description: Goal name to priority, each a finite number >= 0.
+      additionalProperties:
+        type: number
+        minimum: 0
+    Components:
+      type: object
+      description: Goal name to that goal's reward component (in [-1, 0] in the sim world).
+      additionalProperties:
+        type: number
+    Health:
+      type: object
+      required: [status, version, agents]
+      properties:
+        status:
+          type: string
+          enum: [ok]
+        version:
+          type: string
+          description: The daemon's version (the project version).
+        agents:
+          type: integer
+          minimum: 0
+          description: How many agents the daemon hosts.
+    SpreadingParamsInput:
+      type: object
+      additionalProperties: false
+      description: Maes' spreading parameters; each key optional, defaults in `SpreadingParams`.
+      properties:
+        pi:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        theta:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        phi:
+          type: number
+          minimum: 0
+        zeta:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        delta:
+          type: number
+          minimum: 0
+        omega:
+          type: number
+          minimum: 0
+        theta_decay:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          exclusiveMaximum: true
+          maximum: 1
+    SpreadingParams:
+      type: object
+      required: [pi, theta, phi, zeta, delta, omega, theta_decay]
+      properties:
+        pi:
+          type: number
+          default: 20
+          description: mean activation π
+        theta:
+          type: number
+          default: 45
+          description: initial threshold θ
+        phi:
+          type: number
+          default: 20
+          description: activation per true literal φ
+        zeta:
+          type: number
+          default: 70
+          description: activation per goal ζ (Maes' γ)
+        delta:
+          type: number
+          default: 50
+          description: activation taken per protected goal δ
+        omega:
+          type: number
+          default: 20
+          description: weight ω of the learned value function
+        theta_decay:
+          type: number
+          default: 0.9
+          description: θ ← decay·θ when nothing can be selected
+    ModuleDocument:
+      type: object
+      additionalProperties: false
+      required: [name, pre, add]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        pre:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+        add:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+        del:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+    GoalDocument:
+      type: object
+      additionalProperties: false
+      required: [name, literal]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        literal:
+          $ref: '#/components/schemas/Literal'
+        priority:
+          type: number
+          minimum: 0
+          default: 1.0
+    NetworkDocument:
+      type: object
+      additionalProperties: false
+      description: |
+        A network as users write it (ALGORITHM.md §1). Also rejected (422): an unknown
+        condition in a literal, duplicate condition, module or goal names, a literal beside its
+        negation in one list, a literal in both `add` and `del`, two goals on one literal.
+      required: [name, conditions, modules, goals]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        conditions:
+          type: array
+          minItems: 1
+          items:
+            $ref: '#/components/schemas/Name'
+        modules:
+          type: array
+          minItems: 1
+          items:
+            $ref: '#/components/schemas/ModuleDocument'
+        goals:
+          type: array
+          items:
+            $ref: '#/components/schemas/GoalDocument'
+        params:
+          $ref: '#/components/schemas/SpreadingParamsInput'
+    Module:
+      type: object
+      required: [name, pre, add, del]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        pre:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+        add:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+        del:
+          type: array
+          items:
+            $ref: '#/components/schemas/Literal'
+    Goal:
+      type: object
+      required: [name, literal, priority]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        literal:
+          $ref: '#/components/schemas/Literal'
+        priority:
+          type: number
+          minimum: 0
+    Network:
+      type: object
+      description: A completed network document (every optional part filled in).
+      required: [name, conditions, modules, goals, params]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        conditions:
+          type: array
+          items:
+            $ref: '#/components/schemas/Name'
+        modules:
+          type: array
+          items:
+            $ref: '#/components/schemas/Module'
+        goals:
+          type: array
+          items:
+            $ref: '#/components/schemas/Goal'
+        params:
+          $ref: '#/components/schemas/SpreadingParams'
+    NetworkEntry:
+      type: object
+      required: [name, builtin, network]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        builtin:
+          type: boolean
+          description: True for the built-in `navigation`.
+        network:
+          $ref: '#/components/schemas/Network'
+    NetworkList:
+      type: object
+      required: [items]
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/NetworkEntry'
+    Point:
+      type: object
+      additionalProperties: false
+      required: [x, y]
+      properties:
+        x:
+          type: number
+          description: m
+        y:
+          type: number
+          description: m
+    EnemyDocument:
+      type: object
+      additionalProperties: false
+      required: [position]
+      properties:
+        position:
+          $ref: '#/components/schemas/Point'
+        fire_range:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 6.0
+          description: m; shoots while the robot is within it
+        fire_interval:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 2.0
+          description: s between shots, the first the moment the robot enters range
+        hit_k:
+          type: number
+          minimum: 0
+          default: 1.0
+          description: m; a shot hits with probability min(hit_p_max, hit_k / distance)
+        hit_p_max:
+          type: number
+          minimum: 0
+          maximum: 1
+          default: 0.2
+    RobotParamsDocument:
+      type: object
+      additionalProperties: false
+      properties:
+        speed:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 2.5
+          description: m/s at speed factor 1
+        max_turn_rate:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 180
+          description: deg/s
+        sensor_range:
+          type: number
+          minimum: 0
+          default: 6.5
+          description: m; enemies are seen (condition Enemy) within it
+        hit_damage:
+          type: number
+          minimum: 0
+          default: 0.6
+          description: health lost per hit; health below 0 is death
+        hit_slowdown:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          maximum: 1
+          default: 0.8
+          description: speed factor multiplied per hit
+        hide_beta:
+          type: number
+          minimum: 0
+          maximum: 90
+          default: 24
+          description: deg; Hide's tangent to the fire circle turned outward by β
+    MapDocument:
+      type: object
+      additionalProperties: false
+      description: A map as users write it (WORLD.md, `sim/map.hpp`); numbers must be finite.
+      required: [name, start, target]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        start:
+          $ref: '#/components/schemas/Point'
+        heading:
+          type: number
+          default: 0
+          description: deg at the start, 0 = east, counter-clockwise
+        target:
+          $ref: '#/components/schemas/Point'
+        target_radius:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 0.5
+          description: m; AtTarget within it
+        enemies:
+          type: array
+          default: []
+          items:
+            $ref: '#/components/schemas/EnemyDocument'
+        robot:
+          $ref: '#/components/schemas/RobotParamsDocument'
+        tick:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 0.05
+          description: s of simulated time per control tick; at most time_limit
+        time_limit:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 60
+          description: s; a timeout counts as not reaching the target
+        idle_time:
+          type: number
+          minimum: 0
+          default: 1.0
+          description: s a non-executable behaviour idles before it halts
+    Enemy:
+      type: object
+      required: [position, fire_range, fire_interval, hit_k, hit_p_max]
+      properties:
+        position:
+          $ref: '#/components/schemas/Point'
+        fire_range:
+          type: number
+        fire_interval:
+          type: number
+        hit_k:
+          type: number
+        hit_p_max:
+          type: number
+    RobotParams:
+      type: object
+      required: [speed, max_turn_rate, sensor_range, hit_damage, hit_slowdown, hide_beta]
+      properties:
+        speed:
+          type: number
+        max_turn_rate:
+          type: number
+        sensor_range:
+          type: number
+        hit_damage:
+          type: number
+        hit_slowdown:
+          type: number
+        hide_beta:
+          type: number
+    Map:
+      type: object
+      description: A completed map document (every default filled in).
+      required: [name, start, heading, target, target_radius, enemies, robot, tick, time_limit, idle_time]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        start:
+          $ref: '#/components/schemas/Point'
+        heading:
+          type: number
+        target:
+          $ref: '#/components/schemas/Point'
+        target_radius:
+          type: number
+        enemies:
+          type: array
+          items:
+            $ref: '#/components/schemas/Enemy'
+        robot:
+          $ref: '#/components/schemas/RobotParams'
+        tick:
+          type: number
+        time_limit:
+          type: number
+        idle_time:
+          type: number
+    MapEntry:
+      type: object
+      required: [name, builtin, map]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        builtin:
+          type: boolean
+          description: True for the built-in `paper` and `fig6`.
+        map:
+          $ref: '#/components/schemas/Map'
+    MapList:
+      type: object
+      required: [items]
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/MapEntry'
+    World:
+      description: Where the agent acts.
+      oneOf:
+        - $ref: '#/components/schemas/SimWorld'
+        - $ref: '#/components/schemas/RobotWorld'
+      discriminator:
+        propertyName: kind
+        mapping:
+          sim: '#/components/schemas/SimWorld'
+          robot: '#/components/schemas/RobotWorld'
+    SimWorld:
+      type: object
+      additionalProperties: false
+      description: The built-in navigation simulator on a stored map.
+      required: [kind, map]
+      properties:
+        kind:
+          type: string
+          enum: [sim]
+        map:
+          $ref: '#/components/schemas/Name'
+    RobotWorld:
+      type: object
+      additionalProperties: false
+      description: |
+        A physical robot through its rosbridge v2 server. Accepted by the schema, but not
+        available in this version: a request that names one is answered 422 (path
+        `world.kind`, or `kind` for PUT /world) with message "not available in this version".
+      required: [kind, url]
+      properties:
+        kind:
+          type: string
+          enum: [robot]
+        url:
+          type: string
+          description: The rosbridge server, `ws://host:port`.
+          pattern: '^ws://[^/?#\s]+:[0-9]{1,5}(/\S*)?$'
+          example: ws://192.0.2.10:9090
+        topics:
+          $ref: '#/components/schemas/RobotTopics'
+        timeout:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          default: 1.0
+          description: s without odometry after which the robot is stopped (zero Twist) and the episode fails
+    RobotTopics:
+      type: object
+      additionalProperties: false
+      description: Topic names and message types on the robot; each optional.
+      properties:
+        odometry:
+          type: string
+          default: /odom
+        odometry_type:
+          type: string
+          default: nav_msgs/Odometry
+        cmd_vel:
+          type: string
+          default: /cmd_vel
+        cmd_vel_type:
+          type: string
+          default: geometry_msgs/Twist
+        enemies:
+          type: string
+          default: /enemies
+        health:
+          type: string
+          default: /health
+    LearnerParamsInput:
+      type: object
+      additionalProperties: false
+      description: |
+        Overrides of the learner defaults (γ 0.9, α 0.1, ε 0.1) and of the network's spreading
+        parameters (ranges as in `SpreadingParamsInput`); each key optional.
+      properties:
+        gamma:
+          type: number
+          minimum: 0
+          maximum: 1
+        alpha:
+          type: number
+          minimum: 0
+          maximum: 1
+        epsilon:
+          type: number
+          minimum: 0
+          maximum: 1
+        pi:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        theta:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        phi:
+          type: number
+          minimum: 0
+        zeta:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+        delta:
+          type: number
+          minimum: 0
+        omega:
+          type: number
+          minimum: 0
+        theta_decay:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          exclusiveMaximum: true
+          maximum: 1
+    AgentParams:
+      type: object
+      description: Every effective parameter; the Q-learning baseline uses only gamma, alpha and epsilon.
+      required: [gamma, alpha, epsilon, pi, theta, phi, zeta, delta, omega, theta_decay]
+      properties:
+        gamma:
+          type: number
+          default: 0.9
+          description: discount γ
+        alpha:
+          type: number
+          default: 0.1
+          description: learning rate α
+        epsilon:
+          type: number
+          default: 0.1
+          description: exploration ε (training runs only)
+        pi:
+          type: number
+        theta:
+          type: number
+        phi:
+          type: number
+        zeta:
+          type: number
+        delta:
+          type: number
+        omega:
+          type: number
+        theta_decay:
+          type: number
+    CreateAgentRequest:
+      type: object
+      additionalProperties: false
+      required: [network, learner, world]
+      properties:
+        name:
+          allOf:
+            - $ref: '#/components/schemas/Name'
+          description: Need not be unique; `agent-<id>` when absent.
+        network:
+          $ref: '#/components/schemas/Name'
+        learner:
+          $ref: '#/components/schemas/Learner'
+        world:
+          $ref: '#/components/schemas/World'
+        params:
+          $ref: '#/components/schemas/LearnerParamsInput'
+        seed:
+          type: integer
+          format: int64
+          minimum: 0
+          maximum: 9223372036854775807
+          description: Seeds every random draw of the agent; drawn by the daemon when absent.
+        priorities:
+          $ref: '#/components/schemas/Priorities'
+    Agent:
+      type: object
+      required: [id, name, network, learner, world, params, seed, priorities, episodes, run, created_at]
+      properties:
+        id:
+          type: integer
+          format: int64
+          minimum: 1
+        name:
+          $ref: '#/components/schemas/Name'
+        network:
+          $ref: '#/components/schemas/Name'
+        learner:
+          $ref: '#/components/schemas/Learner'
+        world:
+          $ref: '#/components/schemas/World'
+        params:
+          $ref: '#/components/schemas/AgentParams'
+        seed:
+          type: integer
+          format: int64
+          minimum: 0
+        priorities:
+          $ref: '#/components/schemas/Priorities'
+        episodes:
+          type: integer
+          minimum: 0
+          description: Episodes stored, train and test; also the index the next episode gets.
+        run:
+          description: The active (queued or running) run, else the most recent run; null if the agent has never run.
+          type: object
+          nullable: true
+          allOf:
+            - $ref: '#/components/schemas/Run'
+        created_at:
+          type: string
+          format: date-time
+    AgentList:
+      type: object
+      required: [items]
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Agent'
+    RunRequest:
+      type: object
+      additionalProperties: false
+      required: [mode, episodes]
+      properties:
+        mode:
+          $ref: '#/components/schemas/Mode'
+        episodes:
+          type: integer
+          minimum: 1
+          maximum: 100000
+        pace:
+          $ref: '#/components/schemas/Pace'
+    Pace:
+      type: string
+      enum: [max, realtime]
+      default: max
+    RunStatus:
+      type: string
+      description: |
+        `queued` and `running` are active. `interrupted`: the daemon stopped (or crashed)
+        while the run was active; found at the next start-up. `failed`: the run stopped on an
+        error, given in `error`.
+      enum: [queued, running, completed, cancelled, interrupted, failed]
+    Run:
+      type: object
+      required: [id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at]
+      properties:
+        id:
+          type: integer
+          format: int64
+          minimum: 1
+        agent_id:
+          type: integer
+          format: int64
+          minimum: 1
+        mode:
+          $ref: '#/components/schemas/Mode'
+        pace:
+          $ref: '#/components/schemas/Pace'
+        episodes:
+          type: integer
+          minimum: 1
+          maximum: 100000
+          description: Episodes requested.
+        completed:
+          type: integer
+          minimum: 0
+          description: Episodes of this run stored so far.
+        status:
+          $ref: '#/components/schemas/RunStatus'
+        error:
+          type: string
+          description: Why the run failed; empty unless `status` is `failed`.
+        created_at:
+          type: string
+          format: date-time
+        finished_at:
+          type: string
+          format: date-time
+          nullable: true
+          description: When the run ended; null while it is active.
+    Episode:
+      type: object
+      required: [index, run_id, mode, reward, components, outcome, duration, priorities, decisions, wasted_decisions, ticks]
+      properties:
+        index:
+          type: integer
+          minimum: 0
+          description: The agent's episode number, from 0, over train and test episodes together.
+        run_id:
+          type: integer
+          format: int64
+          nullable: true
+          description: The run it belonged to; null once that run is gone.
+        mode:
+          $ref: '#/components/schemas/Mode'
+        reward:
+          type: number
+          description: The scalar reward, the components combined with `priorities`.
+        components:
+          $ref: '#/components/schemas/Components'
+        outcome:
+          $ref: '#/components/schemas/Outcome'
+        duration:
+          type: number
+          minimum: 0
+          description: s of simulated time
+        priorities:
+          $ref: '#/components/schemas/Priorities'
+        decisions:
+          type: integer
+          minimum: 0
+        wasted_decisions:
+          type: integer
+          minimum: 0
+          description: Decisions of a non-executable module (the Q-learning baseline only; 0 for SAN-RL).
+        ticks:
+          type: integer
+          minimum: 0
+    EpisodeList:
+      type: object
+      required: [total, items]
+      properties:
+        total:
+          type: integer
+          minimum: 0
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Episode'
+    QEntry:
+      type: object
+      required: [state, module, value]
+      properties:
+        state:
+          $ref: '#/components/schemas/State'
+        module:
+          $ref: '#/components/schemas/Name'
+        value:
+          type: number
+    QTable:
+      type: object
+      required: [modules, entries]
+      properties:
+        modules:
+          type: array
+          description: The network's modules in network order.
+          items:
+            $ref: '#/components/schemas/Name'
+        entries:
+          type: array
+          items:
+            $ref: '#/components/schemas/QEntry'
+    PolicyEntry:
+      type: object
+      required: [state, module]
+      properties:
+        state:
+          $ref: '#/components/schemas/State'
+        module:
+          type: string
+          nullable: true
+    Policy:
+      type: object
+      required: [priorities, policy]
+      properties:
+        priorities:
+          $ref: '#/components/schemas/Priorities'
+        policy:
+          type: array
+          items:
+            $ref: '#/components/schemas/PolicyEntry'
+    StreamFrame:
+      description: One WebSocket text frame of `/v1/agents/{id}/stream`.
+      oneOf:
+        - $ref: '#/components/schemas/TickFrame'
+        - $ref: '#/components/schemas/DecisionFrame'
+        - $ref: '#/components/schemas/EpisodeFrame'
+        - $ref: '#/components/schemas/PrioritiesFrame'
+        - $ref: '#/components/schemas/RunFrame'
+      discriminator:
+        propertyName: type
+        mapping:
+          tick: '#/components/schemas/TickFrame'
+          decision: '#/components/schemas/DecisionFrame'
+          episode: '#/components/schemas/EpisodeFrame'
+          priorities: '#/components/schemas/PrioritiesFrame'
+          run: '#/components/schemas/RunFrame'
+    Pose:
+      type: object
+      required: [x, y, heading]
+      properties:
+        x:
+          type: number
+          description: m
+        y:
+          type: number
+          description: m
+        heading:
+          type: number
+          description: deg, 0 = east, counter-clockwise
+    TickEnemy:
+      type: object
+      required: [x, y, fire_range, in_range]
+      properties:
+        x:
+          type: number
+        y:
+          type: number
+        fire_range:
+          type: number
+        in_range:
+          type: boolean
+          description: The robot is within this enemy's fire range.
+    TickFrame:
+      type: object
+      required: [type, agent_id, episode, time, pose, health, speed_factor, enemies, conditions, behaviour]
+      properties:
+        type:
+          type: string
+          enum: [tick]
+        agent_id:
+          type: integer
+          format: int64
+        episode:
+          type: integer
+          minimum: 0
+          description: The index of the running episode.
+        time:
+          type: number
+          description: s of simulated time since the episode started
+        pose:
+          $ref: '#/components/schemas/Pose'
+        health:
+          type: number
+        speed_factor:
+          type: number
+        enemies:
+          type: array
+          items:
+            $ref: '#/components/schemas/TickEnemy'
+        conditions:
+          type: object
+          description: Condition name to its truth value.
+          additionalProperties:
+            type: boolean
+        behaviour:
+          type: string
+          nullable: true
+          description: The running behaviour (module), null before the first decision.
+      example:
+        type: tick
+        agent_id: 1
+        episode: 201
+        time: 3.45
+        pose: {x: 8.6, y: 0.0, heading: 0.0}
+        health: 1.0
+        speed_factor: 1.0
+        enemies:
+          - x: 10
+            y: 0
+            fire_range: 6.0
+            in_range: true
+        conditions:
+          AtTarget: false
+          Enemy: true
+        behaviour: GoToTarget
+    DecisionFrame:
+      type: object
+      required: [type, agent_id, episode, time, state, activation, module, explored]
+      properties:
+        type:
+          type: string
+          enum: [decision]
+        agent_id:
+          type: integer
+          format: int64
+        episode:
+          type: integer
+          minimum: 0
+        time:
+          type: number
+        state:
+          $ref: '#/components/schemas/State'
+        activation:
+          type: object
+          description: |
+            Module name to number: for SAN-RL every module's activation in the cycle that
+            selected (before the winner's reset); for the Q-learning baseline the state's
+            Q-values.
+          additionalProperties:
+            type: number
+        module:
+          $ref: '#/components/schemas/Name'
+        explored:
+          type: boolean
+          description: True when ε-greedy exploration replaced the greedy choice.
+    EpisodeFrame:
+      type: object
+      required: [type, agent_id, episode, mode, reward, components, outcome, duration]
+      properties:
+        type:
+          type: string
+          enum: [episode]
+        agent_id:
+          type: integer
+          format: int64
+        episode:
+          type: integer
+          minimum: 0
+          description: The stored episode's index.
+        mode:
+          $ref: '#/components/schemas/Mode'
+        reward:
+          type: number
+        components:
+          $ref: '#/components/schemas/Components'
+        outcome:
+          $ref: '#/components/schemas/Outcome'
+        duration:
+          type: number
+    PrioritiesFrame:
+      type: object
+      required: [type, agent_id, priorities]
+      properties:
+        type:
+          type: string
+          enum: [priorities]
+        agent_id:
+          type: integer
+          format: int64
+        priorities:
+          $ref: '#/components/schemas/Priorities'
+    RunFrame:
+      type: object
+      required: [type, agent_id, run]
+      properties:
+        type:
+          type: string
+          enum: [run]
+        agent_id:
+          type: integer
+          format: int64
+        run:
+          $ref: '#/components/schemas/Run'

@@ -1,0 +1,293 @@
+#include "api/router.hpp"
+
+#include <charconv>
+#include <chrono>
+#include <vector>
+
+#include <boost/url/parse.hpp>
+#include <boost/url/url_view.hpp>
+
+namespace sanrl::api {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+Response json_response(int status, const json& body) {
+  Response r;
+  r.status = status;
+  r.body = body.is_null() && status == 204 ? "" : body.dump();
+  return r;
+}
+
+ApiError error(int status, std::string code, std::string message) { return {status, std::move(code), std::move(message), ""}; }
+
+template <class T>
+Response reply(Expected<T> result, int status = 200) {
+  if (!result.ok()) return error_response(result.error());
+  return json_response(status, result.value());
+}
+
+std::optional<std::int64_t> parse_id(const std::string& text) {
+  std::int64_t v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size() || v < 1) return std::nullopt;
+  return v;
+}
+
+bool is_json_content(const std::string& content_type) {
+  const auto semicolon = content_type.find(';');
+  std::string mime = content_type.substr(0, semicolon);
+  while (!mime.empty() && mime.back() == ' ') mime.pop_back();
+  for (auto& c : mime) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return mime == "application/json";
+}
+
+// Parses a request body; rejects NaN and infinities JSON cannot hold.
+Expected<json> parse_body(const Request& req) {
+  if (!is_json_content(req.content_type))
+    return error(415, "unsupported_media_type", "send the body as application/json");
+  try {
+    return json::parse(req.body);
+  } catch (const json::parse_error& e) {
+    std::string what = e.what();
+    if (auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
+    return error(400, "invalid_json", "the body is not valid JSON: " + what);
+  } catch (const json::out_of_range& e) {
+    return error(400, "invalid_json", "a number in the body is out of range (numbers must be finite)");
+  }
+}
+
+struct Route {
+  std::string name;  // for metrics: "/v1/agents/{id}"
+  std::vector<std::string> params;
+};
+
+// Matches "/v1/agents/3/runs/7" against patterns with {x} segments.
+std::optional<Route> match(const std::vector<std::string>& segments, const char* pattern) {
+  std::vector<std::string> parts;
+  std::string p = pattern;
+  std::size_t start = 1;
+  while (start <= p.size()) {
+    auto end = p.find('/', start);
+    if (end == std::string::npos) end = p.size();
+    parts.push_back(p.substr(start, end - start));
+    start = end + 1;
+  }
+  if (parts.size() != segments.size()) return std::nullopt;
+  Route r{pattern, {}};
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    if (parts[i].front() == '{') {
+      r.params.push_back(segments[i]);
+    } else if (parts[i] != segments[i]) {
+      return std::nullopt;
+    }
+  }
+  return r;
+}
+
+std::optional<std::string> query(const boost::urls::url_view& url, const char* key) {
+  auto params = url.params();
+  auto it = params.find(key);
+  if (it == params.end()) return std::nullopt;
+  return std::string((*it).value);
+}
+
+Response route(const Request& req, AgentHost& host, Metrics& metrics, const RouterOptions& opts, std::string& route_name) {
+  auto parsed = boost::urls::parse_origin_form(req.target);
+  if (!parsed) return error_response(error(400, "bad_request", "the request target is not a valid path"));
+  const auto url = *parsed;
+  std::vector<std::string> segments;
+  for (auto seg : url.segments()) segments.push_back(seg);
+  if (!segments.empty() && segments.back().empty()) segments.pop_back();  // a trailing slash
+
+  const bool mutating = req.method == "POST" || req.method == "PUT" || req.method == "DELETE" || req.method == "PATCH";
+  auto authorize = [&]() -> std::optional<Response> {
+    if (mutating && opts.token && !token_matches(req.authorization, *opts.token)) {
+      auto r = error_response(error(401, "unauthorized", "this request needs Authorization: Bearer <token>"));
+      r.headers["WWW-Authenticate"] = "Bearer";
+      return r;
+    }
+    return std::nullopt;
+  };
+  auto method_not_allowed = [&](const char* allowed) {
+    auto r = error_response(error(405, "method_not_allowed", req.method + " is not allowed here (allowed: " + allowed + ")"));
+    r.headers["Allow"] = allowed;
+    return r;
+  };
+  auto with_body = [&](auto&& fn) -> Response {
+    if (auto denied = authorize()) return *denied;
+    auto body = parse_body(req);
+    if (!body.ok()) return error_response(body.error());
+    return fn(body.value());
+  };
+
+  struct Spec {
+    const char* pattern;
+  };
+  std::optional<Route> r;
+  auto is = [&](const char* pattern) {
+    r = match(segments, pattern);
+    if (r) route_name = pattern;
+    return r.has_value();
+  };
+
+  if (is("/metrics")) {
+    if (req.method != "GET") return method_not_allowed("GET");
+    Response resp;
+    resp.content_type = "text/plain; version=0.0.4; charset=utf-8";
+    resp.body = metrics.render();
+    return resp;
+  }
+  if (is("/v1/health")) {
+    if (req.method != "GET") return method_not_allowed("GET");
+    auto h = host.health();
+    h["version"] = opts.version;
+    return json_response(200, h);
+  }
+  for (const char* kind : {"networks", "maps"}) {
+    const bool networks = std::string(kind) == "networks";
+    if (is(networks ? "/v1/networks" : "/v1/maps")) {
+      if (req.method == "GET") return json_response(200, networks ? host.list_networks() : host.list_maps());
+      if (req.method == "POST")
+        return with_body([&](const json& b) { return reply(networks ? host.create_network(b) : host.create_map(b), 201); });
+      return method_not_allowed("GET, POST");
+    }
+    if (is(networks ? "/v1/networks/{name}" : "/v1/maps/{name}")) {
+      if (req.method != "GET") return method_not_allowed("GET");
+      return reply(networks ? host.get_network(r->params[0]) : host.get_map(r->params[0]));
+    }
+  }
+  if (is("/v1/agents")) {
+    if (req.method == "GET") return json_response(200, host.list_agents());
+    if (req.method == "POST") return with_body([&](const json& b) { return reply(host.create_agent(b), 201); });
+    return method_not_allowed("GET, POST");
+  }
+  // Everything under /v1/agents/{id}.
+  if (segments.size() >= 3 && segments[0] == "v1" && segments[1] == "agents") {
+    const auto id = parse_id(segments[2]);
+    if (!id) {
+      route_name = "/v1/agents/{id}";
+      return error_response(error(404, "not_found", "no agent \"" + segments[2] + "\""));
+    }
+    if (is("/v1/agents/{id}")) {
+      if (req.method == "GET") return reply(host.get_agent(*id));
+      if (req.method == "DELETE") {
+        if (auto denied = authorize()) return *denied;
+        auto res = host.delete_agent(*id);
+        if (!res.ok()) return error_response(res.error());
+        return json_response(204, nullptr);
+      }
+      return method_not_allowed("GET, DELETE");
+    }
+    if (is("/v1/agents/{id}/priorities")) {
+      if (req.method == "GET") return reply(host.get_priorities(*id));
+      if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_priorities(*id, b)); });
+      return method_not_allowed("GET, PUT");
+    }
+    if (is("/v1/agents/{id}/world")) {
+      if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_world(*id, b)); });
+      return method_not_allowed("PUT");
+    }
+    if (is("/v1/agents/{id}/runs")) {
+      if (req.method == "POST") return with_body([&](const json& b) { return reply(host.start_run(*id, b), 202); });
+      return method_not_allowed("POST");
+    }
+    if (is("/v1/agents/{id}/runs/{run}")) {
+      const auto run = parse_id(r->params[1]);
+      if (!run) return error_response(error(404, "not_found", "no run \"" + r->params[1] + "\""));
+      if (req.method == "GET") return reply(host.get_run(*id, *run));
+      if (req.method == "DELETE") {
+        if (auto denied = authorize()) return *denied;
+        return reply(host.cancel_run(*id, *run), 202);
+      }
+      return method_not_allowed("GET, DELETE");
+    }
+    if (is("/v1/agents/{id}/episodes")) {
+      if (req.method != "GET") return method_not_allowed("GET");
+      std::optional<std::string> mode = query(url, "mode");
+      if (mode && *mode != "train" && *mode != "test")
+        return error_response({400, "bad_request", "expected \"train\" or \"test\"", "mode"});
+      std::int64_t offset = 0, limit = 100;
+      for (auto [key, out, lo, hi] : {std::tuple{"offset", &offset, std::int64_t{0}, std::int64_t{1} << 40},
+                                      std::tuple{"limit", &limit, std::int64_t{1}, std::int64_t{1000}}}) {
+        if (auto v = query(url, key)) {
+          std::int64_t n = 0;
+          auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), n);
+          if (ec != std::errc() || p != v->data() + v->size() || n < lo || n > hi)
+            return error_response({400, "bad_request",
+                                   "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi), key});
+          *out = n;
+        }
+      }
+      return reply(host.episodes(*id, mode, offset, limit));
+    }
+    if (is("/v1/agents/{id}/qtable")) {
+      if (req.method != "GET") return method_not_allowed("GET");
+      return reply(host.q_table(*id));
+    }
+    if (is("/v1/agents/{id}/policy")) {
+      if (req.method != "GET") return method_not_allowed("GET");
+      return reply(host.policy(*id));
+    }
+    if (is("/v1/agents/{id}/stream")) {
+      return error_response(error(426, "upgrade_required", "the stream is a WebSocket: send an Upgrade request"));
+    }
+  }
+  route_name = "unmatched";
+  return error_response(error(404, "not_found", "no such resource: " + std::string(url.path())));
+}
+
+}  // namespace
+
+Response error_response(const ApiError& e) {
+  json err = {{"code", e.code}, {"message", e.message}};
+  if (!e.path.empty()) err["path"] = e.path;
+  return json_response(e.status, {{"error", err}});
+}
+
+bool token_matches(const std::string& authorization, const std::string& token) {
+  const std::string prefix = "Bearer ";
+  const std::string presented = authorization.rfind(prefix, 0) == 0 ? authorization.substr(prefix.size()) : "";
+  // Constant time in the token's length: every byte is compared whatever differs first.
+  unsigned diff = presented.size() == token.size() ? 0U : 1U;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const char p = i < presented.size() ? presented[i] : '\0';
+    diff |= static_cast<unsigned>(static_cast<unsigned char>(p) ^ static_cast<unsigned char>(token[i]));
+  }
+  return diff == 0 && !token.empty();
+}
+
+Response handle_request(const Request& req, AgentHost& host, Metrics& metrics, const RouterOptions& options) {
+  const auto start = Clock::now();
+  std::string route_name = "unmatched";
+  Response resp;
+  try {
+    resp = route(req, host, metrics, options, route_name);
+  } catch (const std::exception& e) {
+    resp = error_response(error(500, "internal", std::string("internal error: ") + e.what()));
+  }
+  metrics.http_request(route_name, resp.status, std::chrono::duration<double>(Clock::now() - start).count());
+  return resp;
+}
+
+std::variant<StreamTarget, Response> stream_target(const std::string& target, AgentHost& host) {
+  auto parsed = boost::urls::parse_origin_form(target);
+  if (!parsed) return error_response(error(400, "bad_request", "the request target is not a valid path"));
+  std::vector<std::string> segments;
+  for (auto seg : parsed->segments()) segments.push_back(seg);
+  if (segments.size() != 4 || segments[0] != "v1" || segments[1] != "agents" || segments[3] != "stream")
+    return error_response(error(404, "not_found", "WebSocket streams are at /v1/agents/{id}/stream"));
+  const auto id = parse_id(segments[2]);
+  if (!id || !host.has_agent(*id)) return error_response(error(404, "not_found", "no agent \"" + segments[2] + "\""));
+  StreamTarget t{*id, 30};
+  if (auto hz = query(*parsed, "tick_hz")) {
+    double v = 0;
+    auto [p, ec] = std::from_chars(hz->data(), hz->data() + hz->size(), v);
+    if (ec != std::errc() || p != hz->data() + hz->size() || !(v >= 1 && v <= 60))
+      return error_response({400, "bad_request", "expected a rate from 1 to 60", "tick_hz"});
+    t.tick_hz = v;
+  }
+  return t;
+}
+
+}  // namespace sanrl::api

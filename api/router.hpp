@@ -1,0 +1,51 @@
+#pragma once
+// Request routing as a pure function (the Beast `handle_request` shape): a request in, a
+// response out, testable with no socket.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "api/agent_host.hpp"
+#include "api/metrics.hpp"
+
+namespace sanrl::api {
+
+struct Request {
+  std::string method;  // "GET", "PUT", ...
+  std::string target;  // "/v1/agents/3?x=1"
+  std::string content_type;
+  std::string authorization;
+  std::string body;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::map<std::string, std::string> headers;
+};
+
+struct RouterOptions {
+  std::optional<std::string> token;  // with a token, every request that changes state needs it
+  std::string version;
+};
+
+inline constexpr std::size_t k_max_body = 1 << 20;  // 1 MiB
+
+Response handle_request(const Request& request, AgentHost& host, Metrics& metrics, const RouterOptions& options);
+
+// The agent a WebSocket upgrade to /v1/agents/{id}/stream is for, and its tick rate;
+// an error response when the target is not such a stream.
+struct StreamTarget {
+  std::int64_t agent = 0;
+  double tick_hz = 30;
+};
+std::variant<StreamTarget, Response> stream_target(const std::string& target, AgentHost& host);
+
+Response error_response(const ApiError& e);
+
+// Constant-time comparison of a presented bearer token with the configured one.
+bool token_matches(const std::string& authorization, const std::string& token);
+
+}  // namespace sanrl::api

@@ -1,0 +1,181 @@
+#include "server/daemon.hpp"
+
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include <boost/program_options.hpp>
+
+#include "api/agent_host.hpp"
+#include "api/metrics.hpp"
+#include "cli/version.hpp"
+#include "server/listener.hpp"
+#include "server/log.hpp"
+#include "server/shared_state.hpp"
+#include "storage/store.hpp"
+
+namespace sanrl::server {
+namespace po = boost::program_options;
+
+namespace {
+
+struct Config {
+  std::string listen = "127.0.0.1:8080";
+  std::string db = "sanrl.db";
+  std::string token_file;
+  unsigned threads = 2;
+  std::string log_level = "info";
+  std::string config_file;
+};
+
+// The runs' worker pool, never the network threads.
+class WorkerPool final : public api::Executor {
+ public:
+  explicit WorkerPool(unsigned threads) : pool_(threads) {}
+  void post(std::function<void()> job) override { net::post(pool_, std::move(job)); }
+  void join() { pool_.join(); }
+
+ private:
+  net::thread_pool pool_;
+};
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+tcp::endpoint parse_listen(const std::string& text) {
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos) throw UsageError("--listen: expected ADDR:PORT, got \"" + text + "\"");
+  std::string host = text.substr(0, colon);
+  const std::string port_text = text.substr(colon + 1);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host == "localhost") host = "127.0.0.1";
+  unsigned long port = 0;
+  try {
+    std::size_t used = 0;
+    port = std::stoul(port_text, &used);
+    if (used != port_text.size() || port > 65535) throw std::invalid_argument("port");
+  } catch (const std::exception&) {
+    throw UsageError("--listen: invalid port \"" + port_text + "\" (0 to 65535; 0 picks a free port)");
+  }
+  beast::error_code ec;
+  const auto address = net::ip::make_address(host, ec);
+  if (ec) throw UsageError("--listen: invalid address \"" + host + "\"");
+  return {address, static_cast<unsigned short>(port)};
+}
+
+std::string read_token(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw UsageError("--token-file: cannot read \"" + path + "\"");
+  std::stringstream s;
+  s << in.rdbuf();
+  std::string token = s.str();
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.front()))) token.erase(token.begin());
+  if (token.empty()) throw UsageError("--token-file: \"" + path + "\" is empty");
+  return token;
+}
+
+constexpr const char* k_usage =
+    "Usage: sanrld [--listen ADDR:PORT] [--db PATH] [--token-file PATH] [--threads N] [--log-level LEVEL] "
+    "[--config FILE]\n\n"
+    "Hosts SAN-RL agents behind a REST and WebSocket API (see api/openapi.yaml). With no flags it serves\n"
+    "127.0.0.1:8080 from ./sanrl.db, with the built-in network `navigation` and maps `paper` and `fig6`.\n";
+
+}  // namespace
+
+int run_daemon(const std::vector<std::string>& args) {
+  Config c;
+  po::options_description desc("Options");
+  desc.add_options()("help,h", "print this help")("version", "print the version")(
+      "listen", po::value(&c.listen)->default_value(c.listen), "address and port; port 0 picks a free one")(
+      "db", po::value(&c.db)->default_value(c.db), "SQLite database file (created if missing)")(
+      "token-file", po::value(&c.token_file), "file holding the bearer token that state-changing requests need")(
+      "threads", po::value(&c.threads)->default_value(c.threads), "network threads, and worker threads for runs")(
+      "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
+      "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
+  try {
+    po::variables_map vm;
+    po::store(po::command_line_parser(args).options(desc).style(po::command_line_style::unix_style ^
+                                                                po::command_line_style::allow_guessing)
+                  .run(),
+              vm);
+    if (vm.count("help")) {
+      std::cout << k_usage << "\n" << desc;
+      return 0;
+    }
+    if (vm.count("version")) {
+      std::cout << "sanrld " << cli::k_version << "\n";
+      return 0;
+    }
+    if (vm.count("config")) {
+      std::ifstream file(vm["config"].as<std::string>());
+      if (!file) throw UsageError("--config: cannot read \"" + vm["config"].as<std::string>() + "\"");
+      po::options_description file_options;
+      file_options.add(desc);
+      po::store(po::parse_config_file(file, file_options), vm);  // flags given on the line win
+    }
+    po::notify(vm);
+    LogLevel level = LogLevel::info;
+    if (!parse_log_level(c.log_level, level)) throw UsageError("--log-level: expected debug, info, warn or error");
+    set_log_level(level);
+    if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
+    const auto endpoint = parse_listen(c.listen);
+    std::optional<std::string> token;
+    if (!c.token_file.empty()) token = read_token(c.token_file);
+
+    storage::Store store(c.db);
+    api::Metrics metrics;
+    WorkerPool workers(c.threads);
+    auto streams = std::make_shared<shared_state>();
+    api::AgentHost host(store, workers, *streams, metrics);
+    host.start();
+
+    net::io_context ioc{static_cast<int>(c.threads)};
+    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version}, streams};
+    auto server = std::make_shared<listener>(ioc, endpoint, context);
+    const auto bound = server->local_endpoint();
+    log_info("sanrld " + std::string(cli::k_version) + " listening on " + bound.address().to_string() + ":" +
+             std::to_string(bound.port()) + " (database " + c.db + (token ? ", token required for changes" : "") +
+             ")");
+    server->run();
+
+    net::signal_set signals(ioc, SIGINT, SIGTERM);
+    std::thread stopper;
+    signals.async_wait([&](beast::error_code ec, int signal) {
+      if (ec) return;
+      log_info(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": shutting down");
+      server->stop();
+      // Runs stop at an episode boundary (the running episode is discarded), streams close,
+      // then the network threads end.
+      stopper = std::thread([&] {
+        host.shutdown();
+        streams->close_all();
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        ioc.stop();
+      });
+    });
+
+    std::vector<std::thread> threads;
+    for (unsigned i = 1; i < c.threads; ++i) threads.emplace_back([&] { ioc.run(); });
+    ioc.run();
+    for (auto& t : threads) t.join();
+    if (stopper.joinable()) stopper.join();
+    workers.join();
+    log_info("stopped");
+    return 0;
+  } catch (const UsageError& e) {
+    std::cerr << "sanrld: " << e.what() << "\n";
+    return 2;
+  } catch (const po::error& e) {
+    std::cerr << "sanrld: " << e.what() << " (see 'sanrld --help')\n";
+    return 2;
+  } catch (const std::exception& e) {
+    log_error(e.what());
+    return 1;
+  }
+}
+
+}  // namespace sanrl::server

@@ -1,0 +1,91 @@
+#include "server/http_session.hpp"
+
+#include <variant>
+
+#include "server/log.hpp"
+#include "server/shared_state.hpp"
+#include "server/websocket_session.hpp"
+
+namespace sanrl::server {
+namespace {
+api::Response error(int status, const char* code, const std::string& message) {
+  return api::error_response({status, code, message, ""});
+}
+}  // namespace
+
+http_session::http_session(tcp::socket&& socket, ServerContext& context)
+    : stream_(std::move(socket)), context_(context) {}
+
+void http_session::run() {
+  net::dispatch(stream_.get_executor(), beast::bind_front_handler(&http_session::do_read, shared_from_this()));
+}
+
+void http_session::do_read() {
+  parser_.emplace();
+  parser_->body_limit(api::k_max_body);
+  parser_->header_limit(k_header_limit);
+  // The whole request must arrive in time: a client that trickles bytes is cut off.
+  stream_.expires_after(k_request_timeout);
+  http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&http_session::on_read, shared_from_this()));
+}
+
+void http_session::on_read(beast::error_code ec, std::size_t) {
+  if (ec == http::error::end_of_stream) return do_close();
+  if (ec == beast::error::timeout) {
+    log_debug("closing a connection whose request did not arrive within 10 s");
+    return do_close();
+  }
+  if (ec == http::error::body_limit)
+    return send(error(413, "payload_too_large", "the body is larger than 1 MiB"), false);
+  if (ec == http::error::header_limit)
+    return send(error(431, "header_too_large", "the request line and headers are larger than 8 KiB"), false);
+  if (ec == net::error::operation_aborted || ec == net::error::connection_reset || ec == net::error::eof) return;
+  if (ec) return send(error(400, "bad_request", "malformed HTTP request: " + ec.message()), false);
+
+  auto req = parser_->release();
+  if (websocket::is_upgrade(req)) {
+    auto target = api::stream_target(std::string(req.target()), context_.host);
+    if (auto* response = std::get_if<api::Response>(&target)) return send(std::move(*response), false);
+    const auto& t = std::get<api::StreamTarget>(target);
+    stream_.expires_never();
+    std::make_shared<websocket_session>(stream_.release_socket(), context_.streams, context_.metrics, t.agent,
+                                        t.tick_hz)
+        ->run(std::move(req));
+    return;
+  }
+  api::Request request;
+  request.method = std::string(req.method_string());
+  request.target = std::string(req.target());
+  request.content_type = std::string(req[http::field::content_type]);
+  request.authorization = std::string(req[http::field::authorization]);
+  request.body = std::move(req.body());
+  send(api::handle_request(request, context_.host, context_.metrics, context_.options), req.keep_alive());
+}
+
+void http_session::send(api::Response r, bool keep_alive) {
+  response_ = std::make_shared<http::response<http::string_body>>();
+  response_->version(11);
+  response_->result(static_cast<unsigned>(r.status));
+  response_->set(http::field::server, "sanrld");
+  if (!r.body.empty() || r.status != 204) response_->set(http::field::content_type, r.content_type);
+  for (const auto& [name, value] : r.headers) response_->set(name, value);
+  response_->body() = std::move(r.body);
+  response_->keep_alive(keep_alive);
+  response_->prepare_payload();
+  stream_.expires_after(std::chrono::seconds(30));
+  http::async_write(stream_, *response_,
+                    beast::bind_front_handler(&http_session::on_write, shared_from_this(), keep_alive));
+}
+
+void http_session::on_write(bool keep_alive, beast::error_code ec, std::size_t) {
+  if (ec) return;
+  if (!keep_alive) return do_close();
+  do_read();
+}
+
+void http_session::do_close() {
+  beast::error_code ec;
+  stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+}
+
+}  // namespace sanrl::server

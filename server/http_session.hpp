@@ -1,0 +1,46 @@
+#pragma once
+// One HTTP connection: reads requests with limits (1 MiB body, 8 KiB header, 10 s to
+// arrive), answers them through api::handle_request, and hands WebSocket upgrades of
+// /v1/agents/{id}/stream to a websocket_session.
+#include <memory>
+#include <optional>
+
+#include "api/agent_host.hpp"
+#include "api/metrics.hpp"
+#include "api/router.hpp"
+#include "server/net.hpp"
+
+namespace sanrl::server {
+
+class shared_state;
+
+struct ServerContext {
+  api::AgentHost& host;
+  api::Metrics& metrics;
+  api::RouterOptions options;
+  std::shared_ptr<shared_state> streams;
+};
+
+class http_session : public std::enable_shared_from_this<http_session> {
+ public:
+  static constexpr std::size_t k_header_limit = 8 * 1024;
+  static constexpr auto k_request_timeout = std::chrono::seconds(10);
+
+  http_session(tcp::socket&& socket, ServerContext& context);
+  void run();
+
+ private:
+  void do_read();
+  void on_read(beast::error_code ec, std::size_t bytes);
+  void send(api::Response response, bool keep_alive);
+  void on_write(bool keep_alive, beast::error_code ec, std::size_t bytes);
+  void do_close();
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  ServerContext& context_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  std::shared_ptr<http::response<http::string_body>> response_;
+};
+
+}  // namespace sanrl::server
