@@ -597,7 +597,10 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       if (frames_.has_subscribers(id))
         publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
     }
-    if (h->cancel) status = "cancelled";
+    if (h->cancel) {
+      std::lock_guard lock(mutex_);
+      status = stopping_ ? "interrupted" : "cancelled";  // a shutdown interrupts; a user cancels
+    }
   } catch (const std::exception& ex) {
     status = "failed";
     error = ex.what();

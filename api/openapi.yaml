@@ -12,11 +12,13 @@ info:
     - **JSON everywhere.** Request and response bodies are `application/json` (UTF-8),
       except `/metrics` (Prometheus text) and the WebSocket upgrade of `/stream`.
     - **Errors** are always `{"error":{"code":…,"message":…,"path"?:…}}` (schema `Error`).
-      `code` follows the status one to one (400 `bad_request`, 401 `unauthorized`,
-      404 `not_found`, 405 `method_not_allowed`, 409 `conflict`, 413 `payload_too_large`,
-      415 `unsupported_media_type`, 422 `unprocessable`, 500 `internal`); `message` is for
-      people; `path`, when present, is a JSON path such as `modules[1].pre[0]` or
-      `params.gamma` that names the offending value (`(document)` for the whole body).
+      `code` by status: 400 `invalid_json` (the body does not parse) or `bad_request`
+      (anything else), 401 `unauthorized`, 404 `not_found`, 405 `method_not_allowed` (with an
+      `Allow` header), 409 `conflict`, 413 `payload_too_large`, 415 `unsupported_media_type`,
+      422 `invalid_document`, 426 `upgrade_required`, 500 `internal`, 503 `unavailable`
+      (shutting down). `message` is for people; `path`, when present, is a JSON path such as
+      `modules[1].pre[0]` or `params.gamma` that names the offending value (`(document)`
+      for the whole body).
     - **Authentication** (scheme `bearerAuth`) is optional. With a token configured
       (`sanrld --token-file FILE`), every request that changes state (POST, PUT, DELETE)
       must carry `Authorization: Bearer <token>`, else 401. GET requests, the WebSocket
@@ -24,16 +26,16 @@ info:
     - **Limits.** A body over 1 MiB (1,048,576 bytes) is answered 413 without being read
       further. A request with a body whose `Content-Type` is not `application/json`
       (parameters such as `; charset=utf-8` are allowed) is answered 415.
-    - **Validation.** Malformed JSON, a value of the wrong type, an unknown field, an unknown
-      query parameter or a value out of range is 400 (with `path` where one value is at
-      fault). A network or map *document* that is valid JSON but breaks the document rules
+    - **Validation.** Malformed JSON, a value of the wrong type, an unknown field or a value
+      out of range (body or query) is 400 (with `path` where one value is at fault). A network or map *document* that is valid JSON but breaks the document rules
       (ALGORITHM.md §1, WORLD.md; including its unknown keys and wrong types) is 422 with
       `path`. An unknown agent, network, map or run is 404, as is any unknown route. A
       request that is valid but conflicts with the current state (a name that exists, an
       active run) is 409.
-    - **Order of checks.** When several apply, the first of these answers: 401, 413, 415,
-      404 for the resource named in the URL, 400, 404 for resources named in the body, 422,
-      409. A request that is answered with an error never changes state.
+    - **Order of checks.** The body size is checked while it is read (413), then the token
+      (401), the media type (415) and the JSON syntax (400 `invalid_json`); then the
+      operation's own checks (the agent of the URL, the body's fields, referenced networks
+      and maps, conflicts). A request that is answered with an error never changes state.
     - Timestamps are RFC 3339 UTC strings with milliseconds, e.g. `2024-05-01T12:00:00.000Z`.
     - Names of networks, maps, conditions, modules and goals are 1 to 128 characters of
       letters, digits, `_`, `-` and `.`.
@@ -76,6 +78,7 @@ paths:
                 status: ok
                 version: 0.1.0
                 agents: 2
+                active_runs: 1
   /v1/networks:
     get:
       tags: [networks]
@@ -124,9 +127,6 @@ paths:
       responses:
         '201':
           description: Stored.
-          headers:
-            Location:
-              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
@@ -237,9 +237,6 @@ paths:
       responses:
         '201':
           description: Stored.
-          headers:
-            Location:
-              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
@@ -331,13 +328,12 @@ paths:
         ε 0.1) and the network's spreading parameters; the agent shows every effective value.
         Without `seed` the daemon draws one and shows it.
 
-        404 when `network` or the world's `map` is unknown. 422 when the network cannot run
-        in the world: every condition must be one the world senses, every module one of its
-        behaviours (the sim world senses `AtTarget` and `Enemy` and runs `GoToTarget` and
-        `Hide`); the `path` then points into the network document (e.g. `modules[2].name`,
-        `conditions[1]`) and the message names the network. A robot world is accepted by the
-        schema but answered 422 with path `world.kind` and message "not available in this
-        version".
+        404 when `network` or the world's `map` is unknown. 422 with path `world` when the
+        network cannot run in the world: every condition must be one the world senses and
+        every module one of its behaviours (the sim world senses `AtTarget` and `Enemy` and
+        runs `GoToTarget` and `Hide`); the message names what is missing. A robot world is
+        accepted by the schema but answered 422 with path `world.kind` ("not available in this
+        version").
       requestBody:
         required: true
         content:
@@ -357,9 +353,6 @@ paths:
       responses:
         '201':
           description: Created.
-          headers:
-            Location:
-              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
@@ -423,18 +416,18 @@ paths:
                 priorities:
                   reach_target: 1.0
                   stay_safe: 1.0
-                episodes: 200
+                episodes: 120
                 run:
                   id: 3
                   agent_id: 1
                   mode: train
                   pace: max
                   episodes: 200
-                  completed: 200
-                  status: completed
+                  completed: 120
+                  status: running
                   error: ''
                   created_at: '2024-05-01T12:00:00.000Z'
-                  finished_at: '2024-05-01T12:00:41.250Z'
+                  finished_at: ''
                 created_at: '2024-05-01T11:59:00.000Z'
         '404':
           $ref: '#/components/responses/NotFound'
@@ -444,7 +437,6 @@ paths:
       summary: Delete an agent with its episodes, Q-table and runs
       description: |
         Refused (409) while the agent has an active (queued or running) run: cancel it first.
-        Open streams of the agent are closed with status 1001.
       responses:
         '204':
           description: Deleted.
@@ -522,8 +514,8 @@ paths:
       summary: Move the agent to another world
       description: |
         Replaces the agent's world; the Q-table and episodes stay (this is how a learned policy
-        is transferred, e.g. from `paper` to `fig6`). 404 for an unknown map (path `map`), 422
-        as for creation (paths into the network document, or `kind` for a robot world), 409
+        is transferred, e.g. from `paper` to `fig6`). 404 for an unknown map, 422 as for
+        creation (paths are written as for creation: `world`, `world.kind`, `world.map`), 409
         while a run is active.
       requestBody:
         required: true
@@ -581,9 +573,6 @@ paths:
       responses:
         '202':
           description: Accepted; the run is queued (or already running).
-          headers:
-            Location:
-              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
@@ -598,7 +587,7 @@ paths:
                 status: queued
                 error: ''
                 created_at: '2024-05-01T12:10:00.000Z'
-                finished_at: null
+                finished_at: ''
         '400':
           $ref: '#/components/responses/BadRequest'
         '401':
@@ -611,6 +600,16 @@ paths:
           $ref: '#/components/responses/PayloadTooLarge'
         '415':
           $ref: '#/components/responses/UnsupportedMediaType'
+        '503':
+          description: The daemon is shutting down and takes no new runs.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: unavailable
+                  message: the daemon is shutting down
   /v1/agents/{id}/runs/{run}:
     parameters:
       - $ref: '#/components/parameters/AgentId'
@@ -636,8 +635,8 @@ paths:
       description: |
         A queued run becomes `cancelled` at once. A running run stops at its current episode,
         which is discarded (not stored, no Q update); the answer may still show `running`,
-        and the run becomes `cancelled` moments later (a `run` frame tells when). 409 for a run
-        that has already ended (`completed`, `cancelled`, `interrupted`, `failed`).
+        and the run becomes `cancelled` moments later (a `run` frame tells when). A run that
+        has already ended is answered as it is, unchanged.
       responses:
         '202':
           description: Cancellation accepted; the run as it is now.
@@ -649,16 +648,6 @@ paths:
           $ref: '#/components/responses/Unauthorized'
         '404':
           $ref: '#/components/responses/NotFound'
-        '409':
-          description: The run has already ended.
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Error'
-              example:
-                error:
-                  code: conflict
-                  message: run 3 has already ended (completed)
   /v1/agents/{id}/episodes:
     parameters:
       - $ref: '#/components/parameters/AgentId'
@@ -682,6 +671,8 @@ paths:
                 $ref: '#/components/schemas/EpisodeList'
               example:
                 total: 210
+                offset: 0
+                limit: 100
                 items:
                   - index: 0
                     run_id: 3
@@ -720,6 +711,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/QTable'
               example:
+                learner: san-rl
                 modules: [GoToTarget, Hide]
                 entries:
                   - state: []
@@ -739,12 +731,12 @@ paths:
       summary: The greedy policy under the current priorities
       description: |
         For every state (all 2^n condition vectors of the network's n conditions, in binary
-        order with the first condition as the lowest bit, starting from `[]`), the module the
-        agent would choose greedily (ε = 0) from rest (all activations 0, θ at its initial
-        value) under its current priorities and Q-table. `module` is null when the SAN agent
-        has no executable module in that state (the Q-learning baseline always names one).
-        Exact ties are broken by an RNG seeded from the agent's seed, so the answer is
-        reproducible.
+        order with the first condition as the lowest bit, starting from `[]`; for n > 10 only
+        the states in the Q-table), the module the agent would choose greedily (ε = 0) from
+        rest (all activations 0, θ at its initial value) under its current priorities and its
+        stored Q-table. `module` is null when the SAN agent has no executable module in that
+        state (the Q-learning baseline always names one). Exact ties are broken by an RNG of
+        fixed seed, so the answer is reproducible.
       security: []
       responses:
         '200':
@@ -785,13 +777,14 @@ paths:
         - `decision`: every decision of the agent.
         - `episode`: every stored episode (a cancelled episode sends none).
         - `priorities`: after every change of the agent's priorities.
-        - `run`: whenever a run of the agent is queued or changes status.
+        - `run`: when a run of the agent is queued, starts, makes progress (after each stored
+          episode) and ends.
 
         Only `tick` frames are throttled. Each client has a bounded send queue: when it is
-        full, `tick` frames are dropped first (counted in `sanrl_frames_dropped_total`); a
-        client that still cannot keep up is closed with status 1008 ("client too slow"). A
+        full, queued `tick` frames are dropped first (counted in
+        `sanrl_frames_dropped_total`); a client that still cannot keep up is disconnected. A
         slow client never slows an episode or another client. The stream is closed with 1001
-        when the agent is deleted or the daemon stops.
+        (going away) when the daemon stops. A plain GET without the upgrade is 426.
       security: []
       parameters:
         - $ref: '#/components/parameters/TickHz'
@@ -834,7 +827,7 @@ paths:
               schema:
                 type: string
         '400':
-          description: '`tick_hz` out of range, an unknown query parameter, or a plain GET without a WebSocket upgrade.'
+          description: '`tick_hz` is not a number from 1 to 60.'
           content:
             application/json:
               schema:
@@ -842,10 +835,20 @@ paths:
               example:
                 error:
                   code: bad_request
-                  message: tick_hz must be an integer from 1 to 60
+                  message: expected a rate from 1 to 60
                   path: tick_hz
         '404':
           $ref: '#/components/responses/NotFound'
+        '426':
+          description: A GET of the stream without a WebSocket upgrade.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: upgrade_required
+                  message: 'the stream is a WebSocket: send an Upgrade request'
   /metrics:
     get:
       tags: [daemon]
@@ -886,7 +889,7 @@ paths:
         '200':
           description: The metrics.
           content:
-            text/plain; version=0.0.4:
+            text/plain; version=0.0.4; charset=utf-8:
               schema:
                 type: string
               example: |
@@ -904,11 +907,6 @@ components:
       description: |
         Only when the daemon has a token (`--token-file`): POST, PUT and DELETE need
         `Authorization: Bearer <token>`, else 401.
-  headers:
-    Location:
-      description: The path of the created resource (e.g. `/v1/agents/1/runs/4`).
-      schema:
-        type: string
   parameters:
     AgentId:
       name: id
@@ -968,9 +966,9 @@ components:
       name: tick_hz
       in: query
       required: false
-      description: At most this many `tick` frames per wall-clock second.
+      description: At most this many `tick` frames per wall-clock second (fractions allowed).
       schema:
-        type: integer
+        type: number
         minimum: 1
         maximum: 60
         default: 30
@@ -1049,20 +1047,20 @@ components:
             $ref: '#/components/schemas/Error'
           example:
             error:
-              code: unprocessable
+              code: invalid_document
               message: unknown condition "Enemi"
               path: modules[1].pre[0]
     WorldMismatch:
-      description: The network cannot run in that world, or the world kind is not available; `path` names where.
+      description: The network cannot run in that world (path `world`), or the world kind is not available (path `world.kind`).
       content:
         application/json:
           schema:
             $ref: '#/components/schemas/Error'
           example:
             error:
-              code: unprocessable
-              message: 'network "fly": the sim world has no behaviour "Fly"'
-              path: modules[2].name
+              code: invalid_document
+              message: 'network "fly" cannot run in this world: no behaviour "Fly"'
+              path: world
   schemas:
     Error:
       type: object
@@ -1076,7 +1074,7 @@ components:
           properties:
             code:
               type: string
-              enum: [bad_request, unauthorized, not_found, method_not_allowed, conflict, payload_too_large, unsupported_media_type, unprocessable, internal]
+              enum: [invalid_json, bad_request, unauthorized, not_found, method_not_allowed, conflict, payload_too_large, unsupported_media_type, invalid_document, upgrade_required, internal, unavailable]
             message:
               type: string
             path:
@@ -1118,11 +1116,12 @@ components:
         type: number
     Health:
       type: object
-      required: [status, version, agents]
+      required: [status, version, agents, active_runs]
       properties:
         status:
           type: string
-          enum: [ok]
+          enum: [ok, stopping]
+          description: '`stopping` once a shutdown has begun (runs are being interrupted).'
         version:
           type: string
           description: The daemon's version (the project version).
@@ -1130,6 +1129,10 @@ components:
           type: integer
           minimum: 0
           description: How many agents the daemon hosts.
+        active_runs:
+          type: integer
+          minimum: 0
+          description: How many runs are queued or running.
     SpreadingParamsInput:
       type: object
       additionalProperties: false
@@ -1550,7 +1553,7 @@ components:
       description: |
         A physical robot through its rosbridge v2 server. Accepted by the schema, but not
         available in this version: a request that names one is answered 422 (path
-        `world.kind`, or `kind` for PUT /world) with message "not available in this version".
+        `world.kind`) saying so.
       required: [kind, url]
       properties:
         kind:
@@ -1675,9 +1678,10 @@ components:
       required: [network, learner, world]
       properties:
         name:
-          allOf:
-            - $ref: '#/components/schemas/Name'
-          description: Need not be unique; `agent-<id>` when absent.
+          type: string
+          minLength: 1
+          maxLength: 128
+          description: Any label (need not be unique); the network's name when absent.
         network:
           $ref: '#/components/schemas/Name'
         learner:
@@ -1703,7 +1707,9 @@ components:
           format: int64
           minimum: 1
         name:
-          $ref: '#/components/schemas/Name'
+          type: string
+          minLength: 1
+          maxLength: 128
         network:
           $ref: '#/components/schemas/Name'
         learner:
@@ -1723,7 +1729,7 @@ components:
           minimum: 0
           description: Episodes stored, train and test; also the index the next episode gets.
         run:
-          description: The active (queued or running) run, else the most recent run; null if the agent has never run.
+          description: The agent's active (queued or running) run; null when it has none (GET the run by id for finished ones).
           type: object
           nullable: true
           allOf:
@@ -1798,9 +1804,8 @@ components:
           format: date-time
         finished_at:
           type: string
-          format: date-time
-          nullable: true
-          description: When the run ended; null while it is active.
+          pattern: '^$|^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d+)?Z$'
+          description: When the run ended (RFC 3339); the empty string while it is active.
     Episode:
       type: object
       required: [index, run_id, mode, reward, components, outcome, duration, priorities, decisions, wasted_decisions, ticks]
@@ -1841,11 +1846,20 @@ components:
           minimum: 0
     EpisodeList:
       type: object
-      required: [total, items]
+      required: [total, offset, limit, items]
       properties:
         total:
           type: integer
           minimum: 0
+        offset:
+          type: integer
+          minimum: 0
+          description: The offset asked for.
+        limit:
+          type: integer
+          minimum: 1
+          maximum: 1000
+          description: The limit asked for (or the default).
         items:
           type: array
           items:
@@ -1862,8 +1876,10 @@ components:
           type: number
     QTable:
       type: object
-      required: [modules, entries]
+      required: [learner, modules, entries]
       properties:
+        learner:
+          $ref: '#/components/schemas/Learner'
         modules:
           type: array
           description: The network's modules in network order.
@@ -1936,7 +1952,7 @@ components:
           description: The robot is within this enemy's fire range.
     TickFrame:
       type: object
-      required: [type, agent_id, episode, time, pose, health, speed_factor, enemies, conditions, behaviour]
+      required: [type, agent_id, episode, time, pose, health, speed_factor, enemies, conditions, behaviour, shots, hits]
       properties:
         type:
           type: string
@@ -1970,6 +1986,14 @@ components:
           type: string
           nullable: true
           description: The running behaviour (module), null before the first decision.
+        shots:
+          type: integer
+          minimum: 0
+          description: Shots fired at the robot so far this episode.
+        hits:
+          type: integer
+          minimum: 0
+          description: Shots that hit.
       example:
         type: tick
         agent_id: 1
@@ -1987,9 +2011,11 @@ components:
           AtTarget: false
           Enemy: true
         behaviour: GoToTarget
+        shots: 1
+        hits: 0
     DecisionFrame:
       type: object
-      required: [type, agent_id, episode, time, state, activation, module, explored]
+      required: [type, agent_id, episode, time, state, activation, module, explored, executable]
       properties:
         type:
           type: string
@@ -2017,9 +2043,12 @@ components:
         explored:
           type: boolean
           description: True when ε-greedy exploration replaced the greedy choice.
+        executable:
+          type: boolean
+          description: Whether the chosen module is executable (always true for SAN-RL).
     EpisodeFrame:
       type: object
-      required: [type, agent_id, episode, mode, reward, components, outcome, duration]
+      required: [type, agent_id, episode, run_id, mode, reward, components, outcome, duration, decisions, priorities]
       properties:
         type:
           type: string
@@ -2031,6 +2060,9 @@ components:
           type: integer
           minimum: 0
           description: The stored episode's index.
+        run_id:
+          type: integer
+          format: int64
         mode:
           $ref: '#/components/schemas/Mode'
         reward:
@@ -2041,6 +2073,11 @@ components:
           $ref: '#/components/schemas/Outcome'
         duration:
           type: number
+        decisions:
+          type: integer
+          minimum: 0
+        priorities:
+          $ref: '#/components/schemas/Priorities'
     PrioritiesFrame:
       type: object
       required: [type, agent_id, priorities]

@@ -36,7 +36,7 @@ VOLUME /var/lib/sanrl
 EXPOSE 8080
 
 # Optional settings (docker/sanrld.env.example): each becomes a flag only when it is set.
-ENV SANRL_LOG_LEVEL="" SANRL_THREADS="" SANRL_WORKERS=""
+ENV SANRL_LOG_LEVEL="" SANRL_THREADS=""
 
 # The health check uses bash's /dev/tcp: bash, coreutils (timeout, head) and grep are
 # Essential packages, present in every Debian image, so no HTTP client is installed for it.
@@ -45,5 +45,5 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=10s --retries=3 \
 
 # The token file is passed only when the secret is there, so the image runs with or
 # without one; "$@" is the CMD (or the arguments given to `docker run`).
-ENTRYPOINT ["/bin/sh", "-c", "[ -f /run/secrets/sanrl_token ] && set -- \"$@\" --token-file /run/secrets/sanrl_token; [ -n \"$SANRL_LOG_LEVEL\" ] && set -- \"$@\" --log-level \"$SANRL_LOG_LEVEL\"; [ -n \"$SANRL_THREADS\" ] && set -- \"$@\" --threads \"$SANRL_THREADS\"; [ -n \"$SANRL_WORKERS\" ] && set -- \"$@\" --workers \"$SANRL_WORKERS\"; exec /usr/local/bin/sanrld \"$@\"", "sanrld"]
+ENTRYPOINT ["/bin/sh", "-c", "[ -f /run/secrets/sanrl_token ] && set -- \"$@\" --token-file /run/secrets/sanrl_token; [ -n \"$SANRL_LOG_LEVEL\" ] && set -- \"$@\" --log-level \"$SANRL_LOG_LEVEL\"; [ -n \"$SANRL_THREADS\" ] && set -- \"$@\" --threads \"$SANRL_THREADS\"; exec /usr/local/bin/sanrld \"$@\"", "sanrld"]
 CMD ["--db", "/var/lib/sanrl/sanrl.db", "--listen", "0.0.0.0:8080"]

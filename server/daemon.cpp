@@ -28,6 +28,7 @@ struct Config {
   unsigned threads = 2;
   std::string log_level = "info";
   std::string config_file;
+  double request_timeout = 10;
 };
 
 // The runs' worker pool, never the network threads.
@@ -95,6 +96,8 @@ int run_daemon(const std::vector<std::string>& args) {
       "token-file", po::value(&c.token_file), "file holding the bearer token that state-changing requests need")(
       "threads", po::value(&c.threads)->default_value(c.threads), "network threads, and worker threads for runs")(
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
+      "request-timeout", po::value(&c.request_timeout)->default_value(c.request_timeout),
+      "seconds a request may take to arrive before the connection is closed")(
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
   try {
     po::variables_map vm;
@@ -121,6 +124,8 @@ int run_daemon(const std::vector<std::string>& args) {
     LogLevel level = LogLevel::info;
     if (!parse_log_level(c.log_level, level)) throw UsageError("--log-level: expected debug, info, warn or error");
     set_log_level(level);
+    if (!(c.request_timeout >= 0.1 && c.request_timeout <= 3600))
+      throw UsageError("--request-timeout: must be between 0.1 and 3600 seconds");
     if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
     const auto endpoint = parse_listen(c.listen);
     std::optional<std::string> token;
@@ -134,7 +139,8 @@ int run_daemon(const std::vector<std::string>& args) {
     host.start();
 
     net::io_context ioc{static_cast<int>(c.threads)};
-    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version}, streams};
+    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version}, streams,
+                          std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
     auto server = std::make_shared<listener>(ioc, endpoint, context);
     const auto bound = server->local_endpoint();
     log_info("sanrld " + std::string(cli::k_version) + " listening on " + bound.address().to_string() + ":" +

@@ -25,14 +25,14 @@ void http_session::do_read() {
   parser_->body_limit(api::k_max_body);
   parser_->header_limit(k_header_limit);
   // The whole request must arrive in time: a client that trickles bytes is cut off.
-  stream_.expires_after(k_request_timeout);
+  stream_.expires_after(context_.request_timeout);
   http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&http_session::on_read, shared_from_this()));
 }
 
 void http_session::on_read(beast::error_code ec, std::size_t) {
   if (ec == http::error::end_of_stream) return do_close();
   if (ec == beast::error::timeout) {
-    log_debug("closing a connection whose request did not arrive within 10 s");
+    log_debug("closing a connection whose request did not arrive in time");
     return do_close();
   }
   if (ec == http::error::body_limit)

@@ -19,12 +19,12 @@ struct ServerContext {
   api::Metrics& metrics;
   api::RouterOptions options;
   std::shared_ptr<shared_state> streams;
+  std::chrono::milliseconds request_timeout{10000};  // the whole request must arrive within it
 };
 
 class http_session : public std::enable_shared_from_this<http_session> {
  public:
   static constexpr std::size_t k_header_limit = 8 * 1024;
-  static constexpr auto k_request_timeout = std::chrono::seconds(10);
 
   http_session(tcp::socket&& socket, ServerContext& context);
   void run();

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
 include(GoogleTest)
 
 add_library(sanrl_test_support STATIC support/process.cpp)
@@ -23,6 +24,15 @@ endif()
 add_executable(storage_tests storage/store_test.cpp)
 target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)
 gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST)
+
+# The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
+find_package(SQLite3 REQUIRED)
+add_executable(api_tests api/daemon_test.cpp support/daemon.cpp)
+target_link_libraries(api_tests PRIVATE sanrl::agent sanrl::sim sanrl_test_support SQLite::SQLite3 Threads::Threads
+                                        nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
+target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
+add_dependencies(api_tests sanrld)
+gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180)
 
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests

@@ -383,12 +383,12 @@ EXPECTED = {
         "put": {"200", "400", "401", "404", "413", "415"},
     },
     "/v1/agents/{id}/world": {"put": {"200", "400", "401", "404", "409", "413", "415", "422"}},
-    "/v1/agents/{id}/runs": {"post": {"202", "400", "401", "404", "409", "413", "415"}},
-    "/v1/agents/{id}/runs/{run}": {"get": {"200", "404"}, "delete": {"202", "401", "404", "409"}},
+    "/v1/agents/{id}/runs": {"post": {"202", "400", "401", "404", "409", "413", "415", "503"}},
+    "/v1/agents/{id}/runs/{run}": {"get": {"200", "404"}, "delete": {"202", "401", "404"}},
     "/v1/agents/{id}/episodes": {"get": {"200", "400", "404"}},
     "/v1/agents/{id}/qtable": {"get": {"200", "404"}},
     "/v1/agents/{id}/policy": {"get": {"200", "404"}},
-    "/v1/agents/{id}/stream": {"get": {"101", "400", "404"}},
+    "/v1/agents/{id}/stream": {"get": {"101", "400", "404", "426"}},
     "/metrics": {"get": {"200"}},
 }
 
@@ -425,7 +425,7 @@ REQUEST_SCHEMA = {
 
 # schema -> the exact properties it has (required ones marked by the REQUIRED set below).
 PROPERTIES = {
-    "Health": ["status", "version", "agents"],
+    "Health": ["status", "version", "agents", "active_runs"],
     "NetworkEntry": ["name", "builtin", "network"],
     "MapEntry": ["name", "builtin", "map"],
     "NetworkDocument": ["name", "conditions", "modules", "goals", "params"],
@@ -450,15 +450,17 @@ PROPERTIES = {
             "finished_at"],
     "Episode": ["index", "run_id", "mode", "reward", "components", "outcome", "duration", "priorities", "decisions",
                 "wasted_decisions", "ticks"],
-    "EpisodeList": ["total", "items"],
-    "QTable": ["modules", "entries"],
+    "EpisodeList": ["total", "offset", "limit", "items"],
+    "QTable": ["learner", "modules", "entries"],
     "QEntry": ["state", "module", "value"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
     "TickFrame": ["type", "agent_id", "episode", "time", "pose", "health", "speed_factor", "enemies", "conditions",
-                  "behaviour"],
-    "DecisionFrame": ["type", "agent_id", "episode", "time", "state", "activation", "module", "explored"],
-    "EpisodeFrame": ["type", "agent_id", "episode", "mode", "reward", "components", "outcome", "duration"],
+                  "behaviour", "shots", "hits"],
+    "DecisionFrame": ["type", "agent_id", "episode", "time", "state", "activation", "module", "explored",
+                      "executable"],
+    "EpisodeFrame": ["type", "agent_id", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
+                     "decisions", "priorities"],
     "PrioritiesFrame": ["type", "agent_id", "priorities"],
     "RunFrame": ["type", "agent_id", "run"],
 }
@@ -488,6 +490,10 @@ METRICS = ["sanrl_http_requests_total", "sanrl_http_request_duration_seconds", "
            "sanrl_websocket_clients", "sanrl_frames_dropped_total", "sanrl_db_write_duration_seconds"]
 METHODS = {"get", "put", "post", "delete", "options", "head", "patch", "trace"}
 BODY_STATUSES = {"400", "413", "415"}
+# The error codes each status may carry.
+STATUS_CODES = {"400": {"invalid_json", "bad_request"}, "401": {"unauthorized"}, "404": {"not_found"},
+                "409": {"conflict"}, "413": {"payload_too_large"}, "415": {"unsupported_media_type"},
+                "422": {"invalid_document"}, "426": {"upgrade_required"}, "503": {"unavailable"}}
 
 # --------------------------------------------------------------------------- helpers
 
@@ -698,6 +704,9 @@ def run(path: str) -> int:
     check(err.get("required") == ["error"] and set(inner.get("required", [])) == {"code", "message"}
           and set(inner.get("properties", {})) == {"code", "message", "path"},
           "Error is {error:{code,message,path?}}")
+    codes = set(inner.get("properties", {}).get("code", {}).get("enum", []))
+    check({"invalid_json", "bad_request", "unauthorized", "not_found", "conflict", "payload_too_large",
+           "unsupported_media_type", "invalid_document"} <= codes, "Error.code lists the codes of 400..422")
 
     paths = doc.get("paths", {})
     check(set(paths) == set(EXPECTED), f"paths are exactly the contract's (extra: {sorted(set(paths) - set(EXPECTED))},"
@@ -727,9 +736,13 @@ def run(path: str) -> int:
                 r = deref(doc, resp)
                 check(isinstance(r, dict) and bool(r.get("description")), f"{name} {code}: has a description")
                 content = r.get("content", {}) if isinstance(r, dict) else {}
-                if code.startswith("4"):
+                if code[0] in "45":
                     js = content.get("application/json", {}).get("schema", {})
                     check(schema_name(js) == "Error", f"{name} {code}: answers the Error schema")
+                    ex = content.get("application/json", {}).get("example", {})
+                    got = ex.get("error", {}).get("code") if isinstance(ex, dict) else None
+                    check(got in STATUS_CODES.get(code, set()), f"{name} {code}: the example's code {got!r} fits"
+                          f" the status")
                 if code in ("204", "101"):
                     check(not content, f"{name} {code}: has no body")
             # Path parameters: declared exactly for the template's names.
@@ -766,9 +779,6 @@ def run(path: str) -> int:
                     js = r.get("content", {}).get("application/json", {}).get("schema", {})
                     good = good or schema_name(js) == SUCCESS_SCHEMA[(p, m)]
                 check(good, f"{name}: answers {SUCCESS_SCHEMA[(p, m)]}")
-            if any(c in responses for c in ("201",)):
-                r = deref(doc, responses["201"])
-                check("Location" in r.get("headers", {}), f"{name} 201: has a Location header")
     check(len(op_ids) == len(set(op_ids)), "operationIds are unique")
 
     # Schemas: properties, required, enums.
@@ -806,7 +816,8 @@ def run(path: str) -> int:
     tick = [deref(doc, x) for x in stream.get("parameters", [])]
     tick = [x for x in tick if x.get("name") == "tick_hz"]
     check(len(tick) == 1 and tick[0]["schema"].get("minimum") == 1 and tick[0]["schema"].get("maximum") == 60
-          and tick[0]["schema"].get("default") == 30, "stream takes tick_hz 1..60, default 30")
+          and tick[0]["schema"].get("default") == 30 and tick[0].get("in") == "query",
+          "stream takes the query tick_hz 1..60, default 30")
 
     # Frames.
     frames = schemas.get("StreamFrame", {})

@@ -1,0 +1,399 @@
+// The daemon as a user meets it: the real sanrld on a free port with a temporary
+// database, over HTTP and WebSocket.
+#include <signal.h>
+
+#include <memory>
+#include <string>
+
+#include <boost/asio.hpp>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include "agent/agent.hpp"
+#include "agent/network.hpp"
+#include "sim/map.hpp"
+#include "sim/navigation_world.hpp"
+#include "tests/support/daemon.hpp"
+#include "tests/support/process.hpp"
+
+namespace {
+
+using nlohmann::json;
+using sanrl::test::Daemon;
+using sanrl::test::eventually;
+using sanrl::test::StreamClient;
+using sanrl::test::TempDir;
+using namespace std::chrono_literals;
+
+const json k_agent = {{"name", "scout"},
+                      {"network", "navigation"},
+                      {"learner", "san-rl"},
+                      {"world", {{"kind", "sim"}, {"map", "paper"}}},
+                      {"seed", 2002}};
+
+std::int64_t create_agent(const Daemon& d, json body = k_agent) {
+  const auto r = d.post("/v1/agents", body);
+  EXPECT_EQ(r.status, 201) << r.body;
+  return r.json()["id"].get<std::int64_t>();
+}
+
+json wait_run(const Daemon& d, std::int64_t agent, std::int64_t run) {
+  json last;
+  EXPECT_TRUE(eventually([&] {
+    last = d.get("/v1/agents/" + std::to_string(agent) + "/runs/" + std::to_string(run)).json();
+    const auto s = last["status"].get<std::string>();
+    return s != "queued" && s != "running";
+  }, 120s)) << last;
+  return last;
+}
+
+std::string enemy_module(const json& policy) {
+  for (const auto& p : policy["policy"])
+    if (p["state"] == json::array({"Enemy"})) return p["module"].get<std::string>();
+  return "";
+}
+
+// The user story: create, train while watching the stream, re-prioritize, read back,
+// restart and find everything there.
+TEST(Daemon, TrainWatchReconfigureAndRestart) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  json qtable, episodes_page, policy_go;
+  std::int64_t id = 0;
+  {
+    Daemon d(db);
+    EXPECT_EQ(d.get("/v1/health").json()["status"], "ok");
+    const auto networks = d.get("/v1/networks").json();
+    ASSERT_EQ(networks["items"][0]["name"], "navigation");
+    EXPECT_EQ(d.get("/v1/maps/fig6").status, 200);
+    id = create_agent(d);
+    const auto base = "/v1/agents/" + std::to_string(id);
+    StreamClient stream(d.port(), base + "/stream");
+    const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 200}});
+    ASSERT_EQ(run.status, 202) << run.body;
+    EXPECT_EQ(d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}}).status, 409) << "one run per agent";
+    // The stream shows the run, its decisions and its episodes.
+    bool saw_decision = false, saw_episode = false, saw_run = false;
+    for (int i = 0; i < 2000 && !(saw_decision && saw_episode && saw_run); ++i) {
+      auto f = stream.next(10s);
+      ASSERT_TRUE(f) << "the stream went quiet";
+      const auto type = (*f)["type"].get<std::string>();
+      EXPECT_EQ((*f)["agent_id"], id);
+      if (type == "decision") {
+        saw_decision = true;
+        EXPECT_TRUE((*f)["activation"].contains("Hide"));
+        EXPECT_TRUE((*f)["state"].is_array());
+      }
+      if (type == "episode") {
+        saw_episode = true;
+        EXPECT_TRUE((*f)["components"].contains("stay_safe"));
+      }
+      if (type == "run") saw_run = true;
+    }
+    EXPECT_TRUE(saw_decision && saw_episode && saw_run);
+    const auto finished = wait_run(d, id, run.json()["id"].get<std::int64_t>());
+    EXPECT_EQ(finished["status"], "completed");
+    EXPECT_EQ(finished["completed"], 200);
+
+    // The flip both ways, with no retraining: the episode count does not move.
+    auto pr = d.put(base + "/priorities", {{"stay_safe", 1.1}});
+    ASSERT_EQ(pr.status, 200) << pr.body;
+    EXPECT_EQ(pr.json(), json({{"reach_target", 1.0}, {"stay_safe", 1.1}}));
+    EXPECT_EQ(enemy_module(d.get(base + "/policy").json()), "Hide");
+    ASSERT_EQ(d.put(base + "/priorities", {{"reach_target", 1.1}, {"stay_safe", 1.0}}).status, 200);
+    policy_go = d.get(base + "/policy").json();
+    EXPECT_EQ(enemy_module(policy_go), "GoToTarget");
+    EXPECT_EQ(d.get(base).json()["episodes"], 200);
+    for (const auto& p : policy_go["policy"]) {
+      if (p["state"] == json::array({"AtTarget"})) {
+        EXPECT_TRUE(p["module"].is_null()) << "nothing can run there";
+      }
+    }
+
+    episodes_page = d.get(base + "/episodes?mode=train&offset=190&limit=20").json();
+    EXPECT_EQ(episodes_page["total"], 200);
+    ASSERT_EQ(episodes_page["items"].size(), 10U);
+    const auto& e = episodes_page["items"][0];
+    EXPECT_EQ(e["index"], 190);
+    for (const char* key : {"mode", "reward", "components", "outcome", "duration", "priorities"})
+      EXPECT_TRUE(e.contains(key)) << key;
+    EXPECT_EQ(e["priorities"], json({{"reach_target", 1.0}, {"stay_safe", 1.0}})) << "trained at equal priorities";
+    qtable = d.get(base + "/qtable").json();
+    EXPECT_FALSE(qtable["entries"].empty());
+    const auto metrics = d.get("/metrics");
+    EXPECT_NE(metrics.body.find("sanrl_episodes_total{agent=\"" + std::to_string(id) + "\",mode=\"train\"} 200"),
+              std::string::npos)
+        << metrics.body;
+    EXPECT_NE(metrics.body.find("sanrl_http_requests_total{route=\"/v1/agents\",status=\"201\"} 1"), std::string::npos);
+    d.signal(SIGTERM);
+    EXPECT_EQ(d.wait(5s), 0) << d.log();
+  }
+  Daemon again(db);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  const auto agent = again.get(base).json();
+  EXPECT_EQ(agent["episodes"], 200);
+  EXPECT_EQ(agent["priorities"], json({{"reach_target", 1.1}, {"stay_safe", 1.0}}));
+  EXPECT_EQ(again.get(base + "/qtable").json(), qtable);
+  EXPECT_EQ(again.get(base + "/episodes?mode=train&offset=190&limit=20").json(), episodes_page);
+  EXPECT_EQ(again.get(base + "/policy").json(), policy_go);
+}
+
+// Bad input: the right status and a JSON error, and nothing changes.
+TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--request-timeout", "1"});
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  const auto before_agent = d.get(base).json();
+  const auto before_agents = d.get("/v1/agents").json();
+  const json bad_network = {{"name", "broken"}, {"conditions", {"A"}},
+                            {"modules", {{{"name", "M"}, {"pre", {"Enemi"}}, {"add", {"A"}}}}}, {"goals", json::array()}};
+  struct Case {
+    const char* what;
+    std::string method, target, body, content_type;
+    int status;
+    const char* code;
+  };
+  const std::string json_type = "application/json";
+  const Case cases[] = {
+      {"malformed JSON", "PUT", base + "/priorities", "{\"stay_safe\": ", json_type, 400, "invalid_json"},
+      {"wrong type", "PUT", base + "/priorities", R"({"stay_safe":"high"})", json_type, 400, "bad_request"},
+      {"not an object", "PUT", base + "/priorities", "[1,2]", json_type, 400, "bad_request"},
+      {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", json_type, 400, "invalid_json"},
+      {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", json_type, 400, "invalid_json"},
+      {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", json_type, 400, "bad_request"},
+      {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", json_type, 400, "bad_request"},
+      {"unknown field", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"colour":"red"})", json_type, 400, "bad_request"},
+      {"unknown learner", "POST", "/v1/agents", R"({"network":"navigation","learner":"sarsa","world":{"kind":"sim","map":"paper"}})", json_type, 400, "bad_request"},
+      {"bad learner param", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"alpha":3}})", json_type, 400, "bad_request"},
+      {"bad SAN param", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"theta_decay":1.5}})", json_type, 400, "bad_request"},
+      {"unknown network", "POST", "/v1/agents", R"({"network":"nope","learner":"san-rl","world":{"kind":"sim","map":"paper"}})", json_type, 404, "not_found"},
+      {"unknown map", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"moon"}})", json_type, 404, "not_found"},
+      {"unknown agent", "GET", "/v1/agents/999", "", "", 404, "not_found"},
+      {"unknown agent priorities", "PUT", "/v1/agents/999/priorities", R"({"stay_safe":1})", json_type, 404, "not_found"},
+      {"unknown run", "GET", base + "/runs/999", "", "", 404, "not_found"},
+      {"unknown network name", "GET", "/v1/networks/nope", "", "", 404, "not_found"},
+      {"unknown path", "GET", "/v1/nothing", "", "", 404, "not_found"},
+      {"wrong content type", "PUT", base + "/priorities", R"({"stay_safe":1.2})", "text/plain", 415, "unsupported_media_type"},
+      {"no content type", "POST", base + "/runs", R"({"mode":"train","episodes":1})", "", 415, "unsupported_media_type"},
+      {"invalid network", "POST", "/v1/networks", bad_network.dump(), json_type, 422, "invalid_document"},
+      {"invalid map", "POST", "/v1/maps", R"({"name":"m","start":{"x":0,"y":0},"target":{"x":9,"y":0},"tick":-1})", json_type, 422, "invalid_document"},
+      {"bad run mode", "POST", base + "/runs", R"({"mode":"play","episodes":1})", json_type, 400, "bad_request"},
+      {"too many episodes", "POST", base + "/runs", R"({"mode":"train","episodes":100000000})", json_type, 400, "bad_request"},
+      {"bad episodes paging", "GET", base + "/episodes?limit=0", "", "", 400, "bad_request"},
+      {"method not allowed", "PATCH", base, "{}", json_type, 405, "method_not_allowed"},
+  };
+  for (const auto& c : cases) {
+    std::map<std::string, std::string> headers;
+    if (!c.content_type.empty()) headers["Content-Type"] = c.content_type;
+    const auto r = d.request(c.method, c.target, c.body, headers);
+    EXPECT_EQ(r.status, c.status) << c.what << ": " << r.body;
+    ASSERT_NO_THROW(r.json()) << c.what;
+    EXPECT_EQ(r.json()["error"]["code"], c.code) << c.what << ": " << r.body;
+    EXPECT_FALSE(r.json()["error"]["message"].get<std::string>().empty()) << c.what;
+  }
+  // The 422s name the path in the document.
+  const auto invalid = d.post("/v1/networks", bad_network).json();
+  EXPECT_EQ(invalid["error"]["path"], "modules[0].pre[0]");
+  EXPECT_NE(invalid["error"]["message"].get<std::string>().find(R"(unknown condition "Enemi")"), std::string::npos);
+
+  // Over 1 MiB: 413.
+  const std::string big = R"({"stay_safe":1.0,"pad":")" + std::string(1100000, 'x') + "\"}";
+  EXPECT_EQ(d.request("PUT", base + "/priorities", big, {{"Content-Type", json_type}}).status, 413);
+  // An over-long target and over-long headers: 431.
+  EXPECT_EQ(d.get("/v1/agents/" + std::string(9000, '1')).status, 431);
+  EXPECT_EQ(d.request("GET", "/v1/health", "", {{"X-Padding", std::string(9000, 'p')}}).status, 431);
+  // A WebSocket upgrade for a missing agent is refused.
+  EXPECT_THROW(StreamClient(d.port(), "/v1/agents/999/stream"), std::exception);
+
+  EXPECT_EQ(d.get(base).json(), before_agent) << "nothing changed";
+  EXPECT_EQ(d.get("/v1/agents").json(), before_agents);
+  EXPECT_TRUE(d.running()) << "and the daemon is still up";
+  EXPECT_EQ(d.get("/v1/health").status, 200);
+}
+
+// A request that trickles in too slowly is cut off; the daemon keeps serving others.
+TEST(Daemon, SlowRequestIsClosedAfterTheTimeout) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--request-timeout", "1"});
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::socket socket(ioc);
+  socket.connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+  boost::asio::write(socket, boost::asio::buffer(std::string("GET /v1/health HTTP/1.1\r\nHost: x\r\n")));
+  const auto start = std::chrono::steady_clock::now();
+  char buf[64];
+  boost::system::error_code ec;
+  socket.read_some(boost::asio::buffer(buf), ec);  // blocks until the server closes
+  EXPECT_TRUE(ec == boost::asio::error::eof || ec == boost::asio::error::connection_reset) << ec.message();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s);
+  EXPECT_EQ(d.get("/v1/health").status, 200);
+}
+
+TEST(Daemon, TokenGuardsEveryChange) {
+  TempDir dir;
+  const auto token_file = dir.write("token", "s3cret-token\n");
+  Daemon d(dir.path() + "/sanrl.db", {"--token-file", token_file});
+  const std::string body = k_agent.dump();
+  const std::map<std::string, std::string> json_type = {{"Content-Type", "application/json"}};
+  auto with = [&](std::string auth) {
+    auto h = json_type;
+    h["Authorization"] = std::move(auth);
+    return h;
+  };
+  EXPECT_EQ(d.request("POST", "/v1/agents", body, json_type).status, 401);
+  EXPECT_EQ(d.request("POST", "/v1/agents", body, with("Bearer wrong-token!")).status, 401);
+  EXPECT_EQ(d.request("POST", "/v1/agents", body, with("Bearer s3cret-token-and-more")).status, 401);
+  EXPECT_EQ(d.request("POST", "/v1/agents", body, with("s3cret-token")).status, 401);
+  EXPECT_EQ(d.get("/v1/agents").json()["items"].size(), 0U) << "nothing was created";
+  const auto ok = d.request("POST", "/v1/agents", body, with("Bearer s3cret-token"));
+  ASSERT_EQ(ok.status, 201) << ok.body;
+  const auto id = std::to_string(ok.json()["id"].get<int>());
+  EXPECT_EQ(d.get("/v1/agents/" + id).status, 200) << "reading needs no token";
+  EXPECT_EQ(d.request("DELETE", "/v1/agents/" + id, "", {}).status, 401);
+  EXPECT_EQ(d.request("PUT", "/v1/agents/" + id + "/priorities", R"({"stay_safe":2})", json_type).status, 401);
+  EXPECT_EQ(d.get("/v1/agents/" + id + "/priorities").json()["stay_safe"], 1.0);
+  EXPECT_EQ(d.request("DELETE", "/v1/agents/" + id, "", {{"Authorization", "Bearer s3cret-token"}}).status, 204);
+}
+
+// SIGKILL in the middle of training: after a restart the stored Q-table is exactly the one
+// a fresh agent of the same seed has after the stored number of episodes.
+TEST(Daemon, KillMidRunLosesNothingCommitted) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  std::int64_t id = 0, run = 0;
+  {
+    Daemon d(db);
+    id = create_agent(d);
+    const auto base = "/v1/agents/" + std::to_string(id);
+    run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}}).json()["id"].get<std::int64_t>();
+    ASSERT_TRUE(eventually([&] { return d.get(base + "/episodes?limit=1").json()["total"].get<int>() >= 300; }));
+    d.signal(SIGKILL);
+    EXPECT_EQ(d.wait(5s), 128 + SIGKILL);
+  }
+  {  // The file is sound before anything else touches it.
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+    sqlite3_stmt* stmt = nullptr;
+    sqlite3_prepare_v2(raw, "PRAGMA integrity_check", -1, &stmt, nullptr);
+    ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+    EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)), "ok");
+    sqlite3_finalize(stmt);
+    sqlite3_close(raw);
+  }
+  Daemon d(db);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run)).json()["status"], "interrupted");
+  const auto stored = d.get(base + "/episodes?limit=1").json()["total"].get<std::int64_t>();
+  EXPECT_EQ(d.get(base).json()["episodes"], stored);
+
+  // A fresh run of the same seed, in this process, for the stored number of episodes.
+  using namespace sanrl;
+  auto net = std::make_shared<const agent::SpreadingNetwork>(
+      agent::parse_network(sim::builtin_network_json("navigation")).value());
+  sim::NavigationWorld world(*sim::builtin_map("paper"));
+  const auto binding = agent::WorldBinding::bind(net->network(), world).value();
+  agent::Agent fresh(agent::make_learner(agent::LearnerKind::san_rl, net, {}, 2002), 2002);
+  for (std::int64_t e = 0; e < stored; ++e) fresh.run_episode(world, binding, agent::EpisodeMode::train);
+  std::map<std::pair<std::string, std::string>, double> expected, actual;
+  for (const auto& [state, row] : fresh.learner().q_table().rows())
+    for (std::size_t x = 0; x < row.size(); ++x)
+      if (row[x] != 0) expected[{json(net->network().true_conditions(state)).dump(), net->network().modules[x].name}] = row[x];
+  const auto qtable = d.get(base + "/qtable").json();
+  for (const auto& entry : qtable["entries"])
+    if (entry["value"].get<double>() != 0)
+      actual[{entry["state"].dump(), entry["module"].get<std::string>()}] = entry["value"].get<double>();
+  EXPECT_EQ(actual, expected) << qtable;
+  EXPECT_FALSE(actual.empty());
+
+  // And the agent goes on learning from where it was.
+  const auto again = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}});
+  ASSERT_EQ(again.status, 202) << again.body;
+  EXPECT_EQ(wait_run(d, id, again.json()["id"].get<std::int64_t>())["status"], "completed");
+  EXPECT_EQ(d.get(base).json()["episodes"], stored + 5);
+}
+
+// SIGTERM during a real-time run: stop accepting, stop the run at an episode boundary,
+// flush, exit 0 within 5 s.
+TEST(Daemon, GracefulShutdownWithinFiveSeconds) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  std::int64_t id = 0, run = 0;
+  {
+    Daemon d(db);
+    id = create_agent(d);
+    const auto base = "/v1/agents/" + std::to_string(id);
+    run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 50}, {"pace", "realtime"}}).json()["id"].get<std::int64_t>();
+    ASSERT_TRUE(eventually([&] { return d.get(base + "/runs/" + std::to_string(run)).json()["status"] == "running"; }));
+    std::this_thread::sleep_for(300ms);
+    const auto start = std::chrono::steady_clock::now();
+    d.signal(SIGTERM);
+    EXPECT_EQ(d.wait(5s), 0) << d.log();
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 5s);
+    EXPECT_NE(d.log().find("shutting down"), std::string::npos);
+  }
+  Daemon d(db);
+  const auto r = d.get("/v1/agents/" + std::to_string(id) + "/runs/" + std::to_string(run)).json();
+  EXPECT_EQ(r["status"], "interrupted") << r;
+  EXPECT_EQ(d.get("/v1/agents/" + std::to_string(id)).json()["episodes"], r["completed"]);
+}
+
+TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  StreamClient stream(d.port(), base + "/stream?tick_hz=10");
+  const auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 3}, {"pace", "realtime"}});
+  ASSERT_EQ(run.status, 202);
+  // Ticks arrive while it runs, at about the requested rate.
+  int ticks = 0;
+  for (int i = 0; i < 200 && ticks < 3; ++i) {
+    auto f = stream.next(5s);
+    ASSERT_TRUE(f);
+    if ((*f)["type"] == "tick") {
+      ++ticks;
+      EXPECT_TRUE((*f)["pose"].contains("x"));
+      EXPECT_TRUE((*f)["conditions"].contains("Enemy"));
+    }
+  }
+  EXPECT_EQ(ticks, 3);
+  ASSERT_EQ(d.put(base + "/priorities", {{"reach_target", 1.3}}).status, 200);
+  bool saw = false;
+  for (int i = 0; i < 500 && !saw; ++i) {
+    auto f = stream.next(5s);
+    ASSERT_TRUE(f);
+    if ((*f)["type"] == "priorities") {
+      saw = true;
+      EXPECT_EQ((*f)["priorities"]["reach_target"], 1.3);
+    }
+  }
+  EXPECT_TRUE(saw);
+  EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
+  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "cancelled");
+  // The episode that ran under the new priorities says so.
+  const auto episodes = d.get(base + "/episodes").json();
+  for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
+}
+
+TEST(Daemon, CommandLine) {
+  const auto help = sanrl::test::run_process({SANRLD, "--help"});
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("--listen"), std::string::npos);
+  EXPECT_EQ(sanrl::test::run_process({SANRLD, "--version"}).out.rfind("sanrld ", 0), 0U);
+  const auto bad = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:99999"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--listen: invalid port"), std::string::npos) << bad.err;
+  const auto level = sanrl::test::run_process({SANRLD, "--log-level", "loud"});
+  EXPECT_EQ(level.exit_code, 2);
+  EXPECT_NE(level.err.find("--log-level"), std::string::npos);
+}
+
+TEST(Daemon, ConfigFileSetsTheSameKeys) {
+  TempDir dir;
+  const auto token = dir.write("token", "abc");
+  const auto config = dir.write("sanrld.conf", "token-file = " + token + "\nlog-level = warn\n");
+  Daemon d(dir.path() + "/sanrl.db", {"--config", config});
+  EXPECT_EQ(d.post("/v1/agents", k_agent).status, 401) << "the token from the config file is in force";
+}
+
+}  // namespace

@@ -1,0 +1,160 @@
+#include "tests/support/daemon.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+
+extern char** environ;
+
+namespace sanrl::test {
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+Daemon::Daemon(const std::string& db, std::vector<std::string> extra) {
+  log_ = db + ".log." + std::to_string(::getpid()) + "." + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+  std::vector<std::string> argv = {SANRLD, "--listen", "127.0.0.1:0", "--db", db, "--log-level", "debug"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  std::vector<char*> args;
+  for (auto& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0)
+    throw std::runtime_error("cannot start sanrld");
+  posix_spawn_file_actions_destroy(&actions);
+  const std::regex listening(R"(listening on 127\.0\.0\.1:(\d+))");
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    std::smatch m;
+    const auto text = log();
+    if (std::regex_search(text, m, listening)) {
+      port_ = static_cast<unsigned short>(std::stoi(m[1]));
+      return;
+    }
+    if (!running()) throw std::runtime_error("sanrld exited at start: " + text);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  throw std::runtime_error("sanrld did not start listening: " + log());
+}
+
+Daemon::~Daemon() {
+  if (running()) {
+    ::kill(pid_, SIGKILL);
+    wait(std::chrono::seconds(5));
+  }
+}
+
+std::string Daemon::log() const {
+  std::ifstream in(log_);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool Daemon::running() const {
+  if (exit_code_ >= 0) return false;
+  int status = 0;
+  const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+  if (r == pid_) {
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return false;
+  }
+  return true;
+}
+
+void Daemon::signal(int sig) const { ::kill(pid_, sig); }
+
+int Daemon::wait(std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (running() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return running() ? -1 : exit_code_;
+}
+
+HttpResult Daemon::request(const std::string& method, const std::string& target, const std::string& body,
+                           std::map<std::string, std::string> headers) const {
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port_));
+  stream.expires_after(std::chrono::seconds(30));
+  http::request<http::string_body> req{http::string_to_verb(method), target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  for (const auto& [k, v] : headers) req.set(k, v);
+  req.body() = body;
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(64 * 1024 * 1024);
+  http::read(stream, buffer, parser);
+  auto res = parser.release();
+  HttpResult out;
+  out.status = static_cast<int>(res.result_int());
+  for (const auto& f : res) out.headers[std::string(f.name_string())] = std::string(f.value());
+  out.body = res.body();
+  beast::error_code ec;
+  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+  return out;
+}
+
+struct StreamClient::Impl {
+  net::io_context ioc;
+  websocket::stream<beast::tcp_stream> ws{ioc};
+  beast::flat_buffer buffer;
+};
+
+StreamClient::StreamClient(unsigned short port, const std::string& target) : impl_(std::make_unique<Impl>()) {
+  auto& tcp_layer = beast::get_lowest_layer(impl_->ws);
+  tcp_layer.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  impl_->ws.handshake("127.0.0.1:" + std::to_string(port), target);  // throws on a refused upgrade
+}
+
+StreamClient::~StreamClient() {
+  beast::error_code ec;
+  beast::get_lowest_layer(impl_->ws).socket().close(ec);
+}
+
+std::optional<nlohmann::json> StreamClient::next(std::chrono::milliseconds timeout) {
+  if (closed_) return std::nullopt;
+  auto& ioc = impl_->ioc;
+  std::optional<nlohmann::json> frame;
+  bool done = false;
+  impl_->buffer.consume(impl_->buffer.size());
+  impl_->ws.async_read(impl_->buffer, [&](beast::error_code ec, std::size_t) {
+    done = true;
+    if (ec) {
+      closed_ = true;
+      return;
+    }
+    frame = nlohmann::json::parse(beast::buffers_to_string(impl_->buffer.data()));
+  });
+  ioc.restart();
+  ioc.run_for(timeout);
+  if (!done) {
+    // Timed out: cancel the read and let its handler run, leaving the stream usable.
+    beast::get_lowest_layer(impl_->ws).cancel();
+    ioc.restart();
+    ioc.run();
+    if (closed_) closed_ = false;  // a cancelled read is a timeout, not a close
+    return std::nullopt;
+  }
+  return frame;
+}
+
+}  // namespace sanrl::test

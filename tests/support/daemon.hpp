@@ -1,0 +1,83 @@
+#pragma once
+// A real sanrld for API tests: started on a free port with a temporary database, talked
+// to over HTTP and WebSocket with Beast's clients.
+#include <chrono>
+#include <map>
+#include <memory>
+#include <optional>
+#include <thread>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace sanrl::test {
+
+struct HttpResult {
+  int status = 0;
+  std::map<std::string, std::string> headers;
+  std::string body;
+  [[nodiscard]] nlohmann::json json() const { return nlohmann::json::parse(body); }
+};
+
+class Daemon {
+ public:
+  // Starts sanrld --listen 127.0.0.1:0 --db <db> plus extra flags; waits until it listens.
+  Daemon(const std::string& db, std::vector<std::string> extra = {});
+  ~Daemon();  // SIGKILL if still running
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  [[nodiscard]] unsigned short port() const { return port_; }
+  [[nodiscard]] const std::string& log_path() const { return log_; }
+  [[nodiscard]] std::string log() const;
+
+  HttpResult request(const std::string& method, const std::string& target, const std::string& body = "",
+                     std::map<std::string, std::string> headers = {}) const;
+  HttpResult get(const std::string& target) const { return request("GET", target); }
+  HttpResult post(const std::string& target, const nlohmann::json& body) const {
+    return request("POST", target, body.dump(), {{"Content-Type", "application/json"}});
+  }
+  HttpResult put(const std::string& target, const nlohmann::json& body) const {
+    return request("PUT", target, body.dump(), {{"Content-Type", "application/json"}});
+  }
+
+  // Sends a signal; stop() waits for the exit and returns the exit code (128 + signal).
+  void signal(int sig) const;
+  int wait(std::chrono::milliseconds timeout);
+  [[nodiscard]] bool running() const;
+
+ private:
+  int pid_ = -1;
+  unsigned short port_ = 0;
+  std::string log_;
+  mutable int exit_code_ = -1;
+};
+
+// A WebSocket client of /v1/agents/{id}/stream.
+class StreamClient {
+ public:
+  StreamClient(unsigned short port, const std::string& target);
+  ~StreamClient();
+  // The next frame, or nullopt at a timeout or when the server closed the stream.
+  std::optional<nlohmann::json> next(std::chrono::milliseconds timeout);
+  [[nodiscard]] bool closed() const { return closed_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  bool closed_ = false;
+};
+
+// Polls until pred() or the timeout; returns pred()'s last value.
+template <class Pred>
+bool eventually(Pred pred, std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pred();
+}
+
+}  // namespace sanrl::test
