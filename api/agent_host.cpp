@@ -232,7 +232,11 @@ std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {
 bool AgentHost::has_agent(std::int64_t id) { return find(id) != nullptr; }
 
 void AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame) {
-  frames_.publish(agent, kind, std::make_shared<const std::string>(frame.dump()));
+  // Stamped with the wall clock when it leaves the host, so clients can measure latency.
+  json stamped = frame;
+  stamped["wall_time"] =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  frames_.publish(agent, kind, std::make_shared<const std::string>(stamped.dump()));
 }
 
 json AgentHost::health() {
@@ -290,6 +294,15 @@ Expected<json> AgentHost::create_map(const json& body) {
 
 // ---- agents ----
 
+namespace {
+json run_json(const storage::RunRecord& r) {
+  return {{"id", r.id},         {"agent_id", r.agent_id},   {"mode", r.mode},     {"pace", r.pace},
+          {"episodes", r.episodes}, {"completed", r.completed}, {"status", r.status}, {"error", r.error},
+          {"created_at", r.created_at}, {"finished_at", r.finished_at}};
+}
+}  // namespace
+
+
 json AgentHost::agent_json(const Hosted& h) {
   const auto& r = h.record;
   json params = r.params;
@@ -304,11 +317,7 @@ json AgentHost::agent_json(const Hosted& h) {
   params["delta"] = p.delta;
   params["omega"] = p.omega;
   params["theta_decay"] = p.theta_decay;
-  json run = nullptr;
-  if (h.run) {
-    run = {{"id", h.run->id}, {"mode", h.run->mode}, {"pace", h.run->pace}, {"episodes", h.run->episodes},
-           {"status", h.run->status}};
-  }
+  const json run = h.run ? run_json(*h.run) : json(nullptr);
   return {{"id", r.id},         {"name", r.name},         {"network", r.network},       {"learner", r.learner},
           {"world", r.world},   {"params", params},       {"seed", r.seed},             {"priorities", r.priorities},
           {"episodes", r.episodes}, {"run", run},         {"created_at", r.created_at}};
@@ -359,9 +368,11 @@ Expected<json> AgentHost::create_agent(const json& body) {
   }
   if (body.contains("seed")) {
     const auto& s = body["seed"];
-    if (!s.is_number_integer() || (s.is_number_integer() && !s.is_number_unsigned() && s.get<std::int64_t>() < 0))
-      return bad_request("seed", "expected a non-negative integer");
-    r.seed = s.get<std::uint64_t>() & 0x7FFFFFFFFFFFFFFFULL;
+    // SQLite stores signed 64-bit integers: seeds go up to 2^63 - 1.
+    if (!s.is_number_integer() || (!s.is_number_unsigned() && s.get<std::int64_t>() < 0) ||
+        (s.is_number_unsigned() && s.get<std::uint64_t>() > 0x7FFFFFFFFFFFFFFFULL))
+      return bad_request("seed", "expected an integer from 0 to 9223372036854775807");
+    r.seed = s.get<std::uint64_t>();
   } else {
     std::random_device rd;
     r.seed = ((std::uint64_t{rd()} << 32) | rd()) & 0x7FFFFFFFFFFFFFFFULL;
@@ -463,13 +474,6 @@ Expected<json> AgentHost::put_world(std::int64_t id, const json& body) {
 
 // ---- runs ----
 
-namespace {
-json run_json(const storage::RunRecord& r) {
-  return {{"id", r.id},         {"agent_id", r.agent_id},   {"mode", r.mode},     {"pace", r.pace},
-          {"episodes", r.episodes}, {"completed", r.completed}, {"status", r.status}, {"error", r.error},
-          {"created_at", r.created_at}, {"finished_at", r.finished_at}};
-}
-}  // namespace
 
 Expected<json> AgentHost::start_run(std::int64_t id, const json& body) {
   auto h = find(id);

@@ -1952,7 +1952,7 @@ components:
           description: The robot is within this enemy's fire range.
     TickFrame:
       type: object
-      required: [type, agent_id, episode, time, pose, health, speed_factor, enemies, conditions, behaviour, shots, hits]
+      required: [type, agent_id, wall_time, episode, time, pose, health, speed_factor, enemies, conditions, behaviour, shots, hits]
       properties:
         type:
           type: string
@@ -1960,6 +1960,9 @@ components:
         agent_id:
           type: integer
           format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         episode:
           type: integer
           minimum: 0
@@ -1997,6 +2000,7 @@ components:
       example:
         type: tick
         agent_id: 1
+        wall_time: 1797206400.125
         episode: 201
         time: 3.45
         pose: {x: 8.6, y: 0.0, heading: 0.0}
@@ -2015,7 +2019,7 @@ components:
         hits: 0
     DecisionFrame:
       type: object
-      required: [type, agent_id, episode, time, state, activation, module, explored, executable]
+      required: [type, agent_id, wall_time, episode, time, state, activation, module, explored, executable]
       properties:
         type:
           type: string
@@ -2023,6 +2027,9 @@ components:
         agent_id:
           type: integer
           format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         episode:
           type: integer
           minimum: 0
@@ -2048,7 +2055,7 @@ components:
           description: Whether the chosen module is executable (always true for SAN-RL).
     EpisodeFrame:
       type: object
-      required: [type, agent_id, episode, run_id, mode, reward, components, outcome, duration, decisions, priorities]
+      required: [type, agent_id, wall_time, episode, run_id, mode, reward, components, outcome, duration, decisions, priorities]
       properties:
         type:
           type: string
@@ -2056,6 +2063,9 @@ components:
         agent_id:
           type: integer
           format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         episode:
           type: integer
           minimum: 0
@@ -2080,7 +2090,7 @@ components:
           $ref: '#/components/schemas/Priorities'
     PrioritiesFrame:
       type: object
-      required: [type, agent_id, priorities]
+      required: [type, agent_id, wall_time, priorities]
       properties:
         type:
           type: string
@@ -2088,11 +2098,14 @@ components:
         agent_id:
           type: integer
           format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         priorities:
           $ref: '#/components/schemas/Priorities'
     RunFrame:
       type: object
-      required: [type, agent_id, run]
+      required: [type, agent_id, wall_time, run]
       properties:
         type:
           type: string
@@ -2100,5 +2113,8 @@ components:
         agent_id:
           type: integer
           format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         run:
           $ref: '#/components/schemas/Run'

@@ -8,3 +8,8 @@ target_link_libraries(sanrl_bench PRIVATE sanrl::agent benchmark::benchmark sanr
 # sanrl_sim_bench: simulator throughput with the SAN-RL agent deciding (ticks/s, episodes/s).
 add_executable(sanrl_sim_bench sim_bench.cpp)
 target_link_libraries(sanrl_sim_bench PRIVATE sanrl::agent sanrl::sim benchmark::benchmark sanrl_options)
+
+# sanrl_ws_load: many stream clients of one agent, frame latency (bench/load.sh runs it).
+find_package(Threads REQUIRED)
+add_executable(sanrl_ws_load ws_load.cpp)
+target_link_libraries(sanrl_ws_load PRIVATE nlohmann_json::nlohmann_json Threads::Threads sanrl_options)

@@ -48,6 +48,11 @@ target_compile_definitions(cli_tests PRIVATE
 add_dependencies(cli_tests sanrl)
 gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST)
 
+# api/openapi.yaml: every path, method, status, $ref and example of the contract.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME api.openapi COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi_check.py
+                                  ${PROJECT_SOURCE_DIR}/api/openapi.yaml)
+
 # Smoke tests of the real binaries.
 add_test(NAME sanrl.help COMMAND sanrl --help)
 add_test(NAME sanrl.version COMMAND sanrl --version)

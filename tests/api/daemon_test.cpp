@@ -167,6 +167,9 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
       {"unknown learner", "POST", "/v1/agents", R"({"network":"navigation","learner":"sarsa","world":{"kind":"sim","map":"paper"}})", json_type, 400, "bad_request"},
       {"bad learner param", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"alpha":3}})", json_type, 400, "bad_request"},
       {"bad SAN param", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"theta_decay":1.5}})", json_type, 400, "bad_request"},
+      {"negative seed", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":-1})", json_type, 400, "bad_request"},
+      {"seed beyond 2^63", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":18446744073709551615})", json_type, 400, "bad_request"},
+      {"robot world", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090"}})", json_type, 422, "invalid_document"},
       {"unknown network", "POST", "/v1/agents", R"({"network":"nope","learner":"san-rl","world":{"kind":"sim","map":"paper"}})", json_type, 404, "not_found"},
       {"unknown map", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"moon"}})", json_type, 404, "not_found"},
       {"unknown agent", "GET", "/v1/agents/999", "", "", 404, "not_found"},
@@ -373,6 +376,40 @@ TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
   // The episode that ran under the new priorities says so.
   const auto episodes = d.get(base + "/episodes").json();
   for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
+}
+
+// A client that never reads loses frames and is closed; the run and a reading client go on.
+TEST(Daemon, SlowStreamClientIsDroppedWithoutSlowingOthers) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  // The slow client: a WebSocket handshake by hand, a tiny receive buffer, then silence.
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::socket slow(ioc);
+  slow.open(boost::asio::ip::tcp::v4());
+  slow.set_option(boost::asio::socket_base::receive_buffer_size(1024));
+  slow.connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+  const std::string handshake = "GET " + base + "/stream HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+                                "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                                "Sec-WebSocket-Version: 13\r\n\r\n";
+  boost::asio::write(slow, boost::asio::buffer(handshake));
+  StreamClient reader(d.port(), base + "/stream");
+  ASSERT_TRUE(eventually([&] { return d.get("/metrics").body.find("sanrl_websocket_clients 2") != std::string::npos; }));
+
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 3000}});
+  ASSERT_EQ(run.status, 202);
+  std::size_t frames = 0;
+  while (auto f = reader.next(5s)) {
+    ++frames;
+    if ((*f)["type"] == "run" && (*f)["run"]["status"] == "completed") break;
+  }
+  EXPECT_GT(frames, 3000U) << "the reading client saw the whole run";
+  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+  const auto metrics = d.get("/metrics").body;
+  EXPECT_EQ(metrics.find("sanrl_frames_dropped_total 0\n"), std::string::npos) << "the slow client lost frames";
+  EXPECT_TRUE(eventually([&] { return d.get("/metrics").body.find("sanrl_websocket_clients 1") != std::string::npos; }))
+      << "and was closed";
 }
 
 TEST(Daemon, CommandLine) {

@@ -455,14 +455,14 @@ PROPERTIES = {
     "QEntry": ["state", "module", "value"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
-    "TickFrame": ["type", "agent_id", "episode", "time", "pose", "health", "speed_factor", "enemies", "conditions",
+    "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "pose", "health", "speed_factor", "enemies", "conditions",
                   "behaviour", "shots", "hits"],
-    "DecisionFrame": ["type", "agent_id", "episode", "time", "state", "activation", "module", "explored",
+    "DecisionFrame": ["type", "agent_id", "wall_time", "episode", "time", "state", "activation", "module", "explored",
                       "executable"],
-    "EpisodeFrame": ["type", "agent_id", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
+    "EpisodeFrame": ["type", "agent_id", "wall_time", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
                      "decisions", "priorities"],
-    "PrioritiesFrame": ["type", "agent_id", "priorities"],
-    "RunFrame": ["type", "agent_id", "run"],
+    "PrioritiesFrame": ["type", "agent_id", "wall_time", "priorities"],
+    "RunFrame": ["type", "agent_id", "wall_time", "run"],
 }
 # Input schemas whose listed required keys are exactly these (the rest optional).
 REQUIRED = {
