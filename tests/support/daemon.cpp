@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -39,13 +38,12 @@ Daemon::Daemon(const std::string& db, std::vector<std::string> extra) {
   if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0)
     throw std::runtime_error("cannot start sanrld");
   posix_spawn_file_actions_destroy(&actions);
-  const std::regex listening(R"(listening on 127\.0\.0\.1:(\d+))");
+  const std::string listening = "listening on 127.0.0.1:";
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (std::chrono::steady_clock::now() < until) {
-    std::smatch m;
     const auto text = log();
-    if (std::regex_search(text, m, listening)) {
-      port_ = static_cast<unsigned short>(std::stoi(m[1]));
+    if (auto at = text.find(listening); at != std::string::npos) {
+      port_ = static_cast<unsigned short>(std::stoi(text.substr(at + listening.size())));
       return;
     }
     if (!running()) throw std::runtime_error("sanrld exited at start: " + text);
