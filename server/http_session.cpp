@@ -35,12 +35,19 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
     log_debug("closing a connection whose request did not arrive in time");
     return do_close();
   }
-  if (ec == http::error::body_limit)
+  if (ec == http::error::body_limit) {
+    drain_on_close_ = true;
     return send(error(413, "payload_too_large", "the body is larger than 1 MiB"), false);
-  if (ec == http::error::header_limit)
+  }
+  if (ec == http::error::header_limit) {
+    drain_on_close_ = true;
     return send(error(431, "header_too_large", "the request line and headers are larger than 8 KiB"), false);
+  }
   if (ec == net::error::operation_aborted || ec == net::error::connection_reset || ec == net::error::eof) return;
-  if (ec) return send(error(400, "bad_request", "malformed HTTP request: " + ec.message()), false);
+  if (ec) {
+    drain_on_close_ = true;
+    return send(error(400, "bad_request", "malformed HTTP request: " + ec.message()), false);
+  }
 
   auto req = parser_->release();
   if (websocket::is_upgrade(req)) {
@@ -86,6 +93,17 @@ void http_session::on_write(bool keep_alive, beast::error_code ec, std::size_t) 
 void http_session::do_close() {
   beast::error_code ec;
   stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  if (drain_on_close_) drain();
+}
+
+// Closing with unread input makes the kernel reset the connection, which can destroy the
+// answer before the client reads it; so, for a request cut short, read and discard what
+// is still coming (for at most 2 s) before the socket closes.
+void http_session::drain() {
+  stream_.expires_after(std::chrono::seconds(2));
+  stream_.async_read_some(net::buffer(scratch_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    if (!ec) self->drain();
+  });
 }
 
 }  // namespace sanrl::server

@@ -2,6 +2,7 @@
 // One HTTP connection: reads requests with limits (1 MiB body, 8 KiB header, 10 s to
 // arrive), answers them through api::handle_request, and hands WebSocket upgrades of
 // /v1/agents/{id}/stream to a websocket_session.
+#include <array>
 #include <memory>
 #include <optional>
 
@@ -35,6 +36,10 @@ class http_session : public std::enable_shared_from_this<http_session> {
   void send(api::Response response, bool keep_alive);
   void on_write(bool keep_alive, beast::error_code ec, std::size_t bytes);
   void do_close();
+  void drain();  // a lingering close: read what the client still sends, so it sees our answer
+
+  bool drain_on_close_ = false;
+  std::array<char, 16384> scratch_{};
 
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;

@@ -96,11 +96,14 @@ HttpResult Daemon::request(const std::string& method, const std::string& target,
   for (const auto& [k, v] : headers) req.set(k, v);
   req.body() = body;
   req.prepare_payload();
-  http::write(stream, req);
+  beast::error_code write_error;
+  http::write(stream, req, write_error);  // a server may answer (413, 431) before the body is sent
   beast::flat_buffer buffer;
   http::response_parser<http::string_body> parser;
   parser.body_limit(64 * 1024 * 1024);
-  http::read(stream, buffer, parser);
+  beast::error_code read_error;
+  http::read(stream, buffer, parser, read_error);
+  if (read_error) throw beast::system_error(write_error ? write_error : read_error);
   auto res = parser.release();
   HttpResult out;
   out.status = static_cast<int>(res.result_int());
