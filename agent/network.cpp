@@ -1,5 +1,6 @@
 #include "agent/network.hpp"
 
+#include "agent/json_checker.hpp"
 #include "agent/json_document.hpp"
 
 #include <algorithm>
@@ -18,54 +19,9 @@ using nlohmann::json;
 
 std::string quote(std::string_view s) { return json(std::string(s)).dump(); }
 
-std::string join_keys(std::initializer_list<std::string_view> keys) {
-  std::string out;
-  for (auto k : keys) {
-    if (!out.empty()) out += ", ";
-    out += k;
-  }
-  return out;
-}
-
-std::string describe(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::string: return "a string";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
-    case json::value_t::discarded: return "nothing";
-    default: return "a number";
-  }
-}
-
-// Walks a document keeping the path of the value being checked; the first problem wins.
-class Checker {
+// The shared checker, plus what only networks have: user-facing names.
+class Checker : public JsonChecker {
  public:
-  std::optional<Error> error;
-
-  bool fail(std::string path, std::string message) {
-    if (!error) error = Error{std::move(path), std::move(message)};
-    return false;
-  }
-
-  bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
-              std::initializer_list<std::string_view> required) {
-    if (!j.is_object()) return fail(path.empty() ? "(document)" : path, "expected an object, got " + describe(j));
-    for (const auto& [key, value] : j.items()) {
-      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
-        return fail(child(path, key), "unknown key (expected one of " + join_keys(allowed) + ")");
-    }
-    for (auto key : required) {
-      if (!j.contains(key)) return fail(child(path, std::string(key)), "missing required key");
-    }
-    return true;
-  }
-
-  bool string(const json& j, const std::string& path) {
-    return j.is_string() || fail(path, "expected a string, got " + describe(j));
-  }
-
   bool name(const json& j, const std::string& path, std::string_view what) {
     if (!string(j, path)) return false;
     if (!is_valid_name(j.get_ref<const std::string&>()))
@@ -73,22 +29,6 @@ class Checker {
                             " (use letters, digits, '_', '-' or '.')");
     return true;
   }
-
-  bool array(const json& j, const std::string& path) {
-    return j.is_array() || fail(path, "expected an array, got " + describe(j));
-  }
-
-  bool number(const json& j, const std::string& path, double& out) {
-    if (!j.is_number()) return fail(path, "expected a number, got " + describe(j));
-    out = j.get<double>();
-    if (!std::isfinite(out)) return fail(path, "must be a finite number");
-    return true;
-  }
-
-  static std::string child(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-  static std::string index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
 };
 
 // Reads a literal list, de-duplicated, rejecting a literal beside its negation.

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "agent/json_checker.hpp"
 #include "agent/json_document.hpp"
 #include "agent/network.hpp"
 #include "sim/navigation_world.hpp"
@@ -16,21 +17,7 @@ namespace {
 using agent::Error;
 using nlohmann::json;
 
-std::string describe(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::string: return "a string";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
-    case json::value_t::discarded: return "nothing";
-    default: return "a number";
-  }
-}
-
-std::string child(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
+std::string child(const std::string& path, std::string_view key) { return agent::JsonChecker::child(path, key); }
 
 // What a number must satisfy, and how the message says it.
 enum class Range { any, positive, non_negative, probability, slowdown, beta };
@@ -59,40 +46,18 @@ bool in_range(double v, Range r) {
   return true;
 }
 
-// Walks a map document keeping the path of the value being checked; the first problem wins.
-class Checker {
+// The shared checker, plus what only maps have: ranged optional fields and points.
+class Checker : public agent::JsonChecker {
  public:
-  std::optional<Error> error;
-
-  bool fail(std::string path, std::string message) {
-    if (!error) error = Error{std::move(path), std::move(message)};
-    return false;
-  }
-
-  bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
-              std::initializer_list<std::string_view> required) {
-    if (!j.is_object()) return fail(path.empty() ? "(document)" : path, "expected an object, got " + describe(j));
-    for (const auto& [key, value] : j.items()) {
-      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
-        std::string keys;
-        for (auto k : allowed) keys += (keys.empty() ? "" : ", ") + std::string(k);
-        return fail(child(path, key), "unknown key (expected one of " + keys + ")");
-      }
-    }
-    for (auto key : required)
-      if (!j.contains(key)) return fail(child(path, key), "missing required key");
-    return true;
-  }
+  using JsonChecker::number;
 
   // An optional number field of object j: left as it is when absent.
   bool number(const json& j, const std::string& path, std::string_view key, double& out, Range range) {
     const std::string k(key);
     if (!j.contains(k)) return true;
     const auto field = child(path, key);
-    const auto& v = j[k];
-    if (!v.is_number()) return fail(field, "expected a number, got " + describe(v));
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) return fail(field, "must be a finite number");
+    double x = 0;
+    if (!number(j[k], field, x)) return false;
     if (!in_range(x, range)) return fail(field, requirement(range));
     out = x;
     return true;
@@ -147,7 +112,7 @@ agent::Result<Map> map_from_json(const json& doc) {
     return failed();
 
   const auto& name = doc["name"];
-  if (!name.is_string()) return Error{"name", "expected a string, got " + describe(name)};
+  if (!name.is_string()) return Error{"name", "expected a string, got " + agent::JsonChecker::describe(name)};
   if (!agent::is_valid_name(name.get_ref<const std::string&>()))
     return Error{"name", "invalid map name " + name.dump() + " (use letters, digits, '_', '-' or '.')"};
   map.name = name.get<std::string>();
@@ -159,7 +124,7 @@ agent::Result<Map> map_from_json(const json& doc) {
 
   if (doc.contains("enemies")) {
     const auto& enemies = doc["enemies"];
-    if (!enemies.is_array()) return Error{"enemies", "expected an array, got " + describe(enemies)};
+    if (!enemies.is_array()) return Error{"enemies", "expected an array, got " + agent::JsonChecker::describe(enemies)};
     for (std::size_t i = 0; i < enemies.size(); ++i) {
       Enemy e;
       if (!read_enemy(check, enemies[i], "enemies[" + std::to_string(i) + "]", e)) return failed();
