@@ -32,6 +32,10 @@ void websocket_session::on_accept(beast::error_code ec) {
     log_debug("websocket accept: " + ec.message());
     return;
   }
+  // A small kernel buffer keeps what a slow client holds up bounded, so the queue above is
+  // what decides when it is too slow.
+  beast::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().set_option(net::socket_base::send_buffer_size(64 * 1024), ignored);
   joined_ = true;
   metrics_.websocket_clients(+1);
   state_->join(agent_, shared_from_this());
@@ -53,28 +57,42 @@ void websocket_session::send(api::FrameKind kind, std::shared_ptr<const std::str
             beast::bind_front_handler(&websocket_session::on_send, shared_from_this(), kind, std::move(frame)));
 }
 
+namespace {
+// What a full queue gives up first: tick frames, then decision frames. Episode, run and
+// priorities frames are never dropped; a client that cannot take even those is closed.
+int drop_rank(api::FrameKind kind) {
+  switch (kind) {
+    case api::FrameKind::tick: return 2;
+    case api::FrameKind::decision: return 1;
+    default: return 0;
+  }
+}
+}  // namespace
+
 void websocket_session::on_send(api::FrameKind kind, std::shared_ptr<const std::string> frame) {
   if (closing_) return;
   if (kind == api::FrameKind::tick) {
     const auto now = std::chrono::steady_clock::now();
     if (now - last_tick_ < tick_period_) return;  // this client's tick rate
-    if (queue_.size() >= k_queue_limit) {
-      metrics_.frame_dropped();
-      return;
-    }
     last_tick_ = now;
-  } else if (queue_.size() >= k_queue_limit) {
-    // Full: make room by dropping a queued tick frame (never the one being written).
-    auto it = queue_.begin() + (writing_ ? 1 : 0);
-    for (; it != queue_.end() && it->first != api::FrameKind::tick; ++it) {
-    }
-    if (it == queue_.end()) {
-      metrics_.frame_dropped();
+  }
+  if (queue_.size() >= k_queue_limit) {
+    // Full: drop the most droppable of the queued frames and this one (never the frame
+    // being written); with only essential frames left, the client cannot keep up.
+    auto victim = queue_.end();
+    for (auto it = queue_.begin() + (writing_ ? 1 : 0); it != queue_.end(); ++it)
+      if (drop_rank(it->first) > 0 && (victim == queue_.end() || drop_rank(it->first) > drop_rank(victim->first)))
+        victim = it;
+    metrics_.frame_dropped();
+    if (victim != queue_.end() && drop_rank(victim->first) >= drop_rank(kind)) {
+      if (drop_rank(kind) > 0) return;  // the new frame is no more important than what is queued
+      queue_.erase(victim);
+    } else if (drop_rank(kind) > 0) {
+      return;
+    } else {
       fail_slow();
       return;
     }
-    queue_.erase(it);
-    metrics_.frame_dropped();
   }
   queue_.emplace_back(kind, std::move(frame));
   if (!writing_) do_write();
@@ -89,18 +107,20 @@ void websocket_session::do_write() {
 
 void websocket_session::on_write(beast::error_code ec, std::size_t) {
   writing_ = false;
+  if (!queue_.empty()) queue_.pop_front();  // the frame just written
   if (ec) {
     closing_ = true;
+    queue_.clear();
     return;
   }
-  queue_.pop_front();
   if (!queue_.empty() && !closing_) do_write();
 }
 
 void websocket_session::fail_slow() {
   log_warn("stream client of agent " + std::to_string(agent_) + " cannot keep up; closing it");
   closing_ = true;
-  queue_.clear();
+  // The frame being written must outlive its write; the rest can go.
+  queue_.erase(queue_.begin() + (writing_ && !queue_.empty() ? 1 : 0), queue_.end());
   // Closing the socket ends any pending write, so the close never waits behind it.
   beast::get_lowest_layer(ws_).socket().close();
 }

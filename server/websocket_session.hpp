@@ -1,7 +1,8 @@
 #pragma once
 // One stream client. Frames arrive from any thread and are queued on the session's strand;
-// one write at a time. The queue is bounded: tick frames are dropped first, and a client
-// that cannot keep up with the rest is closed, so it never slows a run or another client.
+// one write at a time. The queue is bounded: tick frames are dropped first, then decision
+// frames, and a client that cannot keep up with the rest (episode, run, priorities) is
+// closed, so it never slows a run or another client.
 #include <chrono>
 #include <cstdint>
 #include <deque>
