@@ -781,8 +781,9 @@ paths:
           episode) and ends.
 
         Only `tick` frames are throttled. Each client has a bounded send queue: when it is
-        full, queued `tick` frames are dropped first (counted in
-        `sanrl_frames_dropped_total`); a client that still cannot keep up is disconnected. A
+        full, `tick` frames are dropped first, then `decision` frames (counted in
+        `sanrl_frames_dropped_total`); `episode`, `run` and `priorities` frames are never
+        dropped, and a client that cannot keep up even with those is disconnected. A
         slow client never slows an episode or another client. The stream is closed with 1001
         (going away) when the daemon stops. A plain GET without the upgrade is 426.
       security: []
