@@ -547,6 +547,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     const auto binding = agent::WorldBinding::bind(h->net->network(), world).value();
     const auto mode = run.mode == "train" ? agent::EpisodeMode::train : agent::EpisodeMode::test;
     const auto& network = h->net->network();
+    auto last_progress = Clock::now() - std::chrono::seconds(1);
     for (std::int64_t k = 0; k < run.episodes; ++k) {
       if (h->cancel) break;
       std::int64_t index = 0;
@@ -598,8 +599,11 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
               {{"type", "episode"}, {"agent_id", id}, {"episode", index}, {"run_id", run.id}, {"mode", run.mode},
                {"reward", e.reward}, {"components", e.components}, {"outcome", e.outcome}, {"duration", e.duration},
                {"decisions", e.decisions}, {"priorities", e.priorities}});
-      if (frames_.has_subscribers(id))
+      // Progress at most 10 times a second; status changes are always sent.
+      if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
+        last_progress = Clock::now();
         publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+      }
     }
     if (h->cancel) {
       std::lock_guard lock(mutex_);

@@ -27,8 +27,18 @@ echo "== GET /v1/agents/1 (2 threads, 32 connections, 10 s)"
 wrk -t2 -c32 -d10s --latency "$base/v1/agents/1" | grep -E 'Requests/sec|Latency|99%'
 echo "== PUT /v1/agents/1/priorities (2 threads, 32 connections, 10 s)"
 wrk -t2 -c32 -d10s --latency -s "$dir/put.lua" "$base/v1/agents/1/priorities" | grep -E 'Requests/sec|Latency|99%|Non-2xx'
-echo "== 100 stream clients during a training run (10 s)"
+echo "== 100 stream clients watching a real-time run (10 s)"
 curl -sf -XPOST "$base/v1/agents/1/runs" -H 'Content-Type: application/json' \
-  -d '{"mode":"train","episodes":100000}' >/dev/null
+  -d '{"mode":"test","episodes":100,"pace":"realtime"}' >/dev/null
 "$build/bench/sanrl_ws_load" "$port" 1 100 10
 curl -s "$base/metrics" | grep -E '^sanrl_(frames_dropped_total|websocket_clients)'
+curl -sf -XDELETE "$base/v1/agents/1/runs/1" >/dev/null
+sleep 0.5
+echo "== 100 stream clients of a max-pace training run (10 s): slow clients are dropped, the run is not slowed"
+curl -sf -XPOST "$base/v1/agents/1/runs" -H 'Content-Type: application/json' \
+  -d '{"mode":"train","episodes":100000}' >/dev/null
+start=$(date +%s.%N)
+"$build/bench/sanrl_ws_load" "$port" 1 100 10
+curl -s "$base/metrics" | grep -E '^sanrl_(frames_dropped_total|websocket_clients)'
+done=$(curl -s "$base/v1/agents/1/runs/2" | python3 -c 'import json,sys; print(json.load(sys.stdin)["completed"])')
+echo "episodes stored in $(python3 -c "print(round($(date +%s.%N) - $start, 1))") s with 100 clients attached: $done"
