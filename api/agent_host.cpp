@@ -74,6 +74,22 @@ void load_q(agent::QTable& q, const agent::Network& net, const std::vector<stora
   }
 }
 
+// Applies {"goal": value, ...} over w, all or nothing: every name a goal, every value finite
+// and >= 0; an error names the field (path_prefix + goal).
+std::optional<ApiError> apply_priorities(const agent::Network& net, const json& body, const std::string& path_prefix,
+                                         std::vector<double>& w) {
+  auto updated = w;
+  for (const auto& [key, value] : body.items()) {
+    auto g = net.find_goal(key);
+    if (!g) return bad_request(path_prefix + key, "unknown goal \"" + key + "\"");
+    if (!value.is_number()) return bad_request(path_prefix + key, "expected a number");
+    if (auto why = agent::priority_error(value.get<double>())) return bad_request(path_prefix + key, *why);
+    updated[*g] = value.get<double>();
+  }
+  w = std::move(updated);
+  return std::nullopt;
+}
+
 json priorities_json(const agent::Network& net, const std::vector<double>& w) {
   json out = json::object();
   for (std::size_t g = 0; g < net.goals.size(); ++g) out[net.goals[g].name] = w[g];
@@ -391,15 +407,8 @@ Expected<json> AgentHost::create_agent(const json& body) {
                                                            binding.error().what());
   std::vector<double> w = network.default_priorities();
   if (body.contains("priorities")) {
-    const auto& p = body["priorities"];
-    if (!p.is_object()) return bad_request("priorities", "expected a JSON object");
-    for (const auto& [key, value] : p.items()) {
-      auto g = network.find_goal(key);
-      if (!g) return bad_request("priorities." + key, "unknown goal \"" + key + "\"");
-      if (!value.is_number()) return bad_request("priorities." + key, "expected a number");
-      if (auto why = agent::priority_error(value.get<double>())) return bad_request("priorities." + key, *why);
-      w[*g] = value.get<double>();
-    }
+    if (!body["priorities"].is_object()) return bad_request("priorities", "expected a JSON object");
+    if (auto e = apply_priorities(network, body["priorities"], "priorities.", w)) return *e;
   }
   r.priorities = priorities_json(network, w);
   auto stored = store_.create_agent(r);
@@ -439,13 +448,7 @@ Expected<json> AgentHost::put_priorities(std::int64_t id, const json& body) {
   if (!body.is_object()) return bad_request("", "expected a JSON object of goal priorities");
   const auto& network = h->net->network();
   auto w = h->learner->priorities();
-  for (const auto& [key, value] : body.items()) {
-    auto g = network.find_goal(key);
-    if (!g) return bad_request(key, "unknown goal \"" + key + "\"");
-    if (!value.is_number()) return bad_request(key, "expected a number");
-    if (auto why = agent::priority_error(value.get<double>())) return bad_request(key, *why);
-    w[*g] = value.get<double>();
-  }
+  if (auto e = apply_priorities(network, body, "", w)) return *e;
   const auto priorities = priorities_json(network, w);
   {
     std::lock_guard lock(mutex_);  // one writer at a time: store, then swap in
