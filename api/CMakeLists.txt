@@ -5,5 +5,5 @@ find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS url)
 add_library(sanrl_api agent_host.cpp router.cpp metrics.cpp)
 add_library(sanrl::api ALIAS sanrl_api)
 target_link_libraries(sanrl_api
-  PUBLIC sanrl::agent sanrl::sim sanrl::storage
+  PUBLIC sanrl::agent sanrl::sim sanrl::storage sanrl::robot_bridge
   PRIVATE Boost::url sanrl_options)

@@ -8,6 +8,7 @@
 #include "agent/episode.hpp"
 #include "agent/network.hpp"
 #include "agent/random.hpp"
+#include "robot_bridge/robot_world.hpp"
 #include "sim/map.hpp"
 #include "sim/navigation_world.hpp"
 
@@ -55,6 +56,7 @@ struct AgentHost::Hosted {
   agent::LearnerParams params;
   std::unique_ptr<agent::Learner> learner;  // the run thread's while a run is active
   std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
+  std::shared_ptr<robot_bridge::RobotLink> link;  // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
 };
 
@@ -96,26 +98,104 @@ json priorities_json(const agent::Network& net, const std::vector<double>& w) {
   return out;
 }
 
-// The world an agent names: {"kind":"sim","map":"paper"}.
+// The world an agent names: {"kind":"sim","map":"paper"} or {"kind":"robot","url":...}.
 struct WorldSpec {
-  sim::Map map;
+  sim::Map map;  // the simulator's world, or the robot's task (target, robot, limits)
+  std::optional<robot_bridge::RobotWorldSettings> robot;
+  json document;  // as stored: a robot world with every setting filled in
 };
 
 Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const std::string& path) {
   if (!world.is_object()) return bad_request(path, "expected a JSON object");
   if (!world.contains("kind") || !world["kind"].is_string()) return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
   const auto kind = world["kind"].get<std::string>();
-  if (kind == "robot")
-    return invalid(path + ".kind", "robot worlds (the rosbridge bridge) are not available in this version");
-  if (kind != "sim") return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
-  if (auto e = only_keys(world, {"kind", "map"}, path)) return *e;
-  if (!world.contains("map") || !world["map"].is_string()) return bad_request(path + ".map", "expected a map name");
-  const auto name = world["map"].get<std::string>();
-  auto doc = store.map(name);
-  if (!doc) return not_found("no map \"" + name + "\"");
+  WorldSpec spec;
+  std::string map_name;
+  if (kind == "robot") {
+    auto settings = robot_bridge::parse_robot_world(world, path);
+    if (!settings.ok()) return bad_request(settings.error().path, settings.error().message);
+    map_name = settings.value().map;
+    spec.document = robot_bridge::to_json(settings.value());
+    spec.robot = std::move(settings).value();
+  } else if (kind == "sim") {
+    if (auto e = only_keys(world, {"kind", "map"}, path)) return *e;
+    if (!world.contains("map") || !world["map"].is_string()) return bad_request(path + ".map", "expected a map name");
+    map_name = world["map"].get<std::string>();
+    spec.document = world;
+  } else {
+    return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
+  }
+  auto doc = store.map(map_name);
+  if (!doc) return not_found("no map \"" + map_name + "\"");
   auto map = sim::map_from_json(doc->document);
   if (!map.ok()) return invalid(path + ".map", map.error().what());
-  return WorldSpec{std::move(map).value()};
+  spec.map = std::move(map).value();
+  return spec;
+}
+
+// A world for a run, with what its stream frames show.
+struct RunWorld {
+  std::unique_ptr<agent::World> world;
+  std::function<double()> time;
+  std::function<std::string()> outcome;
+  std::function<json()> tick_fields;
+  bool paced_by_world = false;  // a robot runs in its own time
+};
+
+RunWorld sim_run_world(const sim::Map& map) {
+  auto owned = std::make_unique<sim::NavigationWorld>(map);
+  const sim::NavigationWorld* w = owned.get();
+  RunWorld r;
+  r.time = [w] { return w->time(); };
+  r.outcome = [w] { return std::string(sim::to_string(w->outcome())); };
+  r.tick_fields = [w] {
+    json enemies = json::array();
+    for (std::size_t i = 0; i < w->map().enemies.size(); ++i) {
+      const auto& e = w->map().enemies[i];
+      enemies.push_back({{"x", e.position.x}, {"y", e.position.y}, {"fire_range", e.fire_range},
+                         {"in_range", w->in_fire_range(i)}});
+    }
+    const auto& pose = w->pose();
+    const auto behaviour = w->behaviour();
+    return json{{"world", "sim"},
+                {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
+                {"health", w->health()}, {"speed_factor", w->speed_factor()}, {"enemies", enemies},
+                {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
+                {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
+                {"shots", w->shots().size()}, {"hits", w->hits()}};
+  };
+  r.world = std::move(owned);
+  return r;
+}
+
+RunWorld robot_run_world(robot_bridge::RobotLink& link, const WorldSpec& spec, std::function<bool()> cancelled) {
+  const double min_time = sim::NavigationWorld(spec.map).min_time();
+  auto owned = std::make_unique<robot_bridge::RobotWorld>(link, *spec.robot, spec.map, min_time, std::move(cancelled));
+  const robot_bridge::RobotWorld* w = owned.get();
+  RunWorld r;
+  r.paced_by_world = true;
+  r.time = [w] { return w->time(); };
+  r.outcome = [w] { return std::string(sim::to_string(w->outcome())); };
+  r.tick_fields = [w] {
+    json enemies = json::array();
+    for (const auto& e : w->enemies()) enemies.push_back({{"x", e.x}, {"y", e.y}});
+    const auto& pose = w->pose();
+    const auto behaviour = w->behaviour();
+    return json{{"world", "robot"},
+                {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
+                {"health", w->health()}, {"enemies", enemies},
+                {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
+                {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
+                {"paused", w->paused()}};
+  };
+  r.world = std::move(owned);
+  return r;
+}
+
+json link_json(const robot_bridge::RobotLink& link) {
+  const auto st = link.status();
+  return {{"url", link.settings().url}, {"state", robot_bridge::to_string(st.state)}, {"error", st.error},
+          {"connects", st.connects}, {"since", st.since}};
 }
 
 }  // namespace
@@ -123,8 +203,9 @@ Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const s
 // Watches a running episode: stream frames, real-time pacing, cancellation.
 class AgentHost::RunObserver final : public agent::EpisodeObserver {
  public:
-  RunObserver(AgentHost& host, Hosted& hosted, const sim::NavigationWorld& world, bool realtime, std::int64_t episode)
-      : host_(host), hosted_(hosted), world_(world), realtime_(realtime), episode_(episode), started_(Clock::now()) {}
+  RunObserver(AgentHost& host, Hosted& hosted, const RunWorld& world, bool realtime, std::int64_t episode)
+      : host_(host), hosted_(hosted), world_(world), realtime_(realtime && !world.paced_by_world), episode_(episode),
+        started_(Clock::now()) {}
 
   void on_decision(const agent::State& s, const agent::Decision& d, std::span<const double> activation) override {
     const auto id = hosted_.record.id;
@@ -145,21 +226,9 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     // rate is applied by the server.
     if (now - last_tick_frame_ >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
       last_tick_frame_ = now;
-      json enemies = json::array();
-      for (std::size_t i = 0; i < world_.map().enemies.size(); ++i) {
-        const auto& e = world_.map().enemies[i];
-        enemies.push_back({{"x", e.position.x}, {"y", e.position.y}, {"fire_range", e.fire_range},
-                           {"in_range", world_.in_fire_range(i)}});
-      }
-      const auto& pose = world_.pose();
-      const auto behaviour = world_.behaviour();
-      host_.publish(id, FrameKind::tick,
-                    {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()},
-                     {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
-                     {"health", world_.health()}, {"speed_factor", world_.speed_factor()}, {"enemies", enemies},
-                     {"conditions", {{"AtTarget", world_.condition(sim::k_at_target)}, {"Enemy", world_.condition(sim::k_enemy)}}},
-                     {"behaviour", behaviour ? json(world_.behaviour_names()[*behaviour]) : json(nullptr)},
-                     {"shots", world_.shots().size()}, {"hits", world_.hits()}});
+      json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
+      frame.update(world_.tick_fields());
+      host_.publish(id, FrameKind::tick, frame);
     }
     if (realtime_) {
       const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.time()));
@@ -172,7 +241,7 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
  private:
   AgentHost& host_;
   Hosted& hosted_;
-  const sim::NavigationWorld& world_;
+  const RunWorld& world_;
   bool realtime_;
   std::int64_t episode_;
   Clock::time_point started_, last_tick_frame_{};
@@ -199,15 +268,46 @@ void AgentHost::start() {
   for (auto& record : store_.agents()) {
     const auto id = record.id;
     auto hosted = build(std::move(record));
-    if (hosted.ok()) agents_[id] = std::move(hosted.value());
+    if (!hosted.ok()) continue;
+    hosted.value()->link = connect(id, hosted.value()->record.world);
+    agents_[id] = std::move(hosted.value());
   }
 }
 
+std::shared_ptr<robot_bridge::RobotLink> AgentHost::connect(std::int64_t agent, const json& world) {
+  if (!world.is_object() || world.value("kind", std::string()) != "robot") return nullptr;
+  auto settings = robot_bridge::parse_robot_world(world, "world");
+  if (!settings.ok()) return nullptr;  // stored documents were checked when they were stored
+  robot_bridge::RobotLink::Handlers handlers;
+  const auto url = settings.value().link.url;
+  handlers.on_status = [this, agent, url](const robot_bridge::LinkStatus& st) {
+    if (st.state == robot_bridge::LinkState::connected) metrics_.bridge_connect(agent);
+    publish(agent, FrameKind::link,
+            {{"type", "link"}, {"agent_id", agent}, {"url", url}, {"state", robot_bridge::to_string(st.state)},
+             {"error", st.error}, {"connects", st.connects}, {"since", st.since}});
+  };
+  handlers.on_fault = [this, agent](std::string_view kind, const std::string&) { metrics_.bridge_fault(agent, kind); };
+  handlers.log = [this, agent](std::string_view level, const std::string& line) {
+    if (logger_) logger_(level, "agent " + std::to_string(agent) + ": " + line);
+  };
+  handlers.on_command_latency = [this](double seconds) { metrics_.bridge_latency(seconds); };
+  return std::make_shared<robot_bridge::RobotLink>(std::move(settings).value().link, std::move(handlers));
+}
+
 void AgentHost::shutdown() {
-  std::unique_lock lock(mutex_);
-  stopping_ = true;
-  for (auto& [id, h] : agents_) h->cancel = true;
-  runs_done_.wait_for(lock, std::chrono::seconds(4), [&] { return active_runs_ == 0; });
+  std::vector<std::shared_ptr<robot_bridge::RobotLink>> links;
+  {
+    std::unique_lock lock(mutex_);
+    stopping_ = true;
+    for (auto& [id, h] : agents_) {
+      h->cancel = true;
+      if (h->link) h->link->interrupt();
+    }
+    runs_done_.wait_for(lock, std::chrono::seconds(4), [&] { return active_runs_ == 0; });
+    if (active_runs_ > 0) return;  // a run still holds its link; the destructor's call closes them
+    for (auto& [id, h] : agents_) links.push_back(std::move(h->link));
+  }
+  links.clear();  // each robot gets a zero Twist and its link closes
 }
 
 // Builds the in-memory agent from its record: network with its parameters, learner, Q.
@@ -334,9 +434,10 @@ json AgentHost::agent_json(const Hosted& h) {
   params["omega"] = p.omega;
   params["theta_decay"] = p.theta_decay;
   const json run = h.run ? run_json(*h.run) : json(nullptr);
+  const json link = h.link ? link_json(*h.link) : json(nullptr);
   return {{"id", r.id},         {"name", r.name},         {"network", r.network},       {"learner", r.learner},
           {"world", r.world},   {"params", params},       {"seed", r.seed},             {"priorities", r.priorities},
-          {"episodes", r.episodes}, {"run", run},         {"created_at", r.created_at}};
+          {"episodes", r.episodes}, {"run", run},         {"link", link},               {"created_at", r.created_at}};
 }
 
 json AgentHost::list_agents() {
@@ -366,7 +467,7 @@ Expected<json> AgentHost::create_agent(const json& body) {
   if (!body.contains("world")) return bad_request("world", "missing (for example {\"kind\":\"sim\",\"map\":\"paper\"})");
   auto world = world_spec(store_, body["world"], "world");
   if (!world.ok()) return world.error();
-  r.world = body["world"];
+  r.world = world.value().document;
   r.params = json::object();
   if (body.contains("params")) {
     const auto& p = body["params"];
@@ -414,6 +515,7 @@ Expected<json> AgentHost::create_agent(const json& body) {
   auto stored = store_.create_agent(r);
   auto hosted = build(stored);
   if (!hosted.ok()) return hosted.error();
+  hosted.value()->link = connect(stored.id, stored.world);
   std::lock_guard lock(mutex_);
   agents_[stored.id] = hosted.value();
   return agent_json(*hosted.value());
@@ -427,12 +529,17 @@ Expected<json> AgentHost::get_agent(std::int64_t id) {
 }
 
 Expected<json> AgentHost::delete_agent(std::int64_t id) {
-  std::lock_guard lock(mutex_);
-  auto it = agents_.find(id);
-  if (it == agents_.end()) return not_found("no agent " + std::to_string(id));
-  if (it->second->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
-  store_.delete_agent(id);
-  agents_.erase(it);
+  std::shared_ptr<Hosted> gone;
+  {
+    std::lock_guard lock(mutex_);
+    auto it = agents_.find(id);
+    if (it == agents_.end()) return not_found("no agent " + std::to_string(id));
+    if (it->second->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
+    store_.delete_agent(id);
+    gone = std::move(it->second);
+    agents_.erase(it);
+  }
+  gone.reset();  // a robot link stops the robot and closes, outside the lock
   return json(nullptr);
 }
 
@@ -468,10 +575,19 @@ Expected<json> AgentHost::put_world(std::int64_t id, const json& body) {
   sim::NavigationWorld test_world(world.value().map);
   auto binding = agent::WorldBinding::bind(h->net->network(), test_world);
   if (!binding.ok()) return invalid("world", binding.error().what());
+  std::shared_ptr<robot_bridge::RobotLink> old_link;
+  json out;
+  {
+    std::lock_guard lock(mutex_);
+    if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
+    store_.set_world(id, world.value().document);
+    h->record.world = world.value().document;
+    old_link = std::move(h->link);
+  }
+  old_link.reset();  // the old robot stops and its link closes before the new one opens
+  auto link = connect(id, world.value().document);
   std::lock_guard lock(mutex_);
-  if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
-  store_.set_world(id, body);
-  h->record.world = body;
+  h->link = std::move(link);
   return agent_json(*h);
 }
 
@@ -527,7 +643,10 @@ Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
   auto r = store_.run(id, run);
   if (!r) return not_found("no run " + std::to_string(run) + " of agent " + std::to_string(id));
   std::lock_guard lock(mutex_);
-  if (h->run && h->run->id == run) h->cancel = true;
+  if (h->run && h->run->id == run) {
+    h->cancel = true;
+    if (h->link) h->link->interrupt();  // a robot run waiting on odometry notices at once
+  }
   return run_json(*r);
 }
 
@@ -536,9 +655,11 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
   std::string status = "completed", error;
   try {
     json world_doc;
+    std::shared_ptr<robot_bridge::RobotLink> link;
     {
       std::lock_guard lock(mutex_);
       world_doc = h->record.world;
+      link = h->link;
       h->run->status = "running";
     }
     store_.set_run_status(run.id, "running");
@@ -546,7 +667,11 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
     auto spec = world_spec(store_, world_doc, "world");
     if (!spec.ok()) throw std::runtime_error(spec.error().message);
-    sim::NavigationWorld world(spec.value().map);
+    if (spec.value().robot && !link) throw std::runtime_error("the agent's robot link is not open");
+    RunWorld run_world = spec.value().robot
+                             ? robot_run_world(*link, spec.value(), [h] { return h->cancel.load(); })
+                             : sim_run_world(spec.value().map);
+    agent::World& world = *run_world.world;
     const auto binding = agent::WorldBinding::bind(h->net->network(), world).value();
     const auto mode = run.mode == "train" ? agent::EpisodeMode::train : agent::EpisodeMode::test;
     const auto& network = h->net->network();
@@ -559,7 +684,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         index = h->record.episodes;
       }
       const agent::QTable before = h->learner->q_table();
-      RunObserver observer(*this, *h, world, run.pace == "realtime", index);
+      RunObserver observer(*this, *h, run_world, run.pace == "realtime", index);
       const auto result = agent::run_episode(*h->learner, world, binding,
                                              agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
                                              &observer);
@@ -582,8 +707,8 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       e.reward = result.reward;
       e.components = json::object();
       for (std::size_t g = 0; g < network.goals.size(); ++g) e.components[network.goals[g].name] = result.components[g];
-      e.outcome = sim::to_string(world.outcome());
-      e.duration = world.time();
+      e.outcome = run_world.outcome();
+      e.duration = run_world.time();
       e.priorities = priorities_json(network, h->learner->priorities());
       e.decisions = static_cast<std::int64_t>(result.decisions);
       e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);

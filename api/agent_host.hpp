@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +19,7 @@
 #include "agent/learner.hpp"
 #include "agent/spreading.hpp"
 #include "api/metrics.hpp"
+#include "robot_bridge/robot_link.hpp"
 #include "storage/store.hpp"
 
 namespace sanrl::api {
@@ -45,7 +47,7 @@ class Expected {
   std::variant<T, ApiError> v_;
 };
 
-enum class FrameKind { tick, decision, episode, priorities, run };
+enum class FrameKind { tick, decision, episode, priorities, run, link };
 
 // Where stream frames go: serialized once, fanned out by the server.
 class FrameSink {
@@ -100,6 +102,10 @@ class AgentHost {
   Expected<json> policy(std::int64_t id);
   [[nodiscard]] bool has_agent(std::int64_t id);
 
+  // Where the host's log lines go (robot links coming and going, refused frames).
+  using Logger = std::function<void(std::string_view level, const std::string& line)>;
+  void set_logger(Logger logger) { logger_ = std::move(logger); }
+
  private:
   struct Hosted;
   class RunObserver;
@@ -109,11 +115,14 @@ class AgentHost {
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
   void publish(std::int64_t agent, FrameKind kind, const json& frame);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
+  // The robot link of an agent whose world is a robot (nullptr for the simulator).
+  std::shared_ptr<robot_bridge::RobotLink> connect(std::int64_t agent, const json& world);
 
   storage::Store& store_;
   Executor& executor_;
   FrameSink& frames_;
   Metrics& metrics_;
+  Logger logger_;
 
   std::mutex mutex_;
   std::condition_variable runs_done_;

@@ -44,9 +44,19 @@ void Metrics::db_write(double seconds) {
   db_write_.observe(seconds);
 }
 
-void Metrics::bridge_error(const std::string& kind) {
+void Metrics::bridge_fault(std::int64_t agent, std::string_view kind) {
   std::lock_guard lock(mutex_);
-  ++bridge_errors_[kind];
+  ++bridge_faults_[{agent, std::string(kind)}];
+}
+
+void Metrics::bridge_latency(double seconds) {
+  std::lock_guard lock(mutex_);
+  bridge_latency_.observe(seconds);
+}
+
+void Metrics::bridge_connect(std::int64_t agent) {
+  std::lock_guard lock(mutex_);
+  ++bridge_connects_[agent];
 }
 
 std::string Metrics::render() const {
@@ -74,6 +84,18 @@ std::string Metrics::render() const {
   out += "# HELP sanrl_db_write_duration_seconds Time of one episode's database transaction.\n";
   out += "# TYPE sanrl_db_write_duration_seconds histogram\n";
   db_write_.render(out, "sanrl_db_write_duration_seconds", "");
+  out += "# HELP sanrl_bridge_frames_refused_total Frames from robots the bridge refused, by agent and kind.\n";
+  out += "# TYPE sanrl_bridge_frames_refused_total counter\n";
+  for (const auto& [key, n] : bridge_faults_)
+    out += "sanrl_bridge_frames_refused_total{agent=\"" + std::to_string(key.first) + "\",kind=\"" + key.second + "\"} " +
+           std::to_string(n) + "\n";
+  out += "# HELP sanrl_bridge_connects_total Connections made to robots, by agent.\n";
+  out += "# TYPE sanrl_bridge_connects_total counter\n";
+  for (const auto& [agent, n] : bridge_connects_)
+    out += "sanrl_bridge_connects_total{agent=\"" + std::to_string(agent) + "\"} " + std::to_string(n) + "\n";
+  out += "# HELP sanrl_bridge_command_latency_seconds From an odometry message arriving to the command it led to leaving.\n";
+  out += "# TYPE sanrl_bridge_command_latency_seconds histogram\n";
+  bridge_latency_.render(out, "sanrl_bridge_command_latency_seconds", "");
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <utility>
 
 namespace sanrl::api {
@@ -31,7 +32,11 @@ class Metrics {
   void db_write(double seconds);
   void websocket_clients(int delta) { ws_clients_ += delta; }
   void frame_dropped() { ++frames_dropped_; }
-  void bridge_error(const std::string& kind);
+  // A frame a robot link refused (malformed_frame, unknown_op, bad_message, ...).
+  void bridge_fault(std::int64_t agent, std::string_view kind);
+  // From an odometry message arriving to the command it led to leaving the bridge.
+  void bridge_latency(double seconds);
+  void bridge_connect(std::int64_t agent);
 
   [[nodiscard]] std::string render() const;
 
@@ -40,7 +45,9 @@ class Metrics {
   std::map<std::pair<std::string, int>, std::uint64_t> requests_;
   std::map<std::string, Histogram> latency_;
   std::map<std::pair<std::int64_t, std::string>, std::uint64_t> episodes_;
-  std::map<std::string, std::uint64_t> bridge_errors_;
+  std::map<std::pair<std::int64_t, std::string>, std::uint64_t> bridge_faults_;
+  std::map<std::int64_t, std::uint64_t> bridge_connects_;
+  Histogram bridge_latency_;
   Histogram db_write_;
   std::atomic<int> ws_clients_{0};
   std::atomic<std::uint64_t> frames_dropped_{0};

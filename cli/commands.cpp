@@ -29,11 +29,6 @@ using nlohmann::ordered_json;
 
 namespace {
 
-// A bad argument or input, reported as "sanrl <command>: <message>" with exit 2.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 constexpr const char* k_overview = R"(sanrl: spreading activation networks with reinforcement learning (SAN-RL)
 
 Usage: sanrl <command> [options]
@@ -66,7 +61,8 @@ agent::Network load_network(const std::string& path) {
   return std::move(network).value();
 }
 
-// A map file, or the name of a built-in map ("paper", "fig6").
+}  // namespace
+
 sim::Map load_map(const std::string& path) {
   auto builtin = sim::builtin_map(path);
   if (builtin && !std::filesystem::exists(path)) return *builtin;
@@ -80,6 +76,8 @@ sim::Map load_map(const std::string& path) {
   if (!map) throw UsageError(path + ": " + map.error().what());
   return std::move(map).value();
 }
+
+namespace {
 
 // Parses a subcommand's options; returns false when --help was printed.
 bool parse_options(const std::vector<std::string>& args, const po::options_description& desc,

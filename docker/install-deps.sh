@@ -9,6 +9,9 @@ packages=(
   nlohmann-json3-dev libeigen3-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+# Node.js and npm for the roslibjs test (tests/roslib), from Debian unless some node/npm is already here.
+command -v node >/dev/null 2>&1 || packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 
 if [ "$(id -u)" -ne 0 ]; then
   exec sudo "$0" "$@"

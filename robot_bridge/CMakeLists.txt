@@ -1,4 +1,16 @@
-# sanrl::robot_bridge — filled by a later issue (see ARCHITECTURE.md); an INTERFACE target for now
-# so the layout and the dependency arrows exist from the start.
-add_library(sanrl_robot_bridge INTERFACE)
+# sanrl::robot_bridge — the World of a physical robot over the rosbridge v2 protocol
+# (a Beast WebSocket client), and sanrl-simbot, the simulator served as such a robot.
+find_package(Threads REQUIRED)
+find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS url)
+add_library(sanrl_robot_bridge
+  rosbridge.cpp
+  rosbridge_server.cpp
+  robot_link.cpp
+  robot_world.cpp)
 add_library(sanrl::robot_bridge ALIAS sanrl_robot_bridge)
+target_link_libraries(sanrl_robot_bridge
+  PUBLIC sanrl::agent sanrl::sim Boost::headers nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE Boost::url sanrl_options)
+
+add_executable(sanrl-simbot simbot_main.cpp simbot.cpp)
+target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::cli Boost::program_options sanrl_options)

@@ -136,6 +136,11 @@ int run_daemon(const std::vector<std::string>& args) {
     WorkerPool workers(c.threads);
     auto streams = std::make_shared<shared_state>();
     api::AgentHost host(store, workers, *streams, metrics);
+    host.set_logger([](std::string_view severity, const std::string& line) {
+      log(severity == "warn" ? LogLevel::warn : severity == "error" ? LogLevel::error : severity == "debug" ? LogLevel::debug
+                                                                                                     : LogLevel::info,
+          line);
+    });
     host.start();
 
     net::io_context ioc{static_cast<int>(c.threads)};

@@ -123,6 +123,10 @@ Percept NavigationWorld::percept() const {
 }
 
 VelocityCommand NavigationWorld::command() {
+  if (external_) {
+    const double v = map_.robot.speed * speed_factor_, w = map_.robot.max_turn_rate * k_degree;
+    return {std::clamp(external_->linear, -v, v), std::clamp(external_->angular, -w, w)};
+  }
   if (!behaviour_ || !behaviour_executable_) return {};  // nothing runs, or idling: stand still
   ControllerParams c;
   c.speed = map_.robot.speed * speed_factor_;

@@ -82,6 +82,11 @@ class NavigationWorld final : public agent::World {
   // Ticks run this episode.
   std::size_t ticks() const { return ticks_; }
 
+  // Driven from outside (sanrl-simbot's /cmd_vel): until cleared (nullopt), every tick
+  // integrates this command, clamped to the robot's current top speed and turn rate, in
+  // place of the running behaviour's.
+  void drive(std::optional<VelocityCommand> command) { external_ = command; }
+
   // Analysis and tests: until cleared (nullopt), shot k of every episode (counted from its
   // reset) hits iff outcomes[k], shots past the end miss, and nothing is drawn. The exact
   // expectation over the shot tree (expected_outcome, sim/evaluate.hpp) is built on it.
@@ -114,6 +119,7 @@ class NavigationWorld final : public agent::World {
   std::vector<double> next_shot_;       // per enemy: time of its next shot while in range
   std::vector<Shot> shots_;
   std::optional<std::vector<bool>> forced_hits_;
+  std::optional<VelocityCommand> external_;
 };
 
 }  // namespace sanrl::sim

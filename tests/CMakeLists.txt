@@ -32,6 +32,15 @@ target_link_libraries(api_tests PRIVATE sanrl::agent sanrl::sim sanrl_test_suppo
                                         nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
 target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
 add_dependencies(api_tests sanrld)
+
+# The robot bridge end to end: sanrld with sanrl-simbot, and with a robot the test plays.
+add_executable(bridge_tests bridge/bridge_test.cpp support/daemon.cpp)
+target_link_libraries(bridge_tests PRIVATE sanrl::robot_bridge sanrl_test_support Threads::Threads
+                                           nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
+target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
+                                                SANRL_SIMBOT="$<TARGET_FILE:sanrl-simbot>")
+add_dependencies(bridge_tests sanrld sanrl-simbot)
+gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS bridge)
 gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180)
 
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
@@ -59,3 +68,9 @@ add_test(NAME sanrl.version COMMAND sanrl --version)
 set_tests_properties(sanrl.version PROPERTIES PASS_REGULAR_EXPRESSION "^sanrl ${PROJECT_VERSION}")
 add_test(NAME sanrl.no_arguments COMMAND sanrl)
 set_tests_properties(sanrl.no_arguments PROPERTIES WILL_FAIL TRUE)
+add_test(NAME simbot.help COMMAND sanrl-simbot --help)
+add_test(NAME simbot.bad_map COMMAND sanrl-simbot --map nowhere)
+set_tests_properties(simbot.bad_map PROPERTIES WILL_FAIL TRUE)
+
+# Protocol fidelity: roslibjs (a rosbridge client nobody here wrote) against sanrl-simbot.
+add_subdirectory(roslib)

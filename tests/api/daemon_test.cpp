@@ -169,7 +169,13 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
       {"bad SAN param", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"theta_decay":1.5}})", json_type, 400, "bad_request"},
       {"negative seed", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":-1})", json_type, 400, "bad_request"},
       {"seed beyond 2^63", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":18446744073709551615})", json_type, 400, "bad_request"},
-      {"robot world", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090"}})", json_type, 422, "invalid_document"},
+      {"robot world without url", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot"}})", json_type, 400, "bad_request"},
+      {"robot world http url", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"http://127.0.0.1:9090"}})", json_type, 400, "bad_request"},
+      {"robot world zero rate", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","control_rate":0}})", json_type, 400, "bad_request"},
+      {"robot world bad topic type", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","topics":{"odom":{"type":5}}}})", json_type, 400, "bad_request"},
+      {"robot world unknown field", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","colour":"red"}})", json_type, 400, "bad_request"},
+      {"robot world unknown map", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","map":"moon"}})", json_type, 404, "not_found"},
+      {"robot world for an agent, bad url", "PUT", base + "/world", R"({"kind":"robot","url":"ws://"})", json_type, 400, "bad_request"},
       {"unknown network", "POST", "/v1/agents", R"({"network":"nope","learner":"san-rl","world":{"kind":"sim","map":"paper"}})", json_type, 404, "not_found"},
       {"unknown map", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"moon"}})", json_type, 404, "not_found"},
       {"unknown agent", "GET", "/v1/agents/999", "", "", 404, "not_found"},
@@ -195,6 +201,9 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
     EXPECT_EQ(r.json()["error"]["code"], c.code) << c.what << ": " << r.body;
     EXPECT_FALSE(r.json()["error"]["message"].get<std::string>().empty()) << c.what;
   }
+  // Robot settings errors name the field.
+  const auto rate = d.post("/v1/agents", json::parse(R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","topics":{"odom":{"topic":"odom topic"}}}})")).json();
+  EXPECT_EQ(rate["error"]["path"], "world.topics.odom.topic") << rate.dump();
   // The 422s name the path in the document.
   const auto invalid = d.post("/v1/networks", bad_network).json();
   EXPECT_EQ(invalid["error"]["path"], "modules[0].pre[0]");

@@ -23,33 +23,61 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using tcp = net::ip::tcp;
 
-Daemon::Daemon(const std::string& db, std::vector<std::string> extra) {
-  log_ = db + ".log." + std::to_string(::getpid()) + "." + std::to_string(reinterpret_cast<std::uintptr_t>(this));
-  std::vector<std::string> argv = {SANRLD, "--listen", "127.0.0.1:0", "--db", db, "--log-level", "debug"};
-  argv.insert(argv.end(), extra.begin(), extra.end());
+namespace {
+
+// Starts argv with stdout and stderr into log; returns the pid.
+int spawn_logged(std::vector<std::string> argv, const std::string& log) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   std::vector<char*> args;
   for (auto& a : argv) args.push_back(a.data());
   args.push_back(nullptr);
-  if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0)
-    throw std::runtime_error("cannot start sanrld");
+  int pid = -1;
+  const int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  const std::string listening = "listening on 127.0.0.1:";
+  if (rc != 0) throw std::runtime_error("cannot start " + argv[0]);
+  return pid;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Waits until the log shows marker followed by a port number.
+template <class Running>
+unsigned short wait_for_port(const std::string& log, const std::string& marker, Running running, const char* what) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (std::chrono::steady_clock::now() < until) {
-    const auto text = log();
-    if (auto at = text.find(listening); at != std::string::npos) {
-      port_ = static_cast<unsigned short>(std::stoi(text.substr(at + listening.size())));
-      return;
-    }
-    if (!running()) throw std::runtime_error("sanrld exited at start: " + text);
+    const auto text = read_text(log);
+    if (auto at = text.find(marker); at != std::string::npos)
+      return static_cast<unsigned short>(std::stoi(text.substr(at + marker.size())));
+    if (!running()) throw std::runtime_error(std::string(what) + " exited at start: " + text);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  throw std::runtime_error("sanrld did not start listening: " + log());
+  throw std::runtime_error(std::string(what) + " did not start listening: " + read_text(log));
+}
+
+int poll_exit(int pid, int& exit_code) {
+  if (exit_code >= 0) return exit_code;
+  int status = 0;
+  if (::waitpid(pid, &status, WNOHANG) == pid) exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return exit_code;
+}
+
+}  // namespace
+
+Daemon::Daemon(const std::string& db, std::vector<std::string> extra) {
+  log_ = db + ".log." + std::to_string(::getpid()) + "." + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+  std::vector<std::string> argv = {SANRLD, "--listen", "127.0.0.1:0", "--db", db, "--log-level", "debug"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  pid_ = spawn_logged(argv, log_);
+  port_ = wait_for_port(log_, "listening on 127.0.0.1:", [this] { return running(); }, "sanrld");
 }
 
 Daemon::~Daemon() {
@@ -59,23 +87,9 @@ Daemon::~Daemon() {
   }
 }
 
-std::string Daemon::log() const {
-  std::ifstream in(log_);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string Daemon::log() const { return read_text(log_); }
 
-bool Daemon::running() const {
-  if (exit_code_ >= 0) return false;
-  int status = 0;
-  const pid_t r = ::waitpid(pid_, &status, WNOHANG);
-  if (r == pid_) {
-    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    return false;
-  }
-  return true;
-}
+bool Daemon::running() const { return poll_exit(pid_, exit_code_) < 0; }
 
 void Daemon::signal(int sig) const { ::kill(pid_, sig); }
 
@@ -84,6 +98,28 @@ int Daemon::wait(std::chrono::milliseconds timeout) {
   while (running() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   return running() ? -1 : exit_code_;
 }
+
+#ifdef SANRL_SIMBOT
+Simbot::Simbot(const std::string& log, std::vector<std::string> extra, unsigned short port) : log_(log) {
+  std::vector<std::string> argv = {SANRL_SIMBOT, "--port", std::to_string(port), "--verbose"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  pid_ = spawn_logged(argv, log_);
+  port_ = wait_for_port(log_, "robot on ws://127.0.0.1:", [this] { return running(); }, "sanrl-simbot");
+}
+
+Simbot::~Simbot() { kill(); }
+
+void Simbot::kill() {
+  if (!running()) return;
+  ::kill(pid_, SIGKILL);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (running() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
+bool Simbot::running() const { return poll_exit(pid_, exit_code_) < 0; }
+
+std::string Simbot::log() const { return read_text(log_); }
+#endif
 
 HttpResult Daemon::request(const std::string& method, const std::string& target, const std::string& body,
                            std::map<std::string, std::string> headers) const {

@@ -54,6 +54,26 @@ class Daemon {
   mutable int exit_code_ = -1;
 };
 
+// sanrl-simbot on 127.0.0.1 (port 0: a free one), for bridge tests.
+class Simbot {
+ public:
+  Simbot(const std::string& log, std::vector<std::string> extra = {}, unsigned short port = 0);
+  ~Simbot();  // SIGKILL
+  Simbot(const Simbot&) = delete;
+  Simbot& operator=(const Simbot&) = delete;
+  [[nodiscard]] unsigned short port() const { return port_; }
+  [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(port_); }
+  void kill();  // SIGKILL, as a crashed robot
+  [[nodiscard]] bool running() const;
+  [[nodiscard]] std::string log() const;
+
+ private:
+  int pid_ = -1;
+  unsigned short port_ = 0;
+  std::string log_;
+  mutable int exit_code_ = -1;
+};
+
 // A WebSocket client of /v1/agents/{id}/stream.
 class StreamClient {
  public:

@@ -1,0 +1,443 @@
+#include "robot_bridge/robot_link.hpp"
+
+#include <deque>
+#include <future>
+#include <map>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <boost/asio/experimental/awaitable_operators.hpp>
+#include <boost/beast.hpp>
+#include <boost/url/parse.hpp>
+
+namespace sanrl::robot_bridge {
+namespace {
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+using json = nlohmann::json;
+
+double wall_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+Clock::duration seconds(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+}  // namespace
+
+const char* to_string(LinkState s) {
+  switch (s) {
+    case LinkState::connecting: return "connecting";
+    case LinkState::connected: return "connected";
+    case LinkState::disconnected: return "disconnected";
+    case LinkState::closed: return "closed";
+  }
+  return "?";
+}
+
+agent::Result<WsEndpoint> parse_ws_url(std::string_view text) {
+  auto url = boost::urls::parse_uri(text);
+  if (!url) return agent::Error{"", "not a URL (expected ws://HOST:PORT)"};
+  if (url->scheme() == "wss") return agent::Error{"", "wss:// is not supported; use ws:// (a TLS proxy in front of rosbridge)"};
+  if (url->scheme() != "ws") return agent::Error{"", "expected a ws:// URL, got scheme \"" + std::string(url->scheme()) + "\""};
+  if (!url->has_authority() || url->host().empty()) return agent::Error{"", "missing host"};
+  if (url->has_userinfo()) return agent::Error{"", "user information in the URL is not supported"};
+  if (url->has_fragment()) return agent::Error{"", "a fragment (#...) is not allowed"};
+  WsEndpoint e;
+  e.host = url->host_address();
+  if (url->host_type() == boost::urls::host_type::ipv6) e.host = std::string(url->encoded_host_address());
+  if (url->has_port()) {
+    if (url->port().empty() || url->port_number() == 0) return agent::Error{"", "invalid port \"" + std::string(url->port()) + "\""};
+    e.port = std::string(url->port());
+  } else {
+    e.port = "80";
+  }
+  e.target = std::string(url->encoded_resource());
+  if (e.target.empty()) e.target = "/";
+  return e;
+}
+
+struct RobotLink::Impl {
+  Impl(LinkSettings s, Handlers h, WsEndpoint e)
+      : settings(std::move(s)), handlers(std::move(h)), endpoint(std::move(e)), retry(ioc), closer(ioc) {}
+
+  // ---- called from any thread ----
+
+  void set_status(LinkState state, std::string error) {
+    LinkStatus copy;
+    {
+      std::lock_guard lock(mutex);
+      if (status.state == state && status.error == error) return;
+      status.state = state;
+      status.error = std::move(error);
+      if (state == LinkState::connected) ++status.connects;
+      status.since = wall_now();
+      copy = status;
+    }
+    cv.notify_all();
+    if (handlers.log) {
+      const std::string line = "robot link " + settings.url + ": " + to_string(state) +
+                               (copy.error.empty() ? "" : " (" + copy.error + ")");
+      handlers.log(state == LinkState::connected || state == LinkState::closed ? "info" : "warn", line);
+    }
+    if (handlers.on_status) handlers.on_status(copy);
+  }
+
+  void fault(std::string_view kind, const std::string& detail) {
+    std::uint64_t n = 0;
+    {
+      std::lock_guard lock(mutex);
+      n = ++faults[std::string(kind)];
+    }
+    if (handlers.on_fault) handlers.on_fault(kind, detail);
+    // The first few of each kind, then one in a thousand: a flood must not flood the log.
+    if (handlers.log && (n <= 10 || n % 1000 == 0))
+      handlers.log("warn", "robot link " + settings.url + ": refused a frame (" + std::string(kind) + ", " +
+                               std::to_string(n) + " so far): " + detail);
+  }
+
+  // ---- the link's thread ----
+
+  void enqueue(std::string text, bool is_command, std::optional<Clock::time_point> from) {
+    if (!up) return;
+    if (is_command) {
+      // Only the newest command matters: replace one still waiting (never the one being written).
+      for (auto it = out.begin() + (writing ? 1 : 0); it != out.end(); ++it) {
+        if (it->is_command) {
+          *it = {std::move(text), true, from};
+          return;
+        }
+      }
+    }
+    out.push_back({std::move(text), is_command, from});
+    if (!writing) write();
+  }
+
+  void write() {
+    writing = true;
+    ws->text(true);
+    ws->async_write(net::buffer(out.front().text), [this](beast::error_code ec, std::size_t) {
+      writing = false;
+      if (out.empty()) return;  // the link went down meanwhile
+      auto sent = std::move(out.front());
+      out.pop_front();
+      if (ec) {
+        out.clear();
+        return;  // the read side sees the failure and reconnects
+      }
+      if (sent.from && handlers.on_command_latency)
+        handlers.on_command_latency(std::chrono::duration<double>(Clock::now() - *sent.from).count());
+      if (!out.empty()) write();
+      else if (closing) close_now();
+    });
+  }
+
+  void close_now() {
+    if (!ws || close_started) return;
+    close_started = true;
+    ws->async_close(websocket::close_code::going_away, [this](beast::error_code) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws).socket().close(ignored);
+    });
+  }
+
+  void send_subscriptions() {
+    enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
+    for (const TopicSetting* t : {&settings.odom, &settings.enemies, &settings.health})
+      enqueue(subscribe_op(t->topic, t->type, settings.throttle_rate, settings.queue_length, "sanrl_" + t->topic).dump(),
+              false, {});
+    // Whatever the robot was doing when the link went down, it stops now.
+    enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+  }
+
+  net::awaitable<void> run() {
+    double backoff = settings.reconnect_min;
+    while (!stopping) {
+      set_status(LinkState::connecting, last_error);
+      std::string error;
+      try {
+        // A write on the old stream must finish (with its error) before the stream is replaced.
+        while (writing) {
+          retry.expires_after(std::chrono::milliseconds(5));
+          beast::error_code ignored;
+          co_await retry.async_wait(net::redirect_error(net::use_awaitable, ignored));
+        }
+        if (stopping) break;
+        tcp::resolver resolver(ioc);
+        auto results = co_await resolver.async_resolve(endpoint.host, endpoint.port, net::use_awaitable);
+        ws.emplace(ioc);
+        close_started = false;
+        auto& stream = beast::get_lowest_layer(*ws);
+        stream.expires_after(std::chrono::seconds(5));
+        co_await stream.async_connect(results, net::use_awaitable);
+        stream.socket().set_option(tcp::no_delay(true));
+        stream.expires_never();
+        ws->read_message_max(16 * 1024 * 1024);
+        ws->set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
+        const std::string host = endpoint.host + ":" + endpoint.port;
+        co_await ws->async_handshake(host, endpoint.target, net::use_awaitable);
+        if (stopping) break;
+        up = true;
+        {
+          std::lock_guard lock(mutex);
+          last_stamp.reset();
+        }
+        send_subscriptions();
+        set_status(LinkState::connected, "");
+        backoff = settings.reconnect_min;
+        beast::flat_buffer buffer;
+        for (;;) {
+          co_await ws->async_read(buffer, net::use_awaitable);
+          if (!ws->got_text()) fault("malformed_frame", "a binary frame (only JSON text is understood)");
+          else {
+            try {
+              incoming(beast::buffers_to_string(buffer.data()));
+            } catch (const std::exception& e) {  // a value of an unexpected type deep in a frame
+              fault("bad_message", e.what());
+            }
+          }
+          buffer.consume(buffer.size());
+        }
+      } catch (const boost::system::system_error& e) {
+        error = e.code() == websocket::error::closed ? "closed by the robot" : e.code().message();
+      }
+      lost(error);
+      if (stopping) break;
+      last_error = error;
+      set_status(LinkState::disconnected, error);
+      retry.expires_after(seconds(backoff));
+      beast::error_code ec;
+      co_await retry.async_wait(net::redirect_error(net::use_awaitable, ec));
+      backoff = std::min(backoff * 2, settings.reconnect_max);
+    }
+    closer.cancel();
+    set_status(LinkState::closed, "");
+  }
+
+  // The link went down: nothing it knew still holds.
+  void lost(const std::string& error) {
+    up = false;
+    // The frame being written stays until its handler runs (it holds the buffer).
+    out.erase(out.begin() + (writing && !out.empty() ? 1 : 0), out.end());
+    if (ws) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws).socket().close(ignored);
+    }
+    std::map<std::string, std::promise<agent::Result<json>>> calls;
+    {
+      std::lock_guard lock(mutex);
+      snap.odom.reset();
+      snap.enemies.clear();
+      snap.health.reset();
+      calls.swap(pending);
+    }
+    cv.notify_all();
+    for (auto& [id, p] : calls) p.set_value(agent::Error{"", "the robot link went down: " + error});
+  }
+
+  void incoming(const std::string& text) {
+    auto frame = parse_frame(text);
+    if (!frame) {
+      fault("malformed_frame", frame.error().what());
+      return;
+    }
+    const json& body = frame.value().body;
+    const std::string& op = frame.value().op;
+    if (op == "publish") {
+      auto topic = body.find("topic");
+      auto msg = body.find("msg");
+      if (topic == body.end() || !topic->is_string()) return fault("bad_message", "publish: no string \"topic\"");
+      if (msg == body.end() || !msg->is_object()) return fault("bad_message", "publish on " + topic->get<std::string>() + ": no object \"msg\"");
+      const auto name = topic->get<std::string>();
+      if (name == settings.odom.topic) return on_odom(*msg);
+      if (name == settings.enemies.topic) {
+        auto enemies = parse_pose_array(*msg);
+        if (!enemies) return fault("bad_message", name + ": " + enemies.error().what());
+        std::lock_guard lock(mutex);
+        snap.enemies = std::move(enemies).value();
+        snap.enemies_received = Clock::now();
+        return;
+      }
+      if (name == settings.health.topic) {
+        auto health = parse_float32(*msg);
+        if (!health) return fault("bad_message", name + ": " + health.error().what());
+        std::lock_guard lock(mutex);
+        snap.health = health.value();
+        return;
+      }
+      return;  // a topic we did not subscribe to: nothing to do with it
+    }
+    if (op == "service_response") {
+      const std::string id = body.contains("id") && body["id"].is_string() ? body["id"].get<std::string>() : "";
+      std::promise<agent::Result<json>> p;
+      {
+        std::lock_guard lock(mutex);
+        auto it = pending.find(id);
+        if (it == pending.end()) return fault("bad_message", "service_response for no pending call (id \"" + id + "\")");
+        p = std::move(it->second);
+        pending.erase(it);
+      }
+      const bool result = !body.contains("result") || body["result"] == true;
+      const json values = body.contains("values") ? body["values"] : json::object();
+      if (!result) p.set_value(agent::Error{"", values.is_string() ? values.get<std::string>() : values.dump()});
+      else p.set_value(values);
+      return;
+    }
+    if (op == "status") {
+      if (handlers.log)
+        handlers.log("warn", "robot link " + settings.url + ": rosbridge says: " + body.dump());
+      return;
+    }
+    if (op == "fragment" || op == "png" || op == "set_level" || op == "auth")
+      return fault("unsupported_op", "op \"" + op + "\" is not supported (ask rosbridge for plain JSON)");
+    fault("unknown_op", "unknown op \"" + op + "\"");
+  }
+
+  void on_odom(const json& msg) {
+    auto odom = parse_odometry(msg);
+    if (!odom) return fault("bad_message", settings.odom.topic + ": " + odom.error().what());
+    const auto& stamp = odom.value().stamp;
+    bool stale = false;
+    {
+      std::lock_guard lock(mutex);
+      // A stamp that does not move forward is an old message (a latched or replayed one).
+      stale = stamp && last_stamp && *stamp <= *last_stamp;
+      if (!stale) {
+        if (stamp) last_stamp = stamp;
+        snap.odom = odom.value();
+        snap.odom_received = Clock::now();
+        ++snap.odom_seq;
+      }
+    }
+    if (stale) return fault("stale_stamp", settings.odom.topic + ": a stamp not newer than the last one");
+    cv.notify_all();
+  }
+
+  void begin_shutdown() {
+    stopping = true;
+    retry.cancel();
+    if (up) {
+      closing = true;
+      enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+      enqueue(unadvertise_op(settings.cmd_vel.topic, "sanrl_cmd_vel").dump(), false, {});
+    } else if (ws) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws).socket().close(ignored);  // a connect or handshake in progress ends
+    }
+    // A robot that does not answer the close within a second is cut off.
+    closer.expires_after(std::chrono::seconds(1));
+    closer.async_wait([this](beast::error_code ec) {
+      if (ec || !ws) return;
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws).socket().close(ignored);
+    });
+  }
+
+  LinkSettings settings;
+  Handlers handlers;
+  WsEndpoint endpoint;
+  net::io_context ioc{1};
+  net::steady_timer retry, closer;
+  std::thread thread;
+
+  // The link's thread only.
+  struct Out {
+    std::string text;
+    bool is_command = false;
+    std::optional<Clock::time_point> from;
+  };
+  std::optional<websocket::stream<beast::tcp_stream>> ws;
+  std::deque<Out> out;
+  bool writing = false, closing = false, close_started = false;
+  std::string last_error;
+
+  std::atomic<bool> up{false}, stopping{false};
+
+  // Shared, under mutex.
+  mutable std::mutex mutex;
+  std::condition_variable cv;
+  RobotSnapshot snap;
+  LinkStatus status;
+  std::optional<Stamp> last_stamp;
+  std::map<std::string, std::promise<agent::Result<json>>> pending;
+  std::map<std::string, std::uint64_t> faults;
+  std::uint64_t next_call = 0;
+  std::uint64_t interrupts = 0;
+};
+
+RobotLink::RobotLink(LinkSettings settings, Handlers handlers) : settings_(settings) {
+  auto endpoint = parse_ws_url(settings.url);
+  if (!endpoint) throw std::invalid_argument("url: " + endpoint.error().what());
+  impl_ = std::make_shared<Impl>(std::move(settings), std::move(handlers), std::move(endpoint).value());
+  Impl* impl = impl_.get();
+  net::co_spawn(impl->ioc, impl->run(), net::detached);
+  impl->thread = std::thread([impl] { impl->ioc.run(); });
+}
+
+RobotLink::~RobotLink() {
+  Impl* impl = impl_.get();
+  net::post(impl->ioc, [impl] { impl->begin_shutdown(); });
+  impl->thread.join();
+}
+
+LinkStatus RobotLink::status() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->status;
+}
+
+RobotSnapshot RobotLink::snapshot() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->snap;
+}
+
+RobotSnapshot RobotLink::wait_for_odom(std::uint64_t seq, Clock::time_point deadline) {
+  std::unique_lock lock(impl_->mutex);
+  const auto interrupts = impl_->interrupts;
+  impl_->cv.wait_until(lock, deadline, [&] { return impl_->snap.odom_seq > seq || impl_->interrupts != interrupts; });
+  return impl_->snap;
+}
+
+bool RobotLink::command(const sim::VelocityCommand& c, std::optional<Clock::time_point> computed_from) {
+  if (!impl_->up) return false;
+  Impl* impl = impl_.get();
+  std::string text = publish_op(impl->settings.cmd_vel.topic, twist_message(c)).dump();
+  net::post(impl->ioc, [impl, text = std::move(text), computed_from]() mutable {
+    impl->enqueue(std::move(text), true, computed_from);
+  });
+  return true;
+}
+
+agent::Result<json> RobotLink::call_service(const std::string& service, const json& args,
+                                            std::chrono::milliseconds timeout) {
+  if (!impl_->up) return agent::Error{"", "the robot link is down"};
+  Impl* impl = impl_.get();
+  std::future<agent::Result<json>> result;
+  std::string id;
+  {
+    std::lock_guard lock(impl->mutex);
+    id = "sanrl_call_" + std::to_string(++impl->next_call);
+    auto& p = impl->pending[id];
+    result = p.get_future();
+  }
+  std::string text = call_service_op(service, args, id).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  if (result.wait_for(timeout) != std::future_status::ready) {
+    std::lock_guard lock(impl->mutex);
+    impl->pending.erase(id);
+    return agent::Error{"", service + ": no response within " + std::to_string(timeout.count()) + " ms"};
+  }
+  return result.get();
+}
+
+void RobotLink::interrupt() {
+  {
+    std::lock_guard lock(impl_->mutex);
+    ++impl_->interrupts;
+  }
+  impl_->cv.notify_all();
+}
+
+}  // namespace sanrl::robot_bridge

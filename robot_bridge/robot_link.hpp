@@ -1,0 +1,114 @@
+#pragma once
+// The link to one robot: a rosbridge v2 client over a Beast WebSocket, on a thread of its
+// own. It subscribes to the robot's odometry, enemy detections and health, advertises the
+// velocity command topic, keeps the latest of each message with the time it arrived, and
+// reconnects with backoff when the robot goes away. Frames it cannot use are counted and
+// logged, never acted on.
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/result.hpp"
+#include "robot_bridge/rosbridge.hpp"
+#include "sim/controllers.hpp"
+
+namespace sanrl::robot_bridge {
+
+using Clock = std::chrono::steady_clock;
+
+struct TopicSetting {
+  std::string topic;
+  std::string type;
+};
+
+// Everything about reaching a robot: per agent, from its world document.
+struct LinkSettings {
+  std::string url = "ws://127.0.0.1:9090";
+  TopicSetting odom{"/odom", "nav_msgs/Odometry"};
+  TopicSetting enemies{"/sanrl/enemies", "geometry_msgs/PoseArray"};
+  TopicSetting health{"/sanrl/health", "std_msgs/Float32"};
+  TopicSetting cmd_vel{"/cmd_vel", "geometry_msgs/Twist"};
+  int throttle_rate = 0;  // ms between messages of a subscription (rosbridge subscribe option)
+  int queue_length = 1;   // messages rosbridge may hold for the subscription
+  double reconnect_min = 0.1;  // s: first retry after a lost link, doubling up to
+  double reconnect_max = 5.0;  // s
+};
+
+enum class LinkState { connecting, connected, disconnected, closed };
+const char* to_string(LinkState s);
+
+struct LinkStatus {
+  LinkState state = LinkState::connecting;
+  std::string error;           // why the last connection ended or failed
+  std::uint64_t connects = 0;  // successful connections so far
+  double since = 0;            // wall time (s since the epoch) of the last change
+};
+
+// What the robot last said, with when it arrived (steady clock).
+struct RobotSnapshot {
+  std::optional<Odometry> odom;
+  Clock::time_point odom_received{};
+  std::uint64_t odom_seq = 0;  // counts fresh odometry messages
+  std::vector<sim::Vec2> enemies;
+  Clock::time_point enemies_received{};
+  std::optional<double> health;
+};
+
+class RobotLink {
+ public:
+  struct Handlers {
+    std::function<void(const LinkStatus&)> on_status;  // from the link's thread
+    // A frame the link refused: kind is malformed_frame, unknown_op, bad_message,
+    // stale_stamp or unsupported_op; detail says what was wrong.
+    std::function<void(std::string_view kind, const std::string& detail)> on_fault;
+    std::function<void(std::string_view level, const std::string& line)> log;
+    // Seconds from the odometry message a command was computed from arriving to the
+    // command leaving (written to the socket).
+    std::function<void(double seconds)> on_command_latency;
+  };
+
+  // Starts connecting at once.
+  RobotLink(LinkSettings settings, Handlers handlers);
+  // Stops the robot (a zero Twist, if connected) and closes the link.
+  ~RobotLink();
+  RobotLink(const RobotLink&) = delete;
+  RobotLink& operator=(const RobotLink&) = delete;
+
+  [[nodiscard]] const LinkSettings& settings() const { return settings_; }
+  [[nodiscard]] LinkStatus status() const;
+  [[nodiscard]] RobotSnapshot snapshot() const;
+
+  // Waits until odometry newer than seq arrives, the deadline passes, or interrupt();
+  // returns the snapshot then.
+  RobotSnapshot wait_for_odom(std::uint64_t seq, Clock::time_point deadline);
+  // Publishes a Twist; computed_from is when the odometry it answers arrived (for the
+  // latency measure). False when the link is down.
+  bool command(const sim::VelocityCommand& c, std::optional<Clock::time_point> computed_from = std::nullopt);
+  // Calls a rosbridge service and waits for its response's values.
+  agent::Result<nlohmann::json> call_service(const std::string& service, const nlohmann::json& args,
+                                             std::chrono::milliseconds timeout);
+  // Wakes every waiter (a cancelled run).
+  void interrupt();
+
+ private:
+  struct Impl;
+  LinkSettings settings_;
+  std::shared_ptr<Impl> impl_;
+};
+
+// A ws:// URL checked and split (Boost.URL); errors say what is wrong with it.
+struct WsEndpoint {
+  std::string host, port, target;
+};
+agent::Result<WsEndpoint> parse_ws_url(std::string_view url);
+
+}  // namespace sanrl::robot_bridge

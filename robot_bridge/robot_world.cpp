@@ -1,0 +1,337 @@
+#include "robot_bridge/robot_world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <thread>
+
+#include "agent/json_checker.hpp"
+
+namespace sanrl::robot_bridge {
+namespace {
+
+using json = nlohmann::json;
+constexpr double k_degree = std::numbers::pi / 180;
+
+double distance(const sim::Vec2& a, const sim::Vec2& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+class Checker : public agent::JsonChecker {
+ public:
+  bool number_in(const json& j, const std::string& path, double lo, double hi, double& out) {
+    if (!number(j, path, out)) return false;
+    if (out < lo || out > hi) return fail(path, "must be between " + fmt(lo) + " and " + fmt(hi));
+    return true;
+  }
+  bool integer_in(const json& j, const std::string& path, int lo, int hi, int& out) {
+    if (!j.is_number_integer()) return fail(path, "expected an integer, got " + describe(j));
+    const auto v = j.get<std::int64_t>();
+    if (j.is_number_unsigned() ? j.get<std::uint64_t>() > static_cast<std::uint64_t>(hi) : v < lo || v > hi)
+      return fail(path, "must be an integer between " + std::to_string(lo) + " and " + std::to_string(hi));
+    out = static_cast<int>(v);
+    return true;
+  }
+  // A ROS name: "/odom", "/robot1/cmd_vel" (letters, digits, _ and /).
+  bool ros_name(const json& j, const std::string& path, std::string& out) {
+    if (!string(j, path)) return false;
+    out = j.get<std::string>();
+    const bool ok = !out.empty() && out.size() <= 256 && std::all_of(out.begin(), out.end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/' || ch == '~';
+    });
+    return ok || fail(path, "expected a ROS name such as \"/odom\" (letters, digits, _ and /)");
+  }
+  // "pkg/Type" or "pkg/msg/Type".
+  bool ros_type(const json& j, const std::string& path, std::string& out) {
+    if (!string(j, path)) return false;
+    out = j.get<std::string>();
+    const auto slash = out.find('/');
+    const bool ok = slash != std::string::npos && slash > 0 && out.back() != '/' && out.size() <= 256 &&
+                    std::all_of(out.begin(), out.end(), [](char ch) {
+                      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/';
+                    });
+    return ok || fail(path, "expected a message type such as \"nav_msgs/Odometry\" or \"nav_msgs/msg/Odometry\"");
+  }
+  bool topic(const json& j, const std::string& path, TopicSetting& t) {
+    if (!object(j, path, {"topic", "type"}, {})) return false;
+    if (j.contains("topic") && !ros_name(j["topic"], child(path, "topic"), t.topic)) return false;
+    if (j.contains("type") && !ros_type(j["type"], child(path, "type"), t.type)) return false;
+    return true;
+  }
+  static std::string fmt(double v) {
+    std::string s = std::to_string(v);
+    s.erase(s.find_last_not_of('0') + 1);
+    if (!s.empty() && s.back() == '.') s.pop_back();
+    return s;
+  }
+};
+
+}  // namespace
+
+agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::string& path) {
+  Checker c;
+  RobotWorldSettings s;
+  const auto at = [&](std::string_view key) { return agent::JsonChecker::child(path, key); };
+  if (!c.object(doc, path,
+                {"kind", "url", "map", "topics", "control_rate", "throttle_rate", "queue_length", "odom_timeout",
+                 "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"},
+                {"kind", "url"}))
+    return *c.error;
+  if (!doc["kind"].is_string() || doc["kind"] != "robot") return agent::Error{at("kind"), "expected \"robot\""};
+  if (!c.string(doc["url"], at("url"))) return *c.error;
+  s.link.url = doc["url"].get<std::string>();
+  if (auto e = parse_ws_url(s.link.url); !e) return agent::Error{at("url"), e.error().message};
+  if (doc.contains("map")) {
+    if (!c.string(doc["map"], at("map"))) return *c.error;
+    s.map = doc["map"].get<std::string>();
+  }
+  if (doc.contains("topics")) {
+    const auto& t = doc["topics"];
+    const auto tp = at("topics");
+    if (!c.object(t, tp, {"odom", "enemies", "health", "cmd_vel"}, {})) return *c.error;
+    if (t.contains("odom") && !c.topic(t["odom"], c.child(tp, "odom"), s.link.odom)) return *c.error;
+    if (t.contains("enemies") && !c.topic(t["enemies"], c.child(tp, "enemies"), s.link.enemies)) return *c.error;
+    if (t.contains("health") && !c.topic(t["health"], c.child(tp, "health"), s.link.health)) return *c.error;
+    if (t.contains("cmd_vel") && !c.topic(t["cmd_vel"], c.child(tp, "cmd_vel"), s.link.cmd_vel)) return *c.error;
+    const TopicSetting* all[] = {&s.link.odom, &s.link.enemies, &s.link.health, &s.link.cmd_vel};
+    for (std::size_t i = 0; i < 4; ++i)
+      for (std::size_t j = i + 1; j < 4; ++j)
+        if (all[i]->topic == all[j]->topic)
+          return agent::Error{tp, "two roles share the topic \"" + all[i]->topic + "\""};
+  }
+  if (doc.contains("control_rate") && !c.number_in(doc["control_rate"], at("control_rate"), 1, 200, s.control_rate))
+    return *c.error;
+  if (doc.contains("throttle_rate") &&
+      !c.integer_in(doc["throttle_rate"], at("throttle_rate"), 0, 60'000, s.link.throttle_rate))
+    return *c.error;
+  if (doc.contains("queue_length") && !c.integer_in(doc["queue_length"], at("queue_length"), 0, 1000, s.link.queue_length))
+    return *c.error;
+  if (doc.contains("odom_timeout") && !c.number_in(doc["odom_timeout"], at("odom_timeout"), 0.01, 60, s.odom_timeout))
+    return *c.error;
+  if (doc.contains("reset_service")) {
+    if (!c.string(doc["reset_service"], at("reset_service"))) return *c.error;
+    if (doc["reset_service"] == "") s.reset_service.clear();
+    else if (!c.ros_name(doc["reset_service"], at("reset_service"), s.reset_service)) return *c.error;
+  }
+  if (doc.contains("reset_seed")) {
+    if (!doc["reset_seed"].is_boolean()) return agent::Error{at("reset_seed"), "expected true or false"};
+    s.reset_seed = doc["reset_seed"].get<bool>();
+  }
+  if (doc.contains("reset_timeout") && !c.number_in(doc["reset_timeout"], at("reset_timeout"), 0.1, 600, s.reset_timeout))
+    return *c.error;
+  if (doc.contains("reconnect_min") &&
+      !c.number_in(doc["reconnect_min"], at("reconnect_min"), 0.05, 60, s.link.reconnect_min))
+    return *c.error;
+  if (doc.contains("reconnect_max") &&
+      !c.number_in(doc["reconnect_max"], at("reconnect_max"), 0.05, 600, s.link.reconnect_max))
+    return *c.error;
+  if (s.link.reconnect_max < s.link.reconnect_min) return agent::Error{at("reconnect_max"), "must be >= reconnect_min"};
+  return s;
+}
+
+json to_json(const RobotWorldSettings& s) {
+  const auto topic = [](const TopicSetting& t) { return json{{"topic", t.topic}, {"type", t.type}}; };
+  return {{"kind", "robot"},
+          {"url", s.link.url},
+          {"map", s.map},
+          {"topics",
+           {{"odom", topic(s.link.odom)},
+            {"enemies", topic(s.link.enemies)},
+            {"health", topic(s.link.health)},
+            {"cmd_vel", topic(s.link.cmd_vel)}}},
+          {"control_rate", s.control_rate},
+          {"throttle_rate", s.link.throttle_rate},
+          {"queue_length", s.link.queue_length},
+          {"odom_timeout", s.odom_timeout},
+          {"reset_service", s.reset_service},
+          {"reset_seed", s.reset_seed},
+          {"reset_timeout", s.reset_timeout},
+          {"reconnect_min", s.link.reconnect_min},
+          {"reconnect_max", s.link.reconnect_max}};
+}
+
+RobotWorld::RobotWorld(RobotLink& link, RobotWorldSettings settings, sim::Map task, double min_time,
+                       std::function<bool()> cancelled)
+    : link_(link),
+      settings_(std::move(settings)),
+      task_(std::move(task)),
+      min_time_(min_time),
+      cancelled_(std::move(cancelled)),
+      period_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / settings_.control_rate))) {}
+
+RobotWorld::~RobotWorld() { halt_robot(); }
+
+void RobotWorld::halt_robot() { (void)link_.command({}); }
+
+void RobotWorld::reset(std::uint64_t episode_seed) {
+  halt_robot();
+  outcome_ = sim::Outcome::running;
+  time_ = 0;
+  behaviour_.reset();
+  behaviour_executable_ = true;
+  halted_ = false;
+  paused_ = false;
+  pauses_ = 0;
+  health_ = 1;
+  // Wait for the robot (a link still connecting, a robot restarting), then reset it and
+  // take the first odometry that arrives after the reset.
+  for (;;) {
+    if (cancelled_()) return;
+    if (link_.status().state != LinkState::connected) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    const auto before = link_.snapshot().odom_seq;
+    if (!settings_.reset_service.empty()) {
+      json args = json::object();
+      if (settings_.reset_seed) args["seed"] = episode_seed & 0x7FFFFFFFFFFFFFFFULL;
+      auto r = link_.call_service(settings_.reset_service, args,
+                                  std::chrono::milliseconds(static_cast<long>(settings_.reset_timeout * 1000)));
+      if (!r) {
+        if (link_.status().state != LinkState::connected) continue;  // went down meanwhile: wait for it
+        throw std::runtime_error("reset service " + settings_.reset_service + ": " + r.error().message);
+      }
+    }
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(settings_.reset_timeout));
+    RobotSnapshot s = link_.snapshot();
+    while (s.odom_seq <= before && Clock::now() < deadline && !cancelled_())
+      s = link_.wait_for_odom(before, std::min(deadline, Clock::now() + std::chrono::milliseconds(100)));
+    if (cancelled_()) return;
+    if (s.odom_seq <= before || !s.odom) {
+      if (link_.status().state != LinkState::connected) continue;
+      throw std::runtime_error("no odometry on " + settings_.link.odom.topic + " within " +
+                               Checker::fmt(settings_.reset_timeout) + " s of the episode's start");
+    }
+    odom_seq_ = s.odom_seq;
+    last_tick_ = Clock::now();
+    sense(s);
+    return;
+  }
+}
+
+void RobotWorld::sense(const RobotSnapshot& s) {
+  pose_ = s.odom->pose;
+  if (s.health) health_ = *s.health;
+  at_target_ = distance(pose_.position, task_.target) <= task_.target_radius;
+  enemies_ = s.enemies;
+  enemy_visible_ = std::any_of(enemies_.begin(), enemies_.end(), [&](const sim::Vec2& e) {
+    return distance(e, pose_.position) <= task_.robot.sensor_range;
+  });
+}
+
+bool RobotWorld::executable(std::size_t behaviour) const {
+  return behaviour == sim::k_go_to_target ? !at_target_ : enemy_visible_;
+}
+
+sim::VelocityCommand RobotWorld::command() const {
+  if (!behaviour_ || !behaviour_executable_ || paused_ || episode_over()) return {};
+  sim::ControllerParams c;
+  c.speed = task_.robot.speed;  // the robot's own limits apply on board
+  c.max_turn_rate = task_.robot.max_turn_rate * k_degree;
+  c.hide_beta = task_.robot.hide_beta * k_degree;
+  c.tick = std::chrono::duration<double>(period_).count();
+  sim::Percept p{pose_, task_.target, {}};
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const auto& e : enemies_) {
+    const double d = distance(e, pose_.position);
+    if (d > task_.robot.sensor_range) continue;
+    p.enemies.push_back(e);
+    if (d < nearest) {
+      nearest = d;
+      // The fire range of the map's enemy nearest to this detection (the map knows the
+      // enemies' kind; a detection does not).
+      double best = std::numeric_limits<double>::infinity();
+      for (const auto& known : task_.enemies)
+        if (distance(known.position, e) < best) {
+          best = distance(known.position, e);
+          c.fire_range = known.fire_range;
+        }
+    }
+  }
+  return *behaviour_ == sim::k_go_to_target ? sim::go_to_target(p, c) : sim::hide(p, c);
+}
+
+void RobotWorld::start(std::size_t behaviour) {
+  if (behaviour > sim::k_hide) throw std::out_of_range("RobotWorld: no behaviour " + std::to_string(behaviour));
+  behaviour_ = behaviour;
+  behaviour_executable_ = executable(behaviour);
+  behaviour_started_ = time_;
+  halted_ = false;
+  if (cancelled_()) return halt_robot();
+  // The new behaviour's first command now, from the odometry just sensed.
+  (void)link_.command(command(), link_.snapshot().odom_received);
+}
+
+void RobotWorld::stop() {
+  behaviour_.reset();
+  halted_ = false;
+  halt_robot();
+}
+
+void RobotWorld::tick() {
+  if (episode_over()) return;
+  // One control period: act on the first odometry message that arrives at least 0.8
+  // periods after the last tick, or at 1.25 periods with the newest there is.
+  const auto earliest = last_tick_ + period_ * 4 / 5;
+  const auto latest = last_tick_ + period_ * 5 / 4;
+  std::uint64_t waiting_for = odom_seq_;
+  RobotSnapshot s;
+  Clock::time_point now;
+  for (;;) {
+    s = link_.wait_for_odom(waiting_for, latest);
+    now = Clock::now();
+    if (s.odom_seq > waiting_for) {
+      if (now >= earliest) break;
+      waiting_for = s.odom_seq;  // too soon after the last command: wait for the next one
+      continue;
+    }
+    if (now >= latest || cancelled_()) break;
+  }
+  const double dt = std::chrono::duration<double>(now - last_tick_).count();
+  last_tick_ = now;
+  if (cancelled_()) return halt_robot();
+
+  const bool fresh = s.odom && now - s.odom_received <= std::chrono::duration<double>(settings_.odom_timeout);
+  if (!fresh) {
+    // No recent pose: the robot stops and the episode's clock stops with it.
+    if (!paused_) ++pauses_;
+    paused_ = true;
+    halt_robot();
+    return;
+  }
+  const bool resumed = paused_;
+  paused_ = false;
+  if (!resumed) time_ += dt;
+  odom_seq_ = s.odom_seq;
+  sense(s);
+
+  if (health_ < 0) outcome_ = sim::Outcome::dead;
+  else if (at_target_) outcome_ = sim::Outcome::reached;
+  else if (time_ >= task_.time_limit) outcome_ = sim::Outcome::timeout;
+  if (episode_over()) {
+    behaviour_.reset();
+    return halt_robot();
+  }
+
+  if (behaviour_ && !halted_) {
+    const bool done = !behaviour_executable_ ? time_ - behaviour_started_ >= task_.idle_time : !executable(*behaviour_);
+    if (done) {
+      halted_ = true;
+      behaviour_.reset();
+      return;  // the next decision's start() sends the next command
+    }
+  }
+  (void)link_.command(command(), s.odom_received);
+}
+
+double RobotWorld::reward_component(std::size_t i) const {
+  if (i == sim::k_time_component) {
+    if (outcome_ != sim::Outcome::reached) return -1;
+    return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
+  }
+  if (outcome_ == sim::Outcome::dead) return -1;
+  return std::clamp(health_ - 1, -1.0, 0.0);
+}
+
+}  // namespace sanrl::robot_bridge

@@ -1,0 +1,248 @@
+#include "robot_bridge/rosbridge.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace sanrl::robot_bridge {
+namespace {
+
+using agent::Error;
+
+std::string child(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+// The object at msg[key], or an error naming the path.
+agent::Result<const json*> field(const json& msg, const std::string& path, std::string_view key) {
+  if (!msg.is_object()) return Error{path.empty() ? "(message)" : path, "expected an object"};
+  auto it = msg.find(key);
+  if (it == msg.end()) return Error{child(path, key), "missing"};
+  return &*it;
+}
+
+agent::Result<double> number(const json& msg, const std::string& path, std::string_view key) {
+  auto f = field(msg, path, key);
+  if (!f) return f.error();
+  const json& v = *f.value();
+  if (!v.is_number()) return Error{child(path, key), "expected a number"};
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) return Error{child(path, key), "must be finite"};
+  return d;
+}
+
+agent::Result<const json*> object(const json& msg, const std::string& path, std::string_view key) {
+  auto f = field(msg, path, key);
+  if (!f) return f.error();
+  if (!f.value()->is_object()) return Error{child(path, key), "expected an object"};
+  return f;
+}
+
+agent::Result<sim::Vec2> point(const json& msg, const std::string& path) {
+  auto x = number(msg, path, "x");
+  if (!x) return x.error();
+  auto y = number(msg, path, "y");
+  if (!y) return y.error();
+  return sim::Vec2{x.value(), y.value()};
+}
+
+// The yaw of a quaternion (rotation about z).
+agent::Result<double> yaw(const json& q, const std::string& path) {
+  double c[4];
+  const char* keys[] = {"x", "y", "z", "w"};
+  for (int i = 0; i < 4; ++i) {
+    auto v = number(q, path, keys[i]);
+    if (!v) return v.error();
+    c[i] = v.value();
+  }
+  const double n = c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3];
+  if (n < 1e-12) return Error{path, "not a rotation (zero quaternion)"};
+  // atan2(2(wz + xy), w² + x² − y² − z²): the same for any scale of q.
+  return std::atan2(2 * (c[3] * c[2] + c[0] * c[1]), c[3] * c[3] + c[0] * c[0] - c[1] * c[1] - c[2] * c[2]);
+}
+
+template <class Int>
+agent::Result<Int> integer(const json& msg, const std::string& path, std::string_view key, Int lo, Int hi) {
+  auto f = field(msg, path, key);
+  if (!f) return f.error();
+  const json& v = *f.value();
+  if (!v.is_number_integer()) return Error{child(path, key), "expected an integer"};
+  if (v.is_number_unsigned() ? v.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)
+                             : v.get<std::int64_t>() < static_cast<std::int64_t>(lo) ||
+                                   v.get<std::int64_t>() > static_cast<std::int64_t>(hi))
+    return Error{child(path, key), "out of range"};
+  return static_cast<Int>(v.get<std::int64_t>());
+}
+
+}  // namespace
+
+agent::Result<Frame> parse_frame(std::string_view text) {
+  json body = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (body.is_discarded()) return Error{"", "not JSON"};
+  if (!body.is_object()) return Error{"", "not a JSON object"};
+  auto op = body.find("op");
+  if (op == body.end() || !op->is_string()) return Error{"op", "missing (every rosbridge message has a string \"op\")"};
+  return Frame{op->get<std::string>(), std::move(body)};
+}
+
+agent::Result<std::optional<Stamp>> parse_header_stamp(const json& msg) {
+  if (!msg.is_object()) return Error{"(message)", "expected an object"};
+  auto h = msg.find("header");
+  if (h == msg.end()) return std::optional<Stamp>{};  // a header-less publisher: receipt time only
+  if (!h->is_object()) return Error{"header", "expected an object"};
+  auto s = h->find("stamp");
+  if (s == h->end()) return std::optional<Stamp>{};
+  if (!s->is_object()) return Error{"header.stamp", "expected an object"};
+  const bool ros1 = s->contains("secs"), ros2 = s->contains("sec");
+  if (ros1 == ros2) return Error{"header.stamp", "expected {secs, nsecs} (ROS 1) or {sec, nanosec} (ROS 2)"};
+  auto sec = integer<std::int64_t>(*s, "header.stamp", ros1 ? "secs" : "sec", std::numeric_limits<std::int64_t>::min(),
+                                   std::numeric_limits<std::int64_t>::max());
+  if (!sec) return sec.error();
+  auto ns = integer<std::uint32_t>(*s, "header.stamp", ros1 ? "nsecs" : "nanosec", 0, 999'999'999);
+  if (!ns) return ns.error();
+  return std::optional<Stamp>{Stamp{sec.value(), ns.value()}};
+}
+
+agent::Result<Odometry> parse_odometry(const json& msg) {
+  auto stamp = parse_header_stamp(msg);
+  if (!stamp) return stamp.error();
+  auto outer = object(msg, "", "pose");
+  if (!outer) return outer.error();
+  auto pose = object(*outer.value(), "pose", "pose");
+  if (!pose) return pose.error();
+  auto position = object(*pose.value(), "pose.pose", "position");
+  if (!position) return position.error();
+  auto p = point(*position.value(), "pose.pose.position");
+  if (!p) return p.error();
+  auto orientation = object(*pose.value(), "pose.pose", "orientation");
+  if (!orientation) return orientation.error();
+  auto heading = yaw(*orientation.value(), "pose.pose.orientation");
+  if (!heading) return heading.error();
+  return Odometry{stamp.value(), {p.value(), heading.value()}};
+}
+
+agent::Result<std::vector<sim::Vec2>> parse_pose_array(const json& msg) {
+  auto stamp = parse_header_stamp(msg);
+  if (!stamp) return stamp.error();
+  auto poses = field(msg, "", "poses");
+  if (!poses) return poses.error();
+  if (!poses.value()->is_array()) return Error{"poses", "expected an array"};
+  std::vector<sim::Vec2> out;
+  out.reserve(poses.value()->size());
+  for (std::size_t i = 0; i < poses.value()->size(); ++i) {
+    const std::string path = "poses[" + std::to_string(i) + "]";
+    auto position = object((*poses.value())[i], path, "position");
+    if (!position) return position.error();
+    auto p = point(*position.value(), path + ".position");
+    if (!p) return p.error();
+    out.push_back(p.value());
+  }
+  return out;
+}
+
+agent::Result<double> parse_float32(const json& msg) { return number(msg, "", "data"); }
+
+agent::Result<sim::VelocityCommand> parse_twist(const json& msg) {
+  auto linear = object(msg, "", "linear");
+  if (!linear) return linear.error();
+  auto angular = object(msg, "", "angular");
+  if (!angular) return angular.error();
+  auto v = number(*linear.value(), "linear", "x");
+  if (!v) return v.error();
+  auto w = number(*angular.value(), "angular", "z");
+  if (!w) return w.error();
+  return sim::VelocityCommand{v.value(), w.value()};
+}
+
+json stamp_json(Stamp stamp, StampStyle style) {
+  if (style == StampStyle::ros1) return {{"secs", stamp.sec}, {"nsecs", stamp.nanosec}};
+  return {{"sec", stamp.sec}, {"nanosec", stamp.nanosec}};
+}
+
+namespace {
+json header(Stamp stamp, StampStyle style, std::uint32_t seq, const char* frame) {
+  json h = {{"stamp", stamp_json(stamp, style)}, {"frame_id", frame}};
+  if (style == StampStyle::ros1) h["seq"] = seq;  // ROS 2 headers have no seq
+  return h;
+}
+json vec3(double x, double y, double z) { return {{"x", x}, {"y", y}, {"z", z}}; }
+}  // namespace
+
+json odometry_message(const sim::Pose& pose, const sim::VelocityCommand& twist, Stamp stamp, StampStyle style,
+                      std::uint32_t seq) {
+  const json zero36 = std::vector<double>(36, 0.0);
+  return {{"header", header(stamp, style, seq, "odom")},
+          {"child_frame_id", "base_link"},
+          {"pose",
+           {{"pose",
+             {{"position", vec3(pose.position.x, pose.position.y, 0)},
+              {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(pose.heading / 2)}, {"w", std::cos(pose.heading / 2)}}}}},
+            {"covariance", zero36}}},
+          {"twist", {{"twist", {{"linear", vec3(twist.linear, 0, 0)}, {"angular", vec3(0, 0, twist.angular)}}}, {"covariance", zero36}}}};
+}
+
+json pose_array_message(const std::vector<sim::Vec2>& positions, Stamp stamp, StampStyle style, std::uint32_t seq) {
+  json poses = json::array();
+  for (const auto& p : positions)
+    poses.push_back({{"position", vec3(p.x, p.y, 0)}, {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", 0.0}, {"w", 1.0}}}});
+  return {{"header", header(stamp, style, seq, "odom")}, {"poses", std::move(poses)}};
+}
+
+json float32_message(double value) { return {{"data", value}}; }
+
+json twist_message(const sim::VelocityCommand& command) {
+  return {{"linear", vec3(command.linear, 0, 0)}, {"angular", vec3(0, 0, command.angular)}};
+}
+
+namespace {
+void with_id(json& op, std::string_view id) {
+  if (!id.empty()) op["id"] = id;
+}
+}  // namespace
+
+json advertise_op(std::string_view topic, std::string_view type, std::string_view id) {
+  json op = {{"op", "advertise"}, {"topic", topic}, {"type", type}};
+  with_id(op, id);
+  return op;
+}
+
+json unadvertise_op(std::string_view topic, std::string_view id) {
+  json op = {{"op", "unadvertise"}, {"topic", topic}};
+  with_id(op, id);
+  return op;
+}
+
+json publish_op(std::string_view topic, json msg) { return {{"op", "publish"}, {"topic", topic}, {"msg", std::move(msg)}}; }
+
+json subscribe_op(std::string_view topic, std::string_view type, int throttle_rate_ms, int queue_length,
+                  std::string_view id) {
+  json op = {{"op", "subscribe"}, {"topic", topic}, {"type", type}, {"throttle_rate", throttle_rate_ms},
+             {"queue_length", queue_length}};
+  with_id(op, id);
+  return op;
+}
+
+json unsubscribe_op(std::string_view topic, std::string_view id) {
+  json op = {{"op", "unsubscribe"}, {"topic", topic}};
+  with_id(op, id);
+  return op;
+}
+
+json call_service_op(std::string_view service, json args, std::string_view id) {
+  json op = {{"op", "call_service"}, {"service", service}, {"args", std::move(args)}};
+  with_id(op, id);
+  return op;
+}
+
+json service_response_op(std::string_view service, std::string_view id, json values, bool result) {
+  json op = {{"op", "service_response"}, {"service", service}, {"values", std::move(values)}, {"result", result}};
+  with_id(op, id);
+  return op;
+}
+
+json status_op(std::string_view level, std::string_view msg, std::string_view id) {
+  json op = {{"op", "status"}, {"level", level}, {"msg", msg}};
+  with_id(op, id);
+  return op;
+}
+
+}  // namespace sanrl::robot_bridge

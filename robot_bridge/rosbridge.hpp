@@ -1,0 +1,69 @@
+#pragma once
+// The rosbridge v2 protocol (RobotWebTools' ROSBRIDGE_PROTOCOL.md) as values: the
+// operations a client and a server exchange, and the four ROS messages the navigation
+// world needs, decoded with their shape checked. Pure functions, no I/O.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/result.hpp"
+#include "sim/controllers.hpp"
+
+namespace sanrl::robot_bridge {
+
+using nlohmann::json;
+
+// A ROS time: ROS 1 writes {"secs","nsecs"}, ROS 2 {"sec","nanosec"}; both are read.
+struct Stamp {
+  std::int64_t sec = 0;
+  std::uint32_t nanosec = 0;
+  [[nodiscard]] double seconds() const { return static_cast<double>(sec) + nanosec * 1e-9; }
+  friend auto operator<=>(const Stamp&, const Stamp&) = default;
+};
+enum class StampStyle { ros1, ros2 };
+
+// nav_msgs/Odometry: the pose in the odometry frame (heading = yaw of the quaternion).
+struct Odometry {
+  std::optional<Stamp> stamp;
+  sim::Pose pose;
+};
+
+// An incoming frame, split into op and fields; errors say what is wrong with the frame.
+struct Frame {
+  std::string op;
+  json body;  // the whole frame
+};
+// Not JSON, not an object, or no string "op": the frame is malformed.
+agent::Result<Frame> parse_frame(std::string_view text);
+
+// Messages, checked for the fields the bridge reads (other fields are ignored, as ROS
+// message types grow). Errors name the field: `pose.pose.position.x: expected a number`.
+agent::Result<Odometry> parse_odometry(const json& msg);
+agent::Result<std::vector<sim::Vec2>> parse_pose_array(const json& msg);  // positions
+agent::Result<double> parse_float32(const json& msg);
+agent::Result<sim::VelocityCommand> parse_twist(const json& msg);  // linear.x, angular.z
+agent::Result<std::optional<Stamp>> parse_header_stamp(const json& msg);
+
+json stamp_json(Stamp stamp, StampStyle style);
+json odometry_message(const sim::Pose& pose, const sim::VelocityCommand& twist, Stamp stamp, StampStyle style,
+                      std::uint32_t seq);
+json pose_array_message(const std::vector<sim::Vec2>& positions, Stamp stamp, StampStyle style, std::uint32_t seq);
+json float32_message(double value);
+json twist_message(const sim::VelocityCommand& command);
+
+// Operations (only the fields each needs; ids let replies be matched).
+json advertise_op(std::string_view topic, std::string_view type, std::string_view id = {});
+json unadvertise_op(std::string_view topic, std::string_view id = {});
+json publish_op(std::string_view topic, json msg);
+json subscribe_op(std::string_view topic, std::string_view type, int throttle_rate_ms, int queue_length,
+                  std::string_view id = {});
+json unsubscribe_op(std::string_view topic, std::string_view id = {});
+json call_service_op(std::string_view service, json args, std::string_view id);
+json service_response_op(std::string_view service, std::string_view id, json values, bool result);
+json status_op(std::string_view level, std::string_view msg, std::string_view id = {});
+
+}  // namespace sanrl::robot_bridge

@@ -1,0 +1,427 @@
+// The robot bridge as a user meets it: a real sanrld whose agent's world is a robot behind
+// rosbridge, either sanrl-simbot (a separate process) or a robot this test plays itself
+// (a rosbridge server in the test, so it can misbehave on cue).
+#include <signal.h>
+
+#include <atomic>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <boost/asio.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "robot_bridge/rosbridge.hpp"
+#include "robot_bridge/rosbridge_server.hpp"
+#include "tests/support/daemon.hpp"
+#include "tests/support/process.hpp"
+
+namespace sanrl::test {
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+std::int64_t create_agent(const Daemon& d, const json& world, std::uint64_t seed = 7) {
+  const auto r = d.post("/v1/agents", {{"network", "navigation"}, {"learner", "san-rl"}, {"world", world}, {"seed", seed}});
+  if (r.status != 201) throw std::runtime_error("create agent: " + r.body);
+  return r.json()["id"].get<std::int64_t>();
+}
+
+json wait_run(const Daemon& d, std::int64_t agent, std::int64_t run, std::chrono::seconds timeout = 120s) {
+  const auto target = "/v1/agents/" + std::to_string(agent) + "/runs/" + std::to_string(run);
+  json r;
+  eventually(
+      [&] {
+        r = d.get(target).json();
+        return r["status"] != "queued" && r["status"] != "running";
+      },
+      timeout);
+  return r;
+}
+
+std::string link_state(const Daemon& d, std::int64_t agent) {
+  const auto a = d.get("/v1/agents/" + std::to_string(agent)).json();
+  return a["link"].is_null() ? "none" : a["link"]["state"].get<std::string>();
+}
+
+// The value of a counter line in /metrics, 0 when absent.
+double metric(const Daemon& d, const std::string& line_start) {
+  const auto text = d.get("/metrics").body;
+  const auto at = text.find(line_start + " ");
+  return at == std::string::npos ? 0 : std::stod(text.substr(at + line_start.size() + 1));
+}
+
+// The modules decided on in one episode, read off the stream until its episode frame.
+struct Watched {
+  std::vector<std::string> modules;
+  json episode;
+  bool saw_paused = false;
+  std::vector<json> links;
+};
+
+Watched watch_episode(StreamClient& stream, std::chrono::seconds timeout = 120s) {
+  Watched w;
+  const auto until = Clock::now() + timeout;
+  while (Clock::now() < until) {
+    auto f = stream.next(5s);
+    if (!f) continue;
+    const auto type = (*f)["type"].get<std::string>();
+    if (type == "decision") w.modules.push_back((*f)["module"].get<std::string>());
+    if (type == "tick" && (*f).value("paused", false)) w.saw_paused = true;
+    if (type == "link") w.links.push_back(*f);
+    if (type == "episode") {
+      w.episode = *f;
+      return w;
+    }
+  }
+  return w;
+}
+
+bool contains(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+// ---- a robot the test plays: odometry on cue, every command recorded ----
+
+class FakeRobot {
+ public:
+  struct Command {
+    Clock::time_point at;
+    double linear = 0, angular = 0;
+  };
+
+  FakeRobot() : server_(ioc_, "127.0.0.1", 0), timer_(ioc_) {
+    server_.advertise("/odom", "nav_msgs/Odometry");
+    server_.advertise("/sanrl/enemies", "geometry_msgs/PoseArray");
+    server_.advertise("/sanrl/health", "std_msgs/Float32");
+    server_.subscribe("/cmd_vel", "geometry_msgs/Twist", [this](const json& msg) {
+      auto t = robot_bridge::parse_twist(msg);
+      std::lock_guard lock(mutex_);
+      commands_.push_back({Clock::now(), t ? t.value().linear : 99, t ? t.value().angular : 99});
+    });
+    server_.add_service("/sanrl/reset", [this](const json&) -> std::pair<bool, json> {
+      ++resets_;
+      return {true, json{{"success", true}, {"message", "ok"}}};
+    });
+    schedule();
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  ~FakeRobot() {
+    ioc_.stop();
+    thread_.join();
+  }
+
+  [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
+  void publishing(bool on) { publishing_ = on; }
+  void send_raw(const std::string& text) {
+    boost::asio::post(ioc_, [this, text] { server_.send_raw(text); });
+  }
+  std::vector<Command> commands() const {
+    std::lock_guard lock(mutex_);
+    return commands_;
+  }
+  [[nodiscard]] int resets() const { return resets_; }
+  [[nodiscard]] bool moving_since(Clock::time_point t) const {
+    for (const auto& c : commands())
+      if (c.at >= t && (c.linear != 0 || c.angular != 0)) return true;
+    return false;
+  }
+
+ private:
+  void schedule() {
+    timer_.expires_after(50ms);
+    timer_.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      if (publishing_) {
+        // A robot that stays at the start: every behaviour keeps commanding it.
+        const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+        const robot_bridge::Stamp stamp{ns / 1'000'000'000, static_cast<std::uint32_t>(ns % 1'000'000'000)};
+        server_.publish("/odom", robot_bridge::odometry_message({}, {}, stamp, robot_bridge::StampStyle::ros1, ++seq_));
+        server_.publish("/sanrl/enemies", robot_bridge::pose_array_message({}, stamp, robot_bridge::StampStyle::ros1, seq_));
+        server_.publish("/sanrl/health", robot_bridge::float32_message(1.0));
+      }
+      schedule();
+    });
+  }
+
+  boost::asio::io_context ioc_;
+  robot_bridge::RosbridgeServer server_;
+  boost::asio::steady_timer timer_;
+  std::thread thread_;
+  std::atomic<bool> publishing_{true};
+  std::atomic<int> resets_{0};
+  std::uint32_t seq_ = 0;
+  mutable std::mutex mutex_;
+  std::vector<Command> commands_;
+};
+
+// ---- end to end with sanrl-simbot ----
+
+// Trained fast in the simulator, the same agent is then run on the robot: it hides at
+// stay_safe 1.1 and drives straight through at reach_target 1.1, as it does in the simulator.
+TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  Simbot bot(dir.path() + "/simbot.log");
+  const auto id = create_agent(d, {{"kind", "sim"}, {"map", "paper"}});
+  const auto base = "/v1/agents/" + std::to_string(id);
+  auto train = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 200}});
+  ASSERT_EQ(train.status, 202) << train.body;
+  ASSERT_EQ(wait_run(d, id, train.json()["id"])["status"], "completed");
+
+  struct Setting {
+    json priorities;
+    const char* expect;  // the module chosen when the enemy is seen
+  };
+  const Setting settings[] = {{{{"reach_target", 1.0}, {"stay_safe", 1.1}}, "Hide"},
+                              {{{"reach_target", 1.1}, {"stay_safe", 1.0}}, "GoToTarget"}};
+  for (const auto& s : settings) {
+    SCOPED_TRACE(s.priorities.dump());
+    ASSERT_EQ(d.put(base + "/priorities", s.priorities).status, 200);
+    // In the simulator.
+    ASSERT_EQ(d.put(base + "/world", {{"kind", "sim"}, {"map", "paper"}}).status, 200);
+    {
+      StreamClient stream(d.port(), base + "/stream");
+      auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+      ASSERT_EQ(run.status, 202) << run.body;
+      const auto w = watch_episode(stream);
+      ASSERT_FALSE(w.episode.is_null()) << "no episode in the simulator";
+      EXPECT_TRUE(contains(w.modules, s.expect)) << w.episode.dump();
+      if (std::string(s.expect) == "GoToTarget") {
+        EXPECT_FALSE(contains(w.modules, "Hide"));
+      }
+      wait_run(d, id, run.json()["id"]);
+    }
+    // On the robot.
+    const auto put = d.put(base + "/world", {{"kind", "robot"}, {"url", bot.url()}});
+    ASSERT_EQ(put.status, 200) << put.body;
+    EXPECT_EQ(put.json()["world"]["kind"], "robot");
+    EXPECT_EQ(put.json()["world"]["odom_timeout"], 0.5) << "settings shown with their defaults";
+    ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+    StreamClient stream(d.port(), base + "/stream");
+    auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+    ASSERT_EQ(run.status, 202) << run.body;
+    const auto w = watch_episode(stream);
+    ASSERT_FALSE(w.episode.is_null()) << "no episode on the robot\n" << d.log();
+    EXPECT_TRUE(contains(w.modules, s.expect)) << w.episode.dump();
+    if (std::string(s.expect) == "GoToTarget") {
+      EXPECT_FALSE(contains(w.modules, "Hide")) << "straight through";
+    } else {
+      EXPECT_NE(w.episode["outcome"], "dead") << "hiding keeps the robot alive";
+    }
+    const auto finished = wait_run(d, id, run.json()["id"]);
+    EXPECT_EQ(finished["status"], "completed") << finished.dump();
+    const auto episodes = d.get(base + "/episodes?mode=test").json();
+    const auto& last = episodes["items"].back();
+    EXPECT_TRUE(last["outcome"] == "reached" || last["outcome"] == "dead") << last.dump();
+    if (std::string(s.expect) == "Hide") {
+      EXPECT_EQ(last["outcome"], "reached") << last.dump();
+    }
+    EXPECT_GT(last["duration"].get<double>(), 5.0) << "real time on the robot";
+  }
+  EXPECT_EQ(d.get(base).json()["episodes"], 204) << "the robot episodes are stored like any other";
+  EXPECT_GT(metric(d, "sanrl_bridge_command_latency_seconds_count"), 50);
+}
+
+// The simbot dies mid-episode: the robot link reports it, the episode pauses, and when the
+// simbot is back the link reconnects and the run completes.
+TEST(Bridge, ARobotThatDiesMidEpisodeIsReportedAndReconnected) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  auto bot = std::make_unique<Simbot>(dir.path() + "/simbot.log");
+  const auto port = bot->port();
+  const auto id = create_agent(d, {{"kind", "robot"}, {"url", bot->url()}, {"reconnect_max", 0.5}});
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  StreamClient stream(d.port(), base + "/stream");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  // Into the episode.
+  bool moving = false;
+  for (int i = 0; i < 500 && !moving; ++i) {
+    auto f = stream.next(5s);
+    ASSERT_TRUE(f);
+    moving = (*f)["type"] == "tick" && (*f)["time"].get<double>() > 1.0;
+  }
+  ASSERT_TRUE(moving);
+  bot->kill();
+  // Reported on the stream and on the agent.
+  bool down = false, paused = false;
+  for (int i = 0; i < 500 && !(down && paused); ++i) {
+    auto f = stream.next(5s);
+    if (!f) break;
+    if ((*f)["type"] == "link" && (*f)["state"] != "connected") {
+      down = true;
+      EXPECT_FALSE((*f)["error"].get<std::string>().empty()) << f->dump();
+    }
+    if ((*f)["type"] == "tick" && (*f).value("paused", false)) paused = true;
+  }
+  EXPECT_TRUE(down) << "a link frame says the robot is gone";
+  EXPECT_TRUE(paused) << "the episode pauses without odometry";
+  EXPECT_NE(link_state(d, id), "connected");
+  EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run.json()["id"].get<int>())).json()["status"], "running");
+  // Back.
+  bot = std::make_unique<Simbot>(dir.path() + "/simbot2.log", std::vector<std::string>{}, port);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  EXPECT_EQ(d.get(base).json()["link"]["connects"], 2);
+  const auto finished = wait_run(d, id, run.json()["id"]);
+  EXPECT_EQ(finished["status"], "completed") << finished.dump() << d.log();
+  EXPECT_EQ(d.get(base + "/episodes").json()["total"], 1);
+  EXPECT_GE(metric(d, "sanrl_bridge_connects_total{agent=\"" + std::to_string(id) + "\"}"), 2);
+}
+
+// ---- faults, with a robot the test plays ----
+
+// Odometry stops: a zero Twist within the limit, no motion while it is stale, motion again
+// when it is back, and a zero Twist when the run is cancelled.
+TEST(Bridge, StaleOdometryStopsTheRobotWithinTheLimit) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  FakeRobot robot;
+  const double limit = 0.3;
+  const auto id = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}, {"odom_timeout", limit}});
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  StreamClient stream(d.port(), base + "/stream");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  const auto started = Clock::now();
+  ASSERT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s)) << "the robot is driven";
+  EXPECT_EQ(robot.resets(), 1) << "each episode starts with the reset service";
+
+  robot.publishing(false);
+  const auto stopped = Clock::now();
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto c = robot.commands();
+        return c.back().at > stopped && c.back().linear == 0 && c.back().angular == 0;
+      },
+      5s));
+  const auto zero_at = robot.commands().back().at;
+  const double after = std::chrono::duration<double>(zero_at - stopped).count();
+  EXPECT_LT(after, limit + 0.5) << "zero Twist " << after << " s after the last odometry";
+  std::this_thread::sleep_for(500ms);
+  EXPECT_FALSE(robot.moving_since(zero_at)) << "no motion on stale odometry";
+  bool paused = false;
+  for (int i = 0; i < 200 && !paused; ++i) {
+    auto f = stream.next(2s);
+    if (!f) break;
+    paused = (*f)["type"] == "tick" && (*f).value("paused", false);
+  }
+  EXPECT_TRUE(paused) << "tick frames say the episode is paused";
+
+  const auto resumed = Clock::now();
+  robot.publishing(true);
+  EXPECT_TRUE(eventually([&] { return robot.moving_since(resumed); }, 5s)) << "driven again";
+
+  ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
+  EXPECT_EQ(wait_run(d, id, run.json()["id"])["status"], "cancelled");
+  std::this_thread::sleep_for(200ms);
+  const auto last = robot.commands().back();
+  EXPECT_EQ(last.linear, 0);
+  EXPECT_EQ(last.angular, 0);
+  EXPECT_EQ(d.get(base + "/episodes").json()["total"], 0) << "the cancelled episode is not stored";
+}
+
+// Frames the bridge cannot use are counted in /metrics and never move the robot.
+TEST(Bridge, MalformedAndUnknownFramesAreCountedAndNeverCommandTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  FakeRobot robot;
+  robot.publishing(false);
+  const auto id = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}});
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  const auto pose = [](const char* x) {
+    return std::string(R"({"op":"publish","topic":"/odom","msg":{"pose":{"pose":{"position":{"x":)") + x +
+           R"(,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}}}})";
+  };
+  const char* malformed[] = {"not json", "[1,2,3]", R"({"op":42})", R"({"no":"op"})", "{\"op\":\"publish\""};
+  const char* unknown[] = {R"({"op":"teleport","x":10})", R"({"op":"bogus"})"};
+  const std::string bad[] = {
+      R"({"op":"publish","topic":"/odom","msg":{"pose":{}}})",
+      pose("\"far\""),
+      R"({"op":"publish","topic":"/odom","msg":{"header":{"stamp":{"secs":1,"nanosec":2}},"pose":{"pose":{"position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}}}})",
+      R"({"op":"publish","topic":"/odom","msg":{"pose":{"pose":{"position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":0}}}}})",
+      R"({"op":"publish","topic":"/sanrl/health","msg":{"data":"low"}})",
+      R"({"op":"publish","topic":"/sanrl/enemies","msg":{"poses":[{"position":{"x":1}}]}})",
+      R"({"op":"publish","topic":"/odom"})",
+      R"({"op":"publish","topic":"/odom","msg":{"header":{"stamp":{"sec":"now","nanosec":0}}}})",
+  };
+  for (int round = 0; round < 3; ++round) {
+    for (const char* m : malformed) robot.send_raw(m);
+    for (const char* m : unknown) robot.send_raw(m);
+    for (const auto& m : bad) robot.send_raw(m);
+  }
+  const std::string agent = "agent=\"" + std::to_string(id) + "\"";
+  const auto refused = [&](const char* kind) {
+    return metric(d, "sanrl_bridge_frames_refused_total{" + agent + ",kind=\"" + kind + "\"}");
+  };
+  ASSERT_TRUE(eventually([&] { return refused("bad_message") >= 24; }, 10s)) << d.get("/metrics").body;
+  EXPECT_EQ(refused("malformed_frame"), 15);
+  EXPECT_EQ(refused("unknown_op"), 6);
+  EXPECT_EQ(refused("bad_message"), 24);
+  for (const auto& c : robot.commands()) {
+    EXPECT_EQ(c.linear, 0) << "only the zero Twist sent on connecting";
+    EXPECT_EQ(c.angular, 0);
+  }
+  EXPECT_EQ(link_state(d, id), "connected") << "bad frames do not break the link";
+  EXPECT_EQ(d.get("/v1/health").json()["status"], "ok");
+  EXPECT_NE(d.log().find("refused a frame"), std::string::npos) << "logged";
+  // A well-formed pose after all that is taken: a run starts and drives.
+  robot.publishing(true);
+  const auto started = Clock::now();
+  auto run = d.post("/v1/agents/" + std::to_string(id) + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202);
+  EXPECT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s));
+  ASSERT_EQ(d.request("DELETE", "/v1/agents/" + std::to_string(id) + "/runs/" + std::to_string(run.json()["id"].get<int>())).status,
+            202);
+  wait_run(d, id, run.json()["id"]);
+}
+
+// SIGTERM while the robot is driven: the last command it gets is a zero Twist.
+TEST(Bridge, DaemonShutdownStopsTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  FakeRobot robot;
+  const auto id = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}});
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  const auto started = Clock::now();
+  ASSERT_EQ(d.post("/v1/agents/" + std::to_string(id) + "/runs", {{"mode", "test"}, {"episodes", 1}}).status, 202);
+  ASSERT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s));
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait(10s), 0) << d.log();
+  const auto last = robot.commands().back();
+  EXPECT_EQ(last.linear, 0);
+  EXPECT_EQ(last.angular, 0);
+}
+
+// Deleting the agent, or giving it another world, closes its robot link.
+TEST(Bridge, ChangingOrDeletingTheWorldClosesTheLink) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  FakeRobot robot;
+  const auto id = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}});
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s));
+  ASSERT_EQ(d.put(base + "/world", {{"kind", "sim"}, {"map", "paper"}}).status, 200);
+  EXPECT_EQ(link_state(d, id), "none");
+  ASSERT_EQ(d.put(base + "/world", {{"kind", "robot"}, {"url", robot.url()}}).status, 200);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s));
+  ASSERT_EQ(d.request("DELETE", base).status, 204);
+  EXPECT_EQ(d.get(base).status, 404);
+  // A daemon restarted on the same database reconnects its robot agents.
+  const auto id2 = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}});
+  d.signal(SIGTERM);
+  ASSERT_EQ(d.wait(10s), 0);
+  Daemon again(dir.path() + "/sanrl.db");
+  EXPECT_TRUE(eventually([&] { return link_state(again, id2) == "connected"; }, 10s)) << again.log();
+}
+
+}  // namespace
+}  // namespace sanrl::test
