@@ -331,9 +331,9 @@ paths:
         404 when `network` or the world's `map` is unknown. 422 with path `world` when the
         network cannot run in the world: every condition must be one the world senses and
         every module one of its behaviours (the sim world senses `AtTarget` and `Enemy` and
-        runs `GoToTarget` and `Hide`); the message names what is missing. A robot world is
-        accepted by the schema but answered 422 with path `world.kind` ("not available in this
-        version").
+        runs `GoToTarget` and `Hide`); the message names what is missing. A robot world
+        (`RobotWorld`) opens its link to the robot at once; the agent's `link` shows its state.
+        Bad robot settings are 400 naming the field (`world.topics.odom.type`).
       requestBody:
         required: true
         content:
@@ -428,6 +428,7 @@ paths:
                   error: ''
                   created_at: '2024-05-01T12:00:00.000Z'
                   finished_at: ''
+                link: null
                 created_at: '2024-05-01T11:59:00.000Z'
         '404':
           $ref: '#/components/responses/NotFound'
@@ -514,9 +515,11 @@ paths:
       summary: Move the agent to another world
       description: |
         Replaces the agent's world; the Q-table and episodes stay (this is how a learned policy
-        is transferred, e.g. from `paper` to `fig6`). 404 for an unknown map, 422 as for
-        creation (paths are written as for creation: `world`, `world.kind`, `world.map`), 409
-        while a run is active.
+        is transferred, e.g. from `paper` to `fig6`, or from the simulator to a robot). A robot
+        world's link opens at once (the old one, if any, stops its robot and closes first);
+        the answer shows every robot setting with its default filled in. 404 for an unknown
+        map, 400 and 422 as for creation (paths are written as for creation: `world`,
+        `world.kind`, `world.map`, `world.url`), 409 while a run is active.
       requestBody:
         required: true
         content:
@@ -524,8 +527,9 @@ paths:
             schema:
               $ref: '#/components/schemas/World'
             example:
-              kind: sim
-              map: fig6
+              kind: robot
+              url: ws://192.0.2.10:9090
+              map: paper
       responses:
         '200':
           description: The agent in its new world.
@@ -779,10 +783,12 @@ paths:
         - `priorities`: after every change of the agent's priorities.
         - `run`: when a run of the agent is queued, starts, makes progress (after each stored
           episode) and ends.
+        - `link`: when a robot world's link changes state (connecting, connected,
+          disconnected with its error, closed).
 
         Only `tick` frames are throttled. Each client has a bounded send queue: when it is
         full, `tick` frames are dropped first, then `decision` frames (counted in
-        `sanrl_frames_dropped_total`); `episode`, `run` and `priorities` frames are never
+        `sanrl_frames_dropped_total`); `episode`, `run`, `priorities` and `link` frames are never
         dropped, and a client that cannot keep up even with those is disconnected. A
         slow client never slows an episode or another client. The stream is closed with 1001
         (going away) when the daemon stops. A plain GET without the upgrade is 426.
@@ -812,6 +818,7 @@ paths:
         - $ref: '#/components/schemas/EpisodeFrame'
         - $ref: '#/components/schemas/PrioritiesFrame'
         - $ref: '#/components/schemas/RunFrame'
+        - $ref: '#/components/schemas/LinkFrame'
       responses:
         '101':
           description: Switching Protocols; frames of schema `StreamFrame` follow.
@@ -866,6 +873,9 @@ paths:
         | `sanrl_websocket_clients` | gauge | | open stream connections |
         | `sanrl_frames_dropped_total` | counter | | stream frames dropped for slow clients |
         | `sanrl_db_write_duration_seconds` | histogram | | duration of one SQLite write transaction |
+        | `sanrl_bridge_frames_refused_total` | counter | `agent`, `kind` | frames from a robot the bridge refused: `malformed_frame` (not JSON, not an object, no string op, binary), `unknown_op`, `unsupported_op` (fragment, png, ...), `bad_message` (a message of the wrong shape), `stale_stamp` (odometry not newer than the last) |
+        | `sanrl_bridge_connects_total` | counter | `agent` | connections made to robots |
+        | `sanrl_bridge_command_latency_seconds` | histogram | | from an odometry message arriving to the command it led to leaving the bridge |
       security: []
       x-metrics:
         - name: sanrl_http_requests_total
@@ -884,6 +894,15 @@ paths:
           type: counter
           labels: []
         - name: sanrl_db_write_duration_seconds
+          type: histogram
+          labels: []
+        - name: sanrl_bridge_frames_refused_total
+          type: counter
+          labels: [agent, kind]
+        - name: sanrl_bridge_connects_total
+          type: counter
+          labels: [agent]
+        - name: sanrl_bridge_command_latency_seconds
           type: histogram
           labels: []
       responses:
@@ -1552,9 +1571,21 @@ components:
       type: object
       additionalProperties: false
       description: |
-        A physical robot through its rosbridge v2 server. Accepted by the schema, but not
-        available in this version: a request that names one is answered 422 (path
-        `world.kind`) saying so.
+        A physical robot through its rosbridge v2 server (ROS 1 or ROS 2). The bridge
+        subscribes to the robot's odometry (`nav_msgs/Odometry`), enemy detections
+        (`geometry_msgs/PoseArray`, positions in the odometry frame) and health
+        (`std_msgs/Float32`), and publishes `geometry_msgs/Twist` commands at most
+        `control_rate` times a second, one per odometry message. The task (target, its
+        radius, the robot's speed, turn rate, sensor range and Hide's β, the time limit) is the
+        map's, in the odometry frame; the map's enemies only lend their fire range to Hide.
+        Each episode starts with the `reset_service` (args `{"seed": N}`, or `{}` when
+        `reset_seed` is false) and the first odometry after it. The robot gets a zero Twist
+        at the end of every episode and run, on a cancel, when the link closes (world
+        changed, agent deleted, daemon stopped) and whenever odometry is older than
+        `odom_timeout`, which also pauses the episode's clock. A lost link is retried with
+        backoff from `reconnect_min` doubling to `reconnect_max`. Stamps of ROS 1
+        (`secs`/`nsecs`) and ROS 2 (`sec`/`nanosec`) are both read; odometry whose stamp does
+        not move forward is refused. Shown with every setting filled in.
       required: [kind, url]
       properties:
         kind:
@@ -1562,40 +1593,104 @@ components:
           enum: [robot]
         url:
           type: string
-          description: The rosbridge server, `ws://host:port`.
-          pattern: '^ws://[^/?#\s]+:[0-9]{1,5}(/\S*)?$'
+          description: The rosbridge server, `ws://host[:port][/path]` (no TLS; put a proxy in front for `wss`).
           example: ws://192.0.2.10:9090
+        map:
+          $ref: '#/components/schemas/Name'
         topics:
           $ref: '#/components/schemas/RobotTopics'
-        timeout:
+        control_rate:
           type: number
-          exclusiveMinimum: true
+          minimum: 1
+          maximum: 200
+          default: 20
+          description: Hz, at most one command per odometry message
+        throttle_rate:
+          type: integer
           minimum: 0
-          default: 1.0
-          description: s without odometry after which the robot is stopped (zero Twist) and the episode fails
+          maximum: 60000
+          default: 0
+          description: ms, the rosbridge `subscribe` option for each subscription
+        queue_length:
+          type: integer
+          minimum: 0
+          maximum: 1000
+          default: 1
+          description: the rosbridge `subscribe` option for each subscription
+        odom_timeout:
+          type: number
+          minimum: 0.01
+          maximum: 60
+          default: 0.5
+          description: s; older odometry stops the robot (zero Twist) and pauses the episode
+        reset_service:
+          type: string
+          default: /sanrl/reset
+          description: called at each episode's start; empty for none
+        reset_seed:
+          type: boolean
+          default: true
+          description: 'pass the episode''s seed to the reset service as `{"seed": N}`'
+        reset_timeout:
+          type: number
+          minimum: 0.1
+          maximum: 600
+          default: 5
+          description: s to wait for the reset's response and the first odometry after it
+        reconnect_min:
+          type: number
+          minimum: 0.05
+          maximum: 60
+          default: 0.1
+        reconnect_max:
+          type: number
+          minimum: 0.05
+          maximum: 600
+          default: 5
     RobotTopics:
       type: object
       additionalProperties: false
-      description: Topic names and message types on the robot; each optional.
+      description: Topic names and message types on the robot, by role; each optional.
       properties:
-        odometry:
-          type: string
-          default: /odom
-        odometry_type:
-          type: string
-          default: nav_msgs/Odometry
-        cmd_vel:
-          type: string
-          default: /cmd_vel
-        cmd_vel_type:
-          type: string
-          default: geometry_msgs/Twist
+        odom:
+          $ref: '#/components/schemas/RobotTopic'
         enemies:
-          type: string
-          default: /enemies
+          $ref: '#/components/schemas/RobotTopic'
         health:
+          $ref: '#/components/schemas/RobotTopic'
+        cmd_vel:
+          $ref: '#/components/schemas/RobotTopic'
+    RobotTopic:
+      type: object
+      additionalProperties: false
+      description: 'Defaults: odom `/odom` `nav_msgs/Odometry`, enemies `/sanrl/enemies` `geometry_msgs/PoseArray`, health `/sanrl/health` `std_msgs/Float32`, cmd_vel `/cmd_vel` `geometry_msgs/Twist`. ROS 2 type names (`nav_msgs/msg/Odometry`) are fine.'
+      properties:
+        topic:
           type: string
-          default: /health
+          example: /odom
+        type:
+          type: string
+          example: nav_msgs/Odometry
+    RobotLink:
+      type: object
+      description: The state of an agent's link to its robot.
+      required: [url, state, error, connects, since]
+      properties:
+        url:
+          type: string
+        state:
+          type: string
+          enum: [connecting, connected, disconnected, closed]
+        error:
+          type: string
+          description: why the last connection ended or failed (empty when none did)
+        connects:
+          type: integer
+          minimum: 0
+          description: successful connections so far
+        since:
+          type: number
+          description: Seconds since the Unix epoch of the last change (0 before the first).
     LearnerParamsInput:
       type: object
       additionalProperties: false
@@ -1701,7 +1796,7 @@ components:
           $ref: '#/components/schemas/Priorities'
     Agent:
       type: object
-      required: [id, name, network, learner, world, params, seed, priorities, episodes, run, created_at]
+      required: [id, name, network, learner, world, params, seed, priorities, episodes, run, link, created_at]
       properties:
         id:
           type: integer
@@ -1735,6 +1830,12 @@ components:
           nullable: true
           allOf:
             - $ref: '#/components/schemas/Run'
+        link:
+          description: The robot link of a robot world; null for the simulator.
+          type: object
+          nullable: true
+          allOf:
+            - $ref: '#/components/schemas/RobotLink'
         created_at:
           type: string
           format: date-time
@@ -1917,6 +2018,7 @@ components:
         - $ref: '#/components/schemas/EpisodeFrame'
         - $ref: '#/components/schemas/PrioritiesFrame'
         - $ref: '#/components/schemas/RunFrame'
+        - $ref: '#/components/schemas/LinkFrame'
       discriminator:
         propertyName: type
         mapping:
@@ -1925,6 +2027,7 @@ components:
           episode: '#/components/schemas/EpisodeFrame'
           priorities: '#/components/schemas/PrioritiesFrame'
           run: '#/components/schemas/RunFrame'
+          link: '#/components/schemas/LinkFrame'
     Pose:
       type: object
       required: [x, y, heading]
@@ -1940,7 +2043,7 @@ components:
           description: deg, 0 = east, counter-clockwise
     TickEnemy:
       type: object
-      required: [x, y, fire_range, in_range]
+      required: [x, y]
       properties:
         x:
           type: number
@@ -1953,7 +2056,13 @@ components:
           description: The robot is within this enemy's fire range.
     TickFrame:
       type: object
-      required: [type, agent_id, wall_time, episode, time, pose, health, speed_factor, enemies, conditions, behaviour, shots, hits]
+      additionalProperties: false
+      description: |
+        The world after a control tick. `world` says which: the simulator adds
+        `speed_factor`, `shots`, `hits` and each enemy's `fire_range` and `in_range`; a robot
+        shows the enemies it detects (`x`, `y`) and `paused` (odometry is stale: the robot is
+        stopped and the episode's clock with it).
+      required: [type, agent_id, wall_time, episode, time, world, pose, health, enemies, conditions, behaviour]
       properties:
         type:
           type: string
@@ -1970,7 +2079,10 @@ components:
           description: The index of the running episode.
         time:
           type: number
-          description: s of simulated time since the episode started
+          description: s of the episode (simulated time, or the robot's time without pauses)
+        world:
+          type: string
+          enum: [sim, robot]
         pose:
           $ref: '#/components/schemas/Pose'
         health:
@@ -1998,12 +2110,16 @@ components:
           type: integer
           minimum: 0
           description: Shots that hit.
+        paused:
+          type: boolean
+          description: A robot's episode paused on stale odometry.
       example:
         type: tick
         agent_id: 1
         wall_time: 1797206400.125
         episode: 201
         time: 3.45
+        world: sim
         pose: {x: 8.6, y: 0.0, heading: 0.0}
         health: 1.0
         speed_factor: 1.0
@@ -2119,3 +2235,37 @@ components:
           description: Seconds since the Unix epoch when the frame left the agent host (for latency).
         run:
           $ref: '#/components/schemas/Run'
+    LinkFrame:
+      type: object
+      required: [type, agent_id, wall_time, url, state, error, connects, since]
+      properties:
+        type:
+          type: string
+          enum: [link]
+        agent_id:
+          type: integer
+          format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the frame left the agent host (for latency).
+        url:
+          type: string
+        state:
+          type: string
+          enum: [connecting, connected, disconnected, closed]
+        error:
+          type: string
+        connects:
+          type: integer
+          minimum: 0
+        since:
+          type: number
+      example:
+        type: link
+        agent_id: 2
+        wall_time: 1797206400.5
+        url: ws://192.0.2.10:9090
+        state: disconnected
+        error: closed by the robot
+        connects: 1
+        since: 1797206400.5

@@ -8,15 +8,16 @@ FROM debian:12 AS build
 WORKDIR /src
 # The dependency layer only changes with the script.
 COPY docker/install-deps.sh docker/install-deps.sh
-RUN bash docker/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN SANRL_NO_NODE=1 bash docker/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN --mount=type=cache,target=/root/.cache/ccache \
     cmake --preset release -DSANRL_BUILD_TESTS=OFF -DSANRL_BUILD_BENCHMARKS=OFF \
- && cmake --build --preset release --target sanrld sanrl \
+ && cmake --build --preset release --target sanrld sanrl sanrl-simbot \
  && install -D -m 0755 -s build/release/server/sanrld /out/sanrld \
- && install -D -m 0755 -s build/release/cli/sanrl /out/sanrl
+ && install -D -m 0755 -s build/release/cli/sanrl /out/sanrl \
+ && install -D -m 0755 -s build/release/robot_bridge/sanrl-simbot /out/sanrl-simbot
 
-# ---- runtime: the shared libraries the two binaries link, nothing else ----
+# ---- runtime: the shared libraries the binaries link, nothing else ----
 FROM debian:12-slim AS runtime
 RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
@@ -25,9 +26,9 @@ RUN apt-get update -q \
  && useradd --system --uid 10001 --user-group --home-dir /var/lib/sanrl --no-create-home \
       --shell /usr/sbin/nologin sanrl \
  && install -d -o sanrl -g sanrl -m 0750 /var/lib/sanrl
-COPY --from=build /out/sanrld /out/sanrl /usr/local/bin/
+COPY --from=build /out/sanrld /out/sanrl /out/sanrl-simbot /usr/local/bin/
 # Fails the build if a shared library is missing from the list above.
-RUN ! ldd /usr/local/bin/sanrld /usr/local/bin/sanrl | grep 'not found'
+RUN ! ldd /usr/local/bin/sanrld /usr/local/bin/sanrl /usr/local/bin/sanrl-simbot | grep 'not found'
 
 USER sanrl
 WORKDIR /var/lib/sanrl

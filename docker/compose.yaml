@@ -37,6 +37,21 @@ services:
       start_period: 10s
       retries: 3
 
+  # The simulator served as a rosbridge robot, for trying robot worlds without hardware:
+  #   docker compose -f docker/compose.yaml --profile simbot up -d
+  # then give an agent the world {"kind":"robot","url":"ws://simbot:9090"}.
+  simbot:
+    image: sanrl:latest
+    profiles: [simbot]
+    restart: unless-stopped
+    entrypoint: ["/usr/local/bin/sanrl-simbot"]
+    command: ["--address", "0.0.0.0", "--port", "9090", "--map", "paper"]
+    healthcheck:
+      test: ["CMD", "bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/9090"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
+
 volumes:
   sanrl-data:
 

@@ -102,7 +102,7 @@ struct RobotLink::Impl {
   // ---- the link's thread ----
 
   void enqueue(std::string text, bool is_command, std::optional<Clock::time_point> from) {
-    if (!up) return;
+    if (!up || closing) return;  // closing: the zero Twist is already the last command
     if (is_command) {
       // Only the newest command matters: replace one still waiting (never the one being written).
       for (auto it = out.begin() + (writing ? 1 : 0); it != out.end(); ++it) {
@@ -168,6 +168,7 @@ struct RobotLink::Impl {
         if (stopping) break;
         tcp::resolver resolver(ioc);
         auto results = co_await resolver.async_resolve(endpoint.host, endpoint.port, net::use_awaitable);
+        if (stopping) break;
         ws.emplace(ioc);
         close_started = false;
         auto& stream = beast::get_lowest_layer(*ws);
@@ -320,9 +321,10 @@ struct RobotLink::Impl {
     stopping = true;
     retry.cancel();
     if (up) {
-      closing = true;
       enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
       enqueue(unadvertise_op(settings.cmd_vel.topic, "sanrl_cmd_vel").dump(), false, {});
+      closing = true;
+      if (!writing) close_now();
     } else if (ws) {
       beast::error_code ignored;
       beast::get_lowest_layer(*ws).socket().close(ignored);  // a connect or handshake in progress ends

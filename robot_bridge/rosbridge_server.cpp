@@ -34,7 +34,7 @@ std::string canonical_type(const std::string& t) {
 
 bool same_ros_type(const std::string& a, const std::string& b) { return canonical_type(a) == canonical_type(b); }
 
-struct RosbridgeServer::Impl {
+struct RosbridgeServer::Impl : std::enable_shared_from_this<RosbridgeServer::Impl> {
   struct Topic {
     std::string type;
     TopicHandler handler;  // the server listens to it
@@ -61,7 +61,9 @@ struct RosbridgeServer::Impl {
 
 class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket socket, Impl& server, std::size_t id) : ws_(std::move(socket)), server_(server), id_(id) {}
+  // Sessions keep the server's state alive: their last handlers may run after the server goes.
+  Session(tcp::socket socket, std::shared_ptr<Impl> server, std::size_t id)
+      : ws_(std::move(socket)), owner_(std::move(server)), server_(*owner_), id_(id) {}
 
   void run() {
     ws_.read_message_max(16 * 1024 * 1024);
@@ -277,6 +279,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   }
 
   websocket::stream<beast::tcp_stream> ws_;
+  std::shared_ptr<Impl> owner_;
   Impl& server_;
   std::size_t id_;
   beast::flat_buffer buffer_;
@@ -287,16 +290,17 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
 };
 
 void RosbridgeServer::Impl::accept() {
-  acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
-    if (stopped) return;
+  acceptor.async_accept(net::make_strand(ioc), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    if (self->stopped) return;
     if (!ec) {
-      socket.set_option(tcp::no_delay(true));
-      auto s = std::make_shared<Session>(std::move(socket), *this, next_client++);
-      std::erase_if(sessions, [](const auto& w) { return w.expired(); });
-      sessions.push_back(s);
+      beast::error_code ignored;
+      socket.set_option(tcp::no_delay(true), ignored);
+      auto s = std::make_shared<Session>(std::move(socket), self, self->next_client++);
+      std::erase_if(self->sessions, [](const auto& w) { return w.expired(); });
+      self->sessions.push_back(s);
       s->run();
     }
-    accept();
+    self->accept();
   });
 }
 
@@ -306,7 +310,7 @@ void RosbridgeServer::Impl::deliver(const std::string& topic, const std::shared_
 }
 
 RosbridgeServer::RosbridgeServer(net::io_context& ioc, const std::string& address, unsigned short port, Logger log)
-    : impl_(std::make_unique<Impl>(ioc, std::move(log))) {
+    : impl_(std::make_shared<Impl>(ioc, std::move(log))) {
   const tcp::endpoint endpoint(net::ip::make_address(address), port);
   impl_->acceptor.open(endpoint.protocol());
   impl_->acceptor.set_option(net::socket_base::reuse_address(true));

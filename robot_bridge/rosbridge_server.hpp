@@ -56,7 +56,7 @@ class RosbridgeServer {
   struct Impl;
   friend class Session;
 
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<Impl> impl_;
   unsigned short port_ = 0;
 };
 

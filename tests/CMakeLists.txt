@@ -34,7 +34,7 @@ target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
 add_dependencies(api_tests sanrld)
 
 # The robot bridge end to end: sanrld with sanrl-simbot, and with a robot the test plays.
-add_executable(bridge_tests bridge/bridge_test.cpp support/daemon.cpp)
+add_executable(bridge_tests bridge/bridge_test.cpp bridge/rosbridge_test.cpp support/daemon.cpp)
 target_link_libraries(bridge_tests PRIVATE sanrl::robot_bridge sanrl_test_support Threads::Threads
                                            nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
 target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"

@@ -444,7 +444,7 @@ PROPERTIES = {
                            "theta_decay"],
     "AgentParams": ["gamma", "alpha", "epsilon", "pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"],
     "Agent": ["id", "name", "network", "learner", "world", "params", "seed", "priorities", "episodes", "run",
-              "created_at"],
+              "link", "created_at"],
     "RunRequest": ["mode", "episodes", "pace"],
     "Run": ["id", "agent_id", "mode", "pace", "episodes", "completed", "status", "error", "created_at",
             "finished_at"],
@@ -455,14 +455,18 @@ PROPERTIES = {
     "QEntry": ["state", "module", "value"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
-    "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "pose", "health", "speed_factor", "enemies", "conditions",
-                  "behaviour", "shots", "hits"],
+    "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "speed_factor", "enemies",
+                  "conditions", "behaviour", "shots", "hits", "paused"],
     "DecisionFrame": ["type", "agent_id", "wall_time", "episode", "time", "state", "activation", "module", "explored",
                       "executable"],
     "EpisodeFrame": ["type", "agent_id", "wall_time", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
                      "decisions", "priorities"],
     "PrioritiesFrame": ["type", "agent_id", "wall_time", "priorities"],
     "RunFrame": ["type", "agent_id", "wall_time", "run"],
+    "LinkFrame": ["type", "agent_id", "wall_time", "url", "state", "error", "connects", "since"],
+    "RobotWorld": ["kind", "url", "map", "topics", "control_rate", "throttle_rate", "queue_length", "odom_timeout",
+                   "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"],
+    "RobotLink": ["url", "state", "error", "connects", "since"],
 }
 # Input schemas whose listed required keys are exactly these (the rest optional).
 REQUIRED = {
@@ -476,6 +480,10 @@ REQUIRED = {
     "SpreadingParamsInput": set(),
     "LearnerParamsInput": set(),
     "RobotParamsDocument": set(),
+    "RobotWorld": {"kind", "url"},
+    # Fields of one world only (sim: speed_factor, shots, hits; robot: paused) are optional.
+    "TickFrame": {"type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "enemies", "conditions",
+                  "behaviour"},
 }
 ENUMS = {
     "Learner": ["san-rl", "q-learning"],
@@ -485,9 +493,10 @@ ENUMS = {
     "RunStatus": ["queued", "running", "completed", "cancelled", "interrupted", "failed"],
 }
 FRAMES = {"tick": "TickFrame", "decision": "DecisionFrame", "episode": "EpisodeFrame",
-          "priorities": "PrioritiesFrame", "run": "RunFrame"}
+          "priorities": "PrioritiesFrame", "run": "RunFrame", "link": "LinkFrame"}
 METRICS = ["sanrl_http_requests_total", "sanrl_http_request_duration_seconds", "sanrl_episodes_total",
-           "sanrl_websocket_clients", "sanrl_frames_dropped_total", "sanrl_db_write_duration_seconds"]
+           "sanrl_websocket_clients", "sanrl_frames_dropped_total", "sanrl_db_write_duration_seconds",
+           "sanrl_bridge_frames_refused_total", "sanrl_bridge_connects_total", "sanrl_bridge_command_latency_seconds"]
 METHODS = {"get", "put", "post", "delete", "options", "head", "patch", "trace"}
 BODY_STATUSES = {"400", "413", "415"}
 # The error codes each status may carry.

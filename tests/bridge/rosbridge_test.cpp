@@ -1,0 +1,267 @@
+// The rosbridge v2 protocol as a robot speaks it: the messages the bridge reads (ROS 1 and
+// ROS 2 shapes), the robot settings users write, and the subscription options a rosbridge
+// server honours (sanrl-simbot's server, driven here by a plain Beast client).
+#include <chrono>
+#include <future>
+#include <mutex>
+#include <cmath>
+#include <numbers>
+#include <thread>
+#include <vector>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <gtest/gtest.h>
+
+#include "robot_bridge/robot_link.hpp"
+#include "robot_bridge/robot_world.hpp"
+#include "robot_bridge/rosbridge.hpp"
+#include "robot_bridge/rosbridge_server.hpp"
+
+namespace sanrl::robot_bridge {
+namespace {
+
+using namespace std::chrono_literals;
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+json odom(double x, double y, double yaw, const json& stamp) {
+  return {{"header", {{"stamp", stamp}, {"frame_id", "odom"}}},
+          {"pose",
+           {{"pose",
+             {{"position", {{"x", x}, {"y", y}, {"z", 0}}},
+              {"orientation", {{"x", 0}, {"y", 0}, {"z", std::sin(yaw / 2)}, {"w", std::cos(yaw / 2)}}}}}}}};
+}
+
+TEST(Rosbridge, ReadsOdometryWithRos1AndRos2Stamps) {
+  auto ros1 = parse_odometry(odom(1.5, -2, std::numbers::pi / 2, {{"secs", 10}, {"nsecs", 500}}));
+  ASSERT_TRUE(ros1) << ros1.error().what();
+  EXPECT_DOUBLE_EQ(ros1.value().pose.position.x, 1.5);
+  EXPECT_DOUBLE_EQ(ros1.value().pose.position.y, -2);
+  EXPECT_NEAR(ros1.value().pose.heading, std::numbers::pi / 2, 1e-12);
+  EXPECT_EQ(ros1.value().stamp, (Stamp{10, 500}));
+  auto ros2 = parse_odometry(odom(0, 0, -3.0, {{"sec", 1797206400}, {"nanosec", 999999999}}));
+  ASSERT_TRUE(ros2) << ros2.error().what();
+  EXPECT_NEAR(ros2.value().pose.heading, -3.0, 1e-12);
+  EXPECT_EQ(ros2.value().stamp, (Stamp{1797206400, 999999999}));
+  // A quaternion that is not of unit length gives the same yaw.
+  json scaled = odom(0, 0, 0, {{"sec", 1}, {"nanosec", 0}});
+  scaled["pose"]["pose"]["orientation"] = {{"x", 0}, {"y", 0}, {"z", 2 * std::sin(0.4)}, {"w", 2 * std::cos(0.4)}};
+  EXPECT_NEAR(parse_odometry(scaled).value().pose.heading, 0.8, 1e-12);
+  // What we publish reads back.
+  const auto ours = odometry_message({{3, 4}, 1.0}, {}, {5, 6}, StampStyle::ros1, 1);
+  EXPECT_NEAR(parse_odometry(ours).value().pose.heading, 1.0, 1e-12);
+  EXPECT_EQ(parse_odometry(ours).value().stamp, (Stamp{5, 6}));
+}
+
+TEST(Rosbridge, MessagesOfTheWrongShapeNameTheField) {
+  struct Case {
+    json msg;
+    const char* path;
+  };
+  json no_w = odom(0, 0, 0, {{"sec", 1}, {"nanosec", 0}});
+  no_w["pose"]["pose"]["orientation"].erase("w");
+  json string_x = odom(0, 0, 0, {{"sec", 1}, {"nanosec", 0}});
+  string_x["pose"]["pose"]["position"]["x"] = "1";
+  const Case cases[] = {
+      {json::array(), "(message)"},
+      {{{"pose", 1}}, "pose"},
+      {{{"pose", {{"pose", {{"position", {{"x", 0}, {"y", 0}}}}}}}}, "pose.pose.orientation"},
+      {no_w, "pose.pose.orientation.w"},
+      {string_x, "pose.pose.position.x"},
+      {odom(0, 0, 0, {{"secs", 1}, {"nanosec", 0}}), "header.stamp.nsecs"},
+      {odom(0, 0, 0, {{"sec", 1}, {"nanosec", 2000000000}}), "header.stamp.nanosec"},
+      {odom(0, 0, 0, {{"sec", 1}, {"secs", 1}}), "header.stamp"},
+  };
+  for (const auto& c : cases) {
+    auto r = parse_odometry(c.msg);
+    ASSERT_FALSE(r) << c.msg.dump();
+    EXPECT_EQ(r.error().path, c.path) << r.error().what();
+  }
+  EXPECT_EQ(parse_pose_array({{"poses", {{{"position", {{"x", 1}}}}}}}).error().path, "poses[0].position.y");
+  EXPECT_EQ(parse_float32({{"data", "x"}}).error().path, "data");
+  EXPECT_EQ(parse_twist({{"linear", {{"x", 1}}}}).error().path, "angular");
+  EXPECT_FALSE(parse_frame("{\"op\":1}"));
+  EXPECT_FALSE(parse_frame("[]"));
+  EXPECT_FALSE(parse_frame("{"));
+  EXPECT_EQ(parse_frame(R"({"op":"publish","topic":"/a","msg":{}})").value().op, "publish");
+}
+
+TEST(Rosbridge, RobotSettingsAreCheckedNamingTheField) {
+  const auto ok = parse_robot_world({{"kind", "robot"}, {"url", "ws://10.0.0.2:9090/ros"}}, "world");
+  ASSERT_TRUE(ok) << ok.error().what();
+  EXPECT_EQ(ok.value().link.odom.topic, "/odom");
+  EXPECT_EQ(ok.value().odom_timeout, 0.5);
+  EXPECT_EQ(to_json(ok.value())["topics"]["cmd_vel"]["type"], "geometry_msgs/Twist");
+  EXPECT_EQ(parse_ws_url("ws://10.0.0.2:9090/ros").value().target, "/ros");
+  EXPECT_EQ(parse_ws_url("ws://robot.local").value().port, "80");
+  struct Case {
+    json doc;
+    const char* path;
+  };
+  const auto with = [](const char* key, json value) {
+    json d = {{"kind", "robot"}, {"url", "ws://127.0.0.1:9090"}};
+    d[key] = std::move(value);
+    return d;
+  };
+  const Case cases[] = {
+      {{{"kind", "robot"}}, "world.url"},
+      {with("url", "wss://127.0.0.1:9090"), "world.url"},
+      {with("url", "ws://:9090"), "world.url"},
+      {with("url", "ws://127.0.0.1:0"), "world.url"},
+      {with("url", 9090), "world.url"},
+      {with("control_rate", 0), "world.control_rate"},
+      {with("control_rate", 1e9), "world.control_rate"},
+      {with("throttle_rate", 1.5), "world.throttle_rate"},
+      {with("queue_length", -1), "world.queue_length"},
+      {with("odom_timeout", "fast"), "world.odom_timeout"},
+      {with("reset_service", "no spaces"), "world.reset_service"},
+      {with("reset_seed", 1), "world.reset_seed"},
+      {with("topics", {{"odom", {{"topic", "/o"}, {"kind", "x"}}}}), "world.topics.odom.kind"},
+      {with("topics", {{"odom", {{"type", "Odometry"}}}}), "world.topics.odom.type"},
+      {with("topics", {{"lidar", {}}}), "world.topics.lidar"},
+      {with("topics", {{"odom", {{"topic", "/cmd_vel"}}}}), "world.topics"},
+      {with("reconnect_min", 10), "world.reconnect_max"},
+      {with("colour", "red"), "world.colour"},
+  };
+  for (const auto& c : cases) {
+    auto r = parse_robot_world(c.doc, "world");
+    ASSERT_FALSE(r) << c.doc.dump();
+    EXPECT_EQ(r.error().path, c.path) << c.doc.dump() << " -> " << r.error().what();
+    EXPECT_FALSE(r.error().message.empty());
+  }
+}
+
+// A plain rosbridge client: reads on a thread of its own, keeps what arrives.
+class Client {
+ public:
+  explicit Client(unsigned short port) : ws_(ioc_) {
+    beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+    ws_.handshake("127.0.0.1", "/");
+    read();
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  ~Client() {
+    net::post(ioc_, [this] { beast::get_lowest_layer(ws_).close(); });
+    thread_.join();
+  }
+  void send(const json& op) {
+    std::promise<void> sent;
+    net::post(ioc_, [&] {
+      text_ = op.dump();
+      ws_.async_write(net::buffer(text_), [&](beast::error_code, std::size_t) { sent.set_value(); });
+    });
+    sent.get_future().wait();
+  }
+  // What arrives within the window (and was not taken before).
+  std::vector<json> read_for(std::chrono::milliseconds window) {
+    std::this_thread::sleep_for(window);
+    std::lock_guard lock(mutex_);
+    return std::exchange(frames_, {});
+  }
+
+ private:
+  void read() {
+    ws_.async_read(buffer_, [this](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      {
+        std::lock_guard lock(mutex_);
+        frames_.push_back(json::parse(beast::buffers_to_string(buffer_.data())));
+      }
+      buffer_.consume(buffer_.size());
+      read();
+    });
+  }
+
+  net::io_context ioc_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  std::string text_;
+  std::mutex mutex_;
+  std::vector<json> frames_;
+  std::thread thread_;
+};
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<RosbridgeServer>(ioc_, "127.0.0.1", 0);
+    server_->advertise("/chatter", "std_msgs/String");
+    guard_.emplace(ioc_.get_executor());
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  void TearDown() override {
+    net::post(ioc_, [this] { server_.reset(); });
+    guard_.reset();
+    thread_.join();
+  }
+  // n messages at once, on the server's thread.
+  void burst(int n) {
+    net::post(ioc_, [this, n] {
+      for (int i = 0; i < n; ++i) server_->publish("/chatter", {{"data", std::to_string(i)}});
+    });
+  }
+  net::io_context ioc_;
+  std::unique_ptr<RosbridgeServer> server_;
+  std::optional<net::executor_work_guard<net::io_context::executor_type>> guard_;
+  std::thread thread_;
+};
+
+std::vector<std::string> data_of(const std::vector<json>& frames) {
+  std::vector<std::string> out;
+  for (const auto& f : frames)
+    if (f["op"] == "publish") out.push_back(f["msg"]["data"]);
+  return out;
+}
+
+TEST_F(ServerTest, ThrottleWithoutQueueKeepsTheFirstOfEachWindow) {
+  Client c(server_->port());
+  c.send(subscribe_op("/chatter", "std_msgs/String", 300, 0, "a"));
+  std::this_thread::sleep_for(100ms);
+  burst(10);
+  EXPECT_EQ(data_of(c.read_for(600ms)), std::vector<std::string>{"0"});
+}
+
+TEST_F(ServerTest, AQueueHoldsTheNewestAndSendsThemAtTheThrottleRate) {
+  Client c(server_->port());
+  c.send(subscribe_op("/chatter", "std_msgs/String", 150, 3, "a"));
+  std::this_thread::sleep_for(100ms);
+  burst(10);
+  EXPECT_EQ(data_of(c.read_for(900ms)), (std::vector<std::string>{"0", "7", "8", "9"}));
+}
+
+TEST_F(ServerTest, NoOptionsSendEveryMessage) {
+  Client c(server_->port());
+  c.send(subscribe_op("/chatter", "", 0, 0));
+  std::this_thread::sleep_for(100ms);
+  burst(50);
+  EXPECT_EQ(data_of(c.read_for(500ms)).size(), 50U);
+}
+
+TEST_F(ServerTest, UnknownOpsAndBadRequestsAreAnsweredWithAStatusAndTheConnectionStays) {
+  Client c(server_->port());
+  c.send({{"op", "teleport"}, {"id", "t1"}});
+  c.send(subscribe_op("/chatter", "geometry_msgs/Twist", 0, 0, "wrong"));
+  c.send(call_service_op("/nope", json::object(), "s1"));
+  auto frames = c.read_for(300ms);
+  ASSERT_EQ(frames.size(), 3U);
+  EXPECT_EQ(frames[0]["op"], "status");
+  EXPECT_EQ(frames[0]["level"], "error");
+  EXPECT_EQ(frames[0]["id"], "t1");
+  EXPECT_NE(frames[0]["msg"].get<std::string>().find("Unknown operation: teleport"), std::string::npos);
+  EXPECT_EQ(frames[1]["op"], "status");
+  EXPECT_EQ(frames[1]["id"], "wrong");
+  EXPECT_EQ(frames[2]["op"], "service_response");
+  EXPECT_EQ(frames[2]["result"], false);
+  EXPECT_EQ(frames[2]["id"], "s1");
+  // Still served.
+  c.send(subscribe_op("/chatter", "std_msgs/msg/String", 0, 0));
+  std::this_thread::sleep_for(100ms);
+  burst(2);
+  EXPECT_EQ(data_of(c.read_for(300ms)).size(), 2U);
+}
+
+}  // namespace
+}  // namespace sanrl::robot_bridge
