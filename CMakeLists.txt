@@ -11,6 +11,7 @@ option(SANRL_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(SANRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SANRL_BUILD_TESTS "Build the test suites" ON)
 option(SANRL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(SANRL_WEB "Build the browser dashboard (web/, needs Node.js and npm) into sanrld" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
@@ -30,6 +31,9 @@ add_subdirectory(sim)
 add_subdirectory(storage)
 add_subdirectory(robot_bridge)
 add_subdirectory(api)
+if(SANRL_WEB)
+  add_subdirectory(web)  # sets SANRL_WEB_DIST_DIR, where the bundle is built
+endif()
 add_subdirectory(server)
 add_subdirectory(cli)
 

@@ -68,7 +68,10 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
   auto selection = selector_.decide(epsilon, rng_);
   if (!selection) return std::nullopt;
   history_.emplace_back(s, selection->module);
-  return Decision{selection->module, selection->explored, true, selection->cycles};
+  const auto& alpha = selector_.activation();
+  decision_activation_.assign(alpha.data(), alpha.data() + alpha.size());
+  decision_activation_[selection->module] = selection->activation;
+  return Decision{selection->module, selection->explored, true, selection->cycles, selection->theta};
 }
 
 void SanRlLearner::end_episode(double reward) {

@@ -38,6 +38,7 @@ struct Decision {
   bool explored = false;
   bool executable = true;  // false only for Q-learning, which may pick any module
   std::size_t cycles = 0;  // spreading cycles it took (0 for Q-learning)
+  std::optional<double> threshold;  // θ when the module was selected (SAN-RL only)
 };
 
 class Learner {
@@ -93,14 +94,14 @@ class SanRlLearner final : public Learner {
   // Q(s,x) ← Q(s,x) + α(γ^i r − Q(s,x)), i = 0 for the last pair of the history.
   void end_episode(double reward) override;
   [[nodiscard]] std::optional<std::size_t> greedy_choice(const State& s) const override;
-  [[nodiscard]] std::span<const double> activation() const override {
-    return {selector_.activation().data(), static_cast<std::size_t>(selector_.activation().size())};
-  }
+  // As the selecting cycle left them, the chosen module's before its reset.
+  [[nodiscard]] std::span<const double> activation() const override { return decision_activation_; }
   [[nodiscard]] const std::vector<std::pair<State, std::size_t>>& history() const { return history_; }
 
  private:
   ActionSelector selector_;
   std::vector<std::pair<State, std::size_t>> history_;
+  std::vector<double> decision_activation_;
 };
 
 class QLearner final : public Learner {

@@ -275,6 +275,7 @@ SelectionCheck ActionSelector::check_candidates(double epsilon, Rng& rng) {
     check.explored = true;
   }
   check.selected = chosen;
+  check.activation = alpha_[eix(chosen)];
   alpha_[eix(chosen)] = 0;
   theta_ = net_->network().params.theta;
   return check;
@@ -285,7 +286,7 @@ std::optional<Selection> ActionSelector::decide(double epsilon, Rng& rng) {
   for (std::size_t cycle = 1; cycle <= k_max_cycles; ++cycle) {
     spread_cycle();
     auto check = check_candidates(epsilon, rng);
-    if (check.selected) return Selection{*check.selected, check.explored, cycle};
+    if (check.selected) return Selection{*check.selected, check.explored, cycle, check.theta, check.activation};
   }
   theta_ = net_->network().params.theta;
   return std::nullopt;

@@ -71,6 +71,7 @@ class SpreadingNetwork {
 struct SelectionCheck {
   double theta = 0;                       // the threshold the candidates were checked against
   std::optional<std::size_t> selected;    // the module chosen, if any
+  double activation = 0;                  // its α before the reset
   bool explored = false;                  // chosen by ε-exploration instead of the winner
 };
 
@@ -78,6 +79,8 @@ struct Selection {
   std::size_t module = 0;
   bool explored = false;
   std::size_t cycles = 0;  // spreading cycles this decision took
+  double theta = 0;        // the threshold θ the module's activation reached
+  double activation = 0;   // the chosen module's α when it was chosen (it is then reset to 0)
 };
 
 // One agent's activation state over a shared SpreadingNetwork: α, θ, and the situation

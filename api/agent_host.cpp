@@ -216,7 +216,8 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     host_.publish(id, FrameKind::decision,
                   {{"type", "decision"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()},
                    {"state", state_json(net, s)}, {"activation", act}, {"module", net.modules[d.module].name},
-                   {"explored", d.explored}, {"executable", d.executable}});
+                   {"explored", d.explored}, {"executable", d.executable},
+                   {"threshold", d.threshold ? json(*d.threshold) : json(nullptr)}});
   }
 
   void on_tick(const agent::World&) override {

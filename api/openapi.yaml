@@ -2136,7 +2136,7 @@ components:
         hits: 0
     DecisionFrame:
       type: object
-      required: [type, agent_id, wall_time, episode, time, state, activation, module, explored, executable]
+      required: [type, agent_id, wall_time, episode, time, state, activation, module, explored, executable, threshold]
       properties:
         type:
           type: string
@@ -2170,6 +2170,12 @@ components:
         executable:
           type: boolean
           description: Whether the chosen module is executable (always true for SAN-RL).
+        threshold:
+          type: number
+          nullable: true
+          description: |
+            SAN-RL's threshold θ when the module was selected (θ decays while no executable
+            module reaches it); null for the Q-learning baseline.
     EpisodeFrame:
       type: object
       required: [type, agent_id, wall_time, episode, run_id, mode, reward, components, outcome, duration, decisions, priorities]

@@ -1,6 +1,7 @@
 #include "api/router.hpp"
 
 #include <charconv>
+#include <cstdio>
 #include <chrono>
 #include <vector>
 
@@ -25,6 +26,31 @@ template <class T>
 Response reply(Expected<T> result, int status = 200) {
   if (!result.ok()) return error_response(result.error());
   return json_response(status, result.value());
+}
+
+// A dashboard file, revalidated on every load (ETag) so that a new daemon's page is never
+// mixed with an old cached bundle; the page may load nothing but the daemon's own files.
+Response web_response(WebFile file, const std::string& if_none_match) {
+  std::uint64_t hash = 1469598103934665603ULL;  // FNV-1a
+  for (char c : file.body) hash = (hash ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
+  char etag[20];
+  std::snprintf(etag, sizeof etag, "\"%016llx\"", static_cast<unsigned long long>(hash));
+  Response r;
+  r.headers["ETag"] = etag;
+  r.headers["Cache-Control"] = "no-cache";
+  r.headers["X-Content-Type-Options"] = "nosniff";
+  r.headers["Content-Security-Policy"] =
+      "default-src 'self'; connect-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; "
+      "frame-ancestors 'none'; base-uri 'none'; form-action 'none'";
+  r.headers["Referrer-Policy"] = "no-referrer";
+  if (!if_none_match.empty() && (if_none_match == etag || if_none_match == "*")) {
+    r.status = 304;
+    r.content_type.clear();
+    return r;
+  }
+  r.content_type = std::move(file.content_type);
+  r.body = std::move(file.body);
+  return r;
 }
 
 std::optional<std::int64_t> parse_id(const std::string& text) {
@@ -231,6 +257,15 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     }
     if (is("/v1/agents/{id}/stream")) {
       return error_response(error(426, "upgrade_required", "the stream is a WebSocket: send an Upgrade request"));
+    }
+  }
+  // The dashboard: the page at `/`, its two bundles beside it.
+  if (opts.web && segments.size() <= 1) {
+    const std::string name = segments.empty() ? "index.html" : segments[0];
+    if (name == "index.html" || name == "app.js" || name == "app.css") {
+      route_name = "/" + (segments.empty() ? std::string() : name);
+      if (req.method != "GET" && req.method != "HEAD") return method_not_allowed("GET, HEAD");
+      if (auto file = opts.web(name)) return web_response(std::move(*file), req.if_none_match);
     }
   }
   route_name = "unmatched";

@@ -2,9 +2,11 @@
 // Request routing as a pure function (the Beast `handle_request` shape): a request in, a
 // response out, testable with no socket.
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
@@ -16,6 +18,7 @@ struct Request {
   std::string target;  // "/v1/agents/3?x=1"
   std::string content_type;
   std::string authorization;
+  std::string if_none_match;
   std::string body;
 };
 
@@ -26,9 +29,17 @@ struct Response {
   std::map<std::string, std::string> headers;
 };
 
+// A file of the browser dashboard (`index.html`, `app.js`, `app.css`), served at `/`.
+struct WebFile {
+  std::string content_type;
+  std::string body;
+};
+using WebFiles = std::function<std::optional<WebFile>(std::string_view name)>;
+
 struct RouterOptions {
   std::optional<std::string> token;  // with a token, every request that changes state needs it
   std::string version;
+  WebFiles web;  // the dashboard's files; none when empty
 };
 
 inline constexpr std::size_t k_max_body = 1 << 20;  // 1 MiB

@@ -101,8 +101,9 @@ nlohmann::json scan_message(std::uint32_t seq) {
   std::_Exit(0);
 }
 
-// A second client of the robot, subscribed to the 15 scans (reads and drops them).
-void dashboard(unsigned short port, std::atomic<bool>& stop, std::size_t& frames) {
+// A second client of the robot, subscribed to the 15 scans (reads and drops them), in its
+// own process so that its CPU time is not counted as the bridge's.
+void dashboard(unsigned short port, double seconds, std::size_t& frames) {
   net::io_context ioc;
   websocket::stream<beast::tcp_stream> ws(ioc);
   beast::get_lowest_layer(ws).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
@@ -110,8 +111,8 @@ void dashboard(unsigned short port, std::atomic<bool>& stop, std::size_t& frames
   for (int i = 0; i < k_other_topics; ++i)
     ws.write(net::buffer(subscribe_op("/scan" + std::to_string(i), "sensor_msgs/LaserScan", 0, 1).dump()));
   beast::flat_buffer buffer;
-  beast::get_lowest_layer(ws).expires_after(std::chrono::seconds(1));
-  while (!stop) {
+  const auto t0 = Clock::now();
+  while (Clock::now() - t0 < std::chrono::duration<double>(seconds)) {
     beast::error_code ec;
     beast::get_lowest_layer(ws).expires_after(std::chrono::seconds(1));
     ws.read(buffer, ec);
@@ -147,10 +148,20 @@ void run_case(const char* name, bool others, bool same_socket, double seconds) {
   if (::read(fds[0], &port, sizeof port) != sizeof port) return;
   ::close(fds[0]);
 
-  std::atomic<bool> stop{false};
-  std::size_t dashboard_frames = 0;
-  std::thread dash;
-  if (others) dash = std::thread([&] { dashboard(port, stop, dashboard_frames); });
+  int dash_fds[2] = {-1, -1};
+  pid_t dash = -1;
+  if (others) {
+    if (::pipe(dash_fds) != 0) return;
+    dash = ::fork();
+    if (dash == 0) {
+      ::close(dash_fds[0]);
+      std::size_t frames = 0;
+      dashboard(port, seconds + 0.5, frames);
+      if (::write(dash_fds[1], &frames, sizeof frames) != sizeof frames) std::_Exit(1);
+      std::_Exit(0);
+    }
+    ::close(dash_fds[1]);
+  }
 
   std::mutex mutex;
   std::vector<double> latencies;
@@ -185,7 +196,6 @@ void run_case(const char* name, bool others, bool same_socket, double seconds) {
     }
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
     const double cpu = cpu_seconds() - cpu0;
-    stop = true;
     std::lock_guard lock(mutex);
     std::printf("%-12s commands %6zu (%5.1f/s)  latency p50 %7.1f us  p99 %7.1f us  max %8.1f us  bridge CPU %5.1f %% of a core%s\n",
                 name, latencies.size(), static_cast<double>(latencies.size()) / wall, percentile(latencies, 0.5) * 1e6,
@@ -193,7 +203,12 @@ void run_case(const char* name, bool others, bool same_socket, double seconds) {
                 refused ? "  (frames refused!)" : "");
     (void)ticks;
   }
-  if (dash.joinable()) dash.join();
+  std::size_t dashboard_frames = 0;
+  if (others) {
+    if (::read(dash_fds[0], &dashboard_frames, sizeof dashboard_frames) != sizeof dashboard_frames) dashboard_frames = 0;
+    ::close(dash_fds[0]);
+    ::waitpid(dash, nullptr, 0);
+  }
   ::kill(child, SIGKILL);
   ::waitpid(child, nullptr, 0);
   if (others)

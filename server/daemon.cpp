@@ -14,6 +14,7 @@
 #include "server/listener.hpp"
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
+#include "server/web_assets.hpp"
 #include "storage/store.hpp"
 
 namespace sanrl::server {
@@ -28,6 +29,7 @@ struct Config {
   unsigned threads = 2;
   std::string log_level = "info";
   std::string config_file;
+  std::string web_dir;
   double request_timeout = 10;
 };
 
@@ -83,7 +85,8 @@ constexpr const char* k_usage =
     "Usage: sanrld [--listen ADDR:PORT] [--db PATH] [--token-file PATH] [--threads N] [--log-level LEVEL] "
     "[--config FILE]\n\n"
     "Hosts SAN-RL agents behind a REST and WebSocket API (see api/openapi.yaml). With no flags it serves\n"
-    "127.0.0.1:8080 from ./sanrl.db, with the built-in network `navigation` and maps `paper` and `fig6`.\n";
+    "127.0.0.1:8080 from ./sanrl.db, with the built-in network `navigation` and maps `paper` and `fig6`;\n"
+    "the dashboard is at http://127.0.0.1:8080/.\n";
 
 }  // namespace
 
@@ -98,6 +101,8 @@ int run_daemon(const std::vector<std::string>& args) {
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
       "request-timeout", po::value(&c.request_timeout)->default_value(c.request_timeout),
       "seconds a request may take to arrive before the connection is closed")(
+      "web-dir", po::value(&c.web_dir),
+      "serve the dashboard from this directory (read on every request) instead of the built-in one")(
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
   try {
     po::variables_map vm;
@@ -130,6 +135,14 @@ int run_daemon(const std::vector<std::string>& args) {
     const auto endpoint = parse_listen(c.listen);
     std::optional<std::string> token;
     if (!c.token_file.empty()) token = read_token(c.token_file);
+    api::WebFiles web = embedded_web_files();
+    if (!c.web_dir.empty()) {
+      try {
+        web = directory_web_files(c.web_dir);
+      } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+      }
+    }
 
     storage::Store store(c.db);
     api::Metrics metrics;
@@ -144,13 +157,16 @@ int run_daemon(const std::vector<std::string>& args) {
     host.start();
 
     net::io_context ioc{static_cast<int>(c.threads)};
-    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version}, streams,
+    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
     auto server = std::make_shared<listener>(ioc, endpoint, context);
     const auto bound = server->local_endpoint();
     log_info("sanrld " + std::string(cli::k_version) + " listening on " + bound.address().to_string() + ":" +
              std::to_string(bound.port()) + " (database " + c.db + (token ? ", token required for changes" : "") +
              ")");
+    log_info("dashboard at http://" + (bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
+                                                                 : bound.address().to_string()) +
+             ":" + std::to_string(bound.port()) + "/" + (c.web_dir.empty() ? "" : " (from " + c.web_dir + ")"));
     server->run();
 
     net::signal_set signals(ioc, SIGINT, SIGTERM);

@@ -65,20 +65,27 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
   request.target = std::string(req.target());
   request.content_type = std::string(req[http::field::content_type]);
   request.authorization = std::string(req[http::field::authorization]);
+  request.if_none_match = std::string(req[http::field::if_none_match]);
   request.body = std::move(req.body());
-  send(api::handle_request(request, context_.host, context_.metrics, context_.options), req.keep_alive());
+  send(api::handle_request(request, context_.host, context_.metrics, context_.options), req.keep_alive(),
+       req.method() == http::verb::head);
 }
 
-void http_session::send(api::Response r, bool keep_alive) {
+void http_session::send(api::Response r, bool keep_alive, bool head) {
   response_ = std::make_shared<http::response<http::string_body>>();
   response_->version(11);
   response_->result(static_cast<unsigned>(r.status));
   response_->set(http::field::server, "sanrld");
-  if (!r.body.empty() || r.status != 204) response_->set(http::field::content_type, r.content_type);
+  if (!r.content_type.empty() && (!r.body.empty() || (r.status != 204 && r.status != 304)))
+    response_->set(http::field::content_type, r.content_type);
   for (const auto& [name, value] : r.headers) response_->set(name, value);
-  response_->body() = std::move(r.body);
   response_->keep_alive(keep_alive);
-  response_->prepare_payload();
+  if (head) {
+    response_->content_length(r.body.size());  // the length a GET would have, and no body
+  } else {
+    response_->body() = std::move(r.body);
+    response_->prepare_payload();
+  }
   stream_.expires_after(std::chrono::seconds(30));
   http::async_write(stream_, *response_,
                     beast::bind_front_handler(&http_session::on_write, shared_from_this(), keep_alive));

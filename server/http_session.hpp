@@ -33,7 +33,7 @@ class http_session : public std::enable_shared_from_this<http_session> {
  private:
   void do_read();
   void on_read(beast::error_code ec, std::size_t bytes);
-  void send(api::Response response, bool keep_alive);
+  void send(api::Response response, bool keep_alive, bool head = false);
   void on_write(bool keep_alive, beast::error_code ec, std::size_t bytes);
   void do_close();
   void drain();  // a lingering close: read what the client still sends, so it sees our answer

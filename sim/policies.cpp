@@ -40,7 +40,7 @@ std::optional<std::size_t> FixedPolicy::greedy_choice(const agent::State& s) con
 
 std::optional<agent::Decision> FixedPolicy::decide(const agent::State& s) {
   const auto module = *greedy_choice(s);
-  return agent::Decision{module, false, network().executable(module, s), 0};
+  return agent::Decision{module, false, network().executable(module, s), 0, std::nullopt};
 }
 
 }  // namespace sanrl::sim

@@ -2,6 +2,7 @@
 // database, over HTTP and WebSocket.
 #include <signal.h>
 
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -83,6 +84,14 @@ TEST(Daemon, TrainWatchReconfigureAndRestart) {
         saw_decision = true;
         EXPECT_TRUE((*f)["activation"].contains("Hide"));
         EXPECT_TRUE((*f)["state"].is_array());
+        // SAN-RL selects once an activation reaches θ, which starts at 45 and only decays.
+        ASSERT_TRUE((*f)["threshold"].is_number()) << f->dump();
+        EXPECT_GT((*f)["threshold"].get<double>(), 0);
+        EXPECT_LE((*f)["threshold"].get<double>(), 45);
+        if (!(*f)["explored"].get<bool>()) {  // the greedy choice reached θ; an explored one need not
+          EXPECT_GE((*f)["activation"][(*f)["module"].get<std::string>()].get<double>(),
+                    (*f)["threshold"].get<double>());
+        }
       }
       if (type == "episode") {
         saw_episode = true;
@@ -440,6 +449,50 @@ TEST(Daemon, ConfigFileSetsTheSameKeys) {
   const auto config = dir.write("sanrld.conf", "token-file = " + token + "\nlog-level = warn\n");
   Daemon d(dir.path() + "/sanrl.db", {"--config", config});
   EXPECT_EQ(d.post("/v1/agents", k_agent).status, 401) << "the token from the config file is in force";
+}
+
+// The dashboard is served at / from the bundle built into sanrld, revalidated by ETag, and
+// readable without the token; --web-dir serves a directory's files instead, read per request.
+TEST(Daemon, ServesTheDashboard) {
+  TempDir dir;
+  const auto token = dir.write("token", "abc");
+  Daemon d(dir.path() + "/sanrl.db", {"--token-file", token});
+  const auto page = d.get("/");
+  ASSERT_EQ(page.status, 200) << page.body;
+  EXPECT_EQ(page.headers.at("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(page.body.find("<html"), std::string::npos) << page.body.substr(0, 200);
+  EXPECT_EQ(d.get("/index.html").body, page.body);
+  EXPECT_NE(page.headers.at("Content-Security-Policy").find("default-src 'self'"), std::string::npos);
+  const auto etag = page.headers.at("ETag");
+  const auto again = d.request("GET", "/", "", {{"If-None-Match", etag}});
+  EXPECT_EQ(again.status, 304);
+  EXPECT_TRUE(again.body.empty());
+  EXPECT_EQ(d.request("GET", "/", "", {{"If-None-Match", "\"other\""}}).status, 200);
+  const auto head = d.request("HEAD", "/");
+  EXPECT_EQ(head.status, 200);
+  EXPECT_EQ(head.headers.at("Content-Length"), std::to_string(page.body.size()));
+  const auto post = d.request("POST", "/", "{}", {{"Content-Type", "application/json"}});
+  EXPECT_EQ(post.status, 405);
+  EXPECT_EQ(post.json()["error"]["code"], "method_not_allowed");
+  EXPECT_EQ(post.headers.at("Allow"), "GET, HEAD");
+  EXPECT_EQ(d.get("/app.jsx").status, 404);
+  EXPECT_EQ(d.get("/app.jsx").json()["error"]["code"], "not_found");
+  EXPECT_EQ(d.get("/../sanrl.db").status, 404);
+
+  const auto web = dir.path() + "/web";
+  std::filesystem::create_directories(web);
+  dir.write("web/index.html", "<!doctype html><html>one</html>");
+  dir.write("web/app.js", "console.log(1);");
+  Daemon dev(dir.path() + "/dev.db", {"--web-dir", web});
+  EXPECT_EQ(dev.get("/").body, "<!doctype html><html>one</html>");
+  EXPECT_EQ(dev.get("/app.js").headers.at("Content-Type"), "text/javascript; charset=utf-8");
+  EXPECT_EQ(dev.get("/app.css").status, 404) << "a file the directory lacks";
+  dir.write("web/index.html", "<!doctype html><html>two</html>");
+  EXPECT_EQ(dev.get("/").body, "<!doctype html><html>two</html>") << "read on every request";
+
+  const auto missing = sanrl::test::run_process({SANRLD, "--web-dir", dir.path() + "/nowhere"});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("--web-dir"), std::string::npos) << missing.err;
 }
 
 }  // namespace

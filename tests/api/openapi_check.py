@@ -458,7 +458,7 @@ PROPERTIES = {
     "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "speed_factor", "enemies",
                   "conditions", "behaviour", "shots", "hits", "paused"],
     "DecisionFrame": ["type", "agent_id", "wall_time", "episode", "time", "state", "activation", "module", "explored",
-                      "executable"],
+                      "executable", "threshold"],
     "EpisodeFrame": ["type", "agent_id", "wall_time", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
                      "decisions", "priorities"],
     "PrioritiesFrame": ["type", "agent_id", "wall_time", "priorities"],

@@ -137,6 +137,7 @@ HttpResult Daemon::request(const std::string& method, const std::string& target,
   beast::flat_buffer buffer;
   http::response_parser<http::string_body> parser;
   parser.body_limit(64 * 1024 * 1024);
+  if (method == "HEAD") parser.skip(true);  // the answer's Content-Length is the GET's, with no body
   beast::error_code read_error;
   http::read(stream, buffer, parser, read_error);
   if (read_error) throw beast::system_error(write_error ? write_error : read_error);
