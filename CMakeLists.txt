@@ -11,7 +11,7 @@ option(SANRL_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(SANRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SANRL_BUILD_TESTS "Build the test suites" ON)
 option(SANRL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
-option(SANRL_WEB "Build the browser dashboard (web/, needs Node.js and npm) into sanrld" OFF)
+option(SANRL_WEB "Build the browser dashboard (web/, needs Node.js and npm) into sanrld" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)

@@ -4,11 +4,12 @@
 # or use docker/compose.yaml (docker compose -f docker/compose.yaml up -d).
 
 # ---- build: the same dependency script as CI and the README, then a Release build ----
+# (the dashboard's bundle is built with npm here and embedded in sanrld)
 FROM debian:12 AS build
 WORKDIR /src
 # The dependency layer only changes with the script.
 COPY docker/install-deps.sh docker/install-deps.sh
-RUN SANRL_NO_NODE=1 bash docker/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN SANRL_NO_BROWSER=1 bash docker/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN --mount=type=cache,target=/root/.cache/ccache \
     cmake --preset release -DSANRL_BUILD_TESTS=OFF -DSANRL_BUILD_BENCHMARKS=OFF \

@@ -9,11 +9,13 @@ packages=(
   nlohmann-json3-dev libeigen3-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
 )
-# Node.js and npm for the roslibjs test (tests/roslib), from Debian unless some node/npm is
-# already here; SANRL_NO_NODE=1 skips them (the Dockerfile's build stage runs no tests).
-if [ "${SANRL_NO_NODE:-0}" != 1 ]; then
-  command -v node >/dev/null 2>&1 || packages+=(nodejs)
-  command -v npm >/dev/null 2>&1 || packages+=(npm)
+# Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
+# Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
+# (tests/web); SANRL_NO_BROWSER=1 skips it (the Dockerfile's build stage runs no tests).
+command -v node >/dev/null 2>&1 || packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || packages+=(npm)
+if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
+  packages+=(chromium)
 fi
 
 if [ "$(id -u)" -ne 0 ]; then

@@ -74,3 +74,6 @@ set_tests_properties(simbot.bad_map PROPERTIES WILL_FAIL TRUE)
 
 # Protocol fidelity: roslibjs (a rosbridge client nobody here wrote) against sanrl-simbot.
 add_subdirectory(roslib)
+
+# The dashboard in a real browser: Debian's Chromium driven by playwright-core.
+add_subdirectory(web)

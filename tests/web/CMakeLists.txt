@@ -1,0 +1,44 @@
+# web.dashboard: the dashboard in Debian's Chromium (headless), driven by playwright-core (the npm
+# package, pinned with package-lock.json; it downloads no browser), against a real sanrld that
+# serves the freshly built bundle (--web-dir). `npm ci` installs playwright-core into this
+# directory of the build tree as part of ALL. Screenshots land in artefacts/ here.
+find_program(SANRL_NODE_EXECUTABLE NAMES node nodejs DOC "Node.js, for the dashboard test (tests/web)")
+find_program(SANRL_NPM_EXECUTABLE NAMES npm DOC "npm, to install playwright-core for its test (tests/web)")
+find_program(SANRL_CHROMIUM_EXECUTABLE NAMES chromium chromium-browser DOC "Chromium, for the dashboard test (tests/web)")
+
+set(web_test_missing "")
+if(NOT SANRL_NODE_EXECUTABLE OR NOT SANRL_NPM_EXECUTABLE)
+  set(web_test_missing "node and npm are required for web.dashboard (node: ${SANRL_NODE_EXECUTABLE}, npm: ${SANRL_NPM_EXECUTABLE}); docker/install-deps.sh installs them, then reconfigure")
+elseif(NOT SANRL_CHROMIUM_EXECUTABLE)
+  set(web_test_missing "Chromium is required for web.dashboard (apt-get install chromium; docker/install-deps.sh installs it), then reconfigure")
+elseif(NOT SANRL_WEB_DIST_DIR)
+  set(web_test_missing "web.dashboard tests the dashboard, which this build leaves out (SANRL_WEB=OFF)")
+endif()
+if(web_test_missing)
+  # Not a silent skip: the test exists and fails, saying why.
+  message(WARNING "${web_test_missing}")
+  add_test(NAME web.dashboard COMMAND ${CMAKE_COMMAND} -E echo "FAIL: ${web_test_missing}")
+  set_tests_properties(web.dashboard PROPERTIES FAIL_REGULAR_EXPRESSION "FAIL: " LABELS web)
+  return()
+endif()
+
+set(web_test_stamp ${CMAKE_CURRENT_BINARY_DIR}/node_modules.stamp)
+add_custom_command(
+  OUTPUT ${web_test_stamp}
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/package.json
+          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_BINARY_DIR}
+  COMMAND ${SANRL_NPM_EXECUTABLE} ci --no-audit --no-fund
+  COMMAND ${CMAKE_COMMAND} -E touch ${web_test_stamp}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  COMMENT "npm ci: playwright-core for web.dashboard"
+  VERBATIM)
+add_custom_target(web_test_node_modules ALL DEPENDS ${web_test_stamp})
+
+add_test(NAME web.dashboard
+         COMMAND ${SANRL_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_test.mjs $<TARGET_FILE:sanrld>
+                 ${SANRL_WEB_DIST_DIR} ${CMAKE_CURRENT_BINARY_DIR}/artefacts)
+set_tests_properties(web.dashboard PROPERTIES
+  TIMEOUT 300
+  LABELS web
+  ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_BINARY_DIR}/node_modules;SANRL_CHROMIUM=${SANRL_CHROMIUM_EXECUTABLE}")

@@ -1,0 +1,584 @@
+// web.dashboard: the sanrld dashboard in Debian's Chromium (headless, driven by
+// playwright-core) against a real sanrld on 127.0.0.1, through the page only; the REST API is
+// read beside it to check that the page agrees.
+//
+//   node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR
+//
+// SANRLD serves the dashboard built into it, which must be DIST_DIR's files byte for byte
+// (the bundle this build made); screenshots go to ARTEFACT_DIR. Chromium is
+// $SANRL_CHROMIUM or /usr/bin/chromium; playwright-core is found through NODE_PATH.
+import { createRequire } from 'node:module';
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import crypto from 'node:crypto';
+
+const require = createRequire(import.meta.url);
+
+const CHROMIUM_FLAGS = [
+  '--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+];
+const VIEWPORT = { width: 1280, height: 800 };
+
+// ---- plumbing ---------------------------------------------------------------------------
+
+class Failure extends Error {}
+
+function fail(message) {
+  throw new Failure(message);
+}
+
+function check(condition, message) {
+  if (!condition) fail(message);
+}
+
+const t0 = Date.now();
+function log(message) {
+  console.log(`[${((Date.now() - t0) / 1000).toFixed(1).padStart(6)} s] ${message}`);
+}
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Polls fn until it returns a truthy value; fails with `what` after `timeout` ms.
+async function waitFor(what, fn, timeout = 15000, every = 100) {
+  const end = Date.now() + timeout;
+  let last;
+  for (;;) {
+    try {
+      last = await fn();
+      if (last) return last;
+    } catch (err) {
+      last = err;
+    }
+    if (Date.now() > end) fail(`timed out after ${timeout} ms waiting for ${what}${last instanceof Error ? ` (last error: ${last.message})` : ''}`);
+    await sleep(every);
+  }
+}
+
+const tempDirs = [];
+function tempDir(prefix) {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
+  tempDirs.push(dir);
+  return dir;
+}
+
+// ---- sanrld -----------------------------------------------------------------------------
+
+const daemons = new Set();
+
+class Daemon {
+  // A fresh database on a free port, or (restart) the database and port of an earlier one.
+  constructor(binary, webDir, name, extraArgs = [], restart = null) {
+    this.name = name;
+    this.dir = restart ? restart.dir : tempDir(`sanrl-web-${name}-`);
+    this.output = '';
+    // Port 0: the daemon picks a free port and logs it (at level info).
+    const listen = restart ? restart.base.replace('http://', '') : '127.0.0.1:0';
+    const args = ['--listen', listen, '--db', path.join(this.dir, 'sanrl.db'), ...(webDir ? ['--web-dir', webDir] : []), '--log-level', 'info', ...extraArgs];
+    this.proc = spawn(binary, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    daemons.add(this);
+    this.exited = new Promise((resolve) => this.proc.on('exit', (code, signal) => {
+      daemons.delete(this);
+      resolve({ code, signal });
+    }));
+    this.proc.stdout.on('data', (d) => { this.output += d; });
+    this.proc.stderr.on('data', (d) => { this.output += d; });
+  }
+
+  async ready() {
+    const port = await waitFor(`sanrld (${this.name}) to say where it listens`, async () => {
+      if (this.proc.exitCode !== null) fail(`sanrld (${this.name}) exited with ${this.proc.exitCode}:\n${this.output}`);
+      const m = /listening on (?:http:\/\/)?127\.0\.0\.1:(\d+)/.exec(this.output);
+      return m ? Number(m[1]) : null;
+    }, 15000, 50);
+    this.base = `http://127.0.0.1:${port}`;
+    await waitFor(`GET /v1/health of sanrld (${this.name})`, async () => (await fetch(`${this.base}/v1/health`)).ok, 15000, 100);
+    log(`sanrld (${this.name}) is up at ${this.base}`);
+    return this;
+  }
+
+  async rest(method, route, body, token) {
+    const headers = {};
+    if (body !== undefined) headers['Content-Type'] = 'application/json';
+    if (token) headers.Authorization = `Bearer ${token}`;
+    const r = await fetch(`${this.base}${route}`, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+    const text = await r.text();
+    return { status: r.status, body: text ? JSON.parse(text) : null };
+  }
+
+  async get(route) {
+    const r = await this.rest('GET', route);
+    check(r.status === 200, `GET ${route} answered ${r.status}: ${JSON.stringify(r.body)}`);
+    return r.body;
+  }
+
+  async stop() {
+    if (this.proc.exitCode !== null || this.proc.signalCode !== null) return;
+    this.proc.kill('SIGTERM');
+    const done = await Promise.race([this.exited, sleep(10000).then(() => null)]);
+    if (!done) {
+      this.proc.kill('SIGKILL');
+      await this.exited;
+    }
+  }
+}
+
+function killAll() {
+  for (const d of daemons) {
+    try {
+      d.proc.kill('SIGKILL');
+    } catch {
+      // gone already
+    }
+  }
+}
+process.on('exit', () => {
+  killAll();
+  for (const dir of tempDirs) fs.rmSync(dir, { recursive: true, force: true });
+});
+for (const sig of ['SIGINT', 'SIGTERM']) process.on(sig, () => { killAll(); process.exit(1); });
+
+// ---- the browser ------------------------------------------------------------------------
+
+let playwright;
+const contexts = [];
+
+async function openBrowser(daemon) {
+  const userDataDir = tempDir('sanrl-web-chromium-');
+  const context = await playwright.chromium.launchPersistentContext(userDataDir, {
+    executablePath: chromiumPath,
+    args: CHROMIUM_FLAGS,
+    headless: true,
+    viewport: VIEWPORT,
+  });
+  contexts.push(context);
+  const page = context.pages()[0] || (await context.newPage());
+  watchPage(page, daemon);
+  return { context, page };
+}
+
+// Every request must go to the daemon (nothing from a CDN, no web fonts), and the page must
+// not throw.
+const pageErrors = [];
+function watchPage(page, daemon) {
+  page.on('pageerror', (err) => pageErrors.push(`${err.message}`));
+  page.on('request', (req) => {
+    const url = req.url();
+    if (url.startsWith('data:') || url === 'about:blank') return;
+    const origin = new URL(url).origin;
+    const wsOrigin = daemon.base.replace(/^http/, 'ws');
+    if (origin !== daemon.base && origin !== wsOrigin) pageErrors.push(`request outside the daemon: ${url}`);
+  });
+  page.on('console', (msg) => {
+    // The browser itself logs failed requests (the 4xx this test provokes, and everything while
+    // the daemon is stopped); anything else logged as an error is the page's.
+    const browserNoise = /Failed to load resource|WebSocket connection to .* failed/;
+    if (msg.type() === 'error' && !browserNoise.test(msg.text())) pageErrors.push(`console error: ${msg.text()}`);
+  });
+}
+
+function checkNoPageErrors() {
+  check(pageErrors.length === 0, `the page reported errors:\n  ${pageErrors.join('\n  ')}`);
+}
+
+let artefacts;
+async function shot(page, name, selector) {
+  const file = path.join(artefacts, `${name}.png`);
+  if (selector) await page.locator(selector).screenshot({ path: file });
+  else await page.screenshot({ path: file, fullPage: true });
+  log(`screenshot ${file}`);
+}
+
+const tid = (id) => `[data-testid="${id}"]`;
+
+// A hash of the world canvas's pixels.
+async function canvasHash(page) {
+  return page.evaluate(() => {
+    const c = document.querySelector('[data-testid="world-canvas"]');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let h = 2166136261;
+    for (let i = 0; i < d.length; i += 4) {
+      h ^= d[i] | (d[i + 1] << 8) | (d[i + 2] << 16);
+      h = Math.imul(h, 16777619);
+    }
+    return `${c.width}x${c.height}:${(h >>> 0).toString(16)}`;
+  });
+}
+
+const curvePoints = (page) => page.locator(tid('curve')).getAttribute('data-points').then(Number);
+const episodeRows = (page) => page.locator(`${tid('episodes-table')} tbody tr`).count();
+const runStatus = (page) => page.locator(tid('run-status')).getAttribute('data-status');
+const tokenModalVisible = (page) => page.locator(tid('token-modal')).isVisible();
+
+async function policyModule(page, stateKey) {
+  const row = page.locator(`${tid('policy-table')} tbody tr[data-state="${stateKey}"]`);
+  check((await row.count()) === 1, `the policy table has ${await row.count()} rows for state "${stateKey}"`);
+  return (await row.locator(tid('policy-module')).textContent()).trim();
+}
+
+// Moves a goal's slider the way a user's drag ends: the value, then input and change events.
+async function setSlider(page, goal, value) {
+  const slider = page.locator(`input[type="range"][data-goal="${goal}"]`);
+  check((await slider.count()) === 1, `no slider for goal ${goal}`);
+  await slider.fill(String(value));
+}
+
+async function lastToast(page) {
+  const toast = page.locator(tid('error-toast')).first();
+  await toast.waitFor({ state: 'visible', timeout: 10000 });
+  const text = async (id) => {
+    const l = toast.locator(tid(id));
+    return (await l.count()) ? (await l.textContent()).trim() : null;
+  };
+  return { code: await text('error-code'), message: await text('error-message'), path: await text('error-path') };
+}
+
+async function dismissToasts(page) {
+  await page.evaluate(() => document.querySelectorAll('[data-testid="error-toast"], [data-testid="info-toast"]').forEach((t) => t.remove()));
+}
+
+// ---- the main story ---------------------------------------------------------------------
+
+async function mainStory(binary, dist) {
+  const daemon = await new Daemon(binary, '', 'main').ready();
+  const { page } = await openBrowser(daemon);
+
+  // The page and its assets come from the daemon, which embeds this build's bundle.
+  const index = await fetch(`${daemon.base}/`);
+  check(index.ok && /text\/html/.test(index.headers.get('content-type') || ''), `GET / answered ${index.status} ${index.headers.get('content-type')}`);
+  for (const [route, file] of [['/', 'index.html'], ['/app.js', 'app.js'], ['/app.css', 'app.css']]) {
+    const r = await fetch(`${daemon.base}${route}`);
+    check(r.ok, `GET ${route} failed: ${r.status}`);
+    const served = Buffer.from(await r.arrayBuffer());
+    check(served.equals(fs.readFileSync(path.join(dist, file))), `GET ${route} is not ${path.join(dist, file)}: sanrld embeds another bundle`);
+  }
+
+  await page.goto(`${daemon.base}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  check(await page.locator(tid('agent-list-empty')).isVisible(), 'with no agents the list does not say so');
+  // The form offers what the daemon has.
+  const networks = (await daemon.get('/v1/networks')).items.map((n) => n.name);
+  const maps = (await daemon.get('/v1/maps')).items.map((m) => m.name);
+  const offered = async (sel) => page.locator(`${sel} option`).evaluateAll((os) => os.map((o) => o.value));
+  check(JSON.stringify(await offered(tid('new-agent-network'))) === JSON.stringify(networks), `network choices ${await offered(tid('new-agent-network'))} are not GET /v1/networks ${networks}`);
+  check(JSON.stringify(await offered(tid('new-agent-map'))) === JSON.stringify(maps), `map choices are not GET /v1/maps ${maps}`);
+  check(maps.includes('paper'), 'the built-in map paper is missing');
+  await shot(page, '01-empty');
+
+  // Create an agent from the form: the default (built-in) network, SAN-RL, the paper map.
+  const network = networks[0];
+  await page.fill(tid('new-agent-name'), 'scout');
+  await page.selectOption(tid('new-agent-network'), network);
+  await page.selectOption(tid('new-agent-learner'), 'san-rl');
+  await page.selectOption(tid('new-agent-world-kind'), 'sim');
+  await page.selectOption(tid('new-agent-map'), 'paper');
+  await page.click(tid('new-agent-create'));
+  const item = page.locator(`${tid('agent-item')}.selected`);
+  await item.waitFor({ timeout: 10000 });
+  const agentId = Number(await item.getAttribute('data-agent-id'));
+  const agents = (await daemon.get('/v1/agents')).items;
+  check(agents.length === 1, `the daemon has ${agents.length} agents after one was created`);
+  const agent = agents[0];
+  check(agent.id === agentId && agent.name === 'scout' && agent.network === network && agent.learner === 'san-rl'
+    && agent.world.kind === 'sim' && agent.world.map === 'paper', `the agent created is not the one asked for: ${JSON.stringify(agent)}`);
+  check(new URL(page.url()).hash === `#agent=${agentId}`, `the URL hash is ${new URL(page.url()).hash}, not #agent=${agentId}`);
+  log(`created agent ${agentId} from the page`);
+
+  // The network graph shows the network's conditions, modules and goals.
+  const net = (await daemon.get(`/v1/networks/${network}`)).network;
+  await waitFor('the network graph', async () => (await page.locator(tid('network-graph')).getAttribute('data-modules')) === String(net.modules.length));
+  const graph = await page.evaluate(() => window.sanrlDashboard.graph());
+  for (const c of net.conditions) check(graph.nodes.some((n) => n.id === `c:${c}`), `no graph node for condition ${c}`);
+  for (const m of net.modules) check(graph.nodes.some((n) => n.id === `m:${m.name}`), `no graph node for module ${m.name}`);
+  for (const g of net.goals) check(graph.nodes.some((n) => n.id === `g:${g.name}`), `no graph node for goal ${g.name}`);
+
+  // Train 200 episodes at pace max: the canvas changes and the curve grows while it runs.
+  const before = await canvasHash(page);
+  await page.selectOption(tid('run-mode'), 'train');
+  await page.fill(tid('run-episodes'), '200');
+  await page.selectOption(tid('run-pace'), 'max');
+  await page.click(tid('run-start'));
+  const hashes = new Set([before]);
+  const points = [await curvePoints(page)];
+  const rows = [await episodeRows(page)];
+  const end = Date.now() + 120000;
+  let status;
+  for (;;) {
+    hashes.add(await canvasHash(page));
+    const p = await curvePoints(page);
+    if (p !== points[points.length - 1]) points.push(p);
+    const r = await episodeRows(page);
+    if (r !== rows[rows.length - 1]) rows.push(r);
+    status = await runStatus(page);
+    if (status !== 'queued' && status !== 'running' && status !== 'none') break;
+    check(Date.now() < end, `the training run did not end within 120 s (status ${status})`);
+    await sleep(40);
+  }
+  check(status === 'completed', `the training run ended ${status}`);
+  const frames = Number(await page.locator(tid('world-canvas')).getAttribute('data-frames'));
+  check(frames > 0, 'the world canvas received no tick frames during the run');
+  // The last frames fade the trail: keep looking a little after the run.
+  for (let i = 0; i < 5; i++) { hashes.add(await canvasHash(page)); await sleep(100); }
+  // At pace max an episode lasts a few milliseconds, so the throttled ticks show little
+  // motion; the canvas must still have changed. Smooth motion is checked at real-time pace.
+  check(hashes.size >= 2, `the world canvas did not change over the run (${frames} tick frames)`);
+  await waitFor('the curve to hold all 200 episodes', async () => (await curvePoints(page)) === 200 && (await episodeRows(page)) === 200, 10000);
+  points.push(200);
+  check(points[0] === 0 && points.every((v, i) => i === 0 || v >= points[i - 1]), `the curve did not grow steadily: ${points}`);
+  log(`training: ${hashes.size} distinct canvas images from ${frames} tick frames; curve points seen ${[...new Set(points)].join(' → ')}; table rows seen ${rows.join(' → ')}`);
+  const stored = await daemon.get(`/v1/agents/${agentId}/episodes?limit=1`);
+  check(stored.total === 200, `the daemon stored ${stored.total} episodes, not 200`);
+  const latest = page.locator(`${tid('episodes-table')} tbody tr`).first();
+  check((await latest.getAttribute('data-index')) === '199', 'the episodes table does not show the latest episode first');
+  await shot(page, '02-trained');
+  await shot(page, '02a-curve', '#curve-panel');
+
+  // Watch one greedy episode at real-time pace: the robot moves smoothly on the canvas, the
+  // network highlights the running module; then cancel it from the page.
+  await page.selectOption(tid('run-mode'), 'test');
+  await page.fill(tid('run-episodes'), '3');
+  await page.selectOption(tid('run-pace'), 'realtime');
+  await page.click(tid('run-start'));
+  await waitFor('the real-time run to start', async () => (await runStatus(page)) === 'running', 10000);
+  await waitFor('a tick of the real-time episode (episode 200)', async () => ((await page.locator(tid('hud-episode')).textContent()) || '').trim() === 'episode 200', 10000);
+  const live = new Set();
+  const times = [];
+  for (let i = 0; i < 8; i++) {
+    live.add(await canvasHash(page));
+    times.push(Number(/t ([\d.]+)/.exec(await page.locator(tid('hud-time')).textContent())[1]));
+    await sleep(250);
+  }
+  check(live.size >= 6, `the canvas changed only ${live.size} times in 8 looks 250 ms apart during a real-time episode`);
+  check(times.every((v, i) => i === 0 || v > times[i - 1]), `the episode time shown did not advance: ${times}`);
+  const running = await page.locator(tid('network-graph')).getAttribute('data-running');
+  check(net.modules.some((m) => m.name === running), `no module is highlighted as running in the graph (data-running="${running}")`);
+  const graphLive = await page.evaluate(() => window.sanrlDashboard.graph());
+  check(graphLive.nodes.filter((n) => n.id.startsWith('c:')).every((n) => /\b(true|false)\b/.test(n.classes)), 'condition nodes do not show true/false during an episode');
+  await shot(page, '03-realtime');
+  await shot(page, '03a-world', '#world-panel');
+  await shot(page, '03b-network', '.panel-network');
+  await page.click(tid('run-cancel'));
+  const cancelled = await waitFor('the real-time run to end', async () => {
+    const s = await runStatus(page);
+    return s === 'queued' || s === 'running' ? null : s;
+  }, 15000);
+  check(cancelled === 'cancelled', `the real-time run ended ${cancelled} after Cancel run`);
+  const runId = await page.locator(tid('run-status')).getAttribute('data-run-id');
+  const restRun = await daemon.get(`/v1/agents/${agentId}/runs/${runId}`);
+  check(restRun.status === 'cancelled', `GET the run says ${restRun.status}, the page says cancelled`);
+  const afterCancel = (await daemon.get(`/v1/agents/${agentId}/episodes?limit=1`)).total;
+  check(afterCancel === 200 + restRun.completed, `${afterCancel} episodes stored after the cancelled run completed ${restRun.completed}: the cancelled episode was stored`);
+  log(`real-time episode: ${live.size} distinct canvas images, time ${times[0]} → ${times[times.length - 1]} s, running module ${running}; cancelled`);
+
+  // Priorities: reach_target 1.1 over stay_safe 1.0 makes the agent run past the enemy...
+  const flip = async (reach, safe, expected) => {
+    await setSlider(page, 'stay_safe', safe);
+    await setSlider(page, 'reach_target', reach);
+    const want = JSON.stringify({ reach_target: reach, stay_safe: safe });
+    await waitFor(`the policy under reach_target ${reach}, stay_safe ${safe}`, async () => {
+      const p = JSON.parse((await page.locator(tid('policy-table')).getAttribute('data-priorities')) || '{}');
+      return JSON.stringify({ reach_target: p.reach_target, stay_safe: p.stay_safe }) === want;
+    }, 10000);
+    const rest = await daemon.get(`/v1/agents/${agentId}/priorities`);
+    check(rest.reach_target === reach && rest.stay_safe === safe, `the daemon holds priorities ${JSON.stringify(rest)}, not ${want}`);
+    const restPolicy = await daemon.get(`/v1/agents/${agentId}/policy`);
+    const restEnemy = restPolicy.policy.find((e) => e.state.join(',') === 'Enemy');
+    const shown = await policyModule(page, 'Enemy');
+    check(shown === String(restEnemy.module), `the page's policy for state Enemy says ${shown}, GET /policy says ${restEnemy.module}`);
+    for (const e of restPolicy.policy) {
+      const m = await policyModule(page, e.state.join(','));
+      check(m === (e.module ?? 'none executable'), `the page's policy for state [${e.state}] says ${m}, GET /policy says ${e.module}`);
+    }
+    check(shown === expected, `at reach_target ${reach}, stay_safe ${safe} the policy for state Enemy is ${shown} (page and REST agree), not ${expected}`);
+    const value = async (goal) => (await page.locator(tid(`priority-value-${goal}`)).textContent()).trim();
+    check((await value('reach_target')) === reach.toFixed(2) && (await value('stay_safe')) === safe.toFixed(2), 'the sliders do not show their numbers');
+    log(`reach_target ${reach}, stay_safe ${safe}: state Enemy -> ${shown} (page and REST agree)`);
+  };
+  await flip(1.1, 1.0, 'GoToTarget');
+  await shot(page, '04-policy-gototarget', '#right');
+  // ... and stay_safe 1.1 over reach_target 1.0 makes it hide.
+  await flip(1.0, 1.1, 'Hide');
+  await shot(page, '05-policy-hide', '#right');
+
+  // Reload: the same agent, sliders, curve, episodes and policy.
+  await page.reload();
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await waitFor('the agent to be selected again after a reload', async () => (await page.locator(`${tid('agent-item')}.selected`).getAttribute('data-agent-id')) === String(agentId), 10000);
+  await waitFor(`the curve and episodes table (${afterCancel} episodes) after a reload`, async () => (await curvePoints(page)) === afterCancel && (await episodeRows(page)) === afterCancel, 10000);
+  await waitFor('the policy table after a reload', async () => (await page.locator(tid('policy-table')).getAttribute('data-loaded')) === 'true', 10000);
+  check((await page.locator('input[data-goal="reach_target"]').inputValue()) === '1' && (await page.locator('input[data-goal="stay_safe"]').inputValue()) === '1.1',
+    'the sliders do not show the stored priorities after a reload');
+  check((await policyModule(page, 'Enemy')) === 'Hide', 'after a reload the policy for state Enemy is not Hide');
+  check((await page.locator(tid('world-canvas')).isVisible()), 'no world canvas after a reload');
+  await shot(page, '06-reloaded');
+
+  // Errors as the API states them: a name over 128 characters, then a run of 0 episodes.
+  const longName = 'n'.repeat(129);
+  const expected = await daemon.rest('POST', '/v1/agents', { name: longName, network, learner: 'san-rl', world: { kind: 'sim', map: 'paper' } });
+  check(expected.status === 400, `the daemon accepted a 129-character name (${expected.status})`);
+  await dismissToasts(page);
+  await page.fill(tid('new-agent-name'), longName);
+  await page.selectOption(tid('new-agent-map'), 'paper');
+  await page.click(tid('new-agent-create'));
+  let toast = await lastToast(page);
+  check(toast.code === `400 ${expected.body.error.code}` && toast.message === expected.body.error.message && toast.path === (expected.body.error.path ?? null),
+    `the page showed ${JSON.stringify(toast)} for the API's ${JSON.stringify(expected.body.error)}`);
+  check((await daemon.get('/v1/agents')).items.length === 1, 'a refused agent was created');
+  await shot(page, '07-error-toast');
+  await dismissToasts(page);
+  await page.fill(tid('run-episodes'), '0');
+  await page.click(tid('run-start'));
+  const runError = (await daemon.rest('POST', `/v1/agents/${agentId}/runs`, { mode: 'test', episodes: 0, pace: 'realtime' })).body.error;
+  toast = await lastToast(page);
+  check(toast.code === `400 ${runError.code}` && toast.message === runError.message && toast.path === (runError.path ?? null),
+    `the page showed ${JSON.stringify(toast)} for the API's ${JSON.stringify(runError)}`);
+  log(`API errors shown as stated: "${expected.body.error.message}" (path ${expected.body.error.path}), "${runError.message}" (path ${runError.path})`);
+  await dismissToasts(page);
+
+  // A robot world: its link state in the list (nothing listens on the port: never connected).
+  const robot = await daemon.rest('POST', '/v1/agents', { name: 'rover', network, learner: 'san-rl', world: { kind: 'robot', url: 'ws://127.0.0.1:9/', map: 'paper' } });
+  check(robot.status === 201, `creating a robot agent answered ${robot.status}: ${JSON.stringify(robot.body)}`);
+  const rover = page.locator(`${tid('agent-item')}[data-agent-id="${robot.body.id}"]`);
+  await rover.waitFor({ timeout: 10000 });
+  await rover.click();
+  await waitFor('the robot agent selected', async () => new URL(page.url()).hash === `#agent=${robot.body.id}`, 5000);
+  const linkState = await waitFor('the robot link state in the list', async () => {
+    const l = rover.locator(tid('agent-link'));
+    return (await l.count()) ? (await l.textContent()).trim() : null;
+  }, 10000);
+  check(['connecting', 'disconnected'].includes(linkState), `the robot agent's link shows "${linkState}"`);
+  check(/robot/.test(await page.locator(tid('world-kind')).textContent()), 'the world panel does not say it is a robot world');
+  await shot(page, '08-robot-world');
+  log(`robot agent ${robot.body.id}: link ${linkState}`);
+
+  // A deleted agent: the page lets go of it.
+  check((await daemon.rest('DELETE', `/v1/agents/${robot.body.id}`)).status === 204, 'deleting the robot agent failed');
+  await waitFor('the page to drop the deleted agent', async () => (await rover.count()) === 0 && new URL(page.url()).hash === '', 10000);
+  check(await page.locator('#world-empty').isVisible(), 'after its agent is deleted the world panel does not say so');
+  log('a deleted agent leaves the page');
+
+  // The daemon stops: the stream closes and the page says so; it comes back: the stream
+  // reopens by itself (with backoff) and the page shows the agent as before.
+  await page.click(`${tid('agent-item')}[data-agent-id="${agentId}"]`);
+  await waitFor('the stream of agent 1 to be live', async () => (await page.locator(tid('stream-status')).getAttribute('data-state')) === 'live', 10000);
+  await daemon.stop();
+  await waitFor('the page to see the stream closed', async () => (await page.locator(tid('stream-status')).getAttribute('data-state')) === 'closed', 10000);
+  const closedText = (await page.locator(tid('stream-status')).textContent()).trim();
+  await waitFor('the page to see the daemon down', async () => (await page.locator(tid('daemon-status')).getAttribute('data-state')) === 'down', 10000);
+  await shot(page, '11-daemon-stopped');
+  const again = await new Daemon(binary, '', 'main-restarted', [], daemon).ready();
+  await waitFor('the stream to reopen after the daemon restarted', async () => (await page.locator(tid('stream-status')).getAttribute('data-state')) === 'live', 20000);
+  await waitFor('the agent still shown after the restart', async () => (await curvePoints(page)) === afterCancel
+    && (await page.locator(`${tid('agent-item')}.selected`).getAttribute('data-agent-id')) === String(agentId), 10000);
+  log(`daemon stopped: the page said "${closedText}"; restarted: the stream is live again`);
+
+  checkNoPageErrors();
+  await again.stop();
+}
+
+// ---- the token story --------------------------------------------------------------------
+
+async function tokenStory(binary, dist) {
+  const token = crypto.randomBytes(18).toString('hex');
+  const dir = tempDir('sanrl-web-token-');
+  const tokenFile = path.join(dir, 'token');
+  fs.writeFileSync(tokenFile, `${token}\n`, { mode: 0o600 });
+  const daemon = await new Daemon(binary, '', 'token', ['--token-file', tokenFile]).ready();
+  const { context, page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  check(!(await tokenModalVisible(page)), 'the token is asked for before anything needs it');
+
+  // The first request that changes state asks for the token; a wrong one is asked again.
+  const unauthorized = (await daemon.rest('POST', '/v1/agents', { network: 'navigation', learner: 'san-rl', world: { kind: 'sim', map: 'paper' } })).body.error;
+  await page.selectOption(tid('new-agent-map'), 'paper');
+  await page.fill(tid('new-agent-name'), 'guarded');
+  await page.click(tid('new-agent-create'));
+  await page.locator(tid('token-modal')).waitFor({ state: 'visible', timeout: 10000 });
+  await shot(page, '09-token-modal');
+  await page.fill(tid('token-input'), `${token}-wrong`);
+  await page.click(tid('token-submit'));
+  await waitFor('the modal to say the token was wrong', async () => (await page.locator(tid('token-error')).isVisible())
+    && (await page.locator(tid('token-error')).textContent()).includes(unauthorized.message), 10000);
+  await page.fill(tid('token-input'), token);
+  await page.click(tid('token-submit'));
+  const item = page.locator(`${tid('agent-item')}.selected`);
+  await item.waitFor({ timeout: 10000 });
+  check(!(await tokenModalVisible(page)), 'the token modal stayed open');
+  check((await daemon.get('/v1/agents')).items.length === 1, 'the agent was not created with the token');
+  const id = Number(await item.getAttribute('data-agent-id'));
+
+  // It is not asked again in this tab, not even after a reload.
+  await page.reload();
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await page.selectOption(tid('run-mode'), 'train');
+  await page.fill(tid('run-episodes'), '5');
+  await page.selectOption(tid('run-pace'), 'max');
+  await page.click(tid('run-start'));
+  await waitFor('the run with the token to complete', async () => (await runStatus(page)) === 'completed', 60000);
+  await setSlider(page, 'reach_target', 1.25);
+  await waitFor('the priority change with the token', async () => (await daemon.get(`/v1/agents/${id}/priorities`)).reach_target === 1.25, 10000);
+  check(!(await tokenModalVisible(page)), 'the token was asked for a second time in the same tab');
+  log('token: asked once (a wrong one asked again), then create, run and priorities succeed');
+
+  // Another tab does not have it; declining shows the daemon's 401 as stated.
+  const other = await context.newPage();
+  watchPage(other, daemon);
+  await other.goto(`${daemon.base}/#agent=${id}`);
+  await other.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await other.click(tid('run-start'));
+  await other.locator(tid('token-modal')).waitFor({ state: 'visible', timeout: 10000 });
+  await other.click(tid('token-cancel'));
+  const toast = await lastToast(other);
+  check(toast.code === `401 ${unauthorized.code}` && toast.message === unauthorized.message,
+    `declining the token showed ${JSON.stringify(toast)}, not the API's ${JSON.stringify(unauthorized)}`);
+  await shot(other, '10-unauthorized');
+  log(`token declined in a new tab: "${toast.code}: ${toast.message}" shown`);
+
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
+// ---- main -------------------------------------------------------------------------------
+
+let chromiumPath;
+
+async function main() {
+  const [binary, dist, artefactDir] = process.argv.slice(2);
+  if (!binary || !dist || !artefactDir) {
+    console.error('usage: node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR');
+    process.exit(2);
+  }
+  chromiumPath = process.env.SANRL_CHROMIUM || '/usr/bin/chromium';
+  check(fs.existsSync(binary), `no sanrld at ${binary}`);
+  for (const f of ['index.html', 'app.js', 'app.css']) check(fs.existsSync(path.join(dist, f)), `the dashboard is not built: no ${path.join(dist, f)}`);
+  check(fs.existsSync(chromiumPath), `no Chromium at ${chromiumPath} (apt-get install chromium, or set SANRL_CHROMIUM)`);
+  try {
+    playwright = require('playwright-core');
+  } catch (err) {
+    fail(`playwright-core is not installed (NODE_PATH=${process.env.NODE_PATH || ''}): ${err.message}`);
+  }
+  artefacts = path.resolve(artefactDir);
+  fs.mkdirSync(artefacts, { recursive: true });
+  log(`sanrld ${binary}, dashboard ${path.resolve(dist)}, Chromium ${chromiumPath}, screenshots in ${artefacts}`);
+
+  await mainStory(path.resolve(binary), path.resolve(dist));
+  await tokenStory(path.resolve(binary), '');
+}
+
+let code = 0;
+try {
+  await main();
+  log('PASS: web.dashboard');
+} catch (err) {
+  code = 1;
+  console.error(err instanceof Failure ? `FAIL: ${err.message}` : `FAIL: ${err.stack || err}`);
+  for (const d of daemons) if (d.output) console.error(`--- sanrld (${d.name}) output ---\n${d.output.slice(-4000)}`);
+} finally {
+  for (const c of contexts) await c.close().catch(() => {});
+  for (const d of [...daemons]) await d.stop().catch(() => {});
+  killAll();
+}
+process.exit(code);
