@@ -44,7 +44,7 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
 
   for (auto c : binding.component) result.components.push_back(world.reward_component(c));
   result.reward = combine_reward(result.components, learner.priorities());
-  learner.end_episode(result.reward);
+  learner.end_episode(result.reward, result.components);
   return result;
 }
 

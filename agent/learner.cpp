@@ -3,14 +3,22 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "agent/world.hpp"
+
 namespace sanrl::agent {
 
 std::string_view to_string(LearnerKind kind) {
-  return kind == LearnerKind::san_rl ? "san-rl" : "q-learning";
+  switch (kind) {
+    case LearnerKind::san_rl: return "san-rl";
+    case LearnerKind::san_rl_vector: return "san-rl-vector";
+    case LearnerKind::q_learning: break;
+  }
+  return "q-learning";
 }
 
 std::optional<LearnerKind> learner_kind_from_string(std::string_view name) {
   if (name == "san-rl") return LearnerKind::san_rl;
+  if (name == "san-rl-vector") return LearnerKind::san_rl_vector;
   if (name == "q-learning") return LearnerKind::q_learning;
   return std::nullopt;
 }
@@ -22,11 +30,12 @@ std::optional<Error> validate(const LearnerParams& p) {
   return std::nullopt;
 }
 
-Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed)
+Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
+                 std::size_t value_tables)
     : net_(std::move(network)),
       params_(params),
       priorities_(net_->network().default_priorities()),
-      q_(net_->module_count()),
+      q_(std::max<std::size_t>(value_tables, 1), QTable(net_->module_count())),
       rng_(seed) {
   if (auto e = validate(params_)) throw std::invalid_argument(e->what());
 }
@@ -54,7 +63,15 @@ void Learner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
 // ---- SAN-RL ----
 
 SanRlLearner::SanRlLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed)
-    : Learner(std::move(network), params, seed), selector_(net_) {}
+    : SanRlLearner(std::move(network), params, seed, 1) {}
+
+SanRlLearner::SanRlLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
+                           std::size_t value_tables)
+    : Learner(std::move(network), params, seed, value_tables), selector_(net_) {}
+
+std::span<const double> SanRlLearner::value_row(const State& s, std::span<const double>, std::vector<double>&) const {
+  return q_.front().row(s);
+}
 
 void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
@@ -63,7 +80,8 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
 }
 
 std::optional<Decision> SanRlLearner::decide(const State& s) {
-  selector_.situate(s, priorities(), q_.row(s));
+  const auto w = priorities();
+  selector_.situate(s, w, value_row(s, w, value_scratch_));
   const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
   auto selection = selector_.decide(epsilon, rng_);
   if (!selection) return std::nullopt;
@@ -74,25 +92,57 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
   return Decision{selection->module, selection->explored, true, selection->cycles, selection->theta};
 }
 
-void SanRlLearner::end_episode(double reward) {
-  if (mode_ == EpisodeMode::train) {
-    const std::size_t n = history_.size();
-    for (std::size_t k = 0; k < n; ++k) {
-      const auto i = static_cast<double>(n - 1 - k);  // position from the end
-      double& q = q_.at(history_[k].first, history_[k].second);
-      q += params_.alpha * (std::pow(params_.gamma, i) * reward - q);
-    }
+void SanRlLearner::update_from_history(QTable& table, double reward) {
+  const std::size_t n = history_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto i = static_cast<double>(n - 1 - k);  // position from the end
+    double& q = table.at(history_[k].first, history_[k].second);
+    q += params_.alpha * (std::pow(params_.gamma, i) * reward - q);
   }
+}
+
+void SanRlLearner::learn(double reward, std::span<const double>) { update_from_history(q_.front(), reward); }
+
+void SanRlLearner::end_episode(double reward, std::span<const double> components) {
+  if (mode_ == EpisodeMode::train) learn(reward, components);
   history_.clear();
 }
 
 std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
   ActionSelector from_rest(net_);
-  from_rest.situate(s, priorities(), q_.row(s));
+  const auto w = priorities();
+  std::vector<double> scratch;
+  from_rest.situate(s, w, value_row(s, w, scratch));
   Rng tie_breaker(0);
   auto selection = from_rest.decide(0.0, tie_breaker);
   if (!selection) return std::nullopt;
   return selection->module;
+}
+
+// ---- SAN-RL with per-goal values ----
+
+SanRlVectorLearner::SanRlVectorLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params,
+                                       std::uint64_t seed)
+    : SanRlLearner(network, params, seed, network->network().goals.size()) {}
+
+void SanRlVectorLearner::learn(double, std::span<const double> components) {
+  // One component per goal (a network without goals has one table and no component).
+  if (components.size() > q_.size()) throw std::invalid_argument("san-rl-vector: expected one reward component per goal");
+  for (std::size_t g = 0; g < components.size(); ++g) update_from_history(q_[g], components[g]);
+}
+
+std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<const double> priorities,
+                                                      std::vector<double>& scratch) const {
+  // scratch: the modules' combined values, then the goals' weights (no allocation once sized).
+  const std::size_t n = net_->module_count();
+  scratch.assign(n + q_.size(), 0.0);
+  const std::span<double> weight(scratch.data() + n, q_.size());
+  reward_weights(priorities, weight);
+  for (std::size_t g = 0; g < q_.size(); ++g) {
+    const auto row = q_[g].row(s);
+    for (std::size_t x = 0; x < n; ++x) scratch[x] += weight[g] * row[x];
+  }
+  return {scratch.data(), n};
 }
 
 // ---- Q-learning ----
@@ -120,14 +170,15 @@ std::size_t QLearner::argmax(std::span<const double> row, Rng& rng) const {
 }
 
 std::optional<Decision> QLearner::decide(const State& s) {
-  const auto row = q_.row(s);
+  QTable& table = q_table();
+  const auto row = table.row(s);
   if (mode_ == EpisodeMode::train && previous_) {
     double max_next = row[0];
     for (double v : row) max_next = std::max(max_next, v);
-    double& q = q_.at(previous_->first, previous_->second);
+    double& q = table.at(previous_->first, previous_->second);
     q += params_.alpha * (params_.gamma * max_next - q);  // r = 0 before the terminal transition
   }
-  const auto current = q_.row(s);  // the update above may have changed this very row
+  const auto current = table.row(s);  // the update above may have changed this very row
   last_row_.assign(current.begin(), current.end());
   Decision d;
   if (mode_ == EpisodeMode::train && rng_.bernoulli(params_.epsilon)) {
@@ -141,9 +192,9 @@ std::optional<Decision> QLearner::decide(const State& s) {
   return d;
 }
 
-void QLearner::end_episode(double reward) {
+void QLearner::end_episode(double reward, std::span<const double>) {
   if (mode_ == EpisodeMode::train && previous_) {
-    double& q = q_.at(previous_->first, previous_->second);
+    double& q = q_table().at(previous_->first, previous_->second);
     q += params_.alpha * (reward - q);
   }
   previous_.reset();
@@ -151,12 +202,14 @@ void QLearner::end_episode(double reward) {
 
 std::optional<std::size_t> QLearner::greedy_choice(const State& s) const {
   Rng tie_breaker(0);
-  return argmax(q_.row(s), tie_breaker);
+  return argmax(q_table().row(s), tie_breaker);
 }
 
 std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const SpreadingNetwork> network,
                                       LearnerParams params, std::uint64_t seed) {
   if (kind == LearnerKind::san_rl) return std::make_unique<SanRlLearner>(std::move(network), params, seed);
+  if (kind == LearnerKind::san_rl_vector)
+    return std::make_unique<SanRlVectorLearner>(std::move(network), params, seed);
   return std::make_unique<QLearner>(std::move(network), params, seed);
 }
 

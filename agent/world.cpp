@@ -43,13 +43,16 @@ State WorldBinding::sense(const World& world) const {
   return s;
 }
 
-double combine_reward(std::span<const double> components, std::span<const double> priorities) {
-  if (components.empty()) return 0;
+void reward_weights(std::span<const double> priorities, std::span<double> weights) {
   const double total = std::accumulate(priorities.begin(), priorities.end(), 0.0);
-  double r = 0;
-  for (std::size_t g = 0; g < components.size(); ++g)
-    r += (total > 0 ? priorities[g] / total : 1.0 / static_cast<double>(components.size())) * components[g];
-  return r;
+  for (std::size_t g = 0; g < weights.size(); ++g)
+    weights[g] = total > 0 ? priorities[g] / total : 1.0 / static_cast<double>(weights.size());
+}
+
+double combine_reward(std::span<const double> components, std::span<const double> priorities) {
+  std::vector<double> w(components.size());
+  reward_weights(priorities, w);
+  return std::inner_product(components.begin(), components.end(), w.begin(), 0.0);
 }
 
 }  // namespace sanrl::agent

@@ -51,5 +51,7 @@ struct WorldBinding {
 
 // The episode's scalar reward: Σ_g (p_g / Σp) · component_g (equal weights when Σp = 0).
 double combine_reward(std::span<const double> components, std::span<const double> priorities);
+// The weights p_g / Σp of that sum, into weights (one per priority).
+void reward_weights(std::span<const double> priorities, std::span<double> weights);
 
 }  // namespace sanrl::agent

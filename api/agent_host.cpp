@@ -1,5 +1,6 @@
 #include "api/agent_host.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -58,6 +59,9 @@ struct AgentHost::Hosted {
   std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
   std::shared_ptr<robot_bridge::RobotLink> link;  // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
+  // When the last tick frame was built, kept across episodes so that a run at pace max,
+  // whose episodes last less than a frame period, is sampled all through its episodes.
+  std::chrono::steady_clock::time_point last_tick_frame;  // the run thread's
 };
 
 namespace {
@@ -70,9 +74,23 @@ agent::State parse_state_json(const agent::Network& net, const std::string& text
   return s;
 }
 
-void load_q(agent::QTable& q, const agent::Network& net, const std::vector<storage::QValueRecord>& rows) {
+// The value table a stored row belongs to: Q itself (goal ""), or Q_g for a learner with
+// per-goal values; nullopt for a row this learner has no table for.
+std::optional<std::size_t> table_of(const agent::Learner& learner, const std::string& goal) {
+  if (!learner.per_goal_values()) return goal.empty() ? std::optional<std::size_t>(0) : std::nullopt;
+  return learner.network().find_goal(goal);
+}
+
+std::string goal_of(const agent::Learner& learner, std::size_t table) {
+  return learner.per_goal_values() ? learner.network().goals[table].name : std::string();
+}
+
+void load_q(agent::Learner& learner, const std::vector<storage::QValueRecord>& rows) {
+  const auto& net = learner.network();
   for (const auto& r : rows) {
-    if (auto x = net.find_module(r.module)) q.at(parse_state_json(net, r.state), *x) = r.value;
+    auto x = net.find_module(r.module);
+    auto t = table_of(learner, r.goal);
+    if (x && t) learner.q_tables()[*t].at(parse_state_json(net, r.state), *x) = r.value;
   }
 }
 
@@ -225,8 +243,8 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     const auto now = Clock::now();
     // Built at most 60 times a second and only when someone watches; each client's own
     // rate is applied by the server.
-    if (now - last_tick_frame_ >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
-      last_tick_frame_ = now;
+    if (now - hosted_.last_tick_frame >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
+      hosted_.last_tick_frame = now;
       json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
       frame.update(world_.tick_fields());
       host_.publish(id, FrameKind::tick, frame);
@@ -245,7 +263,7 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
   const RunWorld& world_;
   bool realtime_;
   std::int64_t episode_;
-  Clock::time_point started_, last_tick_frame_{};
+  Clock::time_point started_;
 };
 
 // ---- start-up and shutdown ----
@@ -335,7 +353,7 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   for (std::size_t g = 0; g < network.goals.size(); ++g)
     if (record.priorities.contains(network.goals[g].name)) w[g] = record.priorities[network.goals[g].name].get<double>();
   (void)h->learner->set_priorities(w);
-  load_q(h->learner->q_table(), network, store_.q_values(record.id));
+  load_q(*h->learner, store_.q_values(record.id));
   h->record = std::move(record);
   return h;
 }
@@ -456,7 +474,7 @@ Expected<json> AgentHost::create_agent(const json& body) {
   if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"");
   if (!body.contains("learner") || !body["learner"].is_string() ||
       !agent::learner_kind_from_string(body["learner"].get<std::string>()))
-    return bad_request("learner", "expected \"san-rl\" or \"q-learning\"");
+    return bad_request("learner", "expected \"san-rl\", \"san-rl-vector\" or \"q-learning\"");
   r.learner = body["learner"].get<std::string>();
   if (body.contains("name")) {
     if (!body["name"].is_string() || body["name"].get<std::string>().empty() || body["name"].get<std::string>().size() > 128)
@@ -684,21 +702,26 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         std::lock_guard lock(mutex_);
         index = h->record.episodes;
       }
-      const agent::QTable before = h->learner->q_table();
+      const std::vector<agent::QTable> before(h->learner->q_tables().begin(), h->learner->q_tables().end());
       RunObserver observer(*this, *h, run_world, run.pace == "realtime", index);
       const auto result = agent::run_episode(*h->learner, world, binding,
                                              agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
                                              &observer);
       if (result.cancelled) {
-        h->learner->q_table() = before;  // Q-learning updates mid-episode; the episode never happened
+        // Q-learning updates mid-episode; the episode never happened
+        std::copy(before.begin(), before.end(), h->learner->q_tables().begin());
         break;
       }
-      // The Q-values the episode changed, by name.
+      // The Q-values the episode changed, by name (and goal, for per-goal values).
       std::vector<storage::QValueRecord> changed;
-      for (const auto& [state, row] : h->learner->q_table().rows()) {
-        const auto old = before.row(state);
-        for (std::size_t x = 0; x < row.size(); ++x)
-          if (row[x] != old[x]) changed.push_back({state_json(network, state).dump(), network.modules[x].name, row[x]});
+      for (std::size_t t = 0; t < before.size(); ++t) {
+        const auto goal = goal_of(*h->learner, t);
+        for (const auto& [state, row] : h->learner->q_tables()[t].rows()) {
+          const auto old = before[t].row(state);
+          for (std::size_t x = 0; x < row.size(); ++x)
+            if (row[x] != old[x])
+              changed.push_back({state_json(network, state).dump(), network.modules[x].name, row[x], goal});
+        }
       }
       storage::EpisodeRecord e;
       e.agent_id = id;
@@ -787,9 +810,37 @@ Expected<json> AgentHost::q_table(std::int64_t id) {
   for (const auto& m : h->net->network().modules) modules.push_back(m.name);
   json entries = json::array();
   // The stored table: always the one after the stored episodes, whatever a run is doing.
-  for (const auto& q : store_.q_values(id))
-    entries.push_back({{"state", json::parse(q.state)}, {"module", q.module}, {"value", q.value}});
-  return json{{"learner", h->record.learner}, {"modules", modules}, {"entries", entries}};
+  const auto rows = store_.q_values(id);
+  if (!h->learner->per_goal_values()) {
+    for (const auto& q : rows)
+      entries.push_back({{"state", json::parse(q.state)}, {"module", q.module}, {"value", q.value}});
+    return json{{"learner", h->record.learner}, {"modules", modules}, {"entries", entries}};
+  }
+  // Per-goal values: one entry per (state, module) with each goal's Q_g, and as `value` the
+  // Σ_g (p_g / Σp) Q_g that enters the activation under the current priorities.
+  const auto& network = h->net->network();
+  const auto w = h->learner->priorities();
+  json goals = json::array();
+  for (const auto& g : network.goals) goals.push_back(g.name);
+  for (std::size_t i = 0; i < rows.size();) {
+    std::vector<double> values(network.goals.size(), 0.0);
+    json by_goal = json::object();
+    for (const auto& g : network.goals) by_goal[g.name] = 0.0;
+    std::size_t k = i;
+    for (; k < rows.size() && rows[k].state == rows[i].state && rows[k].module == rows[i].module; ++k) {
+      if (auto g = network.find_goal(rows[k].goal)) {
+        values[*g] = rows[k].value;
+        by_goal[rows[k].goal] = rows[k].value;
+      }
+    }
+    entries.push_back({{"state", json::parse(rows[i].state)},
+                       {"module", rows[i].module},
+                       {"value", agent::combine_reward(values, w)},
+                       {"values", by_goal}});
+    i = k;
+  }
+  return json{{"learner", h->record.learner}, {"modules", modules},           {"goals", goals},
+              {"priorities", priorities_json(network, w)}, {"entries", entries}};
 }
 
 Expected<json> AgentHost::policy(std::int64_t id) {
@@ -799,7 +850,7 @@ Expected<json> AgentHost::policy(std::int64_t id) {
   // A learner of its own, from the stored Q-table and the current priorities, so reading
   // the policy never touches the learner a run is using.
   auto probe = agent::make_learner(h->kind, h->net, h->params, 0);
-  load_q(probe->q_table(), network, store_.q_values(id));
+  load_q(*probe, store_.q_values(id));
   const auto w = h->learner->priorities();
   (void)probe->set_priorities(w);
   std::vector<agent::State> states;
@@ -811,7 +862,9 @@ Expected<json> AgentHost::policy(std::int64_t id) {
       states.push_back(s);
     }
   } else {  // too many states to list: the ones the agent has learned about
-    for (const auto& [state, row] : probe->q_table().rows()) states.push_back(state);
+    for (const auto& table : probe->q_tables())
+      for (const auto& [state, row] : table.rows())
+        if (std::find(states.begin(), states.end(), state) == states.end()) states.push_back(state);
   }
   json items = json::array();
   for (const auto& s : states) {

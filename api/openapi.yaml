@@ -709,7 +709,10 @@ paths:
         '200':
           description: |
             The stored Q-table (always the one after the stored episodes). Only the
-            (state, module) pairs learned so far are listed; an absent pair is 0.
+            (state, module) pairs learned so far are listed; an absent pair is 0. For a
+            `san-rl-vector` agent each entry also has `values`, the per-goal Q_g(s, x) by goal
+            name, and `value` is their combination Σ_g (p_g / Σp) Q_g(s, x) under the current
+            `priorities`, which the table then shows with the goal names (`goals`).
           content:
             application/json:
               schema:
@@ -1119,7 +1122,11 @@ components:
       enum: [train, test]
     Learner:
       type: string
-      enum: [san-rl, q-learning]
+      description: |
+        `san-rl` (the paper's SAN-RL), `q-learning` (its baseline), or `san-rl-vector`: SAN-RL
+        with one value per goal, Q_g(s, x), each learned from that goal's reward component, and
+        the value activation ω Σ_g (p_g / Σp) Q_g(s, x) under the current priorities.
+      enum: [san-rl, q-learning, san-rl-vector]
     Outcome:
       type: string
       enum: [reached, dead, timeout]
@@ -1968,6 +1975,7 @@ components:
             $ref: '#/components/schemas/Episode'
     QEntry:
       type: object
+      additionalProperties: false
       required: [state, module, value]
       properties:
         state:
@@ -1976,9 +1984,30 @@ components:
           $ref: '#/components/schemas/Name'
         value:
           type: number
+          description: Q(s, x); for per-goal values, Σ_g (p_g / Σp) Q_g(s, x) under the current priorities.
+        values:
+          type: object
+          description: Per-goal values Q_g(s, x) by goal name (san-rl-vector only; a goal not yet learned is 0).
+          additionalProperties:
+            type: number
     QTable:
       type: object
+      additionalProperties: false
       required: [learner, modules, entries]
+      example:
+        learner: san-rl-vector
+        modules: [GoToTarget, Hide]
+        goals: [reach_target, stay_safe]
+        priorities:
+          reach_target: 1.1
+          stay_safe: 1.0
+        entries:
+          - state: [Enemy]
+            module: Hide
+            value: -0.1476
+            values:
+              reach_target: -0.25
+              stay_safe: -0.035
       properties:
         learner:
           $ref: '#/components/schemas/Learner'
@@ -1987,6 +2016,15 @@ components:
           description: The network's modules in network order.
           items:
             $ref: '#/components/schemas/Name'
+        goals:
+          type: array
+          description: The network's goals in network order (san-rl-vector only).
+          items:
+            $ref: '#/components/schemas/Name'
+        priorities:
+          description: The priorities `value` is combined under (san-rl-vector only).
+          allOf:
+            - $ref: '#/components/schemas/Priorities'
         entries:
           type: array
           items:

@@ -11,7 +11,8 @@ websocket_session::websocket_session(tcp::socket&& socket, std::shared_ptr<share
       state_(std::move(state)),
       metrics_(metrics),
       agent_(agent),
-      tick_period_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / tick_hz))) {}
+      tick_period_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / tick_hz))),
+      tick_timer_(ws_.get_executor()) {}
 
 websocket_session::~websocket_session() {
   if (joined_) {
@@ -73,9 +74,30 @@ void websocket_session::on_send(api::FrameKind kind, std::shared_ptr<const std::
   if (closing_) return;
   if (kind == api::FrameKind::tick) {
     const auto now = std::chrono::steady_clock::now();
-    if (now - last_tick_ < tick_period_) return;  // this client's tick rate
+    if (now - last_tick_ < tick_period_) {
+      pending_tick_ = std::move(frame);
+      if (!tick_timer_armed_) {
+        tick_timer_armed_ = true;
+        tick_timer_.expires_at(last_tick_ + tick_period_);
+        tick_timer_.async_wait(beast::bind_front_handler(&websocket_session::on_tick_period, shared_from_this()));
+      }
+      return;
+    }
     last_tick_ = now;
+    pending_tick_.reset();  // this one is newer
   }
+  enqueue(kind, std::move(frame));
+}
+
+void websocket_session::on_tick_period(beast::error_code ec) {
+  tick_timer_armed_ = false;
+  if (ec || closing_ || !pending_tick_) return;
+  last_tick_ = std::chrono::steady_clock::now();
+  enqueue(api::FrameKind::tick, std::move(pending_tick_));
+  pending_tick_.reset();
+}
+
+void websocket_session::enqueue(api::FrameKind kind, std::shared_ptr<const std::string> frame) {
   if (queue_.size() >= k_queue_limit) {
     // Full: drop the most droppable of the queued frames and this one (never the frame
     // being written); with only essential frames left, the client cannot keep up.
@@ -111,6 +133,7 @@ void websocket_session::on_write(beast::error_code ec, std::size_t) {
   if (ec) {
     closing_ = true;
     queue_.clear();
+    tick_timer_.cancel();
     return;
   }
   if (!queue_.empty() && !closing_) do_write();
@@ -119,6 +142,7 @@ void websocket_session::on_write(beast::error_code ec, std::size_t) {
 void websocket_session::fail_slow() {
   log_warn("stream client of agent " + std::to_string(agent_) + " cannot keep up; closing it");
   closing_ = true;
+  tick_timer_.cancel();
   // The frame being written must outlive its write; the rest can go.
   queue_.erase(queue_.begin() + (writing_ && !queue_.empty() ? 1 : 0), queue_.end());
   // Closing the socket ends any pending write, so the close never waits behind it.
@@ -129,6 +153,7 @@ void websocket_session::close() {
   net::post(ws_.get_executor(), [self = shared_from_this()] {
     if (self->closing_) return;
     self->closing_ = true;
+    self->tick_timer_.cancel();
     if (self->writing_) {
       beast::get_lowest_layer(self->ws_).socket().close();
       return;

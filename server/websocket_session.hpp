@@ -37,6 +37,8 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   void do_read();
   void on_read(beast::error_code ec, std::size_t bytes);
   void on_send(api::FrameKind kind, std::shared_ptr<const std::string> frame);
+  void enqueue(api::FrameKind kind, std::shared_ptr<const std::string> frame);
+  void on_tick_period(beast::error_code ec);
   void do_write();
   void on_write(beast::error_code ec, std::size_t bytes);
   void fail_slow();
@@ -48,6 +50,11 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   std::int64_t agent_;
   std::chrono::steady_clock::duration tick_period_;
   std::chrono::steady_clock::time_point last_tick_{};
+  // This client's tick rate, latest wins: a tick inside the period waits for its end,
+  // replaced by any newer one, so the last state of a burst is always shown.
+  std::shared_ptr<const std::string> pending_tick_;
+  net::steady_timer tick_timer_;
+  bool tick_timer_armed_ = false;
   std::deque<Frame> queue_;
   bool writing_ = false, joined_ = false, closing_ = false;
 };

@@ -32,7 +32,7 @@ class FixedPolicy final : public agent::Learner {
   [[nodiscard]] std::string_view name() const { return to_string(policy_); }
 
   std::optional<agent::Decision> decide(const agent::State& s) override;
-  void end_episode(double /*reward*/) override {}
+  void end_episode(double /*reward*/, std::span<const double> /*components*/) override {}
   [[nodiscard]] std::optional<std::size_t> greedy_choice(const agent::State& s) const override;
   // No spreading: every activation is 0.
   [[nodiscard]] std::span<const double> activation() const override { return zeros_; }

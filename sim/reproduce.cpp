@@ -24,11 +24,16 @@ using nlohmann::ordered_json;
 using agent::EpisodeMode;
 
 constexpr const char* k_policy_names[] = {"always-go", "hide-when-enemy"};
-constexpr const char* k_learner_names[] = {"san-rl", "q-learning"};
-constexpr agent::LearnerKind k_learners[] = {agent::LearnerKind::san_rl, agent::LearnerKind::q_learning};
+// The paper's two learners, then SAN-RL with per-goal values (trained alike, on the same seeds).
+constexpr const char* k_learner_names[] = {"san-rl", "q-learning", "san-rl-vector"};
+constexpr const char* k_learner_keys[] = {"san_rl", "q_learning", "san_rl_vector"};
+constexpr agent::LearnerKind k_learners[] = {agent::LearnerKind::san_rl, agent::LearnerKind::q_learning,
+                                             agent::LearnerKind::san_rl_vector};
+constexpr std::size_t k_san = 0, k_q = 1, k_vector = 2, k_learner_count = 3;
 // Stream offsets of the experiments, so adding one never shifts another's seeds.
 constexpr double k_settle = 0.01;
-constexpr std::uint64_t k_learning_stream = 1, k_before_stream = 2, k_policy_stream = 3, k_figure_stream = 4;
+constexpr std::uint64_t k_learning_stream = 1, k_before_stream = 2, k_policy_stream = 3, k_figure_stream = 4,
+                        k_sweep_stream = 5, k_retrain_stream = 6;
 
 ordered_json to_json(const Estimate& e) {
   return {{"mean", e.mean}, {"ci95", {e.low, e.high}}, {"n", e.n}};
@@ -208,9 +213,9 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
     std::vector<std::unique_ptr<agent::Agent>> trained;
     std::size_t idles = 0;  // runs whose greedy choice in {} is a module that cannot run there
   };
-  LearnerRuns runs[2];
-  Estimate final_block[2];
-  for (std::size_t l = 0; l < 2; ++l) {
+  LearnerRuns runs[k_learner_count];
+  Estimate final_block[k_learner_count];
+  for (std::size_t l = 0; l < k_learner_count; ++l) {
     for (std::size_t r = 0; r < o.runs; ++r) {
       const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_learning_stream), r);  // both learners alike
       auto a = std::make_unique<agent::Agent>(agent::make_learner(k_learners[l], net, o.learner, seed), seed);
@@ -239,11 +244,12 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
 
   svg::Chart fig4{"Figure 4: test reward while learning (mean of " + std::to_string(o.runs) + " runs, 95 % band)",
                   "training episode", "mean test reward", {}, {}, std::nullopt, ""};
-  const char* colors[] = {"#1f77b4", "#ff7f0e"};
-  for (std::size_t l = 0; l < 2; ++l) {
-    const std::string key = l == 0 ? "san_rl" : "q_learning";
+  const char* colors[] = {"#1f77b4", "#ff7f0e", "#17becf"};
+  for (std::size_t l = 0; l < k_learner_count; ++l) {
+    const std::string key = k_learner_keys[l];
     ordered_json curve = ordered_json::array(), band = ordered_json::array(), hide_fraction = ordered_json::array();
-    svg::Series series{k_learner_names[l], {}, {}, {}, {}, colors[l], false, true};
+    svg::Series series{l == k_vector ? "san-rl-vector (at 1:1 it learns what san-rl learns)" : k_learner_names[l],
+                       {}, {}, {}, {}, colors[l], false, true};
     std::string csv = "block,last_episode,mean_test_reward,ci95_low,ci95_high,hide_fraction\n";
     std::vector<Estimate> per_block;
     for (std::size_t b = 0; b < blocks; ++b) {
@@ -387,37 +393,77 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
   }
 
   // ---- §4.4: reconfiguration without retraining, and the sweep ----
-  // Each trained agent at new priorities: its greedy choice in {Enemy}, its reward over test
-  // episodes, and the regret against the better fixed policy run on the very same episode
-  // seeds (paired, so the difference is not drowned by the episodes' own noise).
+  // A learner at new priorities: its greedy choice in {Enemy}, its reward over test episodes,
+  // and the regret against the better fixed policy. The episode seeds depend only on the
+  // point, the run and the episode, so at a point every learner and the fixed policy meet the
+  // very same episodes (paired, so the difference is not drowned by the episodes' own noise).
+  struct AtPoint {
+    double reward = 0, regret = 0;  // means over the run's test episodes
+    bool go = false;                // greedy choice in {Enemy} is GoToTarget
+  };
+  auto best_fixed = [&](double p_target, double p_safe) -> std::size_t {
+    return levels[0].reward(p_target, p_safe).mean >= levels[1].reward(p_target, p_safe).mean ? 0 : 1;
+  };
+  auto evaluate_at = [&](agent::Learner& learner, double p_target, double p_safe, std::uint64_t run_seed) {
+    AtPoint result;
+    const auto previous = learner.priorities();
+    if (auto err = learner.set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
+    result.go = learner.greedy_choice(enemy_state) == go;
+    auto best = make_fixed_policy(k_policy_names[best_fixed(p_target, p_safe)], net);
+    if (auto err = best->set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
+    const auto n = static_cast<double>(o.sweep_episodes);
+    for (std::size_t e = 0; e < o.sweep_episodes; ++e) {
+      const auto seed = agent::mix_seed(run_seed, e);
+      const double r = agent::run_episode(learner, paper.world, paper.binding, seed, EpisodeMode::test).reward;
+      const double rb = agent::run_episode(*best, paper.world, paper.binding, seed, EpisodeMode::test).reward;
+      result.reward += r / n;
+      result.regret += (rb - r) / n;
+    }
+    (void)learner.set_priorities(previous);
+    return result;
+  };
   struct Reconfigured {
     Estimate go_rate, reward, regret;
     std::size_t best = 0;  // the better fixed policy at these priorities
+    std::vector<AtPoint> per_run;
   };
-  auto reconfigure = [&](double p_target, double p_safe, std::size_t episodes) {
+  auto summarize = [&](std::vector<AtPoint> per_run, std::size_t best) {
     Reconfigured result;
-    result.best = levels[0].reward(p_target, p_safe).mean >= levels[1].reward(p_target, p_safe).mean ? 0 : 1;
+    result.best = best;
+    std::vector<double> reward, regret;
     std::size_t goes = 0;
-    RunningStats reward, regret;
-    for (auto& a : runs[0].trained) {
-      auto& learner = a->learner();
-      const auto previous = learner.priorities();
-      if (auto err = learner.set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
-      goes += learner.greedy_choice(enemy_state) == go;
-      agent::Agent best(make_fixed_policy(k_policy_names[result.best], net), a->seed(), a->episodes());
-      if (auto err = best.learner().set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
-      for (std::size_t e = 0; e < episodes; ++e) {
-        const double r = a->run_episode(paper.world, paper.binding, EpisodeMode::test).reward;
-        const double rb = best.run_episode(paper.world, paper.binding, EpisodeMode::test).reward;
-        reward.add(r);
-        regret.add(rb - r);
-      }
-      (void)learner.set_priorities(previous);
+    for (const auto& a : per_run) {
+      reward.push_back(a.reward);
+      regret.push_back(a.regret);
+      goes += a.go;
     }
-    result.go_rate = wilson(goes, o.runs);
-    result.reward = reward.estimate();
-    result.regret = regret.estimate();
+    result.go_rate = wilson(goes, per_run.size());
+    result.reward = estimate_of(reward);
+    result.regret = estimate_of(regret);
+    result.per_run = std::move(per_run);
     return result;
+  };
+  // The agents trained at equal priorities (learner index l), reconfigured to (p_target, p_safe).
+  auto reconfigure = [&](std::size_t l, double p_target, double p_safe, std::uint64_t point) {
+    std::vector<AtPoint> per_run;
+    for (std::size_t r = 0; r < o.runs; ++r)
+      per_run.push_back(evaluate_at(runs[l].trained[r]->learner(), p_target, p_safe,
+                                    agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), point), r)));
+    return summarize(std::move(per_run), best_fixed(p_target, p_safe));
+  };
+  // The upper reference: a Q-learner trained afresh at (p_target, p_safe), so its reward is the
+  // one those priorities define; as many training episodes as the others had at 1:1.
+  auto retrain = [&](double p_target, double p_safe, std::uint64_t point) {
+    std::vector<AtPoint> per_run;
+    for (std::size_t r = 0; r < o.runs; ++r) {
+      const auto seed = agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_retrain_stream), point), r);
+      agent::Agent q(agent::make_learner(agent::LearnerKind::q_learning, net, o.learner, seed), seed);
+      if (auto err = q.learner().set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
+      for (std::size_t e = 0; e < o.train_episodes; ++e) q.run_episode(paper.world, paper.binding, EpisodeMode::train);
+      per_run.push_back(evaluate_at(q.learner(), p_target, p_safe,
+                                    agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), point), r)));
+    }
+    return summarize(std::move(per_run), best_fixed(p_target, p_safe));
   };
   auto action_json = [&](const Estimate& go_rate) {
     return ordered_json{{"enemy_action", go_rate.mean > 0.5 ? "GoToTarget" : "Hide"},
@@ -426,8 +472,8 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
                         {"runs", o.runs}};
   };
   {
-    auto setting = [&](double p_target, double p_safe) {
-      const auto r = reconfigure(p_target, p_safe, o.sweep_episodes);
+    auto setting = [&](double p_target, double p_safe, std::uint64_t point) {
+      const auto r = reconfigure(k_san, p_target, p_safe, point);
       auto j = action_json(r.go_rate);
       j["priorities"] = {{"reach_target", p_target}, {"stay_safe", p_safe}};
       j["mean_reward"] = r.reward.mean;
@@ -437,49 +483,141 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
       j["hide_when_enemy_reward"] = levels[1].reward(p_target, p_safe).mean;
       return j;
     };
-    report["reconfigure"]["equal"] = setting(1.0, 1.0);
-    report["reconfigure"]["target_1_1"] = setting(1.1, 1.0);
-    report["reconfigure"]["safe_1_1"] = setting(1.0, 1.1);
+    report["reconfigure"]["equal"] = setting(1.0, 1.0, 1000);
+    report["reconfigure"]["target_1_1"] = setting(1.1, 1.0, 1001);
+    report["reconfigure"]["safe_1_1"] = setting(1.0, 1.1, 1002);
   }
+
+  // The sweep: each goal's priority from 0.5 to 2.0 in steps of 0.1, the other at 1.0, for
+  // san-rl and san-rl-vector (trained once at 1:1) and a Q-learner retrained at each point.
+  const char* swept_goals[] = {"reach_target", "stay_safe"};
+  constexpr std::size_t k_steps = 16, k_sweep_learners = 3;
+  const char* sweep_names[k_sweep_learners] = {"san-rl", "san-rl-vector", "q-learning"};
+  const char* sweep_labels[k_sweep_learners] = {"san-rl (trained at 1:1)", "san-rl-vector (trained at 1:1)",
+                                                "q-learning (retrained at each point)"};
+  const char* sweep_colors[k_sweep_learners] = {"#1f77b4", "#17becf", "#ff7f0e"};
   ordered_json sweep = ordered_json::array();
-  svg::Series agent_curve{"san-rl (trained at 1:1, reconfigured)", {}, {}, {}, {}, "#1f77b4", false, true};
-  svg::Series go_curve{"always-go", {}, {}, {}, {}, "#2ca02c", true, false};
-  svg::Series hide_curve{"hide-when-enemy", {}, {}, {}, {}, "#9467bd", true, false};
-  std::string sweep_csv = "learner,priority,enemy_action,go_fraction,mean_reward,always_go,hide_when_enemy,regret\n";
-  std::optional<double> behaviour_flip;
-  bool previous_go = false;
-  for (int step = 0; step <= 15; ++step) {
-    const double p = 0.5 + 0.1 * step;
-    const auto rc = reconfigure(p, 1.0, o.sweep_episodes);
-    const auto& go_rate = rc.go_rate;
-    const auto& reward = rc.reward;
-    const double ra = levels[0].reward(p, 1.0).mean, rb = levels[1].reward(p, 1.0).mean;
-    const double regret = rc.regret.mean;
-    const bool now_go = go_rate.mean > 0.5;
-    if (step > 0 && now_go != previous_go && !behaviour_flip) behaviour_flip = p;
-    previous_go = now_go;
-    auto point = action_json(go_rate);
-    point["learner"] = "san-rl";
-    point["priority"] = p;
-    point["mean_reward"] = reward.mean;
-    point["reward_ci95"] = {reward.low, reward.high};
-    point["best_fixed_policy"] = k_policy_names[rc.best];
-    point["best_fixed_reward"] = std::max(ra, rb);
-    point["regret"] = regret;
-    point["regret_ci95"] = {rc.regret.low, rc.regret.high};
-    sweep.push_back(point);
-    agent_curve.x.push_back(p);
-    agent_curve.y.push_back(reward.mean);
-    agent_curve.low.push_back(reward.low);
-    agent_curve.high.push_back(reward.high);
-    go_curve.x.push_back(p);
-    go_curve.y.push_back(ra);
-    hide_curve.x.push_back(p);
-    hide_curve.y.push_back(rb);
-    sweep_csv += "san-rl," + fmt(p, 2) + "," + point["enemy_action"].get<std::string>() + "," + fmt(go_rate.mean, 4) +
-                 "," + fmt(reward.mean, 6) + "," + fmt(ra, 6) + "," + fmt(rb, 6) + "," + fmt(regret, 6) + "\n";
+  std::string sweep_csv =
+      "learner,goal,priority,enemy_action,go_fraction,mean_reward,always_go,hide_when_enemy,best_fixed,regret\n";
+  // Per learner: each run's regret summed over the points (per sweep and both), and the EUM.
+  std::vector<std::vector<double>> total_regret(k_sweep_learners, std::vector<double>(o.runs, 0.0));
+  std::vector<std::vector<std::vector<double>>> sweep_regret(
+      k_sweep_learners, std::vector<std::vector<double>>(2, std::vector<double>(o.runs, 0.0)));
+  std::vector<std::vector<double>> eum(k_sweep_learners, std::vector<double>(2, 0.0));
+  std::vector<double> eum_best(2, 0.0), eum_go(2, 0.0), eum_hide(2, 0.0);
+  std::optional<double> behaviour_flip;  // san-rl's, over reach_target: the paper's §4.4
+  ordered_json flips = ordered_json::object();
+  std::vector<std::string> sweep_svgs;
+  svg::Chart regret_chart{"Regret against the better fixed policy over the sweep (mean of " + std::to_string(o.runs) +
+                              " runs, 95 % band)",
+                          "swept priority (the other goal at 1.0)", "regret", {}, {}, std::nullopt, ""};
+  for (std::size_t g = 0; g < 2; ++g) {
+    svg::Chart chart{std::string("Reconfiguration: ") + swept_goals[g] + " priority swept (" + swept_goals[1 - g] +
+                         " 1.0)",
+                     std::string(swept_goals[g]) + " priority", "mean reward under those priorities", {}, {},
+                     std::nullopt, ""};
+    std::vector<svg::Series> reward_curves, regret_curves;
+    for (std::size_t l = 0; l < k_sweep_learners; ++l) {
+      reward_curves.push_back({sweep_labels[l], {}, {}, {}, {}, sweep_colors[l], false, true});
+      regret_curves.push_back({std::string(sweep_labels[l]) + ", " + swept_goals[g], {}, {}, {}, {}, sweep_colors[l],
+                               g == 1, true});
+    }
+    svg::Series go_curve{"always-go", {}, {}, {}, {}, "#2ca02c", true, false};
+    svg::Series hide_curve{"hide-when-enemy", {}, {}, {}, {}, "#9467bd", true, false};
+    std::vector<bool> previous_go(k_sweep_learners, false);
+    std::vector<std::optional<double>> flip(k_sweep_learners);
+    for (std::size_t step = 0; step < k_steps; ++step) {
+      const double p = 0.5 + 0.1 * static_cast<double>(step);
+      const double p_target = g == 0 ? p : 1.0, p_safe = g == 0 ? 1.0 : p;
+      const std::uint64_t point = g * k_steps + step;
+      const double ra = levels[0].reward(p_target, p_safe).mean, rb = levels[1].reward(p_target, p_safe).mean;
+      const auto steps = static_cast<double>(k_steps);
+      eum_go[g] += ra / steps;
+      eum_hide[g] += rb / steps;
+      eum_best[g] += std::max(ra, rb) / steps;
+      go_curve.x.push_back(p);
+      go_curve.y.push_back(ra);
+      hide_curve.x.push_back(p);
+      hide_curve.y.push_back(rb);
+      for (std::size_t l = 0; l < k_sweep_learners; ++l) {
+        const auto rc = l == 0 ? reconfigure(k_san, p_target, p_safe, point)
+                        : l == 1 ? reconfigure(k_vector, p_target, p_safe, point)
+                                 : retrain(p_target, p_safe, point);
+        const bool now_go = rc.go_rate.mean > 0.5;
+        if (step > 0 && now_go != previous_go[l] && !flip[l]) flip[l] = p;
+        previous_go[l] = now_go;
+        for (std::size_t r = 0; r < o.runs; ++r) {
+          total_regret[l][r] += rc.per_run[r].regret;
+          sweep_regret[l][g][r] += rc.per_run[r].regret;
+        }
+        eum[l][g] += rc.reward.mean / steps;
+        auto pt = action_json(rc.go_rate);
+        pt["learner"] = sweep_names[l];
+        pt["trained"] = l == 2 ? "at this point" : "at equal priorities";
+        pt["goal"] = swept_goals[g];
+        pt["priority"] = p;
+        pt["priorities"] = {{"reach_target", p_target}, {"stay_safe", p_safe}};
+        pt["mean_reward"] = rc.reward.mean;
+        pt["reward_ci95"] = {rc.reward.low, rc.reward.high};
+        pt["best_fixed_policy"] = k_policy_names[rc.best];
+        pt["best_fixed_reward"] = std::max(ra, rb);
+        pt["regret"] = rc.regret.mean;
+        pt["regret_ci95"] = {rc.regret.low, rc.regret.high};
+        sweep.push_back(pt);
+        auto& curve = reward_curves[l];
+        curve.x.push_back(p);
+        curve.y.push_back(rc.reward.mean);
+        curve.low.push_back(rc.reward.low);
+        curve.high.push_back(rc.reward.high);
+        auto& rcurve = regret_curves[l];
+        rcurve.x.push_back(p);
+        rcurve.y.push_back(rc.regret.mean);
+        rcurve.low.push_back(rc.regret.low);
+        rcurve.high.push_back(rc.regret.high);
+        sweep_csv += std::string(sweep_names[l]) + "," + swept_goals[g] + "," + fmt(p, 2) + "," +
+                     pt["enemy_action"].get<std::string>() + "," + fmt(rc.go_rate.mean, 4) + "," +
+                     fmt(rc.reward.mean, 6) + "," + fmt(ra, 6) + "," + fmt(rb, 6) + "," + k_policy_names[rc.best] +
+                     "," + fmt(rc.regret.mean, 6) + "\n";
+      }
+    }
+    for (std::size_t l = 0; l < k_sweep_learners; ++l)
+      flips[sweep_names[l]][swept_goals[g]] = flip[l] ? ordered_json(*flip[l]) : ordered_json(nullptr);
+    if (g == 0) behaviour_flip = flip[0];
+    chart.series = reward_curves;
+    chart.series.push_back(go_curve);
+    chart.series.push_back(hide_curve);
+    chart.marker_x = flip[0];
+    chart.marker_label = flip[0] ? "san-rl's behaviour flips" : "";
+    sweep_svgs.push_back(svg::line_chart(chart));
+    for (auto& c : regret_curves) regret_chart.series.push_back(std::move(c));
+    progress(std::string("reproduce: ") + swept_goals[g] + " sweep done");
   }
   report["reconfigure"]["sweep"] = sweep;
+  // Per learner: the regret summed over the sweep's points (mean over runs of each run's sum,
+  // and its CI), and the expected utility over the sweep (EUM: the mean over the points of the
+  // reward achieved); beside them the fixed policies' and the best fixed policy's EUM.
+  ordered_json summary = ordered_json::object();
+  for (std::size_t l = 0; l < k_sweep_learners; ++l) {
+    auto& j = summary[sweep_names[l]];
+    j["trained"] = l == 2 ? "at each point" : "at equal priorities";
+    j["total_regret"] = to_json(estimate_of(total_regret[l]));
+    for (std::size_t g = 0; g < 2; ++g) j["regret_by_sweep"][swept_goals[g]] = to_json(estimate_of(sweep_regret[l][g]));
+    j["eum"] = 0.5 * (eum[l][0] + eum[l][1]);
+    for (std::size_t g = 0; g < 2; ++g) j["eum_by_sweep"][swept_goals[g]] = eum[l][g];
+  }
+  for (const auto& [name, values] : {std::pair<const char*, const std::vector<double>*>{"best-fixed", &eum_best},
+                                     {"always-go", &eum_go},
+                                     {"hide-when-enemy", &eum_hide}}) {
+    summary[name]["eum"] = 0.5 * ((*values)[0] + (*values)[1]);
+    for (std::size_t g = 0; g < 2; ++g) summary[name]["eum_by_sweep"][swept_goals[g]] = (*values)[g];
+  }
+  report["reconfigure"]["summary"] = summary;
+  {  // Paired by run (the same training seeds, the same test episodes): vector minus san-rl.
+    std::vector<double> diff;
+    for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[1][r] - total_regret[0][r]);
+    report["reconfigure"]["vector_minus_san_rl_total_regret"] = to_json(estimate_of(diff));
+  }
+  report["reconfigure"]["behaviour_flips"] = flips;
   // Where the fixed policies' rewards cross: R_A − R_B = (p ΔT + ΔH)/(p + 1) = 0.
   const double d_time = estimate_of(levels[0].time).mean - estimate_of(levels[1].time).mean;
   const double d_health = estimate_of(levels[0].health).mean - estimate_of(levels[1].health).mean;
@@ -487,11 +625,9 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
   report["reconfigure"]["reward_flip_priority"] = reward_flip;
   report["reconfigure"]["behaviour_flip_priority"] = behaviour_flip ? ordered_json(*behaviour_flip) : ordered_json(nullptr);
   out.files.emplace_back("sweep.csv", sweep_csv);
-  svg::Chart sweep_chart{"Reconfiguration: reach_target priority swept (stay_safe 1.0), no retraining",
-                         "reach_target priority", "mean reward under those priorities",
-                         {agent_curve, go_curve, hide_curve}, {}, behaviour_flip,
-                         behaviour_flip ? "behaviour flips" : ""};
-  out.files.emplace_back("sweep.svg", svg::line_chart(sweep_chart));
+  out.files.emplace_back("sweep.svg", sweep_svgs[0]);
+  out.files.emplace_back("sweep_stay_safe.svg", sweep_svgs[1]);
+  out.files.emplace_back("sweep_regret.svg", svg::line_chart(regret_chart));
   progress("reproduce: reconfiguration sweep done");
 
   // ---- report.md: each result beside the paper's claim ----
@@ -555,18 +691,49 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
           "the target gamma * max Q({}, .), closer to 0 than the reward GoToTarget leads to. So the baseline learns to idle "
           "until the time limit in many runs, and its test reward stays below both fixed policies. The paper saw "
           "Q-learning \"quickly learn\" that Hide was not valuable; under the reward as WORLD.md reads it, it does not.\n\n";
-    md << "## Reconfiguration sweep (stay_safe 1.0)\n\nRegret: the better fixed policy's reward minus the agent's, both "
-          "run on the same episode seeds.\n\n| reach_target | enemy action (fraction running) | reward | best "
-          "fixed | regret (95 % CI) |\n|---|---|---|---|---|\n";
-    for (const auto& pt : rc["sweep"])
-      md << "| " << fmt(pt["priority"].get<double>(), 1) << " | " << pt["enemy_action"].get<std::string>() << " ("
-         << fmt(pt["go_fraction"].get<double>(), 2) << ") | " << fmt(pt["mean_reward"].get<double>()) << " | "
-         << pt["best_fixed_policy"].get<std::string>() << " " << fmt(pt["best_fixed_reward"].get<double>()) << " | "
-         << fmt(pt["regret"].get<double>(), 4) << " [" << fmt(pt["regret_ci95"][0].get<double>(), 4) << ", "
-         << fmt(pt["regret_ci95"][1].get<double>(), 4) << "] |\n";
+    md << "## Reconfiguration sweeps\n\nEach goal's priority from 0.5 to 2.0, the other at 1.0. san-rl and "
+          "san-rl-vector (one value per goal, combined under the current priorities) are trained once at 1:1; the "
+          "Q-learner is retrained at each point, with the reward of that point. Regret: the better fixed policy's "
+          "reward minus the learner's, both run on the same episode seeds; EUM: the mean over the points of the reward "
+          "achieved.\n\n| learner | total regret (95 % CI) | regret, reach_target sweep | regret, stay_safe sweep | EUM "
+          "|\n|---|---|---|---|---|\n";
+    for (const auto& [name, j] : rc["summary"].items()) {
+      if (!j.contains("total_regret")) continue;
+      const auto ci = [&](const ordered_json& e) {
+        return fmt(e["mean"].get<double>(), 4) + " [" + fmt(e["ci95"][0].get<double>(), 4) + ", " +
+               fmt(e["ci95"][1].get<double>(), 4) + "]";
+      };
+      md << "| " << name << " (trained " << j["trained"].get<std::string>() << ") | " << ci(j["total_regret"]) << " | "
+         << ci(j["regret_by_sweep"]["reach_target"]) << " | " << ci(j["regret_by_sweep"]["stay_safe"]) << " | "
+         << fmt(j["eum"].get<double>(), 4) << " |\n";
+    }
+    const auto& d = rc["vector_minus_san_rl_total_regret"];
+    md << "\nEUM of the best fixed policy at each point " << fmt(rc["summary"]["best-fixed"]["eum"].get<double>(), 4)
+       << ", of always-go " << fmt(rc["summary"]["always-go"]["eum"].get<double>(), 4) << ", of hide-when-enemy "
+       << fmt(rc["summary"]["hide-when-enemy"]["eum"].get<double>(), 4)
+       << ". Total regret of san-rl-vector minus san-rl, paired by run: " << fmt(d["mean"].get<double>(), 4) << " ["
+       << fmt(d["ci95"][0].get<double>(), 4) << ", " << fmt(d["ci95"][1].get<double>(), 4) << "].\n\n"
+       << "| goal | priority | best fixed | san-rl: action, reward, regret | san-rl-vector | q-learning (retrained) "
+          "|\n|---|---|---|---|---|---|\n";
+    const auto& points = rc["sweep"];
+    for (std::size_t i = 0; i + 2 < points.size(); i += 3) {
+      md << "| " << points[i]["goal"].get<std::string>() << " | " << fmt(points[i]["priority"].get<double>(), 1) << " | "
+         << points[i]["best_fixed_policy"].get<std::string>() << " " << fmt(points[i]["best_fixed_reward"].get<double>())
+         << " |";
+      for (std::size_t l = 0; l < 3; ++l) {
+        const auto& pt = points[i + l];
+        md << " " << pt["enemy_action"].get<std::string>() << " (" << fmt(pt["go_fraction"].get<double>(), 2) << "), "
+           << fmt(pt["mean_reward"].get<double>()) << ", " << fmt(pt["regret"].get<double>(), 4) << " |";
+      }
+      md << "\n";
+    }
     md << "\nThe fixed policies' rewards cross at reach_target = " << fmt(reward_flip, 3)
-       << " (stay_safe 1.0); the agent's majority behaviour flips at "
-       << (behaviour_flip ? fmt(*behaviour_flip, 1) : std::string("no point of the sweep")) << ".\n\n";
+       << " (stay_safe 1.0); san-rl's majority behaviour flips at "
+       << (behaviour_flip ? fmt(*behaviour_flip, 1) : std::string("no point of the sweep")) << ", san-rl-vector's at "
+       << (rc["behaviour_flips"]["san-rl-vector"]["reach_target"].is_null()
+               ? std::string("no point of the sweep")
+               : fmt(rc["behaviour_flips"]["san-rl-vector"]["reach_target"].get<double>(), 1))
+       << ".\n\n";
     const auto& bias = report["discount_bias"];
     md << "## What the gamma^i update does with negative rewards\n\n"
        << "hide-when-enemy makes " << fmt(levels[1].decisions.mean(), 2) << " decisions per episode against "
@@ -575,7 +742,8 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
        << fmt(bias["learned_target_gap_hide_minus_go"].get<double>(), 4) << " where their reward gap is "
        << fmt(bias["reward_gap_hide_minus_go"].get<double>(), 4) << ", a tilt of "
        << fmt(bias["tilt_toward_hide"].get<double>(), 4) << " toward Hide.\n\n"
-       << "Figures: `fig4_learning.svg`, `fig5_policies.svg`, `fig6_transfer.svg`, `sweep.svg`; data in the CSV files "
+       << "Figures: `fig4_learning.svg`, `fig5_policies.svg`, `fig6_transfer.svg`, `sweep.svg`, `sweep_stay_safe.svg`, "
+          "`sweep_regret.svg`; data in the CSV files "
           "and `report.json`.\n";
     out.files.emplace_back("report.md", md.str());
   }

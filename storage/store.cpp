@@ -9,7 +9,7 @@ namespace {
 using nlohmann::json;
 
 // Migration k brings user_version from k to k + 1.
-constexpr std::array<std::string_view, 1> k_migrations = {
+constexpr std::array<std::string_view, 2> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -70,6 +70,20 @@ CREATE TABLE q_values (
   value REAL NOT NULL,
   PRIMARY KEY (agent_id, state, module)
 );
+)sql",
+    // Per-goal values Q_g(s, x) (san-rl-vector): a goal column, '' for a learner's single Q.
+    R"sql(
+CREATE TABLE q_values_by_goal (
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  module TEXT NOT NULL,
+  goal TEXT NOT NULL DEFAULT '',
+  value REAL NOT NULL,
+  PRIMARY KEY (agent_id, state, module, goal)
+);
+INSERT INTO q_values_by_goal (agent_id, state, module, value) SELECT agent_id, state, module, value FROM q_values;
+DROP TABLE q_values;
+ALTER TABLE q_values_by_goal RENAME TO q_values;
 )sql",
 };
 
@@ -245,10 +259,10 @@ void Store::set_world(std::int64_t agent_id, const json& world) {
 
 std::vector<QValueRecord> Store::q_values(std::int64_t agent_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT state, module, value FROM q_values WHERE agent_id = ? ORDER BY state, module");
+  Statement s(db_, "SELECT state, module, value, goal FROM q_values WHERE agent_id = ? ORDER BY state, module, goal");
   s.bind(1, agent_id);
   std::vector<QValueRecord> out;
-  while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2)});
+  while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2), s.column_text(3)});
   return out;
 }
 
@@ -275,10 +289,10 @@ void Store::record_episode(const EpisodeRecord& e, const std::vector<QValueRecor
       .bind(12, e.ticks);
   insert.run();
   Statement upsert(db_,
-                   "INSERT INTO q_values (agent_id, state, module, value) VALUES (?, ?, ?, ?) "
-                   "ON CONFLICT (agent_id, state, module) DO UPDATE SET value = excluded.value");
+                   "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES (?, ?, ?, ?, ?) "
+                   "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value");
   for (const auto& q : changed) {
-    upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.value);
+    upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.goal).bind(5, q.value);
     upsert.run();
   }
   Statement count(db_, "UPDATE agents SET episodes = ? WHERE id = ?");

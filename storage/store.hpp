@@ -29,7 +29,7 @@ struct AgentRecord {
   std::int64_t id = 0;
   std::string name;
   std::string network;
-  std::string learner;        // "san-rl" | "q-learning"
+  std::string learner;        // "san-rl" | "san-rl-vector" | "q-learning"
   nlohmann::json world;       // {"kind":"sim","map":"paper"} | {"kind":"robot",...}
   nlohmann::json params;      // learner and SAN parameters as created
   std::uint64_t seed = 0;
@@ -42,6 +42,7 @@ struct QValueRecord {
   std::string state;   // JSON array of the true conditions: ["Enemy"]
   std::string module;
   double value = 0;
+  std::string goal;    // the goal of a per-goal value Q_g (san-rl-vector); "" for Q itself
 };
 
 struct EpisodeRecord {

@@ -14,8 +14,8 @@ namespace {
 using namespace sanrl::agent;
 using sanrl::test::ScriptedWorld;
 
-std::shared_ptr<const SpreadingNetwork> navigation() {
-  auto net = network_from_json(nlohmann::json::parse(R"({
+std::shared_ptr<const SpreadingNetwork> navigation(double omega = 20) {
+  auto doc = nlohmann::json::parse(R"({
     "name": "navigation",
     "conditions": ["AtTarget", "Enemy"],
     "modules": [
@@ -26,7 +26,9 @@ std::shared_ptr<const SpreadingNetwork> navigation() {
       {"name": "reach_target", "literal": "AtTarget"},
       {"name": "stay_safe", "literal": "!Enemy"}
     ]
-  })"));
+  })");
+  doc["params"]["omega"] = omega;
+  auto net = network_from_json(doc);
   EXPECT_TRUE(net.ok());
   return std::make_shared<const SpreadingNetwork>(std::move(net).value());
 }
@@ -188,6 +190,115 @@ TEST(Reward, CombinedByTheCurrentPriorities) {
   EXPECT_DOUBLE_EQ(combine_reward(c, equal), -0.3);
   EXPECT_DOUBLE_EQ(combine_reward(c, target), (1.1 * -0.4 + 1.0 * -0.2) / 2.1);
   EXPECT_DOUBLE_EQ(combine_reward(c, none), -0.3);
+}
+
+// ---- san-rl-vector: one value Q_g(s, x) per goal, each learned from that goal's reward
+// component, combined under the current priorities as ω Σ_g (p_g / Σp) Q_g(s, x). ----
+
+constexpr std::size_t k_reach = 0, k_safe = 1;  // goal indices in navigation()
+
+TEST(SanRlVector, IsALearnerOfItsOwnKind) {
+  EXPECT_EQ(learner_kind_from_string("san-rl-vector"), LearnerKind::san_rl_vector);
+  EXPECT_EQ(to_string(LearnerKind::san_rl_vector), "san-rl-vector");
+  auto learner = make_learner(LearnerKind::san_rl_vector, navigation(), {}, 1);
+  EXPECT_EQ(learner->kind(), LearnerKind::san_rl_vector);
+  EXPECT_TRUE(learner->per_goal_values());
+  EXPECT_EQ(learner->q_tables().size(), 2U) << "one table per goal";
+  EXPECT_FALSE(make_learner(LearnerKind::san_rl, navigation(), {}, 1)->per_goal_values());
+}
+
+// {Enemy} for 3 ticks, then {} until the target at tick 6: the history is (({Enemy}, x1), ({}, Go)),
+// i = 1 and 0. Each Q_g moves α toward γ^i r_g, r_g its own goal's component.
+TEST(SanRlVector, EachGoalsValueLearnsFromItsOwnComponent) {
+  Harness h(LearnerKind::san_rl_vector, {{0, false, true}, {3, false, false}, {6, true, false}}, 100);
+  auto& learner = h.learner;
+  ASSERT_EQ(h.run(1).decisions, 2U);
+  const auto& n = h.network();
+  const auto first = h.world.started().at(0) == 0 ? k_hide : k_go;  // world behaviour 0 is Hide
+  const auto& reach = learner->q_tables()[k_reach];
+  const auto& safe = learner->q_tables()[k_safe];
+  EXPECT_NEAR(reach.value(state(n, "Enemy"), first), 0.1 * 0.9 * k_time, 1e-12);
+  EXPECT_NEAR(safe.value(state(n, "Enemy"), first), 0.1 * 0.9 * k_health, 1e-12);
+  EXPECT_NEAR(reach.value(state(n, ""), k_go), 0.1 * k_time, 1e-12);
+  EXPECT_NEAR(safe.value(state(n, ""), k_go), 0.1 * k_health, 1e-12);
+  EXPECT_EQ(reach.value(state(n, ""), k_hide), 0.0);
+
+  // A second episode: each value a further step α toward its own target.
+  h.run(2);
+  EXPECT_NEAR(learner->q_tables()[k_reach].value(state(n, ""), k_go), -0.04 + 0.1 * (k_time + 0.04), 1e-12);
+  EXPECT_NEAR(learner->q_tables()[k_safe].value(state(n, ""), k_go), -0.02 + 0.1 * (k_health + 0.02), 1e-12);
+
+  // Test episodes do not learn.
+  const auto before = learner->q_tables()[k_reach];
+  h.run(3, EpisodeMode::test);
+  EXPECT_EQ(learner->q_tables()[k_reach], before);
+}
+
+// The value activation under priorities (3, 1): Σ_g (p_g / Σp) Q_g = 0.75 Q_reach + 0.25 Q_safe,
+// worked out by hand, is exactly what a SAN-RL learner with that single Q spreads.
+TEST(SanRlVector, CombinesTheGoalsValuesUnderTheCurrentPriorities) {
+  auto net = navigation();
+  const auto& n = net->network();
+  const auto enemy = state(n, "Enemy");
+  SanRlVectorLearner vector(net, {0.9, 0.1, 0.0}, 7);
+  vector.q_tables()[k_reach].at(enemy, k_go) = -0.1;
+  vector.q_tables()[k_safe].at(enemy, k_go) = -0.9;
+  vector.q_tables()[k_reach].at(enemy, k_hide) = -0.5;
+  vector.q_tables()[k_safe].at(enemy, k_hide) = -0.1;
+  SanRlLearner scalar(net, {0.9, 0.1, 0.0}, 7);
+  scalar.q_table().at(enemy, k_go) = 0.75 * -0.1 + 0.25 * -0.9;    // -0.3
+  scalar.q_table().at(enemy, k_hide) = 0.75 * -0.5 + 0.25 * -0.1;  // -0.4
+  ASSERT_FALSE(vector.set_priorities({3.0, 1.0}));
+  ASSERT_FALSE(scalar.set_priorities({3.0, 1.0}));
+  vector.begin_episode(11, EpisodeMode::test);
+  scalar.begin_episode(11, EpisodeMode::test);
+  const auto dv = vector.decide(enemy);
+  const auto ds = scalar.decide(enemy);
+  ASSERT_TRUE(dv && ds);
+  EXPECT_EQ(dv->module, ds->module);
+  EXPECT_EQ(dv->cycles, ds->cycles);
+  ASSERT_EQ(vector.activation().size(), 2U);
+  for (std::size_t x = 0; x < 2; ++x) EXPECT_NEAR(vector.activation()[x], scalar.activation()[x], 1e-9) << x;
+  EXPECT_EQ(vector.greedy_choice(enemy), scalar.greedy_choice(enemy));
+}
+
+// The point of per-goal values: the same learned tables rank the modules the way the reward
+// of the current priorities does. Go costs safety (Q_safe −1), Hide a little time (Q_reach
+// −0.2). At reach_target 1.2 the goal activations alone would run (Q = 0 picks Go), but the
+// reward at 1.2 : 1 is −0.45 for Go against −0.11 for Hide, so it hides; at 8 : 1 it runs.
+// The values outweigh a priority difference of 0.2 only with ω well above ζ Δp (= 14 here):
+// ω 100 (with the default ω 20, ζ's share of the activation decides).
+TEST(SanRlVector, APriorityChangeReweighsTheLearnedValues) {
+  auto net = navigation(100);
+  const auto& n = net->network();
+  const auto enemy = state(n, "Enemy");
+  SanRlLearner untrained(net, {}, 3);
+  ASSERT_FALSE(untrained.set_priorities({1.2, 1.0}));
+  ASSERT_EQ(untrained.greedy_choice(enemy), k_go);
+  SanRlVectorLearner learner(net, {}, 3);
+  learner.q_tables()[k_safe].at(enemy, k_go) = -1.0;
+  learner.q_tables()[k_reach].at(enemy, k_hide) = -0.2;
+  ASSERT_FALSE(learner.set_priorities({1.2, 1.0}));
+  EXPECT_EQ(learner.greedy_choice(enemy), k_hide);
+  ASSERT_FALSE(learner.set_priorities({8.0, 1.0}));
+  EXPECT_EQ(learner.greedy_choice(enemy), k_go);
+}
+
+// Trained at equal priorities, the combined value is SAN-RL's own Q: the update is linear in
+// the reward, and the reward is the mean of the components.
+TEST(SanRlVector, AtEqualPrioritiesItLearnsWhatSanRlLearns) {
+  const std::vector<ScriptedWorld::Step> script = {{0, false, true}, {3, false, false}, {6, true, false}};
+  Harness vector(LearnerKind::san_rl_vector, script, 100, {0.9, 0.1, 0.3});
+  Harness scalar(LearnerKind::san_rl, script, 100, {0.9, 0.1, 0.3});
+  for (std::uint64_t e = 0; e < 40; ++e) {
+    vector.run(mix_seed(5, e));
+    scalar.run(mix_seed(5, e));
+  }
+  const auto& q = vector.learner->q_tables();
+  ASSERT_GT(scalar.learner->q_table().states(), 0U);
+  for (const auto& [s, row] : scalar.learner->q_table().rows())
+    for (std::size_t x = 0; x < row.size(); ++x)
+      EXPECT_NEAR(0.5 * (q[k_reach].value(s, x) + q[k_safe].value(s, x)), row[x], 1e-12);
 }
 
 }  // namespace

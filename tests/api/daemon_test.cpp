@@ -396,6 +396,35 @@ TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
   for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
 }
 
+// A client's tick rate keeps the latest tick: the last state of an episode reaches it even
+// when it came inside the period after the one before.
+TEST(Daemon, TickRateKeepsTheLatestTick) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  StreamClient stream(d.port(), base + "/stream?tick_hz=1");
+  const auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}, {"pace", "realtime"}});
+  ASSERT_EQ(run.status, 202);
+  double last_tick = -1, duration = -1;
+  int ticks = 0;
+  // Until the episode is stored and its last tick, which may wait up to a period, is seen
+  // (a read that times out ends the stream, so each waits long enough).
+  for (int i = 0; i < 5000 && !(duration >= 0 && last_tick >= duration); ++i) {
+    auto f = stream.next(5s);
+    if (!f) break;
+    if ((*f)["type"] == "tick") {
+      ++ticks;
+      last_tick = std::max(last_tick, (*f)["time"].get<double>());
+    }
+    if ((*f)["type"] == "episode") duration = (*f)["duration"].get<double>();
+  }
+  ASSERT_GT(duration, 2.0);
+  EXPECT_LE(ticks, static_cast<int>(duration) + 2) << "at most one tick a second";
+  EXPECT_NEAR(last_tick, duration, 1e-9) << "the episode's last tick was never sent";
+  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+}
+
 // A client that never reads loses frames and is closed; the run and a reading client go on.
 TEST(Daemon, SlowStreamClientIsDroppedWithoutSlowingOthers) {
   TempDir dir;
@@ -493,6 +522,78 @@ TEST(Daemon, ServesTheDashboard) {
   const auto missing = sanrl::test::run_process({SANRLD, "--web-dir", dir.path() + "/nowhere"});
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("--web-dir"), std::string::npos) << missing.err;
+}
+
+// ---- A san-rl-vector agent: its Q-table endpoint shows the per-goal values Q_g(s, x) and
+// their combination under the current priorities, and both come back after a restart. ----
+
+json vector_agent() {
+  auto body = k_agent;
+  body["learner"] = "san-rl-vector";
+  return body;
+}
+
+void train(const Daemon& d, std::int64_t agent, int episodes) {
+  const auto run = d.post("/v1/agents/" + std::to_string(agent) + "/runs", {{"mode", "train"}, {"episodes", episodes}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  EXPECT_EQ(wait_run(d, agent, run.json()["id"].get<std::int64_t>())["status"], "completed");
+}
+
+TEST(VectorAgent, ShowsPerGoalValuesCombinedUnderThePriorities) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  json qtable, qtable_target;
+  std::int64_t id = 0;
+  const auto base = [&] { return "/v1/agents/" + std::to_string(id); };
+  {
+    Daemon d(db);
+    id = create_agent(d, vector_agent());
+    EXPECT_EQ(d.get(base()).json()["learner"], "san-rl-vector");
+    train(d, id, 30);
+
+    qtable = d.get(base() + "/qtable").json();
+    EXPECT_EQ(qtable["learner"], "san-rl-vector");
+    EXPECT_EQ(qtable["goals"], json({"reach_target", "stay_safe"}));
+    EXPECT_EQ(qtable["priorities"], json({{"reach_target", 1.0}, {"stay_safe", 1.0}}));
+    ASSERT_FALSE(qtable["entries"].empty());
+    bool differ = false;
+    for (const auto& e : qtable["entries"]) {
+      ASSERT_TRUE(e.contains("values")) << e;
+      const double t = e["values"]["reach_target"].get<double>(), h = e["values"]["stay_safe"].get<double>();
+      EXPECT_NEAR(e["value"].get<double>(), 0.5 * t + 0.5 * h, 1e-12) << "equal priorities weigh them 0.5 : 0.5";
+      differ = differ || t != h;
+    }
+    EXPECT_TRUE(differ) << "each goal learns from its own reward component";
+
+    // A priority change re-weighs the same learned values; nothing is relearned.
+    ASSERT_EQ(d.put(base() + "/priorities", {{"reach_target", 3.0}}).status, 200);
+    qtable_target = d.get(base() + "/qtable").json();
+    ASSERT_EQ(qtable_target["entries"].size(), qtable["entries"].size());
+    for (std::size_t i = 0; i < qtable["entries"].size(); ++i) {
+      const auto& e = qtable_target["entries"][i];
+      EXPECT_EQ(e["values"], qtable["entries"][i]["values"]);
+      const double t = e["values"]["reach_target"].get<double>(), h = e["values"]["stay_safe"].get<double>();
+      EXPECT_NEAR(e["value"].get<double>(), 0.75 * t + 0.25 * h, 1e-12);
+    }
+    EXPECT_EQ(d.get(base() + "/policy").status, 200);
+    d.signal(SIGTERM);
+    EXPECT_EQ(d.wait(5s), 0) << d.log();
+  }
+  Daemon again(db);
+  EXPECT_EQ(again.get(base() + "/qtable").json(), qtable_target) << "per-goal values are stored";
+  train(again, id, 3);  // and it goes on learning from them
+  EXPECT_EQ(again.get(base()).json()["episodes"], 33);
+}
+
+TEST(VectorAgent, AnUnknownLearnerNamesTheChoices) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  auto body = vector_agent();
+  body["learner"] = "san-rl-matrix";
+  const auto r = d.post("/v1/agents", body);
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(r.json()["error"]["message"].get<std::string>().find("san-rl-vector") != std::string::npos, true) << r.body;
+  EXPECT_EQ(d.get("/v1/agents").json()["items"].size(), 0U);
 }
 
 }  // namespace

@@ -451,8 +451,8 @@ PROPERTIES = {
     "Episode": ["index", "run_id", "mode", "reward", "components", "outcome", "duration", "priorities", "decisions",
                 "wasted_decisions", "ticks"],
     "EpisodeList": ["total", "offset", "limit", "items"],
-    "QTable": ["learner", "modules", "entries"],
-    "QEntry": ["state", "module", "value"],
+    "QTable": ["learner", "modules", "goals", "priorities", "entries"],
+    "QEntry": ["state", "module", "value", "values"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
     "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "speed_factor", "enemies",
@@ -484,9 +484,12 @@ REQUIRED = {
     # Fields of one world only (sim: speed_factor, shots, hits; robot: paused) are optional.
     "TickFrame": {"type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "enemies", "conditions",
                   "behaviour"},
+    # Per-goal values (goals, priorities, values) only for san-rl-vector agents.
+    "QTable": {"learner", "modules", "entries"},
+    "QEntry": {"state", "module", "value"},
 }
 ENUMS = {
-    "Learner": ["san-rl", "q-learning"],
+    "Learner": ["san-rl", "q-learning", "san-rl-vector"],
     "Mode": ["train", "test"],
     "Pace": ["max", "realtime"],
     "Outcome": ["reached", "dead", "timeout"],

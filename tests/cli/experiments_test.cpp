@@ -1,6 +1,8 @@
 // `sanrl evaluate` and `sanrl reproduce` as a user runs them.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 
@@ -105,8 +107,9 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   const auto a = reproduce(dir.path() + "/a", quick);
   const auto b = reproduce(dir.path() + "/b", quick);
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
-  for (const char* name : {"report.md", "learning_san_rl.csv", "learning_q_learning.csv", "sweep.csv",
-                           "fig4_learning.svg", "fig5_policies.svg", "fig6_transfer.svg", "sweep.svg"}) {
+  for (const char* name : {"report.md", "learning_san_rl.csv", "learning_q_learning.csv", "learning_san_rl_vector.csv",
+                           "sweep.csv", "fig4_learning.svg", "fig5_policies.svg", "fig6_transfer.svg", "sweep.svg",
+                           "sweep_stay_safe.svg", "sweep_regret.svg"}) {
     const auto text = slurp(dir.path() + "/a/" + name);
     EXPECT_FALSE(text.empty()) << name;
     if (std::string(name).ends_with(".svg")) {
@@ -121,12 +124,39 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
                            "/reconfigure/target_1_1/enemy_action", "/transfer/reach_rate", "/transfer/death_rate",
                            "/policies/always_go/mean_reward", "/policies/hide_when_enemy/mean_reward"})
     EXPECT_TRUE(a.contains(json::json_pointer(path))) << path;
-  ASSERT_EQ(a["reconfigure"]["sweep"].size(), 16U) << "0.5 to 2.0 in steps of 0.1";
-  for (const auto& point : a["reconfigure"]["sweep"])
-    for (const char* key : {"priority", "enemy_action", "mean_reward", "regret", "learner"})
+  // Both goals' priorities swept from 0.5 to 2.0 in steps of 0.1, for three learners.
+  const auto& sweep = a["reconfigure"]["sweep"];
+  ASSERT_EQ(sweep.size(), 2U * 16U * 3U);
+  std::map<std::pair<std::string, std::string>, int> points;
+  for (const auto& point : sweep) {
+    for (const char* key : {"learner", "goal", "priority", "priorities", "enemy_action", "mean_reward",
+                            "best_fixed_policy", "regret", "regret_ci95"})
       EXPECT_TRUE(point.contains(key)) << key;
+    ++points[{point["learner"].get<std::string>(), point["goal"].get<std::string>()}];
+    const double p = point["priority"].get<double>();
+    EXPECT_EQ(point["priorities"][point["goal"].get<std::string>()].get<double>(), p);
+  }
+  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning"})
+    for (const char* goal : {"reach_target", "stay_safe"})
+      EXPECT_EQ((points[{learner, goal}]), 16) << learner << " " << goal;
+  // Total regret and the expected utility over the sweep (EUM), per learner.
+  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning"}) {
+    const auto& s = a["reconfigure"]["summary"][learner];
+    double total = 0, utility = 0;
+    for (const auto& point : sweep)
+      if (point["learner"] == learner) {
+        total += point["regret"].get<double>();
+        utility += point["mean_reward"].get<double>() / 32.0;
+      }
+    EXPECT_NEAR(s["total_regret"]["mean"].get<double>(), total, 1e-9) << learner;
+    EXPECT_NEAR(s["eum"].get<double>(), utility, 1e-9) << learner;
+  }
+  EXPECT_TRUE(a["reconfigure"]["summary"]["best-fixed"].contains("eum"));
+  EXPECT_TRUE(a.contains(json::json_pointer("/reconfigure/vector_minus_san_rl_total_regret/ci95")));
+  EXPECT_EQ(a["learning"]["san_rl_vector"]["curve"], a["learning"]["san_rl"]["curve"])
+      << "at equal priorities the per-goal values add up to SAN-RL's own";
 
-  const auto other = reproduce(dir.path() + "/c", {"--runs", "2", "--policy-episodes", "300", "--seed", "6"});
+  const auto other = reproduce(dir.path() + "/c", {"--runs", "1", "--policy-episodes", "300", "--seed", "6"});
   EXPECT_NE(other["learning"]["san_rl"]["curve"], a["learning"]["san_rl"]["curve"]);
 }
 
@@ -142,12 +172,28 @@ TEST(Reproduce, RejectsBadArguments) {
 // The paper's four claims (ALGORITHM.md §6) on the default run: 30 runs, seed 1. It takes
 // seconds optimised and minutes in a Debug or sanitizer build, so it runs in the release
 // suite (the README's test command runs that too).
+// The default run, made once for the tests that read it.
+const json& default_run() {
+  static const json report = [] {
+    TempDir dir;
+    return reproduce(dir.path(), {});
+  }();
+  return report;
+}
+
+// The points of one learner's sweep of one goal's priority, in order.
+std::vector<json> sweep_of(const json& report, const std::string& learner, const std::string& goal) {
+  std::vector<json> points;
+  for (const auto& p : report["reconfigure"]["sweep"])
+    if (p["learner"] == learner && p["goal"] == goal) points.push_back(p);
+  return points;
+}
+
 TEST(Reproduce, ThePapersClaimsHoldOnTheDefaultRun) {
 #ifndef SANRL_OPTIMIZED
   GTEST_SKIP() << "runs in the release preset";
 #endif
-  TempDir dir;
-  const auto j = reproduce(dir.path(), {});
+  const auto& j = default_run();
   const auto& before = j["before_learning"];
   // 1. Goal-directed before learning; Q-learning wastes decisions on modules that cannot run.
   EXPECT_EQ(before["san_rl"]["wasted_decisions"], 0.0);
@@ -169,11 +215,34 @@ TEST(Reproduce, ThePapersClaimsHoldOnTheDefaultRun) {
   EXPECT_GE(j["reconfigure"]["target_1_1"]["go_fraction"].get<double>(), 0.9);
   EXPECT_EQ(j["reconfigure"]["safe_1_1"]["enemy_action"], "Hide");
   EXPECT_LE(j["reconfigure"]["safe_1_1"]["go_fraction"].get<double>(), 0.1);
-  const auto& sweep = j["reconfigure"]["sweep"];
+  const auto sweep = sweep_of(j, "san-rl", "reach_target");
+  ASSERT_EQ(sweep.size(), 16U);
   EXPECT_EQ(sweep.front()["enemy_action"], "Hide");
   EXPECT_EQ(sweep.back()["enemy_action"], "GoToTarget");
   ASSERT_FALSE(j["reconfigure"]["behaviour_flip_priority"].is_null());
   EXPECT_NEAR(j["reconfigure"]["behaviour_flip_priority"].get<double>(), 1.1, 0.15);
+}
+
+// The §4.4 sweep of both goals' priorities on the default run: san-rl and san-rl-vector
+// trained once at 1:1, a Q-learner retrained at each point. On the paper's map SAN-RL's
+// reconfiguration is already at the better fixed policy at every point (its goal activations
+// flip it at 1.1, just past the rewards' crossing), so per-goal values can at best tie it:
+// asserted is that they do no worse, paired by run.
+TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
+#ifndef SANRL_OPTIMIZED
+  GTEST_SKIP() << "runs in the release preset";
+#endif
+  const auto& rc = default_run()["reconfigure"];
+  const auto& summary = rc["summary"];
+  const auto ci = [&](const char* learner, std::size_t bound) {
+    return summary[learner]["total_regret"]["ci95"][bound].get<double>();
+  };
+  EXPECT_LT(std::abs(summary["san-rl"]["total_regret"]["mean"].get<double>()), 0.05);
+  EXPECT_LE(rc["vector_minus_san_rl_total_regret"]["ci95"][1].get<double>(), 0.01)
+      << "san-rl-vector's total regret is no higher than san-rl's";
+  EXPECT_GT(ci("q-learning", 0), ci("san-rl", 1)) << "retraining Q-learning at each point does worse than both";
+  EXPECT_GT(summary["san-rl"]["eum"].get<double>(), summary["best-fixed"]["eum"].get<double>() - 0.01);
+  EXPECT_GT(summary["san-rl-vector"]["eum"].get<double>(), summary["q-learning"]["eum"].get<double>());
 }
 
 }  // namespace

@@ -44,7 +44,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
     Store store(path);
-    EXPECT_EQ(store.schema_version(), 1);
+    EXPECT_EQ(store.schema_version(), 2);
     EXPECT_TRUE(store.put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store.put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
     const auto agent = store.create_agent(new_agent());
@@ -52,12 +52,12 @@ TEST(Store, KeepsEverythingAcrossReopen) {
     EXPECT_GT(id, 0);
     EXPECT_FALSE(agent.created_at.empty());
     run_id = store.create_run({0, id, "train", "max", 10, 0, "running", "", "", ""}).id;
-    store.record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02}, {"[]", "GoToTarget", -0.03}});
-    store.record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05}});
+    store.record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02, ""}, {"[]", "GoToTarget", -0.03, ""}});
+    store.record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, ""}});
     store.set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
   Store store(path);
-  EXPECT_EQ(store.schema_version(), 1) << "migrations are applied once";
+  EXPECT_EQ(store.schema_version(), 2) << "migrations are applied once";
   const auto agent = store.agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
@@ -94,12 +94,32 @@ TEST(Store, DeletingAnAgentDeletesItsEpisodesAndValues) {
   Store store(":memory:");
   ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
   const auto id = store.create_agent(new_agent()).id;
-  store.record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03}});
+  store.record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
   EXPECT_TRUE(store.delete_agent(id));
   EXPECT_FALSE(store.delete_agent(id));
   EXPECT_FALSE(store.agent(id));
   EXPECT_TRUE(store.q_values(id).empty());
   EXPECT_EQ(store.episode_count(id, std::nullopt), 0);
+}
+
+// san-rl-vector keeps one value per goal for the same (state, module): rows apart by goal,
+// beside a learner's single Q (goal "").
+TEST(Store, PerGoalValuesAreKeptApart) {
+  Store store(":memory:");
+  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
+  const auto id = store.create_agent(new_agent()).id;
+  store.record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target"},
+                                                      {R"(["Enemy"])", "Hide", -0.01, "stay_safe"}});
+  store.record_episode(episode(id, 1, std::nullopt), {{R"(["Enemy"])", "Hide", -0.04, "stay_safe"},
+                                                      {R"(["Enemy"])", "Hide", -0.3, ""}});
+  const auto q = store.q_values(id);
+  ASSERT_EQ(q.size(), 3U);
+  EXPECT_EQ(q[0].goal, "");
+  EXPECT_DOUBLE_EQ(q[0].value, -0.3);
+  EXPECT_EQ(q[1].goal, "reach_target");
+  EXPECT_DOUBLE_EQ(q[1].value, -0.02) << "the other goal's update left it alone";
+  EXPECT_EQ(q[2].goal, "stay_safe");
+  EXPECT_DOUBLE_EQ(q[2].value, -0.04);
 }
 
 TEST(Store, AnAgentNeedsAKnownNetwork) {
