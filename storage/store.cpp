@@ -134,7 +134,7 @@ bool put_document(Database& db, const char* table, const NamedDocument& doc) {
 
 std::vector<NamedDocument> documents(Database& db, const char* table, const std::string* name) {
   Statement s(db, std::string("SELECT name, document, builtin FROM ") + table +
-                      (name ? " WHERE name = ?" : " ORDER BY builtin DESC, name"));
+                      (name ? " WHERE name = ?" : " ORDER BY builtin DESC, rowid"));  // built-ins first, then as added
   if (name) s.bind(1, *name);
   std::vector<NamedDocument> out;
   while (s.step()) out.push_back({s.column_text(0), json::parse(s.column_text(1)), s.column_int(2) != 0});

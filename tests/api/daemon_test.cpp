@@ -67,6 +67,10 @@ TEST(Daemon, TrainWatchReconfigureAndRestart) {
     const auto networks = d.get("/v1/networks").json();
     ASSERT_EQ(networks["items"][0]["name"], "navigation");
     EXPECT_EQ(d.get("/v1/maps/fig6").status, 200);
+    const auto maps = d.get("/v1/maps").json();
+    ASSERT_EQ(maps["items"].size(), 2U);
+    EXPECT_EQ(maps["items"][0]["name"], "paper") << "built-ins first, in their order";
+    EXPECT_EQ(maps["items"][1]["name"], "fig6");
     id = create_agent(d);
     const auto base = "/v1/agents/" + std::to_string(id);
     StreamClient stream(d.port(), base + "/stream");
