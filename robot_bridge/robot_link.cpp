@@ -216,6 +216,10 @@ struct RobotLink::Impl {
     }
     closer.cancel();
     set_status(LinkState::closed, "");
+    // Done: the zero Twist went out before the read side ended. Whatever Beast still has
+    // pending (a handshake's 30 s timer after an interrupted handshake) must not hold up
+    // the thread's join, so the context stops here and abandons it.
+    ioc.stop();
   }
 
   // The link went down: nothing it knew still holds.

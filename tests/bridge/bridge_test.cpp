@@ -418,7 +418,7 @@ TEST(Bridge, ChangingOrDeletingTheWorldClosesTheLink) {
   // A daemon restarted on the same database reconnects its robot agents.
   const auto id2 = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}});
   d.signal(SIGTERM);
-  ASSERT_EQ(d.wait(10s), 0);
+  ASSERT_EQ(d.wait(10s), 0) << d.log();
   Daemon again(dir.path() + "/sanrl.db");
   EXPECT_TRUE(eventually([&] { return link_state(again, id2) == "connected"; }, 10s)) << again.log();
 }
