@@ -656,6 +656,13 @@ Expected<json> AgentHost::get_run(std::int64_t id, std::int64_t run) {
   return run_json(*r);
 }
 
+Expected<json> AgentHost::list_runs(std::int64_t id, std::int64_t offset, std::int64_t limit) {
+  if (!find(id)) return not_found("no agent " + std::to_string(id));
+  json items = json::array();
+  for (const auto& r : store_.runs(id, offset, limit)) items.push_back(run_json(r));
+  return json{{"total", store_.run_count(id)}, {"offset", offset}, {"limit", limit}, {"items", items}};
+}
+
 Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
   auto h = find(id);
   if (!h) return not_found("no agent " + std::to_string(id));

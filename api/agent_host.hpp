@@ -95,6 +95,7 @@ class AgentHost {
   Expected<json> put_world(std::int64_t id, const json& body);
   Expected<json> start_run(std::int64_t id, const json& body);
   Expected<json> get_run(std::int64_t id, std::int64_t run);
+  Expected<json> list_runs(std::int64_t id, std::int64_t offset, std::int64_t limit);
   Expected<json> cancel_run(std::int64_t id, std::int64_t run);
   Expected<json> episodes(std::int64_t id, const std::optional<std::string>& mode, std::int64_t offset,
                           std::int64_t limit);

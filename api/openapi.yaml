@@ -554,6 +554,53 @@ paths:
   /v1/agents/{id}/runs:
     parameters:
       - $ref: '#/components/parameters/AgentId'
+    get:
+      tags: [runs]
+      operationId: listRuns
+      summary: The agent's runs, newest first
+      security: []
+      parameters:
+        - $ref: '#/components/parameters/Offset'
+        - $ref: '#/components/parameters/Limit'
+      responses:
+        '200':
+          description: |
+            `total` counts every run of the agent (whatever its status, including runs that
+            stored no episode); `items` is the page `[offset, offset + limit)` of them, the
+            newest first (empty past the end).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RunList'
+              example:
+                total: 2
+                offset: 0
+                limit: 100
+                items:
+                  - id: 5
+                    agent_id: 1
+                    mode: test
+                    pace: realtime
+                    episodes: 3
+                    completed: 1
+                    status: cancelled
+                    error: ''
+                    created_at: '2024-05-01T12:20:00.000Z'
+                    finished_at: '2024-05-01T12:20:09.000Z'
+                  - id: 4
+                    agent_id: 1
+                    mode: train
+                    pace: max
+                    episodes: 200
+                    completed: 200
+                    status: completed
+                    error: ''
+                    created_at: '2024-05-01T12:10:00.000Z'
+                    finished_at: '2024-05-01T12:10:06.000Z'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '404':
+          $ref: '#/components/responses/NotFound'
     post:
       tags: [runs]
       operationId: startRun
@@ -1973,6 +2020,26 @@ components:
           type: array
           items:
             $ref: '#/components/schemas/Episode'
+    RunList:
+      type: object
+      required: [total, offset, limit, items]
+      properties:
+        total:
+          type: integer
+          minimum: 0
+        offset:
+          type: integer
+          minimum: 0
+          description: The offset asked for.
+        limit:
+          type: integer
+          minimum: 1
+          maximum: 1000
+          description: The limit asked for (or the default).
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Run'
     QEntry:
       type: object
       additionalProperties: false

@@ -214,9 +214,31 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_world(*id, b)); });
       return method_not_allowed("PUT");
     }
+    // ?offset=&limit= of a list: the offset from 0, a page of 1 to 1000 (100 by default).
+    auto page = [&](std::int64_t& offset, std::int64_t& limit) -> std::optional<Response> {
+      offset = 0;
+      limit = 100;
+      for (auto [key, out, lo, hi] : {std::tuple{"offset", &offset, std::int64_t{0}, std::int64_t{1} << 40},
+                                      std::tuple{"limit", &limit, std::int64_t{1}, std::int64_t{1000}}}) {
+        if (auto v = query(url, key)) {
+          std::int64_t n = 0;
+          auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), n);
+          if (ec != std::errc() || p != v->data() + v->size() || n < lo || n > hi)
+            return error_response({400, "bad_request",
+                                   "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi), key});
+          *out = n;
+        }
+      }
+      return std::nullopt;
+    };
     if (is("/v1/agents/{id}/runs")) {
       if (req.method == "POST") return with_body([&](const json& b) { return reply(host.start_run(*id, b), 202); });
-      return method_not_allowed("POST");
+      if (req.method == "GET") {
+        std::int64_t offset = 0, limit = 0;
+        if (auto bad = page(offset, limit)) return *bad;
+        return reply(host.list_runs(*id, offset, limit));
+      }
+      return method_not_allowed("GET, POST");
     }
     if (is("/v1/agents/{id}/runs/{run}")) {
       const auto run = parse_id(r->params[1]);
@@ -233,18 +255,8 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       std::optional<std::string> mode = query(url, "mode");
       if (mode && *mode != "train" && *mode != "test")
         return error_response({400, "bad_request", "expected \"train\" or \"test\"", "mode"});
-      std::int64_t offset = 0, limit = 100;
-      for (auto [key, out, lo, hi] : {std::tuple{"offset", &offset, std::int64_t{0}, std::int64_t{1} << 40},
-                                      std::tuple{"limit", &limit, std::int64_t{1}, std::int64_t{1000}}}) {
-        if (auto v = query(url, key)) {
-          std::int64_t n = 0;
-          auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), n);
-          if (ec != std::errc() || p != v->data() + v->size() || n < lo || n > hi)
-            return error_response({400, "bad_request",
-                                   "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi), key});
-          *out = n;
-        }
-      }
+      std::int64_t offset = 0, limit = 0;
+      if (auto bad = page(offset, limit)) return *bad;
       return reply(host.episodes(*id, mode, offset, limit));
     }
     if (is("/v1/agents/{id}/qtable")) {

@@ -393,6 +393,23 @@ std::optional<RunRecord> Store::run(std::int64_t agent_id, std::int64_t run_id) 
   return read_run(s);
 }
 
+std::vector<RunRecord> Store::runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string(k_run_columns) + " WHERE agent_id = ? ORDER BY id DESC LIMIT ? OFFSET ?");
+  s.bind(1, agent_id).bind(2, limit).bind(3, offset);
+  std::vector<RunRecord> out;
+  while (s.step()) out.push_back(read_run(s));
+  return out;
+}
+
+std::int64_t Store::run_count(std::int64_t agent_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "SELECT COUNT(*) FROM runs WHERE agent_id = ?");
+  s.bind(1, agent_id);
+  s.step();
+  return s.column_int(0);
+}
+
 void Store::set_run_status(std::int64_t run_id, const std::string& status, const std::string& error) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);

@@ -102,6 +102,9 @@ class Store {
 
   RunRecord create_run(RunRecord run);
   std::optional<RunRecord> run(std::int64_t agent_id, std::int64_t run_id);
+  // An agent's runs, newest first, and how many it has.
+  std::vector<RunRecord> runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit);
+  std::int64_t run_count(std::int64_t agent_id);
   void set_run_status(std::int64_t run_id, const std::string& status, const std::string& error = "");
   // At start-up: runs left queued or running by a crash become interrupted; returns how many.
   int interrupt_unfinished_runs();

@@ -400,6 +400,37 @@ TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
   for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
 }
 
+// Every run of an agent is listed, newest first, whatever became of it.
+TEST(Daemon, RunsAreListedNewestFirst) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  EXPECT_EQ(d.get(base + "/runs").json()["total"], 0);
+  const auto train = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 3}}).json()["id"].get<std::int64_t>();
+  ASSERT_EQ(wait_run(d, id, train)["status"], "completed");
+  const auto test = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 2}}).json()["id"].get<std::int64_t>();
+  ASSERT_EQ(wait_run(d, id, test)["status"], "completed");
+  const auto runs = d.get(base + "/runs").json();
+  EXPECT_EQ(runs["total"], 2);
+  ASSERT_EQ(runs["items"].size(), 2U);
+  EXPECT_EQ(runs["items"][0]["id"], test);
+  EXPECT_EQ(runs["items"][0]["mode"], "test");
+  EXPECT_EQ(runs["items"][1]["id"], train);
+  EXPECT_EQ(runs["items"][1]["completed"], 3);
+  EXPECT_EQ(runs["items"][1], d.get(base + "/runs/" + std::to_string(train)).json());
+  const auto second = d.get(base + "/runs?offset=1&limit=1").json();
+  ASSERT_EQ(second["items"].size(), 1U);
+  EXPECT_EQ(second["items"][0]["id"], train);
+  const auto bad = d.get(base + "/runs?limit=0");
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_EQ(bad.json()["error"]["path"], "limit");
+  EXPECT_EQ(d.get("/v1/agents/999/runs").status, 404);
+  const auto put = d.put(base + "/runs", json::object());
+  EXPECT_EQ(put.status, 405);
+  EXPECT_EQ(put.headers.at("Allow"), "GET, POST");
+}
+
 // A client's tick rate keeps the latest tick: the last state of an episode reaches it even
 // when it came inside the period after the one before.
 TEST(Daemon, TickRateKeepsTheLatestTick) {
