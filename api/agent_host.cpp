@@ -12,6 +12,7 @@
 #include "robot_bridge/robot_world.hpp"
 #include "sim/map.hpp"
 #include "sim/navigation_world.hpp"
+#include "sim/symbolic_world.hpp"
 
 namespace sanrl::api {
 namespace {
@@ -116,17 +117,46 @@ json priorities_json(const agent::Network& net, const std::vector<double>& w) {
   return out;
 }
 
-// The world an agent names: {"kind":"sim","map":"paper"} or {"kind":"robot","url":...}.
+// The world an agent names: {"kind":"sim","map":"paper"}, {"kind":"robot","url":...}, or a
+// symbolic world, built in ({"kind":"symbolic","domain":"office"}) or the whole document
+// inline ({"kind":"symbolic","name":...,"modules":[...],...}, sim/symbolic_world.hpp),
+// validated against the agent's network.
 struct WorldSpec {
   sim::Map map;  // the simulator's world, or the robot's task (target, robot, limits)
   std::optional<robot_bridge::RobotWorldSettings> robot;
-  json document;  // as stored: a robot world with every setting filled in
+  std::optional<sim::SymbolicDomain> symbolic;
+  json document;  // as stored: a robot or inline symbolic world with every setting filled in
 };
 
-Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const std::string& path) {
+Expected<WorldSpec> symbolic_world_spec(const json& world, const std::string& path, const agent::Network& network) {
+  WorldSpec spec;
+  json document = world;
+  if (world.contains("domain")) {
+    if (auto e = only_keys(world, {"kind", "domain"}, path)) return *e;
+    const auto& name = world["domain"];
+    if (!name.is_string()) return bad_request(path + ".domain", "expected the name of a built-in symbolic world");
+    const auto text = sim::builtin_symbolic_json(name.get<std::string>());
+    if (text.empty()) return not_found("no built-in symbolic world " + name.dump());
+    document = json::parse(text);
+  }
+  auto domain = sim::symbolic_domain_from_json(document, network);
+  if (!domain.ok()) {
+    const auto& e = domain.error();
+    const auto field = e.path.empty() || e.path == "(document)" ? path : path + "." + e.path;
+    return invalid(field, field + ": " + e.message);
+  }
+  spec.document = world.contains("domain") ? world : json(sim::to_json(domain.value()));
+  spec.symbolic = std::move(domain).value();
+  return spec;
+}
+
+Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const std::string& path,
+                               const agent::Network& network) {
+  constexpr const char* k_kinds = "expected \"sim\", \"robot\" or \"symbolic\"";
   if (!world.is_object()) return bad_request(path, "expected a JSON object");
-  if (!world.contains("kind") || !world["kind"].is_string()) return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
+  if (!world.contains("kind") || !world["kind"].is_string()) return bad_request(path + ".kind", k_kinds);
   const auto kind = world["kind"].get<std::string>();
+  if (kind == "symbolic") return symbolic_world_spec(world, path, network);
   WorldSpec spec;
   std::string map_name;
   if (kind == "robot") {
@@ -141,7 +171,7 @@ Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const s
     map_name = world["map"].get<std::string>();
     spec.document = world;
   } else {
-    return bad_request(path + ".kind", "expected \"sim\" or \"robot\"");
+    return bad_request(path + ".kind", k_kinds);
   }
   auto doc = store.map(map_name);
   if (!doc) return not_found("no map \"" + map_name + "\"");
@@ -149,6 +179,12 @@ Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const s
   if (!map.ok()) return invalid(path + ".map", map.error().what());
   spec.map = std::move(map).value();
   return spec;
+}
+
+// Whether the network binds to the world the spec names (its conditions, modules, goals).
+agent::Result<agent::WorldBinding> bind_spec(const agent::Network& network, const WorldSpec& spec) {
+  if (spec.symbolic) return agent::WorldBinding::bind(network, sim::SymbolicWorld(*spec.symbolic));
+  return agent::WorldBinding::bind(network, sim::NavigationWorld(spec.map));
 }
 
 // A world for a run, with what its stream frames show.
@@ -181,6 +217,29 @@ RunWorld sim_run_world(const sim::Map& map) {
                 {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
                 {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
                 {"shots", w->shots().size()}, {"hits", w->hits()}};
+  };
+  r.world = std::move(owned);
+  return r;
+}
+
+RunWorld symbolic_run_world(const sim::SymbolicDomain& domain) {
+  auto owned = std::make_unique<sim::SymbolicWorld>(domain);
+  const sim::SymbolicWorld* w = owned.get();
+  RunWorld r;
+  r.time = [w] { return w->time(); };
+  r.outcome = [w] { return std::string(w->outcome()); };
+  r.tick_fields = [w] {
+    const auto& net = w->domain().network;
+    json conditions = json::object(), achieved = json::object();
+    for (std::size_t c = 0; c < net.conditions.size(); ++c) conditions[net.conditions[c]] = w->condition(c);
+    for (std::size_t g = 0; g < net.goals.size(); ++g) {
+      const auto& t = w->first_achieved()[g];
+      achieved[net.goals[g].name] = t ? json(*t) : json(nullptr);
+    }
+    const auto behaviour = w->behaviour();
+    return json{{"world", "symbolic"}, {"domain", w->domain().name}, {"conditions", conditions},
+                {"behaviour", behaviour ? json(net.modules[*behaviour].name) : json(nullptr)},
+                {"achieved", achieved}};
   };
   r.world = std::move(owned);
   return r;
@@ -484,9 +543,6 @@ Expected<json> AgentHost::create_agent(const json& body) {
     r.name = r.network;
   }
   if (!body.contains("world")) return bad_request("world", "missing (for example {\"kind\":\"sim\",\"map\":\"paper\"})");
-  auto world = world_spec(store_, body["world"], "world");
-  if (!world.ok()) return world.error();
-  r.world = world.value().document;
   r.params = json::object();
   if (body.contains("params")) {
     const auto& p = body["params"];
@@ -521,8 +577,10 @@ Expected<json> AgentHost::create_agent(const json& body) {
   }());
   if (!probe.ok()) return probe.error();
   const auto& network = probe.value()->net->network();
-  sim::NavigationWorld test_world(world.value().map);
-  auto binding = agent::WorldBinding::bind(network, test_world);
+  auto world = world_spec(store_, body["world"], "world", network);
+  if (!world.ok()) return world.error();
+  r.world = world.value().document;
+  auto binding = bind_spec(network, world.value());
   if (!binding.ok()) return invalid(join("world", ""), "network \"" + r.network + "\" cannot run in this world: " +
                                                            binding.error().what());
   std::vector<double> w = network.default_priorities();
@@ -589,10 +647,9 @@ Expected<json> AgentHost::put_priorities(std::int64_t id, const json& body) {
 Expected<json> AgentHost::put_world(std::int64_t id, const json& body) {
   auto h = find(id);
   if (!h) return not_found("no agent " + std::to_string(id));
-  auto world = world_spec(store_, body, "world");
+  auto world = world_spec(store_, body, "world", h->net->network());
   if (!world.ok()) return world.error();
-  sim::NavigationWorld test_world(world.value().map);
-  auto binding = agent::WorldBinding::bind(h->net->network(), test_world);
+  auto binding = bind_spec(h->net->network(), world.value());
   if (!binding.ok()) return invalid("world", binding.error().what());
   std::shared_ptr<robot_bridge::RobotLink> old_link;
   json out;
@@ -691,12 +748,12 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     store_.set_run_status(run.id, "running");
     run.status = "running";
     publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
-    auto spec = world_spec(store_, world_doc, "world");
+    auto spec = world_spec(store_, world_doc, "world", h->net->network());
     if (!spec.ok()) throw std::runtime_error(spec.error().message);
     if (spec.value().robot && !link) throw std::runtime_error("the agent's robot link is not open");
-    RunWorld run_world = spec.value().robot
-                             ? robot_run_world(*link, spec.value(), [h] { return h->cancel.load(); })
-                             : sim_run_world(spec.value().map);
+    RunWorld run_world = spec.value().robot      ? robot_run_world(*link, spec.value(), [h] { return h->cancel.load(); })
+                         : spec.value().symbolic ? symbolic_run_world(*spec.value().symbolic)
+                                                 : sim_run_world(spec.value().map);
     agent::World& world = *run_world.world;
     const auto binding = agent::WorldBinding::bind(h->net->network(), world).value();
     const auto mode = run.mode == "train" ? agent::EpisodeMode::train : agent::EpisodeMode::test;

@@ -1176,7 +1176,11 @@ components:
       enum: [san-rl, q-learning, san-rl-vector]
     Outcome:
       type: string
-      enum: [reached, dead, timeout]
+      description: |
+        How an episode ended: in the navigation world (sim, robot) reached, dead or timeout;
+        in a symbolic world achieved (every goal's component at its best before the horizon)
+        or horizon.
+      enum: [reached, dead, timeout, achieved, horizon]
     Priorities:
       type: object
       description: Goal name to priority, each a finite number >= 0.
@@ -1605,11 +1609,125 @@ components:
       oneOf:
         - $ref: '#/components/schemas/SimWorld'
         - $ref: '#/components/schemas/RobotWorld'
+        - $ref: '#/components/schemas/SymbolicWorld'
       discriminator:
         propertyName: kind
         mapping:
           sim: '#/components/schemas/SimWorld'
           robot: '#/components/schemas/RobotWorld'
+          symbolic: '#/components/schemas/SymbolicWorld'
+    SymbolicWorld:
+      type: object
+      additionalProperties: false
+      description: |
+        A symbolic world over the agent's network: each module runs for its `duration` and
+        then its effects (by default its add and delete lists) happen with probability
+        `success`; a module that is not executable idles `idle_time` s; exogenous `events`
+        make a literal true at a `rate` per second while it is false; each goal's reward
+        component is the time to achieve it (`-t / horizon`, -1 if never) or, for kind
+        `count`, the achievements within the horizon over a `target`. Either a built-in
+        (`{"kind": "symbolic", "domain": "office"}`, stored as given) or the whole document
+        inline (validated against the network, errors naming the field such as
+        `world.modules[2].success` with status 422; stored with every setting filled in).
+        Modules it does not list take 1 s and always succeed; goals it gives no reward take
+        the time to achieve them.
+      required: [kind]
+      properties:
+        kind:
+          type: string
+          enum: [symbolic]
+        domain:
+          type: string
+          description: A built-in symbolic world (`office`, over the built-in network `office`); alone with `kind`.
+          example: office
+        name:
+          $ref: '#/components/schemas/Name'
+        tick:
+          type: number
+          exclusiveMinimum: 0
+          default: 0.5
+          description: s of simulated time per control tick
+        horizon:
+          type: number
+          exclusiveMinimum: 0
+          description: s; required for an inline document
+        idle_time:
+          type: number
+          minimum: 0
+          default: 1
+        initial:
+          type: array
+          description: The conditions true at the start of an episode (literals; the rest false).
+          items:
+            type: string
+        modules:
+          type: array
+          items:
+            $ref: '#/components/schemas/SymbolicModule'
+        events:
+          type: array
+          items:
+            $ref: '#/components/schemas/SymbolicEvent'
+        rewards:
+          type: array
+          items:
+            $ref: '#/components/schemas/SymbolicReward'
+        until:
+          type: string
+          enum: [achieved, horizon]
+          default: achieved
+          description: The episode ends at the horizon, or (achieved) once no goal's component can gain more.
+    SymbolicModule:
+      type: object
+      additionalProperties: false
+      required: [name]
+      properties:
+        name:
+          type: string
+          description: A module of the network.
+        duration:
+          type: number
+          exclusiveMinimum: 0
+          default: 1
+        success:
+          type: number
+          minimum: 0
+          maximum: 1
+          default: 1
+        effects:
+          type: array
+          description: Literals made true on success, in place of the module's add and delete lists.
+          items:
+            type: string
+    SymbolicEvent:
+      type: object
+      additionalProperties: false
+      required: [name, literal, rate]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        literal:
+          type: string
+          example: MailWaiting
+        rate:
+          type: number
+          minimum: 0
+          description: per second, while the literal does not hold
+    SymbolicReward:
+      type: object
+      additionalProperties: false
+      required: [goal, kind]
+      properties:
+        goal:
+          type: string
+          description: A goal of the network.
+        kind:
+          type: string
+          enum: [time, count]
+        target:
+          type: number
+          exclusiveMinimum: 0
+          description: count only; default 1
     SimWorld:
       type: object
       additionalProperties: false
@@ -2166,8 +2284,10 @@ components:
         The world after a control tick. `world` says which: the simulator adds
         `speed_factor`, `shots`, `hits` and each enemy's `fire_range` and `in_range`; a robot
         shows the enemies it detects (`x`, `y`) and `paused` (odometry is stale: the robot is
-        stopped and the episode's clock with it).
-      required: [type, agent_id, wall_time, episode, time, world, pose, health, enemies, conditions, behaviour]
+        stopped and the episode's clock with it); both have `pose`, `health` and `enemies`.
+        A symbolic world has no pose: it shows its `domain`, the conditions, the running
+        module and when each goal was `achieved`.
+      required: [type, agent_id, wall_time, episode, time, world, conditions, behaviour]
       properties:
         type:
           type: string
@@ -2187,7 +2307,16 @@ components:
           description: s of the episode (simulated time, or the robot's time without pauses)
         world:
           type: string
-          enum: [sim, robot]
+          enum: [sim, robot, symbolic]
+        domain:
+          type: string
+          description: symbolic only, the world's name
+        achieved:
+          type: object
+          description: symbolic only, goal name to the time (s) it was first achieved, null until then.
+          additionalProperties:
+            type: number
+            nullable: true
         pose:
           $ref: '#/components/schemas/Pose'
         health:

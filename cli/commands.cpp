@@ -178,21 +178,26 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
 int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   sim::ReproduceOptions options;
   long long runs = 30;
-  std::string dir = "sanrl-reproduce";
+  std::string dir = "sanrl-reproduce", domain = "navigation";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
                                                    "independent runs of each learner, 1 to 1000")(
+      "domain", po::value(&domain)->default_value(domain),
+      "navigation (the paper's section 4) or office (the office robot of its introduction)")(
       "seed", po::value(&options.seed)->default_value(1), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
       "episodes per fixed policy for their reward levels");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
-                     "Usage: sanrl reproduce [--runs R] [--seed S] [--out DIR]\n\nReproduces section 4 of the paper "
-                     "(Figures 4-6, reconfiguration 4.4) and writes DIR/report.json, DIR/report.md, a CSV per curve and "
-                     "SVG figures.\n"))
+                     "Usage: sanrl reproduce [--domain navigation|office] [--runs R] [--seed S] [--out DIR]\n\n"
+                     "Reproduces section 4 of the paper (Figures 4-6, reconfiguration 4.4), or with --domain office "
+                     "compares the learners on the office robot, and writes DIR/report.json, DIR/report.md, a CSV per "
+                     "curve and SVG figures.\n"))
     return k_exit_ok;
   if (runs < 1 || runs > 1000) throw UsageError("--runs: must be between 1 and 1000");
+  if (domain != "navigation" && domain != "office")
+    throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation or office)");
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
   options.runs = static_cast<std::size_t>(runs);
@@ -202,7 +207,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   std::filesystem::create_directories(dir, ec);
   if (ec) throw UsageError("--out: cannot create \"" + dir + "\": " + ec.message());
   const auto started = std::chrono::steady_clock::now();
-  const auto result = sim::reproduce(options);
+  const auto result = domain == "office" ? sim::reproduce_office(options) : sim::reproduce(options);
   auto write = [&](const std::string& name, const std::string& contents) {
     const auto path = std::filesystem::path(dir) / name;
     std::ofstream file(path, std::ios::binary);

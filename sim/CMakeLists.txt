@@ -7,10 +7,12 @@ add_library(sanrl_sim
   builtin.cpp
   controllers.cpp
   navigation_world.cpp
+  symbolic_world.cpp
   policies.cpp
   evaluate.cpp
   svg.cpp
-  reproduce.cpp)
+  reproduce.cpp
+  reproduce_office.cpp)
 add_library(sanrl::sim ALIAS sanrl_sim)
 target_link_libraries(sanrl_sim
   PUBLIC sanrl::agent

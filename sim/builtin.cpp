@@ -1,9 +1,10 @@
-// The built-in maps and network, as the JSON text a user would write: the maps go through
-// parse_map like a user's file (and are written out as examples/maps/*.json), the network
-// is examples/networks/navigation.json exactly.
+// The built-in maps, networks and symbolic world, as the JSON text a user would write: the
+// maps go through parse_map like a user's file (and are written out as examples/maps/*.json),
+// the navigation network is examples/networks/navigation.json exactly.
 #include <stdexcept>
 
 #include "sim/map.hpp"
+#include "sim/symbolic_world.hpp"
 
 namespace sanrl::sim {
 namespace {
@@ -87,6 +88,74 @@ constexpr std::string_view k_navigation_network = R"({
 }
 )";
 
+
+// The office robot of the paper's introduction: it delivers mail and collects trash. Mail
+// comes in a basket (carrying it leaves the hands free), trash needs the hands. The robot
+// starts in the office beside the trash, the package is on its way to the mailroom. Under
+// equal priorities the better order is trash on the way (pick it up, dump it, then fetch
+// and deliver the mail); for an urgent package (deliver_mail raised) it is mail first.
+// WaitForMail is written in the network as making MailWaiting true (that is what it is
+// for); in the world its effect is nothing, the mail comes by itself (event mail_arrives).
+constexpr std::string_view k_office_network = R"({
+  "name": "office",
+  "conditions": ["AtMailroom", "AtOffice", "AtTrashBin", "HasMail", "HasTrash", "MailWaiting",
+                 "TrashInOffice", "MailDelivered", "TrashCollected", "HandsFree"],
+  "modules": [
+    {"name": "GoToMailroom", "pre": ["!AtMailroom"], "add": ["AtMailroom"], "del": ["AtOffice", "AtTrashBin"]},
+    {"name": "GoToOffice", "pre": ["!AtOffice"], "add": ["AtOffice"], "del": ["AtMailroom", "AtTrashBin"]},
+    {"name": "GoToTrashBin", "pre": ["!AtTrashBin"], "add": ["AtTrashBin"], "del": ["AtMailroom", "AtOffice"]},
+    {"name": "WaitForMail", "pre": ["AtMailroom", "!MailWaiting"], "add": ["MailWaiting"]},
+    {"name": "PickUpMail", "pre": ["AtMailroom", "MailWaiting"], "add": ["HasMail"], "del": ["MailWaiting"]},
+    {"name": "DeliverMail", "pre": ["AtOffice", "HasMail"], "add": ["MailDelivered"], "del": ["HasMail"]},
+    {"name": "PickUpTrash", "pre": ["AtOffice", "TrashInOffice", "HandsFree"], "add": ["HasTrash"],
+     "del": ["TrashInOffice", "HandsFree"]},
+    {"name": "DumpTrash", "pre": ["AtTrashBin", "HasTrash"], "add": ["TrashCollected", "HandsFree"],
+     "del": ["HasTrash"]}
+  ],
+  "goals": [
+    {"name": "deliver_mail", "literal": "MailDelivered", "priority": 1.0},
+    {"name": "collect_trash", "literal": "TrashCollected", "priority": 1.0}
+  ],
+  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
+             "omega": 20, "theta_decay": 0.9}
+}
+)";
+
+// Its world. Walking between rooms takes 4 s and goes astray one time in ten; trash is
+// fiddly (2 s, 80 %). Mail arrives at the mailroom at 0.5 per second (2 s on average, so it
+// is usually there when the robot is), new trash at 0.05 per second. A goal's component is
+// the time to achieve it over the 60 s horizon. Without failures the trash-on-the-way order
+// takes 7 s for the trash and 17 s for the mail (reward −0.2 at 1:1), mail first 10 s and
+// 17 s (−0.225); at deliver_mail 2 : 1 mail first is the better, −0.206 against −0.228.
+constexpr std::string_view k_office_world = R"({
+  "kind": "symbolic",
+  "name": "office",
+  "tick": 0.5,
+  "horizon": 60,
+  "idle_time": 1.0,
+  "initial": ["AtOffice", "HandsFree", "TrashInOffice"],
+  "modules": [
+    {"name": "GoToMailroom", "duration": 4, "success": 0.9},
+    {"name": "GoToOffice", "duration": 4, "success": 0.9},
+    {"name": "GoToTrashBin", "duration": 4, "success": 0.9},
+    {"name": "WaitForMail", "duration": 1, "success": 1.0, "effects": []},
+    {"name": "PickUpMail", "duration": 1, "success": 0.95},
+    {"name": "DeliverMail", "duration": 1, "success": 1.0},
+    {"name": "PickUpTrash", "duration": 2, "success": 0.8},
+    {"name": "DumpTrash", "duration": 1, "success": 1.0}
+  ],
+  "events": [
+    {"name": "mail_arrives", "literal": "MailWaiting", "rate": 0.5},
+    {"name": "trash_appears", "literal": "TrashInOffice", "rate": 0.05}
+  ],
+  "rewards": [
+    {"goal": "deliver_mail", "kind": "time"},
+    {"goal": "collect_trash", "kind": "time"}
+  ],
+  "until": "achieved"
+}
+)";
+
 }  // namespace
 
 std::optional<Map> builtin_map(std::string_view name) {
@@ -102,9 +171,21 @@ std::optional<Map> builtin_map(std::string_view name) {
 std::vector<std::string> builtin_map_names() { return {"paper", "fig6"}; }
 
 std::string_view builtin_network_json(std::string_view name) {
-  return name == "navigation" ? k_navigation_network : std::string_view{};
+  if (name == "navigation") return k_navigation_network;
+  if (name == "office") return k_office_network;
+  return {};
 }
 
-std::vector<std::string> builtin_network_names() { return {"navigation"}; }
+std::vector<std::string> builtin_network_names() { return {"navigation", "office"}; }
+
+std::string_view builtin_symbolic_json(std::string_view name) {
+  return name == "office" ? k_office_world : std::string_view{};
+}
+
+std::string_view builtin_symbolic_network(std::string_view name) {
+  return name == "office" ? k_office_network : std::string_view{};
+}
+
+std::vector<std::string> builtin_symbolic_names() { return {"office"}; }
 
 }  // namespace sanrl::sim

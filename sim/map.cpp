@@ -6,9 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "agent/json_checker.hpp"
 #include "agent/json_document.hpp"
 #include "agent/network.hpp"
+#include "sim/document_checker.hpp"
 #include "sim/navigation_world.hpp"
 
 namespace sanrl::sim {
@@ -19,50 +19,9 @@ using nlohmann::json;
 
 std::string child(const std::string& path, std::string_view key) { return agent::JsonChecker::child(path, key); }
 
-// What a number must satisfy, and how the message says it.
-enum class Range { any, positive, non_negative, probability, slowdown, beta };
-
-const char* requirement(Range r) {
-  switch (r) {
-    case Range::positive: return "must be > 0";
-    case Range::non_negative: return "must be >= 0";
-    case Range::probability: return "must be in [0, 1]";
-    case Range::slowdown: return "must be in (0, 1]";
-    case Range::beta: return "must be in [0, 90] (degrees)";
-    case Range::any: break;
-  }
-  return "";
-}
-
-bool in_range(double v, Range r) {
-  switch (r) {
-    case Range::positive: return v > 0;
-    case Range::non_negative: return v >= 0;
-    case Range::probability: return v >= 0 && v <= 1;
-    case Range::slowdown: return v > 0 && v <= 1;
-    case Range::beta: return v >= 0 && v <= 90;
-    case Range::any: break;
-  }
-  return true;
-}
-
-// The shared checker, plus what only maps have: ranged optional fields and points.
-class Checker : public agent::JsonChecker {
+// The shared checker, plus what only maps have: points.
+class Checker : public DocumentChecker {
  public:
-  using JsonChecker::number;
-
-  // An optional number field of object j: left as it is when absent.
-  bool number(const json& j, const std::string& path, std::string_view key, double& out, Range range) {
-    const std::string k(key);
-    if (!j.contains(k)) return true;
-    const auto field = child(path, key);
-    double x = 0;
-    if (!number(j[k], field, x)) return false;
-    if (!in_range(x, range)) return fail(field, requirement(range));
-    out = x;
-    return true;
-  }
-
   bool point(const json& j, const std::string& path, Vec2& out) {
     return object(j, path, {"x", "y"}, {"x", "y"}) && number(j, path, "x", out.x, Range::any) &&
            number(j, path, "y", out.y, Range::any);

@@ -14,6 +14,7 @@
 #include "sim/map.hpp"
 #include "sim/navigation_world.hpp"
 #include "sim/policies.hpp"
+#include "sim/report_format.hpp"
 #include "sim/statistics.hpp"
 #include "sim/svg.hpp"
 
@@ -34,21 +35,6 @@ constexpr std::size_t k_san = 0, k_q = 1, k_vector = 2, k_learner_count = 3;
 constexpr double k_settle = 0.01;
 constexpr std::uint64_t k_learning_stream = 1, k_before_stream = 2, k_policy_stream = 3, k_figure_stream = 4,
                         k_sweep_stream = 5, k_retrain_stream = 6;
-
-ordered_json to_json(const Estimate& e) {
-  return {{"mean", e.mean}, {"ci95", {e.low, e.high}}, {"n", e.n}};
-}
-
-std::string fmt(double v, int digits = 3) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
-std::string fmt_ci(const Estimate& e, int digits = 3) {
-  return fmt(e.mean, digits) + " [" + fmt(e.low, digits) + ", " + fmt(e.high, digits) + "]";
-}
-
 
 std::unique_ptr<agent::Learner> make_fixed_policy(std::string_view name,
                                                   std::shared_ptr<const agent::SpreadingNetwork> net) {

@@ -36,4 +36,12 @@ struct ReproduceOutput {
 
 ReproduceOutput reproduce(const ReproduceOptions& options);
 
+// The office domain (the built-in symbolic world `office`): SAN-RL, Q-learning and
+// san-rl-vector learning at equal priorities (curves, episodes to 95 % of the best observed
+// return, decisions wasted on modules that cannot run), then reconfigured without retraining:
+// the urgent package (deliver_mail raised) and a sweep of each goal's priority, with regret
+// against the better of two scripted errand orders. Uses runs, seed, train_episodes,
+// tests_per_episode, block, sweep_episodes and learner.
+ReproduceOutput reproduce_office(const ReproduceOptions& options);
+
 }  // namespace sanrl::sim

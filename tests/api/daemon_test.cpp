@@ -632,3 +632,99 @@ TEST(VectorAgent, AnUnknownLearnerNamesTheChoices) {
 }
 
 }  // namespace
+
+namespace {
+
+// An agent in a symbolic world: the built-in office, trained and watched; a user's own
+// document inline; bad documents refused with the field named and nothing stored.
+TEST(Daemon, SymbolicWorldAgentsTrainAndBadDocumentsNameTheField) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  EXPECT_EQ(d.get("/v1/networks/office").status, 200) << "the office network is built in";
+  json body = {{"network", "office"}, {"learner", "san-rl"}, {"world", {{"kind", "symbolic"}, {"domain", "office"}}},
+               {"seed", 7}};
+  const auto id = create_agent(d, body);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  EXPECT_EQ(d.get(base).json()["world"], body["world"]);
+  StreamClient stream(d.port(), base + "/stream?tick_hz=60");
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 20}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  bool saw_tick = false;
+  for (int i = 0; i < 2000 && !saw_tick; ++i) {
+    auto f = stream.next(5s);
+    if (!f) break;
+    if ((*f)["type"] == "tick") {
+      saw_tick = true;
+      EXPECT_EQ((*f)["world"], "symbolic");
+      EXPECT_EQ((*f)["domain"], "office");
+      EXPECT_TRUE((*f)["conditions"].contains("HasMail"));
+      EXPECT_TRUE((*f)["achieved"].contains("deliver_mail"));
+      EXPECT_FALSE(f->contains("pose"));
+    }
+  }
+  EXPECT_TRUE(saw_tick);
+  ASSERT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+  const auto episodes = d.get(base + "/episodes?limit=100").json();
+  ASSERT_EQ(episodes["total"], 20);
+  for (const auto& e : episodes["items"]) {
+    EXPECT_EQ(e["wasted_decisions"], 0) << "SAN-RL never picks a module that cannot run";
+    EXPECT_TRUE(e["outcome"] == "achieved" || e["outcome"] == "horizon") << e;
+  }
+  EXPECT_GT(d.get(base + "/qtable").json()["entries"].size(), 0U);
+
+  // A user's own document, inline: stored with every setting filled in.
+  json own = {{"kind", "symbolic"},
+              {"name", "quick-office"},
+              {"horizon", 30},
+              {"initial", {"AtMailroom", "MailWaiting", "HandsFree"}},
+              {"modules", {{{"name", "GoToOffice"}, {"duration", 2}}}}};
+  body["world"] = own;
+  const auto created = d.post("/v1/agents", body);
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(created.json()["world"]["modules"][1]["duration"], 2);
+  EXPECT_EQ(created.json()["world"]["until"], "achieved");
+  const auto own_id = created.json()["id"].get<std::int64_t>();
+  const auto own_run = d.post("/v1/agents/" + std::to_string(own_id) + "/runs", {{"mode", "test"}, {"episodes", 3}});
+  ASSERT_EQ(own_run.status, 202);
+  EXPECT_EQ(wait_run(d, own_id, own_run.json()["id"].get<std::int64_t>())["status"], "completed");
+
+  const auto agents_before = d.get("/v1/agents").json()["items"].size();
+  struct Case {
+    json world;
+    int status;
+    std::string path;
+  };
+  auto with = [&](auto edit) {
+    json w = own;
+    edit(w);
+    return w;
+  };
+  const Case cases[] = {
+      {with([](json& w) { w["modules"][0]["success"] = 2; }), 422, "world.modules[0].success"},
+      {with([](json& w) { w["modules"][0]["name"] = "Fly"; }), 422, "world.modules[0].name"},
+      {with([](json& w) { w["events"] = {{{"name", "e"}, {"literal", "Mail"}, {"rate", 1}}}; }), 422,
+       "world.events[0].literal"},
+      {with([](json& w) { w.erase("horizon"); }), 422, "world.horizon"},
+      {{{"kind", "symbolic"}, {"domain", 3}}, 400, "world.domain"},
+      {{{"kind", "symbolic"}, {"domain", "office"}, {"horizon", 3}}, 400, "world.horizon"},
+      {{{"kind", "symbolic"}, {"domain", "kitchen"}}, 404, ""},
+      {{{"kind", "symbolc"}}, 400, "world.kind"},
+  };
+  for (const auto& c : cases) {
+    body["world"] = c.world;
+    const auto r = d.post("/v1/agents", body);
+    EXPECT_EQ(r.status, c.status) << c.world << ": " << r.body;
+    if (!c.path.empty()) {
+      EXPECT_EQ(r.json()["error"]["path"], c.path) << r.body;
+    }
+  }
+  // The built-in office world over the navigation network: its modules are not the network's.
+  const auto wrong = d.post("/v1/agents", {{"network", "navigation"}, {"learner", "san-rl"},
+                                           {"world", {{"kind", "symbolic"}, {"domain", "office"}}}});
+  EXPECT_EQ(wrong.status, 422) << wrong.body;
+  EXPECT_EQ(d.put(base + "/world", with([](json& w) { w["tick"] = -1; })).json()["error"]["path"], "world.tick");
+  EXPECT_EQ(d.get("/v1/agents").json()["items"].size(), agents_before) << "nothing stored";
+  EXPECT_EQ(d.get(base).json()["world"], (json{{"kind", "symbolic"}, {"domain", "office"}}));
+}
+
+}  // namespace

@@ -457,8 +457,13 @@ PROPERTIES = {
     "QEntry": ["state", "module", "value", "values"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
-    "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "speed_factor", "enemies",
-                  "conditions", "behaviour", "shots", "hits", "paused"],
+    "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "domain", "achieved", "pose", "health",
+                  "speed_factor", "enemies", "conditions", "behaviour", "shots", "hits", "paused"],
+    "SymbolicWorld": ["kind", "domain", "name", "tick", "horizon", "idle_time", "initial", "modules", "events", "rewards",
+                      "until"],
+    "SymbolicModule": ["name", "duration", "success", "effects"],
+    "SymbolicEvent": ["name", "literal", "rate"],
+    "SymbolicReward": ["goal", "kind", "target"],
     "DecisionFrame": ["type", "agent_id", "wall_time", "episode", "time", "state", "activation", "module", "explored",
                       "executable", "threshold"],
     "EpisodeFrame": ["type", "agent_id", "wall_time", "episode", "run_id", "mode", "reward", "components", "outcome", "duration",
@@ -483,9 +488,13 @@ REQUIRED = {
     "LearnerParamsInput": set(),
     "RobotParamsDocument": set(),
     "RobotWorld": {"kind", "url"},
-    # Fields of one world only (sim: speed_factor, shots, hits; robot: paused) are optional.
-    "TickFrame": {"type", "agent_id", "wall_time", "episode", "time", "world", "pose", "health", "enemies", "conditions",
-                  "behaviour"},
+    # Fields of one world only (sim: speed_factor, shots, hits; robot: paused; both: pose, health,
+    # enemies; symbolic: domain, achieved) are optional.
+    "TickFrame": {"type", "agent_id", "wall_time", "episode", "time", "world", "conditions", "behaviour"},
+    "SymbolicWorld": {"kind"},
+    "SymbolicModule": {"name"},
+    "SymbolicEvent": {"name", "literal", "rate"},
+    "SymbolicReward": {"goal", "kind"},
     # Per-goal values (goals, priorities, values) only for san-rl-vector agents.
     "QTable": {"learner", "modules", "entries"},
     "QEntry": {"state", "module", "value"},
@@ -494,7 +503,7 @@ ENUMS = {
     "Learner": ["san-rl", "q-learning", "san-rl-vector"],
     "Mode": ["train", "test"],
     "Pace": ["max", "realtime"],
-    "Outcome": ["reached", "dead", "timeout"],
+    "Outcome": ["reached", "dead", "timeout", "achieved", "horizon"],
     "RunStatus": ["queued", "running", "completed", "cancelled", "interrupted", "failed"],
 }
 FRAMES = {"tick": "TickFrame", "decision": "DecisionFrame", "episode": "EpisodeFrame",
@@ -817,8 +826,8 @@ def run(path: str) -> int:
     pr = schemas.get("Priorities", {}).get("additionalProperties", {})
     check(pr.get("type") == "number" and pr.get("minimum") == 0, "priorities are numbers >= 0")
     world = schemas.get("World", {})
-    check({schema_name(x) for x in world.get("oneOf", [])} == {"SimWorld", "RobotWorld"}
-          and world.get("discriminator", {}).get("propertyName") == "kind", "World is sim | robot by kind")
+    check({schema_name(x) for x in world.get("oneOf", [])} == {"SimWorld", "RobotWorld", "SymbolicWorld"}
+          and world.get("discriminator", {}).get("propertyName") == "kind", "World is sim | robot | symbolic by kind")
     params = {x["name"]: x for x in (deref(doc, y) for y in paths.get("/v1/agents/{id}/episodes", {})
                                      .get("get", {}).get("parameters", []))}
     check(set(params) == {"mode", "offset", "limit"}, "episodes takes mode, offset and limit")

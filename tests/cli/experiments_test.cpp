@@ -245,4 +245,50 @@ TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
   EXPECT_GT(summary["san-rl-vector"]["eum"].get<double>(), summary["q-learning"]["eum"].get<double>());
 }
 
+// The office domain: a quick run writes its report, figures and curves, the same twice.
+TEST(ReproduceOffice, WritesItsReportDeterministicallyAndOnlyQLearningWastesDecisions) {
+  TempDir dir;
+  const std::vector<std::string> quick = {"--domain", "office", "--runs", "2", "--seed", "3"};
+  const auto a = reproduce(dir.path() + "/a", quick);
+  reproduce(dir.path() + "/b", quick);
+  EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
+  for (const char* name : {"report.md", "office_learning.csv", "office_learning.svg", "office_sweep.csv",
+                           "office_sweep_regret.svg"})
+    EXPECT_TRUE(std::filesystem::exists(dir.path() + "/a/" + name)) << name;
+  EXPECT_EQ(a["domain"], "office");
+  const auto& learn = a["learning"];
+  EXPECT_EQ(learn["san_rl"]["curve"].size(), 20U);
+  EXPECT_EQ(learn["san_rl"]["wasted_decisions_per_episode"]["mean"], 0.0);
+  EXPECT_GT(learn["q_learning"]["wasted_decisions_per_episode"]["mean"].get<double>(), 1.0);
+  EXPECT_EQ(a["reconfigure"]["sweep"].size(), 28U) << "2 learners x 2 goals x 7 priorities";
+  EXPECT_TRUE(a["reconfigure"]["mail_urgent"]["san-rl"].contains("mail_first_fraction"));
+  const auto bad = run_process({SANRL_CLI, "reproduce", "--domain", "kitchen"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--domain: unknown domain \"kitchen\""), std::string::npos) << bad.err;
+}
+
+// The office claims on the default run (30 runs, seed 1): SAN-RL reaches 95 % of the best
+// observed return in fewer episodes than Q-learning, wastes no decision where Q-learning
+// wastes many, and an urgent package (deliver_mail 2:1) makes it fetch the mail first.
+TEST(ReproduceOffice, SanRlLearnsFasterThanQLearningOnTheDefaultRun) {
+#ifndef SANRL_OPTIMIZED
+  GTEST_SKIP() << "runs in the release preset";
+#endif
+  TempDir dir;
+  const auto j = reproduce(dir.path(), {"--domain", "office"});
+  const auto& learn = j["learning"];
+  ASSERT_FALSE(learn["san_rl"]["episodes_to_95"].is_null());
+  const auto q = learn["q_learning"]["episodes_to_95"];
+  if (!q.is_null()) {
+    EXPECT_LT(learn["san_rl"]["episodes_to_95"].get<int>(), q.get<int>());
+  }
+  EXPECT_GT(learn["san_rl"]["runs_reaching_95"].get<int>(), learn["q_learning"]["runs_reaching_95"].get<int>());
+  EXPECT_EQ(learn["san_rl"]["wasted_decisions_per_episode"]["mean"], 0.0);
+  EXPECT_GT(learn["q_learning"]["wasted_fraction"].get<double>(), 0.3);
+  const auto& rc = j["reconfigure"];
+  EXPECT_GT(rc["mail_urgent"]["san-rl"]["mail_first_fraction"].get<double>(),
+            rc["equal"]["san-rl"]["mail_first_fraction"].get<double>() + 0.2);
+  EXPECT_LT(rc["mail_urgent"]["san-rl"]["mail_time"].get<double>(), rc["equal"]["san-rl"]["mail_time"].get<double>());
+}
+
 }  // namespace

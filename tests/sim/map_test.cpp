@@ -182,7 +182,7 @@ TEST(BuiltinMaps, AreTheExampleFiles) {
 }
 
 TEST(BuiltinNetwork, IsExamplesNavigationJsonExactly) {
-  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation"}));
+  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "office"}));  // office: symbolic_world_test
   EXPECT_EQ(std::string(builtin_network_json("navigation")),
             read_file(source_root() / "examples" / "networks" / "navigation.json"));
   EXPECT_TRUE(builtin_network_json("other").empty());

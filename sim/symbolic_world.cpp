@@ -1,0 +1,354 @@
+#include "sim/symbolic_world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "agent/json_document.hpp"
+#include "sim/document_checker.hpp"
+
+namespace sanrl::sim {
+namespace {
+
+using agent::Error;
+using agent::LiteralIndex;
+using nlohmann::json;
+
+std::string quote(std::string_view s) { return json(std::string(s)).dump(); }
+
+// The shared checker, plus what only symbolic worlds have: literals and names of the network.
+class Checker : public DocumentChecker {
+ public:
+  explicit Checker(const agent::Network& net) : net_(net) {}
+
+  bool literal(const json& j, const std::string& path, LiteralIndex& out) {
+    if (!string(j, path)) return false;
+    const auto& text = j.get_ref<const std::string&>();
+    auto l = net_.parse_literal(text);
+    if (!l) return fail(path, "unknown condition " + quote(text.starts_with('!') ? text.substr(1) : text));
+    out = *l;
+    return true;
+  }
+
+  // A literal list; a literal beside its negation is a contradiction.
+  bool literals(const json& j, const std::string& path, std::vector<LiteralIndex>& out) {
+    if (!array(j, path)) return false;
+    out.clear();
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      LiteralIndex l = 0;
+      if (!literal(j[i], index(path, i), l)) return false;
+      if (std::find(out.begin(), out.end(), agent::negation_of(l)) != out.end())
+        return fail(index(path, i), quote(net_.literal_name(l)) + " contradicts " +
+                                        quote(net_.literal_name(agent::negation_of(l))) + " in the same list");
+      if (std::find(out.begin(), out.end(), l) == out.end()) out.push_back(l);
+    }
+    return true;
+  }
+
+  // The index of the network's module (or goal) a string names.
+  enum class Part { module, goal };
+  bool named(const json& j, const std::string& path, Part part, std::size_t& out) {
+    if (!string(j, path)) return false;
+    const auto& name = j.get_ref<const std::string&>();
+    auto i = part == Part::module ? net_.find_module(name) : net_.find_goal(name);
+    const char* what = part == Part::module ? "module " : "goal ";
+    if (!i) return fail(path, "the network \"" + net_.name + "\" has no " + what + j.dump());
+    out = *i;
+    return true;
+  }
+
+  // One of the strings in `choices`, by position.
+  bool choice(const json& j, const std::string& path, std::initializer_list<std::string_view> choices,
+              std::size_t& out) {
+    std::string expected;
+    for (auto c : choices) expected += (expected.empty() ? "" : " or ") + quote(c);
+    if (!j.is_string()) return fail(path, "expected " + expected + ", got " + describe(j));
+    auto it = std::find(choices.begin(), choices.end(), j.get_ref<const std::string&>());
+    if (it == choices.end()) return fail(path, "expected " + expected + ", got " + j.dump());
+    out = static_cast<std::size_t>(it - choices.begin());
+    return true;
+  }
+
+ private:
+  const agent::Network& net_;
+};
+
+// Each listed entry of `key` (an array of objects) in turn; read(entry, path) says if it was good.
+template <class Read>
+bool each(Checker& check, const json& doc, std::string_view key, Read read) {
+  const std::string k(key);
+  if (!doc.contains(k)) return true;
+  if (!check.array(doc[k], k)) return false;
+  for (std::size_t i = 0; i < doc[k].size(); ++i)
+    if (!read(doc[k][i], Checker::index(k, i))) return false;
+  return true;
+}
+
+bool read_module(Checker& check, const json& j, const std::string& path, SymbolicDomain& d,
+                 std::vector<bool>& listed) {
+  std::size_t x = 0;
+  if (!check.object(j, path, {"name", "duration", "success", "effects"}, {"name"}) ||
+      !check.named(j["name"], Checker::child(path, "name"), Checker::Part::module, x))
+    return false;
+  if (listed[x]) return check.fail(Checker::child(path, "name"), "module " + j["name"].dump() + " is listed twice");
+  listed[x] = true;
+  auto& m = d.modules[x];
+  if (!check.number(j, path, "duration", m.duration, Range::positive) ||
+      !check.number(j, path, "success", m.success, Range::probability))
+    return false;
+  return !j.contains("effects") || check.literals(j["effects"], Checker::child(path, "effects"), m.effects);
+}
+
+bool read_event(Checker& check, const json& j, const std::string& path, SymbolicDomain& d) {
+  ExogenousEvent e;
+  if (!check.object(j, path, {"name", "literal", "rate"}, {"name", "literal", "rate"}) ||
+      !check.string(j["name"], Checker::child(path, "name")) ||
+      !check.literal(j["literal"], Checker::child(path, "literal"), e.literal) ||
+      !check.number(j, path, "rate", e.rate, Range::non_negative))
+    return false;
+  e.name = j["name"].get<std::string>();
+  if (!agent::is_valid_name(e.name))
+    return check.fail(Checker::child(path, "name"), "invalid event name " + quote(e.name));
+  d.events.push_back(std::move(e));
+  return true;
+}
+
+bool read_reward(Checker& check, const json& j, const std::string& path, SymbolicDomain& d,
+                 std::vector<bool>& listed) {
+  std::size_t g = 0, kind = 0;
+  if (!check.object(j, path, {"goal", "kind", "target"}, {"goal", "kind"}) ||
+      !check.named(j["goal"], Checker::child(path, "goal"), Checker::Part::goal, g) ||
+      !check.choice(j["kind"], Checker::child(path, "kind"), {"time", "count"}, kind))
+    return false;
+  if (listed[g]) return check.fail(Checker::child(path, "goal"), "goal " + j["goal"].dump() + " is listed twice");
+  listed[g] = true;
+  auto& r = d.rewards[g];
+  r.kind = kind == 0 ? RewardKind::time : RewardKind::count;
+  if (j.contains("target") && r.kind == RewardKind::time)
+    return check.fail(Checker::child(path, "target"), "only a reward of kind \"count\" has a target");
+  return check.number(j, path, "target", r.target, Range::positive);
+}
+
+}  // namespace
+
+agent::Result<SymbolicDomain> parse_symbolic_domain(std::string_view json_text, const agent::Network& network) {
+  auto document = agent::parse_json_document(json_text);
+  if (!document) return document.error();
+  return symbolic_domain_from_json(document.value(), network);
+}
+
+agent::Result<SymbolicDomain> symbolic_domain_from_json(const json& doc, const agent::Network& network) {
+  Checker check(network);
+  auto failed = [&]() -> agent::Result<SymbolicDomain> { return *check.error; };
+  SymbolicDomain d;
+  d.network = network;
+  d.initial = agent::State(network.conditions.size());
+  d.modules.resize(network.modules.size());
+  for (std::size_t x = 0; x < network.modules.size(); ++x) d.modules[x].effects = network.modules[x].add;
+  d.rewards.resize(network.goals.size());
+
+  if (!check.object(doc, "",
+                    {"kind", "name", "tick", "horizon", "idle_time", "initial", "modules", "events", "rewards", "until"},
+                    {"name", "horizon"}))
+    return failed();
+  std::size_t ignored = 0, until = 0;
+  if (doc.contains("kind") && !check.choice(doc["kind"], "kind", {"symbolic"}, ignored)) return failed();
+  if (!check.string(doc["name"], "name")) return failed();
+  d.name = doc["name"].get<std::string>();
+  if (!agent::is_valid_name(d.name))
+    return Error{"name", "invalid world name " + quote(d.name) + " (use letters, digits, '_', '-' or '.')"};
+  if (!check.number(doc, "", "tick", d.tick, Range::positive) ||
+      !check.number(doc, "", "horizon", d.horizon, Range::positive) ||
+      !check.number(doc, "", "idle_time", d.idle_time, Range::non_negative))
+    return failed();
+  if (d.tick > d.horizon) return Error{"tick", "must not exceed horizon"};
+  if (d.horizon / d.tick > 1e7) return Error{"horizon", "more than 10,000,000 ticks: raise tick or lower horizon"};
+
+  if (doc.contains("initial")) {
+    std::vector<LiteralIndex> initial;
+    if (!check.literals(doc["initial"], "initial", initial)) return failed();
+    for (auto l : initial) d.initial.set(agent::condition_of(l), !agent::is_negated(l));
+  }
+  std::vector<bool> module_listed(network.modules.size(), false), goal_listed(network.goals.size(), false);
+  if (!each(check, doc, "modules", [&](const json& j, const std::string& p) {
+        return read_module(check, j, p, d, module_listed);
+      }) ||
+      !each(check, doc, "events", [&](const json& j, const std::string& p) { return read_event(check, j, p, d); }) ||
+      !each(check, doc, "rewards", [&](const json& j, const std::string& p) {
+        return read_reward(check, j, p, d, goal_listed);
+      }))
+    return failed();
+  if (doc.contains("until") && !check.choice(doc["until"], "until", {"achieved", "horizon"}, until)) return failed();
+  d.until = until == 0 ? Until::achieved : Until::horizon;
+  return d;
+}
+
+json to_json(const SymbolicDomain& d) {
+  const auto& net = d.network;
+  auto literals = [&](const std::vector<LiteralIndex>& ls) {
+    json out = json::array();
+    for (auto l : ls) out.push_back(net.literal_name(l));
+    return out;
+  };
+  json modules = json::array(), events = json::array(), rewards = json::array();
+  for (std::size_t x = 0; x < d.modules.size(); ++x)
+    modules.push_back({{"name", net.modules[x].name},
+                       {"duration", d.modules[x].duration},
+                       {"success", d.modules[x].success},
+                       {"effects", literals(d.modules[x].effects)}});
+  for (const auto& e : d.events)
+    events.push_back({{"name", e.name}, {"literal", net.literal_name(e.literal)}, {"rate", e.rate}});
+  for (std::size_t g = 0; g < d.rewards.size(); ++g) {
+    json r = {{"goal", net.goals[g].name}, {"kind", d.rewards[g].kind == RewardKind::time ? "time" : "count"}};
+    if (d.rewards[g].kind == RewardKind::count) r["target"] = d.rewards[g].target;
+    rewards.push_back(std::move(r));
+  }
+  return {{"kind", "symbolic"},
+          {"name", d.name},
+          {"tick", d.tick},
+          {"horizon", d.horizon},
+          {"idle_time", d.idle_time},
+          {"initial", net.true_conditions(d.initial)},
+          {"modules", modules},
+          {"events", events},
+          {"rewards", rewards},
+          {"until", d.until == Until::achieved ? "achieved" : "horizon"}};
+}
+
+std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name) {
+  const auto text = builtin_symbolic_json(name);
+  if (text.empty()) return std::nullopt;
+  auto net = agent::parse_network(builtin_symbolic_network(name));
+  if (!net) throw std::logic_error("built-in network of " + std::string(name) + ": " + net.error().what());
+  auto d = parse_symbolic_domain(text, net.value());
+  if (!d) throw std::logic_error("built-in symbolic world " + std::string(name) + ": " + d.error().what());
+  return std::move(d).value();
+}
+
+// ---- the world ----
+
+SymbolicWorld::SymbolicWorld(SymbolicDomain domain) : domain_(std::move(domain)) {
+  for (const auto& e : domain_.events) event_p_.push_back(-std::expm1(-e.rate * domain_.tick));
+  horizon_ticks_ = ticks_for(domain_.horizon);
+  reset(0);
+}
+
+std::vector<std::string> SymbolicWorld::behaviour_names() const {
+  std::vector<std::string> names;
+  for (const auto& m : domain_.network.modules) names.push_back(m.name);
+  return names;
+}
+
+std::vector<std::string> SymbolicWorld::reward_literals() const {
+  std::vector<std::string> literals;
+  for (const auto& g : domain_.network.goals) literals.push_back(domain_.network.literal_name(g.literal));
+  return literals;
+}
+
+std::size_t SymbolicWorld::ticks_for(double seconds) const {
+  // A duration is whole ticks, at least one; the 1e-9 keeps 2.0 / 0.5 at 4, not 5.
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(seconds / domain_.tick - 1e-9)));
+}
+
+double SymbolicWorld::time() const { return static_cast<double>(ticks_) * domain_.tick; }
+
+void SymbolicWorld::reset(std::uint64_t episode_seed) {
+  rng_.reseed(episode_seed);
+  state_ = domain_.initial;
+  ticks_ = 0;
+  running_.reset();
+  halted_ = over_ = false;
+  failures_ = 0;
+  const auto goals = domain_.network.goals.size();
+  held_.assign(goals, false);
+  first_achieved_.assign(goals, std::nullopt);
+  achievements_.assign(goals, 0);
+  event_counts_.assign(domain_.events.size(), 0);
+  score();
+}
+
+void SymbolicWorld::start(std::size_t behaviour) {
+  if (behaviour >= domain_.modules.size()) throw std::out_of_range("no behaviour " + std::to_string(behaviour));
+  halted_ = false;
+  if (running_ == behaviour) return;  // it keeps running
+  running_ = behaviour;
+  running_executable_ = domain_.network.executable(behaviour, state_);
+  started_ = ticks_;
+}
+
+void SymbolicWorld::stop() {
+  running_.reset();
+  halted_ = false;
+}
+
+void SymbolicWorld::tick() {
+  if (over_) return;
+  ++ticks_;
+  if (running_) {
+    const auto x = *running_;
+    const auto ran = ticks_ - started_;
+    bool done = false;
+    if (!running_executable_) {
+      done = static_cast<double>(ran) * domain_.tick >= domain_.idle_time - 1e-9;
+    } else if (!domain_.network.executable(x, state_)) {
+      done = true;  // an event took a precondition away: it cannot finish
+    } else if (ran >= ticks_for(domain_.modules[x].duration)) {
+      done = true;
+      if (rng_.bernoulli(domain_.modules[x].success)) {
+        for (auto l : domain_.modules[x].effects) state_.set(agent::condition_of(l), !agent::is_negated(l));
+      } else {
+        ++failures_;
+      }
+    }
+    if (done) {
+      running_.reset();
+      halted_ = true;
+    }
+  }
+  for (std::size_t e = 0; e < domain_.events.size(); ++e) {
+    const auto l = domain_.events[e].literal;
+    if (!state_.holds(l) && rng_.bernoulli(event_p_[e])) {
+      state_.set(agent::condition_of(l), !agent::is_negated(l));
+      ++event_counts_[e];
+    }
+  }
+  score();
+}
+
+void SymbolicWorld::score() {
+  bool all = true;
+  for (std::size_t g = 0; g < held_.size(); ++g) {
+    const bool holds = state_.holds(domain_.network.goals[g].literal);
+    if (holds && !held_[g]) {
+      ++achievements_[g];
+      if (!first_achieved_[g]) first_achieved_[g] = time();
+    }
+    held_[g] = holds;
+    all = all && complete(g);
+  }
+  over_ = ticks_ >= horizon_ticks_ || (domain_.until == Until::achieved && all);
+}
+
+bool SymbolicWorld::complete(std::size_t g) const {
+  const auto& r = domain_.rewards[g];
+  return r.kind == RewardKind::count ? static_cast<double>(achievements_[g]) >= r.target : first_achieved_[g].has_value();
+}
+
+double SymbolicWorld::reward_component(std::size_t g) const {
+  const auto& r = domain_.rewards.at(g);
+  if (r.kind == RewardKind::count)
+    return std::clamp(static_cast<double>(achievements_[g]) / r.target - 1.0, -1.0, 0.0);
+  if (!first_achieved_[g]) return -1.0;
+  return std::max(-1.0, -*first_achieved_[g] / domain_.horizon);
+}
+
+std::string_view SymbolicWorld::outcome() const {
+  if (!over_) return "running";
+  for (std::size_t g = 0; g < held_.size(); ++g)
+    if (!complete(g)) return "horizon";
+  return "achieved";
+}
+
+}  // namespace sanrl::sim

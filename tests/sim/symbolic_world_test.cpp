@@ -1,0 +1,251 @@
+// The symbolic world: a network's modules with durations and success rates, exogenous events,
+// per-goal rewards; its document's validation (every error names its field); the built-in
+// office domain; and the learners running in it through the ordinary episode loop.
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "agent/agent.hpp"
+#include "agent/episode.hpp"
+#include "agent/network.hpp"
+#include "sim/map.hpp"
+#include "sim/symbolic_world.hpp"
+
+namespace {
+
+using namespace sanrl;
+using namespace sanrl::sim;
+using nlohmann::json;
+
+// Walk to the door (2 s), then open it; a bell rings now and then.
+constexpr const char* k_network = R"({
+  "name": "door",
+  "conditions": ["AtDoor", "Open", "Bell"],
+  "modules": [
+    {"name": "Walk", "pre": ["!AtDoor"], "add": ["AtDoor"]},
+    {"name": "OpenDoor", "pre": ["AtDoor", "!Open"], "add": ["Open"]}
+  ],
+  "goals": [{"name": "open", "literal": "Open"}, {"name": "bells", "literal": "Bell"}]
+})";
+
+agent::Network door_network() { return agent::parse_network(k_network).value(); }
+
+json door_world() {
+  return json::parse(R"({
+    "kind": "symbolic", "name": "door", "tick": 0.5, "horizon": 10, "idle_time": 1,
+    "modules": [{"name": "Walk", "duration": 2, "success": 1}, {"name": "OpenDoor", "duration": 1, "success": 1}],
+    "rewards": [{"goal": "open", "kind": "time"}, {"goal": "bells", "kind": "count", "target": 2}],
+    "until": "horizon"
+  })");
+}
+
+SymbolicWorld world_of(const json& doc) {
+  auto d = symbolic_domain_from_json(doc, door_network());
+  if (!d) ADD_FAILURE() << d.error().what();
+  return SymbolicWorld(std::move(d).value());
+}
+
+// Ticks until the running module halts (or the episode ends); returns the ticks.
+int run_until_halted(SymbolicWorld& w) {
+  int n = 0;
+  while (!w.halted() && !w.episode_over()) {
+    w.tick();
+    ++n;
+  }
+  return n;
+}
+
+constexpr std::size_t k_walk = 0, k_open_door = 1, k_at_door = 0, k_open = 1, k_bell = 2;
+
+TEST(SymbolicWorld, AModuleTakesItsDurationThenItsAddListHolds) {
+  auto w = world_of(door_world());
+  w.reset(1);
+  EXPECT_FALSE(w.condition(k_at_door));
+  w.start(k_walk);
+  EXPECT_EQ(run_until_halted(w), 4) << "2 s at 0.5 s a tick";
+  EXPECT_TRUE(w.condition(k_at_door));
+  EXPECT_DOUBLE_EQ(w.time(), 2.0);
+  w.start(k_open_door);
+  EXPECT_EQ(run_until_halted(w), 2);
+  EXPECT_TRUE(w.condition(k_open));
+  ASSERT_TRUE(w.first_achieved()[0]);
+  EXPECT_DOUBLE_EQ(*w.first_achieved()[0], 3.0);
+  while (!w.episode_over()) w.tick();
+  EXPECT_DOUBLE_EQ(w.reward_component(0), -3.0 / 10.0) << "time: -t / horizon";
+  EXPECT_DOUBLE_EQ(w.reward_component(1), -1.0) << "no bell rang: 0 of 2";
+  EXPECT_EQ(w.outcome(), "horizon");
+}
+
+TEST(SymbolicWorld, StartingTheRunningModuleAgainContinuesIt) {
+  auto w = world_of(door_world());
+  w.reset(1);
+  w.start(k_walk);
+  w.tick();
+  w.start(k_walk);  // a decision forced by an event picked it again
+  EXPECT_EQ(run_until_halted(w), 3);
+}
+
+TEST(SymbolicWorld, AModuleThatCannotRunIdlesForIdleTimeAndChangesNothing) {
+  auto w = world_of(door_world());
+  w.reset(1);
+  w.start(k_open_door);  // not at the door
+  EXPECT_EQ(run_until_halted(w), 2) << "idle_time 1 s";
+  EXPECT_FALSE(w.condition(k_open));
+}
+
+TEST(SymbolicWorld, EffectsCanBeOverriddenAndTheEpisodeEndsWhenEverythingIsAchieved) {
+  auto doc = door_world();
+  doc["modules"][0]["effects"] = {"AtDoor", "Open"};  // a door that opens as you walk up
+  doc["rewards"] = json::array();                     // both goals: time to achieve them
+  doc["initial"] = {"Bell"};
+  doc.erase("until");
+  auto w = world_of(doc);
+  w.reset(1);
+  EXPECT_TRUE(w.condition(k_bell));
+  w.start(k_walk);
+  run_until_halted(w);
+  EXPECT_TRUE(w.condition(k_open));
+  EXPECT_TRUE(w.episode_over()) << "until achieved: nothing more to gain";
+  EXPECT_EQ(w.outcome(), "achieved");
+  EXPECT_DOUBLE_EQ(w.reward_component(1), 0.0) << "the bell held from the start";
+}
+
+TEST(SymbolicWorld, SuccessRatesAreDrawnFromTheSeed) {
+  auto doc = door_world();
+  doc["modules"][0]["success"] = 0.3;
+  auto w = world_of(doc);
+  int arrived = 0;
+  const int n = 4000;
+  std::string first_run, second_run;
+  for (int e = 0; e < n; ++e) {
+    w.reset(agent::mix_seed(7, static_cast<std::uint64_t>(e)));
+    w.start(k_walk);
+    run_until_halted(w);
+    arrived += w.condition(k_at_door);
+    first_run += w.condition(k_at_door) ? '1' : '0';
+  }
+  for (int e = 0; e < n; ++e) {
+    w.reset(agent::mix_seed(7, static_cast<std::uint64_t>(e)));
+    w.start(k_walk);
+    run_until_halted(w);
+    second_run += w.condition(k_at_door) ? '1' : '0';
+  }
+  EXPECT_EQ(first_run, second_run) << "the same seeds, the same outcomes";
+  // 0.3 ± 4.4 sd (sd = √(0.3·0.7/4000) ≈ 0.0072)
+  EXPECT_NEAR(arrived / double(n), 0.3, 0.032);
+  EXPECT_EQ(w.failures(), w.condition(k_at_door) ? 0u : 1u) << "a failed walk is counted";
+}
+
+TEST(SymbolicWorld, AnEventMakesItsLiteralTrueAtItsRate) {
+  auto doc = door_world();
+  doc["events"] = {{{"name", "ring"}, {"literal", "Bell"}, {"rate", 0.2}}};
+  doc["horizon"] = 100;
+  auto w = world_of(doc);
+  // Exponential waiting at 0.2 / s, drawn per 0.5 s tick: P(by t) = 1 − exp(−0.2 t) at whole ticks.
+  int by_5s = 0;
+  const int n = 4000;
+  for (int e = 0; e < n; ++e) {
+    w.reset(agent::mix_seed(3, static_cast<std::uint64_t>(e)));
+    for (int t = 0; t < 10; ++t) w.tick();
+    by_5s += w.condition(k_bell);
+    EXPECT_EQ(w.event_counts()[0], w.condition(k_bell) ? 1u : 0u) << "it fires only while Bell is false";
+  }
+  EXPECT_NEAR(by_5s / double(n), 1 - std::exp(-1.0), 0.035);
+  // A count goal: each rising edge of its literal; Bell stays true, so one achievement.
+  w.reset(5);
+  while (!w.episode_over()) w.tick();
+  EXPECT_EQ(w.achievements()[1], 1u);
+  EXPECT_DOUBLE_EQ(w.reward_component(1), -0.5) << "1 of target 2";
+}
+
+// ---- the document's validation ----
+
+std::string error_of(const json& doc) {
+  auto d = symbolic_domain_from_json(doc, door_network());
+  return d ? std::string("(accepted)") : d.error().what();
+}
+
+TEST(SymbolicWorldFile, ErrorsNameTheField) {
+  auto with = [](auto edit) {
+    auto doc = door_world();
+    edit(doc);
+    return error_of(doc);
+  };
+  EXPECT_EQ(with([](json& d) { d["modules"][1]["success"] = 1.5; }), "modules[1].success: must be in [0, 1]");
+  EXPECT_EQ(with([](json& d) { d["modules"][0]["duration"] = 0; }), "modules[0].duration: must be > 0");
+  EXPECT_EQ(with([](json& d) { d["modules"][1]["name"] = "Fly"; }),
+            "modules[1].name: the network \"door\" has no module \"Fly\"");
+  EXPECT_EQ(with([](json& d) { d["modules"][1]["name"] = "Walk"; }),
+            "modules[1].name: module \"Walk\" is listed twice");
+  EXPECT_EQ(with([](json& d) { d["modules"][0]["effects"] = {"Open", "Opn"}; }),
+            "modules[0].effects[1]: unknown condition \"Opn\"");
+  EXPECT_EQ(with([](json& d) { d["modules"][0]["speed"] = 2; }).substr(0, 32), "modules[0].speed: unknown key (e");
+  EXPECT_EQ(with([](json& d) { d["events"] = {{{"name", "ring"}, {"literal", "!Bel"}, {"rate", 1}}}; }),
+            "events[0].literal: unknown condition \"Bel\"");
+  EXPECT_EQ(with([](json& d) { d["events"] = {{{"name", "ring"}, {"literal", "Bell"}, {"rate", -1}}}; }),
+            "events[0].rate: must be >= 0");
+  EXPECT_EQ(with([](json& d) { d["rewards"][1]["kind"] = "money"; }),
+            "rewards[1].kind: expected \"time\" or \"count\", got \"money\"");
+  EXPECT_EQ(with([](json& d) { d["rewards"][0]["target"] = 3; }),
+            "rewards[0].target: only a reward of kind \"count\" has a target");
+  EXPECT_EQ(with([](json& d) { d["rewards"][0]["goal"] = "close"; }),
+            "rewards[0].goal: the network \"door\" has no goal \"close\"");
+  EXPECT_EQ(with([](json& d) { d["initial"] = {"Open", "!Open"}; }),
+            "initial[1]: \"!Open\" contradicts \"Open\" in the same list");
+  EXPECT_EQ(with([](json& d) { d.erase("horizon"); }), "horizon: missing required key");
+  EXPECT_EQ(with([](json& d) { d["tick"] = 20; }), "tick: must not exceed horizon");
+  EXPECT_EQ(with([](json& d) { d["kind"] = "sim"; }), "kind: expected \"symbolic\", got \"sim\"");
+  EXPECT_EQ(with([](json& d) { d["until"] = 3; }), "until: expected \"achieved\" or \"horizon\", got a number");
+  EXPECT_EQ(error_of(json::array()), "(document): expected an object, got an array");
+  auto bad_text = parse_symbolic_domain(R"({"name": "door", "horizon": 1e999})", door_network());
+  ASSERT_FALSE(bad_text.ok());
+  EXPECT_EQ(bad_text.error().path, "horizon");
+}
+
+TEST(SymbolicWorldFile, WrittenOutItReadsBackTheSame) {
+  auto d = symbolic_domain_from_json(door_world(), door_network()).value();
+  const auto written = to_json(d);
+  EXPECT_EQ(written["modules"][0]["effects"], json({"AtDoor"})) << "the add list, completed";
+  auto again = symbolic_domain_from_json(written, door_network());
+  ASSERT_TRUE(again.ok()) << again.error().what();
+  EXPECT_EQ(to_json(again.value()), written);
+}
+
+// ---- the office domain ----
+
+TEST(OfficeDomain, IsBuiltInWithItsNetworkAndBeforeLearningSanRlAchievesBothGoals) {
+  EXPECT_EQ(builtin_symbolic_names(), (std::vector<std::string>{"office"}));
+  const auto office = builtin_symbolic_domain("office");
+  ASSERT_TRUE(office);
+  EXPECT_GE(office->network.modules.size(), 8u);
+  EXPECT_GE(office->network.conditions.size(), 8u);
+  EXPECT_EQ(std::string(builtin_network_json("office")), std::string(builtin_symbolic_network("office")));
+  EXPECT_FALSE(builtin_symbolic_domain("kitchen"));
+
+  auto net = std::make_shared<const agent::SpreadingNetwork>(office->network);
+  SymbolicWorld world(*office);
+  const auto binding = agent::WorldBinding::bind(office->network, world).value();
+  for (auto kind : {agent::LearnerKind::san_rl, agent::LearnerKind::q_learning}) {
+    agent::Agent a(agent::make_learner(kind, net, {}, 11), 11);
+    std::size_t wasted = 0, achieved = 0;
+    for (int e = 0; e < 20; ++e) {
+      const auto r = a.run_episode(world, binding, agent::EpisodeMode::test);  // Q = 0: before learning
+      wasted += r.wasted_decisions;
+      achieved += world.outcome() == "achieved";
+      EXPECT_GE(r.reward, -1.0);
+      EXPECT_LE(r.reward, 0.0);
+    }
+    if (kind == agent::LearnerKind::san_rl) {
+      EXPECT_EQ(wasted, 0u) << "SAN-RL never chooses a module that cannot run";
+      // Goal-directed before learning; a run of failed walks can still outlast the horizon.
+      EXPECT_GE(achieved, 18u) << "mail delivered and trash collected before the horizon";
+    } else {
+      EXPECT_GT(wasted, 20u) << "Q-learning tries modules that cannot run";
+    }
+  }
+}
+
+}  // namespace
