@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/map.hpp"
+#include "sim/symbolic_world.hpp"
 
 namespace {
 
@@ -181,10 +182,14 @@ TEST(BuiltinMaps, AreTheExampleFiles) {
   }
 }
 
-TEST(BuiltinNetwork, IsExamplesNavigationJsonExactly) {
+TEST(BuiltinNetwork, AreTheExampleFilesExactly) {
   EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "office"}));  // office: symbolic_world_test
-  EXPECT_EQ(std::string(builtin_network_json("navigation")),
-            read_file(source_root() / "examples" / "networks" / "navigation.json"));
+  for (const auto& name : builtin_network_names())
+    EXPECT_EQ(std::string(builtin_network_json(name)), read_file(source_root() / "examples" / "networks" / (name + ".json")))
+        << name;
+  for (const auto& name : builtin_symbolic_names())
+    EXPECT_EQ(std::string(builtin_symbolic_json(name)), read_file(source_root() / "examples" / "worlds" / (name + ".json")))
+        << name;
   EXPECT_TRUE(builtin_network_json("other").empty());
 }
 
