@@ -543,6 +543,49 @@ async function tokenStory(binary, dist) {
 
 // ---- main -------------------------------------------------------------------------------
 
+// ---- a symbolic world (the built-in office domain) with per-goal values ----------------------
+
+async function symbolicStory(binary) {
+  const daemon = await new Daemon(binary, '', 'symbolic').ready();
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await page.waitForSelector('[data-testid="new-agent-form"][data-ready="true"]', { timeout: 15000 });
+  await page.fill(tid('new-agent-name'), 'courier');
+  await page.selectOption(tid('new-agent-learner'), 'san-rl-vector');
+  await page.selectOption(tid('new-agent-world-kind'), 'symbolic');
+  check(await page.locator(tid('new-agent-domain')).isVisible(), 'a symbolic world asks for no domain');
+  check(!(await page.locator(tid('new-agent-map')).isVisible()), 'a symbolic world still asks for a map');
+  await page.fill(tid('new-agent-domain'), 'office');
+  await page.dispatchEvent(tid('new-agent-domain'), 'change');
+  check((await page.inputValue(tid('new-agent-network'))) === 'office', 'the office domain did not pick the office network');
+  await page.click(tid('new-agent-create'));
+  const item = page.locator(`${tid('agent-item')}.selected`);
+  await item.waitFor({ timeout: 10000 });
+  const agents = (await daemon.get('/v1/agents')).items;
+  check(agents.length === 1 && agents[0].learner === 'san-rl-vector' && agents[0].network === 'office'
+    && agents[0].world.kind === 'symbolic' && agents[0].world.domain === 'office', `the agent created is not the one asked for: ${JSON.stringify(agents)}`);
+  const net = (await daemon.get('/v1/networks/office')).network;
+  await waitFor('the office network graph', async () => (await page.locator(tid('network-graph')).getAttribute('data-modules')) === String(net.modules.length));
+
+  const before = await canvasHash(page);
+  await page.selectOption(tid('run-mode'), 'train');
+  await page.fill(tid('run-episodes'), '40');
+  await page.selectOption(tid('run-pace'), 'max');
+  await page.click(tid('run-start'));
+  await waitFor('the office training run to complete', async () => (await runStatus(page)) === 'completed', 120000, 100);
+  await waitFor('the curve to hold the 40 episodes', async () => (await curvePoints(page)) === 40 && (await episodeRows(page)) === 40, 10000);
+  const frames = Number(await page.locator(tid('world-canvas')).getAttribute('data-frames'));
+  check(frames > 0, 'the world canvas received no tick frames from the symbolic world');
+  check((await canvasHash(page)) !== before, 'the symbolic world view did not change over the run');
+  const hud = await page.locator(tid('hud-behaviour')).textContent();
+  check(net.modules.some((m) => m.name === hud.trim()) || hud.includes('deciding'), `the HUD names no module of the network: "${hud}"`);
+  await shot(page, '12-symbolic-office');
+  log(`symbolic office world: ${frames} tick frames, HUD "${hud.trim()}"`);
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
 let chromiumPath;
 
 async function main() {
@@ -566,6 +609,7 @@ async function main() {
 
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
+  await symbolicStory(path.resolve(binary));
 }
 
 let code = 0;

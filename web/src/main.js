@@ -107,6 +107,7 @@ function runText(run) {
 
 function worldText(agent) {
   const w = agent.world;
+  if (w.kind === 'symbolic') return `symbolic · ${w.domain ?? w.name ?? 'inline'}`;
   return w.kind === 'sim' ? `sim · ${w.map}` : `robot · ${w.url}`;
 }
 
@@ -486,10 +487,22 @@ async function loadChoices() {
 }
 
 function worldKindChanged() {
-  const robot = $('new-world-kind').value === 'robot';
+  const kind = $('new-world-kind').value;
+  const robot = kind === 'robot';
   $('new-url-label').hidden = !robot;
+  // A symbolic world is a domain described beside its network: no map.
+  $('new-map-label').hidden = kind === 'symbolic';
+  $('new-domain-label').hidden = kind !== 'symbolic';
+  if (kind === 'symbolic') domainChanged();
   // A robot world takes its task (target, speeds, time limit) from a map too.
   $('new-map-label').firstChild.textContent = robot ? 'Task map ' : 'Map ';
+}
+
+// The built-in domain's network goes with it.
+function domainChanged() {
+  const domain = $('new-domain').value.trim();
+  const networks = $('new-network');
+  if ([...networks.options].some((o) => o.value === domain)) networks.value = domain;
 }
 
 async function createAgent(ev) {
@@ -498,7 +511,9 @@ async function createAgent(ev) {
   const kind = $('new-world-kind').value;
   const worldBody = kind === 'sim'
     ? { kind: 'sim', map: $('new-map').value }
-    : { kind: 'robot', url: $('new-url').value.trim(), ...($('new-map').value ? { map: $('new-map').value } : {}) };
+    : kind === 'symbolic'
+      ? { kind: 'symbolic', domain: $('new-domain').value.trim() }
+      : { kind: 'robot', url: $('new-url').value.trim(), ...($('new-map').value ? { map: $('new-map').value } : {}) };
   const body = { network: $('new-network').value, learner: $('new-learner').value, world: worldBody };
   if (name) body.name = name;
   const button = $('new-agent-create');
@@ -525,6 +540,7 @@ $('run-cancel').addEventListener('click', cancelRun);
 $('agent-delete').addEventListener('click', deleteAgent);
 $('new-agent-form').addEventListener('submit', createAgent);
 $('new-world-kind').addEventListener('change', worldKindChanged);
+$('new-domain').addEventListener('change', domainChanged);
 window.addEventListener('hashchange', () => {
   const id = hashAgent();
   if (id && (!state.selected || state.selected.id !== id)) selectAgent(id);

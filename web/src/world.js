@@ -53,6 +53,7 @@ export class WorldView {
     if (this.kindLabel) {
       if (!agent) this.kindLabel.textContent = '';
       else if (agent.world.kind === 'sim') this.kindLabel.textContent = `sim · map ${agent.world.map}`;
+      else if (agent.world.kind === 'symbolic') this.kindLabel.textContent = `symbolic · ${agent.world.domain ?? agent.world.name ?? 'inline'} · conditions and the running module`;
       else this.kindLabel.textContent = `robot · ${agent.world.url}${agent.world.map ? ` · task of map ${agent.world.map}` : ''}`;
     }
   }
@@ -85,6 +86,16 @@ export class WorldView {
 
   onTick(frame) {
     const now = performance.now();
+    if (frame.world === 'symbolic') {
+      // No space to draw: the state is the conditions, the running module and the goals.
+      this.cur = frame;
+      this.t0 = now;
+      this.frameCount += 1;
+      this.canvas.dataset.frames = String(this.frameCount);
+      this.renderHud();
+      this.dirty = true;
+      return;
+    }
     const newEpisode = !this.cur || this.cur.episode !== frame.episode;
     if (newEpisode) {
       this.prev = { ...frame.pose };
@@ -169,10 +180,22 @@ export class WorldView {
         'link ', el('b', {}, link.state), link.error && link.state !== 'connected' ? ` · ${link.error}` : '')
       : null;
     if (!f) {
-      this.hud.append(el('span', { class: 'chip muted' }, this.agent.world.kind === 'sim'
+      const kind = this.agent.world.kind;
+      this.hud.append(el('span', { class: 'chip muted' }, kind === 'sim'
         ? 'no episode watched yet: the robot is shown at the map\u2019s start'
-        : 'no tick from the robot yet'));
+        : kind === 'symbolic' ? 'no episode watched yet' : 'no tick from the robot yet'));
       if (linkChip) this.hud.append(linkChip);
+      return;
+    }
+    if (f.world === 'symbolic') {
+      const horizon = this.agent.world.horizon;
+      this.hud.append(
+        el('span', { class: 'chip', 'data-testid': 'hud-episode' }, 'episode ', el('b', {}, String(f.episode))),
+        el('span', { class: 'chip', 'data-testid': 'hud-time' }, 't ', el('b', {}, fmt(f.time, 1)), horizon ? ` / ${horizon} s` : ' s'),
+        el('span', { class: 'chip', 'data-testid': 'hud-behaviour' }, el('b', {}, f.behaviour ?? 'deciding…')),
+      );
+      for (const [goal, at] of Object.entries(f.achieved || {}))
+        this.hud.append(el('span', { class: `chip${at === null ? ' muted' : ''}` }, goal, ' ', el('b', {}, at === null ? '–' : `✓ ${fmt(at, 1)} s`)));
       return;
     }
     const limit = this.map ? this.map.time_limit : null;
@@ -214,6 +237,7 @@ export class WorldView {
     ctx.fillStyle = c.bg;
     ctx.fillRect(0, 0, W, H);
     if (!this.agent) return;
+    if (this.agent.world.kind === 'symbolic') return this.drawSymbolic(ctx, W, H, c);
     if (!this.bounds) this.bounds = this.computeBounds();
     const b = this.bounds;
     // Room at the top for the HUD chips, at the bottom for the scale bar.
@@ -329,6 +353,36 @@ export class WorldView {
       ctx.restore();
     }
     this.drawScale(ctx, W, H, s, c);
+  }
+
+  // A symbolic world: one tile per condition (lit while true), the running module beneath.
+  drawSymbolic(ctx, W, H, c) {
+    const f = this.cur;
+    const conditions = f ? Object.entries(f.conditions || {}) : [];
+    const padX = 24, top = 52, gap = 8;
+    const cols = Math.max(1, Math.min(conditions.length, Math.floor((W - 2 * padX + gap) / (150 + gap))));
+    const tileW = (W - 2 * padX - (cols - 1) * gap) / cols, tileH = 34;
+    ctx.font = '13px ui-monospace, SFMono-Regular, Menlo, monospace';
+    ctx.textBaseline = 'middle';
+    conditions.forEach(([name, on], i) => {
+      const x = padX + (i % cols) * (tileW + gap), y = top + Math.floor(i / cols) * (tileH + gap);
+      ctx.fillStyle = on ? withAlpha(c.target, 0.28) : withAlpha(c.grid, 0.6);
+      ctx.fillRect(x, y, tileW, tileH);
+      ctx.strokeStyle = on ? c.target : c.grid5; ctx.lineWidth = on ? 2 : 1; ctx.setLineDash([]);
+      ctx.strokeRect(x + 0.5, y + 0.5, tileW - 1, tileH - 1);
+      ctx.fillStyle = on ? c.target : c.text;
+      ctx.fillText(`${on ? '●' : '○'} ${name}`, x + 10, y + tileH / 2);
+    });
+    const rows = Math.ceil(conditions.length / cols);
+    const y = top + rows * (tileH + gap) + 24;
+    ctx.fillStyle = c.text;
+    ctx.fillText(f ? 'running' : 'waiting for the first tick of an episode', padX, y);
+    if (f) {
+      ctx.font = 'bold 20px ui-sans-serif, system-ui, sans-serif';
+      ctx.fillStyle = c.robot;
+      ctx.fillText(f.behaviour ?? 'deciding…', padX, y + 28);
+    }
+    ctx.textBaseline = 'alphabetic';
   }
 
   drawGrid(ctx, W, H, s, X, Y, c) {
