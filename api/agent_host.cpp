@@ -829,12 +829,13 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     status = "failed";
     error = ex.what();
   }
-  try {
-    store_.set_run_status(run.id, status, error);
-  } catch (...) {  // the database is gone: the run shows as interrupted at the next start
-  }
   run.status = status;
   run.error = error;
+  try {
+    store_.set_run_status(run.id, status, error);
+    if (auto stored = store_.run(id, run.id)) run = *stored;  // with the finished_at it got
+  } catch (...) {  // the database is gone: the run shows as interrupted at the next start
+  }
   {
     std::lock_guard lock(mutex_);
     h->run.reset();

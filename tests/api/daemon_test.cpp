@@ -394,7 +394,18 @@ TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
   }
   EXPECT_TRUE(saw);
   EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
-  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "cancelled");
+  const auto cancelled = wait_run(d, id, run.json()["id"].get<std::int64_t>());
+  EXPECT_EQ(cancelled["status"], "cancelled");
+  // The stream's last run frame is the stored run, with the time it finished.
+  std::optional<json> last_run;
+  for (int i = 0; i < 2000 && !(last_run && (*last_run)["status"] == "cancelled"); ++i) {
+    auto f = stream.next(5s);
+    ASSERT_TRUE(f) << "no run frame for the cancel";
+    if ((*f)["type"] == "run") last_run = (*f)["run"];
+  }
+  ASSERT_TRUE(last_run);
+  EXPECT_NE((*last_run)["finished_at"], "");
+  EXPECT_EQ(*last_run, cancelled);
   // The episode that ran under the new priorities says so.
   const auto episodes = d.get(base + "/episodes").json();
   for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
