@@ -299,10 +299,11 @@ async function mainStory(binary, dist) {
   await page.selectOption(tid('run-mode'), 'train');
   await page.fill(tid('run-episodes'), '200');
   await page.selectOption(tid('run-pace'), 'max');
-  await page.click(tid('run-start'));
-  const hashes = new Set([before]);
+  // Read before the start: an optimized daemon may be well into the run by the first poll.
   const points = [await curvePoints(page)];
   const rows = [await episodeRows(page)];
+  await page.click(tid('run-start'));
+  const hashes = new Set([before]);
   const end = Date.now() + 120000;
   let status;
   for (;;) {
