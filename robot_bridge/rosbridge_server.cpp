@@ -70,6 +70,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.async_accept([self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
+      self->accepted_ = true;
       self->server_.say("[Client " + std::to_string(self->id_) + "] connected");
       self->read();
     });
@@ -96,7 +97,8 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   }
 
   void send(std::shared_ptr<const std::string> frame) {
-    if (closed_) return;
+    // Nothing before the WebSocket handshake is done: a write then would corrupt its answer.
+    if (closed_ || !accepted_) return;
     if (queue_.size() >= k_write_queue_limit) queue_.erase(queue_.begin() + (writing_ ? 1 : 0));
     queue_.push_back(std::move(frame));
     if (!writing_) write();
@@ -284,7 +286,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   std::size_t id_;
   beast::flat_buffer buffer_;
   std::deque<std::shared_ptr<const std::string>> queue_;
-  bool writing_ = false, closed_ = false;
+  bool writing_ = false, closed_ = false, accepted_ = false;
   std::map<std::string, std::shared_ptr<Subscription>> subscriptions_;
   std::map<std::string, std::string> advertised_;
 };
