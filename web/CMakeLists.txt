@@ -12,17 +12,9 @@ if(NOT SANRL_NODE_EXECUTABLE OR NOT SANRL_NPM_EXECUTABLE)
                       "-DSANRL_WEB=OFF for a sanrld without its dashboard.")
 endif()
 
-set(web_stamp ${CMAKE_CURRENT_BINARY_DIR}/node_modules.stamp)
-add_custom_command(
-  OUTPUT ${web_stamp}
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/package.json
-          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_BINARY_DIR}
-  COMMAND ${SANRL_NPM_EXECUTABLE} ci --no-audit --no-fund
-  COMMAND ${CMAKE_COMMAND} -E touch ${web_stamp}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  COMMENT "npm ci: esbuild, uPlot and Cytoscape.js for the dashboard"
-  VERBATIM)
+include(${PROJECT_SOURCE_DIR}/cmake/npm.cmake)
+sanrl_npm_ci(sanrl_web_node_modules "esbuild, uPlot and Cytoscape.js for the dashboard")
+set(web_stamp ${SANRL_NPM_STAMP})
 
 # The sources live here, the packages in the build tree: build.mjs finds them through NODE_PATH.
 set(web_dist ${CMAKE_CURRENT_BINARY_DIR}/dist)
@@ -36,5 +28,6 @@ add_custom_command(
   COMMENT "esbuild: the dashboard bundle (web/dist)"
   VERBATIM)
 add_custom_target(sanrl_web ALL DEPENDS ${web_dist}/index.html ${web_dist}/app.js ${web_dist}/app.css)
+add_dependencies(sanrl_web sanrl_web_node_modules)
 
 set(SANRL_WEB_DIST_DIR ${web_dist} PARENT_SCOPE)

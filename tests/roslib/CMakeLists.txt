@@ -14,18 +14,8 @@ if(NOT SANRL_NODE_EXECUTABLE OR NOT SANRL_NPM_EXECUTABLE)
   return()
 endif()
 
-set(roslib_stamp ${CMAKE_CURRENT_BINARY_DIR}/node_modules.stamp)
-add_custom_command(
-  OUTPUT ${roslib_stamp}
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/package.json
-          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_BINARY_DIR}
-  COMMAND ${SANRL_NPM_EXECUTABLE} ci --no-audit --no-fund
-  COMMAND ${CMAKE_COMMAND} -E touch ${roslib_stamp}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  COMMENT "npm ci: roslibjs for bridge.roslibjs"
-  VERBATIM)
-add_custom_target(roslib_node_modules ALL DEPENDS ${roslib_stamp})
+include(${PROJECT_SOURCE_DIR}/cmake/npm.cmake)
+sanrl_npm_ci(roslib_node_modules "roslibjs for bridge.roslibjs")
 
 add_test(NAME bridge.roslibjs
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/run_roslib_test.py $<TARGET_FILE:sanrl-simbot>

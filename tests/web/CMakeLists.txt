@@ -22,18 +22,8 @@ if(web_test_missing)
   return()
 endif()
 
-set(web_test_stamp ${CMAKE_CURRENT_BINARY_DIR}/node_modules.stamp)
-add_custom_command(
-  OUTPUT ${web_test_stamp}
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/package.json
-          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_BINARY_DIR}
-  COMMAND ${SANRL_NPM_EXECUTABLE} ci --no-audit --no-fund
-  COMMAND ${CMAKE_COMMAND} -E touch ${web_test_stamp}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  COMMENT "npm ci: playwright-core for web.dashboard"
-  VERBATIM)
-add_custom_target(web_test_node_modules ALL DEPENDS ${web_test_stamp})
+include(${PROJECT_SOURCE_DIR}/cmake/npm.cmake)
+sanrl_npm_ci(web_test_node_modules "playwright-core for web.dashboard")
 
 add_test(NAME web.dashboard
          COMMAND ${SANRL_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_test.mjs $<TARGET_FILE:sanrld>
