@@ -1974,6 +1974,7 @@ components:
           type: integer
           format: int64
           minimum: 1
+          description: Never reused, not even after the agent is deleted and the daemon restarted.
         name:
           type: string
           minLength: 1

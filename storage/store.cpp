@@ -9,7 +9,7 @@ namespace {
 using nlohmann::json;
 
 // Migration k brings user_version from k to k + 1.
-constexpr std::array<std::string_view, 2> k_migrations = {
+constexpr std::array<std::string_view, 3> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -84,6 +84,16 @@ CREATE TABLE q_values_by_goal (
 INSERT INTO q_values_by_goal (agent_id, state, module, value) SELECT agent_id, state, module, value FROM q_values;
 DROP TABLE q_values;
 ALTER TABLE q_values_by_goal RENAME TO q_values;
+)sql",
+    // Agent ids are never reused: an id a deleted agent had (in an old dashboard tab, in a
+    // script) must not address a newer agent. The last id handed out is kept here, because
+    // a rowid table gives max(id) + 1, which is a deleted agent's id again.
+    R"sql(
+CREATE TABLE counters (
+  name TEXT PRIMARY KEY,
+  value INTEGER NOT NULL
+);
+INSERT INTO counters (name, value) VALUES ('agent_id', COALESCE((SELECT max(id) FROM agents), 0));
 )sql",
 };
 
@@ -192,17 +202,22 @@ constexpr const char* k_agent_columns =
 AgentRecord Store::create_agent(AgentRecord a) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
+  Statement next(db_, "UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
+  if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the agent id counter is missing");
+  const auto id = next.column_int(0);
+  next.reset();
   Statement s(db_,
-              "INSERT INTO agents (name, network, learner, world, params, seed, priorities) VALUES (?, ?, ?, ?, ?, ?, ?)");
-  s.bind(1, a.name)
-      .bind(2, a.network)
-      .bind(3, a.learner)
-      .bind(4, a.world.dump())
-      .bind(5, a.params.dump())
-      .bind(6, static_cast<std::int64_t>(a.seed))
-      .bind(7, a.priorities.dump());
+              "INSERT INTO agents (id, name, network, learner, world, params, seed, priorities) "
+              "VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  s.bind(1, id)
+      .bind(2, a.name)
+      .bind(3, a.network)
+      .bind(4, a.learner)
+      .bind(5, a.world.dump())
+      .bind(6, a.params.dump())
+      .bind(7, static_cast<std::int64_t>(a.seed))
+      .bind(8, a.priorities.dump());
   s.run();
-  const auto id = db_.last_insert_rowid();
   Statement read(db_, std::string(k_agent_columns) + " WHERE id = ?");
   read.bind(1, id);
   read.step();

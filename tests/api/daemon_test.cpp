@@ -278,6 +278,13 @@ TEST(Daemon, TokenGuardsEveryChange) {
   EXPECT_EQ(d.request("PUT", "/v1/agents/" + id + "/priorities", R"({"stay_safe":2})", json_type).status, 401);
   EXPECT_EQ(d.get("/v1/agents/" + id + "/priorities").json()["stay_safe"], 1.0);
   EXPECT_EQ(d.request("DELETE", "/v1/agents/" + id, "", {{"Authorization", "Bearer s3cret-token"}}).status, 204);
+  EXPECT_EQ(d.get("/v1/agents/" + id).status, 404);
+  // A deleted agent's id stays unused: a tab or a script still holding it gets a 404, not
+  // another agent (a rowid table would hand the last id out again).
+  const auto next = d.request("POST", "/v1/agents", body, with("Bearer s3cret-token"));
+  ASSERT_EQ(next.status, 201) << next.body;
+  EXPECT_GT(next.json()["id"].get<int>(), std::stoi(id));
+  EXPECT_EQ(d.get("/v1/agents/" + id).status, 404);
 }
 
 // SIGKILL in the middle of training: after a restart the stored Q-table is exactly the one

@@ -44,7 +44,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
     Store store(path);
-    EXPECT_EQ(store.schema_version(), 2);
+    EXPECT_EQ(store.schema_version(), 3);
     EXPECT_TRUE(store.put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store.put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
     const auto agent = store.create_agent(new_agent());
@@ -57,7 +57,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
     store.set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
   Store store(path);
-  EXPECT_EQ(store.schema_version(), 2) << "migrations are applied once";
+  EXPECT_EQ(store.schema_version(), 3) << "migrations are applied once";
   const auto agent = store.agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
@@ -120,6 +120,54 @@ TEST(Store, PerGoalValuesAreKeptApart) {
   EXPECT_DOUBLE_EQ(q[1].value, -0.02) << "the other goal's update left it alone";
   EXPECT_EQ(q[2].goal, "stay_safe");
   EXPECT_DOUBLE_EQ(q[2].value, -0.04);
+}
+
+// An id a deleted agent had (in a dashboard tab, a script) never addresses a newer agent,
+// not even the last one's after a restart.
+TEST(Store, AgentIdsAreNeverReused) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  std::int64_t first = 0, second = 0;
+  {
+    Store store(path);
+    ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
+    first = store.create_agent(new_agent()).id;
+    second = store.create_agent(new_agent()).id;
+    EXPECT_GT(second, first);
+    EXPECT_TRUE(store.delete_agent(second));
+  }
+  Store store(path);
+  const auto third = store.create_agent(new_agent()).id;
+  EXPECT_GT(third, second) << "the deleted agent's id is not handed out again";
+  EXPECT_TRUE(store.delete_agent(first));
+  EXPECT_TRUE(store.delete_agent(third));
+  EXPECT_GT(store.create_agent(new_agent()).id, third) << "nor is it when no agent is left";
+}
+
+// A file from before migration 3 (user_version 2, no id counter) keeps its agents and their
+// ids, and new agents follow the highest id it had.
+TEST(Store, MigrationThreeKeepsExistingAgents) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  std::int64_t kept = 0;
+  {
+    Store store(path);
+    ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
+    (void)store.create_agent(new_agent());
+    kept = store.create_agent(new_agent()).id;
+    store.record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
+  }
+  {
+    Database db(path);  // back to version 2, as a daemon before this change left the file
+    db.execute("DROP TABLE counters; PRAGMA user_version = 2");
+  }
+  Store store(path);
+  EXPECT_EQ(store.schema_version(), 3);
+  ASSERT_TRUE(store.agent(kept));
+  EXPECT_EQ(store.episode_count(kept, std::nullopt), 1);
+  EXPECT_EQ(store.q_values(kept).size(), 1U);
+  EXPECT_EQ(store.create_agent(new_agent()).id, kept + 1);
+  EXPECT_EQ(store.integrity_check(), "ok");
 }
 
 TEST(Store, AnAgentNeedsAKnownNetwork) {
