@@ -302,11 +302,10 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     const auto now = Clock::now();
     // Built at most 60 times a second and only when someone watches; each client's own
     // rate is applied by the server.
+    unpublished_tick_ = true;
     if (now - hosted_.last_tick_frame >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
       hosted_.last_tick_frame = now;
-      json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
-      frame.update(world_.tick_fields());
-      host_.publish(id, FrameKind::tick, frame);
+      publish_tick();
     }
     if (realtime_) {
       const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.time()));
@@ -316,13 +315,28 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
 
   [[nodiscard]] bool cancelled() const override { return hosted_.cancel.load(); }
 
+  // The episode's final tick, if the 60 Hz gate held it back: at the end of a run at pace
+  // max a watcher would otherwise be left with the robot short of where it stopped.
+  void publish_final_tick() {
+    if (unpublished_tick_ && host_.frames_.has_subscribers(hosted_.record.id)) publish_tick();
+  }
+
  private:
+  void publish_tick() {
+    const auto id = hosted_.record.id;
+    json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
+    frame.update(world_.tick_fields());
+    host_.publish(id, FrameKind::tick, frame);
+    unpublished_tick_ = false;
+  }
+
   AgentHost& host_;
   Hosted& hosted_;
   const RunWorld& world_;
   bool realtime_;
   std::int64_t episode_;
   Clock::time_point started_;
+  bool unpublished_tick_ = false;  // a tick happened since the last tick frame
 };
 
 // ---- start-up and shutdown ----
@@ -776,6 +790,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         std::copy(before.begin(), before.end(), h->learner->q_tables().begin());
         break;
       }
+      if (k + 1 == run.episodes) observer.publish_final_tick();
       // The Q-values the episode changed, by name (and goal, for per-goal values).
       std::vector<storage::QValueRecord> changed;
       for (std::size_t t = 0; t < before.size(); ++t) {

@@ -478,6 +478,32 @@ TEST(Daemon, TickRateKeepsTheLatestTick) {
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
 }
 
+// At pace max the host builds a tick frame at most 60 times a second, yet the run's very
+// last tick is always sent: a watcher sees where the robot stopped.
+TEST(Daemon, RunAtPaceMaxEndsWithItsLastTick) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  StreamClient stream(d.port(), base + "/stream");
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 40}, {"pace", "max"}});
+  ASSERT_EQ(run.status, 202);
+  std::int64_t last_episode = -1;
+  double duration = -1, last_tick = -1;
+  for (int i = 0; i < 100000 && !(duration >= 0 && last_tick >= duration); ++i) {
+    auto f = stream.next(5s);
+    if (!f) break;
+    if ((*f)["type"] == "episode" && (*f)["episode"] == 39) {
+      last_episode = 39;
+      duration = (*f)["duration"].get<double>();
+    }
+    if ((*f)["type"] == "tick" && (*f)["episode"] == 39) last_tick = std::max(last_tick, (*f)["time"].get<double>());
+  }
+  ASSERT_EQ(last_episode, 39);
+  EXPECT_NEAR(last_tick, duration, 1e-9) << "the run's last tick was never sent";
+  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+}
+
 // A client that never reads loses frames and is closed; the run and a reading client go on.
 TEST(Daemon, SlowStreamClientIsDroppedWithoutSlowingOthers) {
   TempDir dir;
