@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <cstring>
@@ -179,6 +180,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   sim::ReproduceOptions options;
   long long runs = 30;
   std::string dir = "sanrl-reproduce", domain = "navigation";
+  double omega = -1;
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
                                                    "independent runs of each learner, 1 to 1000")(
@@ -187,10 +189,13 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "seed", po::value(&options.seed)->default_value(1), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
-      "episodes per fixed policy for their reward levels");
+      "episodes per fixed policy for their reward levels")(
+      "omega", po::value(&omega), "the value-function weight omega of the network, 0 to 1000000 (default: the "
+      "network's, 20): how much the learned values weigh against the goal activations");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
-                     "Usage: sanrl reproduce [--domain navigation|office] [--runs R] [--seed S] [--out DIR]\n\n"
+                     "Usage: sanrl reproduce [--domain navigation|office] [--runs R] [--seed S] [--omega W] "
+                     "[--out DIR]\n\n"
                      "Reproduces section 4 of the paper (Figures 4-6, reconfiguration 4.4), or with --domain office "
                      "compares the learners on the office robot, and writes DIR/report.json, DIR/report.md, a CSV per "
                      "curve and SVG figures.\n"))
@@ -200,6 +205,10 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
     throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation or office)");
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
+  if (vm.count("omega")) {
+    if (!std::isfinite(omega) || omega < 0 || omega > 1e6) throw UsageError("--omega: must be a number from 0 to 1000000");
+    options.omega = omega;
+  }
   options.runs = static_cast<std::size_t>(runs);
   options.progress = [&err](const std::string& line) { err << line << std::endl; };
 

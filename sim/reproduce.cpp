@@ -107,6 +107,7 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
 
   auto parsed = agent::parse_network(builtin_network_json("navigation"));
   if (!parsed) throw std::logic_error("built-in network: " + parsed.error().what());
+  if (o.omega) parsed.value().params.omega = *o.omega;
   auto net = std::make_shared<const agent::SpreadingNetwork>(std::move(parsed).value());
   const auto& network = net->network();
   const auto reach = *network.find_goal("reach_target");
@@ -136,6 +137,7 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
                         {"gamma", o.learner.gamma},
                         {"alpha", o.learner.alpha},
                         {"epsilon", o.learner.epsilon},
+                        {"omega", network.params.omega},
                         {"min_time", paper.world.min_time()}};
 
   // ---- The two fixed policies of Figure 5: their levels, and what γ^i makes of them ----
@@ -437,13 +439,18 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
                                     agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), point), r)));
     return summarize(std::move(per_run), best_fixed(p_target, p_safe));
   };
-  // The upper reference: a Q-learner trained afresh at (p_target, p_safe), so its reward is the
-  // one those priorities define; as many training episodes as the others had at 1:1.
-  auto retrain = [&](double p_target, double p_safe, std::uint64_t point) {
+  // The references that retrain: a learner trained afresh at (p_target, p_safe), so its reward
+  // is the one those priorities define; as many training episodes as the others had at 1:1.
+  // The Q-learner learns undiscounted (γ = 1): the sweep scores the episode's reward itself,
+  // and with γ < 1 and a negative final reward, idling in place (a module that cannot run
+  // leaves the state as it was) is worth γ·Q, which goes to 0, better than any real reward.
+  auto retrain = [&](agent::LearnerKind kind, double p_target, double p_safe, std::uint64_t point) {
     std::vector<AtPoint> per_run;
+    auto params = o.learner;
+    if (kind == agent::LearnerKind::q_learning) params.gamma = 1.0;
     for (std::size_t r = 0; r < o.runs; ++r) {
       const auto seed = agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_retrain_stream), point), r);
-      agent::Agent q(agent::make_learner(agent::LearnerKind::q_learning, net, o.learner, seed), seed);
+      agent::Agent q(agent::make_learner(kind, net, params, seed), seed);
       if (auto err = q.learner().set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
       for (std::size_t e = 0; e < o.train_episodes; ++e) q.run_episode(paper.world, paper.binding, EpisodeMode::train);
       per_run.push_back(evaluate_at(q.learner(), p_target, p_safe,
@@ -477,11 +484,12 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
   // The sweep: each goal's priority from 0.5 to 2.0 in steps of 0.1, the other at 1.0, for
   // san-rl and san-rl-vector (trained once at 1:1) and a Q-learner retrained at each point.
   const char* swept_goals[] = {"reach_target", "stay_safe"};
-  constexpr std::size_t k_steps = 16, k_sweep_learners = 3;
-  const char* sweep_names[k_sweep_learners] = {"san-rl", "san-rl-vector", "q-learning"};
+  constexpr std::size_t k_steps = 16, k_sweep_learners = 4;
+  const char* sweep_names[k_sweep_learners] = {"san-rl", "san-rl-vector", "q-learning", "san-rl-retrained"};
   const char* sweep_labels[k_sweep_learners] = {"san-rl (trained at 1:1)", "san-rl-vector (trained at 1:1)",
-                                                "q-learning (retrained at each point)"};
-  const char* sweep_colors[k_sweep_learners] = {"#1f77b4", "#17becf", "#ff7f0e"};
+                                                "q-learning (retrained at each point)",
+                                                "san-rl (retrained at each point)"};
+  const char* sweep_colors[k_sweep_learners] = {"#1f77b4", "#17becf", "#ff7f0e", "#7f7f7f"};
   ordered_json sweep = ordered_json::array();
   std::string sweep_csv =
       "learner,goal,priority,enemy_action,go_fraction,mean_reward,always_go,hide_when_enemy,best_fixed,regret\n";
@@ -528,7 +536,8 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
       for (std::size_t l = 0; l < k_sweep_learners; ++l) {
         const auto rc = l == 0 ? reconfigure(k_san, p_target, p_safe, point)
                         : l == 1 ? reconfigure(k_vector, p_target, p_safe, point)
-                                 : retrain(p_target, p_safe, point);
+                        : l == 2 ? retrain(agent::LearnerKind::q_learning, p_target, p_safe, point)
+                                 : retrain(agent::LearnerKind::san_rl, p_target, p_safe, point);
         const bool now_go = rc.go_rate.mean > 0.5;
         if (step > 0 && now_go != previous_go[l] && !flip[l]) flip[l] = p;
         previous_go[l] = now_go;
@@ -539,7 +548,7 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
         eum[l][g] += rc.reward.mean / steps;
         auto pt = action_json(rc.go_rate);
         pt["learner"] = sweep_names[l];
-        pt["trained"] = l == 2 ? "at this point" : "at equal priorities";
+        pt["trained"] = l >= 2 ? "at this point" : "at equal priorities";
         pt["goal"] = swept_goals[g];
         pt["priority"] = p;
         pt["priorities"] = {{"reach_target", p_target}, {"stay_safe", p_safe}};
@@ -585,7 +594,7 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
   ordered_json summary = ordered_json::object();
   for (std::size_t l = 0; l < k_sweep_learners; ++l) {
     auto& j = summary[sweep_names[l]];
-    j["trained"] = l == 2 ? "at each point" : "at equal priorities";
+    j["trained"] = l >= 2 ? "at each point" : "at equal priorities";
     j["total_regret"] = to_json(estimate_of(total_regret[l]));
     for (std::size_t g = 0; g < 2; ++g) j["regret_by_sweep"][swept_goals[g]] = to_json(estimate_of(sweep_regret[l][g]));
     j["eum"] = 0.5 * (eum[l][0] + eum[l][1]);
@@ -678,8 +687,9 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
           "until the time limit in many runs, and its test reward stays below both fixed policies. The paper saw "
           "Q-learning \"quickly learn\" that Hide was not valuable; under the reward as WORLD.md reads it, it does not.\n\n";
     md << "## Reconfiguration sweeps\n\nEach goal's priority from 0.5 to 2.0, the other at 1.0. san-rl and "
-          "san-rl-vector (one value per goal, combined under the current priorities) are trained once at 1:1; the "
-          "Q-learner is retrained at each point, with the reward of that point. Regret: the better fixed policy's "
+          "san-rl-vector (one value per goal, combined under the current priorities) are trained once at 1:1; "
+          "san-rl and a Q-learner are also retrained at each point, with the reward of that point (the Q-learner "
+          "undiscounted, gamma = 1, so that idling is not worth more than any real reward). Regret: the better fixed policy's "
           "reward minus the learner's, both run on the same episode seeds; EUM: the mean over the points of the reward "
           "achieved.\n\n| learner | total regret (95 % CI) | regret, reach_target sweep | regret, stay_safe sweep | EUM "
           "|\n|---|---|---|---|---|\n";
@@ -700,13 +710,13 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
        << ". Total regret of san-rl-vector minus san-rl, paired by run: " << fmt(d["mean"].get<double>(), 4) << " ["
        << fmt(d["ci95"][0].get<double>(), 4) << ", " << fmt(d["ci95"][1].get<double>(), 4) << "].\n\n"
        << "| goal | priority | best fixed | san-rl: action, reward, regret | san-rl-vector | q-learning (retrained) "
-          "|\n|---|---|---|---|---|---|\n";
+          "| san-rl (retrained) |\n|---|---|---|---|---|---|---|\n";
     const auto& points = rc["sweep"];
-    for (std::size_t i = 0; i + 2 < points.size(); i += 3) {
+    for (std::size_t i = 0; i + k_sweep_learners - 1 < points.size(); i += k_sweep_learners) {
       md << "| " << points[i]["goal"].get<std::string>() << " | " << fmt(points[i]["priority"].get<double>(), 1) << " | "
          << points[i]["best_fixed_policy"].get<std::string>() << " " << fmt(points[i]["best_fixed_reward"].get<double>())
          << " |";
-      for (std::size_t l = 0; l < 3; ++l) {
+      for (std::size_t l = 0; l < k_sweep_learners; ++l) {
         const auto& pt = points[i + l];
         md << " " << pt["enemy_action"].get<std::string>() << " (" << fmt(pt["go_fraction"].get<double>(), 2) << "), "
            << fmt(pt["mean_reward"].get<double>()) << ", " << fmt(pt["regret"].get<double>(), 4) << " |";

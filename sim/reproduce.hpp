@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -26,6 +27,7 @@ struct ReproduceOptions {
   std::size_t transfer_episodes = 20;  // per run, on fig6
   std::size_t sweep_episodes = 20;     // per run and priority
   agent::LearnerParams learner;        // γ, α, ε
+  std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr
 };
 

@@ -113,7 +113,8 @@ ReproduceOutput reproduce_office(const ReproduceOptions& o) {
   auto progress = [&](const std::string& line) {
     if (o.progress) o.progress(line);
   };
-  const SymbolicDomain domain = builtin_symbolic_domain("office").value();
+  SymbolicDomain domain = builtin_symbolic_domain("office").value();
+  if (o.omega) domain.network.params.omega = *o.omega;
   auto net = std::make_shared<const agent::SpreadingNetwork>(domain.network);
   const auto& network = net->network();
   SymbolicWorld world(domain);
@@ -139,7 +140,8 @@ ReproduceOutput reproduce_office(const ReproduceOptions& o) {
                         {"sweep_episodes", o.sweep_episodes},
                         {"gamma", o.learner.gamma},
                         {"alpha", o.learner.alpha},
-                        {"epsilon", o.learner.epsilon}};
+                        {"epsilon", o.learner.epsilon},
+                        {"omega", network.params.omega}};
   report["world"] = to_json(domain);
 
   // ---- learning at equal priorities: each training episode followed by greedy tests ----

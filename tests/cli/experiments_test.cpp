@@ -124,9 +124,10 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
                            "/reconfigure/target_1_1/enemy_action", "/transfer/reach_rate", "/transfer/death_rate",
                            "/policies/always_go/mean_reward", "/policies/hide_when_enemy/mean_reward"})
     EXPECT_TRUE(a.contains(json::json_pointer(path))) << path;
-  // Both goals' priorities swept from 0.5 to 2.0 in steps of 0.1, for three learners.
+  // Both goals' priorities swept from 0.5 to 2.0 in steps of 0.1, for two learners trained
+  // once and two retrained at each point.
   const auto& sweep = a["reconfigure"]["sweep"];
-  ASSERT_EQ(sweep.size(), 2U * 16U * 3U);
+  ASSERT_EQ(sweep.size(), 2U * 16U * 4U);
   std::map<std::pair<std::string, std::string>, int> points;
   for (const auto& point : sweep) {
     for (const char* key : {"learner", "goal", "priority", "priorities", "enemy_action", "mean_reward",
@@ -136,11 +137,11 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
     const double p = point["priority"].get<double>();
     EXPECT_EQ(point["priorities"][point["goal"].get<std::string>()].get<double>(), p);
   }
-  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning"})
+  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning", "san-rl-retrained"})
     for (const char* goal : {"reach_target", "stay_safe"})
       EXPECT_EQ((points[{learner, goal}]), 16) << learner << " " << goal;
   // Total regret and the expected utility over the sweep (EUM), per learner.
-  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning"}) {
+  for (const char* learner : {"san-rl", "san-rl-vector", "q-learning", "san-rl-retrained"}) {
     const auto& s = a["reconfigure"]["summary"][learner];
     double total = 0, utility = 0;
     for (const auto& point : sweep)
@@ -167,6 +168,34 @@ TEST(Reproduce, RejectsBadArguments) {
   const auto bad_dir = run_process({SANRL_CLI, "reproduce", "--runs", "1", "--out", "/proc/no/such/dir"});
   EXPECT_EQ(bad_dir.exit_code, 2);
   EXPECT_NE(bad_dir.err.find("--out: cannot create"), std::string::npos) << bad_dir.err;
+  for (const char* omega : {"-1", "nan", "1e7", "much"}) {
+    const auto bad_omega = run_process({SANRL_CLI, "reproduce", "--domain", "office", "--runs", "1", "--omega", omega});
+    EXPECT_EQ(bad_omega.exit_code, 2) << omega;
+    EXPECT_NE(bad_omega.err.find("--omega"), std::string::npos) << omega << ": " << bad_omega.err;
+  }
+}
+
+// --omega sets the weight of the learned values for every agent of the reproduction: the
+// report says so, and with the values weighing nothing the per-goal learner has nothing to
+// re-weigh, so it behaves as SAN-RL does at every point of the sweep.
+TEST(ReproduceOffice, OmegaWeighsTheLearnedValues) {
+  TempDir dir;
+  const std::vector<std::string> quick = {"--domain", "office", "--runs", "1", "--seed", "3"};
+  auto with = [&](const char* sub, const char* omega) {
+    auto args = quick;
+    if (omega) args.insert(args.end(), {"--omega", omega});
+    return reproduce(dir.path() + sub, args);
+  };
+  const auto standard = with("/a", nullptr), none = with("/b", "0");
+  EXPECT_EQ(standard["settings"]["omega"], 20.0);
+  EXPECT_EQ(none["settings"]["omega"], 0.0);
+  EXPECT_NE(none["learning"]["san_rl"]["curve"], standard["learning"]["san_rl"]["curve"]);
+  const auto& sweep = none["reconfigure"]["sweep"];
+  for (std::size_t i = 0; i + 1 < sweep.size(); i += 2) {
+    ASSERT_EQ(sweep[i]["learner"], "san-rl");
+    ASSERT_EQ(sweep[i + 1]["learner"], "san-rl-vector");
+    EXPECT_EQ(sweep[i]["mean_reward"], sweep[i + 1]["mean_reward"]) << sweep[i]["priorities"].dump();
+  }
 }
 
 // The paper's four claims (ALGORITHM.md §6) on the default run: 30 runs, seed 1. It takes
