@@ -611,6 +611,11 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
     std::vector<double> diff;
     for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[1][r] - total_regret[0][r]);
     report["reconfigure"]["vector_minus_san_rl_total_regret"] = to_json(estimate_of(diff));
+    // What not retraining costs: san-rl trained once minus san-rl retrained at each point (the
+    // same test episodes at each point for run r).
+    diff.clear();
+    for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[0][r] - total_regret[3][r]);
+    report["reconfigure"]["trained_once_minus_retrained_total_regret"] = to_json(estimate_of(diff));
   }
   report["reconfigure"]["behaviour_flips"] = flips;
   // Where the fixed policies' rewards cross: R_A − R_B = (p ΔT + ΔH)/(p + 1) = 0.
@@ -708,7 +713,11 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
        << ", of always-go " << fmt(rc["summary"]["always-go"]["eum"].get<double>(), 4) << ", of hide-when-enemy "
        << fmt(rc["summary"]["hide-when-enemy"]["eum"].get<double>(), 4)
        << ". Total regret of san-rl-vector minus san-rl, paired by run: " << fmt(d["mean"].get<double>(), 4) << " ["
-       << fmt(d["ci95"][0].get<double>(), 4) << ", " << fmt(d["ci95"][1].get<double>(), 4) << "].\n\n"
+       << fmt(d["ci95"][0].get<double>(), 4) << ", " << fmt(d["ci95"][1].get<double>(), 4)
+       << "]. Total regret of san-rl trained once minus san-rl retrained at each point, paired by run: "
+       << fmt(rc["trained_once_minus_retrained_total_regret"]["mean"].get<double>(), 4) << " ["
+       << fmt(rc["trained_once_minus_retrained_total_regret"]["ci95"][0].get<double>(), 4) << ", "
+       << fmt(rc["trained_once_minus_retrained_total_regret"]["ci95"][1].get<double>(), 4) << "].\n\n"
        << "| goal | priority | best fixed | san-rl: action, reward, regret | san-rl-vector | q-learning (retrained) "
           "| san-rl (retrained) |\n|---|---|---|---|---|---|---|\n";
     const auto& points = rc["sweep"];

@@ -253,10 +253,11 @@ TEST(Reproduce, ThePapersClaimsHoldOnTheDefaultRun) {
 }
 
 // The §4.4 sweep of both goals' priorities on the default run: san-rl and san-rl-vector
-// trained once at 1:1, a Q-learner retrained at each point. On the paper's map SAN-RL's
-// reconfiguration is already at the better fixed policy at every point (its goal activations
-// flip it at 1.1, just past the rewards' crossing), so per-goal values can at best tie it:
-// asserted is that they do no worse, paired by run.
+// trained once at 1:1, san-rl and a Q-learner retrained at each point. On the paper's map
+// SAN-RL's reconfiguration is already at the better fixed policy at every point (its goal
+// activations flip it at 1.1, just past the rewards' crossing), so per-goal values can at best
+// tie it: asserted is that they do no worse, paired by run, and that trained once it does no
+// worse than retrained at each point.
 TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
 #ifndef SANRL_OPTIMIZED
   GTEST_SKIP() << "runs in the release preset";
@@ -270,6 +271,9 @@ TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
   EXPECT_LE(rc["vector_minus_san_rl_total_regret"]["ci95"][1].get<double>(), 0.01)
       << "san-rl-vector's total regret is no higher than san-rl's";
   EXPECT_GT(ci("q-learning", 0), ci("san-rl", 1)) << "retraining Q-learning at each point does worse than both";
+  EXPECT_LE(rc["trained_once_minus_retrained_total_regret"]["ci95"][1].get<double>(), 0.01)
+      << "reconfigured without retraining, san-rl does no worse than retrained at each point";
+  EXPECT_LT(ci("san-rl-retrained", 1), ci("q-learning", 0));
   EXPECT_GT(summary["san-rl"]["eum"].get<double>(), summary["best-fixed"]["eum"].get<double>() - 0.01);
   EXPECT_GT(summary["san-rl-vector"]["eum"].get<double>(), summary["q-learning"]["eum"].get<double>());
 }
