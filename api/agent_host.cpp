@@ -77,13 +77,16 @@ agent::State parse_state_json(const agent::Network& net, const std::string& text
 
 // The value table a stored row belongs to: Q itself (goal ""), or Q_g for a learner with
 // per-goal values; nullopt for a row this learner has no table for.
+// A network without goals gives a per-goal learner a single table, kept as goal "".
 std::optional<std::size_t> table_of(const agent::Learner& learner, const std::string& goal) {
-  if (!learner.per_goal_values()) return goal.empty() ? std::optional<std::size_t>(0) : std::nullopt;
+  if (!learner.per_goal_values() || learner.network().goals.empty())
+    return goal.empty() ? std::optional<std::size_t>(0) : std::nullopt;
   return learner.network().find_goal(goal);
 }
 
 std::string goal_of(const agent::Learner& learner, std::size_t table) {
-  return learner.per_goal_values() ? learner.network().goals[table].name : std::string();
+  const auto& goals = learner.network().goals;
+  return learner.per_goal_values() && table < goals.size() ? goals[table].name : std::string();
 }
 
 void load_q(agent::Learner& learner, const std::vector<storage::QValueRecord>& rows) {

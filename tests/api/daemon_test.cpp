@@ -462,7 +462,7 @@ TEST(Daemon, TickRateKeepsTheLatestTick) {
   double last_tick = -1, duration = -1;
   int ticks = 0;
   // Until the episode is stored and its last tick, which may wait up to a period, is seen
-  // (a read that times out ends the stream, so each waits long enough).
+  // (each read waits long enough for a period to pass).
   for (int i = 0; i < 5000 && !(duration >= 0 && last_tick >= duration); ++i) {
     auto f = stream.next(5s);
     if (!f) break;
@@ -662,6 +662,31 @@ TEST(VectorAgent, ShowsPerGoalValuesCombinedUnderThePriorities) {
   EXPECT_EQ(again.get(base() + "/qtable").json(), qtable_target) << "per-goal values are stored";
   train(again, id, 3);  // and it goes on learning from them
   EXPECT_EQ(again.get(base()).json()["episodes"], 33);
+}
+
+// A network without goals gives per-goal values a single table: every learner trains on it
+// (the daemon once crashed storing a san-rl-vector agent's first episode there).
+TEST(VectorAgent, ANetworkWithoutGoalsTrainsWithEveryLearner) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const json net = {{"name", "nogoals"},
+                    {"conditions", {"A"}},
+                    {"modules", {{{"name", "M1"}, {"pre", json::array()}, {"add", {"A"}}}}},
+                    {"goals", json::array()}};
+  ASSERT_EQ(d.post("/v1/networks", net).status, 201);
+  for (const char* learner : {"san-rl-vector", "san-rl", "q-learning"}) {
+    SCOPED_TRACE(learner);
+    const auto created = d.post("/v1/agents", {{"network", "nogoals"},
+                                               {"learner", learner},
+                                               {"world", {{"kind", "symbolic"}, {"name", "w1"}, {"horizon", 20}}}});
+    ASSERT_EQ(created.status, 201) << created.body;
+    const auto id = created.json()["id"].get<std::int64_t>();
+    const auto run = d.post("/v1/agents/" + std::to_string(id) + "/runs", {{"mode", "train"}, {"episodes", 3}});
+    ASSERT_EQ(run.status, 202) << run.body;
+    EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+    EXPECT_EQ(d.get("/v1/agents/" + std::to_string(id) + "/qtable").status, 200);
+  }
+  EXPECT_EQ(d.get("/v1/health").status, 200) << "the daemon is still up";
 }
 
 TEST(VectorAgent, AnUnknownLearnerNamesTheChoices) {

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
@@ -155,6 +156,8 @@ struct StreamClient::Impl {
   net::io_context ioc;
   websocket::stream<beast::tcp_stream> ws{ioc};
   beast::flat_buffer buffer;
+  bool reading = false;                 // a read is pending
+  std::optional<nlohmann::json> frame;  // what the last completed read got
 };
 
 StreamClient::StreamClient(unsigned short port, const std::string& target) : impl_(std::make_unique<Impl>()) {
@@ -170,29 +173,25 @@ StreamClient::~StreamClient() {
 
 std::optional<nlohmann::json> StreamClient::next(std::chrono::milliseconds timeout) {
   if (closed_) return std::nullopt;
-  auto& ioc = impl_->ioc;
-  std::optional<nlohmann::json> frame;
-  bool done = false;
-  impl_->buffer.consume(impl_->buffer.size());
-  impl_->ws.async_read(impl_->buffer, [&](beast::error_code ec, std::size_t) {
-    done = true;
-    if (ec) {
-      closed_ = true;
-      return;
-    }
-    frame = nlohmann::json::parse(beast::buffers_to_string(impl_->buffer.data()));
-  });
-  ioc.restart();
-  ioc.run_for(timeout);
-  if (!done) {
-    // Timed out: cancel the read and let its handler run, leaving the stream usable.
-    beast::get_lowest_layer(impl_->ws).cancel();
-    ioc.restart();
-    ioc.run();
-    if (closed_) closed_ = false;  // a cancelled read is a timeout, not a close
-    return std::nullopt;
+  auto& impl = *impl_;
+  // A read that times out stays pending for the next call: cancelling it would leave the
+  // WebSocket stream failed, and a slow moment (a loaded machine) would end the stream.
+  if (!impl.reading) {
+    impl.reading = true;
+    impl.buffer.consume(impl.buffer.size());
+    impl.ws.async_read(impl.buffer, [this](beast::error_code ec, std::size_t) {
+      impl_->reading = false;
+      if (ec) {
+        closed_ = true;
+        return;
+      }
+      impl_->frame = nlohmann::json::parse(beast::buffers_to_string(impl_->buffer.data()));
+    });
   }
-  return frame;
+  impl.ioc.restart();
+  impl.ioc.run_for(timeout);
+  if (impl.reading) return std::nullopt;
+  return std::exchange(impl.frame, std::nullopt);
 }
 
 }  // namespace sanrl::test
