@@ -85,6 +85,8 @@ bool read_params(Checker& check, const json& j, SpreadingParams& p) {
     if (!check.number(j[f.key], field_path, v)) return false;
     if (f.positive ? v <= 0 : v < 0)
       return check.fail(field_path, std::string("must be ") + (f.positive ? "> 0" : ">= 0"));
+    // Far beyond any useful weight, and a bound that keeps the activations finite.
+    if (v > k_max_weight) return check.fail(field_path, "must be at most 1000000");
     *f.value = v;
   }
   if (p.theta_decay >= 1) return check.fail("params.theta_decay", "must be < 1 (the threshold must fall)");
@@ -104,6 +106,7 @@ bool is_valid_name(std::string_view name) {
 std::optional<std::string> priority_error(double value) {
   if (!std::isfinite(value)) return "must be a finite number";
   if (value < 0) return "must be >= 0";
+  if (value > k_max_weight) return "must be at most 1000000";  // Σp and w ζ stay finite
   return std::nullopt;
 }
 

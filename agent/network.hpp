@@ -81,7 +81,11 @@ Result<State> parse_state(const Network& network, std::string_view literals);
 // Parses "reach_target=1.1,stay_safe=1.0" over the network's default priorities.
 Result<std::vector<double>> parse_priorities(const Network& network, std::string_view text);
 
-// Validates one priority value: finite and >= 0.
+// The largest priority or spreading parameter accepted: far beyond any useful weight, and a
+// bound that keeps sums of priorities and activations finite.
+inline constexpr double k_max_weight = 1e6;
+
+// Validates one priority value: finite, >= 0 and at most k_max_weight.
 std::optional<std::string> priority_error(double value);
 
 }  // namespace sanrl::agent

@@ -418,7 +418,7 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
     else network_doc["params"][key] = value;
   }
   auto net = agent::network_from_json(network_doc);
-  if (!net.ok()) return bad_request(join("params", net.error().path), net.error().message);
+  if (!net.ok()) return bad_request(net.error().path, net.error().message);  // already params.<key>
   auto h = std::make_shared<Hosted>();
   h->kind = *agent::learner_kind_from_string(record.learner);
   h->params = params;

@@ -1183,10 +1183,11 @@ components:
       enum: [reached, dead, timeout, achieved, horizon]
     Priorities:
       type: object
-      description: Goal name to priority, each a finite number >= 0.
+      description: Goal name to priority, each a number from 0 to 1000000.
       additionalProperties:
         type: number
         minimum: 0
+        maximum: 1000000
     Components:
       type: object
       description: Goal name to that goal's reward component (in [-1, 0] in the sim world).

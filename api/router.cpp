@@ -1,5 +1,7 @@
 #include "api/router.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstdio>
 #include <chrono>
@@ -16,7 +18,9 @@ using Clock = std::chrono::steady_clock;
 Response json_response(int status, const json& body) {
   Response r;
   r.status = status;
-  r.body = body.is_null() && status == 204 ? "" : body.dump();
+  // A message may quote the request (a path segment, a parser's "last read"), which need not
+  // be UTF-8: such bytes are replaced, not thrown as a 500.
+  r.body = body.is_null() && status == 204 ? "" : body.dump(-1, ' ', false, json::error_handler_t::replace);
   return r;
 }
 
@@ -293,8 +297,13 @@ Response error_response(const ApiError& e) {
 }
 
 bool token_matches(const std::string& authorization, const std::string& token) {
-  const std::string prefix = "Bearer ";
-  const std::string presented = authorization.rfind(prefix, 0) == 0 ? authorization.substr(prefix.size()) : "";
+  // The scheme is case-insensitive (RFC 9110 §11.1): "bearer", "BEARER" are Bearer too.
+  constexpr std::string_view scheme = "bearer ";
+  const bool has_scheme =
+      authorization.size() >= scheme.size() &&
+      std::equal(scheme.begin(), scheme.end(), authorization.begin(),
+                 [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); });
+  const std::string presented = has_scheme ? authorization.substr(scheme.size()) : "";
   // Constant time in the token's length: every byte is compared whatever differs first.
   unsigned diff = presented.size() == token.size() ? 0U : 1U;
   for (std::size_t i = 0; i < token.size(); ++i) {

@@ -3,6 +3,7 @@
 #include <deque>
 #include <future>
 #include <map>
+#include <string>
 #include <thread>
 
 #include <boost/asio.hpp>
@@ -50,7 +51,11 @@ agent::Result<WsEndpoint> parse_ws_url(std::string_view text) {
   e.host = url->host_address();
   if (url->host_type() == boost::urls::host_type::ipv6) e.host = std::string(url->encoded_host_address());
   if (url->has_port()) {
-    if (url->port().empty() || url->port_number() == 0) return agent::Error{"", "invalid port \"" + std::string(url->port()) + "\""};
+    // port_number() wraps a port above 65535; read the digits themselves.
+    const auto digits = url->port();
+    const bool in_range = !digits.empty() && digits.size() <= 5 && std::stoul(std::string(digits)) >= 1 &&
+                          std::stoul(std::string(digits)) <= 65535;
+    if (!in_range) return agent::Error{"", "invalid port \"" + std::string(digits) + "\" (1 to 65535)"};
     e.port = std::string(url->port());
   } else {
     e.port = "80";

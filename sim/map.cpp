@@ -98,6 +98,10 @@ agent::Result<Map> map_from_json(const json& doc) {
 
   // What only the fields together can say.
   if (map.tick > map.time_limit) return Error{"tick", "must not exceed time_limit"};
+  // Checked before min_time is measured: a tiny tick would make that (and every episode) run
+  // for minutes. The symbolic worlds have the same bound.
+  if (map.time_limit / map.tick > 1e7)
+    return Error{"tick", "more than 10,000,000 ticks in time_limit: raise tick or lower time_limit"};
   if (std::hypot(map.target.x - map.start.x, map.target.y - map.start.y) <= map.target_radius)
     return Error{"start", "already within target_radius of the target"};
   if (!straight_line_time(map))

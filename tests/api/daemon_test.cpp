@@ -175,6 +175,11 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
       {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", json_type, 400, "invalid_json"},
       {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", json_type, 400, "invalid_json"},
       {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", json_type, 400, "bad_request"},
+      {"huge", "PUT", base + "/priorities", R"({"stay_safe":1e307,"reach_target":1e307})", json_type, 400, "bad_request"},
+      {"invalid UTF-8 in a body", "PUT", base + "/priorities", "{\"stay_safe\xff\":1}", json_type, 400, "invalid_json"},
+      {"invalid UTF-8 in a name", "POST", "/v1/agents", "{\"name\":\"r\xff\",\"network\":\"navigation\",\"learner\":\"san-rl\",\"world\":{\"kind\":\"sim\",\"map\":\"paper\"}}", json_type, 400, "invalid_json"},
+      {"invalid UTF-8 in a path", "GET", "/v1/networks/%ff", "", "", 404, "not_found"},
+      {"invalid UTF-8 in an agent path", "GET", "/v1/agents/%ff", "", "", 404, "not_found"},
       {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", json_type, 400, "bad_request"},
       {"unknown field", "POST", "/v1/agents", R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"colour":"red"})", json_type, 400, "bad_request"},
       {"unknown learner", "POST", "/v1/agents", R"({"network":"navigation","learner":"sarsa","world":{"kind":"sim","map":"paper"}})", json_type, 400, "bad_request"},
@@ -214,6 +219,9 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
     EXPECT_EQ(r.json()["error"]["code"], c.code) << c.what << ": " << r.body;
     EXPECT_FALSE(r.json()["error"]["message"].get<std::string>().empty()) << c.what;
   }
+  // A SAN parameter's error names it once.
+  const auto pi = d.post("/v1/agents", json::parse(R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"pi":0}})")).json();
+  EXPECT_EQ(pi["error"]["path"], "params.pi") << pi.dump();
   // Robot settings errors name the field.
   const auto rate = d.post("/v1/agents", json::parse(R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9090","topics":{"odom":{"topic":"odom topic"}}}})")).json();
   EXPECT_EQ(rate["error"]["path"], "world.topics.odom.topic") << rate.dump();
@@ -274,6 +282,13 @@ TEST(Daemon, TokenGuardsEveryChange) {
   ASSERT_EQ(ok.status, 201) << ok.body;
   const auto id = std::to_string(ok.json()["id"].get<int>());
   EXPECT_EQ(d.get("/v1/agents/" + id).status, 200) << "reading needs no token";
+  EXPECT_EQ(d.request("PUT", "/v1/agents/" + id + "/priorities", R"({"stay_safe":1.5})", with("bearer s3cret-token"))
+                .status,
+            200)
+      << "the scheme is case-insensitive";
+  EXPECT_EQ(d.request("PUT", "/v1/agents/" + id + "/priorities", R"({"stay_safe":1})", with("BEARER s3cret-token"))
+                .status,
+            200);
   EXPECT_EQ(d.request("DELETE", "/v1/agents/" + id, "", {}).status, 401);
   EXPECT_EQ(d.request("PUT", "/v1/agents/" + id + "/priorities", R"({"stay_safe":2})", json_type).status, 401);
   EXPECT_EQ(d.get("/v1/agents/" + id + "/priorities").json()["stay_safe"], 1.0);

@@ -111,6 +111,8 @@ TEST(Rosbridge, RobotSettingsAreCheckedNamingTheField) {
       {with("url", "wss://127.0.0.1:9090"), "world.url"},
       {with("url", "ws://:9090"), "world.url"},
       {with("url", "ws://127.0.0.1:0"), "world.url"},
+      {with("url", "ws://127.0.0.1:99999"), "world.url"},
+      {with("url", "ws://127.0.0.1:65536"), "world.url"},
       {with("url", 9090), "world.url"},
       {with("control_rate", 0), "world.control_rate"},
       {with("control_rate", 1e9), "world.control_rate"},

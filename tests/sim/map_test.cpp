@@ -121,6 +121,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadMap{R"({"robot": {"hide_beta": 95}})", "robot.hide_beta", "must be in [0, 90]"},
         BadMap{R"({"tick": 0})", "tick", "must be > 0"},
         BadMap{R"({"tick": 100})", "tick", "must not exceed time_limit"},
+        BadMap{R"({"tick": 1e-9, "time_limit": 1})", "tick", "more than 10,000,000 ticks"},
         BadMap{R"({"time_limit": -5})", "time_limit", "must be > 0"},
         BadMap{R"({"idle_time": -1})", "idle_time", "must be >= 0"},
         BadMap{R"({"start": {"x": 19.8}})", "start", "already within target_radius"},
