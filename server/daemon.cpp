@@ -1,6 +1,12 @@
 #include "server/daemon.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -46,6 +52,33 @@ class WorkerPool final : public api::Executor {
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
+};
+
+// One daemon per database: a second one would mark the first one's runs interrupted and
+// collide with its episodes. An flock on DB.lock, which the kernel releases however the
+// holder ends (even kill -9). Other readers of the database file itself are not affected.
+class DatabaseLock {
+ public:
+  explicit DatabaseLock(const std::string& db) {
+    if (db == ":memory:" || db.empty()) return;
+    const std::string path = db + ".lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw UsageError("--db: cannot create " + path + ": " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int why = errno;
+      ::close(fd_);
+      if (why == EWOULDBLOCK) throw UsageError("--db: " + db + " is in use by another sanrld (it holds " + path + ")");
+      throw UsageError("--db: cannot lock " + path + ": " + std::strerror(why));
+    }
+  }
+  ~DatabaseLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  DatabaseLock(const DatabaseLock&) = delete;
+  DatabaseLock& operator=(const DatabaseLock&) = delete;
+
+ private:
+  int fd_ = -1;
 };
 
 tcp::endpoint parse_listen(const std::string& text) {
@@ -144,6 +177,7 @@ int run_daemon(const std::vector<std::string>& args) {
       }
     }
 
+    const DatabaseLock db_lock(c.db);
     storage::Store store(c.db);
     api::Metrics metrics;
     WorkerPool workers(c.threads);

@@ -566,6 +566,23 @@ TEST(Daemon, CommandLine) {
   EXPECT_NE(level.err.find("--log-level"), std::string::npos);
 }
 
+// One daemon per database: a second one on the same file is refused before it touches
+// anything (it would mark the first one's runs interrupted), and the first goes on.
+TEST(Daemon, ASecondDaemonOnTheSameDatabaseIsRefused) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  Daemon d(db);
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}});
+  ASSERT_EQ(run.status, 202);
+  const auto second = sanrl::test::run_process({SANRLD, "--db", db, "--listen", "127.0.0.1:0"});
+  EXPECT_EQ(second.exit_code, 2);
+  EXPECT_NE(second.err.find("--db: " + db + " is in use by another sanrld"), std::string::npos) << second.err;
+  EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+  EXPECT_EQ(d.get(base).json()["episodes"], 5);
+}
+
 TEST(Daemon, ConfigFileSetsTheSameKeys) {
   TempDir dir;
   const auto token = dir.write("token", "abc");
