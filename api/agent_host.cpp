@@ -742,11 +742,24 @@ Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
   if (!h) return not_found("no agent " + std::to_string(id));
   auto r = store_.run(id, run);
   if (!r) return not_found("no run " + std::to_string(run) + " of agent " + std::to_string(id));
-  std::lock_guard lock(mutex_);
-  if (h->run && h->run->id == run) {
-    h->cancel = true;
-    if (h->link) h->link->interrupt();  // a robot run waiting on odometry notices at once
+  {
+    std::lock_guard lock(mutex_);
+    if (!h->run || h->run->id != run) return run_json(*r);  // finished already: nothing to do
+    if (h->run->status != "queued") {
+      h->cancel = true;
+      if (h->link) h->link->interrupt();  // a robot run waiting on odometry notices at once
+      return run_json(*r);
+    }
+    // Still waiting for a worker: cancelled at once, so the agent is free again now, not
+    // when a worker gets to it (execute_run then finds it gone and does nothing).
+    h->run.reset();
+    h->cancel = false;
+    --active_runs_;
   }
+  store_.set_run_status(run, "cancelled");
+  if (auto stored = store_.run(id, run)) r = stored;
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(*r)}});
+  runs_done_.notify_all();
   return run_json(*r);
 }
 
@@ -758,6 +771,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     std::shared_ptr<robot_bridge::RobotLink> link;
     {
       std::lock_guard lock(mutex_);
+      if (!h->run || h->run->id != run.id) return;  // cancelled while queued
       world_doc = h->record.world;
       link = h->link;
       h->run->status = "running";

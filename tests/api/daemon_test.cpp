@@ -566,6 +566,37 @@ TEST(Daemon, CommandLine) {
   EXPECT_NE(level.err.find("--log-level"), std::string::npos);
 }
 
+// A run still waiting for a worker is cancelled at once: the agent is free again at once,
+// not when a worker gets to the run.
+TEST(Daemon, AQueuedRunIsCancelledAtOnce) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--threads", "1"});
+  const auto busy = create_agent(d), waiting = create_agent(d);
+  const auto busy_base = "/v1/agents/" + std::to_string(busy), base = "/v1/agents/" + std::to_string(waiting);
+  const auto long_run = d.post(busy_base + "/runs", {{"mode", "test"}, {"episodes", 50}, {"pace", "realtime"}});
+  ASSERT_EQ(long_run.status, 202);
+  const auto queued = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}});
+  ASSERT_EQ(queued.status, 202);
+  EXPECT_EQ(queued.json()["status"], "queued") << "the only worker is busy";
+  const auto run_path = base + "/runs/" + std::to_string(queued.json()["id"].get<std::int64_t>());
+  const auto cancelled = d.request("DELETE", run_path);
+  EXPECT_EQ(cancelled.status, 202);
+  EXPECT_EQ(cancelled.json()["status"], "cancelled") << cancelled.body;
+  EXPECT_EQ(d.get(run_path).json()["status"], "cancelled");
+  EXPECT_TRUE(d.get(base).json()["run"].is_null()) << "the agent has no active run";
+  EXPECT_TRUE(eventually([&] { return d.get(busy_base).json()["run"]["status"] == "running"; }))
+      << "the other agent's run goes on";
+  // The agent can be used again at once: a new run is accepted (and queued), then it is deleted.
+  const auto again = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 1}});
+  ASSERT_EQ(again.status, 202) << again.body;
+  EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(again.json()["id"].get<std::int64_t>())).status, 202);
+  EXPECT_EQ(d.request("DELETE", base).status, 204);
+  EXPECT_EQ(d.request("DELETE", busy_base + "/runs/" + std::to_string(long_run.json()["id"].get<std::int64_t>())).status,
+            202);
+  EXPECT_EQ(wait_run(d, busy, long_run.json()["id"].get<std::int64_t>())["status"], "cancelled");
+  EXPECT_EQ(d.get(busy_base).json()["episodes"], 0) << "the cancelled episode was never stored";
+}
+
 // One daemon per database: a second one on the same file is refused before it touches
 // anything (it would mark the first one's runs interrupted), and the first goes on.
 TEST(Daemon, ASecondDaemonOnTheSameDatabaseIsRefused) {
