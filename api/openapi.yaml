@@ -898,7 +898,7 @@ paths:
         '404':
           $ref: '#/components/responses/NotFound'
         '426':
-          description: A GET of the stream without a WebSocket upgrade.
+          description: 'A GET of the stream without a WebSocket upgrade, or an upgrade for a WebSocket version other than 13 (the answer then carries `Sec-WebSocket-Version: 13`).'
           content:
             application/json:
               schema:

@@ -272,6 +272,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return reply(host.policy(*id));
     }
     if (is("/v1/agents/{id}/stream")) {
+      if (req.method != "GET") return method_not_allowed("GET");
       return error_response(error(426, "upgrade_required", "the stream is a WebSocket: send an Upgrade request"));
     }
   }

@@ -54,6 +54,15 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
     auto target = api::stream_target(std::string(req.target()), context_.host);
     if (auto* response = std::get_if<api::Response>(&target)) return send(std::move(*response), false);
     const auto& t = std::get<api::StreamTarget>(target);
+    // What Beast's accept would refuse in plain text, refused here as JSON like any error.
+    if (req[http::field::sec_websocket_version] != "13") {
+      auto r = error(426, "upgrade_required", "only WebSocket version 13 is supported (Sec-WebSocket-Version: 13)");
+      r.headers["Sec-WebSocket-Version"] = "13";
+      return send(std::move(r), false);
+    }
+    if (req[http::field::sec_websocket_key].size() != 24)
+      return send(error(400, "bad_request", "the WebSocket handshake needs a Sec-WebSocket-Key of 24 characters"),
+                  false);
     stream_.expires_never();
     std::make_shared<websocket_session>(stream_.release_socket(), context_.streams, context_.metrics, t.agent,
                                         t.tick_hz)

@@ -238,6 +238,20 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
   EXPECT_EQ(d.request("GET", "/v1/health", "", {{"X-Padding", std::string(9000, 'p')}}).status, 431);
   // A WebSocket upgrade for a missing agent is refused.
   EXPECT_THROW(StreamClient(d.port(), "/v1/agents/999/stream"), std::exception);
+  // A broken handshake is refused with a JSON error like any other request.
+  const std::map<std::string, std::string> upgrade = {
+      {"Connection", "Upgrade"}, {"Upgrade", "websocket"}, {"Sec-WebSocket-Version", "13"}};
+  const auto no_key = d.request("GET", base + "/stream", "", upgrade);
+  EXPECT_EQ(no_key.status, 400);
+  EXPECT_EQ(no_key.json()["error"]["code"], "bad_request") << no_key.body;
+  auto old_version = upgrade;
+  old_version["Sec-WebSocket-Version"] = "8";
+  old_version["Sec-WebSocket-Key"] = "dGhlIHNhbXBsZSBub25jZQ==";
+  const auto version = d.request("GET", base + "/stream", "", old_version);
+  EXPECT_EQ(version.status, 426);
+  EXPECT_EQ(version.json()["error"]["code"], "upgrade_required") << version.body;
+  EXPECT_EQ(version.headers.at("Sec-WebSocket-Version"), "13");
+  EXPECT_EQ(d.request("POST", base + "/stream", "{}", {{"Content-Type", json_type}}).status, 405);
 
   EXPECT_EQ(d.get(base).json(), before_agent) << "nothing changed";
   EXPECT_EQ(d.get("/v1/agents").json(), before_agents);
