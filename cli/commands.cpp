@@ -1,6 +1,7 @@
 #include "cli/commands.hpp"
 
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -46,11 +47,23 @@ Options:
 )";
 
 std::string read_file(const std::string& option, const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw UsageError(option + ": \"" + path + "\" is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw UsageError(option + ": cannot read \"" + path + "\": " + std::strerror(errno));
   std::ostringstream text;
   text << in.rdbuf();
   return text.str();
+}
+
+// A seed: an integer from 0 to 2^64 - 1, as digits (program_options would read "-5" into an
+// unsigned as 2^64 - 5).
+std::uint64_t parse_seed(const std::string& option, const std::string& text) {
+  std::uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || text.empty())
+    throw UsageError(option + ": expected an integer from 0 to 18446744073709551615, got \"" + text + "\"");
+  return v;
 }
 
 // A network file, or the name of a built-in network ("navigation").
@@ -98,7 +111,7 @@ bool parse_options(const std::vector<std::string>& args, const po::options_descr
 int spread(const std::vector<std::string>& args, std::ostream& out) {
   std::string network_path, state_text, priorities_text;
   long long cycles = 10;
-  std::uint64_t seed = 0;
+  std::string seed_text = "0";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")(
       "network", po::value(&network_path)->required(), "network file (JSON, ALGORITHM.md §1)")(
@@ -106,7 +119,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
       "the state: true conditions, comma-separated ('Enemy' or 'Enemy,!AtTarget'); the others are false")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default: the network's)")(
       "cycles", po::value(&cycles)->default_value(10), "spreading cycles to run, 1 to 100000")(
-      "seed", po::value(&seed)->default_value(0), "seed of the tie-breaking RNG");
+      "seed", po::value(&seed_text)->default_value(seed_text), "seed of the tie-breaking RNG");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
                      "Usage: sanrl spread --network FILE --state LITERALS [--priorities NAME=VALUE,...] "
@@ -114,6 +127,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
                      "each cycle's activations (after step 8), threshold and selected module as JSON.\n"))
     return k_exit_ok;
   if (cycles < 1 || cycles > 100000) throw UsageError("--cycles: must be between 1 and 100000");
+  const auto seed = parse_seed("--seed", seed_text);
 
   auto network = load_network(network_path);
   auto state = agent::parse_state(network, state_text);
@@ -148,14 +162,14 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
 int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   std::string map_name, policy_name, priorities_text;
   long long episodes = 10000;
-  std::uint64_t seed = 1;
+  std::string seed_text = "1";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("map", po::value(&map_name)->required(),
                                                    "a built-in map (paper, fig6) or a map file")(
       "policy", po::value(&policy_name)->required(), "always-go | hide-when-enemy")(
       "episodes", po::value(&episodes)->default_value(10000), "test episodes, 1 to 10000000")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default 1.0 each)")(
-      "seed", po::value(&seed)->default_value(1), "episode i is seeded from (seed, i)");
+      "seed", po::value(&seed_text)->default_value(seed_text), "episode i is seeded from (seed, i)");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
                      "Usage: sanrl evaluate --map paper|FILE --policy always-go|hide-when-enemy --episodes N "
@@ -164,6 +178,7 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
                      "rates and mean time as JSON.\n"))
     return k_exit_ok;
   if (episodes < 1 || episodes > 10'000'000) throw UsageError("--episodes: must be between 1 and 10000000");
+  const auto seed = parse_seed("--seed", seed_text);
   const auto policy = sim::fixed_policy_from_string(policy_name);
   if (!policy) throw UsageError("--policy: unknown policy \"" + policy_name + "\" (use always-go or hide-when-enemy)");
   const auto map = load_map(map_name);
@@ -179,14 +194,14 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
 int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   sim::ReproduceOptions options;
   long long runs = 30;
-  std::string dir = "sanrl-reproduce", domain = "navigation";
+  std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1";
   double omega = -1;
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
                                                    "independent runs of each learner, 1 to 1000")(
       "domain", po::value(&domain)->default_value(domain),
       "navigation (the paper's section 4) or office (the office robot of its introduction)")(
-      "seed", po::value(&options.seed)->default_value(1), "seed of the whole reproduction")(
+      "seed", po::value(&seed_text)->default_value(seed_text), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
       "episodes per fixed policy for their reward levels")(
@@ -209,6 +224,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
     if (!std::isfinite(omega) || omega < 0 || omega > 1e6) throw UsageError("--omega: must be a number from 0 to 1000000");
     options.omega = omega;
   }
+  options.seed = parse_seed("--seed", seed_text);
   options.runs = static_cast<std::size_t>(runs);
   options.progress = [&err](const std::string& line) { err << line << std::endl; };
 

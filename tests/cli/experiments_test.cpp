@@ -82,6 +82,7 @@ TEST(Evaluate, RejectsBadInputNamingIt) {
       {{"--map", "paper", "--policy", "always-go", "--priorities", "speed=1"}, R"(unknown goal "speed")"},
       {{"--map", "paper", "--policy", "always-go", "--priorities", "stay_safe=-2"}, "stay_safe: must be >= 0"},
       {{"--map", "paper", "--policy", "always-go", "--episodes", "0"}, "--episodes: must be between"},
+      {{"--map", "paper", "--policy", "always-go", "--seed", "-1"}, "--seed: expected an integer"},
   };
   for (const auto& c : cases) {
     std::vector<std::string> argv = {SANRL_CLI, "evaluate"};

@@ -184,6 +184,9 @@ const ArgumentRejection k_arguments[] = {
     {"zero_cycles", {"--state", "Enemy", "--cycles", "0"}, "--cycles: must be between 1 and 100000"},
     {"cycles_not_a_number", {"--state", "Enemy", "--cycles", "ten"}, "'--cycles' is invalid"},
     {"unknown_option", {"--state", "Enemy", "--epsilon", "0.5"}, "unrecognised option '--epsilon'"},
+    {"negative_seed", {"--state", "Enemy", "--seed", "-5"},
+     R"(--seed: expected an integer from 0 to 18446744073709551615, got "-5")"},
+    {"seed_too_large", {"--state", "Enemy", "--seed", "18446744073709551616"}, "--seed: expected an integer"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, ArgumentRejectionTest, ::testing::ValuesIn(k_arguments),
@@ -193,6 +196,13 @@ TEST(Cli, MissingNetworkFileNamesTheOptionAndTheFile) {
   const auto r = run_process({SANRL_CLI, "spread", "--network", "/nonexistent/net.json", "--state", "Enemy"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(R"(--network: cannot read "/nonexistent/net.json")"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ADirectoryIsNotANetworkFile) {
+  TempDir dir;
+  const auto r = run_process({SANRL_CLI, "spread", "--network", dir.path(), "--state", "Enemy"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--network: \"" + dir.path() + "\" is a directory, not a file"), std::string::npos) << r.err;
 }
 
 TEST(Cli, UnknownCommandIsRejected) {
