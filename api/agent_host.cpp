@@ -22,8 +22,9 @@ using Clock = std::chrono::steady_clock;
 ApiError bad_request(std::string path, std::string message) {
   return {400, "bad_request", std::move(message), std::move(path)};
 }
-ApiError not_found(std::string what) { return {404, "not_found", std::move(what), ""}; }
-ApiError conflict(std::string what) { return {409, "conflict", std::move(what), ""}; }
+// path: the body's field that names what is missing or taken, when a body named it.
+ApiError not_found(std::string what, std::string path = "") { return {404, "not_found", std::move(what), std::move(path)}; }
+ApiError conflict(std::string what, std::string path = "") { return {409, "conflict", std::move(what), std::move(path)}; }
 ApiError invalid(std::string path, std::string message) {
   return {422, "invalid_document", std::move(message), std::move(path)};
 }
@@ -139,7 +140,7 @@ Expected<WorldSpec> symbolic_world_spec(const json& world, const std::string& pa
     const auto& name = world["domain"];
     if (!name.is_string()) return bad_request(path + ".domain", "expected the name of a built-in symbolic world");
     const auto text = sim::builtin_symbolic_json(name.get<std::string>());
-    if (text.empty()) return not_found("no built-in symbolic world " + name.dump());
+    if (text.empty()) return not_found("no built-in symbolic world " + name.dump(), path + ".domain");
     document = json::parse(text);
   }
   auto domain = sim::symbolic_domain_from_json(document, network);
@@ -177,7 +178,7 @@ Expected<WorldSpec> world_spec(storage::Store& store, const json& world, const s
     return bad_request(path + ".kind", k_kinds);
   }
   auto doc = store.map(map_name);
-  if (!doc) return not_found("no map \"" + map_name + "\"");
+  if (!doc) return not_found("no map \"" + map_name + "\"", path + ".map");
   auto map = sim::map_from_json(doc->document);
   if (!map.ok()) return invalid(path + ".map", map.error().what());
   spec.map = std::move(map).value();
@@ -479,7 +480,7 @@ Expected<json> AgentHost::create_network(const json& body) {
   auto net = agent::network_from_json(body);
   if (!net.ok()) return invalid(net.error().path, net.error().what());
   storage::NamedDocument doc{net.value().name, agent::to_json(net.value()), false};
-  if (!store_.put_network(doc)) return conflict("a network \"" + doc.name + "\" exists");
+  if (!store_.put_network(doc)) return conflict("a network \"" + doc.name + "\" exists", "name");
   return entry(doc, "network");
 }
 
@@ -499,7 +500,7 @@ Expected<json> AgentHost::create_map(const json& body) {
   auto map = sim::map_from_json(body);
   if (!map.ok()) return invalid(map.error().path, map.error().what());
   storage::NamedDocument doc{map.value().name, sim::to_json(map.value()), false};
-  if (!store_.put_map(doc)) return conflict("a map \"" + doc.name + "\" exists");
+  if (!store_.put_map(doc)) return conflict("a map \"" + doc.name + "\" exists", "name");
   return entry(doc, "map");
 }
 
@@ -547,7 +548,7 @@ Expected<json> AgentHost::create_agent(const json& body) {
   storage::AgentRecord r;
   if (!body.contains("network") || !body["network"].is_string()) return bad_request("network", "expected a network name");
   r.network = body["network"].get<std::string>();
-  if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"");
+  if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"", "network");
   if (!body.contains("learner") || !body["learner"].is_string() ||
       !agent::learner_kind_from_string(body["learner"].get<std::string>()))
     return bad_request("learner", "expected \"san-rl\", \"san-rl-vector\" or \"q-learning\"");

@@ -219,6 +219,21 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
     EXPECT_EQ(r.json()["error"]["code"], c.code) << c.what << ": " << r.body;
     EXPECT_FALSE(r.json()["error"]["message"].get<std::string>().empty()) << c.what;
   }
+  // What is unknown or taken is named by the field that named it.
+  const std::pair<json, std::string> unknown[] = {
+      {json::parse(R"({"network":"nope","learner":"san-rl","world":{"kind":"sim","map":"paper"}})"), "network"},
+      {json::parse(R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"papr"}})"), "world.map"},
+      {json::parse(R"({"network":"office","learner":"san-rl","world":{"kind":"symbolic","domain":"kitchen"}})"),
+       "world.domain"}};
+  for (const auto& [body, path] : unknown) {
+    const auto r = d.post("/v1/agents", body);
+    EXPECT_EQ(r.status, 404) << r.body;
+    EXPECT_EQ(r.json()["error"]["path"], path) << r.body;
+  }
+  const json navigation = d.get("/v1/networks/navigation").json();
+  const auto taken = d.post("/v1/networks", navigation["network"]);
+  EXPECT_EQ(taken.status, 409) << taken.body;
+  EXPECT_EQ(taken.json()["error"]["path"], "name") << taken.body;
   // A SAN parameter's error names it once.
   const auto pi = d.post("/v1/agents", json::parse(R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"params":{"pi":0}})")).json();
   EXPECT_EQ(pi["error"]["path"], "params.pi") << pi.dump();
