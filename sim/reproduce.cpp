@@ -607,16 +607,16 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
     for (std::size_t g = 0; g < 2; ++g) summary[name]["eum_by_sweep"][swept_goals[g]] = (*values)[g];
   }
   report["reconfigure"]["summary"] = summary;
-  {  // Paired by run (the same training seeds, the same test episodes): vector minus san-rl.
+  // Total regret of learner a minus learner b, paired by run (at each point run r of every
+  // learner meets the same test episodes).
+  auto paired = [&](std::size_t a, std::size_t b) {
     std::vector<double> diff;
-    for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[1][r] - total_regret[0][r]);
-    report["reconfigure"]["vector_minus_san_rl_total_regret"] = to_json(estimate_of(diff));
-    // What not retraining costs: san-rl trained once minus san-rl retrained at each point (the
-    // same test episodes at each point for run r).
-    diff.clear();
-    for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[0][r] - total_regret[3][r]);
-    report["reconfigure"]["trained_once_minus_retrained_total_regret"] = to_json(estimate_of(diff));
-  }
+    for (std::size_t r = 0; r < o.runs; ++r) diff.push_back(total_regret[a][r] - total_regret[b][r]);
+    return to_json(estimate_of(diff));
+  };
+  report["reconfigure"]["vector_minus_san_rl_total_regret"] = paired(1, 0);
+  // What not retraining costs: san-rl trained once minus san-rl retrained at each point.
+  report["reconfigure"]["trained_once_minus_retrained_total_regret"] = paired(0, 3);
   report["reconfigure"]["behaviour_flips"] = flips;
   // Where the fixed policies' rewards cross: R_A − R_B = (p ΔT + ΔH)/(p + 1) = 0.
   const double d_time = estimate_of(levels[0].time).mean - estimate_of(levels[1].time).mean;

@@ -48,6 +48,30 @@ json wait_run(const Daemon& d, std::int64_t agent, std::int64_t run) {
   return last;
 }
 
+// How an episode ended on the stream: its tick frames, the time of the latest, and the
+// duration its episode frame gave (-1 until seen).
+struct EpisodeEnd {
+  int ticks = 0;
+  double last_tick = -1, duration = -1;
+};
+
+// Reads frames until the episode is stored and its last tick, which a client's tick rate may
+// hold back up to a period, is seen; or until the stream stays silent for 5 s.
+EpisodeEnd read_to_episode_end(StreamClient& stream, std::int64_t episode) {
+  EpisodeEnd e;
+  for (int i = 0; i < 100000 && !(e.duration >= 0 && e.last_tick >= e.duration); ++i) {
+    auto f = stream.next(5s);
+    if (!f) break;
+    if ((*f)["episode"] != episode) continue;
+    if ((*f)["type"] == "tick") {
+      ++e.ticks;
+      e.last_tick = std::max(e.last_tick, (*f)["time"].get<double>());
+    }
+    if ((*f)["type"] == "episode") e.duration = (*f)["duration"].get<double>();
+  }
+  return e;
+}
+
 std::string enemy_module(const json& policy) {
   for (const auto& p : policy["policy"])
     if (p["state"] == json::array({"Enemy"})) return p["module"].get<std::string>();
@@ -503,19 +527,7 @@ TEST(Daemon, TickRateKeepsTheLatestTick) {
   StreamClient stream(d.port(), base + "/stream?tick_hz=1");
   const auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}, {"pace", "realtime"}});
   ASSERT_EQ(run.status, 202);
-  double last_tick = -1, duration = -1;
-  int ticks = 0;
-  // Until the episode is stored and its last tick, which may wait up to a period, is seen
-  // (each read waits long enough for a period to pass).
-  for (int i = 0; i < 5000 && !(duration >= 0 && last_tick >= duration); ++i) {
-    auto f = stream.next(5s);
-    if (!f) break;
-    if ((*f)["type"] == "tick") {
-      ++ticks;
-      last_tick = std::max(last_tick, (*f)["time"].get<double>());
-    }
-    if ((*f)["type"] == "episode") duration = (*f)["duration"].get<double>();
-  }
+  const auto [ticks, last_tick, duration] = read_to_episode_end(stream, 0);
   ASSERT_GT(duration, 2.0);
   EXPECT_LE(ticks, static_cast<int>(duration) + 2) << "at most one tick a second";
   EXPECT_NEAR(last_tick, duration, 1e-9) << "the episode's last tick was never sent";
@@ -532,19 +544,9 @@ TEST(Daemon, RunAtPaceMaxEndsWithItsLastTick) {
   StreamClient stream(d.port(), base + "/stream");
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 40}, {"pace", "max"}});
   ASSERT_EQ(run.status, 202);
-  std::int64_t last_episode = -1;
-  double duration = -1, last_tick = -1;
-  for (int i = 0; i < 100000 && !(duration >= 0 && last_tick >= duration); ++i) {
-    auto f = stream.next(5s);
-    if (!f) break;
-    if ((*f)["type"] == "episode" && (*f)["episode"] == 39) {
-      last_episode = 39;
-      duration = (*f)["duration"].get<double>();
-    }
-    if ((*f)["type"] == "tick" && (*f)["episode"] == 39) last_tick = std::max(last_tick, (*f)["time"].get<double>());
-  }
-  ASSERT_EQ(last_episode, 39);
-  EXPECT_NEAR(last_tick, duration, 1e-9) << "the run's last tick was never sent";
+  const auto end = read_to_episode_end(stream, 39);
+  ASSERT_GE(end.duration, 0) << "the last episode was never seen";
+  EXPECT_NEAR(end.last_tick, end.duration, 1e-9) << "the run's last tick was never sent";
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
 }
 
