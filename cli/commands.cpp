@@ -221,7 +221,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
   if (vm.count("omega")) {
-    if (!std::isfinite(omega) || omega < 0 || omega > 1e6) throw UsageError("--omega: must be a number from 0 to 1000000");
+    if (!std::isfinite(omega) || omega < 0 || omega > agent::k_max_weight) throw UsageError("--omega: must be a number from 0 to 1000000");
     options.omega = omega;
   }
   options.seed = parse_seed("--seed", seed_text);

@@ -53,8 +53,8 @@ agent::Result<WsEndpoint> parse_ws_url(std::string_view text) {
   if (url->has_port()) {
     // port_number() wraps a port above 65535; read the digits themselves.
     const auto digits = url->port();
-    const bool in_range = !digits.empty() && digits.size() <= 5 && std::stoul(std::string(digits)) >= 1 &&
-                          std::stoul(std::string(digits)) <= 65535;
+    const auto number = digits.empty() || digits.size() > 5 ? 0UL : std::stoul(std::string(digits));
+    const bool in_range = number >= 1 && number <= 65535;
     if (!in_range) return agent::Error{"", "invalid port \"" + std::string(digits) + "\" (1 to 65535)"};
     e.port = std::string(url->port());
   } else {
