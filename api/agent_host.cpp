@@ -61,9 +61,11 @@ struct AgentHost::Hosted {
   std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
   std::shared_ptr<robot_bridge::RobotLink> link;  // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
-  // When the last tick frame was built, kept across episodes so that a run at pace max,
-  // whose episodes last less than a frame period, is sampled all through its episodes.
-  std::chrono::steady_clock::time_point last_tick_frame;  // the run thread's
+  // When the last tick and decision frames were built, kept across episodes so that a run at
+  // pace max, whose episodes last less than a frame period, is sampled all through its
+  // episodes; and the rates the stream's clients want (all the run thread's).
+  std::chrono::steady_clock::time_point last_tick_frame, last_decision_frame, rates_at;
+  double tick_rate = 0, decision_rate = 0;
 };
 
 namespace {
@@ -289,28 +291,30 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
         started_(Clock::now()) {}
 
   void on_decision(const agent::State& s, const agent::Decision& d, std::span<const double> activation) override {
-    const auto id = hosted_.record.id;
-    if (!host_.frames_.has_subscribers(id)) return;
-    const auto& net = hosted_.net->network();
-    json act = json::object();
-    for (std::size_t x = 0; x < net.modules.size() && x < activation.size(); ++x) act[net.modules[x].name] = activation[x];
-    host_.publish(id, FrameKind::decision,
-                  {{"type", "decision"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()},
-                   {"state", state_json(net, s)}, {"activation", act}, {"module", net.modules[d.module].name},
-                   {"explored", d.explored}, {"executable", d.executable},
-                   {"threshold", d.threshold ? json(*d.threshold) : json(nullptr)}});
+    const auto now = Clock::now();
+    refresh_rates(now);
+    if (hosted_.decision_rate <= 0) return;  // nobody watches decisions
+    // The latest decision is kept and built into a frame no faster than the fastest client
+    // takes them, so that at pace max the run thread builds tens, not thousands, a second.
+    pending_.state = s;
+    pending_.decision = d;
+    pending_.activation.assign(activation.begin(), activation.end());
+    pending_.time = world_.time();
+    unpublished_decision_ = true;
+    if (now - hosted_.last_decision_frame >= gate(hosted_.decision_rate)) publish_decision(now);
   }
 
   void on_tick(const agent::World&) override {
-    const auto id = hosted_.record.id;
     const auto now = Clock::now();
-    // Built at most 60 times a second and only when someone watches; each client's own
-    // rate is applied by the server.
     unpublished_tick_ = true;
-    if (now - hosted_.last_tick_frame >= std::chrono::milliseconds(16) && host_.frames_.has_subscribers(id)) {
+    refresh_rates(now);
+    // Built at twice the rate of the fastest client (at most 60 a second) and only when
+    // someone watches; each client's own rate is applied by the server, the latest winning.
+    if (hosted_.tick_rate > 0 && now - hosted_.last_tick_frame >= gate(hosted_.tick_rate)) {
       hosted_.last_tick_frame = now;
       publish_tick();
     }
+    if (unpublished_decision_ && now - hosted_.last_decision_frame >= gate(hosted_.decision_rate)) publish_decision(now);
     if (realtime_) {
       const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.time()));
       if (due > now) std::this_thread::sleep_until(due);
@@ -319,13 +323,29 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
 
   [[nodiscard]] bool cancelled() const override { return hosted_.cancel.load(); }
 
-  // The episode's final tick, if the 60 Hz gate held it back: at the end of a run at pace
-  // max a watcher would otherwise be left with the robot short of where it stopped.
-  void publish_final_tick() {
-    if (unpublished_tick_ && host_.frames_.has_subscribers(hosted_.record.id)) publish_tick();
+  // The run's final tick and decision, if the gates held them back: at the end of a run at
+  // pace max a watcher would otherwise be left with the robot short of where it stopped.
+  void publish_final() {
+    const auto id = hosted_.record.id;
+    if (unpublished_tick_ && host_.frames_.wanted_rate(id, FrameKind::tick) > 0) publish_tick();
+    if (unpublished_decision_ && host_.frames_.wanted_rate(id, FrameKind::decision) > 0) publish_decision(Clock::now());
   }
 
  private:
+  static Clock::duration gate(double wanted_hz) {
+    if (std::isinf(wanted_hz)) return Clock::duration::zero();  // a client takes every one
+    const double hz = std::min(Subscription::k_max_hz, 2 * wanted_hz);
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+  }
+
+  // What the clients want, asked of the sink at most 20 times a second.
+  void refresh_rates(Clock::time_point now) {
+    if (now - hosted_.rates_at < std::chrono::milliseconds(50)) return;
+    hosted_.rates_at = now;
+    hosted_.tick_rate = host_.frames_.wanted_rate(hosted_.record.id, FrameKind::tick);
+    hosted_.decision_rate = host_.frames_.wanted_rate(hosted_.record.id, FrameKind::decision);
+  }
+
   void publish_tick() {
     const auto id = hosted_.record.id;
     json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
@@ -334,13 +354,38 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     unpublished_tick_ = false;
   }
 
+  void publish_decision(Clock::time_point now) {
+    hosted_.last_decision_frame = now;
+    unpublished_decision_ = false;
+    const auto id = hosted_.record.id;
+    const auto& net = hosted_.net->network();
+    const auto& d = pending_.decision;
+    json act = json::object();
+    for (std::size_t x = 0; x < net.modules.size() && x < pending_.activation.size(); ++x)
+      act[net.modules[x].name] = pending_.activation[x];
+    host_.publish(id, FrameKind::decision,
+                  {{"type", "decision"}, {"agent_id", id}, {"episode", episode_}, {"time", pending_.time},
+                   {"state", state_json(net, pending_.state)}, {"activation", act}, {"module", net.modules[d.module].name},
+                   {"explored", d.explored}, {"executable", d.executable},
+                   {"threshold", d.threshold ? json(*d.threshold) : json(nullptr)}});
+  }
+
+  struct PendingDecision {
+    agent::State state;
+    agent::Decision decision;
+    std::vector<double> activation;
+    double time = 0;
+  };
+
   AgentHost& host_;
   Hosted& hosted_;
   const RunWorld& world_;
   bool realtime_;
   std::int64_t episode_;
   Clock::time_point started_;
-  bool unpublished_tick_ = false;  // a tick happened since the last tick frame
+  bool unpublished_tick_ = false;      // a tick happened since the last tick frame
+  bool unpublished_decision_ = false;  // pending_ is newer than the last decision frame
+  PendingDecision pending_;
 };
 
 // ---- start-up and shutdown ----
@@ -443,12 +488,17 @@ std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {
 
 bool AgentHost::has_agent(std::int64_t id) { return find(id) != nullptr; }
 
-void AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame) {
+std::shared_ptr<const std::string> AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame,
+                                                      std::shared_ptr<api::EpisodeSummary> episode, bool barrier) {
   // Stamped with the wall clock when it leaves the host, so clients can measure latency.
   json stamped = frame;
-  stamped["wall_time"] =
+  const double wall =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  frames_.publish(agent, kind, std::make_shared<const std::string>(stamped.dump()));
+  stamped["wall_time"] = wall;
+  auto text = std::make_shared<const std::string>(stamped.dump());
+  if (episode) episode->wall_time = wall;
+  frames_.publish(agent, {kind, text, std::move(episode), barrier});
+  return text;
 }
 
 json AgentHost::health() {
@@ -719,7 +769,7 @@ Expected<json> AgentHost::start_run(std::int64_t id, const json& body) {
     h->cancel = false;
     ++active_runs_;
   }
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(stored)}});
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(stored)}}, nullptr, /*barrier=*/true);
   executor_.post([this, h, stored] { execute_run(h, stored); });
   return run_json(stored);
 }
@@ -759,7 +809,7 @@ Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
   }
   store_.set_run_status(run, "cancelled");
   if (auto stored = store_.run(id, run)) r = stored;
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(*r)}});
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(*r)}}, nullptr, /*barrier=*/true);
   runs_done_.notify_all();
   return run_json(*r);
 }
@@ -779,7 +829,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     }
     store_.set_run_status(run.id, "running");
     run.status = "running";
-    publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+    publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, nullptr, /*barrier=*/true);
     auto spec = world_spec(store_, world_doc, "world", h->net->network());
     if (!spec.ok()) throw std::runtime_error(spec.error().message);
     if (spec.value().robot && !link) throw std::runtime_error("the agent's robot link is not open");
@@ -790,7 +840,10 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     const auto binding = agent::WorldBinding::bind(h->net->network(), world).value();
     const auto mode = run.mode == "train" ? agent::EpisodeMode::train : agent::EpisodeMode::test;
     const auto& network = h->net->network();
+    auto goal_names = std::make_shared<std::vector<std::string>>();
+    for (const auto& g : network.goals) goal_names->push_back(g.name);
     auto last_progress = Clock::now() - std::chrono::seconds(1);
+    h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
     for (std::int64_t k = 0; k < run.episodes; ++k) {
       if (h->cancel) break;
       std::int64_t index = 0;
@@ -808,7 +861,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         std::copy(before.begin(), before.end(), h->learner->q_tables().begin());
         break;
       }
-      if (k + 1 == run.episodes) observer.publish_final_tick();
+      if (k + 1 == run.episodes) observer.publish_final();
       // The Q-values the episode changed, by name (and goal, for per-goal values).
       std::vector<storage::QValueRecord> changed;
       for (std::size_t t = 0; t < before.size(); ++t) {
@@ -844,10 +897,21 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         h->record.episodes = index + 1;
         if (h->run) h->run->completed = run.completed;
       }
-      publish(id, FrameKind::episode,
-              {{"type", "episode"}, {"agent_id", id}, {"episode", index}, {"run_id", run.id}, {"mode", run.mode},
-               {"reward", e.reward}, {"components", e.components}, {"outcome", e.outcome}, {"duration", e.duration},
-               {"decisions", e.decisions}, {"priorities", e.priorities}});
+      if (frames_.has_subscribers(id)) {
+        auto summary = std::make_shared<api::EpisodeSummary>();
+        summary->index = index;
+        summary->run_id = run.id;
+        summary->mode = run.mode;
+        summary->outcome = e.outcome;
+        summary->reward = e.reward;
+        summary->components = result.components;
+        summary->component_names = goal_names;
+        publish(id, FrameKind::episode,
+                {{"type", "episode"}, {"agent_id", id}, {"episode", index}, {"run_id", run.id}, {"mode", run.mode},
+                 {"reward", e.reward}, {"components", e.components}, {"outcome", e.outcome}, {"duration", e.duration},
+                 {"decisions", e.decisions}, {"priorities", e.priorities}},
+                std::move(summary));
+      }
       // Progress at most 10 times a second; status changes are always sent.
       if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
         last_progress = Clock::now();
@@ -875,7 +939,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     h->cancel = false;
     --active_runs_;
   }
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}});
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, nullptr, /*barrier=*/true);
   runs_done_.notify_all();
 }
 

@@ -19,6 +19,7 @@
 #include "agent/learner.hpp"
 #include "agent/spreading.hpp"
 #include "api/metrics.hpp"
+#include "api/stream.hpp"
 #include "robot_bridge/robot_link.hpp"
 #include "storage/store.hpp"
 
@@ -45,23 +46,6 @@ class Expected {
 
  private:
   std::variant<T, ApiError> v_;
-};
-
-enum class FrameKind { tick, decision, episode, priorities, run, link };
-
-// Where stream frames go: serialized once, fanned out by the server.
-class FrameSink {
- public:
-  virtual ~FrameSink() = default;
-  [[nodiscard]] virtual bool has_subscribers(std::int64_t agent) const = 0;
-  virtual void publish(std::int64_t agent, FrameKind kind, std::shared_ptr<const std::string> frame) = 0;
-};
-
-// Where runs execute (never on the network threads).
-class Executor {
- public:
-  virtual ~Executor() = default;
-  virtual void post(std::function<void()> job) = 0;
 };
 
 class AgentHost {
@@ -114,7 +98,11 @@ class AgentHost {
   std::shared_ptr<Hosted> find(std::int64_t id);
   json agent_json(const Hosted& h);  // caller holds mutex_
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
-  void publish(std::int64_t agent, FrameKind kind, const json& frame);
+  // Stamps the frame with the wall clock and hands it to the sink; an episode's numbers go
+  // with it for batching, and a run frame whose status changed is a barrier.
+  std::shared_ptr<const std::string> publish(std::int64_t agent, FrameKind kind, const json& frame,
+                                             std::shared_ptr<api::EpisodeSummary> episode = nullptr,
+                                             bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
   // The robot link of an agent whose world is a robot (nullptr for the simulator).
   std::shared_ptr<robot_bridge::RobotLink> connect(std::int64_t agent, const json& world);

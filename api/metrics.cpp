@@ -44,6 +44,18 @@ void Metrics::db_write(double seconds) {
   db_write_.observe(seconds);
 }
 
+void Metrics::stream_frame(std::string_view type) {
+  for (std::size_t i = 0; i < k_stream_types.size(); ++i)
+    if (k_stream_types[i] == type) {
+      stream_frames_[i].fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+}
+
+void Metrics::stream_client_closed(std::string_view reason) {
+  (reason == "stalled" ? closed_stalled_ : closed_slow_).fetch_add(1, std::memory_order_relaxed);
+}
+
 void Metrics::bridge_fault(std::int64_t agent, std::string_view kind) {
   std::lock_guard lock(mutex_);
   ++bridge_faults_[{agent, std::string(kind)}];
@@ -78,9 +90,15 @@ std::string Metrics::render() const {
   out += "# HELP sanrl_websocket_clients Stream clients connected now.\n";
   out += "# TYPE sanrl_websocket_clients gauge\n";
   out += "sanrl_websocket_clients " + std::to_string(ws_clients_.load()) + "\n";
-  out += "# HELP sanrl_frames_dropped_total Stream frames dropped for slow clients.\n";
-  out += "# TYPE sanrl_frames_dropped_total counter\n";
-  out += "sanrl_frames_dropped_total " + std::to_string(frames_dropped_.load()) + "\n";
+  out += "# HELP sanrl_stream_frames_total Frames written to stream clients, by type (episodes: a batch).\n";
+  out += "# TYPE sanrl_stream_frames_total counter\n";
+  for (std::size_t i = 0; i < k_stream_types.size(); ++i)
+    out += "sanrl_stream_frames_total{type=\"" + std::string(k_stream_types[i]) + "\"} " +
+           std::to_string(stream_frames_[i].load(std::memory_order_relaxed)) + "\n";
+  out += "# HELP sanrl_stream_clients_closed_total Stream clients closed because they could not keep up, by reason.\n";
+  out += "# TYPE sanrl_stream_clients_closed_total counter\n";
+  out += "sanrl_stream_clients_closed_total{reason=\"slow\"} " + std::to_string(closed_slow_.load()) + "\n";
+  out += "sanrl_stream_clients_closed_total{reason=\"stalled\"} " + std::to_string(closed_stalled_.load()) + "\n";
   out += "# HELP sanrl_db_write_duration_seconds Time of one episode's database transaction.\n";
   out += "# TYPE sanrl_db_write_duration_seconds histogram\n";
   db_write_.render(out, "sanrl_db_write_duration_seconds", "");

@@ -31,7 +31,11 @@ class Metrics {
   void episode(std::int64_t agent, const std::string& mode);
   void db_write(double seconds);
   void websocket_clients(int delta) { ws_clients_ += delta; }
-  void frame_dropped() { ++frames_dropped_; }
+  // A frame written to a stream client, by its type (`episodes` for a batch).
+  void stream_frame(std::string_view type);
+  // A stream client closed because it could not keep up: `slow` (its run, priorities and
+  // link frames waited too long or grew too large) or `stalled` (a write took no data).
+  void stream_client_closed(std::string_view reason);
   // A frame a robot link refused (malformed_frame, unknown_op, bad_message, ...).
   void bridge_fault(std::int64_t agent, std::string_view kind);
   // From an odometry message arriving to the command it led to leaving the bridge.
@@ -50,7 +54,10 @@ class Metrics {
   Histogram bridge_latency_;
   Histogram db_write_;
   std::atomic<int> ws_clients_{0};
-  std::atomic<std::uint64_t> frames_dropped_{0};
+  static constexpr std::array<std::string_view, 7> k_stream_types = {"tick",     "decision", "episode", "episodes",
+                                                                     "priorities", "run",    "link"};
+  std::array<std::atomic<std::uint64_t>, k_stream_types.size()> stream_frames_{};
+  std::atomic<std::uint64_t> closed_slow_{0}, closed_stalled_{0};
 };
 
 }  // namespace sanrl::api

@@ -824,27 +824,51 @@ paths:
       description: |
         A WebSocket upgrade (RFC 6455). The server sends JSON text frames, one object each,
         with `type` and `agent_id` (schema `StreamFrame`); the client sends nothing (its
-        messages are ignored; pings are answered).
+        messages are ignored; pings are answered). The query shapes what a client is sent;
+        the defaults are what a dashboard needs (`tick_hz=30&decision_hz=10&episode_hz=10`,
+        every type).
 
-        - `tick`: the world after a control tick, throttled to at most `tick_hz` frames per
-          wall-clock second (the latest tick wins).
-        - `decision`: every decision of the agent.
-        - `episode`: every stored episode (a cancelled episode sends none).
+        - `tick`: the world after a control tick, at most `tick_hz` frames per wall-clock
+          second, each the latest tick when it is sent.
+        - `decision`: the agent's decisions, at most `decision_hz` a second (the latest
+          winning); `decision_hz=all` sends every decision while the client keeps up (when it
+          falls 64 behind, the latest 64).
+        - `episode`: with `episode_hz=0`, every stored episode, one frame each (a cancelled
+          episode sends none).
+        - `episodes`: otherwise, the stored episodes in batches, at most `episode_hz` a second:
+          the index range and count, the mean, min and max reward, the mean of each reward
+          component, counts per outcome and per mode, and the last episode in full (schema
+          `EpisodesFrame`). The first episode after a quiet spell goes at once, as a batch of
+          one; a batch never spans two runs, and a run's episodes all arrive before the `run`
+          frame of its end. A curve drawn from the batches' means is the per-episode curve,
+          averaged.
         - `priorities`: after every change of the agent's priorities.
-        - `run`: when a run of the agent is queued, starts, makes progress (after each stored
-          episode) and ends.
+        - `run`: when a run of the agent is queued, starts, makes progress (at most 10 times a
+          second) and ends.
         - `link`: when a robot world's link changes state (connecting, connected,
           disconnected with its error, closed).
 
-        Only `tick` frames are throttled. Each client has a bounded send queue: when it is
-        full, `tick` frames are dropped first, then `decision` frames (counted in
-        `sanrl_frames_dropped_total`); `episode`, `run`, `priorities` and `link` frames are never
-        dropped, and a client that cannot keep up even with those is disconnected. A
-        slow client never slows an episode or another client. The stream is closed with 1001
-        (going away) when the daemon stops. A plain GET without the upgrade is 426.
+        `types` chooses which of these a client gets (`episode` stands for both episode
+        forms).
+
+        A slow client is never waited for and not dropped: it is sent frames only as fast as
+        it reads them, so its ticks and decisions are thinned (each is the latest when sent)
+        and its episodes merge into coarser `episodes` batches, while `run`, `priorities` and
+        `link` frames are never lost and come in order. It is closed only when it cannot take
+        even those: when one of them has waited longer than the stream timeout
+        (`sanrld --stream-timeout`, 10 s by default), or more than 4,096 of them or 1 MiB are
+        waiting for it, it is sent a close frame with code 1013 (try again later) and the
+        reason; when a single write takes no data for the stream timeout (the client reads
+        nothing at all), its connection is closed without one, since no frame can reach it.
+        Both are counted in `sanrl_stream_clients_closed_total`. A slow client never slows an
+        episode or another client. The stream is closed with 1001 (going away) when the
+        daemon stops. A plain GET without the upgrade is 426.
       security: []
       parameters:
+        - $ref: '#/components/parameters/StreamTypes'
         - $ref: '#/components/parameters/TickHz'
+        - $ref: '#/components/parameters/DecisionHz'
+        - $ref: '#/components/parameters/EpisodeHz'
         - name: Upgrade
           in: header
           required: true
@@ -866,6 +890,7 @@ paths:
         - $ref: '#/components/schemas/TickFrame'
         - $ref: '#/components/schemas/DecisionFrame'
         - $ref: '#/components/schemas/EpisodeFrame'
+        - $ref: '#/components/schemas/EpisodesFrame'
         - $ref: '#/components/schemas/PrioritiesFrame'
         - $ref: '#/components/schemas/RunFrame'
         - $ref: '#/components/schemas/LinkFrame'
@@ -885,7 +910,10 @@ paths:
               schema:
                 type: string
         '400':
-          description: '`tick_hz` is not a number from 1 to 60.'
+          description: |
+            A query parameter is unknown, given twice, or out of range (a rate not from 0 to
+            60, `decision_hz` not that or `all`, `types` naming an unknown frame type);
+            `path` names it.
           content:
             application/json:
               schema:
@@ -893,8 +921,8 @@ paths:
               example:
                 error:
                   code: bad_request
-                  message: expected a rate from 1 to 60
-                  path: tick_hz
+                  message: expected a rate from 0 to 60 (per second)
+                  path: episode_hz
         '404':
           $ref: '#/components/responses/NotFound'
         '426':
@@ -921,7 +949,8 @@ paths:
         | `sanrl_http_request_duration_seconds` | histogram | `route` | time from a request's last byte read to its response queued |
         | `sanrl_episodes_total` | counter | `agent`, `mode` | episodes stored; `agent` is the agent id, `mode` `train` or `test` |
         | `sanrl_websocket_clients` | gauge | | open stream connections |
-        | `sanrl_frames_dropped_total` | counter | | stream frames dropped for slow clients |
+        | `sanrl_stream_frames_total` | counter | `type` | frames written to stream clients, by frame type (`episodes` for a batch) |
+        | `sanrl_stream_clients_closed_total` | counter | `reason` | stream clients closed because they could not keep up: `slow` (a run, priorities or link frame waited longer than the stream timeout, or too many waited; sent a close frame) or `stalled` (a write took no data for the stream timeout) |
         | `sanrl_db_write_duration_seconds` | histogram | | duration of one SQLite write transaction |
         | `sanrl_bridge_frames_refused_total` | counter | `agent`, `kind` | frames from a robot the bridge refused: `malformed_frame` (not JSON, not an object, no string op, binary), `unknown_op`, `unsupported_op` (fragment, png, ...), `bad_message` (a message of the wrong shape), `stale_stamp` (odometry not newer than the last) |
         | `sanrl_bridge_connects_total` | counter | `agent` | connections made to robots |
@@ -940,9 +969,12 @@ paths:
         - name: sanrl_websocket_clients
           type: gauge
           labels: []
-        - name: sanrl_frames_dropped_total
+        - name: sanrl_stream_frames_total
           type: counter
-          labels: []
+          labels: [type]
+        - name: sanrl_stream_clients_closed_total
+          type: counter
+          labels: [reason]
         - name: sanrl_db_write_duration_seconds
           type: histogram
           labels: []
@@ -1032,16 +1064,71 @@ components:
         minimum: 1
         maximum: 1000
         default: 100
+    StreamTypes:
+      name: types
+      in: query
+      required: false
+      description: |
+        The frame types to send, comma-separated, from `tick`, `decision`, `episode`
+        (`episode` and `episodes` frames), `priorities`, `run`, `link`. Every type by default.
+      schema:
+        type: string
+        pattern: '^(tick|decision|episode|priorities|run|link)(,(tick|decision|episode|priorities|run|link))*$'
+      examples:
+        progress:
+          summary: A progress bar and a learning curve, nothing live
+          value: run,episode
     TickHz:
       name: tick_hz
       in: query
       required: false
-      description: At most this many `tick` frames per wall-clock second (fractions allowed).
+      description: At most this many `tick` frames per wall-clock second (fractions allowed; 0 for none).
       schema:
         type: number
-        minimum: 1
+        minimum: 0
         maximum: 60
         default: 30
+    DecisionHz:
+      name: decision_hz
+      in: query
+      required: false
+      description: |
+        At most this many `decision` frames per wall-clock second, the latest winning
+        (fractions allowed; 0 for none); or `all`, every decision while the client keeps up.
+      schema:
+        oneOf:
+          - type: number
+            minimum: 0
+            maximum: 60
+          - type: string
+            enum: [all]
+        default: 10
+      examples:
+        dashboard:
+          summary: The network view of a dashboard
+          value: 10
+        trace:
+          summary: Every decision of a run, for a trace
+          value: all
+    EpisodeHz:
+      name: episode_hz
+      in: query
+      required: false
+      description: |
+        0: every episode in its own `episode` frame. N: `episodes` batches, at most N a second
+        (fractions allowed). A client too slow for its rate gets coarser batches.
+      schema:
+        type: number
+        minimum: 0
+        maximum: 60
+        default: 10
+      examples:
+        curve:
+          summary: A learning curve at pace max (the default)
+          value: 10
+        every:
+          summary: Every episode, one frame each
+          value: 0
   responses:
     BadRequest:
       description: Malformed JSON, a wrong type, an unknown field or a bad value; nothing changed.
@@ -2241,6 +2328,7 @@ components:
         - $ref: '#/components/schemas/TickFrame'
         - $ref: '#/components/schemas/DecisionFrame'
         - $ref: '#/components/schemas/EpisodeFrame'
+        - $ref: '#/components/schemas/EpisodesFrame'
         - $ref: '#/components/schemas/PrioritiesFrame'
         - $ref: '#/components/schemas/RunFrame'
         - $ref: '#/components/schemas/LinkFrame'
@@ -2250,6 +2338,7 @@ components:
           tick: '#/components/schemas/TickFrame'
           decision: '#/components/schemas/DecisionFrame'
           episode: '#/components/schemas/EpisodeFrame'
+          episodes: '#/components/schemas/EpisodesFrame'
           priorities: '#/components/schemas/PrioritiesFrame'
           run: '#/components/schemas/RunFrame'
           link: '#/components/schemas/LinkFrame'
@@ -2447,6 +2536,104 @@ components:
           minimum: 0
         priorities:
           $ref: '#/components/schemas/Priorities'
+    EpisodesFrame:
+      type: object
+      additionalProperties: false
+      description: |
+        Stored episodes of one run, summed: what a client with `episode_hz` > 0 gets instead
+        of one `episode` frame each. The episodes are `first` to `last`, `count` of them.
+      required: [type, agent_id, wall_time, run_id, first, last, count, reward, components, outcomes, modes, last_episode]
+      properties:
+        type:
+          type: string
+          enum: [episodes]
+        agent_id:
+          type: integer
+          format: int64
+        wall_time:
+          type: number
+          description: Seconds since the Unix epoch when the last episode's frame left the agent host.
+        run_id:
+          type: integer
+          format: int64
+        first:
+          type: integer
+          minimum: 0
+          description: The first episode's index.
+        last:
+          type: integer
+          minimum: 0
+          description: The last episode's index.
+        count:
+          type: integer
+          minimum: 1
+        reward:
+          type: object
+          additionalProperties: false
+          required: [mean, min, max]
+          properties:
+            mean:
+              type: number
+            min:
+              type: number
+            max:
+              type: number
+        components:
+          type: object
+          description: Goal name to the mean of that component of the reward.
+          additionalProperties:
+            type: number
+        outcomes:
+          type: object
+          description: Outcome to the number of episodes that ended so.
+          additionalProperties:
+            type: integer
+            minimum: 1
+        modes:
+          type: object
+          description: Mode (`train`, `test`) to its number of episodes.
+          additionalProperties:
+            type: integer
+            minimum: 1
+        last_episode:
+          $ref: '#/components/schemas/EpisodeFrame'
+      example:
+        type: episodes
+        agent_id: 1
+        wall_time: 1797206400.125
+        run_id: 3
+        first: 1200
+        last: 1799
+        count: 600
+        reward:
+          mean: -0.231
+          min: -1.0
+          max: -0.118
+        components:
+          reach_target: -0.152
+          stay_safe: -0.079
+        outcomes:
+          reached: 571
+          dead: 29
+        modes:
+          train: 600
+        last_episode:
+          type: episode
+          agent_id: 1
+          wall_time: 1797206400.125
+          episode: 1799
+          run_id: 3
+          mode: train
+          reward: -0.21
+          components:
+            reach_target: -0.14
+            stay_safe: -0.07
+          outcome: reached
+          duration: 9.8
+          decisions: 2
+          priorities:
+            reach_target: 1.0
+            stay_safe: 1.0
     PrioritiesFrame:
       type: object
       required: [type, agent_id, wall_time, priorities]

@@ -336,13 +336,42 @@ std::variant<StreamTarget, Response> stream_target(const std::string& target, Ag
     return error_response(error(404, "not_found", "WebSocket streams are at /v1/agents/{id}/stream"));
   const auto id = parse_id(segments[2]);
   if (!id || !host.has_agent(*id)) return error_response(error(404, "not_found", "no agent \"" + segments[2] + "\""));
-  StreamTarget t{*id, 30};
-  if (auto hz = query(*parsed, "tick_hz")) {
-    double v = 0;
-    auto [p, ec] = std::from_chars(hz->data(), hz->data() + hz->size(), v);
-    if (ec != std::errc() || p != hz->data() + hz->size() || !(v >= 1 && v <= 60))
-      return error_response({400, "bad_request", "expected a rate from 1 to 60", "tick_hz"});
-    t.tick_hz = v;
+  StreamTarget t{*id, {}};
+  auto bad = [](const std::string& key, std::string message) {
+    return error_response({400, "bad_request", std::move(message), key});
+  };
+  std::vector<std::string> seen;
+  for (auto param : parsed->params()) {
+    const std::string key = param.key, value = param.has_value ? std::string(param.value) : std::string();
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) return bad(key, "given more than once");
+    seen.push_back(key);
+    if (key == "decision_hz" && value == "all") {
+      t.subscription.every_decision = true;
+    } else if (key == "tick_hz" || key == "decision_hz" || key == "episode_hz") {
+      double v = 0;
+      auto [p, ec] = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (ec != std::errc() || p != value.data() + value.size() || !(v >= 0 && v <= Subscription::k_max_hz))
+        return bad(key, key == "decision_hz" ? "expected a rate from 0 to 60 (per second), or all"
+                                             : "expected a rate from 0 to 60 (per second)");
+      (key == "tick_hz" ? t.subscription.tick_hz : key == "decision_hz" ? t.subscription.decision_hz
+                                                                         : t.subscription.episode_hz) = v;
+    } else if (key == "types") {
+      unsigned types = 0;
+      std::size_t start = 0;
+      while (start <= value.size()) {
+        const auto comma = std::min(value.find(',', start), value.size());
+        const auto name = value.substr(start, comma - start);
+        const auto kind = frame_kind_from_string(name);
+        if (!kind)
+          return bad(key, "unknown frame type \"" + name +
+                              "\" (expected a comma-separated list of tick, decision, episode, priorities, run, link)");
+        types |= 1U << static_cast<unsigned>(*kind);
+        start = comma + 1;
+      }
+      t.subscription.types = types;
+    } else {
+      return bad(key, "unknown query parameter (expected tick_hz, decision_hz, episode_hz or types)");
+    }
   }
   return t;
 }

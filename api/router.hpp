@@ -46,11 +46,12 @@ inline constexpr std::size_t k_max_body = 1 << 20;  // 1 MiB
 
 Response handle_request(const Request& request, AgentHost& host, Metrics& metrics, const RouterOptions& options);
 
-// The agent a WebSocket upgrade to /v1/agents/{id}/stream is for, and its tick rate;
-// an error response when the target is not such a stream.
+// The agent a WebSocket upgrade to /v1/agents/{id}/stream is for, and what the client asked
+// for in its query (types, tick_hz, decision_hz, episode_hz); an error response naming the
+// parameter when the target is not such a stream.
 struct StreamTarget {
   std::int64_t agent = 0;
-  double tick_hz = 30;
+  Subscription subscription;
 };
 std::variant<StreamTarget, Response> stream_target(const std::string& target, AgentHost& host);
 

@@ -6,6 +6,7 @@ add_library(sanrl_server
   listener.cpp
   http_session.cpp
   websocket_session.cpp
+  stream_channel.cpp
   shared_state.cpp
   web_assets.cpp
   daemon.cpp)

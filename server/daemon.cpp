@@ -37,6 +37,7 @@ struct Config {
   std::string config_file;
   std::string web_dir;
   double request_timeout = 10;
+  double stream_timeout = 10;
 };
 
 // The runs' worker pool, never the network threads.
@@ -134,6 +135,9 @@ int run_daemon(const std::vector<std::string>& args) {
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
       "request-timeout", po::value(&c.request_timeout)->default_value(c.request_timeout),
       "seconds a request may take to arrive before the connection is closed")(
+      "stream-timeout", po::value(&c.stream_timeout)->default_value(c.stream_timeout),
+      "seconds a stream client may leave a run, priorities or link frame unread (or take no data) before it is "
+      "closed")(
       "web-dir", po::value(&c.web_dir),
       "serve the dashboard from this directory (read on every request) instead of the built-in one")(
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
@@ -164,6 +168,8 @@ int run_daemon(const std::vector<std::string>& args) {
     set_log_level(level);
     if (!(c.request_timeout >= 0.1 && c.request_timeout <= 3600))
       throw UsageError("--request-timeout: must be between 0.1 and 3600 seconds");
+    if (!(c.stream_timeout >= 0.1 && c.stream_timeout <= 3600))
+      throw UsageError("--stream-timeout: must be between 0.1 and 3600 seconds");
     if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
     const auto endpoint = parse_listen(c.listen);
     std::optional<std::string> token;
@@ -181,7 +187,9 @@ int run_daemon(const std::vector<std::string>& args) {
     storage::Store store(c.db);
     api::Metrics metrics;
     WorkerPool workers(c.threads);
-    auto streams = std::make_shared<shared_state>();
+    StreamLimits stream_limits;
+    stream_limits.timeout = std::chrono::duration_cast<StreamClock::duration>(std::chrono::duration<double>(c.stream_timeout));
+    auto streams = std::make_shared<shared_state>(stream_limits);
     api::AgentHost host(store, workers, *streams, metrics);
     host.set_logger([](std::string_view severity, const std::string& line) {
       log(severity == "warn" ? LogLevel::warn : severity == "error" ? LogLevel::error : severity == "debug" ? LogLevel::debug

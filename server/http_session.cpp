@@ -65,7 +65,7 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
                   false);
     stream_.expires_never();
     std::make_shared<websocket_session>(stream_.release_socket(), context_.streams, context_.metrics, t.agent,
-                                        t.tick_hz)
+                                        t.subscription)
         ->run(std::move(req));
     return;
   }

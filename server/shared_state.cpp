@@ -2,55 +2,59 @@
 
 #include <algorithm>
 
-#include "server/websocket_session.hpp"
-
 namespace sanrl::server {
 
-void shared_state::join(std::int64_t agent, const std::shared_ptr<websocket_session>& session) {
-  std::lock_guard lock(mutex_);
-  sessions_[agent].push_back(session);
+std::pair<std::shared_ptr<StreamChannel>, StreamChannel::Id> shared_state::join(
+    std::int64_t agent, const api::Subscription& subscription, const std::shared_ptr<StreamSubscriber>& client) {
+  std::lock_guard lock(mutex_);  // held while joining, so that leave() cannot drop the channel meanwhile
+  auto& slot = channels_[agent];
+  if (!slot) slot = std::make_shared<StreamChannel>(agent, limits_);
+  std::erase_if(clients_, [](const std::weak_ptr<StreamSubscriber>& w) { return w.expired(); });
+  clients_.push_back(client);
+  const auto id = slot->join(subscription, client);
+  return {slot, id};
 }
 
-void shared_state::leave(std::int64_t agent, const websocket_session* session) {
+void shared_state::leave(std::int64_t agent, StreamChannel::Id id) {
+  // Declared before the lock: the channel, if this was its last client, dies after it.
+  std::shared_ptr<StreamChannel> c = channel(agent);
+  if (!c || !c->leave(id)) return;
   std::lock_guard lock(mutex_);
-  auto it = sessions_.find(agent);
-  if (it == sessions_.end()) return;
-  auto& list = it->second;
-  list.erase(std::remove_if(list.begin(), list.end(),
-                            [&](const std::weak_ptr<websocket_session>& w) {
-                              auto s = w.lock();
-                              return !s || s.get() == session;
-                            }),
-             list.end());
-  if (list.empty()) sessions_.erase(it);
+  auto it = channels_.find(agent);
+  // Another client may have joined in between; the channel stays for it.
+  if (it != channels_.end() && it->second == c && c->empty()) {
+    channels_.erase(it);
+  }
+}
+
+std::shared_ptr<StreamChannel> shared_state::channel(std::int64_t agent) const {
+  std::lock_guard lock(mutex_);
+  auto it = channels_.find(agent);
+  return it == channels_.end() ? nullptr : it->second;
 }
 
 bool shared_state::has_subscribers(std::int64_t agent) const {
   std::lock_guard lock(mutex_);
-  return sessions_.count(agent) != 0;
+  return channels_.count(agent) != 0;
 }
 
-void shared_state::publish(std::int64_t agent, api::FrameKind kind, std::shared_ptr<const std::string> frame) {
-  std::vector<std::weak_ptr<websocket_session>> targets;
-  {
-    std::lock_guard lock(mutex_);
-    auto it = sessions_.find(agent);
-    if (it == sessions_.end()) return;
-    targets = it->second;
-  }
-  // Sent after the lock is released, each onto its session's strand.
-  for (auto& w : targets)
-    if (auto s = w.lock()) s->send(kind, frame);
+double shared_state::wanted_rate(std::int64_t agent, api::FrameKind kind) const {
+  auto c = channel(agent);
+  return c ? c->wanted_rate(kind) : 0.0;
+}
+
+void shared_state::publish(std::int64_t agent, api::Frame frame) {
+  if (auto c = channel(agent)) c->publish(std::move(frame), StreamClock::now());
 }
 
 void shared_state::close_all() {
-  std::vector<std::weak_ptr<websocket_session>> all;
+  std::vector<std::shared_ptr<StreamSubscriber>> all;  // before the lock: they may be the last owners
   {
     std::lock_guard lock(mutex_);
-    for (auto& [agent, list] : sessions_) all.insert(all.end(), list.begin(), list.end());
+    for (auto& w : clients_)
+      if (auto s = w.lock()) all.push_back(std::move(s));
   }
-  for (auto& w : all)
-    if (auto s = w.lock()) s->close();
+  for (auto& s : all) s->close();
 }
 
 }  // namespace sanrl::server

@@ -1,31 +1,43 @@
 #pragma once
-// The stream subscribers of every agent (the chat-multi `shared_state`): frames are
-// serialized once by the host and posted to each subscriber's strand.
+// The stream channels of every agent (the chat-multi `shared_state`, one channel per agent):
+// frames are serialized once by the host and appended to the agent's channel, from which
+// each client pulls what its subscription asks for.
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <unordered_map>
 #include <vector>
 
-#include "api/agent_host.hpp"
+#include "api/stream.hpp"
+#include "server/stream_channel.hpp"
 
 namespace sanrl::server {
 
-class websocket_session;
-
 class shared_state final : public api::FrameSink {
  public:
-  void join(std::int64_t agent, const std::shared_ptr<websocket_session>& session);
-  void leave(std::int64_t agent, const websocket_session* session);
+  explicit shared_state(StreamLimits limits = {}) : limits_(limits) {}
 
-  bool has_subscribers(std::int64_t agent) const override;
-  void publish(std::int64_t agent, api::FrameKind kind, std::shared_ptr<const std::string> frame) override;
+  [[nodiscard]] const StreamLimits& limits() const { return limits_; }
+
+  // The agent's channel, created on its first client; the client leaves it when it ends.
+  std::pair<std::shared_ptr<StreamChannel>, StreamChannel::Id> join(std::int64_t agent,
+                                                                    const api::Subscription& subscription,
+                                                                    const std::shared_ptr<StreamSubscriber>& client);
+  void leave(std::int64_t agent, StreamChannel::Id id);
+
+  [[nodiscard]] bool has_subscribers(std::int64_t agent) const override;
+  [[nodiscard]] double wanted_rate(std::int64_t agent, api::FrameKind kind) const override;
+  void publish(std::int64_t agent, api::Frame frame) override;
   // Closes every stream (daemon shutdown).
   void close_all();
 
  private:
+  [[nodiscard]] std::shared_ptr<StreamChannel> channel(std::int64_t agent) const;
+
+  const StreamLimits limits_;
   mutable std::mutex mutex_;
-  std::unordered_map<std::int64_t, std::vector<std::weak_ptr<websocket_session>>> sessions_;
+  std::unordered_map<std::int64_t, std::shared_ptr<StreamChannel>> channels_;
+  std::vector<std::weak_ptr<StreamSubscriber>> clients_;  // for close_all; expired ones pruned on join
 };
 
 }  // namespace sanrl::server

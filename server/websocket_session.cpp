@@ -6,17 +6,18 @@
 namespace sanrl::server {
 
 websocket_session::websocket_session(tcp::socket&& socket, std::shared_ptr<shared_state> state,
-                                     api::Metrics& metrics, std::int64_t agent, double tick_hz)
+                                     api::Metrics& metrics, std::int64_t agent, api::Subscription subscription)
     : ws_(std::move(socket)),
       state_(std::move(state)),
       metrics_(metrics),
       agent_(agent),
-      tick_period_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / tick_hz))),
-      tick_timer_(ws_.get_executor()) {}
+      subscription_(subscription),
+      retry_timer_(ws_.get_executor()),
+      watchdog_(ws_.get_executor()) {}
 
 websocket_session::~websocket_session() {
-  if (joined_) {
-    state_->leave(agent_, this);
+  if (channel_) {
+    state_->leave(agent_, id_);
     metrics_.websocket_clients(-1);
   }
 }
@@ -33,14 +34,15 @@ void websocket_session::on_accept(beast::error_code ec) {
     log_debug("websocket accept: " + ec.message());
     return;
   }
-  // A small kernel buffer keeps what a slow client holds up bounded, so the queue above is
-  // what decides when it is too slow.
+  // A small kernel buffer keeps what a slow client has queued fresh and bounded, so that the
+  // channel above decides what it is sent (the kernel doubles it: 32 KiB in flight).
   beast::error_code ignored;
-  beast::get_lowest_layer(ws_).socket().set_option(net::socket_base::send_buffer_size(64 * 1024), ignored);
-  joined_ = true;
+  beast::get_lowest_layer(ws_).socket().set_option(net::socket_base::send_buffer_size(16 * 1024), ignored);
+  ws_.text(true);
   metrics_.websocket_clients(+1);
-  state_->join(agent_, shared_from_this());
+  std::tie(channel_, id_) = state_->join(agent_, subscription_, shared_from_this());
   do_read();
+  pump();
 }
 
 void websocket_session::do_read() {
@@ -53,109 +55,92 @@ void websocket_session::on_read(beast::error_code ec, std::size_t) {
   do_read();
 }
 
-void websocket_session::send(api::FrameKind kind, std::shared_ptr<const std::string> frame) {
-  net::post(ws_.get_executor(),
-            beast::bind_front_handler(&websocket_session::on_send, shared_from_this(), kind, std::move(frame)));
+void websocket_session::wake() {
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (!self->writing_) self->pump();
+  });
 }
 
-namespace {
-// What a full queue gives up first: tick frames, then decision frames. Episode, run and
-// priorities frames are never dropped; a client that cannot take even those is closed.
-int drop_rank(api::FrameKind kind) {
-  switch (kind) {
-    case api::FrameKind::tick: return 2;
-    case api::FrameKind::decision: return 1;
-    default: return 0;
+// Asks the channel for the next frame and writes it; or waits for the time a rate names,
+// or for a wake.
+void websocket_session::pump() {
+  if (closing_ || writing_ || !channel_) return;
+  const auto now = StreamClock::now();
+  auto next = channel_->next(id_, now);
+  if (next.close) return close_slow(*next.close);
+  if (next.frame) {
+    writing_ = true;
+    writing_frame_ = std::move(next.frame);
+    metrics_.stream_frame(next.batch ? "episodes" : api::to_string(next.kind));
+    watchdog_.expires_after(state_->limits().timeout);
+    watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, shared_from_this(), ++writes_));
+    ws_.async_write(net::buffer(*writing_frame_),
+                    beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
+    return;
+  }
+  if (next.retry_at && (!retry_at_ || *next.retry_at < *retry_at_ || *retry_at_ <= now)) {
+    retry_at_ = next.retry_at;
+    retry_timer_.expires_at(*next.retry_at);
+    retry_timer_.async_wait(beast::bind_front_handler(&websocket_session::on_retry, shared_from_this()));
   }
 }
-}  // namespace
 
-void websocket_session::on_send(api::FrameKind kind, std::shared_ptr<const std::string> frame) {
-  if (closing_) return;
-  if (kind == api::FrameKind::tick) {
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_tick_ < tick_period_) {
-      pending_tick_ = std::move(frame);
-      if (!tick_timer_armed_) {
-        tick_timer_armed_ = true;
-        tick_timer_.expires_at(last_tick_ + tick_period_);
-        tick_timer_.async_wait(beast::bind_front_handler(&websocket_session::on_tick_period, shared_from_this()));
-      }
-      return;
-    }
-    last_tick_ = now;
-    pending_tick_.reset();  // this one is newer
-  }
-  enqueue(kind, std::move(frame));
-}
-
-void websocket_session::on_tick_period(beast::error_code ec) {
-  tick_timer_armed_ = false;
-  if (ec || closing_ || !pending_tick_) return;
-  last_tick_ = std::chrono::steady_clock::now();
-  enqueue(api::FrameKind::tick, std::move(pending_tick_));
-  pending_tick_.reset();
-}
-
-void websocket_session::enqueue(api::FrameKind kind, std::shared_ptr<const std::string> frame) {
-  if (queue_.size() >= k_queue_limit) {
-    // Full: drop the most droppable of the queued frames and this one (never the frame
-    // being written); with only essential frames left, the client cannot keep up.
-    auto victim = queue_.end();
-    for (auto it = queue_.begin() + (writing_ ? 1 : 0); it != queue_.end(); ++it)
-      if (drop_rank(it->first) > 0 && (victim == queue_.end() || drop_rank(it->first) > drop_rank(victim->first)))
-        victim = it;
-    metrics_.frame_dropped();
-    if (victim != queue_.end() && drop_rank(victim->first) >= drop_rank(kind)) {
-      if (drop_rank(kind) > 0) return;  // the new frame is no more important than what is queued
-      queue_.erase(victim);
-    } else if (drop_rank(kind) > 0) {
-      return;
-    } else {
-      fail_slow();
-      return;
-    }
-  }
-  queue_.emplace_back(kind, std::move(frame));
-  if (!writing_) do_write();
-}
-
-void websocket_session::do_write() {
-  writing_ = true;
-  ws_.text(true);
-  ws_.async_write(net::buffer(*queue_.front().second),
-                  beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
+void websocket_session::on_retry(beast::error_code ec) {
+  if (ec) return;  // re-armed for an earlier time, or closing
+  retry_at_.reset();
+  if (!writing_) pump();
 }
 
 void websocket_session::on_write(beast::error_code ec, std::size_t) {
   writing_ = false;
-  if (!queue_.empty()) queue_.pop_front();  // the frame just written
+  writing_frame_.reset();
+  watchdog_.cancel();
   if (ec) {
     closing_ = true;
-    queue_.clear();
-    tick_timer_.cancel();
+    retry_timer_.cancel();
     return;
   }
-  if (!queue_.empty() && !closing_) do_write();
+  pump();
 }
 
-void websocket_session::fail_slow() {
-  log_warn("stream client of agent " + std::to_string(agent_) + " cannot keep up; closing it");
+void websocket_session::on_watchdog(std::uint64_t write, beast::error_code ec) {
+  if (ec || !writing_ || write != writes_) return;  // that write is done
+  // The socket took nothing for the whole timeout: no close frame can get through either.
+  log_warn("stream client of agent " + std::to_string(agent_) + " took no data for " +
+           std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(state_->limits().timeout).count()) +
+           " ms; closing it");
+  if (!closing_) metrics_.stream_client_closed("stalled");
   closing_ = true;
-  tick_timer_.cancel();
-  // The frame being written must outlive its write; the rest can go.
-  queue_.erase(queue_.begin() + (writing_ && !queue_.empty() ? 1 : 0), queue_.end());
-  // Closing the socket ends any pending write, so the close never waits behind it.
-  beast::get_lowest_layer(ws_).socket().close();
+  retry_timer_.cancel();
+  beast::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().close(ignored);
+}
+
+void websocket_session::close_slow(const std::string& reason) {
+  log_warn("stream client of agent " + std::to_string(agent_) + ": " + reason + "; closing it");
+  metrics_.stream_client_closed("slow");
+  closing_ = true;
+  retry_timer_.cancel();
+  // The close frame says why; a client that does not take even that within the timeout (at
+  // least 5 s, to read what it has queued) is cut off.
+  watchdog_.expires_after(std::max<StreamClock::duration>(state_->limits().timeout, std::chrono::seconds(5)));
+  watchdog_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec) return;
+    beast::error_code ignored;
+    beast::get_lowest_layer(self->ws_).socket().close(ignored);
+  });
+  websocket::close_reason why(websocket::close_code::try_again_later, reason.substr(0, 120));
+  ws_.async_close(why, [self = shared_from_this()](beast::error_code) { self->watchdog_.cancel(); });
 }
 
 void websocket_session::close() {
   net::post(ws_.get_executor(), [self = shared_from_this()] {
     if (self->closing_) return;
     self->closing_ = true;
-    self->tick_timer_.cancel();
+    self->retry_timer_.cancel();
     if (self->writing_) {
-      beast::get_lowest_layer(self->ws_).socket().close();
+      beast::error_code ignored;
+      beast::get_lowest_layer(self->ws_).socket().close(ignored);
       return;
     }
     self->ws_.async_close(websocket::close_code::going_away, [self](beast::error_code) {});

@@ -25,9 +25,15 @@ add_executable(storage_tests storage/store_test.cpp)
 target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)
 gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST)
 
+# The stream's fan-out in one process: the channel with the clock passed in, and the shared
+# state under many threads (labelled, for the sanitizers that look for races and hangs).
+add_executable(server_tests server/stream_channel_test.cpp server/shared_state_test.cpp)
+target_link_libraries(server_tests PRIVATE sanrl::server GTest::gtest_main sanrl_options)
+gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
+
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
-add_executable(api_tests api/daemon_test.cpp support/daemon.cpp)
+add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp support/daemon.cpp)
 target_link_libraries(api_tests PRIVATE sanrl::agent sanrl::sim sanrl_test_support SQLite::SQLite3 Threads::Threads
                                         nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
 target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")

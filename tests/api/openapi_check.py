@@ -506,10 +506,11 @@ ENUMS = {
     "Outcome": ["reached", "dead", "timeout", "achieved", "horizon"],
     "RunStatus": ["queued", "running", "completed", "cancelled", "interrupted", "failed"],
 }
-FRAMES = {"tick": "TickFrame", "decision": "DecisionFrame", "episode": "EpisodeFrame",
+FRAMES = {"tick": "TickFrame", "decision": "DecisionFrame", "episode": "EpisodeFrame", "episodes": "EpisodesFrame",
           "priorities": "PrioritiesFrame", "run": "RunFrame", "link": "LinkFrame"}
 METRICS = ["sanrl_http_requests_total", "sanrl_http_request_duration_seconds", "sanrl_episodes_total",
-           "sanrl_websocket_clients", "sanrl_frames_dropped_total", "sanrl_db_write_duration_seconds",
+           "sanrl_websocket_clients", "sanrl_stream_frames_total", "sanrl_stream_clients_closed_total",
+           "sanrl_db_write_duration_seconds",
            "sanrl_bridge_frames_refused_total", "sanrl_bridge_connects_total", "sanrl_bridge_command_latency_seconds"]
 METHODS = {"get", "put", "post", "delete", "options", "head", "patch", "trace"}
 BODY_STATUSES = {"400", "413", "415"}
@@ -836,11 +837,15 @@ def run(path: str) -> int:
           " default 100")
     check(params.get("offset", {}).get("schema", {}).get("default") == 0, "offset defaults to 0")
     stream = paths.get("/v1/agents/{id}/stream", {}).get("get", {})
-    tick = [deref(doc, x) for x in stream.get("parameters", [])]
-    tick = [x for x in tick if x.get("name") == "tick_hz"]
-    check(len(tick) == 1 and tick[0]["schema"].get("minimum") == 1 and tick[0]["schema"].get("maximum") == 60
-          and tick[0]["schema"].get("default") == 30 and tick[0].get("in") == "query",
-          "stream takes the query tick_hz 1..60, default 30")
+    sparams = {x.get("name"): x for x in (deref(doc, y) for y in stream.get("parameters", [])) if x.get("in") == "query"}
+    check(set(sparams) == {"types", "tick_hz", "decision_hz", "episode_hz"},
+          "stream takes the queries types, tick_hz, decision_hz and episode_hz")
+    for name, default in (("tick_hz", 30), ("episode_hz", 10)):
+        sch = sparams.get(name, {}).get("schema", {})
+        check(sch.get("minimum") == 0 and sch.get("maximum") == 60 and sch.get("default") == default,
+              f"stream's {name} is 0..60, default {default}")
+    dsch = sparams.get("decision_hz", {}).get("schema", {})
+    check(dsch.get("default") == 10 and len(dsch.get("oneOf", [])) == 2, "decision_hz is 0..60 or all, default 10")
 
     # Frames.
     frames = schemas.get("StreamFrame", {})

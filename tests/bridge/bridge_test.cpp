@@ -32,15 +32,7 @@ std::int64_t create_agent(const Daemon& d, const json& world, std::uint64_t seed
 }
 
 json wait_run(const Daemon& d, std::int64_t agent, std::int64_t run, std::chrono::seconds timeout = 120s) {
-  const auto target = "/v1/agents/" + std::to_string(agent) + "/runs/" + std::to_string(run);
-  json r;
-  eventually(
-      [&] {
-        r = d.get(target).json();
-        return r["status"] != "queued" && r["status"] != "running";
-      },
-      timeout);
-  return r;
+  return d.wait_run(agent, run, timeout);
 }
 
 std::string link_state(const Daemon& d, std::int64_t agent) {
@@ -187,7 +179,7 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
     // In the simulator.
     ASSERT_EQ(d.put(base + "/world", {{"kind", "sim"}, {"map", "paper"}}).status, 200);
     {
-      StreamClient stream(d.port(), base + "/stream");
+      StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0");
       auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
       ASSERT_EQ(run.status, 202) << run.body;
       const auto w = watch_episode(stream);
@@ -204,7 +196,7 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
     EXPECT_EQ(put.json()["world"]["kind"], "robot");
     EXPECT_EQ(put.json()["world"]["odom_timeout"], 0.5) << "settings shown with their defaults";
     ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
-    StreamClient stream(d.port(), base + "/stream");
+    StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0");
     auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
     ASSERT_EQ(run.status, 202) << run.body;
     const auto w = watch_episode(stream);
@@ -239,7 +231,7 @@ TEST(Bridge, ARobotThatDiesMidEpisodeIsReportedAndReconnected) {
   const auto id = create_agent(d, {{"kind", "robot"}, {"url", bot->url()}, {"reconnect_max", 0.5}});
   const auto base = "/v1/agents/" + std::to_string(id);
   ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
-  StreamClient stream(d.port(), base + "/stream");
+  StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0");
   auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
   ASSERT_EQ(run.status, 202) << run.body;
   // Into the episode.
@@ -288,7 +280,7 @@ TEST(Bridge, StaleOdometryStopsTheRobotWithinTheLimit) {
   const auto id = create_agent(d, {{"kind", "robot"}, {"url", robot.url()}, {"odom_timeout", limit}});
   const auto base = "/v1/agents/" + std::to_string(id);
   ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
-  StreamClient stream(d.port(), base + "/stream");
+  StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0");
   auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
   ASSERT_EQ(run.status, 202) << run.body;
   const auto started = Clock::now();

@@ -152,6 +152,18 @@ HttpResult Daemon::request(const std::string& method, const std::string& target,
   return out;
 }
 
+nlohmann::json Daemon::wait_run(std::int64_t agent, std::int64_t run, std::chrono::milliseconds timeout) const {
+  const auto target = "/v1/agents/" + std::to_string(agent) + "/runs/" + std::to_string(run);
+  nlohmann::json r;
+  eventually(
+      [&] {
+        r = get(target).json();
+        return r["status"] != "queued" && r["status"] != "running";
+      },
+      timeout);
+  return r;
+}
+
 struct StreamClient::Impl {
   net::io_context ioc;
   websocket::stream<beast::tcp_stream> ws{ioc};
@@ -160,8 +172,13 @@ struct StreamClient::Impl {
   std::optional<nlohmann::json> frame;  // what the last completed read got
 };
 
-StreamClient::StreamClient(unsigned short port, const std::string& target) : impl_(std::make_unique<Impl>()) {
+StreamClient::StreamClient(unsigned short port, const std::string& target, int receive_buffer)
+    : impl_(std::make_unique<Impl>()) {
   auto& tcp_layer = beast::get_lowest_layer(impl_->ws);
+  if (receive_buffer > 0) {
+    tcp_layer.socket().open(tcp::v4());
+    tcp_layer.socket().set_option(net::socket_base::receive_buffer_size(receive_buffer));
+  }
   tcp_layer.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   impl_->ws.handshake("127.0.0.1:" + std::to_string(port), target);  // throws on a refused upgrade
 }
@@ -183,15 +200,41 @@ std::optional<nlohmann::json> StreamClient::next(std::chrono::milliseconds timeo
       impl_->reading = false;
       if (ec) {
         closed_ = true;
+        if (ec == websocket::error::closed) {
+          close_code_ = static_cast<int>(impl_->ws.reason().code);
+          close_reason_ = std::string(impl_->ws.reason().reason.c_str());
+        }
         return;
       }
-      impl_->frame = nlohmann::json::parse(beast::buffers_to_string(impl_->buffer.data()));
+      auto text = beast::buffers_to_string(impl_->buffer.data());
+      impl_->frame = nlohmann::json::parse(text);
+      if (text.size() > 300) text = text.substr(0, 300) + "...";
+      recent_.push_back(std::move(text));
+      if (recent_.size() > 8) recent_.erase(recent_.begin());
     });
   }
   impl.ioc.restart();
   impl.ioc.run_for(timeout);
   if (impl.reading) return std::nullopt;
   return std::exchange(impl.frame, std::nullopt);
+}
+
+std::optional<nlohmann::json> StreamClient::until(const std::function<bool(const nlohmann::json&)>& pred,
+                                                 std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+    auto f = next(std::max(left, std::chrono::milliseconds(1)));
+    if (f && pred(*f)) return f;
+    if (closed_) break;
+  }
+  return std::nullopt;
+}
+
+std::string StreamClient::recent() const {
+  std::string out = closed_ ? "(closed: " + std::to_string(close_code_) + " " + close_reason_ + ")\n" : "";
+  for (const auto& f : recent_) out += f + "\n";
+  return out.empty() ? "(no frames)" : out;
 }
 
 }  // namespace sanrl::test

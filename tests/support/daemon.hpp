@@ -2,6 +2,7 @@
 // A real sanrld for API tests: started on a free port with a temporary database, talked
 // to over HTTP and WebSocket with Beast's clients.
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -42,6 +43,10 @@ class Daemon {
     return request("PUT", target, body.dump(), {{"Content-Type", "application/json"}});
   }
 
+  // Polls the run until it is neither queued nor running (or the timeout); returns it.
+  [[nodiscard]] nlohmann::json wait_run(std::int64_t agent, std::int64_t run,
+                                        std::chrono::milliseconds timeout = std::chrono::seconds(120)) const;
+
   // Sends a signal; stop() waits for the exit and returns the exit code (128 + signal).
   void signal(int sig) const;
   int wait(std::chrono::milliseconds timeout);
@@ -77,16 +82,29 @@ class Simbot {
 // A WebSocket client of /v1/agents/{id}/stream.
 class StreamClient {
  public:
-  StreamClient(unsigned short port, const std::string& target);
+  // receive_buffer: the socket's SO_RCVBUF in bytes (0: the system's), to play a slow client.
+  StreamClient(unsigned short port, const std::string& target, int receive_buffer = 0);
   ~StreamClient();
   // The next frame, or nullopt at a timeout or when the server closed the stream.
   std::optional<nlohmann::json> next(std::chrono::milliseconds timeout);
+  // Reads until a frame satisfies pred and returns it; nullopt when the stream stays silent
+  // for the whole timeout or closes. recent() then says what came last.
+  std::optional<nlohmann::json> until(const std::function<bool(const nlohmann::json&)>& pred,
+                                      std::chrono::milliseconds timeout);
+  // The last frames read (up to 8), for a failure message.
+  [[nodiscard]] std::string recent() const;
   [[nodiscard]] bool closed() const { return closed_; }
+  // When the server closed the stream with a close frame: its code and reason.
+  [[nodiscard]] int close_code() const { return close_code_; }
+  [[nodiscard]] const std::string& close_reason() const { return close_reason_; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   bool closed_ = false;
+  int close_code_ = 0;
+  std::string close_reason_;
+  std::vector<std::string> recent_;
 };
 
 // Polls until pred() or the timeout; returns pred()'s last value.

@@ -1,5 +1,8 @@
 // The learning curve (uPlot): reward per episode and its moving average over the last 20
 // episodes of the same mode, train and test apart; and the episodes table, latest first.
+// Episodes come one by one (stored pages, `episode` frames) or as `episodes` batches from the
+// stream, each drawn as one point at its mean that stands for its `count` episodes: the curve
+// of the batches is the per-episode curve, averaged.
 import uPlot from 'uplot';
 import { $, el, fmt, themeColor } from './ui.js';
 
@@ -16,6 +19,7 @@ export class CurveView {
     this.tableWrap = $('episodes-wrap');
     this.count = $('episodes-count');
     this.episodes = new Map(); // index -> episode
+    this.batches = new Map(); // first index -> {first, last, count, mean, mode}
     this.plot = null;
     this.dirty = false;
     this.timer = null;
@@ -24,16 +28,37 @@ export class CurveView {
 
   clear() {
     this.episodes.clear();
+    this.batches.clear();
     // A fresh plot for the next agent: no scales left over from this one.
     if (this.plot) this.plot.destroy();
     this.plot = null;
     this.render();
   }
 
-  // Stored episodes (GET .../episodes items) or `episode` frames, in any order.
+  // Stored episodes (GET .../episodes items) or `episode` frames, in any order. Stored pages
+  // are the whole history: batches they cover are dropped.
   add(items) {
     for (const e of items) this.episodes.set(e.index, e);
+    for (const [first, b] of this.batches) {
+      if (this.episodes.has(b.first) && this.episodes.has(b.last) && (b.count <= 2 || this.episodes.has(b.first + 1))) this.batches.delete(first);
+    }
     this.schedule();
+  }
+
+  // An `episodes` frame: one point for the range; its last episode goes in the table.
+  addBatch(f) {
+    if (!(this.episodes.has(f.first) && this.episodes.has(f.last))) {
+      this.batches.set(f.first, { first: f.first, last: f.last, count: f.count, mean: f.reward.mean, mode: (Object.keys(f.modes)[0] || 'train') });
+    }
+    if (f.last_episode) this.episodes.set(f.last, this.fromFrame(f.last_episode));
+    this.schedule();
+  }
+
+  // The first episode only a batch stands for, if any.
+  firstBatched() {
+    let first = null;
+    for (const b of this.batches.values()) if (first == null || b.first < first) first = b.first;
+    return first;
   }
 
   fromFrame(f) {
@@ -43,8 +68,11 @@ export class CurveView {
     };
   }
 
+  // How many episodes the curve stands for.
   get size() {
-    return this.episodes.size;
+    let n = 0;
+    for (const p of this.points()) n += p.count;
+    return n;
   }
 
   // Coalesces bursts of episodes (hundreds a second at pace max) into a few redraws.
@@ -56,24 +84,47 @@ export class CurveView {
     }, 200);
   }
 
-  data() {
-    const sorted = [...this.episodes.values()].sort((a, b) => a.index - b.index);
-    const x = [], train = [], trainMa = [], test = [], testMa = [];
-    const win = { train: [], test: [] };
-    const sum = { train: 0, test: 0 };
-    for (const e of sorted) {
-      x.push(e.index);
-      const w = win[e.mode];
-      w.push(e.reward);
-      sum[e.mode] += e.reward;
-      if (w.length > WINDOW) sum[e.mode] -= w.shift();
-      const ma = sum[e.mode] / w.length;
-      train.push(e.mode === 'train' ? e.reward : null);
-      trainMa.push(e.mode === 'train' ? ma : null);
-      test.push(e.mode === 'test' ? e.reward : null);
-      testMa.push(e.mode === 'test' ? ma : null);
+  // What is drawn: every batch, and every single episode no batch covers, by index.
+  points() {
+    const covered = new Set();
+    for (const b of this.batches.values()) covered.add(b.last);
+    const out = [];
+    for (const b of this.batches.values()) out.push({ x: b.last, value: b.mean, count: b.count, mode: b.mode });
+    for (const e of this.episodes.values()) {
+      if (!covered.has(e.index)) out.push({ x: e.index, value: e.reward, count: 1, mode: e.mode });
     }
-    return { sorted, data: [x, train, trainMa, test, testMa], win, sum };
+    return out.sort((a, b) => a.x - b.x);
+  }
+
+  data() {
+    const points = this.points();
+    const x = [], train = [], trainMa = [], test = [], testMa = [];
+    // The moving average over the last 20 episodes, a batch counting as its episodes.
+    const win = { train: [], test: [] };
+    const counts = { train: 0, test: 0 };
+    const average = (w) => {
+      let left = WINDOW, sum = 0;
+      for (let i = w.length - 1; i >= 0 && left > 0; i--) {
+        const take = Math.min(left, w[i].count);
+        sum += take * w[i].value;
+        left -= take;
+      }
+      return sum / (WINDOW - left);
+    };
+    const ma = { train: null, test: null };
+    for (const p of points) {
+      x.push(p.x);
+      const w = win[p.mode] || (win[p.mode] = []);
+      w.push(p);
+      if (w.length > WINDOW) w.shift();
+      counts[p.mode] = (counts[p.mode] || 0) + p.count;
+      ma[p.mode] = average(w);
+      train.push(p.mode === 'train' ? p.value : null);
+      trainMa.push(p.mode === 'train' ? ma.train : null);
+      test.push(p.mode === 'test' ? p.value : null);
+      testMa.push(p.mode === 'test' ? ma.test : null);
+    }
+    return { points, data: [x, train, trainMa, test, testMa], counts, ma };
   }
 
   makePlot(width, height) {
@@ -115,10 +166,11 @@ export class CurveView {
   }
 
   render() {
-    const { sorted, data, win, sum } = this.data();
-    const n = sorted.length;
-    this.container.dataset.points = String(n);
-    this.empty.hidden = n > 0;
+    const { points, data, counts, ma } = this.data();
+    const total = counts.train + counts.test;
+    this.container.dataset.points = String(points.length);
+    this.container.dataset.episodes = String(total);
+    this.empty.hidden = points.length > 0;
     if (!this.plot) {
       const { width, height } = this.size2d();
       this.plot = this.makePlot(width, height);
@@ -126,14 +178,13 @@ export class CurveView {
     this.plot.setData(data);
     const parts = [];
     for (const mode of ['train', 'test']) {
-      const count = sorted.filter((e) => e.mode === mode).length;
-      if (count) parts.push(`${mode} ${count} · last-${Math.min(WINDOW, win[mode].length)} avg ${fmt(sum[mode] / win[mode].length, 3)}`);
+      if (counts[mode]) parts.push(`${mode} ${counts[mode]} · last-${Math.min(WINDOW, counts[mode])} avg ${fmt(ma[mode], 3)}`);
     }
     this.summary.textContent = parts.join('   ');
-    this.renderTable(sorted);
+    this.renderTable([...this.episodes.values()].sort((a, b) => a.index - b.index), total);
   }
 
-  renderTable(sorted) {
+  renderTable(sorted, total) {
     const body = this.table.tBodies[0];
     const rows = [];
     for (let i = sorted.length - 1; i >= 0 && rows.length < TABLE_ROWS; i--) {
@@ -151,8 +202,9 @@ export class CurveView {
     body.replaceChildren(...rows);
     this.tableEmpty.hidden = sorted.length > 0;
     this.tableWrap.hidden = sorted.length === 0;
+    // Batches bring only their last episode into the table.
     this.count.textContent = sorted.length
-      ? sorted.length > TABLE_ROWS ? `latest ${TABLE_ROWS} of ${sorted.length}` : `${sorted.length}`
+      ? rows.length < total ? `latest ${rows.length} shown of ${total}` : `${sorted.length}`
       : '';
   }
 }

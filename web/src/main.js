@@ -282,6 +282,19 @@ async function loadEpisodes(seq) {
   curve.render();
 }
 
+// A run ended: the episodes its batches stood for, one by one, for the table and the curve.
+async function fillIn(seq) {
+  const agent = state.selected;
+  const from = curve.firstBatched();
+  if (!agent || from == null) return;
+  try {
+    const items = await allEpisodes(agent.id, from);
+    if (seq === state.loadSeq) curve.add(items);
+  } catch (err) {
+    if (seq === state.loadSeq && !(err instanceof ApiError && err.status === 404)) showError(err, 'loading episodes');
+  }
+}
+
 // The stream came back after a gap: fetch what it may have missed.
 async function resync(seq) {
   if (seq !== state.loadSeq || !state.selected) return;
@@ -333,6 +346,11 @@ function onFrame(f) {
       agent.episodes = Math.max(agent.episodes, f.episode + 1);
       priorities.refreshSoon();
       break;
+    case 'episodes':
+      curve.addBatch(f);
+      agent.episodes = Math.max(agent.episodes, f.last + 1);
+      priorities.refreshSoon();
+      break;
     case 'priorities':
       agent.priorities = f.priorities;
       priorities.onFrame(f.priorities);
@@ -342,6 +360,7 @@ function onFrame(f) {
       const run = f.run;
       noteRun(agent.id, run);
       if (!ACTIVE.has(run.status)) {
+        fillIn(state.loadSeq);
         priorities.refreshPolicy();
         if (run.status === 'failed') showError(new Error(run.error || 'the run failed'), `run ${run.id} failed`);
         pollHealth();
@@ -565,5 +584,8 @@ start();
 window.sanrlDashboard = {
   get selectedId() { return state.selected ? state.selected.id : null; },
   get episodes() { return curve.size; },
+  // How often the stream of the selected agent opened and closed (a reconnect shows in both).
+  get streamOpens() { return state.stream ? state.stream.opens : 0; },
+  get streamCloses() { return state.stream ? (state.stream.closes || 0) : 0; },
   graph: () => network.snapshot(),
 };

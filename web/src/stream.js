@@ -1,12 +1,17 @@
 // The agent's live stream (GET /v1/agents/{id}/stream, a WebSocket of JSON frames), reopened
-// with exponential backoff whenever it closes, until stop().
+// with exponential backoff whenever it closes, until stop(). The dashboard asks for what it
+// draws: ticks at 30 Hz for the world, decisions at 10 Hz for the network, and episodes in
+// batches at most 10 times a second for the curve, so that a training run at pace max (thousands
+// of episodes a second) is watched without the daemon ever having to close the page's stream.
 export class AgentStream {
-  constructor(agentId, { onFrame, onState, onReopen, tickHz = 30 }) {
+  constructor(agentId, { onFrame, onState, onReopen, tickHz = 30, decisionHz = 10, episodeHz = 10 }) {
     this.agentId = agentId;
     this.onFrame = onFrame;
     this.onState = onState;
     this.onReopen = onReopen;
     this.tickHz = tickHz;
+    this.decisionHz = decisionHz;
+    this.episodeHz = episodeHz;
     this.ws = null;
     this.stopped = false;
     this.delay = 500;
@@ -17,7 +22,7 @@ export class AgentStream {
 
   url() {
     const scheme = location.protocol === 'https:' ? 'wss' : 'ws';
-    return `${scheme}://${location.host}/v1/agents/${this.agentId}/stream?tick_hz=${this.tickHz}`;
+    return `${scheme}://${location.host}/v1/agents/${this.agentId}/stream?tick_hz=${this.tickHz}&decision_hz=${this.decisionHz}&episode_hz=${this.episodeHz}`;
   }
 
   connect() {
@@ -49,7 +54,9 @@ export class AgentStream {
     ws.onclose = (ev) => {
       if (this.ws !== ws) return;
       this.ws = null;
-      const why = ev.code === 1001 ? 'the daemon is stopping' : ev.code === 1006 ? 'connection lost' : `closed (${ev.code})`;
+      this.closes = (this.closes || 0) + 1;
+      const why = ev.code === 1001 ? 'the daemon is stopping' : ev.code === 1006 ? 'connection lost'
+        : ev.code === 1013 ? `too slow: ${ev.reason}` : `closed (${ev.code})`;
       this.retry(why);
     };
   }
