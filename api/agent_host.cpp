@@ -488,17 +488,11 @@ std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {
 
 bool AgentHost::has_agent(std::int64_t id) { return find(id) != nullptr; }
 
-std::shared_ptr<const std::string> AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame,
-                                                      std::shared_ptr<api::EpisodeSummary> episode, bool barrier) {
+void AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier) {
   // Stamped with the wall clock when it leaves the host, so clients can measure latency.
   json stamped = frame;
-  const double wall =
-      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  stamped["wall_time"] = wall;
-  auto text = std::make_shared<const std::string>(stamped.dump());
-  if (episode) episode->wall_time = wall;
-  frames_.publish(agent, {kind, text, std::move(episode), barrier});
-  return text;
+  stamped["wall_time"] = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  frames_.publish(agent, {kind, std::make_shared<const std::string>(stamped.dump()), nullptr, barrier});
 }
 
 json AgentHost::health() {
@@ -769,7 +763,7 @@ Expected<json> AgentHost::start_run(std::int64_t id, const json& body) {
     h->cancel = false;
     ++active_runs_;
   }
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(stored)}}, nullptr, /*barrier=*/true);
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(stored)}}, /*barrier=*/true);
   executor_.post([this, h, stored] { execute_run(h, stored); });
   return run_json(stored);
 }
@@ -809,7 +803,7 @@ Expected<json> AgentHost::cancel_run(std::int64_t id, std::int64_t run) {
   }
   store_.set_run_status(run, "cancelled");
   if (auto stored = store_.run(id, run)) r = stored;
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(*r)}}, nullptr, /*barrier=*/true);
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(*r)}}, /*barrier=*/true);
   runs_done_.notify_all();
   return run_json(*r);
 }
@@ -829,7 +823,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     }
     store_.set_run_status(run.id, "running");
     run.status = "running";
-    publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, nullptr, /*barrier=*/true);
+    publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, /*barrier=*/true);
     auto spec = world_spec(store_, world_doc, "world", h->net->network());
     if (!spec.ok()) throw std::runtime_error(spec.error().message);
     if (spec.value().robot && !link) throw std::runtime_error("the agent's robot link is not open");
@@ -899,18 +893,19 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       }
       if (frames_.has_subscribers(id)) {
         auto summary = std::make_shared<api::EpisodeSummary>();
+        summary->agent_id = id;
         summary->index = index;
         summary->run_id = run.id;
         summary->mode = run.mode;
         summary->outcome = e.outcome;
         summary->reward = e.reward;
+        summary->duration = e.duration;
+        summary->decisions = e.decisions;
+        summary->wall_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
         summary->components = result.components;
+        summary->priorities = h->learner->priorities();
         summary->component_names = goal_names;
-        publish(id, FrameKind::episode,
-                {{"type", "episode"}, {"agent_id", id}, {"episode", index}, {"run_id", run.id}, {"mode", run.mode},
-                 {"reward", e.reward}, {"components", e.components}, {"outcome", e.outcome}, {"duration", e.duration},
-                 {"decisions", e.decisions}, {"priorities", e.priorities}},
-                std::move(summary));
+        frames_.publish(id, {FrameKind::episode, nullptr, std::move(summary), false});
       }
       // Progress at most 10 times a second; status changes are always sent.
       if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
@@ -939,7 +934,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     h->cancel = false;
     --active_runs_;
   }
-  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, nullptr, /*barrier=*/true);
+  publish(id, FrameKind::run, {{"type", "run"}, {"agent_id", id}, {"run", run_json(run)}}, /*barrier=*/true);
   runs_done_.notify_all();
 }
 

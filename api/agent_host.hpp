@@ -98,11 +98,9 @@ class AgentHost {
   std::shared_ptr<Hosted> find(std::int64_t id);
   json agent_json(const Hosted& h);  // caller holds mutex_
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
-  // Stamps the frame with the wall clock and hands it to the sink; an episode's numbers go
-  // with it for batching, and a run frame whose status changed is a barrier.
-  std::shared_ptr<const std::string> publish(std::int64_t agent, FrameKind kind, const json& frame,
-                                             std::shared_ptr<api::EpisodeSummary> episode = nullptr,
-                                             bool barrier = false);
+  // Stamps the frame with the wall clock and hands it to the sink; a run frame whose status
+  // changed is a barrier (episodes go to the sink as their numbers).
+  void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
   // The robot link of an agent whose world is a robot (nullptr for the simulator).
   std::shared_ptr<robot_bridge::RobotLink> connect(std::int64_t agent, const json& world);

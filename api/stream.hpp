@@ -19,22 +19,32 @@ inline constexpr int k_frame_kinds = 6;
 [[nodiscard]] std::string_view to_string(FrameKind kind);
 [[nodiscard]] std::optional<FrameKind> frame_kind_from_string(std::string_view name);
 
-// What an `episodes` batch sums: the numbers of one stored episode, beside its frame.
+// One stored episode, as its `episode` frame reports it. The stream builds the frame from
+// these numbers only when a client needs it (a client of every episode, or a batch's last):
+// at pace max a run stores thousands a second, and batches only sum their numbers.
 struct EpisodeSummary {
+  std::int64_t agent_id = 0;
   std::int64_t index = 0;
   std::int64_t run_id = 0;
   std::string mode;     // train | test
   std::string outcome;  // the world's
   double reward = 0;
-  double wall_time = 0;  // when its frame left the host
+  double duration = 0;
+  std::int64_t decisions = 0;
+  double wall_time = 0;  // when it left the host
   std::vector<double> components;  // one per goal, in the order of component_names
-  std::shared_ptr<const std::vector<std::string>> component_names;
+  std::vector<double> priorities;  // the same
+  std::shared_ptr<const std::vector<std::string>> component_names;  // the goals
 };
 
-// One frame, serialized once by the host; episodes carry their numbers for batching.
+// The `episode` frame (schema EpisodeFrame).
+[[nodiscard]] std::string episode_frame(const EpisodeSummary& e);
+
+// One frame, serialized once by the host; an episode is its numbers (its text is built by
+// the stream when needed).
 struct Frame {
   FrameKind kind = FrameKind::tick;
-  std::shared_ptr<const std::string> text;
+  std::shared_ptr<const std::string> text;        // null for an episode
   std::shared_ptr<const EpisodeSummary> episode;  // kind == episode only
   // A run frame whose status changed: the episodes before it are sent before it, so that a
   // client sees a run's episodes before its end. Other frames may overtake a batch.

@@ -4,12 +4,13 @@
 // with which code and reason).
 //
 //   sanrl_ws_load --port P [--agent A] [--clients N] [--seconds T] [--query 'episode_hz=10']
-//                 [--reconnect] [--churn MS] [--read-delay MS]
+//                 [--reconnect] [--churn MS] [--read-delay MS] [--threads N]
 //
 // --reconnect: a client the server closes connects again at once.
 // --churn MS:  each connection ends itself after a random 0..MS ms (half of them with a close
 //              frame, half by dropping the TCP connection) and connects again: client churn.
 // --read-delay MS: each client waits this long before each read (a slow client).
+// --threads N: the clients' I/O threads (1 by default).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -19,6 +20,7 @@
 #include <random>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include <boost/asio.hpp>
@@ -45,6 +47,7 @@ struct Options {
   bool reconnect = false;
   int churn_ms = 0;
   int read_delay_ms = 0;
+  int threads = 1;
 };
 
 struct Closed {
@@ -72,13 +75,17 @@ std::string_view field(std::string_view frame, std::string_view key) {
   return v.substr(0, end);
 }
 
+// Each client counts on its own strand; main() adds them up at the end.
 class Client : public std::enable_shared_from_this<Client> {
  public:
-  Client(net::io_context& ioc, const Options& o, Totals& t, int index)
-      : ioc_(ioc), o_(o), t_(t), index_(index), timer_(ioc), rng_(static_cast<unsigned>(index) * 7919U + 1U) {}
+  Client(net::io_context& ioc, const Options& o, Clock::time_point start, int index)
+      : ioc_(ioc), o_(o), index_(index), rng_(static_cast<unsigned>(index) * 7919U + 1U) {
+    t_.start = start;
+  }
+  const Totals& totals() const { return t_; }
 
   void start() {
-    ws_ = std::make_unique<websocket::stream<beast::tcp_stream>>(net::make_strand(ioc_));
+    ws_ = std::make_unique<websocket::stream<beast::tcp_stream>>(strand_);
     auto& socket = beast::get_lowest_layer(*ws_);
     socket.expires_after(std::chrono::seconds(10));
     socket.async_connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), o_.port),
@@ -177,12 +184,13 @@ class Client : public std::enable_shared_from_this<Client> {
 
   net::io_context& ioc_;
   const Options& o_;
-  Totals& t_;
+  Totals t_;
   int index_;
   std::unique_ptr<websocket::stream<beast::tcp_stream>> ws_;
   std::vector<std::unique_ptr<websocket::stream<beast::tcp_stream>>> keep_;  // closing on their own
   beast::flat_buffer buffer_;
-  net::steady_timer timer_;
+  net::strand<net::io_context::executor_type> strand_{net::make_strand(ioc_)};
+  net::steady_timer timer_{strand_};
   std::minstd_rand rng_;
   unsigned generation_ = 0;
 };
@@ -190,7 +198,7 @@ class Client : public std::enable_shared_from_this<Client> {
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr,
                "sanrl_ws_load: %s\nusage: sanrl_ws_load --port P [--agent A] [--clients N] [--seconds T] "
-               "[--query Q] [--reconnect] [--churn MS] [--read-delay MS]\n",
+               "[--query Q] [--reconnect] [--churn MS] [--read-delay MS] [--threads N]\n",
                why);
   std::exit(2);
 }
@@ -212,6 +220,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--reconnect") o.reconnect = true;
       else if (a == "--churn") o.churn_ms = std::stoi(value());
       else if (a == "--read-delay") o.read_delay_ms = std::stoi(value());
+      else if (a == "--threads") o.threads = std::stoi(value());
       else usage(("unknown flag " + a).c_str());
     } catch (const std::logic_error&) {
       usage(("bad value for " + a).c_str());
@@ -220,6 +229,7 @@ Options parse(int argc, char** argv) {
   if (o.port == 0) usage("--port is required");
   if (o.clients < 1 || o.clients > 10000) usage("--clients: 1 to 10000");
   if (!(o.seconds > 0 && o.seconds <= 3600)) usage("--seconds: more than 0, at most 3600");
+  if (o.threads < 1 || o.threads > 64) usage("--threads: 1 to 64");
   return o;
 }
 
@@ -237,14 +247,30 @@ std::string escape(const std::string& s) {
 int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   net::io_context ioc;
-  Totals t;
+  const auto start = Clock::now();
   std::vector<std::shared_ptr<Client>> all;
   for (int i = 0; i < o.clients; ++i) {
-    all.push_back(std::make_shared<Client>(ioc, o, t, i));
+    all.push_back(std::make_shared<Client>(ioc, o, start, i));
     all.back()->start();
   }
-  ioc.run_for(std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::duration<double>(o.seconds)));
-  const double ran = std::chrono::duration<double>(Clock::now() - t.start).count();
+  const auto run_for = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::duration<double>(o.seconds));
+  std::vector<std::thread> threads;
+  for (int i = 1; i < o.threads; ++i) threads.emplace_back([&] { ioc.run_for(run_for); });
+  ioc.run_for(run_for);
+  for (auto& th : threads) th.join();
+  const double ran = std::chrono::duration<double>(Clock::now() - start).count();
+  Totals t;
+  for (const auto& c : all) {
+    const auto& ct = c->totals();
+    for (const auto& [type, n] : ct.by_type) t.by_type[type] += n;
+    t.frames += ct.frames;
+    t.connections += ct.connections;
+    t.failures += ct.failures;
+    t.churned += ct.churned;
+    t.latencies.insert(t.latencies.end(), ct.latencies.begin(), ct.latencies.end());
+    t.closed.insert(t.closed.end(), ct.closed.begin(), ct.closed.end());
+  }
+  std::sort(t.closed.begin(), t.closed.end(), [](const Closed& a, const Closed& b) { return a.at < b.at; });
   std::sort(t.latencies.begin(), t.latencies.end());
   auto pct = [&](double p) {
     return t.latencies.empty()

@@ -1,6 +1,8 @@
 #include "server/stream_channel.hpp"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <limits>
 
 #include <nlohmann/json.hpp>
@@ -8,23 +10,21 @@
 namespace sanrl::server {
 namespace {
 
-constexpr unsigned bit(api::FrameKind kind) { return 1U << static_cast<unsigned>(kind); }
+constexpr unsigned bit(int kind) { return 1U << static_cast<unsigned>(kind); }
+constexpr unsigned bit(api::FrameKind kind) { return bit(static_cast<int>(kind)); }
 constexpr unsigned k_essential = bit(api::FrameKind::priorities) | bit(api::FrameKind::run) | bit(api::FrameKind::link);
 
 bool essential(api::FrameKind kind) { return (bit(kind) & k_essential) != 0; }
 
-void tally(std::vector<std::pair<std::string, std::int64_t>>& counts, const std::string& key) {
-  for (auto& [k, n] : counts)
-    if (k == key) {
-      ++n;
-      return;
-    }
-  counts.emplace_back(key, 1);
+// The first element of a seq-ordered deque at or after seq.
+template <class Deque, class Seq>
+auto from(Deque& d, std::uint64_t seq, Seq seq_of) {
+  return std::partition_point(d.begin(), d.end(), [&](const auto& x) { return seq_of(x) < seq; });
 }
 
 }  // namespace
 
-void EpisodeBatch::add(const api::EpisodeSummary& e, const std::shared_ptr<const std::string>& frame) {
+void EpisodeBatch::add(const api::EpisodeSummary& e, std::size_t outcome, std::size_t mode) {
   if (count == 0) {
     first = e.index;
     run_id = e.run_id;
@@ -38,37 +38,104 @@ void EpisodeBatch::add(const api::EpisodeSummary& e, const std::shared_ptr<const
   reward_min = std::min(reward_min, e.reward);
   reward_max = std::max(reward_max, e.reward);
   for (std::size_t g = 0; g < e.components.size() && g < component_sums.size(); ++g) component_sums[g] += e.components[g];
-  tally(outcomes, e.outcome);
-  tally(modes, e.mode);
+  if (outcomes.size() <= outcome) outcomes.resize(outcome + 1, 0);
+  if (modes.size() <= mode) modes.resize(mode + 1, 0);
+  ++outcomes[outcome];
+  ++modes[mode];
   wall_time = e.wall_time;
-  last_episode = frame;
 }
 
+void EpisodeBatch::merge(const EpisodeBatch& later) {
+  if (later.count == 0) return;
+  if (count == 0) {
+    *this = later;
+    return;
+  }
+  last = later.last;
+  count += later.count;
+  reward_sum += later.reward_sum;
+  reward_min = std::min(reward_min, later.reward_min);
+  reward_max = std::max(reward_max, later.reward_max);
+  if (component_sums.size() < later.component_sums.size()) component_sums.resize(later.component_sums.size(), 0.0);
+  for (std::size_t g = 0; g < later.component_sums.size(); ++g) component_sums[g] += later.component_sums[g];
+  for (auto [mine, theirs] : {std::pair{&outcomes, &later.outcomes}, std::pair{&modes, &later.modes}}) {
+    if (mine->size() < theirs->size()) mine->resize(theirs->size(), 0);
+    for (std::size_t k = 0; k < theirs->size(); ++k) (*mine)[k] += (*theirs)[k];
+  }
+  wall_time = later.wall_time;
+  last_episode = later.last_episode;
+}
+
+namespace {
+
+// The numbers of a batch, written directly: a client of batches gets several a second and
+// there may be hundreds of them. Doubles are written shortest-exact, as nlohmann writes them.
+void put(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+  // nlohmann writes integral doubles with ".0"; keep them numbers of the same look.
+  if (std::find_if(buf, r.ptr, [](char ch) { return ch == '.' || ch == 'e' || ch == 'n' || ch == 'i'; }) == r.ptr)
+    out += ".0";
+}
+
+void put(std::string& out, std::int64_t v) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+void put_key(std::string& out, const std::string& name) {
+  out += nlohmann::json(name).dump();  // escaped as JSON
+  out += ':';
+}
+
+}  // namespace
+
 std::string EpisodeBatch::render(std::int64_t agent) const {
-  using nlohmann::json;
   const double n = static_cast<double>(count);
-  json components = json::object();
-  for (std::size_t g = 0; g < component_sums.size(); ++g)
-    components[component_names && g < component_names->size() ? (*component_names)[g] : std::to_string(g)] =
-        component_sums[g] / n;
-  json by_outcome = json::object(), by_mode = json::object();
-  for (const auto& [k, v] : outcomes) by_outcome[k] = v;
-  for (const auto& [k, v] : modes) by_mode[k] = v;
-  const json frame = {{"type", "episodes"},
-                      {"agent_id", agent},
-                      {"wall_time", wall_time},
-                      {"run_id", run_id},
-                      {"first", first},
-                      {"last", last},
-                      {"count", count},
-                      {"reward", {{"mean", reward_sum / n}, {"min", reward_min}, {"max", reward_max}}},
-                      {"components", components},
-                      {"outcomes", by_outcome},
-                      {"modes", by_mode}};
-  // The last episode's frame as it was serialized, spliced in rather than parsed again.
-  std::string out = frame.dump();
-  out.pop_back();
-  out += ",\"last_episode\":";
+  std::string out;
+  out.reserve(512 + (last_episode ? last_episode->size() : 0));
+  out += "{\"type\":\"episodes\",\"agent_id\":";
+  put(out, agent);
+  out += ",\"wall_time\":";
+  put(out, wall_time);
+  out += ",\"run_id\":";
+  put(out, run_id);
+  out += ",\"first\":";
+  put(out, first);
+  out += ",\"last\":";
+  put(out, last);
+  out += ",\"count\":";
+  put(out, count);
+  out += ",\"reward\":{\"mean\":";
+  put(out, reward_sum / n);
+  out += ",\"min\":";
+  put(out, reward_min);
+  out += ",\"max\":";
+  put(out, reward_max);
+  out += "},\"components\":{";
+  for (std::size_t g = 0; g < component_sums.size(); ++g) {
+    if (g > 0) out += ',';
+    put_key(out, component_names && g < component_names->size() ? (*component_names)[g] : std::to_string(g));
+    put(out, component_sums[g] / n);
+  }
+  for (auto [key, counts] : {std::pair{"},\"outcomes\":{", &outcomes}, std::pair{"},\"modes\":{", &modes}}) {
+    out += key;
+    bool any = false;
+    for (std::size_t k = 0; k < counts->size(); ++k) {
+      if ((*counts)[k] == 0) continue;
+      if (any) out += ',';
+      any = true;
+      put_key(out, labels && k < labels->size() ? (*labels)[k] : std::to_string(k));
+      put(out, (*counts)[k]);
+    }
+  }
+  out += "},\"last_episode\":";
   out += last_episode ? *last_episode : std::string("null");
   out += '}';
   return out;
@@ -86,19 +153,29 @@ StreamChannel::Id StreamChannel::join(const api::Subscription& subscription, std
   Client& c = clients_[id];
   c.subscription = subscription;
   c.subscriber = std::move(subscriber);
-  c.cursor = next_seq_;
-  c.tick_seen = tick_.version;  // frames from now on
+  c.single_episodes = subscription.wants(api::FrameKind::episode) && subscription.episode_hz <= 0;
+  c.every_decision = subscription.wants(api::FrameKind::decision) && subscription.every_decision;
+  // Frames from now on: a bucket already gathering is for the clients that were there.
+  c.cursor = c.decision_cursor = next_seq_;
+  if (open_ && !reads_singles(c)) c.cursor = open_->last_seq + 1;
+  c.tick_seen = tick_.version;
   c.decision_seen = decision_.version;
   recompute_rates();
   return id;
+}
+
+void StreamChannel::set_waiting(Client& c, unsigned mask) {
+  bucket_waiting_ += ((mask & bit(k_bucket)) != 0 ? 1 : 0) - ((c.waiting & bit(k_bucket)) != 0 ? 1 : 0);
+  c.waiting = mask;
 }
 
 bool StreamChannel::leave(Id id) {
   std::optional<Client> gone;  // its frames are freed after the lock is released
   std::lock_guard lock(mutex_);
   if (auto it = clients_.find(id); it != clients_.end()) {
-    for (int k = 0; k < api::k_frame_kinds; ++k)
-      if ((it->second.listed & (1U << static_cast<unsigned>(k))) != 0) std::erase(waiters_[k], id);
+    set_waiting(it->second, 0);
+    for (int k = 0; k <= k_bucket; ++k)
+      if ((it->second.listed & bit(k)) != 0) std::erase(waiters_[k], id);
     gone = std::move(it->second);
     clients_.erase(it);
     recompute_rates();
@@ -123,7 +200,7 @@ double StreamChannel::wanted_rate(api::FrameKind kind) const {
 
 std::size_t StreamChannel::log_bytes() const {
   std::lock_guard lock(mutex_);
-  return log_bytes_;
+  return bytes_;
 }
 
 std::size_t StreamChannel::backlog_bytes(Id id) const {
@@ -134,93 +211,208 @@ std::size_t StreamChannel::backlog_bytes(Id id) const {
 
 void StreamChannel::recompute_rates() {
   std::fill(std::begin(max_rate_), std::end(max_rate_), 0.0);
-  every_decision_clients_ = 0;
+  single_episode_clients_ = every_decision_clients_ = 0;
   for (const auto& [id, c] : clients_) {
     const auto& s = c.subscription;
-    if (s.every_decision && s.wants(api::FrameKind::decision)) ++every_decision_clients_;
+    single_episode_clients_ += c.single_episodes ? 1 : 0;
+    every_decision_clients_ += c.every_decision ? 1 : 0;
     auto raise = [&](api::FrameKind k, double hz) {
       if (s.wants(k)) max_rate_[static_cast<int>(k)] = std::max(max_rate_[static_cast<int>(k)], hz);
     };
     raise(api::FrameKind::tick, s.tick_hz);
-    raise(api::FrameKind::decision, s.every_decision ? std::numeric_limits<double>::infinity() : s.decision_hz);
+    raise(api::FrameKind::decision, c.every_decision ? std::numeric_limits<double>::infinity() : s.decision_hz);
     for (auto k : {api::FrameKind::episode, api::FrameKind::priorities, api::FrameKind::run, api::FrameKind::link})
       raise(k, 1.0);  // wanted at every occurrence
   }
 }
 
+std::uint16_t StreamChannel::label(const std::string& name) {
+  const auto& names = *labels_;
+  for (std::size_t k = 0; k < names.size(); ++k)
+    if (names[k] == name) return static_cast<std::uint16_t>(k);
+  if (names.size() >= 0xFFFF) return 0;
+  auto grown = std::make_shared<std::vector<std::string>>(names);  // batches being rendered keep the old one
+  grown->push_back(name);
+  labels_ = std::move(grown);
+  return static_cast<std::uint16_t>(labels_->size() - 1);
+}
+
+void StreamChannel::wake(int kind, Woken& woken) {
+  auto& list = waiters_[kind];
+  for (const Id id : list) {
+    auto it = clients_.find(id);
+    if (it == clients_.end()) continue;
+    Client& c = it->second;
+    c.listed &= ~bit(kind);
+    if ((c.waiting & bit(kind)) == 0) continue;
+    set_waiting(c, 0);
+    if (auto s = c.subscriber.lock()) woken.push_back(std::move(s));
+  }
+  list.clear();
+}
+
+void StreamChannel::close_bucket(Woken& woken) {
+  if (!open_) return;
+  // Its last episode's frame, built once here for every client of its batches.
+  if (open_->last) open_->batch.last_episode = std::make_shared<const std::string>(api::episode_frame(*open_->last));
+  open_->last.reset();
+  bytes_ += sizeof(Bucket);
+  buckets_.push_back(std::move(*open_));
+  open_.reset();
+  wake(k_bucket, woken);
+}
+
 void StreamChannel::publish(api::Frame frame, StreamClock::time_point now) {
-  std::vector<std::shared_ptr<StreamSubscriber>> woken;  // declared before the lock: they may be the last owners
+  Woken woken;  // declared before the lock: they may be the last owners
   {
     std::lock_guard lock(mutex_);
     const auto kind = frame.kind;
-    if (kind == api::FrameKind::tick || (kind == api::FrameKind::decision && every_decision_clients_ == 0)) {
-      auto& latest = kind == api::FrameKind::tick ? tick_ : decision_;
-      ++latest.version;
-      latest.text = std::move(frame.text);
-    } else {
-      if (kind == api::FrameKind::decision) {
-        ++decision_.version;
-        decision_.text = frame.text;
+    const std::size_t bytes = (frame.text ? frame.text->size() : 0) + sizeof(Entry);
+    if (kind == api::FrameKind::tick || kind == api::FrameKind::decision || kind == api::FrameKind::episode) {
+      // How often they come (a moving average), so that clients know whether to wait on a timer.
+      const int k = static_cast<int>(kind);
+      if (last_publish_[k] != StreamClock::time_point{})
+        interval_[k] = interval_[k] == StreamClock::duration::max() ? now - last_publish_[k]
+                                                                   : (3 * interval_[k] + (now - last_publish_[k])) / 4;
+      last_publish_[k] = now;
+    }
+    if (kind == api::FrameKind::tick) {
+      ++tick_.version;
+      tick_.text = std::move(frame.text);
+    } else if (kind == api::FrameKind::decision) {
+      ++decision_.version;
+      decision_.text = frame.text;
+      if (every_decision_clients_ > 0) {
+        singles_.push_back({next_seq_++, now, std::move(frame), bytes});
+        bytes_ += bytes;
       }
-      const std::size_t bytes = (frame.text ? frame.text->size() : 0) + sizeof(Entry);
-      log_.push_back({next_seq_++, now, std::move(frame), bytes});
-      log_bytes_ += bytes;
+    } else if (kind == api::FrameKind::episode && frame.episode) {
+      const auto& e = *frame.episode;
+      const auto outcome = label(e.outcome), mode = label(e.mode);
+      const auto seq = next_seq_++;
+      // A bucket holds one run's episodes, from at most 10 ms.
+      if (open_ && (open_->batch.run_id != e.run_id || now - open_->at >= k_bucket_age)) close_bucket(woken);
+      if (!open_) open_ = Bucket{seq, seq, now, {}, {}};
+      open_->batch.add(e, outcome, mode);
+      open_->last = frame.episode;
+      open_->last_seq = seq;
+      // Full, or a client of batches is waiting with nothing to send: it goes now.
+      if (open_->batch.count >= k_bucket_episodes || bucket_waiting_ > 0) close_bucket(woken);
+      if (single_episode_clients_ > 0) {
+        frame.text = std::make_shared<const std::string>(api::episode_frame(e));
+        const std::size_t episode_bytes = frame.text->size() + sizeof(Entry);
+        singles_.push_back({seq, now, std::move(frame), episode_bytes, outcome, mode});
+        bytes_ += episode_bytes;
+      }
+    } else {
+      close_bucket(woken);  // the episodes before a run, priorities or link frame come before it
+      essentials_.push_back({next_seq_++, now, std::move(frame), bytes});
+      bytes_ += bytes;
     }
-    auto& list = waiters_[static_cast<int>(kind)];
-    for (const Id id : list) {
-      auto it = clients_.find(id);
-      if (it == clients_.end()) continue;
-      Client& c = it->second;
-      c.listed &= ~bit(kind);
-      if ((c.waiting & bit(kind)) == 0) continue;
-      c.waiting = 0;
-      if (auto s = c.subscriber.lock()) woken.push_back(std::move(s));
-    }
-    list.clear();
+    wake(static_cast<int>(kind), woken);
     trim();
   }
   for (const auto& s : woken) s->wake();
 }
 
 void StreamChannel::trim() {
-  if (log_bytes_ > limits_.log_bytes) {
-    // Clients that have not pulled for a while get what they missed in their own queue, where
-    // episodes merge into one batch; the log starts again.
-    for (auto& [id, c] : clients_) read_log(c);
-    log_.clear();
-    log_bytes_ = 0;
+  if (bytes_ > limits_.log_bytes) {
+    // Clients that have not pulled for a while get what they missed in their own queue,
+    // where episodes merge into batches; the logs start again.
+    for (auto& [id, c] : clients_) read_logs(c);
+    essentials_.clear();
+    singles_.clear();
+    buckets_.clear();
+    bytes_ = 0;
     trim_at_ = 256;
     return;
   }
-  if (log_.size() < trim_at_) return;
-  std::uint64_t oldest = next_seq_;
-  for (const auto& [id, c] : clients_) oldest = std::min(oldest, c.cursor);
-  while (!log_.empty() && log_.front().seq < oldest) {
-    log_bytes_ -= log_.front().bytes;
-    log_.pop_front();
+  if (essentials_.size() + singles_.size() + buckets_.size() < trim_at_) return;
+  std::uint64_t all = next_seq_, batches = next_seq_, singles = next_seq_;
+  for (const auto& [id, c] : clients_) {
+    all = std::min(all, c.cursor);
+    if (c.subscription.wants(api::FrameKind::episode) && !c.single_episodes) batches = std::min(batches, c.cursor);
+    if (c.single_episodes) singles = std::min(singles, c.cursor);
+    if (c.every_decision) singles = std::min(singles, c.single_episodes ? c.cursor : c.decision_cursor);
   }
-  trim_at_ = std::max<std::size_t>(256, 2 * log_.size());
+  while (!essentials_.empty() && essentials_.front().seq < all) {
+    bytes_ -= essentials_.front().bytes;
+    essentials_.pop_front();
+  }
+  while (!singles_.empty() && singles_.front().seq < singles) {
+    bytes_ -= singles_.front().bytes;
+    singles_.pop_front();
+  }
+  while (!buckets_.empty() && buckets_.front().last_seq < batches) {
+    bytes_ -= sizeof(Bucket);
+    buckets_.pop_front();
+  }
+  trim_at_ = std::max<std::size_t>(256, 2 * (essentials_.size() + singles_.size() + buckets_.size()));
 }
 
-void StreamChannel::add_episode(Client& c, const Entry& e) {
-  const auto& summary = e.frame.episode;
-  if (!summary) return;
-  auto& items = c.items;
-  // A batch holds one run's episodes: a new run seals the last one.
-  if (!items.empty() && items.back().batch && items.back().batch->run_id != summary->run_id) items.back().sealed = true;
-  if (c.subscription.episode_hz > 0) {
-    if (!items.empty() && items.back().batch && !items.back().sealed) {
-      items.back().batch->add(*summary, e.frame.text);
-      return;
-    }
-    Item item;
-    item.kind = api::FrameKind::episode;
-    item.at = e.at;
-    item.batch.emplace();
-    item.batch->add(*summary, e.frame.text);
-    items.push_back(std::move(item));
+void StreamChannel::add_essential(Client& c, const Entry& e) {
+  const auto& s = c.subscription;
+  const auto kind = e.frame.kind;
+  if (!s.wants(kind)) {
+    // Not wanted, but a barrier still ends the batch before it.
+    if (e.frame.barrier && !c.items.empty() && c.items.back().batch) c.items.back().sealed = true;
     return;
   }
+  Item item;
+  item.kind = kind;
+  item.at = e.at;
+  item.text = e.frame.text;
+  item.bytes = e.bytes;
+  c.essential_bytes += e.bytes;
+  ++c.essential_frames;
+  // A frame that is not a barrier overtakes the episodes still waiting, which then go on
+  // merging into one batch; a barrier (a run's status changing) waits behind them, so that
+  // a run's episodes come before its end.
+  auto at = c.items.end();
+  if (!e.frame.barrier)
+    while (at != c.items.begin() && (std::prev(at)->episode || (std::prev(at)->batch && !std::prev(at)->sealed))) --at;
+  c.items.insert(at, std::move(item));
+  if (c.essential_bytes > limits_.backlog_bytes || c.essential_frames > limits_.backlog_frames) {
+    c.overflow = "cannot keep up: more than " + std::to_string(limits_.backlog_frames) + " frames or " +
+                 std::to_string(limits_.backlog_bytes >> 10) + " KiB of run, priorities and link frames waiting";
+    c.items.clear();
+    c.essential_bytes = c.essential_frames = 0;
+  }
+}
+
+void StreamChannel::add_bucket(Client& c, const Bucket& b) {
+  auto& items = c.items;
+  if (!items.empty() && items.back().batch && !items.back().sealed && items.back().batch->run_id == b.batch.run_id) {
+    items.back().batch->merge(b.batch);
+    return;
+  }
+  if (!items.empty() && items.back().batch) items.back().sealed = true;  // a batch holds one run's episodes
+  Item item;
+  item.kind = api::FrameKind::episode;
+  item.at = b.at;
+  item.batch = b.batch;
+  items.push_back(std::move(item));
+}
+
+void StreamChannel::add_single(Client& c, const Entry& e) {
+  auto& items = c.items;
+  if (e.frame.kind == api::FrameKind::decision) {
+    if (!c.every_decision) return;
+    Item item;
+    item.kind = api::FrameKind::decision;
+    item.at = e.at;
+    item.text = e.frame.text;
+    items.push_back(std::move(item));
+    // Behind by more than it can take: the oldest unsent decision goes (the latest win).
+    if (++c.decisions > limits_.individual_decisions) {
+      items.erase(std::find_if(items.begin(), items.end(), [](const Item& x) { return x.kind == api::FrameKind::decision; }));
+      --c.decisions;
+    }
+    return;
+  }
+  if (!c.single_episodes || !e.frame.episode) return;
+  const auto& summary = e.frame.episode;
+  if (!items.empty() && items.back().batch && items.back().batch->run_id != summary->run_id) items.back().sealed = true;
   // Every episode, one by one, unless the client has fallen behind: then its unsent ones
   // become one batch (with the batch before them, if that one is unsent too).
   Item item;
@@ -228,6 +420,8 @@ void StreamChannel::add_episode(Client& c, const Entry& e) {
   item.at = e.at;
   item.text = e.frame.text;
   item.episode = summary;
+  item.outcome = e.outcome;
+  item.mode = e.mode;
   items.push_back(std::move(item));
   std::size_t singles = 0;
   while (singles < items.size() && items[items.size() - 1 - singles].episode &&
@@ -244,155 +438,186 @@ void StreamChannel::add_episode(Client& c, const Entry& e) {
     merged.batch.emplace();
   }
   EpisodeBatch& batch = into_previous ? *items[start - 1].batch : *merged.batch;
-  for (std::size_t i = start; i < items.size(); ++i) batch.add(*items[i].episode, items[i].text);
+  for (std::size_t i = start; i < items.size(); ++i) {
+    batch.add(*items[i].episode, items[i].outcome, items[i].mode);
+    batch.last_episode = items[i].text;
+  }
   items.erase(items.begin() + static_cast<std::ptrdiff_t>(start), items.end());
   if (!into_previous) items.push_back(std::move(merged));
 }
 
-void StreamChannel::read_log(Client& c) {
-  if (c.overflow || log_.empty() || c.cursor >= next_seq_) {
-    c.cursor = next_seq_;
+void StreamChannel::read_logs(Client& c) {
+  const std::uint64_t end = c.single_episodes || !open_ ? next_seq_ : open_->first_seq;
+  if (c.overflow) {
+    c.cursor = c.decision_cursor = next_seq_;
     return;
   }
-  const auto& s = c.subscription;
-  std::size_t i = c.cursor > log_.front().seq ? static_cast<std::size_t>(c.cursor - log_.front().seq) : 0;
-  for (; i < log_.size(); ++i) {
-    const Entry& e = log_[i];
-    const auto kind = e.frame.kind;
-    if (kind == api::FrameKind::episode) {
-      if (s.wants(kind)) add_episode(c, e);
-      continue;
-    }
-    if (kind == api::FrameKind::decision) {
-      if (!s.every_decision || !s.wants(kind)) continue;
-      Item item;
-      item.kind = kind;
-      item.at = e.at;
-      item.text = e.frame.text;
-      c.items.push_back(std::move(item));
-      // Behind by more than it can take: the oldest unsent decision goes (the latest win).
-      if (++c.decisions > limits_.individual_decisions) {
-        auto oldest = std::find_if(c.items.begin(), c.items.end(),
-                                   [](const Item& x) { return x.kind == api::FrameKind::decision; });
-        c.items.erase(oldest);
-        --c.decisions;
-      }
-      continue;
-    }
-    if (!s.wants(kind)) {
-      const bool tail_batch = !c.items.empty() && c.items.back().batch && !c.items.back().sealed;
-      if (e.frame.barrier && tail_batch) c.items.back().sealed = true;
-      continue;
-    }
-    Item item;
-    item.kind = kind;
-    item.at = e.at;
-    item.text = e.frame.text;
-    item.bytes = e.bytes;
-    c.essential_bytes += e.bytes;
-    ++c.essential_frames;
-    // A frame that is not a barrier overtakes the episodes still waiting, which then go on
-    // merging into one batch; a barrier (a run's status changing) waits behind them, so that
-    // a run's episodes come before its end.
-    auto at = c.items.end();
-    if (!e.frame.barrier)
-      while (at != c.items.begin() && (std::prev(at)->episode || (std::prev(at)->batch && !std::prev(at)->sealed))) --at;
-    c.items.insert(at, std::move(item));
-    if (c.essential_bytes > limits_.backlog_bytes || c.essential_frames > limits_.backlog_frames) {
-      c.overflow = "cannot keep up: more than " + std::to_string(limits_.backlog_frames) + " frames or " +
-                   std::to_string(limits_.backlog_bytes >> 10) + " KiB of run, priorities and link frames waiting";
-      c.items.clear();
-      c.essential_bytes = c.essential_frames = 0;
-      break;
+  // The next of each log it reads, merged in their one order.
+  const bool batches = c.subscription.wants(api::FrameKind::episode) && !c.single_episodes;
+  auto e = from(essentials_, c.cursor, [](const Entry& x) { return x.seq; });
+  auto b = batches ? from(buckets_, c.cursor, [](const Bucket& x) { return x.first_seq; }) : buckets_.end();
+  const std::uint64_t singles_from = c.single_episodes ? c.cursor : c.decision_cursor;
+  auto s = reads_singles(c) ? from(singles_, singles_from, [](const Entry& x) { return x.seq; }) : singles_.end();
+  constexpr auto none = std::numeric_limits<std::uint64_t>::max();
+  for (;;) {
+    const auto es = e != essentials_.end() ? e->seq : none;
+    const auto bs = b != buckets_.end() ? b->first_seq : none;
+    const auto ss = s != singles_.end() ? s->seq : none;
+    const auto first = std::min({es, bs, ss});
+    if (first == none) break;
+    if (first == es) {
+      add_essential(c, *e++);
+      if (c.overflow) break;
+    } else if (first == bs) {
+      add_bucket(c, *b++);
+    } else {
+      add_single(c, *s++);
     }
   }
-  c.cursor = next_seq_;
+  c.cursor = c.overflow ? next_seq_ : std::max(c.cursor, end);
+  c.decision_cursor = next_seq_;
+}
+
+StreamClock::time_point StreamChannel::batch_due(const Client& c) const {
+  return c.last_batch + period(c.subscription.episode_hz > 0 ? c.subscription.episode_hz : api::Subscription::k_max_hz);
+}
+
+// Nothing more to send now: when to ask again, and what wakes it before. A kind whose rate
+// allows nothing yet waits for the time it does, on the client's timer, when there is
+// something new or something new will surely have come by then (frames come faster than the
+// rate: the run thread then wakes only clients that would send at once); otherwise for the
+// next frame to wake it (frames come slower than the rate: no timer fires for nothing).
+void StreamChannel::wait(Client& c, Id id, StreamClock::time_point now, Next& n) {
+  const auto& s = c.subscription;
+  auto earliest = [&](StreamClock::time_point t) { n.retry_at = n.retry_at ? std::min(*n.retry_at, t) : t; };
+  auto surely_by = [&](api::FrameKind kind, double hz) { return interval_[static_cast<int>(kind)] < period(hz); };
+  unsigned mask = k_essential & s.types;
+  if (c.single_episodes) mask |= bit(api::FrameKind::episode);
+  if (c.every_decision) mask |= bit(api::FrameKind::decision);
+  const bool batches = s.wants(api::FrameKind::episode) && !c.single_episodes;
+  if (batches) {
+    const auto due = batch_due(c);
+    if (s.episode_hz > 0 && now < due &&
+        (!c.items.empty() || open_ || surely_by(api::FrameKind::episode, s.episode_hz))) {
+      earliest(due);
+    } else {
+      mask |= bit(k_bucket);
+      // A bucket is gathering that this client will want: ask again when it is old enough.
+      if (open_) earliest(open_->at + k_bucket_age);
+    }
+  }
+  for (auto [kind, hz, latest, seen, last] :
+       {std::tuple{api::FrameKind::decision, s.decision_hz, &decision_, c.decision_seen, c.last_decision},
+        std::tuple{api::FrameKind::tick, s.tick_hz, &tick_, c.tick_seen, c.last_tick}}) {
+    if (!s.wants(kind) || hz <= 0 || (kind == api::FrameKind::decision && c.every_decision)) continue;
+    const auto due = last + period(hz);
+    if (now < due && (latest->version != seen || surely_by(kind, hz)))
+      earliest(due);
+    else
+      mask |= bit(kind);
+  }
+  set_waiting(c, mask);
+  for (int k = 0; k <= k_bucket; ++k) {
+    if ((mask & bit(k)) != 0 && (c.listed & bit(k)) == 0) {
+      waiters_[k].push_back(id);
+      c.listed |= bit(k);
+    }
+  }
 }
 
 StreamChannel::Next StreamChannel::next(Id id, StreamClock::time_point now) {
   Next out;
-  std::lock_guard lock(mutex_);
-  auto it = clients_.find(id);
-  if (it == clients_.end()) return out;
-  Client& c = it->second;
+  Woken woken;  // declared before the lock: they may be the last owners
+  {
+    std::lock_guard lock(mutex_);
+    auto it = clients_.find(id);
+    if (it == clients_.end()) return out;
+    Client& c = it->second;
+    const auto& s = c.subscription;
+    set_waiting(c, 0);
+    read_logs(c);
+    const bool batches = s.wants(api::FrameKind::episode) && !c.single_episodes;
+    // A bucket gathering for longer than its age, or one this client would send now while it
+    // has nothing else of episodes: closed, and read.
+    const bool pending_batch = !c.items.empty() && c.items.back().batch;
+    if (batches && open_ && (now - open_->at >= k_bucket_age || (!pending_batch && now >= batch_due(c)))) {
+      close_bucket(woken);
+      read_logs(c);
+    }
+    out = pick(c, now);
+    if (out.close) return out;
+    // Is anything else to be sent now? If not, the client waits from the moment this frame is
+    // written, without asking again (half the locking when frames come one at a time).
+    const bool gated_tail = c.items.size() == 1 && c.items.front().batch && !c.items.front().sealed &&
+                            s.episode_hz > 0 && now < batch_due(c);
+    out.more = !c.items.empty() && !gated_tail;
+    for (auto [kind, hz, latest, seen, last] :
+         {std::tuple{api::FrameKind::decision, s.decision_hz, &decision_, c.decision_seen, c.last_decision},
+          std::tuple{api::FrameKind::tick, s.tick_hz, &tick_, c.tick_seen, c.last_tick}}) {
+      if (s.wants(kind) && hz > 0 && !(kind == api::FrameKind::decision && c.every_decision) &&
+          latest->version != seen && now >= last + period(hz))
+        out.more = true;
+    }
+    if (!out.frame && !out.batch) out.more = false;
+    if (!out.more) wait(c, id, now, out);
+  }
+  for (const auto& w : woken) w->wake();
+  return out;
+}
+
+// The frame to send now, taken from the client's queue or the latest tick and decision.
+StreamChannel::Next StreamChannel::pick(Client& c, StreamClock::time_point now) {
+  Next n;
   const auto& s = c.subscription;
-  c.waiting = 0;
-  read_log(c);
   if (c.overflow) {
-    out.close = *c.overflow;
-    return out;
+    n.close = *c.overflow;
+    return n;
   }
   for (const auto& item : c.items) {
     if (!essential(item.kind)) continue;
     if (now - item.at > limits_.timeout) {
-      out.close = "cannot keep up: a " + std::string(api::to_string(item.kind)) + " frame waited more than " +
-                  std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(limits_.timeout).count()) +
-                  " ms";
-      return out;
+      n.close = "cannot keep up: a " + std::string(api::to_string(item.kind)) + " frame waited more than " +
+                std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(limits_.timeout).count()) + " ms";
+      return n;
     }
     break;  // the oldest one is the first
   }
-  auto earliest = [&](StreamClock::time_point t) { out.retry_at = out.retry_at ? std::min(*out.retry_at, t) : t; };
-  bool batch_waits = false;
   if (!c.items.empty()) {
     Item& front = c.items.front();
-    if (essential(front.kind) || front.episode || front.kind == api::FrameKind::decision) {
-      out.frame = std::move(front.text);
-      out.kind = front.kind;
+    if (!front.batch) {
+      n.frame = std::move(front.text);
+      n.kind = front.kind;
       if (essential(front.kind)) {
         c.essential_bytes -= front.bytes;
         --c.essential_frames;
       }
       if (front.kind == api::FrameKind::decision) --c.decisions;
       c.items.pop_front();
-      return out;
+      return n;
     }
     const bool gathering = c.items.size() == 1 && !front.sealed && s.episode_hz > 0;
-    const auto due = c.last_batch + period(s.episode_hz > 0 ? s.episode_hz : api::Subscription::k_max_hz);
-    if (!gathering || now >= due) {
-      out.frame = std::make_shared<const std::string>(front.batch->render(agent_));
-      out.kind = api::FrameKind::episode;
-      out.batch = true;
+    if (!gathering || now >= batch_due(c)) {
+      n.batch = std::move(front.batch);  // rendered by the client, outside the lock
+      n.batch->labels = labels_;
+      n.kind = api::FrameKind::episode;
       c.last_batch = now;
       c.items.pop_front();
-      return out;
+      return n;
     }
-    earliest(due);
-    batch_waits = true;
   }
   // The latest decision and tick, each at most at its rate.
-  bool decision_waits = false, tick_waits = false;
-  for (auto [kind, hz, latest, seen, last, waits] :
-       {std::tuple{api::FrameKind::decision, s.decision_hz, &decision_, &c.decision_seen, &c.last_decision, &decision_waits},
-        std::tuple{api::FrameKind::tick, s.tick_hz, &tick_, &c.tick_seen, &c.last_tick, &tick_waits}}) {
-    if (!s.wants(kind) || hz <= 0 || latest->version == *seen) continue;
-    if (kind == api::FrameKind::decision && s.every_decision) continue;  // from its queue
-    const auto due = *last + period(hz);
-    if (now >= due) {
-      *seen = latest->version;
-      *last = now;
-      out.frame = latest->text;
-      out.kind = kind;
-      return out;
-    }
-    earliest(due);
-    *waits = true;
+  for (auto [kind, hz, latest, seen, last] :
+       {std::tuple{api::FrameKind::decision, s.decision_hz, &decision_, &c.decision_seen, &c.last_decision},
+        std::tuple{api::FrameKind::tick, s.tick_hz, &tick_, &c.tick_seen, &c.last_tick}}) {
+    if (!s.wants(kind) || hz <= 0 || (kind == api::FrameKind::decision && c.every_decision)) continue;
+    if (now < *last + period(hz) || latest->version == *seen) continue;
+    *seen = latest->version;
+    *last = now;
+    n.frame = latest->text;
+    n.kind = kind;
+    return n;
   }
-  // Nothing to send now: wake on what could be sent at once when it comes.
-  unsigned mask = k_essential & s.types;
-  if (s.wants(api::FrameKind::episode) && !batch_waits) mask |= bit(api::FrameKind::episode);
-  if (s.wants(api::FrameKind::decision) && (s.decision_hz > 0 || s.every_decision) && !decision_waits)
-    mask |= bit(api::FrameKind::decision);
-  if (s.wants(api::FrameKind::tick) && s.tick_hz > 0 && !tick_waits) mask |= bit(api::FrameKind::tick);
-  c.waiting = mask;
-  for (int k = 0; k < api::k_frame_kinds; ++k) {
-    const unsigned b = 1U << static_cast<unsigned>(k);
-    if ((mask & b) != 0 && (c.listed & b) == 0) {
-      waiters_[k].push_back(id);
-      c.listed |= b;
-    }
-  }
-  return out;
+  return n;
 }
 
 }  // namespace sanrl::server

@@ -1,11 +1,17 @@
 #pragma once
-// One agent's stream, shared by all its clients. The run thread appends each frame once, in
-// O(1) whatever the number of clients; each client pulls what its subscription asks for when
-// its socket can take a frame. A slow client is therefore never waited for: it pulls less
-// often, so its ticks and decisions are thinned (the latest wins) and its episodes merge into
+// One agent's stream, shared by all its clients. The run thread appends each frame once,
+// whatever the number of clients; each client pulls what its subscription asks for when its
+// socket can take a frame. A slow client is therefore never waited for: it pulls less often,
+// so its ticks and decisions are thinned (the latest wins) and its episodes merge into
 // coarser `episodes` batches. Only run, priorities and link frames, which are never lost, can
 // pile up; a client is closed when the oldest of them has waited too long, or when they
 // exceed a byte or frame bound (StreamLimits).
+//
+// Episodes are summed once, as they come, into buckets (up to 64 episodes or 10 ms, closed
+// early by a run, priorities or link frame, so that buckets never straddle one); a client of
+// batches merges whole buckets, so that 500 clients of a run at 6,000 episodes a second cost
+// a few thousand merges a second, not millions of additions. Only a client of every episode
+// (episode_hz 0) or of every decision reads them one by one.
 //
 // Locking: one mutex per channel. No subscriber is ever destroyed while it is held: strong
 // references made under it are moved to locals declared before the lock, and wakes are
@@ -50,17 +56,20 @@ struct StreamLimits {
   std::size_t individual_decisions = 64;
 };
 
-// Episodes summed, as an `episodes` frame reports them.
+// Episodes summed, as an `episodes` frame reports them. Outcomes and modes are counted by
+// the channel's label number, so that adding an episode is a few additions.
 struct EpisodeBatch {
   std::int64_t first = 0, last = 0, count = 0, run_id = 0;
   double reward_sum = 0, reward_min = 0, reward_max = 0;
   std::vector<double> component_sums;
   std::shared_ptr<const std::vector<std::string>> component_names;
-  std::vector<std::pair<std::string, std::int64_t>> outcomes, modes;  // few: linear search
-  double wall_time = 0;                                              // of the last episode
-  std::shared_ptr<const std::string> last_episode;                   // its frame
+  std::vector<std::int64_t> outcomes, modes;               // by label number
+  std::shared_ptr<const std::vector<std::string>> labels;  // the names of the label numbers
+  double wall_time = 0;                                    // of the last episode
+  std::shared_ptr<const std::string> last_episode;         // its frame
 
-  void add(const api::EpisodeSummary& e, const std::shared_ptr<const std::string>& frame);
+  void add(const api::EpisodeSummary& e, std::size_t outcome, std::size_t mode);
+  void merge(const EpisodeBatch& later);  // the episodes right after these
   [[nodiscard]] std::string render(std::int64_t agent) const;
 };
 
@@ -72,10 +81,16 @@ class StreamChannel {
   struct Next {
     std::shared_ptr<const std::string> frame;  // write this
     api::FrameKind kind = api::FrameKind::tick;
-    bool batch = false;                              // the frame is an `episodes` batch
-    std::optional<StreamClock::time_point> retry_at;  // nothing yet: ask again then (or when woken)
-    std::optional<std::string> close;                // it cannot keep up: close it, saying this
+    std::optional<EpisodeBatch> batch;               // or render this `episodes` batch and write it
+    // Something else is to be sent now: ask again once this is written. Otherwise the client
+    // is waiting from now on: it asks again at retry_at, or when woken.
+    bool more = false;
+    std::optional<StreamClock::time_point> retry_at;
+    std::optional<std::string> close;  // it cannot keep up: close it, saying this
   };
+
+  static constexpr std::int64_t k_bucket_episodes = 64;
+  static constexpr StreamClock::duration k_bucket_age = std::chrono::milliseconds(10);
 
   StreamChannel(std::int64_t agent, StreamLimits limits);
 
@@ -83,34 +98,45 @@ class StreamChannel {
   // Returns whether the channel has no client left.
   bool leave(Id id);
   [[nodiscard]] bool empty() const;
+  [[nodiscard]] std::int64_t agent() const { return agent_; }
   [[nodiscard]] std::size_t size() const;
   [[nodiscard]] double wanted_rate(api::FrameKind kind) const;
 
   void publish(api::Frame frame, StreamClock::time_point now);
   Next next(Id id, StreamClock::time_point now);
 
-  // For tests and metrics: the frames and bytes the channel holds for clients that have not
-  // pulled them, and what one client has waiting.
+  // For tests and metrics: the bytes the channel holds for clients that have not pulled
+  // them, and what one client has waiting of the frames never dropped.
   [[nodiscard]] std::size_t log_bytes() const;
   [[nodiscard]] std::size_t backlog_bytes(Id id) const;
 
  private:
+  using Woken = std::vector<std::shared_ptr<StreamSubscriber>>;
+
   struct Entry {
     std::uint64_t seq = 0;
     StreamClock::time_point at;
     api::Frame frame;
     std::size_t bytes = 0;
+    std::uint16_t outcome = 0, mode = 0;  // an episode's label numbers
   };
-  // A client's own queue: frames read from the log and not yet sent, oldest first; episodes
+  struct Bucket {
+    std::uint64_t first_seq = 0, last_seq = 0;
+    StreamClock::time_point at;  // of its first episode
+    EpisodeBatch batch;
+    std::shared_ptr<const api::EpisodeSummary> last;  // while open: its frame is built at the close
+  };
+  // A client's own queue: frames read from the logs and not yet sent, oldest first; episodes
   // merge into the batch at its tail.
   struct Item {
     api::FrameKind kind = api::FrameKind::run;
     StreamClock::time_point at;
-    std::shared_ptr<const std::string> text;              // a run/priorities/link or single episode
-    std::shared_ptr<const api::EpisodeSummary> episode;   // a single episode's numbers
-    std::optional<EpisodeBatch> batch;                    // or a batch of episodes
-    std::size_t bytes = 0;                                // counted against the backlog bound
-    bool sealed = false;                                  // a batch that takes no more episodes
+    std::shared_ptr<const std::string> text;             // a run/priorities/link, single episode or decision
+    std::shared_ptr<const api::EpisodeSummary> episode;  // a single episode's numbers
+    std::uint16_t outcome = 0, mode = 0;                 // and its label numbers
+    std::optional<EpisodeBatch> batch;                   // or a batch of episodes
+    std::size_t bytes = 0;                               // counted against the backlog bound
+    bool sealed = false;                                 // a batch that takes no more episodes
   };
   struct Latest {
     std::uint64_t version = 0;
@@ -119,20 +145,35 @@ class StreamChannel {
   struct Client {
     api::Subscription subscription;
     std::weak_ptr<StreamSubscriber> subscriber;
-    std::uint64_t cursor = 0;  // the next log entry it has not read
+    bool single_episodes = false;  // episode_hz 0: reads episodes one by one
+    bool every_decision = false;
+    std::uint64_t cursor = 0;          // the next run/priorities/link frame, bucket or single it has not read
+    std::uint64_t decision_cursor = 0;  // a client of batches and every decision: the next decision
     std::deque<Item> items;
     std::size_t essential_bytes = 0, essential_frames = 0, decisions = 0;
     std::uint64_t tick_seen = 0, decision_seen = 0;
     StreamClock::time_point last_tick{}, last_decision{}, last_batch{};
-    unsigned waiting = 0;  // the kinds whose arrival wakes it (bits of FrameKind)
+    unsigned waiting = 0;  // the kinds whose arrival wakes it (bits of FrameKind, and k_bucket)
     unsigned listed = 0;   // the kinds whose waiter list holds it
     std::optional<std::string> overflow;  // why it must be closed
   };
+  // Waiting for a bucket to close: what wakes a client of batches.
+  static constexpr int k_bucket = api::k_frame_kinds;
 
-  void read_log(Client& c);  // moves the log entries it has not read into its queue
-  void add_episode(Client& c, const Entry& e);
+  void read_logs(Client& c);  // moves what it has not read into its queue
+  void add_essential(Client& c, const Entry& e);
+  void add_bucket(Client& c, const Bucket& b);
+  void add_single(Client& c, const Entry& e);
+  void close_bucket(Woken& woken);
+  Next pick(Client& c, StreamClock::time_point now);
+  void wait(Client& c, Id id, StreamClock::time_point now, Next& n);
+  [[nodiscard]] StreamClock::time_point batch_due(const Client& c) const;
+  void wake(int kind, Woken& woken);
+  void set_waiting(Client& c, unsigned mask);  // and keeps bucket_waiting_ true
+  std::uint16_t label(const std::string& name);
   void trim();
   void recompute_rates();
+  [[nodiscard]] bool reads_singles(const Client& c) const { return c.single_episodes || c.every_decision; }
   static StreamClock::duration period(double hz);
 
   const std::int64_t agent_;
@@ -140,13 +181,24 @@ class StreamChannel {
   mutable std::mutex mutex_;
   std::unordered_map<Id, Client> clients_;
   Id next_id_ = 1;
-  std::deque<Entry> log_;  // episodes and run/priorities/link frames, in order
+  // In the order of one sequence number: run/priorities/link frames; episodes and decisions
+  // one by one, kept only while a client wants them so; closed buckets; and the open one.
+  std::deque<Entry> essentials_, singles_;
+  std::deque<Bucket> buckets_;
+  std::optional<Bucket> open_;
   std::uint64_t next_seq_ = 1;
-  std::size_t log_bytes_ = 0, trim_at_ = 256;
+  std::size_t bytes_ = 0, trim_at_ = 256;
   Latest tick_, decision_;
-  std::vector<Id> waiters_[api::k_frame_kinds];
+  std::shared_ptr<const std::vector<std::string>> labels_ = std::make_shared<const std::vector<std::string>>();
+  std::vector<Id> waiters_[api::k_frame_kinds + 1];
   double max_rate_[api::k_frame_kinds] = {};
-  int every_decision_clients_ = 0;  // decisions go in the log only when one wants each
+  int single_episode_clients_ = 0, every_decision_clients_ = 0;
+  int bucket_waiting_ = 0;  // clients of batches waiting for a bucket with nothing else to send
+  // Of ticks, decisions and episodes: when the last came, and the time between them.
+  StreamClock::time_point last_publish_[api::k_frame_kinds] = {};
+  StreamClock::duration interval_[api::k_frame_kinds] = {StreamClock::duration::max(), StreamClock::duration::max(),
+                                                         StreamClock::duration::max(), StreamClock::duration::max(),
+                                                         StreamClock::duration::max(), StreamClock::duration::max()};
 };
 
 }  // namespace sanrl::server

@@ -37,10 +37,15 @@ void websocket_session::on_accept(beast::error_code ec) {
   // A small kernel buffer keeps what a slow client has queued fresh and bounded, so that the
   // channel above decides what it is sent (the kernel doubles it: 32 KiB in flight).
   beast::error_code ignored;
-  beast::get_lowest_layer(ws_).socket().set_option(net::socket_base::send_buffer_size(16 * 1024), ignored);
+  auto& socket = beast::get_lowest_layer(ws_).socket();
+  socket.set_option(net::socket_base::send_buffer_size(16 * 1024), ignored);
+  // Each frame goes at once: Nagle would hold a frame behind the previous one's delayed ACK
+  // (up to 40 ms), the stream's latency tail.
+  socket.set_option(tcp::no_delay(true), ignored);
   ws_.text(true);
   metrics_.websocket_clients(+1);
   std::tie(channel_, id_) = state_->join(agent_, subscription_, shared_from_this());
+  arm_watchdog();
   do_read();
   pump();
 }
@@ -50,14 +55,22 @@ void websocket_session::do_read() {
 }
 
 void websocket_session::on_read(beast::error_code ec, std::size_t) {
-  if (ec) return;  // closed by the client, or by us
+  if (ec) {  // closed by the client, or by us: the timers let the session go
+    closing_ = true;
+    retry_timer_.cancel();
+    watchdog_.cancel();
+    return;
+  }
   buffer_.consume(buffer_.size());  // clients have nothing to say; the stream is one way
   do_read();
 }
 
 void websocket_session::wake() {
   net::post(ws_.get_executor(), [self = shared_from_this()] {
-    if (!self->writing_) self->pump();
+    if (self->writing_)
+      self->woken_ = true;  // asked again once the write is done
+    else
+      self->pump();
   });
 }
 
@@ -68,21 +81,27 @@ void websocket_session::pump() {
   const auto now = StreamClock::now();
   auto next = channel_->next(id_, now);
   if (next.close) return close_slow(*next.close);
+  if (next.batch) next.frame = std::make_shared<const std::string>(next.batch->render(agent_));
   if (next.frame) {
     writing_ = true;
+    more_ = next.more;
+    woken_ = false;
+    after_write_ = next.retry_at;
+    write_started_ = now;
     writing_frame_ = std::move(next.frame);
     metrics_.stream_frame(next.batch ? "episodes" : api::to_string(next.kind));
-    watchdog_.expires_after(state_->limits().timeout);
-    watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, shared_from_this(), ++writes_));
     ws_.async_write(net::buffer(*writing_frame_),
                     beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
     return;
   }
-  if (next.retry_at && (!retry_at_ || *next.retry_at < *retry_at_ || *retry_at_ <= now)) {
-    retry_at_ = next.retry_at;
-    retry_timer_.expires_at(*next.retry_at);
-    retry_timer_.async_wait(beast::bind_front_handler(&websocket_session::on_retry, shared_from_this()));
-  }
+  if (next.retry_at) retry_at(*next.retry_at, now);
+}
+
+void websocket_session::retry_at(StreamClock::time_point at, StreamClock::time_point now) {
+  if (retry_at_ && at >= *retry_at_ && *retry_at_ > now) return;  // an earlier one is armed
+  retry_at_ = at;
+  retry_timer_.expires_at(at);
+  retry_timer_.async_wait(beast::bind_front_handler(&websocket_session::on_retry, shared_from_this()));
 }
 
 void websocket_session::on_retry(beast::error_code ec) {
@@ -94,26 +113,45 @@ void websocket_session::on_retry(beast::error_code ec) {
 void websocket_session::on_write(beast::error_code ec, std::size_t) {
   writing_ = false;
   writing_frame_.reset();
-  watchdog_.cancel();
   if (ec) {
     closing_ = true;
     retry_timer_.cancel();
+    watchdog_.cancel();
     return;
   }
-  pump();
+  if (more_ || woken_) return pump();
+  if (after_write_) retry_at(*after_write_, StreamClock::now());
 }
 
-void websocket_session::on_watchdog(std::uint64_t write, beast::error_code ec) {
-  if (ec || !writing_ || write != writes_) return;  // that write is done
-  // The socket took nothing for the whole timeout: no close frame can get through either.
-  log_warn("stream client of agent " + std::to_string(agent_) + " took no data for " +
-           std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(state_->limits().timeout).count()) +
-           " ms; closing it");
-  if (!closing_) metrics_.stream_client_closed("stalled");
-  closing_ = true;
-  retry_timer_.cancel();
+// A few times per stream timeout: a write that has taken no data for the whole timeout, or a
+// close handshake past its deadline, ends the connection. One timer per client, not one per
+// write, since clients write tens of frames a second.
+void websocket_session::arm_watchdog() {
+  watchdog_.expires_after(std::max<StreamClock::duration>(state_->limits().timeout / 4, std::chrono::milliseconds(20)));
+  watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, shared_from_this()));
+}
+
+void websocket_session::on_watchdog(beast::error_code ec) {
+  if (ec) return;
+  const auto now = StreamClock::now();
+  const auto timeout = state_->limits().timeout;
   beast::error_code ignored;
-  beast::get_lowest_layer(ws_).socket().close(ignored);
+  if (close_deadline_ && now >= *close_deadline_) {
+    beast::get_lowest_layer(ws_).socket().close(ignored);  // the close frame was not taken
+    return;
+  }
+  if (closing_ && !close_deadline_) return;
+  if (writing_ && !closing_ && now - write_started_ > timeout) {
+    // The socket took nothing for the whole timeout: no close frame can get through either.
+    log_warn("stream client of agent " + std::to_string(agent_) + " took no data for " +
+             std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count()) + " ms; closing it");
+    metrics_.stream_client_closed("stalled");
+    closing_ = true;
+    retry_timer_.cancel();
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+    return;
+  }
+  arm_watchdog();
 }
 
 void websocket_session::close_slow(const std::string& reason) {
@@ -123,12 +161,7 @@ void websocket_session::close_slow(const std::string& reason) {
   retry_timer_.cancel();
   // The close frame says why; a client that does not take even that within the timeout (at
   // least 5 s, to read what it has queued) is cut off.
-  watchdog_.expires_after(std::max<StreamClock::duration>(state_->limits().timeout, std::chrono::seconds(5)));
-  watchdog_.async_wait([self = shared_from_this()](beast::error_code ec) {
-    if (ec) return;
-    beast::error_code ignored;
-    beast::get_lowest_layer(self->ws_).socket().close(ignored);
-  });
+  close_deadline_ = StreamClock::now() + std::max<StreamClock::duration>(state_->limits().timeout, std::chrono::seconds(5));
   websocket::close_reason why(websocket::close_code::try_again_later, reason.substr(0, 120));
   ws_.async_close(why, [self = shared_from_this()](beast::error_code) { self->watchdog_.cancel(); });
 }
@@ -138,6 +171,7 @@ void websocket_session::close() {
     if (self->closing_) return;
     self->closing_ = true;
     self->retry_timer_.cancel();
+    self->watchdog_.cancel();
     if (self->writing_) {
       beast::error_code ignored;
       beast::get_lowest_layer(self->ws_).socket().close(ignored);

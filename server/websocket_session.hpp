@@ -37,8 +37,10 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   void on_read(beast::error_code ec, std::size_t bytes);
   void pump();
   void on_retry(beast::error_code ec);
+  void retry_at(StreamClock::time_point at, StreamClock::time_point now);
   void on_write(beast::error_code ec, std::size_t bytes);
-  void on_watchdog(std::uint64_t write, beast::error_code ec);
+  void arm_watchdog();
+  void on_watchdog(beast::error_code ec);
   void close_slow(const std::string& reason);
 
   websocket::stream<beast::tcp_stream> ws_;
@@ -51,10 +53,14 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   StreamChannel::Id id_ = 0;
   std::shared_ptr<const std::string> writing_frame_;  // must outlive its write
   net::steady_timer retry_timer_;  // the next frame a rate allows
-  net::steady_timer watchdog_;     // a write, or the closing handshake, that takes too long
+  net::steady_timer watchdog_;     // a write, or the closing handshake, that takes too long (periodic)
   std::optional<StreamClock::time_point> retry_at_;
-  std::uint64_t writes_ = 0;  // the watchdog's: which write it watches
+  StreamClock::time_point write_started_{};
+  std::optional<StreamClock::time_point> close_deadline_;  // a close frame sent: cut off after
+  std::optional<StreamClock::time_point> after_write_;  // when to ask again once the write is done
   bool writing_ = false, closing_ = false;
+  bool more_ = false;   // the channel has more to send at once
+  bool woken_ = false;  // woken while writing
 };
 
 }  // namespace sanrl::server

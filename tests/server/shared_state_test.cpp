@@ -33,8 +33,11 @@ class LeavingClient final : public StreamSubscriber {
   }
   // Pulls as a session does when woken: on the waking thread, after the channel's lock.
   void wake() override {
-    for (int i = 0; i < 4; ++i)
-      if (!channel_->next(id_, StreamClock::now()).frame) break;
+    for (int i = 0; i < 4; ++i) {
+      auto next = channel_->next(id_, StreamClock::now());
+      if (next.batch) (void)next.batch->render(channel_->agent());
+      else if (!next.frame) break;
+    }
     ++wakes;
   }
   void close() override { ++closes; }

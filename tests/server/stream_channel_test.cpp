@@ -63,6 +63,10 @@ Received drain(StreamChannel& c, StreamChannel::Id id, StreamClock::time_point n
       r.closed = next.close;
       break;
     }
+    if (next.batch) {
+      r.frames.push_back(json::parse(next.batch->render(c.agent())));
+      continue;
+    }
     if (!next.frame) {
       r.retry_at = next.retry_at;
       break;
@@ -327,16 +331,20 @@ TEST(StreamChannel, AWaitingClientIsWokenByWhatItCanSendAtOnce) {
   c.publish(frame(api::FrameKind::tick, "b"), t0);
   EXPECT_EQ(client->wakes, 1) << "woken once until it pulls";
   ASSERT_TRUE(c.next(id, t0).frame);
-  EXPECT_FALSE(c.next(id, t0 + 10ms).frame);
-  c.publish(frame(api::FrameKind::tick, "c"), t0 + 20ms);
-  EXPECT_EQ(client->wakes, 2) << "a tick inside the period wakes it to arm its timer";
-  const auto n = c.next(id, t0 + 20ms);
+  // Inside the period it is left to its timer: the run thread does not wake it for ticks.
+  const auto n = c.next(id, t0 + 10ms);
   EXPECT_FALSE(n.frame);
   ASSERT_TRUE(n.retry_at);
+  EXPECT_EQ(*n.retry_at, t0 + 100ms);
+  c.publish(frame(api::FrameKind::tick, "c"), t0 + 20ms);
   c.publish(frame(api::FrameKind::tick, "d"), t0 + 30ms);
-  EXPECT_EQ(client->wakes, 2) << "its timer will send the latest: no wake";
+  EXPECT_EQ(client->wakes, 1);
   c.publish(frame(api::FrameKind::run, "r"), t0 + 30ms);
-  EXPECT_EQ(client->wakes, 3) << "a run frame goes at once";
+  EXPECT_EQ(client->wakes, 2) << "a run frame goes at once";
+  const auto r = drain(c, id, t0 + 100ms);
+  ASSERT_EQ(r.frames.size(), 2U);
+  EXPECT_EQ(r.frames[0]["tag"], "r");
+  EXPECT_EQ(r.frames[1]["tag"], "d") << "then, at the period's end, the latest tick";
 }
 
 TEST(StreamChannel, LeavingClientsLeaveNothingBehind) {
