@@ -33,11 +33,16 @@ gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180
 
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
-add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp support/daemon.cpp)
+add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp api/churn_test.cpp support/daemon.cpp)
 target_link_libraries(api_tests PRIVATE sanrl::agent sanrl::sim sanrl_test_support SQLite::SQLite3 Threads::Threads
                                         nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
-target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
+target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>" $<$<CONFIG:Release>:SANRL_OPTIMIZED>)
 add_dependencies(api_tests sanrld)
+# The churn test drives the stream with the load tool (bench/ws_load.cpp), built with the benchmarks.
+if(SANRL_BUILD_BENCHMARKS)
+  target_compile_definitions(api_tests PRIVATE SANRL_WS_LOAD="$<TARGET_FILE:sanrl_ws_load>")
+  add_dependencies(api_tests sanrl_ws_load)
+endif()
 
 # The robot bridge end to end: sanrld with sanrl-simbot, and with a robot the test plays.
 add_executable(bridge_tests bridge/bridge_test.cpp bridge/rosbridge_test.cpp support/daemon.cpp)

@@ -1,5 +1,7 @@
 #include "tests/support/daemon.hpp"
 
+#include <optional>
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -162,6 +164,50 @@ nlohmann::json Daemon::wait_run(std::int64_t agent, std::int64_t run, std::chron
       },
       timeout);
   return r;
+}
+
+struct HttpClient::Impl {
+  unsigned short port = 0;
+  net::io_context ioc;
+  std::optional<beast::tcp_stream> stream;
+  beast::flat_buffer buffer;
+};
+
+HttpClient::HttpClient(unsigned short port) : impl_(std::make_unique<Impl>()) { impl_->port = port; }
+
+HttpClient::~HttpClient() = default;
+
+HttpResult HttpClient::request(const std::string& method, const std::string& target, const std::string& body,
+                               const std::map<std::string, std::string>& headers) {
+  auto& impl = *impl_;
+  for (int attempt = 0;; ++attempt) {
+    try {
+      if (!impl.stream) {
+        impl.stream.emplace(impl.ioc);
+        impl.stream->connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), impl.port));
+        impl.buffer.clear();
+      }
+      impl.stream->expires_after(std::chrono::seconds(30));
+      http::request<http::string_body> req{http::string_to_verb(method), target, 11};
+      req.set(http::field::host, "127.0.0.1");
+      req.keep_alive(true);
+      for (const auto& [k, v] : headers) req.set(k, v);
+      req.body() = body;
+      req.prepare_payload();
+      http::write(*impl.stream, req);
+      http::response<http::string_body> res;
+      http::read(*impl.stream, impl.buffer, res);
+      HttpResult out;
+      out.status = static_cast<int>(res.result_int());
+      for (const auto& f : res) out.headers[std::string(f.name_string())] = std::string(f.value());
+      out.body = res.body();
+      if (!res.keep_alive()) impl.stream.reset();
+      return out;
+    } catch (const beast::system_error&) {
+      impl.stream.reset();  // the daemon closed an idle connection: once more on a new one
+      if (attempt > 0) throw;
+    }
+  }
 }
 
 struct StreamClient::Impl {

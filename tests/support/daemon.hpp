@@ -59,6 +59,22 @@ class Daemon {
   mutable int exit_code_ = -1;
 };
 
+// One keep-alive HTTP connection to a daemon, reopened when the daemon closes it: a client
+// that sends many requests, as a dashboard or a script does.
+class HttpClient {
+ public:
+  explicit HttpClient(unsigned short port);
+  ~HttpClient();
+  HttpClient(const HttpClient&) = delete;
+  HttpClient& operator=(const HttpClient&) = delete;
+  HttpResult request(const std::string& method, const std::string& target, const std::string& body = "",
+                     const std::map<std::string, std::string>& headers = {});
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 // sanrl-simbot on 127.0.0.1 (port 0: a free one), for bridge tests.
 class Simbot {
  public:

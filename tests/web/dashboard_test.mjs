@@ -2,8 +2,9 @@
 // playwright-core) against a real sanrld on 127.0.0.1, through the page only; the REST API is
 // read beside it to check that the page agrees.
 //
-//   node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR
+//   node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch]
 //
+// With `watch`, only the long story: a 100,000-episode training run watched for a minute.
 // SANRLD serves the dashboard built into it, which must be DIST_DIR's files byte for byte
 // (the bundle this build made); screenshots go to ARTEFACT_DIR. Chromium is
 // $SANRL_CHROMIUM or /usr/bin/chromium; playwright-core is found through NODE_PATH.
@@ -587,12 +588,86 @@ async function symbolicStory(binary) {
   await daemon.stop();
 }
 
+// ---- a long training run, watched ----------------------------------------------------------
+//
+// 100,000-episode training runs at pace max, watched for 60 s (a new run is started from the
+// page whenever one ends): the page's stream is never closed or reopened, the curve grows
+// with every sample, and the episodes the page counts trail the stored ones by at most one
+// batch; when a run ends the page holds every episode, one by one in the table.
+async function watchStory(binary) {
+  const daemon = await new Daemon(binary, '', 'watch').ready();
+  const created = await daemon.rest('POST', '/v1/agents', { name: 'long', network: 'navigation', learner: 'san-rl', world: { kind: 'sim', map: 'paper' }, seed: 3 });
+  check(created.status === 201, `creating the agent answered ${created.status}`);
+  const agentId = created.body.id;
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/#agent=${agentId}`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await waitFor('the stream to open', async () => page.evaluate(() => window.sanrlDashboard.streamOpens === 1));
+  const stored = async () => (await daemon.get(`/v1/agents/${agentId}`)).episodes;
+  const startRun = async () => {
+    await page.selectOption(tid('run-mode'), 'train');
+    await page.fill(tid('run-episodes'), '100000');
+    await page.selectOption(tid('run-pace'), 'max');
+    await page.click(tid('run-start'));
+    await waitFor('the run to start', async () => (await runStatus(page)) === 'running' || (await runStatus(page)) === 'queued', 10000, 50);
+  };
+  await startRun();
+  const start = Date.now();
+  const samples = [];
+  let runs = 1;
+  while (Date.now() - start < 60000) {
+    await sleep(3000);
+    const before = await stored();
+    const [count, batch, opens, closes, status, lag, renderMs] = await page.evaluate(() => [
+      Number(document.querySelector('[data-testid="curve"]').dataset.episodes),
+      window.sanrlDashboard.largestBatch, window.sanrlDashboard.streamOpens, window.sanrlDashboard.streamCloses,
+      document.querySelector('[data-testid="run-status"]').dataset.status, window.sanrlDashboard.streamLagMs,
+      window.sanrlDashboard.curveRenderMs]);
+    const after = await stored();
+    samples.push({ t: Math.round((Date.now() - start) / 1000), before, count, after, batch, status, lag: Math.round(lag), renderMs: Math.round(renderMs) });
+    check(opens === 1 && closes === 0, `the stream was closed ${closes} and opened ${opens} times while watching`);
+    if (status === 'completed') {
+      // Every episode, one by one: the latest rows of the table are consecutive.
+      const total = after;
+      await waitFor(`the page to hold all ${total} episodes`, async () => (await page.locator(tid('curve')).getAttribute('data-episodes')) === String(total), 30000, 200);
+      await waitFor('the table to list the stored episodes one by one', async () => {
+        const rows = await page.locator(`${tid('episodes-table')} tbody tr`).evaluateAll((rs) => rs.slice(0, 3).map((r) => Number(r.dataset.index)));
+        return rows.length === 3 && rows[0] === total - 1 && rows[1] === total - 2 && rows[2] === total - 3;
+      }, 30000, 200);
+      log(`run ${runs} ended at ${samples[samples.length - 1].t} s: the page holds all ${total} episodes`);
+      if (Date.now() - start < 50000) {
+        await startRun();
+        runs += 1;
+      } else {
+        break;
+      }
+      continue;
+    }
+    // Behind by the batch the daemon is gathering and the one on its way, no more; and the
+    // page reads its frames as they come.
+    check(count <= after && count >= before - 2 * batch, `the page shows ${count} episodes, the daemon stored ${before}..${after}, a batch is at most ${batch}; samples ${JSON.stringify(samples)}`);
+    check(lag < 1000, `a frame took ${Math.round(lag)} ms to reach the page; samples ${JSON.stringify(samples)}`);
+    const previous = samples.length > 1 ? samples[samples.length - 2] : null;
+    if (previous && previous.status !== 'completed') check(count > previous.count, `the curve did not grow: ${JSON.stringify(samples.slice(-2))}`);
+  }
+  log(`watched ${runs} run(s): ${samples.map((x) => `${x.t}s ${x.count}/${x.before} (lag ${x.lag} ms)`).join(', ')}`);
+  check(samples.filter((x) => x.status !== 'completed').length >= 4, 'fewer than four samples while a run was going');
+  await shot(page, '13-watch-long-run');
+  const final = await page.evaluate(() => [window.sanrlDashboard.streamOpens, window.sanrlDashboard.streamCloses]);
+  check(final[0] === 1 && final[1] === 0, `the stream was reopened (${final})`);
+  const metrics = await (await fetch(`${daemon.base}/metrics`)).text();
+  check(/sanrl_stream_clients_closed_total\{reason="slow"\} 0/.test(metrics) && /sanrl_stream_clients_closed_total\{reason="stalled"\} 0/.test(metrics),
+    'the daemon closed a stream client while the page watched');
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
 let chromiumPath;
 
 async function main() {
-  const [binary, dist, artefactDir] = process.argv.slice(2);
-  if (!binary || !dist || !artefactDir) {
-    console.error('usage: node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR');
+  const [binary, dist, artefactDir, story] = process.argv.slice(2);
+  if (!binary || !dist || !artefactDir || (story && story !== 'watch')) {
+    console.error('usage: node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch]');
     process.exit(2);
   }
   chromiumPath = process.env.SANRL_CHROMIUM || '/usr/bin/chromium';
@@ -608,6 +683,10 @@ async function main() {
   fs.mkdirSync(artefacts, { recursive: true });
   log(`sanrld ${binary}, dashboard ${path.resolve(dist)}, Chromium ${chromiumPath}, screenshots in ${artefacts}`);
 
+  if (story === 'watch') {
+    await watchStory(path.resolve(binary));
+    return;
+  }
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
   await symbolicStory(path.resolve(binary));
@@ -616,7 +695,7 @@ async function main() {
 let code = 0;
 try {
   await main();
-  log('PASS: web.dashboard');
+  log(`PASS: web.${process.argv[5] === 'watch' ? 'watch' : 'dashboard'}`);
 } catch (err) {
   code = 1;
   console.error(err instanceof Failure ? `FAIL: ${err.message}` : `FAIL: ${err.stack || err}`);

@@ -8,6 +8,7 @@ import { $, el, fmt, themeColor } from './ui.js';
 
 const WINDOW = 20;
 const TABLE_ROWS = 300;
+const MAX_DRAWN = 4000;
 
 export class CurveView {
   constructor() {
@@ -18,17 +19,29 @@ export class CurveView {
     this.tableEmpty = $('episodes-empty');
     this.tableWrap = $('episodes-wrap');
     this.count = $('episodes-count');
-    this.episodes = new Map(); // index -> episode
-    this.batches = new Map(); // first index -> {first, last, count, mean, mode}
     this.plot = null;
-    this.dirty = false;
     this.timer = null;
+    this.reset();
     new ResizeObserver(() => this.resize()).observe(this.container.parentElement);
   }
 
+  // The model, kept incrementally: episodes arrive in order almost always, and a curve of a
+  // hundred thousand episodes must not be sorted again for every batch.
+  reset() {
+    this.episodes = new Map(); // index -> stored episode (pages, `episode` frames)
+    this.batches = new Map(); // first index -> {first, last, count, mean, mode}
+    this.rows = []; // the table: stored episodes and the batches' last ones, by index
+    this.rowIndex = new Set();
+    this.points = []; // what is drawn, by x: {x, value, count, mode}
+    this.data = [[], [], [], [], []];
+    this.win = { train: [], test: [] };
+    this.counts = { train: 0, test: 0 };
+    this.ma = { train: null, test: null };
+    this.largestBatch = 0;
+  }
+
   clear() {
-    this.episodes.clear();
-    this.batches.clear();
+    this.reset();
     // A fresh plot for the next agent: no scales left over from this one.
     if (this.plot) this.plot.destroy();
     this.plot = null;
@@ -36,22 +49,136 @@ export class CurveView {
   }
 
   // Stored episodes (GET .../episodes items) or `episode` frames, in any order. Stored pages
-  // are the whole history: batches they cover are dropped.
+  // are the whole history: batches they cover give way to their episodes.
   add(items) {
-    for (const e of items) this.episodes.set(e.index, e);
-    for (const [first, b] of this.batches) {
-      if (this.episodes.has(b.first) && this.episodes.has(b.last) && (b.count <= 2 || this.episodes.has(b.first + 1))) this.batches.delete(first);
+    let inOrder = true;
+    const ranges = [...this.batches.values()].sort((a, b) => a.first - b.first);
+    const inBatch = (index) => {
+      let lo = 0, hi = ranges.length;
+      while (lo < hi) {
+        const mid = (lo + hi) >> 1;
+        if (ranges[mid].last < index) lo = mid + 1;
+        else hi = mid;
+      }
+      return lo < ranges.length && ranges[lo].first <= index;
+    };
+    for (const e of items) {
+      const known = this.episodes.has(e.index);
+      this.episodes.set(e.index, e);
+      this.addRow(e);
+      if (known) continue;
+      const covered = inBatch(e.index);
+      if (covered) inOrder = false;
+      else if (inOrder && !this.appendPoint({ x: e.index, value: e.reward, count: 1, mode: e.mode })) inOrder = false;
+    }
+    if (!inOrder) {
+      for (const [first, b] of this.batches) {
+        let all = true;
+        for (let i = b.first; i <= b.last && all; i++) all = this.episodes.has(i);
+        if (all) this.batches.delete(first);
+      }
+      this.rebuild();
     }
     this.schedule();
   }
 
   // An `episodes` frame: one point for the range; its last episode goes in the table.
   addBatch(f) {
-    if (!(this.episodes.has(f.first) && this.episodes.has(f.last))) {
-      this.batches.set(f.first, { first: f.first, last: f.last, count: f.count, mean: f.reward.mean, mode: (Object.keys(f.modes)[0] || 'train') });
-    }
-    if (f.last_episode) this.episodes.set(f.last, this.fromFrame(f.last_episode));
+    this.largestBatch = Math.max(this.largestBatch, f.count);
+    if (this.episodes.has(f.first) && this.episodes.has(f.last)) return;
+    const b = { first: f.first, last: f.last, count: f.count, mean: f.reward.mean, mode: Object.keys(f.modes)[0] || 'train' };
+    this.batches.set(f.first, b);
+    if (f.last_episode) this.addRow(this.fromFrame(f.last_episode));
+    if (!this.appendPoint({ x: b.last, value: b.mean, count: b.count, mode: b.mode })) this.rebuild();
     this.schedule();
+  }
+
+  addRow(e) {
+    if (this.rowIndex.has(e.index)) {
+      const at = this.rows.findIndex((r) => r.index === e.index);
+      if (at >= 0) this.rows[at] = e;
+      return;
+    }
+    this.rowIndex.add(e.index);
+    if (!this.rows.length || e.index > this.rows[this.rows.length - 1].index) {
+      this.rows.push(e);
+      return;
+    }
+    let lo = 0, hi = this.rows.length;
+    while (lo < hi) {
+      const mid = (lo + hi) >> 1;
+      if (this.rows[mid].index < e.index) lo = mid + 1;
+      else hi = mid;
+    }
+    this.rows.splice(lo, 0, e);
+  }
+
+  // Appends a point after the last one, with its moving average; false when it is not after.
+  appendPoint(p) {
+    const last = this.points[this.points.length - 1];
+    if (last && p.x <= last.x) return false;
+    this.points.push(p);
+    const w = this.win[p.mode] || (this.win[p.mode] = []);
+    w.push(p);
+    if (w.length > WINDOW) w.shift();
+    this.counts[p.mode] = (this.counts[p.mode] || 0) + p.count;
+    // The last 20 episodes, a batch counting as its episodes.
+    let left = WINDOW, sum = 0;
+    for (let i = w.length - 1; i >= 0 && left > 0; i--) {
+      const take = Math.min(left, w[i].count);
+      sum += take * w[i].value;
+      left -= take;
+    }
+    this.ma[p.mode] = sum / (WINDOW - left);
+    const [x, train, trainMa, test, testMa] = this.data;
+    x.push(p.x);
+    train.push(p.mode === 'train' ? p.value : null);
+    trainMa.push(p.mode === 'train' ? this.ma.train : null);
+    test.push(p.mode === 'test' ? p.value : null);
+    testMa.push(p.mode === 'test' ? this.ma.test : null);
+    return true;
+  }
+
+  rebuild() {
+    const covered = new Set();
+    const points = [];
+    for (const b of this.batches.values()) {
+      points.push({ x: b.last, value: b.mean, count: b.count, mode: b.mode });
+      for (let i = b.first; i <= b.last; i++) covered.add(i);
+    }
+    for (const e of this.episodes.values()) if (!covered.has(e.index)) points.push({ x: e.index, value: e.reward, count: 1, mode: e.mode });
+    points.sort((a, b) => a.x - b.x);
+    this.points = [];
+    this.data = [[], [], [], [], []];
+    this.win = { train: [], test: [] };
+    this.counts = { train: 0, test: 0 };
+    this.ma = { train: null, test: null };
+    for (const p of points) this.appendPoint(p);
+  }
+
+  // What uPlot draws: every point, or beyond MAX_DRAWN points, consecutive points merged (each
+  // mode apart) into one at their mean: the plot has fewer pixels than a long run has episodes.
+  drawn() {
+    const n = this.points.length;
+    if (n <= MAX_DRAWN) return this.data;
+    const k = Math.ceil(n / MAX_DRAWN);
+    const [x, train, trainMa, test, testMa] = this.data;
+    const out = [[], [], [], [], []];
+    for (let i = 0; i < n; i += k) {
+      const end = Math.min(n, i + k);
+      let sumTrain = 0, nTrain = 0, sumTest = 0, nTest = 0, maTrain = null, maTest = null;
+      for (let j = i; j < end; j++) {
+        const c = this.points[j].count;
+        if (train[j] != null) { sumTrain += c * train[j]; nTrain += c; maTrain = trainMa[j]; }
+        if (test[j] != null) { sumTest += c * test[j]; nTest += c; maTest = testMa[j]; }
+      }
+      out[0].push(x[end - 1]);
+      out[1].push(nTrain ? sumTrain / nTrain : null);
+      out[2].push(maTrain);
+      out[3].push(nTest ? sumTest / nTest : null);
+      out[4].push(maTest);
+    }
+    return out;
   }
 
   // The first episode only a batch stands for, if any.
@@ -70,61 +197,21 @@ export class CurveView {
 
   // How many episodes the curve stands for.
   get size() {
-    let n = 0;
-    for (const p of this.points()) n += p.count;
-    return n;
+    return this.counts.train + this.counts.test;
   }
 
-  // Coalesces bursts of episodes (hundreds a second at pace max) into a few redraws.
+  // The count is shown at once; the plot and the table are redrawn at most 10 times a second
+  // (the stream's batch rate), and never for more than a fifth of the time, so that a long
+  // curve never keeps the page from reading its stream.
   schedule() {
+    this.container.dataset.episodes = String(this.size);
     if (this.timer) return;
     this.timer = setTimeout(() => {
       this.timer = null;
+      const t = performance.now();
       this.render();
-    }, 200);
-  }
-
-  // What is drawn: every batch, and every single episode no batch covers, by index.
-  points() {
-    const covered = new Set();
-    for (const b of this.batches.values()) covered.add(b.last);
-    const out = [];
-    for (const b of this.batches.values()) out.push({ x: b.last, value: b.mean, count: b.count, mode: b.mode });
-    for (const e of this.episodes.values()) {
-      if (!covered.has(e.index)) out.push({ x: e.index, value: e.reward, count: 1, mode: e.mode });
-    }
-    return out.sort((a, b) => a.x - b.x);
-  }
-
-  data() {
-    const points = this.points();
-    const x = [], train = [], trainMa = [], test = [], testMa = [];
-    // The moving average over the last 20 episodes, a batch counting as its episodes.
-    const win = { train: [], test: [] };
-    const counts = { train: 0, test: 0 };
-    const average = (w) => {
-      let left = WINDOW, sum = 0;
-      for (let i = w.length - 1; i >= 0 && left > 0; i--) {
-        const take = Math.min(left, w[i].count);
-        sum += take * w[i].value;
-        left -= take;
-      }
-      return sum / (WINDOW - left);
-    };
-    const ma = { train: null, test: null };
-    for (const p of points) {
-      x.push(p.x);
-      const w = win[p.mode] || (win[p.mode] = []);
-      w.push(p);
-      if (w.length > WINDOW) w.shift();
-      counts[p.mode] = (counts[p.mode] || 0) + p.count;
-      ma[p.mode] = average(w);
-      train.push(p.mode === 'train' ? p.value : null);
-      trainMa.push(p.mode === 'train' ? ma.train : null);
-      test.push(p.mode === 'test' ? p.value : null);
-      testMa.push(p.mode === 'test' ? ma.test : null);
-    }
-    return { points, data: [x, train, trainMa, test, testMa], counts, ma };
+      this.renderMs = performance.now() - t;
+    }, Math.max(100, 4 * (this.renderMs || 0)));
   }
 
   makePlot(width, height) {
@@ -166,22 +253,21 @@ export class CurveView {
   }
 
   render() {
-    const { points, data, counts, ma } = this.data();
-    const total = counts.train + counts.test;
-    this.container.dataset.points = String(points.length);
+    const total = this.size;
+    this.container.dataset.points = String(this.points.length);
     this.container.dataset.episodes = String(total);
-    this.empty.hidden = points.length > 0;
+    this.empty.hidden = this.points.length > 0;
     if (!this.plot) {
       const { width, height } = this.size2d();
       this.plot = this.makePlot(width, height);
     }
-    this.plot.setData(data);
+    this.plot.setData(this.drawn());
     const parts = [];
     for (const mode of ['train', 'test']) {
-      if (counts[mode]) parts.push(`${mode} ${counts[mode]} · last-${Math.min(WINDOW, counts[mode])} avg ${fmt(ma[mode], 3)}`);
+      if (this.counts[mode]) parts.push(`${mode} ${this.counts[mode]} · last-${Math.min(WINDOW, this.counts[mode])} avg ${fmt(this.ma[mode], 3)}`);
     }
     this.summary.textContent = parts.join('   ');
-    this.renderTable([...this.episodes.values()].sort((a, b) => a.index - b.index), total);
+    this.renderTable(this.rows, total);
   }
 
   renderTable(sorted, total) {

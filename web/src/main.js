@@ -331,6 +331,7 @@ function setStreamState(kind, detail) {
 // ---- stream frames ------------------------------------------------------------------------
 
 function onFrame(f) {
+  if (typeof f.wall_time === 'number') state.streamLagMs = Date.now() - 1000 * f.wall_time;
   const agent = state.selected;
   if (!agent || f.agent_id !== agent.id) return;
   switch (f.type) {
@@ -587,5 +588,10 @@ window.sanrlDashboard = {
   // How often the stream of the selected agent opened and closed (a reconnect shows in both).
   get streamOpens() { return state.stream ? state.stream.opens : 0; },
   get streamCloses() { return state.stream ? (state.stream.closes || 0) : 0; },
+  // The most episodes one `episodes` batch brought (how far the curve may trail the store).
+  get largestBatch() { return curve.largestBatch; },
+  // How long the last frame took from the daemon to the page (ms).
+  get streamLagMs() { return state.streamLagMs; },
+  get curveRenderMs() { return curve.renderMs; },
   graph: () => network.snapshot(),
 };
