@@ -858,8 +858,9 @@ paths:
         even those: when one of them has waited longer than the stream timeout
         (`sanrld --stream-timeout`, 10 s by default), or more than 4,096 of them or 1 MiB are
         waiting for it, it is sent a close frame with code 1013 (try again later) and the
-        reason; when a single write takes no data for the stream timeout (the client reads
-        nothing at all), its connection is closed without one, since no frame can reach it.
+        reason (it gets at least 5 s to take it); when a single write takes no data for the
+        stream timeout (the client reads nothing at all), its connection is closed without one,
+        since no frame can reach it (checked four times per timeout: within 1.25 times it).
         Both are counted in `sanrl_stream_clients_closed_total`. A slow client never slows an
         episode or another client. The stream is closed with 1001 (going away) when the
         daemon stops. A plain GET without the upgrade is 426.
