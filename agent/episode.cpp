@@ -20,10 +20,19 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
         ++result.decisions;
         if (!d->executable) ++result.wasted_decisions;
         if (d->explored) ++result.explored_decisions;
+        if (d->fallback) ++result.fallbacks;
+        if (d->overruled) ++result.overruled;
         if (observer) observer->on_decision(state, *d, learner.activation());
         world.start(binding.behaviour[d->module]);
       } else {
-        world.stop();  // nothing executable: wait for the state to change
+        // Nothing chosen: wait for the state to change. Counted when something could have run.
+        const auto& net = learner.network();
+        for (std::size_t x = 0; x < net.modules.size(); ++x)
+          if (net.executable(x, state)) {
+            ++result.undecided;
+            break;
+          }
+        world.stop();
       }
       must_decide = false;
     }
@@ -33,7 +42,8 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
       observer->on_tick(world);
       if (observer->cancelled()) {
         result.cancelled = true;
-        return result;  // the learner's history is dropped at the next begin_episode
+        learner.discard_episode();  // and its history is dropped at the next begin_episode
+        return result;
       }
     }
     if (world.episode_over()) break;

@@ -17,8 +17,13 @@ struct EpisodeResult {
   std::size_t decisions = 0;
   std::size_t wasted_decisions = 0;  // decisions for a module that was not executable
   std::size_t explored_decisions = 0;
+  // Decisions where a module was executable and none was chosen (the paper's SAN-RL when no
+  // activation reaches θ within the cycle bound); the sound learners take the most active.
+  std::size_t undecided = 0;
+  std::size_t fallbacks = 0;  // decisions taken so, by the most active executable module
+  std::size_t overruled = 0;  // decisions where known values overruled the network
   std::size_t ticks = 0;
-  bool cancelled = false;  // stopped by the observer: no reward, no update
+  bool cancelled = false;  // stopped by the observer: no reward, no update (Learner::discard_episode)
 };
 
 // Watches an episode (the daemon's stream, a trajectory recorder); default: nothing.

@@ -1,5 +1,6 @@
 #include "agent/learner.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -11,6 +12,7 @@ std::string_view to_string(LearnerKind kind) {
   switch (kind) {
     case LearnerKind::san_rl: return "san-rl";
     case LearnerKind::san_rl_vector: return "san-rl-vector";
+    case LearnerKind::san_rl_consistent: return "san-rl-consistent";
     case LearnerKind::q_learning: break;
   }
   return "q-learning";
@@ -19,15 +21,31 @@ std::string_view to_string(LearnerKind kind) {
 std::optional<LearnerKind> learner_kind_from_string(std::string_view name) {
   if (name == "san-rl") return LearnerKind::san_rl;
   if (name == "san-rl-vector") return LearnerKind::san_rl_vector;
+  if (name == "san-rl-consistent") return LearnerKind::san_rl_consistent;
   if (name == "q-learning") return LearnerKind::q_learning;
   return std::nullopt;
 }
 
 std::optional<Error> validate(const LearnerParams& p) {
-  const std::pair<const char*, double> fields[] = {{"gamma", p.gamma}, {"alpha", p.alpha}, {"epsilon", p.epsilon}};
+  const std::pair<const char*, double> fields[] = {
+      {"gamma", p.gamma}, {"alpha", p.alpha}, {"epsilon", p.epsilon}, {"alpha_min", p.alpha_min}};
   for (const auto& [name, v] : fields)
     if (!std::isfinite(v) || v < 0 || v > 1) return Error{name, "must be a number in [0, 1]"};
+  if (!std::isfinite(p.trust) || p.trust < 0 || p.trust > 1e6) return Error{"trust", "must be a number in [0, 1000000]"};
   return std::nullopt;
+}
+
+LearnerParams default_params(LearnerKind kind) {
+  LearnerParams p;
+  if (kind == LearnerKind::san_rl_consistent) {
+    p.gamma = 1;
+    p.first_visit = true;
+    p.alpha_min = 0.05;
+    p.centre = true;
+    p.fallback = true;
+    p.trust = 3;
+  }
+  return p;
 }
 
 Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
@@ -36,6 +54,7 @@ Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams 
       params_(params),
       priorities_(net_->network().default_priorities()),
       q_(std::max<std::size_t>(value_tables, 1), QTable(net_->module_count())),
+      visits_(net_->module_count()),
       rng_(seed) {
   if (auto e = validate(params_)) throw std::invalid_argument(e->what());
 }
@@ -58,6 +77,14 @@ std::vector<double> Learner::priorities() const {
 void Learner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   rng_.reseed(episode_seed);
   mode_ = mode;
+  touched_.clear();
+}
+
+double Learner::step(const State& s, std::size_t x) {
+  double& n = visits_.at(s, x);
+  n += 1;
+  if (std::find(touched_.begin(), touched_.end(), Touched{s, x}) == touched_.end()) touched_.push_back({s, x});
+  return params_.alpha_min > 0 ? std::max(1.0 / n, params_.alpha_min) : params_.alpha;
 }
 
 // ---- SAN-RL ----
@@ -73,35 +100,77 @@ std::span<const double> SanRlLearner::value_row(const State& s, std::span<const 
   return q_.front().row(s);
 }
 
+std::span<const double> SanRlLearner::value_input(const State& s, std::span<const double> values,
+                                                  std::vector<double>& scratch) const {
+  if (!params_.centre) return values;
+  const auto& net = network();
+  const auto visited = visits_.row(s);
+  double sum = 0;
+  std::size_t tried = 0;
+  for (std::size_t x = 0; x < values.size(); ++x)
+    if (visited[x] > 0 && net.executable(x, s)) {
+      sum += values[x];
+      ++tried;
+    }
+  const double mean = tried ? sum / static_cast<double>(tried) : 0.0;
+  scratch.assign(values.size(), 0.0);
+  for (std::size_t x = 0; x < values.size(); ++x)
+    if (visited[x] > 0 && net.executable(x, s)) scratch[x] = values[x] - mean;
+  return scratch;
+}
+
 void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
   selector_.reset();
   history_.clear();
 }
 
-std::optional<Decision> SanRlLearner::decide(const State& s) {
+std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
+                                             std::vector<double>& values_scratch,
+                                             std::vector<double>& input_scratch) const {
   const auto w = priorities();
-  selector_.situate(s, w, value_row(s, w, value_scratch_));
-  const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
-  auto selection = selector_.decide(epsilon, rng_);
+  const auto values = value_row(s, w, values_scratch);
+  selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
+  auto selection = selector.decide(epsilon, rng, params_.fallback);
   if (!selection) return std::nullopt;
-  history_.emplace_back(s, selection->module);
-  const auto& alpha = selector_.activation();
-  decision_activation_.assign(alpha.data(), alpha.data() + alpha.size());
-  decision_activation_[selection->module] = selection->activation;
-  return Decision{selection->module, selection->explored, true, selection->cycles, selection->theta};
+  Decision d{selection->module, selection->explored, true, selection->cycles, selection->theta, selection->fallback, false};
+  if (!d.explored) review(s, values, selector.executable_modules(), d);
+  // The module that runs is the one whose activation goes back to 0.
+  if (d.module != selection->module) selector.override_choice(selection->module, selection->activation, d.module);
+  return d;
 }
 
-void SanRlLearner::update_from_history(QTable& table, double reward) {
+std::optional<Decision> SanRlLearner::decide(const State& s) {
+  const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
+  auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_);
+  if (!d) return std::nullopt;
+  history_.emplace_back(s, d->module);
+  // As the selecting cycle left them, the chosen module's before its reset.
+  const auto& alpha = selector_.activation();
+  decision_activation_.assign(alpha.data(), alpha.data() + alpha.size());
+  decision_activation_[d->module] = selector_.chosen_activation();
+  return d;
+}
+
+void SanRlLearner::update_from_history(std::span<const double> rewards) {
   const std::size_t n = history_.size();
   for (std::size_t k = 0; k < n; ++k) {
-    const auto i = static_cast<double>(n - 1 - k);  // position from the end
-    double& q = table.at(history_[k].first, history_[k].second);
-    q += params_.alpha * (std::pow(params_.gamma, i) * reward - q);
+    const auto& [s, x] = history_[k];
+    if (params_.first_visit) {
+      bool earlier = false;
+      for (std::size_t j = 0; j < k && !earlier; ++j) earlier = history_[j].second == x && history_[j].first == s;
+      if (earlier) continue;
+    }
+    const double discount = std::pow(params_.gamma, static_cast<double>(n - 1 - k));  // i: position from the end
+    const double a = step(s, x);
+    for (std::size_t t = 0; t < rewards.size() && t < q_.size(); ++t) {
+      double& q = q_[t].at(s, x);
+      q += a * (discount * rewards[t] - q);
+    }
   }
 }
 
-void SanRlLearner::learn(double reward, std::span<const double>) { update_from_history(q_.front(), reward); }
+void SanRlLearner::learn(double reward, std::span<const double>) { update_from_history(std::span<const double>(&reward, 1)); }
 
 void SanRlLearner::end_episode(double reward, std::span<const double> components) {
   if (mode_ == EpisodeMode::train) learn(reward, components);
@@ -110,13 +179,11 @@ void SanRlLearner::end_episode(double reward, std::span<const double> components
 
 std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
   ActionSelector from_rest(net_);
-  const auto w = priorities();
-  std::vector<double> scratch;
-  from_rest.situate(s, w, value_row(s, w, scratch));
   Rng tie_breaker(0);
-  auto selection = from_rest.decide(0.0, tie_breaker);
-  if (!selection) return std::nullopt;
-  return selection->module;
+  std::vector<double> values, input;
+  auto d = choose(from_rest, s, 0.0, tie_breaker, values, input);
+  if (!d) return std::nullopt;
+  return d->module;
 }
 
 // ---- SAN-RL with per-goal values ----
@@ -128,7 +195,28 @@ SanRlVectorLearner::SanRlVectorLearner(std::shared_ptr<const SpreadingNetwork> n
 void SanRlVectorLearner::learn(double, std::span<const double> components) {
   // One component per goal (a network without goals has one table and no component).
   if (components.size() > q_.size()) throw std::invalid_argument("san-rl-vector: expected one reward component per goal");
-  for (std::size_t g = 0; g < components.size(); ++g) update_from_history(q_[g], components[g]);
+  if (!components.empty()) update_from_history(components);
+}
+
+// ---- SAN-RL with reward-consistent reconfiguration ----
+
+SanRlConsistentLearner::SanRlConsistentLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params,
+                                               std::uint64_t seed)
+    : SanRlVectorLearner(std::move(network), params, seed) {}
+
+void SanRlConsistentLearner::review(const State& s, std::span<const double> values,
+                                    const std::vector<std::uint32_t>& executable, Decision& d) const {
+  // The network's choice, untried, leads (it is how the agent learns what it is worth); once
+  // it is known, a known module the reward rates higher in s is chosen instead.
+  const auto visited = visits_.row(s);
+  if (visited[d.module] < params_.trust) return;
+  std::optional<std::size_t> best;
+  for (const auto x : executable)
+    if (visited[x] >= params_.trust && (!best || values[x] > values[*best])) best = x;
+  if (best && *best != d.module && values[*best] > values[d.module]) {
+    d.module = *best;
+    d.overruled = true;
+  }
 }
 
 std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<const double> priorities,
@@ -153,6 +241,7 @@ QLearner::QLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParam
 void QLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
   previous_.reset();
+  undo_.clear();
 }
 
 std::size_t QLearner::argmax(std::span<const double> row, Rng& rng) const {
@@ -169,14 +258,23 @@ std::size_t QLearner::argmax(std::span<const double> row, Rng& rng) const {
   return best;
 }
 
+void QLearner::update(const State& s, std::size_t x, double target) {
+  double& q = q_table().at(s, x);
+  // Before its first change this episode, the pair as it was, for a cancel.
+  if (std::find(touched_.begin(), touched_.end(), Touched{s, x}) == touched_.end())
+    undo_.emplace_back(s, x, q, visits_.value(s, x));
+  q += step(s, x) * (target - q);
+}
+
 std::optional<Decision> QLearner::decide(const State& s) {
   QTable& table = q_table();
   const auto row = table.row(s);
   if (mode_ == EpisodeMode::train && previous_) {
-    double max_next = row[0];
-    for (double v : row) max_next = std::max(max_next, v);
-    double& q = table.at(previous_->first, previous_->second);
-    q += params_.alpha * (params_.gamma * max_next - q);  // r = 0 before the terminal transition
+    // The bootstrap maximum, over the modules that can run in s with executable_max.
+    std::optional<double> max_next;
+    for (std::size_t x = 0; x < row.size(); ++x)
+      if (!params_.executable_max || network().executable(x, s)) max_next = max_next ? std::max(*max_next, row[x]) : row[x];
+    update(previous_->first, previous_->second, params_.gamma * max_next.value_or(0.0));  // r = 0 before the end
   }
   const auto current = table.row(s);  // the update above may have changed this very row
   last_row_.assign(current.begin(), current.end());
@@ -193,10 +291,19 @@ std::optional<Decision> QLearner::decide(const State& s) {
 }
 
 void QLearner::end_episode(double reward, std::span<const double>) {
-  if (mode_ == EpisodeMode::train && previous_) {
-    double& q = q_table().at(previous_->first, previous_->second);
-    q += params_.alpha * (reward - q);
+  if (mode_ == EpisodeMode::train && previous_) update(previous_->first, previous_->second, reward);
+  previous_.reset();
+  undo_.clear();
+}
+
+void QLearner::discard_episode() {
+  for (auto it = undo_.rbegin(); it != undo_.rend(); ++it) {
+    const auto& [s, x, q, n] = *it;
+    q_table().at(s, x) = q;
+    visits_.at(s, x) = n;
   }
+  undo_.clear();
+  touched_.clear();
   previous_.reset();
 }
 
@@ -210,6 +317,8 @@ std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const Sp
   if (kind == LearnerKind::san_rl) return std::make_unique<SanRlLearner>(std::move(network), params, seed);
   if (kind == LearnerKind::san_rl_vector)
     return std::make_unique<SanRlVectorLearner>(std::move(network), params, seed);
+  if (kind == LearnerKind::san_rl_consistent)
+    return std::make_unique<SanRlConsistentLearner>(std::move(network), params, seed);
   return std::make_unique<QLearner>(std::move(network), params, seed);
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // The two learners of the paper over one network: SAN-RL (§3, ALGORITHM.md §4) and the
-// Q-learning baseline (ALGORITHM.md §5); and SAN-RL with one value per goal
-// (ALGORITHM.md §7, per-goal value decomposition).
+// Q-learning baseline (ALGORITHM.md §5); SAN-RL with one value per goal (ALGORITHM.md §7,
+// per-goal value decomposition); and SAN-RL with reward-consistent reconfiguration, whose
+// values estimate each goal's reward soundly and lead the choice where they are known.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -10,6 +11,7 @@
 #include <span>
 #include <string_view>
 #include <utility>
+#include <tuple>
 #include <vector>
 
 #include "agent/q_table.hpp"
@@ -19,18 +21,38 @@
 
 namespace sanrl::agent {
 
-enum class LearnerKind { san_rl, q_learning, san_rl_vector };
+enum class LearnerKind { san_rl, q_learning, san_rl_vector, san_rl_consistent };
 std::string_view to_string(LearnerKind kind);
 std::optional<LearnerKind> learner_kind_from_string(std::string_view name);
 
-// The paper's settings (§4.2), overridable per agent.
+// The paper's settings (§4.2), overridable per agent, and the sound estimates, off in the
+// paper's learners (ALGORITHM.md §4, §5) and on in san-rl-consistent.
 struct LearnerParams {
-  double gamma = 0.9;    // discount
+  double gamma = 0.9;    // discount (1: the values estimate the episode's reward itself)
   double alpha = 0.1;    // learning rate
   double epsilon = 0.1;  // exploration
+  // One update per distinct (state, module) pair of an episode, at its first occurrence,
+  // rather than one per occurrence (a pair repeated 16 times takes 16 steps of α).
+  bool first_visit = false;
+  // > 0: a visit-aware step max(1/n, alpha_min) at a pair's n-th update instead of alpha, so
+  // that the first update takes the return whole (an untried module is not optimistic).
+  double alpha_min = 0;
+  // The value term centred over the executable modules that have been tried (the untried
+  // ones count as their mean): an entry that can never be updated does not outrank a learned one.
+  bool centre = false;
+  // When modules are executable but none reaches θ within the cycle bound, choose the one with
+  // the highest activation (the paper's SAN-RL then chooses nothing).
+  bool fallback = false;
+  // Q-learning: the bootstrap maximum over the executable modules only (the paper's footnote).
+  bool executable_max = false;
+  // san-rl-consistent: a pair tried this many times has a value that may overrule the network.
+  double trust = 0;
 };
-// Every field in [0, 1]; names the field otherwise.
+// Every field in range ([0, 1], trust in [0, 1e6]); names the field otherwise.
 std::optional<Error> validate(const LearnerParams& params);
+// The settings an agent of this learner gets when it names none: the paper's for its two
+// learners and san-rl-vector, the sound ones for san-rl-consistent.
+LearnerParams default_params(LearnerKind kind);
 
 enum class EpisodeMode { train, test };  // test: greedy (ε = 0) and no update
 
@@ -40,6 +62,15 @@ struct Decision {
   bool executable = true;  // false only for Q-learning, which may pick any module
   std::size_t cycles = 0;  // spreading cycles it took (0 for Q-learning)
   std::optional<double> threshold;  // θ when the module was selected (SAN-RL only)
+  bool fallback = false;   // no module reached θ: the most active executable one was taken
+  bool overruled = false;  // san-rl-consistent: the values overruled the network's choice
+};
+
+// A (state, module) pair a learner's values changed.
+struct Touched {
+  State state;
+  std::size_t module = 0;
+  friend bool operator==(const Touched&, const Touched&) = default;
 };
 
 class Learner {
@@ -63,11 +94,22 @@ class Learner {
 
   // The learned values: one table Q(s, x), or for a learner with per-goal values one table
   // Q_g(s, x) per goal, by goal index. q_table() is the first.
-  [[nodiscard]] bool per_goal_values() const { return kind() == LearnerKind::san_rl_vector; }
+  [[nodiscard]] bool per_goal_values() const {
+    return kind() == LearnerKind::san_rl_vector || kind() == LearnerKind::san_rl_consistent;
+  }
   [[nodiscard]] std::span<const QTable> q_tables() const { return q_; }
   [[nodiscard]] std::span<QTable> q_tables() { return q_; }
   [[nodiscard]] const QTable& q_table() const { return q_.front(); }
   QTable& q_table() { return q_.front(); }
+  // How many updates each pair has had (for the visit-aware step and the trust in a value).
+  [[nodiscard]] const QTable& visits() const { return visits_; }
+  QTable& visits() { return visits_; }
+  // The pairs the last episode's updates changed (in every table and in visits()); the daemon
+  // stores these rows only.
+  [[nodiscard]] const std::vector<Touched>& touched() const { return touched_; }
+  // A cancelled episode never happened: the values it changed so far (Q-learning updates as
+  // it goes) are put back.
+  virtual void discard_episode() {}
 
   // A new episode: its randomness reseeded, history cleared, activations at rest.
   virtual void begin_episode(std::uint64_t episode_seed, EpisodeMode mode);
@@ -88,7 +130,13 @@ class Learner {
   LearnerParams params_;
   mutable std::mutex priorities_mutex_;
   std::vector<double> priorities_;  // guarded by priorities_mutex_
+  // A pair's next step size: the visit-aware one when alpha_min > 0 (counting this update),
+  // else alpha; records the pair as touched.
+  double step(const State& s, std::size_t x);
+
   std::vector<QTable> q_;
+  QTable visits_;
+  std::vector<Touched> touched_;
   Rng rng_;
   EpisodeMode mode_ = EpisodeMode::train;
 };
@@ -114,23 +162,36 @@ class SanRlLearner : public Learner {
   // The value Q(s,·) that enters the activation as ω Q(s, x) (§3.2), under the priorities.
   [[nodiscard]] virtual std::span<const double> value_row(const State& s, std::span<const double> priorities,
                                                           std::vector<double>& scratch) const;
+  // What enters the activation: the value row, centred when params say so.
+  [[nodiscard]] std::span<const double> value_input(const State& s, std::span<const double> values,
+                                                    std::vector<double>& scratch) const;
+  // The goal priorities the network spreads with, given the current ones (san-rl-consistent
+  // holds the network's own).
+  [[nodiscard]] virtual std::vector<double> goal_priorities(std::vector<double> current) const { return current; }
+  // The choice after the network's: san-rl-consistent lets known values overrule it.
+  virtual void review(const State& /*s*/, std::span<const double> /*values*/,
+                      const std::vector<std::uint32_t>& /*executable*/, Decision& /*d*/) const {}
+  // The decision from a selector situated in s (shared by decide and greedy_choice).
+  std::optional<Decision> choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
+                                 std::vector<double>& values_scratch, std::vector<double>& input_scratch) const;
   // The update at the end of a training episode.
   virtual void learn(double reward, std::span<const double> components);
-  // The on-policy update of one table from the history, towards γ^i r.
-  void update_from_history(QTable& table, double reward);
+  // The on-policy update from the history, towards γ^i r_t for each table t (one reward per
+  // table), at every occurrence or at the first of each pair.
+  void update_from_history(std::span<const double> rewards);
 
  private:
   ActionSelector selector_;
   std::vector<std::pair<State, std::size_t>> history_;
   std::vector<double> decision_activation_;
-  std::vector<double> value_scratch_;
+  std::vector<double> value_scratch_, input_scratch_;
 };
 
 // SAN-RL with one value per goal: the same network, selection and on-policy update, but each
 // Q_g(s, x) learns from goal g's reward component alone, and the value activation is
 // ω Σ_g (p_g / Σp) Q_g(s, x) under the current priorities. Trained at one set of
 // priorities, its values then weigh the goals as any other priorities do.
-class SanRlVectorLearner final : public SanRlLearner {
+class SanRlVectorLearner : public SanRlLearner {
  public:
   SanRlVectorLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed);
 
@@ -142,6 +203,27 @@ class SanRlVectorLearner final : public SanRlLearner {
   // Σ_g (p_g / Σp) Q_g(s, ·) (equal weights when Σp = 0).
   [[nodiscard]] std::span<const double> value_row(const State& s, std::span<const double> priorities,
                                                   std::vector<double>& scratch) const override;
+};
+
+// Reward-consistent reconfiguration. Per-goal values, estimated soundly (γ = 1, first visit,
+// visit-aware steps: each Q_g(s, x) is the mean reward component of the episodes that took x
+// in s); the network spreads with the goal priorities of the network file, the ones it was
+// trained at, and the current priorities weigh the values only, Σ_g (p_g / Σp) Q_g(s, x):
+// the value of x in s under the reward those priorities define. Where every module in play
+// is known (tried `trust` times), the best-valued one is chosen over the network's choice;
+// before learning, and in states not yet tried, the network decides, goal-directed as ever.
+// So a priority nudged by 0.1 moves the choice only where the reward says it should.
+class SanRlConsistentLearner final : public SanRlVectorLearner {
+ public:
+  SanRlConsistentLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed);
+  [[nodiscard]] LearnerKind kind() const override { return LearnerKind::san_rl_consistent; }
+
+ protected:
+  [[nodiscard]] std::vector<double> goal_priorities(std::vector<double>) const override {
+    return network().default_priorities();
+  }
+  void review(const State& s, std::span<const double> values, const std::vector<std::uint32_t>& executable,
+              Decision& d) const override;
 };
 
 class QLearner final : public Learner {
@@ -156,12 +238,16 @@ class QLearner final : public Learner {
   void end_episode(double reward, std::span<const double> components) override;
   [[nodiscard]] std::optional<std::size_t> greedy_choice(const State& s) const override;
   [[nodiscard]] std::span<const double> activation() const override { return last_row_; }
+  void discard_episode() override;
 
  private:
   std::size_t argmax(std::span<const double> row, Rng& rng) const;
+  void update(const State& s, std::size_t x, double target);
 
   std::optional<std::pair<State, std::size_t>> previous_;
   std::vector<double> last_row_;
+  // The values and visits this episode changed, as they were before it (for a cancel).
+  std::vector<std::tuple<State, std::size_t, double, double>> undo_;
 };
 
 std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const SpreadingNetwork> network,

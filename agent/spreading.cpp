@@ -281,15 +281,38 @@ SelectionCheck ActionSelector::check_candidates(double epsilon, Rng& rng) {
   return check;
 }
 
-std::optional<Selection> ActionSelector::decide(double epsilon, Rng& rng) {
+std::optional<Selection> ActionSelector::decide(double epsilon, Rng& rng, bool fallback) {
   if (executable_.empty()) return std::nullopt;
   for (std::size_t cycle = 1; cycle <= k_max_cycles; ++cycle) {
     spread_cycle();
     auto check = check_candidates(epsilon, rng);
-    if (check.selected) return Selection{*check.selected, check.explored, cycle, check.theta, check.activation};
+    if (check.selected) {
+      chosen_activation_ = check.activation;
+      return Selection{*check.selected, check.explored, cycle, check.theta, check.activation};
+    }
   }
+  const double theta = theta_;
   theta_ = net_->network().params.theta;
-  return std::nullopt;
+  if (!fallback) return std::nullopt;
+  std::optional<std::uint32_t> best;
+  std::uint64_t ties = 0;
+  for (auto x : executable_) {
+    if (!best || alpha_[x] > alpha_[*best]) {
+      best = x;
+      ties = 1;
+    } else if (alpha_[x] == alpha_[*best] && rng.below(++ties) == 0) {
+      best = x;
+    }
+  }
+  chosen_activation_ = alpha_[*best];
+  alpha_[*best] = 0;
+  return Selection{*best, false, k_max_cycles, theta, chosen_activation_, true};
+}
+
+void ActionSelector::override_choice(std::size_t winner, double winner_activation, std::size_t chosen) {
+  alpha_[eix(winner)] = winner_activation;
+  chosen_activation_ = alpha_[eix(chosen)];
+  alpha_[eix(chosen)] = 0;
 }
 
 }  // namespace sanrl::agent

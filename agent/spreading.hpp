@@ -81,6 +81,7 @@ struct Selection {
   std::size_t cycles = 0;  // spreading cycles this decision took
   double theta = 0;        // the threshold θ the module's activation reached
   double activation = 0;   // the chosen module's α when it was chosen (it is then reset to 0)
+  bool fallback = false;   // none reached θ within the bound: the most active executable one
 };
 
 // One agent's activation state over a shared SpreadingNetwork: α, θ, and the situation
@@ -105,8 +106,17 @@ class ActionSelector {
   SelectionCheck check_candidates(double epsilon, Rng& rng);
 
   // Cycles until a module is chosen, at most k_max_cycles; nullopt when no module is
-  // executable (then no cycle is run: nothing could ever be chosen) or none was chosen.
-  std::optional<Selection> decide(double epsilon, Rng& rng);
+  // executable (then no cycle is run: nothing could ever be chosen) or none was chosen. With
+  // fallback, none chosen within the bound means the executable module with the highest
+  // activation (ties by rng): with strongly negative values every executable module can sit
+  // at 0 while θ decays towards it without end.
+  std::optional<Selection> decide(double epsilon, Rng& rng, bool fallback = false);
+
+  // Another module than the selected winner runs (a learner overruled the choice): the winner
+  // gets its activation back and the chosen one is reset, as a chosen module is.
+  void override_choice(std::size_t winner, double winner_activation, std::size_t chosen);
+  // The activation of the module that was chosen last, before its reset.
+  [[nodiscard]] double chosen_activation() const { return chosen_activation_; }
 
   [[nodiscard]] const Eigen::VectorXd& activation() const { return alpha_; }
   [[nodiscard]] double theta() const { return theta_; }
@@ -124,6 +134,7 @@ class ActionSelector {
   std::shared_ptr<const SpreadingNetwork> net_;
   Eigen::VectorXd alpha_;
   double theta_ = 0;
+  double chosen_activation_ = 0;
 
   // The situation.
   Eigen::VectorXd executable_mask_, non_executable_mask_;
