@@ -13,9 +13,12 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
   learner.begin_episode(mix_seed(episode_seed, 1), mode);
 
   State state = binding.sense(world);
+  std::vector<double> accrued(binding.component.size(), 0.0);
   bool must_decide = true;
   while (!world.episode_over()) {
     if (must_decide) {
+      for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
+      learner.note_accrued(accrued);
       if (auto d = learner.decide(state)) {
         ++result.decisions;
         if (!d->executable) ++result.wasted_decisions;

@@ -44,6 +44,7 @@ LearnerParams default_params(LearnerKind kind) {
     p.centre = true;
     p.fallback = true;
     p.trust = 3;
+    p.reward_to_go = true;
   }
   return p;
 }
@@ -123,6 +124,7 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
   selector_.reset();
   history_.clear();
+  history_accrued_.clear();
 }
 
 std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
@@ -145,6 +147,7 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
   auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_);
   if (!d) return std::nullopt;
   history_.emplace_back(s, d->module);
+  if (params_.reward_to_go) history_accrued_.push_back(accrued_);
   // As the selecting cycle left them, the chosen module's before its reset.
   const auto& alpha = selector_.activation();
   decision_activation_.assign(alpha.data(), alpha.data() + alpha.size());
@@ -152,7 +155,8 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
   return d;
 }
 
-void SanRlLearner::update_from_history(std::span<const double> rewards) {
+void SanRlLearner::update_from_history(std::span<const double> rewards,
+                                       const std::function<double(std::size_t, std::size_t)>& accrued) {
   const std::size_t n = history_.size();
   for (std::size_t k = 0; k < n; ++k) {
     const auto& [s, x] = history_[k];
@@ -164,17 +168,24 @@ void SanRlLearner::update_from_history(std::span<const double> rewards) {
     const double discount = std::pow(params_.gamma, static_cast<double>(n - 1 - k));  // i: position from the end
     const double a = step(s, x);
     for (std::size_t t = 0; t < rewards.size() && t < q_.size(); ++t) {
+      const double target = rewards[t] - (params_.reward_to_go && k < history_accrued_.size() ? accrued(k, t) : 0.0);
       double& q = q_[t].at(s, x);
-      q += a * (discount * rewards[t] - q);
+      q += a * (discount * target - q);
     }
   }
 }
 
-void SanRlLearner::learn(double reward, std::span<const double>) { update_from_history(std::span<const double>(&reward, 1)); }
+void SanRlLearner::learn(double reward, std::span<const double>) {
+  // One table of the combined reward: what had accrued is combined the same way.
+  const auto w = priorities();
+  update_from_history(std::span<const double>(&reward, 1),
+                      [&](std::size_t k, std::size_t) { return combine_reward(history_accrued_[k], w); });
+}
 
 void SanRlLearner::end_episode(double reward, std::span<const double> components) {
   if (mode_ == EpisodeMode::train) learn(reward, components);
   history_.clear();
+  history_accrued_.clear();
 }
 
 std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
@@ -195,7 +206,10 @@ SanRlVectorLearner::SanRlVectorLearner(std::shared_ptr<const SpreadingNetwork> n
 void SanRlVectorLearner::learn(double, std::span<const double> components) {
   // One component per goal (a network without goals has one table and no component).
   if (components.size() > q_.size()) throw std::invalid_argument("san-rl-vector: expected one reward component per goal");
-  if (!components.empty()) update_from_history(components);
+  if (!components.empty())
+    update_from_history(components, [&](std::size_t k, std::size_t g) {
+      return g < history_accrued_[k].size() ? history_accrued_[k][g] : 0.0;
+    });
 }
 
 // ---- SAN-RL with reward-consistent reconfiguration ----
@@ -213,7 +227,7 @@ void SanRlConsistentLearner::review(const State& s, std::span<const double> valu
   std::optional<std::size_t> best;
   for (const auto x : executable)
     if (visited[x] >= params_.trust && (!best || values[x] > values[*best])) best = x;
-  if (best && *best != d.module && values[*best] > values[d.module]) {
+  if (best && *best != d.module && values[*best] > values[d.module] + params_.margin) {
     d.module = *best;
     d.overruled = true;
   }

@@ -5,6 +5,7 @@
 // values estimate each goal's reward soundly and lead the choice where they are known.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -45,8 +46,16 @@ struct LearnerParams {
   bool fallback = false;
   // Q-learning: the bootstrap maximum over the executable modules only (the paper's footnote).
   bool executable_max = false;
-  // san-rl-consistent: a pair tried this many times has a value that may overrule the network.
+  // san-rl-consistent: a pair tried this many times has a value that may overrule the network,
+  // when it is better by more than margin (in reward); hold_goals spreads the goal term at the
+  // network's own priorities rather than the current ones.
   double trust = 0;
+  double margin = 0;
+  bool hold_goals = false;
+  // A decision's return is what the reward became after it (the final components minus what
+  // they had accrued when it was taken, World::reward_accrued) rather than the whole
+  // episode's: a module is credited with its own consequences, not with the decisions before.
+  bool reward_to_go = false;
 };
 // Every field in range ([0, 1], trust in [0, 1e6]); names the field otherwise.
 std::optional<Error> validate(const LearnerParams& params);
@@ -113,6 +122,8 @@ class Learner {
 
   // A new episode: its randomness reseeded, history cleared, activations at rest.
   virtual void begin_episode(std::uint64_t episode_seed, EpisodeMode mode);
+  // The reward components accrued so far (by goal index), told before each decision.
+  void note_accrued(std::span<const double> accrued) { accrued_.assign(accrued.begin(), accrued.end()); }
   // A decision in state s; nullopt when nothing can be chosen.
   virtual std::optional<Decision> decide(const State& s) = 0;
   // The episode's reward, combined under the current priorities, and its components by goal
@@ -136,6 +147,7 @@ class Learner {
 
   std::vector<QTable> q_;
   QTable visits_;
+  std::vector<double> accrued_;  // as last told
   std::vector<Touched> touched_;
   Rng rng_;
   EpisodeMode mode_ = EpisodeMode::train;
@@ -177,8 +189,12 @@ class SanRlLearner : public Learner {
   // The update at the end of a training episode.
   virtual void learn(double reward, std::span<const double> components);
   // The on-policy update from the history, towards γ^i r_t for each table t (one reward per
-  // table), at every occurrence or at the first of each pair.
-  void update_from_history(std::span<const double> rewards);
+  // table), at every occurrence or at the first of each pair; with reward_to_go, r_t less what
+  // it had accrued at the decision (accrued(k) gives that, per table).
+  void update_from_history(std::span<const double> rewards,
+                           const std::function<double(std::size_t k, std::size_t t)>& accrued);
+
+  std::vector<std::vector<double>> history_accrued_;  // beside each pair of the history (reward_to_go)
 
  private:
   ActionSelector selector_;
@@ -219,8 +235,8 @@ class SanRlConsistentLearner final : public SanRlVectorLearner {
   [[nodiscard]] LearnerKind kind() const override { return LearnerKind::san_rl_consistent; }
 
  protected:
-  [[nodiscard]] std::vector<double> goal_priorities(std::vector<double>) const override {
-    return network().default_priorities();
+  [[nodiscard]] std::vector<double> goal_priorities(std::vector<double> current) const override {
+    return params_.hold_goals ? network().default_priorities() : current;
   }
   void review(const State& s, std::span<const double> values, const std::vector<std::uint32_t>& executable,
               Decision& d) const override;

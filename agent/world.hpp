@@ -36,6 +36,11 @@ class World {
   [[nodiscard]] virtual bool episode_over() const = 0;
   // Component i of the reward, in [-1, 0], valid once the episode is over.
   [[nodiscard]] virtual double reward_component(std::size_t i) const = 0;
+  // What component i would be if the episode ended as well as it still can, right now (its
+  // goal met at once, nothing more lost): the part no later decision can change. A learner of
+  // reward-to-go credits a decision with the final value minus this, what came after it.
+  // 0 for a world that does not say (a decision is then credited with the whole reward).
+  [[nodiscard]] virtual double reward_accrued(std::size_t /*i*/) const { return 0; }
 };
 
 // How a network's conditions, modules and goals map onto a world's names.

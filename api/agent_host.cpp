@@ -679,6 +679,7 @@ Expected<json> AgentHost::delete_agent(std::int64_t id) {
     agents_.erase(it);
   }
   gone.reset();  // a robot link stops the robot and closes, outside the lock
+  frames_.end(id, "agent " + std::to_string(id) + " was deleted");
   return json(nullptr);
 }
 

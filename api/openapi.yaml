@@ -862,8 +862,11 @@ paths:
         stream timeout (the client reads nothing at all), its connection is closed without one,
         since no frame can reach it (checked four times per timeout: within 1.25 times it).
         Both are counted in `sanrl_stream_clients_closed_total`. A slow client never slows an
-        episode or another client. The stream is closed with 1001 (going away) when the
-        daemon stops. A plain GET without the upgrade is 426.
+        episode or another client. When the daemon stops, each client is sent what it is still
+        owed (its run's last `run` frame, `interrupted`), then the close frame 1001 (going away),
+        within 2 s; when its agent is deleted, what it is owed, then 1000 with the reason. A
+        client's own messages are read and ignored; one over 4 KiB closes it (1009). A plain
+        GET without the upgrade is 426.
       security: []
       parameters:
         - $ref: '#/components/parameters/StreamTypes'
@@ -912,8 +915,8 @@ paths:
                 type: string
         '400':
           description: |
-            A query parameter is unknown, given twice, or out of range (a rate not from 0 to
-            60, `decision_hz` not that or `all`, `types` naming an unknown frame type);
+            A query parameter is unknown, given twice, or out of range (a rate not 0 nor from
+            0.01 to 60, `decision_hz` not that or `all`, `types` naming an unknown frame type);
             `path` names it.
           content:
             application/json:
@@ -922,7 +925,7 @@ paths:
               example:
                 error:
                   code: bad_request
-                  message: expected a rate from 0 to 60 (per second)
+                  message: expected 0 (none) or a rate from 0.01 to 60 (per second)
                   path: episode_hz
         '404':
           $ref: '#/components/responses/NotFound'
@@ -1083,7 +1086,7 @@ components:
       name: tick_hz
       in: query
       required: false
-      description: At most this many `tick` frames per wall-clock second (fractions allowed; 0 for none).
+      description: At most this many `tick` frames per wall-clock second (fractions from 0.01; 0 for none).
       schema:
         type: number
         minimum: 0
@@ -1095,7 +1098,8 @@ components:
       required: false
       description: |
         At most this many `decision` frames per wall-clock second, the latest winning
-        (fractions allowed; 0 for none); or `all`, every decision while the client keeps up.
+        (fractions from 0.01; 0 for none); or `all`, every decision while the client keeps up,
+        each before the episode it led to.
       schema:
         oneOf:
           - type: number
@@ -1117,7 +1121,7 @@ components:
       required: false
       description: |
         0: every episode in its own `episode` frame. N: `episodes` batches, at most N a second
-        (fractions allowed). A client too slow for its rate gets coarser batches.
+        (fractions from 0.01). A client too slow for its rate gets coarser batches.
       schema:
         type: number
         minimum: 0

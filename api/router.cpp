@@ -343,6 +343,7 @@ std::variant<StreamTarget, Response> stream_target(const std::string& target, Ag
   std::vector<std::string> seen;
   for (auto param : parsed->params()) {
     const std::string key = param.key, value = param.has_value ? std::string(param.value) : std::string();
+    if (key.empty() && value.empty()) continue;  // "?", a trailing "&
     if (std::find(seen.begin(), seen.end(), key) != seen.end()) return bad(key, "given more than once");
     seen.push_back(key);
     if (key == "decision_hz" && value == "all") {
@@ -350,9 +351,12 @@ std::variant<StreamTarget, Response> stream_target(const std::string& target, Ag
     } else if (key == "tick_hz" || key == "decision_hz" || key == "episode_hz") {
       double v = 0;
       auto [p, ec] = std::from_chars(value.data(), value.data() + value.size(), v);
-      if (ec != std::errc() || p != value.data() + value.size() || !(v >= 0 && v <= Subscription::k_max_hz))
-        return bad(key, key == "decision_hz" ? "expected a rate from 0 to 60 (per second), or all"
-                                             : "expected a rate from 0 to 60 (per second)");
+      // 0 is none; a positive rate below 0.01 (a frame in 100 s) is refused rather than read as
+      // a period too long to keep.
+      if (ec != std::errc() || p != value.data() + value.size() || !(v >= 0 && v <= Subscription::k_max_hz) ||
+          (v > 0 && v < Subscription::k_min_hz))
+        return bad(key, key == "decision_hz" ? "expected 0 (none), a rate from 0.01 to 60 (per second), or all"
+                                             : "expected 0 (none) or a rate from 0.01 to 60 (per second)");
       (key == "tick_hz" ? t.subscription.tick_hz : key == "decision_hz" ? t.subscription.decision_hz
                                                                          : t.subscription.episode_hz) = v;
     } else if (key == "types") {

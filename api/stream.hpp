@@ -58,6 +58,7 @@ struct Frame {
 // order.
 struct Subscription {
   static constexpr double k_max_hz = 60;
+  static constexpr double k_min_hz = 0.01;  // the slowest positive rate: one frame in 100 s
   unsigned types = 0x3F;  // bit (1 << FrameKind) for each kind wanted
   double tick_hz = 30;
   double decision_hz = 10;
@@ -76,6 +77,8 @@ class FrameSink {
   // someone can be sent.
   [[nodiscard]] virtual double wanted_rate(std::int64_t agent, FrameKind kind) const = 0;
   virtual void publish(std::int64_t agent, Frame frame) = 0;
+  // The agent is gone: its clients are sent what they are owed, then closed.
+  virtual void end(std::int64_t /*agent*/, const std::string& /*reason*/) {}
 };
 
 // Where runs execute (never on the network threads).

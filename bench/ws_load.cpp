@@ -86,6 +86,7 @@ class Client : public std::enable_shared_from_this<Client> {
 
   void start() {
     ws_ = std::make_unique<websocket::stream<beast::tcp_stream>>(strand_);
+    buffer_ = std::make_shared<beast::flat_buffer>();  // each connection its own: an old read may still land
     auto& socket = beast::get_lowest_layer(*ws_);
     socket.expires_after(std::chrono::seconds(10));
     socket.async_connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), o_.port),
@@ -126,7 +127,7 @@ class Client : public std::enable_shared_from_this<Client> {
   }
 
   void do_read() {
-    ws_->async_read(buffer_, [self = shared_from_this(), g = generation_](beast::error_code ec, std::size_t) {
+    ws_->async_read(*buffer_, [self = shared_from_this(), g = generation_, b = buffer_](beast::error_code ec, std::size_t) {
       self->on_read(ec, g);
     });
   }
@@ -144,8 +145,8 @@ class Client : public std::enable_shared_from_this<Client> {
       return;
     }
     const auto arrived = wall_seconds();
-    const auto text = beast::buffers_to_string(buffer_.data());
-    buffer_.consume(buffer_.size());
+    const auto text = beast::buffers_to_string(buffer_->data());
+    buffer_->consume(buffer_->size());
     ++t_.frames;
     ++t_.by_type[std::string(field(text, "\"type\":\"").empty() ? "?" : field(text, "\"type\":\""))];
     const auto wall = field(text, "\"wall_time\":");
@@ -188,7 +189,7 @@ class Client : public std::enable_shared_from_this<Client> {
   int index_;
   std::unique_ptr<websocket::stream<beast::tcp_stream>> ws_;
   std::vector<std::unique_ptr<websocket::stream<beast::tcp_stream>>> keep_;  // closing on their own
-  beast::flat_buffer buffer_;
+  std::shared_ptr<beast::flat_buffer> buffer_;
   net::strand<net::io_context::executor_type> strand_{net::make_strand(ioc_)};
   net::steady_timer timer_{strand_};
   std::minstd_rand rng_;

@@ -47,6 +47,17 @@ void shared_state::publish(std::int64_t agent, api::Frame frame) {
   if (auto c = channel(agent)) c->publish(std::move(frame), StreamClock::now());
 }
 
+void shared_state::end(std::int64_t agent, const std::string& reason) {
+  if (auto c = channel(agent)) c->end(reason);
+}
+
+std::size_t shared_state::clients() const {
+  std::lock_guard lock(mutex_);
+  std::size_t n = 0;
+  for (const auto& w : clients_) n += w.expired() ? 0U : 1U;
+  return n;
+}
+
 void shared_state::close_all() {
   std::vector<std::shared_ptr<StreamSubscriber>> all;  // before the lock: they may be the last owners
   {

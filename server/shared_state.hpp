@@ -28,8 +28,11 @@ class shared_state final : public api::FrameSink {
   [[nodiscard]] bool has_subscribers(std::int64_t agent) const override;
   [[nodiscard]] double wanted_rate(std::int64_t agent, api::FrameKind kind) const override;
   void publish(std::int64_t agent, api::Frame frame) override;
-  // Closes every stream (daemon shutdown).
+  void end(std::int64_t agent, const std::string& reason) override;
+  // Closes every stream (daemon shutdown): each client is sent what it is owed, then 1001.
   void close_all();
+  // The stream clients still connected.
+  [[nodiscard]] std::size_t clients() const;
 
  private:
   [[nodiscard]] std::shared_ptr<StreamChannel> channel(std::int64_t agent) const;

@@ -144,7 +144,9 @@ std::string EpisodeBatch::render(std::int64_t agent) const {
 StreamChannel::StreamChannel(std::int64_t agent, StreamLimits limits) : agent_(agent), limits_(limits) {}
 
 StreamClock::duration StreamChannel::period(double hz) {
-  return std::chrono::duration_cast<StreamClock::duration>(std::chrono::duration<double>(1.0 / hz));
+  // Rates come from the query, at least api::Subscription::k_min_hz; a day at most besides.
+  const double seconds = std::min(1.0 / std::max(hz, api::Subscription::k_min_hz), 86400.0);
+  return std::chrono::duration_cast<StreamClock::duration>(std::chrono::duration<double>(seconds));
 }
 
 StreamChannel::Id StreamChannel::join(const api::Subscription& subscription, std::weak_ptr<StreamSubscriber> subscriber) {
@@ -363,6 +365,7 @@ void StreamChannel::add_essential(Client& c, const Entry& e) {
   item.at = e.at;
   item.text = e.frame.text;
   item.bytes = e.bytes;
+  item.seq = e.seq;
   c.essential_bytes += e.bytes;
   ++c.essential_frames;
   // A frame that is not a barrier overtakes the episodes still waiting, which then go on
@@ -376,6 +379,7 @@ void StreamChannel::add_essential(Client& c, const Entry& e) {
     c.overflow = "cannot keep up: more than " + std::to_string(limits_.backlog_frames) + " frames or " +
                  std::to_string(limits_.backlog_bytes >> 10) + " KiB of run, priorities and link frames waiting";
     c.items.clear();
+    c.decisions.clear();
     c.essential_bytes = c.essential_frames = 0;
   }
 }
@@ -391,6 +395,7 @@ void StreamChannel::add_bucket(Client& c, const Bucket& b) {
   item.kind = api::FrameKind::episode;
   item.at = b.at;
   item.batch = b.batch;
+  item.seq = b.first_seq;
   items.push_back(std::move(item));
 }
 
@@ -398,16 +403,9 @@ void StreamChannel::add_single(Client& c, const Entry& e) {
   auto& items = c.items;
   if (e.frame.kind == api::FrameKind::decision) {
     if (!c.every_decision) return;
-    Item item;
-    item.kind = api::FrameKind::decision;
-    item.at = e.at;
-    item.text = e.frame.text;
-    items.push_back(std::move(item));
+    c.decisions.emplace_back(e.seq, e.frame.text);
     // Behind by more than it can take: the oldest unsent decision goes (the latest win).
-    if (++c.decisions > limits_.individual_decisions) {
-      items.erase(std::find_if(items.begin(), items.end(), [](const Item& x) { return x.kind == api::FrameKind::decision; }));
-      --c.decisions;
-    }
+    if (c.decisions.size() > limits_.individual_decisions) c.decisions.pop_front();
     return;
   }
   if (!c.single_episodes || !e.frame.episode) return;
@@ -422,6 +420,7 @@ void StreamChannel::add_single(Client& c, const Entry& e) {
   item.episode = summary;
   item.outcome = e.outcome;
   item.mode = e.mode;
+  item.seq = e.seq;
   items.push_back(std::move(item));
   std::size_t singles = 0;
   while (singles < items.size() && items[items.size() - 1 - singles].episode &&
@@ -435,6 +434,7 @@ void StreamChannel::add_single(Client& c, const Entry& e) {
   if (!into_previous) {
     merged.kind = api::FrameKind::episode;
     merged.at = items[start].at;
+    merged.seq = items[start].seq;
     merged.batch.emplace();
   }
   EpisodeBatch& batch = into_previous ? *items[start - 1].batch : *merged.batch;
@@ -550,7 +550,7 @@ StreamChannel::Next StreamChannel::next(Id id, StreamClock::time_point now) {
     // written, without asking again (half the locking when frames come one at a time).
     const bool gated_tail = c.items.size() == 1 && c.items.front().batch && !c.items.front().sealed &&
                             s.episode_hz > 0 && now < batch_due(c);
-    out.more = !c.items.empty() && !gated_tail;
+    out.more = (!c.items.empty() && !gated_tail) || !c.decisions.empty();
     for (auto [kind, hz, latest, seen, last] :
          {std::tuple{api::FrameKind::decision, s.decision_hz, &decision_, c.decision_seen, c.last_decision},
           std::tuple{api::FrameKind::tick, s.tick_hz, &tick_, c.tick_seen, c.last_tick}}) {
@@ -565,12 +565,62 @@ StreamChannel::Next StreamChannel::next(Id id, StreamClock::time_point now) {
   return out;
 }
 
+StreamChannel::Next StreamChannel::drain(Id id) {
+  Next out;
+  Woken woken;  // declared before the lock: they may be the last owners
+  {
+    std::lock_guard lock(mutex_);
+    auto it = clients_.find(id);
+    if (it == clients_.end()) return out;
+    Client& c = it->second;
+    set_waiting(c, 0);
+    if (open_) close_bucket(woken);
+    read_logs(c);
+    if (c.overflow || c.items.empty()) return out;
+    Item& front = c.items.front();
+    if (front.batch) {
+      out.batch = std::move(front.batch);
+      out.batch->labels = labels_;
+    } else {
+      out.frame = std::move(front.text);
+    }
+    out.kind = front.kind;
+    if (essential(front.kind)) {
+      c.essential_bytes -= front.bytes;
+      --c.essential_frames;
+    }
+    c.items.pop_front();
+    out.more = !c.items.empty();
+  }
+  for (const auto& w : woken) w->wake();
+  return out;
+}
+
+void StreamChannel::end(const std::string& reason) {
+  Woken woken;  // declared before the lock: they may be the last owners
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [id, c] : clients_) {
+      read_logs(c);  // what it is owed comes first, then the close
+      c.ended = reason;
+      set_waiting(c, 0);
+      if (auto sub = c.subscriber.lock()) woken.push_back(std::move(sub));
+    }
+  }
+  for (const auto& w : woken) w->wake();
+}
+
 // The frame to send now, taken from the client's queue or the latest tick and decision.
 StreamChannel::Next StreamChannel::pick(Client& c, StreamClock::time_point now) {
   Next n;
   const auto& s = c.subscription;
   if (c.overflow) {
     n.close = *c.overflow;
+    return n;
+  }
+  if (c.ended && c.items.empty()) {
+    n.close = *c.ended;
+    n.normal_close = true;
     return n;
   }
   for (const auto& item : c.items) {
@@ -582,28 +632,33 @@ StreamChannel::Next StreamChannel::pick(Client& c, StreamClock::time_point now) 
     }
     break;  // the oldest one is the first
   }
-  if (!c.items.empty()) {
+  // The queue's front, unless it is a batch still gathering; every decision, for a client that
+  // asked, in between, each before what came after it.
+  const bool front_ready =
+      !c.items.empty() && (!c.items.front().batch || c.items.size() > 1 || c.items.front().sealed ||
+                           s.episode_hz <= 0 || now >= batch_due(c));
+  if (!c.decisions.empty() && (!front_ready || c.decisions.front().first < c.items.front().seq)) {
+    n.frame = std::move(c.decisions.front().second);
+    n.kind = api::FrameKind::decision;
+    c.decisions.pop_front();
+    return n;
+  }
+  if (front_ready) {
     Item& front = c.items.front();
-    if (!front.batch) {
-      n.frame = std::move(front.text);
-      n.kind = front.kind;
-      if (essential(front.kind)) {
-        c.essential_bytes -= front.bytes;
-        --c.essential_frames;
-      }
-      if (front.kind == api::FrameKind::decision) --c.decisions;
-      c.items.pop_front();
-      return n;
-    }
-    const bool gathering = c.items.size() == 1 && !front.sealed && s.episode_hz > 0;
-    if (!gathering || now >= batch_due(c)) {
+    if (front.batch) {
       n.batch = std::move(front.batch);  // rendered by the client, outside the lock
       n.batch->labels = labels_;
-      n.kind = api::FrameKind::episode;
       c.last_batch = now;
-      c.items.pop_front();
-      return n;
+    } else {
+      n.frame = std::move(front.text);
     }
+    n.kind = front.kind;
+    if (essential(front.kind)) {
+      c.essential_bytes -= front.bytes;
+      --c.essential_frames;
+    }
+    c.items.pop_front();
+    return n;
   }
   // The latest decision and tick, each at most at its rate.
   for (auto [kind, hz, latest, seen, last] :

@@ -86,7 +86,8 @@ class StreamChannel {
     // is waiting from now on: it asks again at retry_at, or when woken.
     bool more = false;
     std::optional<StreamClock::time_point> retry_at;
-    std::optional<std::string> close;  // it cannot keep up: close it, saying this
+    std::optional<std::string> close;  // close it, saying this: it cannot keep up (1013), or
+    bool normal_close = false;         // its agent is gone (1000)
   };
 
   static constexpr std::int64_t k_bucket_episodes = 64;
@@ -104,6 +105,11 @@ class StreamChannel {
 
   void publish(api::Frame frame, StreamClock::time_point now);
   Next next(Id id, StreamClock::time_point now);
+  // The daemon is stopping: what is still queued for the client (run, priorities and link
+  // frames, episodes), whatever the rates; nothing when it has all it is owed.
+  Next drain(Id id);
+  // The agent is gone: every client is told so and closed.
+  void end(const std::string& reason);
 
   // For tests and metrics: the bytes the channel holds for clients that have not pulled
   // them, and what one client has waiting of the frames never dropped.
@@ -137,6 +143,7 @@ class StreamChannel {
     std::optional<EpisodeBatch> batch;                   // or a batch of episodes
     std::size_t bytes = 0;                               // counted against the backlog bound
     bool sealed = false;                                 // a batch that takes no more episodes
+    std::uint64_t seq = 0;                               // of its frame (a batch: of its first episode)
   };
   struct Latest {
     std::uint64_t version = 0;
@@ -149,13 +156,17 @@ class StreamChannel {
     bool every_decision = false;
     std::uint64_t cursor = 0;          // the next run/priorities/link frame, bucket or single it has not read
     std::uint64_t decision_cursor = 0;  // a client of batches and every decision: the next decision
-    std::deque<Item> items;
-    std::size_t essential_bytes = 0, essential_frames = 0, decisions = 0;
+    std::deque<Item> items;  // run/priorities/link frames and episodes, in order
+    // Every decision: beside the queue, so that a batch gathering in the queue holds none back;
+    // with their sequence numbers, so that each still comes before the episode it led to.
+    std::deque<std::pair<std::uint64_t, std::shared_ptr<const std::string>>> decisions;
+    std::size_t essential_bytes = 0, essential_frames = 0;
     std::uint64_t tick_seen = 0, decision_seen = 0;
     StreamClock::time_point last_tick{}, last_decision{}, last_batch{};
     unsigned waiting = 0;  // the kinds whose arrival wakes it (bits of FrameKind, and k_bucket)
     unsigned listed = 0;   // the kinds whose waiter list holds it
     std::optional<std::string> overflow;  // why it must be closed
+    std::optional<std::string> ended;     // why it is closed normally (the agent was deleted)
   };
   // Waiting for a bucket to close: what wakes a client of batches.
   static constexpr int k_bucket = api::k_frame_kinds;

@@ -43,6 +43,8 @@ void websocket_session::on_accept(beast::error_code ec) {
   // (up to 40 ms), the stream's latency tail.
   socket.set_option(tcp::no_delay(true), ignored);
   ws_.text(true);
+  // Clients have nothing to say: what they send is read and dropped, a few KiB at most.
+  ws_.read_message_max(4096);
   metrics_.websocket_clients(+1);
   std::tie(channel_, id_) = state_->join(agent_, subscription_, shared_from_this());
   arm_watchdog();
@@ -55,10 +57,17 @@ void websocket_session::do_read() {
 }
 
 void websocket_session::on_read(beast::error_code ec, std::size_t) {
-  if (ec) {  // closed by the client, or by us: the timers let the session go
+  if (ec) {
+    // Closed by the client (a close frame, or its end of the connection: it will read no
+    // more), or by us. A write still pending would wait for a reader that is gone, so the
+    // connection is closed; then the timers let the session go.
     closing_ = true;
     retry_timer_.cancel();
     watchdog_.cancel();
+    if (writing_ && ec != websocket::error::closed) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(ws_).socket().close(ignored);
+    }
     return;
   }
   buffer_.consume(buffer_.size());  // clients have nothing to say; the stream is one way
@@ -77,10 +86,12 @@ void websocket_session::wake() {
 // Asks the channel for the next frame and writes it; or waits for the time a rate names,
 // or for a wake.
 void websocket_session::pump() {
-  if (closing_ || writing_ || !channel_) return;
+  if (writing_ || !channel_) return;
+  if (stopping_) return drain();
+  if (closing_) return;
   const auto now = StreamClock::now();
   auto next = channel_->next(id_, now);
-  if (next.close) return close_slow(*next.close);
+  if (next.close) return next.normal_close ? close_normally(*next.close) : close_slow(*next.close);
   if (next.batch) next.frame = std::make_shared<const std::string>(next.batch->render(agent_));
   if (next.frame) {
     writing_ = true;
@@ -140,7 +151,7 @@ void websocket_session::on_watchdog(beast::error_code ec) {
     beast::get_lowest_layer(ws_).socket().close(ignored);  // the close frame was not taken
     return;
   }
-  if (closing_ && !close_deadline_) return;
+  if (closing_ && !close_deadline_) return;  // closed: the session may go
   if (writing_ && !closing_ && now - write_started_ > timeout) {
     // The socket took nothing for the whole timeout: no close frame can get through either.
     log_warn("stream client of agent " + std::to_string(agent_) + " took no data for " +
@@ -166,19 +177,46 @@ void websocket_session::close_slow(const std::string& reason) {
   ws_.async_close(why, [self = shared_from_this()](beast::error_code) { self->watchdog_.cancel(); });
 }
 
+// The daemon is stopping: the client is sent what it is still owed (its run's last frame
+// above all), then a close frame, 1001; a client that does not take it all within 2 s is cut off.
 void websocket_session::close() {
   net::post(ws_.get_executor(), [self = shared_from_this()] {
-    if (self->closing_) return;
-    self->closing_ = true;
+    if (self->closing_ || self->stopping_) return;
+    self->stopping_ = true;
     self->retry_timer_.cancel();
-    self->watchdog_.cancel();
-    if (self->writing_) {
-      beast::error_code ignored;
-      beast::get_lowest_layer(self->ws_).socket().close(ignored);
-      return;
-    }
-    self->ws_.async_close(websocket::close_code::going_away, [self](beast::error_code) {});
+    self->close_deadline_ = StreamClock::now() + std::chrono::seconds(2);
+    self->watchdog_.expires_at(*self->close_deadline_);
+    self->watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, self));
+    if (!self->writing_) self->drain();
   });
+}
+
+void websocket_session::drain() {
+  if (closing_) return;
+  auto next = channel_ ? channel_->drain(id_) : StreamChannel::Next{};
+  if (next.batch) next.frame = std::make_shared<const std::string>(next.batch->render(agent_));
+  if (next.frame) {
+    writing_ = true;
+    more_ = true;
+    write_started_ = StreamClock::now();
+    writing_frame_ = std::move(next.frame);
+    metrics_.stream_frame(next.batch ? "episodes" : api::to_string(next.kind));
+    ws_.async_write(net::buffer(*writing_frame_),
+                    beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
+    return;
+  }
+  closing_ = true;
+  ws_.async_close(websocket::close_code::going_away, [self = shared_from_this()](beast::error_code) {
+    self->watchdog_.cancel();
+  });
+}
+
+void websocket_session::close_normally(const std::string& reason) {
+  closing_ = true;
+  retry_timer_.cancel();
+  close_deadline_ = StreamClock::now() + std::chrono::seconds(5);
+  websocket::close_reason why(websocket::close_code::normal, reason.substr(0, 120));
+  ws_.async_close(why, [self = shared_from_this()](beast::error_code) { self->watchdog_.cancel(); });
 }
 
 }  // namespace sanrl::server

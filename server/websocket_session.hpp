@@ -42,6 +42,8 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   void arm_watchdog();
   void on_watchdog(beast::error_code ec);
   void close_slow(const std::string& reason);
+  void close_normally(const std::string& reason);
+  void drain();
 
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer buffer_;
@@ -59,6 +61,7 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   std::optional<StreamClock::time_point> close_deadline_;  // a close frame sent: cut off after
   std::optional<StreamClock::time_point> after_write_;  // when to ask again once the write is done
   bool writing_ = false, closing_ = false;
+  bool stopping_ = false;  // the daemon is stopping: what is owed, then 1001
   bool more_ = false;   // the channel has more to send at once
   bool woken_ = false;  // woken while writing
 };

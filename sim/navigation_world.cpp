@@ -207,4 +207,11 @@ double NavigationWorld::reward_component(std::size_t i) const {
   return std::clamp(health_ - 1, -1.0, 0.0);  // health − 1, not −(1 − health): no −0 in the output
 }
 
+double NavigationWorld::reward_accrued(std::size_t i) const {
+  if (episode_over()) return reward_component(i);
+  // Reached this instant, with the health it has now.
+  if (i == k_time_component) return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
+  return std::clamp(health_ - 1, -1.0, 0.0);
+}
+
 }  // namespace sanrl::sim

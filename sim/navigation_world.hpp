@@ -61,6 +61,7 @@ class NavigationWorld final : public agent::World {
   bool halted() const override { return halted_; }
   bool episode_over() const override { return outcome_ != Outcome::running; }
   double reward_component(std::size_t i) const override;
+  double reward_accrued(std::size_t i) const override;
 
   // What the world shows (stream frames, figures, tests).
   const Map& map() const { return map_; }

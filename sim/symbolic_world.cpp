@@ -344,6 +344,13 @@ double SymbolicWorld::reward_component(std::size_t g) const {
   return std::max(-1.0, -*first_achieved_[g] / domain_.horizon);
 }
 
+double SymbolicWorld::reward_accrued(std::size_t g) const {
+  const auto& r = domain_.rewards.at(g);
+  // A count holds what it has; a time goal not yet met would be met now at best.
+  if (r.kind == RewardKind::count || first_achieved_[g]) return reward_component(g);
+  return std::max(-1.0, -time() / domain_.horizon);
+}
+
 std::string_view SymbolicWorld::outcome() const {
   if (!over_) return "running";
   for (std::size_t g = 0; g < held_.size(); ++g)

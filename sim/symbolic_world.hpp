@@ -100,6 +100,7 @@ class SymbolicWorld final : public agent::World {
   bool halted() const override { return halted_; }
   bool episode_over() const override { return over_; }
   double reward_component(std::size_t i) const override;
+  double reward_accrued(std::size_t i) const override;
 
   // What the world shows (stream frames, reports, tests).
   const SymbolicDomain& domain() const { return domain_; }

@@ -1,6 +1,8 @@
 // The stream as a client shapes it: the query's frame types and rates, episodes in batches,
 // slow clients thinned rather than dropped, and the bound after which one is closed; against
 // the real sanrld over WebSocket.
+#include <signal.h>
+
 #include <chrono>
 #include <map>
 #include <set>
@@ -74,6 +76,8 @@ TEST(Stream, ItsParametersAreValidatedNamingTheParameter) {
       {"?episode_hz=1e9", "episode_hz"},  {"?episode_hz=", "episode_hz"},     {"?types=tick,frames", "types"},
       {"?types=", "types"},               {"?types=tick,,run", "types"},      {"?tick-hz=5", "tick-hz"},
       {"?tick_hz=5&tick_hz=6", "tick_hz"}, {"?episode_hz=nan", "episode_hz"},
+      // A positive rate too small to keep as a period (it once meant no limit at all).
+      {"?tick_hz=1e-300", "tick_hz"},     {"?decision_hz=0.005", "decision_hz"}, {"?episode_hz=1e-10", "episode_hz"},
   };
   for (const auto& [query, path] : bad) {
     const auto r = d.request("GET", base + query, "", k_upgrade);
@@ -85,8 +89,9 @@ TEST(Stream, ItsParametersAreValidatedNamingTheParameter) {
   }
   EXPECT_NE(d.request("GET", base + "?decision_hz=2x", "", k_upgrade).json()["error"]["message"].get<std::string>().find("all"),
             std::string::npos) << "the message says what is allowed";
-  for (const char* ok : {"", "?tick_hz=0.5", "?decision_hz=all&episode_hz=0", "?types=run,priorities,link&episode_hz=60",
-                         "?tick_hz=0&decision_hz=0&types=episode"})
+  for (const char* ok : {"", "?", "?types=run&", "?tick_hz=0.5", "?decision_hz=all&episode_hz=0",
+                         "?types=run,priorities,link&episode_hz=60", "?tick_hz=0&decision_hz=0&types=episode",
+                         "?episode_hz=0.01"})
     EXPECT_NO_THROW(StreamClient(d.port(), base + ok)) << ok;
 }
 
@@ -255,6 +260,93 @@ TEST(Stream, AClientTooSlowForTheFramesNeverDroppedGetsACloseFrameWithTheReason)
   EXPECT_EQ(slow.close_code(), 1013) << slow.recent() << d.log();
   EXPECT_NE(slow.close_reason().find("cannot keep up"), std::string::npos) << slow.close_reason();
   EXPECT_EQ(metric(d, "sanrl_stream_clients_closed_total{reason=\"slow\"}"), 1);
+}
+
+// A client that ends its side of the connection (a half close) and reads no more is let go at
+// once, even with a write of the server's still waiting for it.
+TEST(Stream, AClientThatHalfClosesIsLetGo) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--stream-timeout", "60"});
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  boost::asio::io_context ioc;
+  std::vector<boost::asio::ip::tcp::socket> gone;
+  for (int i = 0; i < 3; ++i) {
+    gone.emplace_back(ioc);
+    auto& socket = gone.back();
+    socket.open(boost::asio::ip::tcp::v4());
+    socket.set_option(boost::asio::socket_base::receive_buffer_size(1024));
+    socket.connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+    const std::string handshake = "GET " + base + "/stream?tick_hz=60&decision_hz=all&episode_hz=0 HTTP/1.1\r\n"
+                                  "Host: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                                  "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    boost::asio::write(socket, boost::asio::buffer(handshake));
+  }
+  ASSERT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 3; }));
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
+  ASSERT_EQ(run.status, 202);
+  std::this_thread::sleep_for(1500ms);  // their buffers fill: the server has writes waiting
+  for (auto& socket : gone) socket.shutdown(boost::asio::ip::tcp::socket::shutdown_send);
+  EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 0; }, 10s))
+      << "a stream timeout of 60 s, and yet they are gone at once";
+  EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
+}
+
+// A client that talks: a message over 4 KiB ends its stream (1009, message too big, when the
+// close frame reaches it before the reset of its unread bytes), and is not buffered.
+TEST(Stream, AClientsMessagesAreBounded) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  StreamClient quiet(d.port(), "/v1/agents/" + std::to_string(id) + "/stream");
+  quiet.send("small talk is ignored");
+  StreamClient talker(d.port(), "/v1/agents/" + std::to_string(id) + "/stream");
+  talker.send(std::string(64 * 1024, 'x'));
+  for (int i = 0; i < 100 && !talker.closed(); ++i) (void)talker.next(1s);
+  ASSERT_TRUE(talker.closed());
+  EXPECT_TRUE(talker.close_code() == 1009 || talker.close_code() == 0) << talker.recent();
+  EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 1; })) << "the quiet one stays";
+  EXPECT_FALSE(quiet.closed());
+}
+
+// SIGTERM: every client gets its run's last frame (interrupted), then the close frame 1001,
+// a busy one as well as a quiet one.
+TEST(Stream, ADaemonStoppingSendsEachClientItsRunsEndAndCloses) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  StreamClient busy(d.port(), base + "/stream?tick_hz=60&decision_hz=60&episode_hz=60");
+  StreamClient quiet(d.port(), base + "/stream?types=run");
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
+  ASSERT_EQ(run.status, 202);
+  ASSERT_TRUE(busy.until([](const json& f) { return f["type"] == "episodes"; }, 30s)) << busy.recent();
+  d.signal(SIGTERM);
+  for (auto* client : {&busy, &quiet}) {
+    std::optional<json> last_run;
+    for (int i = 0; i < 100000 && !client->closed(); ++i)
+      if (auto f = client->next(10s); f && (*f)["type"] == "run") last_run = (*f)["run"];
+    ASSERT_TRUE(client->closed());
+    EXPECT_EQ(client->close_code(), 1001) << client->recent();
+    ASSERT_TRUE(last_run) << client->recent();
+    EXPECT_EQ((*last_run)["status"], "interrupted") << client->recent();
+  }
+  EXPECT_EQ(d.wait(10s), 0) << d.log();
+}
+
+// Deleting an agent ends its streams: a normal close frame (1000) that says so.
+TEST(Stream, DeletingTheAgentClosesItsStreams) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const auto id = create_agent(d);
+  const auto base = "/v1/agents/" + std::to_string(id);
+  StreamClient watcher(d.port(), base + "/stream");
+  ASSERT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 1; }));
+  ASSERT_EQ(d.request("DELETE", base).status, 204);
+  for (int i = 0; i < 100 && !watcher.closed(); ++i) (void)watcher.next(1s);
+  ASSERT_TRUE(watcher.closed());
+  EXPECT_EQ(watcher.close_code(), 1000);
+  EXPECT_NE(watcher.close_reason().find("deleted"), std::string::npos) << watcher.close_reason();
 }
 
 // decision_hz=all: every decision of an episode at pace max, in order, for a client that

@@ -225,6 +225,85 @@ TEST(StreamChannel, AClientOfEveryDecisionGetsEachWhileItKeepsUpAndTheLatestWhen
   EXPECT_EQ(c.wanted_rate(api::FrameKind::decision), 10.0);
 }
 
+// Every decision and batched episodes: the decisions never make the batches come faster.
+TEST(StreamChannel, EveryDecisionLeavesTheBatchRateAlone) {
+  StreamChannel c(1, {});
+  auto client = std::make_shared<FakeClient>();
+  api::Subscription s;
+  s.every_decision = true;
+  s.episode_hz = 10;
+  s.types = (1U << static_cast<unsigned>(api::FrameKind::decision)) | (1U << static_cast<unsigned>(api::FrameKind::episode));
+  const auto id = c.join(s, client);
+  int batches = 0, decisions = 0;
+  std::int64_t covered = 0;
+  // One second: an episode and a decision each millisecond, the client pulling all the time.
+  for (int i = 0; i < 1000; ++i) {
+    const auto now = t0 + std::chrono::milliseconds(i);
+    c.publish(episode(i, -0.1), now);
+    c.publish(frame(api::FrameKind::decision, std::to_string(i)), now);
+    for (const auto& f : drain(c, id, now).frames) {
+      if (f["type"] == "episodes") {
+        ++batches;
+        covered += f["count"].get<std::int64_t>();
+      }
+      if (f["type"] == "decision") ++decisions;
+    }
+  }
+  EXPECT_LE(batches, 11) << "at most 10 a second, the first at once";
+  EXPECT_EQ(decisions, 1000) << "and every decision";
+  for (const auto& f : drain(c, id, t0 + 1100ms).frames)
+    if (f["type"] == "episodes") covered += f["count"].get<std::int64_t>();
+  EXPECT_EQ(covered, 1000) << "the last batch at its time";
+}
+
+// A client of every decision and every episode that pulls rarely: the episodes merge, only
+// the latest decisions are kept, and its run frames all come, the channel staying small.
+TEST(StreamChannel, EveryDecisionAndEveryEpisodeDegradeForASlowClient) {
+  StreamLimits limits;
+  limits.individual_decisions = 8;
+  StreamChannel c(1, limits);
+  auto client = std::make_shared<FakeClient>();
+  api::Subscription s;
+  s.every_decision = true;
+  s.episode_hz = 0;
+  const auto id = c.join(s, client);
+  for (int i = 0; i < 5000; ++i) {
+    const auto now = t0 + std::chrono::microseconds(i);
+    c.publish(episode(i, -0.1), now);
+    for (int d = 0; d < 3; ++d) c.publish(frame(api::FrameKind::decision, std::to_string(i)), now);
+    if (i % 1000 == 0) c.publish(frame(api::FrameKind::run, std::to_string(i)), now);
+  }
+  const auto r = drain(c, id, t0 + 10ms);
+  int runs = 0, decisions = 0;
+  std::int64_t covered = 0;
+  for (const auto& f : r.frames) {
+    runs += f["type"] == "run";
+    decisions += f["type"] == "decision";
+    if (f["type"] == "episodes") covered += f["count"].get<std::int64_t>();
+    if (f["type"] == "episode") ++covered;
+  }
+  EXPECT_EQ(runs, 5);
+  EXPECT_EQ(decisions, 8) << "the latest 8";
+  EXPECT_EQ(covered, 5000);
+  EXPECT_LT(r.frames.size(), 100U) << "episodes merged into batches";
+}
+
+TEST(StreamChannel, AClientOfAGoneAgentIsSentWhatItIsOwedThenClosed) {
+  StreamChannel c(1, {});
+  auto client = std::make_shared<FakeClient>();
+  const auto id = c.join({}, client);
+  c.publish(frame(api::FrameKind::run, "last", true), t0);
+  c.end("agent 1 was deleted");
+  EXPECT_EQ(client->wakes, 1);
+  const auto first = c.next(id, t0);
+  ASSERT_TRUE(first.frame);
+  EXPECT_NE(first.frame->find("last"), std::string::npos);
+  const auto then = c.next(id, t0);
+  ASSERT_TRUE(then.close);
+  EXPECT_TRUE(then.normal_close);
+  EXPECT_EQ(*then.close, "agent 1 was deleted");
+}
+
 TEST(StreamChannel, TypesChooseTheFrames) {
   StreamChannel c(1, {});
   auto client = std::make_shared<FakeClient>();

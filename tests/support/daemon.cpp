@@ -277,6 +277,11 @@ std::optional<nlohmann::json> StreamClient::until(const std::function<bool(const
   return std::nullopt;
 }
 
+void StreamClient::send(const std::string& text) {
+  beast::error_code ec;
+  impl_->ws.write(net::buffer(text), ec);
+}
+
 std::string StreamClient::recent() const {
   std::string out = closed_ ? "(closed: " + std::to_string(close_code_) + " " + close_reason_ + ")\n" : "";
   for (const auto& f : recent_) out += f + "\n";

@@ -107,6 +107,8 @@ class StreamClient {
   // for the whole timeout or closes. recent() then says what came last.
   std::optional<nlohmann::json> until(const std::function<bool(const nlohmann::json&)>& pred,
                                       std::chrono::milliseconds timeout);
+  // Sends a text message to the server (which has nothing to hear from a client).
+  void send(const std::string& text);
   // The last frames read (up to 8), for a failure message.
   [[nodiscard]] std::string recent() const;
   [[nodiscard]] bool closed() const { return closed_; }
