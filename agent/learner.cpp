@@ -273,10 +273,10 @@ std::size_t QLearner::argmax(std::span<const double> row, Rng& rng) const {
 }
 
 void QLearner::update(const State& s, std::size_t x, double target) {
-  double& q = q_table().at(s, x);
   // Before its first change this episode, the pair as it was, for a cancel.
   if (std::find(touched_.begin(), touched_.end(), Touched{s, x}) == touched_.end())
-    undo_.emplace_back(s, x, q, visits_.value(s, x));
+    undo_.push_back({s, x, q_table().value(s, x), visits_.value(s, x), q_table().has(s), visits_.has(s)});
+  double& q = q_table().at(s, x);
   q += step(s, x) * (target - q);
 }
 
@@ -312,9 +312,10 @@ void QLearner::end_episode(double reward, std::span<const double>) {
 
 void QLearner::discard_episode() {
   for (auto it = undo_.rbegin(); it != undo_.rend(); ++it) {
-    const auto& [s, x, q, n] = *it;
-    q_table().at(s, x) = q;
-    visits_.at(s, x) = n;
+    if (it->q_row) q_table().at(it->state, it->module) = it->q;
+    else q_table().erase(it->state);
+    if (it->visits_row) visits_.at(it->state, it->module) = it->visits;
+    else visits_.erase(it->state);
   }
   undo_.clear();
   touched_.clear();

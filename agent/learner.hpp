@@ -263,7 +263,13 @@ class QLearner final : public Learner {
   std::optional<std::pair<State, std::size_t>> previous_;
   std::vector<double> last_row_;
   // The values and visits this episode changed, as they were before it (for a cancel).
-  std::vector<std::tuple<State, std::size_t, double, double>> undo_;
+  struct Undo {
+    State state;
+    std::size_t module;
+    double q, visits;
+    bool q_row, visits_row;  // whether the rows were there
+  };
+  std::vector<Undo> undo_;
 };
 
 std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const SpreadingNetwork> network,

@@ -26,6 +26,8 @@ class QTable {
     auto [it, inserted] = rows_.try_emplace(s, modules_, 0.0);
     return it->second[x];
   }
+  [[nodiscard]] bool has(const State& s) const { return rows_.count(s) != 0; }
+  void erase(const State& s) { rows_.erase(s); }
 
   // Rows in no particular order; sort by state for output.
   [[nodiscard]] const std::unordered_map<State, std::vector<double>, StateHash>& rows() const { return rows_; }

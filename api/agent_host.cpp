@@ -593,8 +593,11 @@ Expected<json> AgentHost::create_agent(const json& body) {
   if (!body.contains("network") || !body["network"].is_string()) return bad_request("network", "expected a network name");
   r.network = body["network"].get<std::string>();
   if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"", "network");
-  if (!body.contains("learner") || !body["learner"].is_string() ||
-      !agent::learner_kind_from_string(body["learner"].get<std::string>()))
+  // The daemon hosts the learners the API documents; san-rl-consistent is not one of them yet.
+  const auto kind = body.contains("learner") && body["learner"].is_string()
+                        ? agent::learner_kind_from_string(body["learner"].get<std::string>())
+                        : std::nullopt;
+  if (!kind || *kind == agent::LearnerKind::san_rl_consistent)
     return bad_request("learner", "expected \"san-rl\", \"san-rl-vector\" or \"q-learning\"");
   r.learner = body["learner"].get<std::string>();
   if (body.contains("name")) {

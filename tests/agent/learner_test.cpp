@@ -1,4 +1,5 @@
 // The learners against a scripted world whose decisions are known in advance.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -155,6 +156,131 @@ TEST(QLearning, PicksNonExecutableModulesAndCountsTheWaste) {
   for (int i = 0; i < 3; ++i) v += 0.1 * (0.9 * v - v);  // s' = s: max Q(s,·) is Hide itself
   v += 0.1 * (k_reward - v);
   EXPECT_NEAR(q.value(state(n, ""), k_hide), v, 1e-12);
+}
+
+// ---- the sound estimates (learner parameters, off in the paper's learners) ----
+
+LearnerParams sound(LearnerParams p = {1.0, 0.1, 0.0}) {
+  p.first_visit = true;
+  p.alpha_min = 0.05;
+  return p;
+}
+
+// One executable module whose value drives its activation to 0 in every cycle: the paper's
+// SAN-RL chooses nothing (the freeze, counted as undecided); with fallback, the module.
+TEST(SoundEstimates, FallbackChoosesTheOnlyExecutableModuleWhateverItsValue) {
+  const auto net = navigation(1.0);
+  const auto& n = net->network();
+  for (const bool fallback : {false, true}) {
+    LearnerParams p{0.9, 0.1, 0.0};
+    p.fallback = fallback;
+    auto learner = make_learner(LearnerKind::san_rl, net, p, 1);
+    learner->q_table().at(state(n, ""), k_go) = -1000;  // ωQ = -1000 a cycle
+    learner->begin_episode(1, EpisodeMode::test);
+    const auto d = learner->decide(state(n, ""));
+    if (!fallback) {
+      EXPECT_FALSE(d) << "the freeze of the paper's rule";
+    } else {
+      ASSERT_TRUE(d);
+      EXPECT_EQ(d->module, k_go);
+      EXPECT_TRUE(d->fallback);
+    }
+  }
+  // In an episode the freeze is counted; the consistent learner never has one.
+  Harness paper(LearnerKind::san_rl, {{0, false, false}, {4, true, false}}, 100, {0.9, 0.1, 0.0});
+  paper.learner = make_learner(LearnerKind::san_rl, navigation(1.0), {0.9, 0.1, 0.0}, 1);
+  paper.learner->q_table().at(state(n, ""), k_go) = -1000;
+  EXPECT_GE(paper.run(1, EpisodeMode::test).undecided, 1U);
+  auto consistent = make_learner(LearnerKind::san_rl_consistent, navigation(1.0),
+                                 default_params(LearnerKind::san_rl_consistent), 1);
+  for (auto& table : consistent->q_tables()) table.at(state(n, ""), k_go) = -1000;
+  consistent->begin_episode(1, EpisodeMode::test);
+  EXPECT_TRUE(consistent->decide(state(n, "")));
+}
+
+// ({Enemy},x1) ({},Go) ({Enemy},x3) ({},Go): at its first visit only, ({},Go) takes one
+// update, from γ = 1 the episode's reward; the visit-aware first step takes it whole.
+TEST(SoundEstimates, FirstVisitAndVisitAwareStepsEstimateTheReward) {
+  Harness h(LearnerKind::san_rl,
+            {{0, false, true}, {2, false, false}, {4, false, true}, {6, false, false}, {8, true, false}}, 100,
+            sound());
+  ASSERT_EQ(h.run(5).decisions, 4U);
+  const auto& n = h.network();
+  EXPECT_DOUBLE_EQ(h.learner->q_table().value(state(n, ""), k_go), k_reward) << "α_1 = 1, γ = 1";
+  EXPECT_EQ(h.learner->visits().value(state(n, ""), k_go), 1.0) << "one update for the repeated pair";
+  const auto& t = h.learner->touched();
+  EXPECT_EQ(std::count(t.begin(), t.end(), Touched{state(n, ""), k_go}), 1);
+  h.run(6);
+  EXPECT_DOUBLE_EQ(h.learner->q_table().value(state(n, ""), k_go), k_reward) << "the mean of two equal returns";
+  EXPECT_EQ(h.learner->visits().value(state(n, ""), k_go), 2.0);
+  // The paper's rule, every occurrence at a constant α, for contrast.
+  Harness paper(LearnerKind::san_rl,
+                {{0, false, true}, {2, false, false}, {4, false, true}, {6, false, false}, {8, true, false}}, 100,
+                {1.0, 0.1, 0.0});
+  paper.run(5);
+  EXPECT_EQ(paper.learner->visits().value(state(n, ""), k_go), 2.0);
+  EXPECT_NEAR(paper.learner->q_table().value(state(n, ""), k_go), 0.1 * k_reward + 0.1 * (k_reward - 0.1 * k_reward), 1e-12);
+}
+
+// Reward-to-go: each decision is credited with the reward less what had accrued when it was
+// taken: health had lost 0.1 by tick 3, so ({}, Go) at tick 3 answers for the other 0.1.
+TEST(SoundEstimates, RewardToGoCreditsEachDecisionWithWhatCameAfterIt) {
+  auto p = sound();
+  p.reward_to_go = true;
+  Harness h(LearnerKind::san_rl_vector, {{0, false, true}, {3, false, false}, {6, true, false}}, 100, p);
+  h.world.accrue(3, -0.1, 0.0);
+  ASSERT_EQ(h.run(1).decisions, 2U);
+  const auto& n = h.network();
+  const auto reach = *n.find_goal("reach_target"), safe = *n.find_goal("stay_safe");
+  const auto first = h.world.started().at(0) == 0 ? k_hide : k_go;
+  const auto q = h.learner->q_tables();
+  EXPECT_DOUBLE_EQ(q[safe].value(state(n, "Enemy"), first), k_health);
+  EXPECT_DOUBLE_EQ(q[safe].value(state(n, ""), k_go), k_health + 0.1);
+  EXPECT_DOUBLE_EQ(q[reach].value(state(n, ""), k_go), k_time);
+}
+
+// A cancelled episode never happened: what Q-learning updated on its way is put back.
+TEST(QLearning, ACancelledEpisodeLeavesItsValuesAsTheyWere) {
+  struct CancelAfter final : EpisodeObserver {
+    int ticks = 0;
+    void on_tick(const World&) override { ++ticks; }
+    bool cancelled() const override { return ticks >= 5; }
+  };
+  Harness h(LearnerKind::q_learning, {{0, false, false}, {10, true, false}}, 3, {0.9, 0.1, 0.0});
+  const auto& n = h.network();
+  h.learner->q_table().at(state(n, ""), k_hide) = 0.9;
+  const auto q_before = h.learner->q_table();
+  const auto visits_before = h.learner->visits();
+  CancelAfter cancel;
+  const auto result = run_episode(*h.learner, h.world, h.binding, 1, EpisodeMode::train, &cancel);
+  ASSERT_TRUE(result.cancelled);
+  ASSERT_GE(result.decisions, 2U) << "it updated on its way";
+  EXPECT_EQ(h.learner->q_table(), q_before);
+  EXPECT_EQ(h.learner->visits(), visits_before);
+  EXPECT_TRUE(h.learner->touched().empty());
+}
+
+// executable_max: the bootstrap takes the best module that can run in s', not a value
+// learned for one that cannot.
+TEST(QLearning, TheExecutableMaximumBootstrapsOverModulesThatCanRun) {
+  LearnerParams p{0.9, 0.1, 0.0};
+  p.executable_max = true;
+  Harness h(LearnerKind::q_learning, {{0, false, true}, {3, false, false}, {6, true, false}}, 100, p);
+  const auto& n = h.network();
+  auto& q = h.learner->q_table();
+  q.at(state(n, "Enemy"), k_hide) = 0.5;
+  q.at(state(n, ""), k_go) = 0.2;
+  q.at(state(n, ""), k_hide) = -0.1;  // Hide cannot run in {}: with the plain maximum it would not count either
+  q.at(state(n, "Enemy"), k_go) = 0.1;
+  h.run(1);
+  EXPECT_NEAR(q.value(state(n, "Enemy"), k_hide), 0.5 + 0.1 * (0.9 * 0.2 - 0.5), 1e-12);
+  Harness big(LearnerKind::q_learning, {{0, false, true}, {3, false, false}, {6, true, false}}, 100, p);
+  auto& qb = big.learner->q_table();
+  qb.at(state(n, "Enemy"), k_hide) = 0.5;
+  qb.at(state(n, ""), k_go) = 0.2;
+  qb.at(state(n, ""), k_hide) = 3.0;  // a value for a module that cannot run in {}: greedy picks it, the bootstrap does not count it
+  big.run(1);
+  EXPECT_NEAR(qb.value(state(n, "Enemy"), k_hide), 0.5 + 0.1 * (0.9 * 0.2 - 0.5), 1e-12);
 }
 
 TEST(Learner, PrioritiesAreValidatedAndSteerTheGreedyChoice) {

@@ -54,6 +54,17 @@ class ScriptedWorld final : public agent::World {
   bool halted() const override { return halted_; }
   bool episode_over() const override { return current().at_target; }
   double reward_component(std::size_t i) const override { return i == 0 ? health_component_ : time_component_; }
+  // What each component has accrued from a tick on (0 before): for learners of reward-to-go.
+  void accrue(std::size_t from_tick, double health, double time) { accrued_.push_back({from_tick, health, time}); }
+  double reward_accrued(std::size_t i) const override {
+    double health = 0, time = 0;
+    for (const auto& a : accrued_)
+      if (a.tick <= tick_) {
+        health = a.health;
+        time = a.time;
+      }
+    return i == 0 ? health : time;
+  }
 
   // Behaviours started this episode, by this world's behaviour index (0 Hide, 1 GoToTarget).
   const std::vector<std::size_t>& started() const { return started_; }
@@ -66,7 +77,12 @@ class ScriptedWorld final : public agent::World {
     return *s;
   }
 
+  struct Accrued {
+    std::size_t tick;
+    double health, time;
+  };
   std::vector<Step> script_;
+  std::vector<Accrued> accrued_;
   std::size_t behaviour_ticks_;
   double time_component_, health_component_;
   std::size_t tick_ = 0, run_ticks_ = 0;
