@@ -32,6 +32,9 @@ std::optional<Error> validate(const LearnerParams& p) {
   for (const auto& [name, v] : fields)
     if (!std::isfinite(v) || v < 0 || v > 1) return Error{name, "must be a number in [0, 1]"};
   if (!std::isfinite(p.trust) || p.trust < 0 || p.trust > 1e6) return Error{"trust", "must be a number in [0, 1000000]"};
+  if (!std::isfinite(p.margin) || p.margin < 0 || p.margin > 1) return Error{"margin", "must be a number in [0, 1]"};
+  if (!std::isfinite(p.confidence) || p.confidence < 0 || p.confidence > 10)
+    return Error{"confidence", "must be a number in [0, 10]"};
   return std::nullopt;
 }
 
@@ -45,6 +48,9 @@ LearnerParams default_params(LearnerKind kind) {
     p.fallback = true;
     p.trust = 3;
     p.reward_to_go = true;
+    p.hold_choice = true;
+    p.confidence = 2;
+    p.balanced_exploration = true;
   }
   return p;
 }
@@ -125,6 +131,7 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   selector_.reset();
   history_.clear();
   history_accrued_.clear();
+  held_.clear();
 }
 
 std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
@@ -136,16 +143,36 @@ std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const Sta
   auto selection = selector.decide(epsilon, rng, params_.fallback);
   if (!selection) return std::nullopt;
   Decision d{selection->module, selection->explored, true, selection->cycles, selection->theta, selection->fallback, false};
-  if (!d.explored) review(s, values, selector.executable_modules(), d);
+  if (!d.explored) {
+    review(s, values, selector.executable_modules(), d);
+  } else if (params_.balanced_exploration) {
+    // The executable module tried least (the first of equals after a random start).
+    const auto& executable = selector.executable_modules();
+    const auto visited = visits_.row(s);
+    const auto start = rng.below(executable.size());
+    for (std::size_t i = 0; i < executable.size(); ++i) {
+      const auto x = executable[(start + i) % executable.size()];
+      if (i == 0 || visited[x] < visited[d.module]) d.module = x;
+    }
+  }
   // The module that runs is the one whose activation goes back to 0.
   if (d.module != selection->module) selector.override_choice(selection->module, selection->activation, d.module);
   return d;
 }
 
 std::optional<Decision> SanRlLearner::decide(const State& s) {
+  if (params_.hold_choice) {
+    const auto held = std::find_if(held_.begin(), held_.end(), [&](const auto& h) { return h.first == s; });
+    if (held != held_.end()) {  // executable: executability is the state's
+      history_.emplace_back(s, held->second);
+      if (params_.reward_to_go) history_accrued_.push_back(accrued_);
+      return Decision{held->second, false, true, 0, std::nullopt, false, false};
+    }
+  }
   const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
   auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_);
   if (!d) return std::nullopt;
+  if (params_.hold_choice) held_.emplace_back(s, d->module);
   history_.emplace_back(s, d->module);
   if (params_.reward_to_go) history_accrued_.push_back(accrued_);
   // As the selecting cycle left them, the chosen module's before its reset.
@@ -167,11 +194,14 @@ void SanRlLearner::update_from_history(std::span<const double> rewards,
     }
     const double discount = std::pow(params_.gamma, static_cast<double>(n - 1 - k));  // i: position from the end
     const double a = step(s, x);
-    for (std::size_t t = 0; t < rewards.size() && t < q_.size(); ++t) {
+    targets_.assign(std::min(rewards.size(), q_.size()), 0.0);
+    for (std::size_t t = 0; t < targets_.size(); ++t) {
       const double target = rewards[t] - (params_.reward_to_go && k < history_accrued_.size() ? accrued(k, t) : 0.0);
+      targets_[t] = discount * target;
       double& q = q_[t].at(s, x);
-      q += a * (discount * target - q);
+      q += a * (targets_[t] - q);
     }
+    on_update(s, x, a, targets_);
   }
 }
 
@@ -216,21 +246,63 @@ void SanRlVectorLearner::learn(double, std::span<const double> components) {
 
 SanRlConsistentLearner::SanRlConsistentLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params,
                                                std::uint64_t seed)
-    : SanRlVectorLearner(std::move(network), params, seed) {}
+    : SanRlVectorLearner(std::move(network), params, seed) {
+  const std::size_t goals = q_.size();
+  moments_.assign(goals * (goals + 1) / 2, QTable(net_->module_count()));
+}
 
 void SanRlConsistentLearner::review(const State& s, std::span<const double> values,
                                     const std::vector<std::uint32_t>& executable, Decision& d) const {
   // The network's choice, untried, leads (it is how the agent learns what it is worth); once
-  // it is known, a known module the reward rates higher in s is chosen instead.
+  // it is known, a known module the reward rates higher in s, by more than the margin and the
+  // values' own uncertainty, is chosen instead.
   const auto visited = visits_.row(s);
   if (visited[d.module] < params_.trust) return;
   std::optional<std::size_t> best;
   for (const auto x : executable)
     if (visited[x] >= params_.trust && (!best || values[x] > values[*best])) best = x;
-  if (best && *best != d.module && values[*best] > values[d.module] + params_.margin) {
+  if (!best || *best == d.module) return;
+  double bar = params_.margin;
+  if (params_.confidence > 0) {
+    std::vector<double> w(q_.size());
+    reward_weights(priorities(), w);
+    const double se_best = standard_error(s, *best, w), se_chosen = standard_error(s, d.module, w);
+    bar += params_.confidence * std::sqrt(se_best * se_best + se_chosen * se_chosen);
+  }
+  if (values[*best] > values[d.module] + bar) {
     d.module = *best;
     d.overruled = true;
   }
+}
+
+void SanRlConsistentLearner::on_update(const State& s, std::size_t x, double a, std::span<const double> targets) {
+  const std::size_t goals = q_.size();
+  if (moments_.empty()) moments_.assign(goals * (goals + 1) / 2, QTable(net_->module_count()));
+  std::size_t i = 0;
+  for (std::size_t g = 0; g < goals; ++g)
+    for (std::size_t h = g; h < goals; ++h, ++i) {
+      const double product = g < targets.size() && h < targets.size() ? targets[g] * targets[h] : 0.0;
+      double& m = moments_[i].at(s, x);
+      m += a * (product - m);
+    }
+}
+
+double SanRlConsistentLearner::standard_error(const State& s, std::size_t x, std::span<const double> w) const {
+  const double n = visits_.value(s, x);
+  if (n <= 0 || moments_.empty()) return 0;
+  const std::size_t goals = q_.size();
+  double variance = 0;
+  std::size_t i = 0;
+  for (std::size_t g = 0; g < goals; ++g)
+    for (std::size_t h = g; h < goals; ++h, ++i) {
+      const double covariance = moments_[i].value(s, x) - q_[g].value(s, x) * q_[h].value(s, x);
+      variance += (g == h ? 1.0 : 2.0) * w[g] * w[h] * covariance;
+    }
+  // A running mean of n returns has variance σ²/n; with a floor α on the step, an exponential
+  // average's, σ² α / (2 − α).
+  const double a = params_.alpha_min;
+  const double factor = std::max(1.0 / n, a > 0 ? a / (2 - a) : 0.0);
+  return std::sqrt(std::max(variance, 0.0) * factor);
 }
 
 std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<const double> priorities,

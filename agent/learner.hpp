@@ -56,6 +56,18 @@ struct LearnerParams {
   // they had accrued when it was taken, World::reward_accrued) rather than the whole
   // episode's: a module is credited with its own consequences, not with the decisions before.
   bool reward_to_go = false;
+  // The first choice in a state holds at every later decision in that state in the episode
+  // (an exploration included): the episode follows one choice per state, so a pair's return
+  // is the value of choosing that module in that state, not of choosing it once among others.
+  // Under state aliasing ({Enemy} re-decided 34 times an episode), one deviation in a policy
+  // that does otherwise is worth almost nothing, and the values could not tell Hide from Go.
+  bool hold_choice = false;
+  // san-rl-consistent: the values overrule the network only when their gap is this many
+  // standard errors (from each pair's observed spread of returns); 0: whenever it is larger.
+  double confidence = 0;
+  // An exploration takes the executable module tried least in the state (ties at random)
+  // rather than any: every module in play gets known, not only the network's favourite.
+  bool balanced_exploration = false;
 };
 // Every field in range ([0, 1], trust in [0, 1e6]); names the field otherwise.
 std::optional<Error> validate(const LearnerParams& params);
@@ -188,6 +200,8 @@ class SanRlLearner : public Learner {
                                  std::vector<double>& values_scratch, std::vector<double>& input_scratch) const;
   // The update at the end of a training episode.
   virtual void learn(double reward, std::span<const double> components);
+  // After each pair's update, with its step and its targets (one per table).
+  virtual void on_update(const State& /*s*/, std::size_t /*x*/, double /*step*/, std::span<const double> /*targets*/) {}
   // The on-policy update from the history, towards γ^i r_t for each table t (one reward per
   // table), at every occurrence or at the first of each pair; with reward_to_go, r_t less what
   // it had accrued at the decision (accrued(k) gives that, per table).
@@ -201,6 +215,8 @@ class SanRlLearner : public Learner {
   std::vector<std::pair<State, std::size_t>> history_;
   std::vector<double> decision_activation_;
   std::vector<double> value_scratch_, input_scratch_;
+  std::vector<std::pair<State, std::size_t>> held_;  // this episode's choice per state (hold_choice)
+  std::vector<double> targets_;                       // update_from_history's, per table
 };
 
 // SAN-RL with one value per goal: the same network, selection and on-policy update, but each
@@ -240,6 +256,19 @@ class SanRlConsistentLearner final : public SanRlVectorLearner {
   }
   void review(const State& s, std::span<const double> values, const std::vector<std::uint32_t>& executable,
               Decision& d) const override;
+  void on_update(const State& s, std::size_t x, double step, std::span<const double> targets) override;
+
+ public:
+  // The second moments E[G_g G_h] of each pair's per-goal returns, g ≤ h, row-major over the
+  // upper triangle (G(G+1)/2 tables): with the means they give the spread of a return under
+  // any priorities, Var(Σ w_g G_g) = Σ w_g w_h (E[G_g G_h] − Q_g Q_h).
+  [[nodiscard]] std::span<const QTable> moments() const { return moments_; }
+  [[nodiscard]] std::span<QTable> moments() { return moments_; }
+  // The standard error of x's value in s under the reward weights w.
+  [[nodiscard]] double standard_error(const State& s, std::size_t x, std::span<const double> w) const;
+
+ private:
+  std::vector<QTable> moments_;
 };
 
 class QLearner final : public Learner {

@@ -239,6 +239,77 @@ TEST(SoundEstimates, RewardToGoCreditsEachDecisionWithWhatCameAfterIt) {
   EXPECT_DOUBLE_EQ(q[reach].value(state(n, ""), k_go), k_time);
 }
 
+// ({Enemy}, {}, {Enemy}, {}), half the decisions exploring. Held, the second {Enemy} decision
+// repeats the first whatever it was; free, it is drawn again and differs at times.
+TEST(SoundEstimates, AHeldChoiceRepeatsAtEveryVisitOfItsState) {
+  const std::vector<ScriptedWorld::Step> script{
+      {0, false, true}, {2, false, false}, {4, false, true}, {6, false, false}, {8, true, false}};
+  for (const bool hold : {true, false}) {
+    auto p = sound();
+    p.epsilon = 0.5;
+    p.hold_choice = hold;
+    Harness h(LearnerKind::san_rl_vector, script, 100, p);
+    int differ = 0;
+    for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+      ASSERT_EQ(h.run(seed).decisions, 4U);
+      differ += h.world.started().at(0) != h.world.started().at(2);
+    }
+    if (hold) EXPECT_EQ(differ, 0);
+    else EXPECT_GT(differ, 0);
+  }
+}
+
+// An exploration with balanced_exploration takes the module tried least in the state.
+TEST(SoundEstimates, BalancedExplorationTriesTheLeastTriedModule) {
+  const auto net = navigation(1.0);
+  const auto& n = net->network();
+  auto p = default_params(LearnerKind::san_rl_consistent);
+  p.epsilon = 1;
+  auto learner = make_learner(LearnerKind::san_rl_consistent, net, p, 3);
+  learner->visits().at(state(n, "Enemy"), k_go) = 5;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    learner->begin_episode(seed, EpisodeMode::train);
+    const auto d = learner->decide(state(n, "Enemy"));
+    ASSERT_TRUE(d);
+    EXPECT_TRUE(d->explored);
+    EXPECT_EQ(d->module, k_hide);
+  }
+}
+
+// Known values overrule the network only by a gap beyond their own uncertainty: the same
+// gap of 0.1 overrules when the returns never varied, and not when they spread by ±1.
+TEST(SanRlConsistent, KnownValuesOverruleTheNetworkOnlyByAConfidentGap) {
+  const auto net = navigation(0.0);  // ω = 0: the values act through the review alone
+  const auto& n = net->network();
+  const auto enemy = state(n, "Enemy");
+  auto learner = make_learner(LearnerKind::san_rl_consistent, net, default_params(LearnerKind::san_rl_consistent), 1);
+  const auto chosen = learner->greedy_choice(enemy);
+  ASSERT_TRUE(chosen);
+  const std::size_t other = *chosen == k_go ? k_hide : k_go;
+  auto& consistent = dynamic_cast<SanRlConsistentLearner&>(*learner);
+  auto set = [&](double spread) {
+    for (const std::size_t x : {*chosen, other}) {
+      const double mean = x == other ? -0.2 : -0.3;
+      learner->visits().at(enemy, x) = 100;
+      for (auto& q : learner->q_tables()) q.at(enemy, x) = mean;
+      // moments: (g, g) then (g, h): each goal's return spread by ±spread, the goals independent
+      auto m = consistent.moments();
+      ASSERT_EQ(m.size(), 3U);
+      m[0].at(enemy, x) = mean * mean + spread * spread;
+      m[1].at(enemy, x) = mean * mean;
+      m[2].at(enemy, x) = mean * mean + spread * spread;
+    }
+  };
+  set(0.0);
+  EXPECT_EQ(learner->greedy_choice(enemy), other) << "a certain gap of 0.1 overrules";
+  set(1.0);
+  EXPECT_EQ(learner->greedy_choice(enemy), chosen) << "within two standard errors (0.11 each)";
+  LearnerParams bad = default_params(LearnerKind::san_rl_consistent);
+  bad.confidence = -1;
+  ASSERT_TRUE(validate(bad));
+  EXPECT_EQ(validate(bad)->path, "confidence");
+}
+
 // A cancelled episode never happened: what Q-learning updated on its way is put back.
 TEST(QLearning, ACancelledEpisodeLeavesItsValuesAsTheyWere) {
   struct CancelAfter final : EpisodeObserver {
