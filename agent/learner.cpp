@@ -51,6 +51,10 @@ LearnerParams default_params(LearnerKind kind) {
     p.hold_choice = true;
     p.confidence = 2;
     p.balanced_exploration = true;
+    // A choice held for the episode explores once per state, not once per decision: twice the
+    // paper's rate keeps the less-chosen modules known (measured on jobs: total regret 0.066
+    // at 0.1, 0.045 at 0.2; the tests are greedy either way).
+    p.epsilon = 0.2;
   }
   return p;
 }

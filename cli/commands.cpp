@@ -1,5 +1,6 @@
 #include "cli/commands.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <chrono>
@@ -24,6 +25,7 @@
 #include "sim/map.hpp"
 #include "sim/policies.hpp"
 #include "sim/reproduce.hpp"
+#include "sim/study.hpp"
 
 namespace sanrl::cli {
 namespace po = boost::program_options;
@@ -194,13 +196,17 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
 int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   sim::ReproduceOptions options;
   long long runs = 30;
-  std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1";
+  std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
   double omega = -1;
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
                                                    "independent runs of each learner, 1 to 1000")(
       "domain", po::value(&domain)->default_value(domain),
-      "navigation (the paper's section 4) or office (the office robot of its introduction)")(
+      "navigation (the paper's section 4), office (the office robot of its introduction) or jobs (two jobs, "
+      "weighted shortest job first); each with every learner side by side")(
+      "map", po::value(&map_name)->default_value(map_name),
+      "navigation: the map the learners train and are reconfigured on, built in (paper, fig6, ambush) or a file; "
+      "the paper's own experiments run on the paper map only")(
       "seed", po::value(&seed_text)->default_value(seed_text), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
@@ -209,15 +215,19 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "network's, 20): how much the learned values weigh against the goal activations");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
-                     "Usage: sanrl reproduce [--domain navigation|office] [--runs R] [--seed S] [--omega W] "
-                     "[--out DIR]\n\n"
+                     "Usage: sanrl reproduce [--domain navigation|office|jobs] [--map NAME|FILE] [--runs R] [--seed S] "
+                     "[--omega W] [--out DIR]\n\n"
                      "Reproduces section 4 of the paper (Figures 4-6, reconfiguration 4.4), or with --domain office "
-                     "compares the learners on the office robot, and writes DIR/report.json, DIR/report.md, a CSV per "
-                     "curve and SVG figures.\n"))
+                     "compares the learners on the office robot; then sets every learner side by side (the paper's, "
+                     "the sound ones, san-rl-consistent, omega 0) against scripted references over a priority sweep. "
+                     "Writes DIR/report.json, DIR/report.md, a CSV per curve and SVG figures.\n"))
     return k_exit_ok;
   if (runs < 1 || runs > 1000) throw UsageError("--runs: must be between 1 and 1000");
-  if (domain != "navigation" && domain != "office")
-    throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation or office)");
+  if (domain != "navigation" && domain != "office" && domain != "jobs")
+    throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation, office or jobs)");
+  if (vm.count("map") && !vm["map"].defaulted() && domain != "navigation")
+    throw UsageError("--map: only with --domain navigation");
+  const auto map = load_map(map_name);
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
   if (vm.count("omega")) {
@@ -232,7 +242,26 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   std::filesystem::create_directories(dir, ec);
   if (ec) throw UsageError("--out: cannot create \"" + dir + "\": " + ec.message());
   const auto started = std::chrono::steady_clock::now();
-  const auto result = domain == "office" ? sim::reproduce_office(options) : sim::reproduce(options);
+  // The paper's experiments where they apply, then every learner side by side.
+  sim::ReproduceOutput result;
+  if (domain == "office") result = sim::reproduce_office(options);
+  else if (domain == "navigation" && map.name == "paper" && map_name == "paper") result = sim::reproduce(options);
+  auto study = domain == "office" ? sim::study_office(options)
+               : domain == "jobs" ? sim::study_jobs(options)
+                                  : sim::study_navigation(map, options);
+  if (result.report.empty()) result.report["domain"] = domain == "navigation" ? "navigation (" + map.name + ")" : domain;
+  result.report["study"] = std::move(study.report["study"]);
+  std::string md;
+  for (auto& [name, contents] : study.files) {
+    if (name.ends_with("_study.md")) md = std::move(contents);
+    else result.files.emplace_back(std::move(name), std::move(contents));
+  }
+  auto report_md = std::find_if(result.files.begin(), result.files.end(), [](const auto& f) { return f.first == "report.md"; });
+  if (report_md == result.files.end())
+    result.files.emplace_back("report.md", "# SAN-RL: every learner on " + result.report["domain"].get<std::string>() +
+                                               "\n\n" + md);
+  else
+    report_md->second += "\n" + md;
   auto write = [&](const std::string& name, const std::string& contents) {
     const auto path = std::filesystem::path(dir) / name;
     std::ofstream file(path, std::ios::binary);

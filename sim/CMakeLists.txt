@@ -12,7 +12,8 @@ add_library(sanrl_sim
   evaluate.cpp
   svg.cpp
   reproduce.cpp
-  reproduce_office.cpp)
+  reproduce_office.cpp
+  study.cpp)
 add_library(sanrl::sim ALIAS sanrl_sim)
 target_link_libraries(sanrl_sim
   PUBLIC sanrl::agent

@@ -71,6 +71,28 @@ constexpr std::string_view k_fig6_map = R"({
 }
 )";
 
+// A held-out kind of danger (issue 13): one enemy astride the path that fires twice as often
+// and hits from further away (hit_k 1.6 m, at most 0.35 a shot), else the paper's map. Running
+// straight at it dies in about two episodes of three, hiding never dies, so hide-when-enemy
+// beats always-go at every reach_target priority up to 5 (stay_safe 1): a map where the
+// paper's goal-driven flip at reach_target 1.1 drives the robot into fire.
+constexpr std::string_view k_ambush_map = R"({
+  "name": "ambush",
+  "start": {"x": 0, "y": 0},
+  "heading": 0,
+  "target": {"x": 20, "y": 0},
+  "target_radius": 0.5,
+  "enemies": [
+    {"position": {"x": 10, "y": 0}, "fire_range": 6.0, "fire_interval": 1.0, "hit_k": 1.6, "hit_p_max": 0.35}
+  ],
+  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
+            "hide_beta": 24},
+  "tick": 0.05,
+  "time_limit": 60,
+  "idle_time": 1.0
+}
+)";
+
 // The paper's network (Figure 3): examples/networks/navigation.json.
 constexpr std::string_view k_navigation_network = R"({
   "name": "navigation",
@@ -156,36 +178,83 @@ constexpr std::string_view k_office_world = R"({
 }
 )";
 
+// Two jobs, weighted shortest job first: A takes 1 s, B 9 s, each succeeds four times in five
+// (a failure costs its duration and leaves the job to do). A goal's component is its job's
+// completion time over the 60 s horizon, so the reward-optimal order is A first unless
+// goal_b / goal_a > 9 (the ratio of the durations), while the network's goal term sides
+// with the higher priority: the paper's rule flips to B first at goal_b 1.1.
+constexpr std::string_view k_jobs_network = R"({
+  "name": "jobs",
+  "conditions": ["DoneA", "DoneB"],
+  "modules": [
+    {"name": "DoA", "pre": ["!DoneA"], "add": ["DoneA"]},
+    {"name": "DoB", "pre": ["!DoneB"], "add": ["DoneB"]}
+  ],
+  "goals": [
+    {"name": "goal_a", "literal": "DoneA", "priority": 1.0},
+    {"name": "goal_b", "literal": "DoneB", "priority": 1.0}
+  ],
+  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
+             "omega": 20, "theta_decay": 0.9}
+}
+)";
+
+constexpr std::string_view k_jobs_world = R"({
+  "kind": "symbolic",
+  "name": "jobs",
+  "tick": 0.5,
+  "horizon": 60,
+  "idle_time": 1.0,
+  "initial": [],
+  "modules": [
+    {"name": "DoA", "duration": 1, "success": 0.8},
+    {"name": "DoB", "duration": 9, "success": 0.8}
+  ],
+  "events": [],
+  "rewards": [
+    {"goal": "goal_a", "kind": "time"},
+    {"goal": "goal_b", "kind": "time"}
+  ],
+  "until": "achieved"
+}
+)";
+
 }  // namespace
 
 std::optional<Map> builtin_map(std::string_view name) {
   std::string_view text;
   if (name == "paper") text = k_paper_map;
   else if (name == "fig6") text = k_fig6_map;
+  else if (name == "ambush") text = k_ambush_map;
   else return std::nullopt;
   auto map = parse_map(text);
   if (!map) throw std::logic_error("built-in map " + std::string(name) + " is invalid: " + map.error().what());
   return std::move(map).value();
 }
 
-std::vector<std::string> builtin_map_names() { return {"paper", "fig6"}; }
+std::vector<std::string> builtin_map_names() { return {"paper", "fig6", "ambush"}; }
 
 std::string_view builtin_network_json(std::string_view name) {
   if (name == "navigation") return k_navigation_network;
   if (name == "office") return k_office_network;
+  if (name == "jobs") return k_jobs_network;
   return {};
 }
 
-std::vector<std::string> builtin_network_names() { return {"navigation", "office"}; }
+std::vector<std::string> builtin_network_names() { return {"navigation", "office", "jobs"}; }
 
 std::string_view builtin_symbolic_json(std::string_view name) {
-  return name == "office" ? k_office_world : std::string_view{};
+  if (name == "office") return k_office_world;
+  if (name == "jobs") return k_jobs_world;
+  return {};
 }
 
 std::string_view builtin_symbolic_network(std::string_view name) {
-  return name == "office" ? k_office_network : std::string_view{};
+  if (name == "office") return k_office_network;
+  if (name == "jobs") return k_jobs_network;
+  return {};
 }
 
-std::vector<std::string> builtin_symbolic_names() { return {"office"}; }
+std::vector<std::string> builtin_symbolic_names() { return {"office", "jobs"}; }
 
 }  // namespace sanrl::sim

@@ -8,6 +8,7 @@
 #include "agent/agent.hpp"
 #include "sim/reproduce.hpp"
 #include "sim/report_format.hpp"
+#include "sim/study.hpp"
 #include "sim/svg.hpp"
 #include "sim/symbolic_world.hpp"
 
@@ -105,6 +106,10 @@ struct Episodes {
 };
 
 }  // namespace
+
+std::unique_ptr<agent::Learner> office_errand_order(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first) {
+  return std::make_unique<ErrandOrder>(std::move(net), mail_first);
+}
 
 ReproduceOutput reproduce_office(const ReproduceOptions& o) {
   if (o.runs == 0) throw std::invalid_argument("runs must be at least 1");

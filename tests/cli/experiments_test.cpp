@@ -279,6 +279,60 @@ TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
   EXPECT_GT(summary["san-rl-vector"]["eum"].get<double>(), summary["q-learning"]["eum"].get<double>());
 }
 
+// Every learner side by side on jobs: the files, the report's shape, the same twice; a map is
+// for navigation only, and an unknown one is named.
+TEST(ReproduceStudy, JobsSetsEveryLearnerSideBySideDeterministically) {
+  TempDir dir;
+  const std::vector<std::string> quick = {"--domain", "jobs", "--runs", "2", "--seed", "4"};
+  const auto a = reproduce(dir.path() + "/a", quick);
+  reproduce(dir.path() + "/b", quick);
+  EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
+  for (const char* name : {"report.md", "jobs_learning.csv", "jobs_learning.svg", "jobs_sweep.csv", "jobs_regret.svg"})
+    EXPECT_TRUE(std::filesystem::exists(dir.path() + "/a/" + name)) << name;
+  const auto& study = a["study"];
+  const std::vector<std::string> learners{"san-rl", "q-learning", "san-rl (sound)", "q-learning (sound)",
+                                          "san-rl-vector", "san-rl-consistent", "san-rl (omega 0)"};
+  for (const auto& l : learners) {
+    ASSERT_TRUE(study["summary"].contains(l)) << l;
+    EXPECT_EQ(study["summary"][l]["total_regret"]["n"], 2) << l;
+    EXPECT_EQ(study["learning"][l]["curve"].size(), 20U) << l;
+    EXPECT_EQ(study["learning"][l]["undecided_decisions_per_episode"]["n"], 2) << l;
+  }
+  EXPECT_EQ(study["sweep"].size(), 13 * learners.size()) << "goal_b over 10 values, goal_a over 3";
+  EXPECT_EQ(study["best_reference"], "A first") << "at 1:1 the short job first";
+  EXPECT_GT(study["learning"]["q-learning"]["wasted_decisions_per_episode"]["mean"].get<double>(), 0.0);
+  EXPECT_EQ(study["learning"]["san-rl-consistent"]["wasted_decisions_per_episode"]["mean"], 0.0);
+  const auto md = slurp(dir.path() + "/a/report.md");
+  EXPECT_NE(md.find("| san-rl-consistent |"), std::string::npos) << md;
+
+  const auto office_map = run_process({SANRL_CLI, "reproduce", "--domain", "office", "--map", "ambush", "--runs", "1"});
+  EXPECT_EQ(office_map.exit_code, 2);
+  EXPECT_NE(office_map.err.find("--map: only with --domain navigation"), std::string::npos) << office_map.err;
+  const auto nowhere = run_process({SANRL_CLI, "reproduce", "--map", "nowhere", "--runs", "1"});
+  EXPECT_EQ(nowhere.exit_code, 2);
+  EXPECT_NE(nowhere.err.find("--map: no built-in map \"nowhere\""), std::string::npos) << nowhere.err;
+}
+
+// The reconfiguration claims of issue 13 on the default run (30 runs, seed 1). On jobs the
+// reward-optimal order is A first up to goal_b 9 : 1, where san-rl flips at 1.1; on ambush
+// hiding is best at every priority of the sweep, where san-rl runs into fire above 1.0.
+TEST(ReproduceStudy, TheConsistentLearnerChoosesByTheRewardOnJobsAndAmbush) {
+#ifndef SANRL_OPTIMIZED
+  GTEST_SKIP() << "runs in the release preset";
+#endif
+  TempDir dir;
+  const auto jobs = reproduce(dir.path() + "/jobs", {"--domain", "jobs"})["study"]["summary"];
+  const auto& jc = jobs["san-rl-consistent"];
+  EXPECT_LT(jc["minus_san_rl_total_regret"]["ci95"][1].get<double>(), 0.0) << jobs.dump(1);
+  EXPECT_LT(jc["total_regret"]["mean"].get<double>(), 0.3 * jobs["san-rl"]["total_regret"]["mean"].get<double>());
+  EXPECT_LT(jc["total_regret"]["ci95"][1].get<double>(), 0.1) << jobs.dump(1);
+  const auto ambush = reproduce(dir.path() + "/ambush", {"--map", "ambush"})["study"]["summary"];
+  EXPECT_GT(ambush["san-rl"]["total_regret"]["mean"].get<double>(), 3.0) << "the goal-driven flip drives into fire";
+  EXPECT_LE(ambush["san-rl-consistent"]["total_regret"]["mean"].get<double>(),
+            0.1 * ambush["san-rl"]["total_regret"]["mean"].get<double>())
+      << ambush.dump(1);
+}
+
 // The office domain: a quick run writes its report, figures and curves, the same twice.
 TEST(ReproduceOffice, WritesItsReportDeterministicallyAndOnlyQLearningWastesDecisions) {
   TempDir dir;

@@ -148,7 +148,7 @@ TEST(MapValidation, TheDocumentMustBeAnObjectOfJson) {
 }
 
 TEST(BuiltinMaps, AreThePaperMapAndTheTransferMap) {
-  EXPECT_EQ(builtin_map_names(), (std::vector<std::string>{"paper", "fig6"}));
+  EXPECT_EQ(builtin_map_names(), (std::vector<std::string>{"paper", "fig6", "ambush"}));
   EXPECT_FALSE(builtin_map("nowhere").has_value());
   const Map paper = *builtin_map("paper");
   EXPECT_EQ(paper.name, "paper");
@@ -184,7 +184,7 @@ TEST(BuiltinMaps, AreTheExampleFiles) {
 }
 
 TEST(BuiltinNetwork, AreTheExampleFilesExactly) {
-  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "office"}));  // office: symbolic_world_test
+  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "office", "jobs"}));  // office, jobs: symbolic_world_test
   for (const auto& name : builtin_network_names())
     EXPECT_EQ(std::string(builtin_network_json(name)), read_file(source_root() / "examples" / "networks" / (name + ".json")))
         << name;

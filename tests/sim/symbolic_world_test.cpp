@@ -217,7 +217,7 @@ TEST(SymbolicWorldFile, WrittenOutItReadsBackTheSame) {
 // ---- the office domain ----
 
 TEST(OfficeDomain, IsBuiltInWithItsNetworkAndBeforeLearningSanRlAchievesBothGoals) {
-  EXPECT_EQ(builtin_symbolic_names(), (std::vector<std::string>{"office"}));
+  EXPECT_EQ(builtin_symbolic_names(), (std::vector<std::string>{"office", "jobs"}));
   const auto office = builtin_symbolic_domain("office");
   ASSERT_TRUE(office);
   EXPECT_GE(office->network.modules.size(), 8u);
