@@ -26,6 +26,20 @@ std::optional<LearnerKind> learner_kind_from_string(std::string_view name) {
   return std::nullopt;
 }
 
+std::span<const LearnerParamField> learner_param_fields() {
+  using P = LearnerParams;
+  static const LearnerParamField fields[] = {
+      {"gamma", &P::gamma},          {"alpha", &P::alpha},
+      {"epsilon", &P::epsilon},      {"alpha_min", &P::alpha_min},
+      {"trust", &P::trust},          {"margin", &P::margin},
+      {"confidence", &P::confidence}, {"first_visit", nullptr, &P::first_visit},
+      {"centre", nullptr, &P::centre}, {"fallback", nullptr, &P::fallback},
+      {"executable_max", nullptr, &P::executable_max}, {"hold_goals", nullptr, &P::hold_goals},
+      {"reward_to_go", nullptr, &P::reward_to_go}, {"hold_choice", nullptr, &P::hold_choice},
+      {"balanced_exploration", nullptr, &P::balanced_exploration}};
+  return fields;
+}
+
 std::optional<Error> validate(const LearnerParams& p) {
   const std::pair<const char*, double> fields[] = {
       {"gamma", p.gamma}, {"alpha", p.alpha}, {"epsilon", p.epsilon}, {"alpha_min", p.alpha_min}};

@@ -69,7 +69,14 @@ struct LearnerParams {
   // rather than any: every module in play gets known, not only the network's favourite.
   bool balanced_exploration = false;
 };
-// Every field in range ([0, 1], trust in [0, 1e6]); names the field otherwise.
+// The parameters by their documented names (the API's params, the CLI): a number or a flag.
+struct LearnerParamField {
+  const char* name;
+  double LearnerParams::*number = nullptr;  // else a flag
+  bool LearnerParams::*flag = nullptr;
+};
+std::span<const LearnerParamField> learner_param_fields();
+// Every field in range ([0, 1]; trust [0, 1e6], confidence [0, 10]); names the field otherwise.
 std::optional<Error> validate(const LearnerParams& params);
 // The settings an agent of this learner gets when it names none: the paper's for its two
 // learners and san-rl-vector, the sound ones for san-rl-consistent.

@@ -43,7 +43,11 @@ std::optional<ApiError> only_keys(const json& body, std::initializer_list<const 
   return std::nullopt;
 }
 
-constexpr const char* k_learner_params[] = {"gamma", "alpha", "epsilon"};
+const agent::LearnerParamField* learner_field(std::string_view key) {
+  for (const auto& f : agent::learner_param_fields())
+    if (key == f.name) return &f;
+  return nullptr;
+}
 constexpr const char* k_san_params[] = {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"};
 
 }  // namespace
@@ -92,13 +96,56 @@ std::string goal_of(const agent::Learner& learner, std::size_t table) {
   return learner.per_goal_values() && table < goals.size() ? goals[table].name : std::string();
 }
 
+// Beside the values, in the same rows under names no goal can have ('@' is not a name
+// character): each pair's update count n(s, x), and san-rl-consistent's second moments
+// E[G_g G_h] as "@moment:<g>:<h>"; so a restarted agent steps and trusts as before.
+constexpr std::string_view k_visits_row = "@visits", k_moment_row = "@moment:";
+
+std::string moment_row(const agent::Network& net, std::size_t g, std::size_t h) {
+  return std::string(k_moment_row) + net.goals[g].name + ":" + net.goals[h].name;
+}
+
 void load_q(agent::Learner& learner, const std::vector<storage::QValueRecord>& rows) {
   const auto& net = learner.network();
+  auto* consistent = dynamic_cast<agent::SanRlConsistentLearner*>(&learner);
   for (const auto& r : rows) {
     auto x = net.find_module(r.module);
-    auto t = table_of(learner, r.goal);
-    if (x && t) learner.q_tables()[*t].at(parse_state_json(net, r.state), *x) = r.value;
+    if (!x) continue;
+    const auto s = parse_state_json(net, r.state);
+    if (r.goal == k_visits_row) {
+      learner.visits().at(s, *x) = r.value;
+    } else if (r.goal.starts_with(k_moment_row)) {
+      if (!consistent) continue;
+      std::size_t i = 0;
+      for (std::size_t g = 0; g < net.goals.size(); ++g)
+        for (std::size_t h = g; h < net.goals.size(); ++h, ++i)
+          if (r.goal == moment_row(net, g, h) && i < consistent->moments().size()) consistent->moments()[i].at(s, *x) = r.value;
+    } else if (auto t = table_of(learner, r.goal)) {
+      learner.q_tables()[*t].at(s, *x) = r.value;
+    }
   }
+}
+
+// The rows of every table for the pairs the last episode touched.
+std::vector<storage::QValueRecord> touched_rows(const agent::Learner& learner) {
+  const auto& net = learner.network();
+  const auto* consistent = dynamic_cast<const agent::SanRlConsistentLearner*>(&learner);
+  std::vector<storage::QValueRecord> rows;
+  for (const auto& [s, x] : learner.touched()) {
+    const auto state = state_json(net, s).dump();
+    const auto& module = net.modules[x].name;
+    for (std::size_t t = 0; t < learner.q_tables().size(); ++t)
+      rows.push_back({state, module, learner.q_tables()[t].value(s, x), goal_of(learner, t)});
+    rows.push_back({state, module, learner.visits().value(s, x), std::string(k_visits_row)});
+    if (consistent) {
+      std::size_t i = 0;
+      for (std::size_t g = 0; g < net.goals.size(); ++g)
+        for (std::size_t h = g; h < net.goals.size(); ++h, ++i)
+          if (i < consistent->moments().size())
+            rows.push_back({state, module, consistent->moments()[i].value(s, x), moment_row(net, g, h)});
+    }
+  }
+  return rows;
 }
 
 // Applies {"goal": value, ...} over w, all or nothing: every name a goal, every value finite
@@ -456,17 +503,23 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   auto doc = store_.network(record.network);
   if (!doc) return not_found("no network \"" + record.network + "\"");
   json network_doc = doc->document;
-  agent::LearnerParams params;
+  const auto kind = agent::learner_kind_from_string(record.learner);
+  if (!kind) return bad_request("learner", "unknown learner \"" + record.learner + "\"");
+  // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the overrides.
+  agent::LearnerParams params = agent::default_params(*kind);
   for (const auto& [key, value] : record.params.items()) {
-    if (key == "gamma") params.gamma = value.get<double>();
-    else if (key == "alpha") params.alpha = value.get<double>();
-    else if (key == "epsilon") params.epsilon = value.get<double>();
-    else network_doc["params"][key] = value;
+    if (const auto* f = learner_field(key)) {
+      if (f->number) params.*(f->number) = value.get<double>();
+      else params.*(f->flag) = value.get<bool>();
+    } else {
+      network_doc["params"][key] = value;
+    }
   }
+  if (auto e = agent::validate(params)) return bad_request("params." + e->path, e->message);
   auto net = agent::network_from_json(network_doc);
   if (!net.ok()) return bad_request(net.error().path, net.error().message);  // already params.<key>
   auto h = std::make_shared<Hosted>();
-  h->kind = *agent::learner_kind_from_string(record.learner);
+  h->kind = *kind;
   h->params = params;
   h->net = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
   h->learner = agent::make_learner(h->kind, h->net, params, record.seed);
@@ -562,9 +615,10 @@ json run_json(const storage::RunRecord& r) {
 json AgentHost::agent_json(const Hosted& h) {
   const auto& r = h.record;
   json params = r.params;
-  params["gamma"] = h.params.gamma;
-  params["alpha"] = h.params.alpha;
-  params["epsilon"] = h.params.epsilon;
+  for (const auto& f : agent::learner_param_fields()) {
+    if (f.number) params[f.name] = h.params.*(f.number);
+    else params[f.name] = h.params.*(f.flag);
+  }
   const auto& p = h.net->network().params;
   params["pi"] = p.pi;
   params["theta"] = p.theta;
@@ -593,12 +647,12 @@ Expected<json> AgentHost::create_agent(const json& body) {
   if (!body.contains("network") || !body["network"].is_string()) return bad_request("network", "expected a network name");
   r.network = body["network"].get<std::string>();
   if (!store_.network(r.network)) return not_found("no network \"" + r.network + "\"", "network");
-  // The daemon hosts the learners the API documents; san-rl-consistent is not one of them yet.
   const auto kind = body.contains("learner") && body["learner"].is_string()
                         ? agent::learner_kind_from_string(body["learner"].get<std::string>())
                         : std::nullopt;
-  if (!kind || *kind == agent::LearnerKind::san_rl_consistent)
-    return bad_request("learner", "expected \"san-rl\", \"san-rl-vector\" or \"q-learning\"");
+  if (!kind)
+    return bad_request("learner",
+                       "expected \"san-rl-consistent\", \"san-rl\", \"san-rl-vector\" or \"q-learning\"");
   r.learner = body["learner"].get<std::string>();
   if (body.contains("name")) {
     if (!body["name"].is_string() || body["name"].get<std::string>().empty() || body["name"].get<std::string>().size() > 128)
@@ -613,14 +667,17 @@ Expected<json> AgentHost::create_agent(const json& body) {
     const auto& p = body["params"];
     if (!p.is_object()) return bad_request("params", "expected a JSON object");
     for (const auto& [key, value] : p.items()) {
-      bool learner_key = false, san_key = false;
-      for (const char* k : k_learner_params) learner_key = learner_key || key == k;
+      const auto* field = learner_field(key);
+      bool san_key = false;
       for (const char* k : k_san_params) san_key = san_key || key == k;
-      if (!learner_key && !san_key) return bad_request("params." + key, "unknown field");
+      if (!field && !san_key) return bad_request("params." + key, "unknown field");
+      if (field && field->flag) {
+        if (!value.is_boolean()) return bad_request("params." + key, "expected true or false");
+        r.params[key] = value.get<bool>();
+        continue;
+      }
       if (!value.is_number()) return bad_request("params." + key, "expected a number");
-      const double v = value.get<double>();
-      if (learner_key && (!std::isfinite(v) || v < 0 || v > 1)) return bad_request("params." + key, "must be a number in [0, 1]");
-      r.params[key] = v;
+      r.params[key] = value.get<double>();  // ranges: validate() in build, naming the field
     }
   }
   if (body.contains("seed")) {
@@ -849,28 +906,14 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         std::lock_guard lock(mutex_);
         index = h->record.episodes;
       }
-      const std::vector<agent::QTable> before(h->learner->q_tables().begin(), h->learner->q_tables().end());
       RunObserver observer(*this, *h, run_world, run.pace == "realtime", index);
       const auto result = agent::run_episode(*h->learner, world, binding,
                                              agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
                                              &observer);
-      if (result.cancelled) {
-        // Q-learning updates mid-episode; the episode never happened
-        std::copy(before.begin(), before.end(), h->learner->q_tables().begin());
-        break;
-      }
+      if (result.cancelled) break;  // run_episode had the learner put back what it changed
       if (k + 1 == run.episodes) observer.publish_final();
-      // The Q-values the episode changed, by name (and goal, for per-goal values).
-      std::vector<storage::QValueRecord> changed;
-      for (std::size_t t = 0; t < before.size(); ++t) {
-        const auto goal = goal_of(*h->learner, t);
-        for (const auto& [state, row] : h->learner->q_tables()[t].rows()) {
-          const auto old = before[t].row(state);
-          for (std::size_t x = 0; x < row.size(); ++x)
-            if (row[x] != old[x])
-              changed.push_back({state_json(network, state).dump(), network.modules[x].name, row[x], goal});
-        }
-      }
+      // The values the episode changed, by name (and goal), with their counts.
+      const auto changed = touched_rows(*h->learner);
       storage::EpisodeRecord e;
       e.agent_id = id;
       e.index = index;
@@ -971,35 +1014,46 @@ Expected<json> AgentHost::q_table(std::int64_t id) {
   for (const auto& m : h->net->network().modules) modules.push_back(m.name);
   json entries = json::array();
   // The stored table: always the one after the stored episodes, whatever a run is doing.
+  // Rows come ordered by (state, module): each pair's values, its count, its moments.
   const auto rows = store_.q_values(id);
-  if (!h->learner->per_goal_values()) {
-    for (const auto& q : rows)
-      entries.push_back({{"state", json::parse(q.state)}, {"module", q.module}, {"value", q.value}});
-    return json{{"learner", h->record.learner}, {"modules", modules}, {"entries", entries}};
-  }
-  // Per-goal values: one entry per (state, module) with each goal's Q_g, and as `value` the
-  // Σ_g (p_g / Σp) Q_g that enters the activation under the current priorities.
   const auto& network = h->net->network();
+  const bool per_goal = h->learner->per_goal_values() && !network.goals.empty();
   const auto w = h->learner->priorities();
-  json goals = json::array();
-  for (const auto& g : network.goals) goals.push_back(g.name);
   for (std::size_t i = 0; i < rows.size();) {
-    std::vector<double> values(network.goals.size(), 0.0);
+    std::vector<double> values(std::max<std::size_t>(network.goals.size(), 1), 0.0);
     json by_goal = json::object();
     for (const auto& g : network.goals) by_goal[g.name] = 0.0;
+    double value = 0, visits = 0;
+    bool has_value = false;
     std::size_t k = i;
     for (; k < rows.size() && rows[k].state == rows[i].state && rows[k].module == rows[i].module; ++k) {
-      if (auto g = network.find_goal(rows[k].goal)) {
-        values[*g] = rows[k].value;
-        by_goal[rows[k].goal] = rows[k].value;
+      const auto& r = rows[k];
+      if (r.goal == k_visits_row) {
+        visits = r.value;
+      } else if (!per_goal && r.goal.empty()) {
+        value = r.value;
+        has_value = true;
+      } else if (auto g = per_goal ? network.find_goal(r.goal) : std::nullopt) {
+        values[*g] = r.value;
+        by_goal[r.goal] = r.value;
+        has_value = true;
       }
     }
-    entries.push_back({{"state", json::parse(rows[i].state)},
-                       {"module", rows[i].module},
-                       {"value", agent::combine_reward(values, w)},
-                       {"values", by_goal}});
+    if (has_value) {
+      json entry{{"state", json::parse(rows[i].state)},
+                 {"module", rows[i].module},
+                 {"value", per_goal ? agent::combine_reward(values, w) : value},
+                 {"visits", visits}};
+      if (per_goal) entry["values"] = by_goal;
+      entries.push_back(std::move(entry));
+    }
     i = k;
   }
+  if (!per_goal) return json{{"learner", h->record.learner}, {"modules", modules}, {"entries", entries}};
+  // Per-goal values: each goal's Q_g, and as `value` the Σ_g (p_g / Σp) Q_g under the
+  // current priorities (what enters the activation, and what san-rl-consistent compares).
+  json goals = json::array();
+  for (const auto& g : network.goals) goals.push_back(g.name);
   return json{{"learner", h->record.learner}, {"modules", modules},           {"goals", goals},
               {"priorities", priorities_json(network, w)}, {"entries", entries}};
 }

@@ -771,9 +771,11 @@ paths:
                   - state: []
                     module: GoToTarget
                     value: -0.19
+                    visits: 187
                   - state: [Enemy]
                     module: Hide
                     value: -0.2
+                    visits: 24
         '404':
           $ref: '#/components/responses/NotFound'
   /v1/agents/{id}/policy:
@@ -1262,10 +1264,17 @@ components:
     Learner:
       type: string
       description: |
-        `san-rl` (the paper's SAN-RL), `q-learning` (its baseline), or `san-rl-vector`: SAN-RL
-        with one value per goal, Q_g(s, x), each learned from that goal's reward component, and
-        the value activation ω Σ_g (p_g / Σp) Q_g(s, x) under the current priorities.
-      enum: [san-rl, q-learning, san-rl-vector]
+        `san-rl-consistent` (recommended): trained once, it chooses by the reward the current
+        priorities define. Per-goal values Q_g(s, x) estimate each goal's reward soundly (γ 1,
+        one update per distinct pair per episode with a visit-aware step, reward-to-go, a
+        state's choice held for the episode); the network decides, goal-directed, until the
+        values of the modules in play are known, and known values overrule it where their gap
+        under the current priorities exceeds `confidence` standard errors. `san-rl` (the
+        paper's SAN-RL), `q-learning` (its baseline), or `san-rl-vector`: SAN-RL with one value
+        per goal, Q_g(s, x), each learned from that goal's reward component, and the value
+        activation ω Σ_g (p_g / Σp) Q_g(s, x) under the current priorities. Each learner's
+        defaults are its recommended settings (the paper's for the paper's learners).
+      enum: [san-rl-consistent, san-rl, q-learning, san-rl-vector]
     Outcome:
       type: string
       description: |
@@ -1960,8 +1969,11 @@ components:
       type: object
       additionalProperties: false
       description: |
-        Overrides of the learner defaults (γ 0.9, α 0.1, ε 0.1) and of the network's spreading
-        parameters (ranges as in `SpreadingParamsInput`); each key optional.
+        Overrides of the learner's defaults and of the network's spreading parameters (ranges
+        as in `SpreadingParamsInput`); each key optional. The paper's learners default to γ 0.9,
+        α 0.1, ε 0.1 and every flag off; san-rl-consistent to γ 1, α_min 0.05, ε 0.2, trust 3,
+        confidence 2 and first_visit, centre, fallback, reward_to_go, hold_choice and
+        balanced_exploration on.
       properties:
         gamma:
           type: number
@@ -1975,6 +1987,50 @@ components:
           type: number
           minimum: 0
           maximum: 1
+        alpha_min:
+          type: number
+          minimum: 0
+          maximum: 1
+          description: '> 0: the visit-aware step max(1/n, alpha_min) at a pair''s n-th update instead of alpha'
+        trust:
+          type: number
+          minimum: 0
+          maximum: 1000000
+          description: san-rl-consistent, updates before a value may overrule the network
+        margin:
+          type: number
+          minimum: 0
+          maximum: 1
+          description: san-rl-consistent, the reward gap a value must exceed besides its uncertainty
+        confidence:
+          type: number
+          minimum: 0
+          maximum: 10
+          description: san-rl-consistent, standard errors of the gap needed to overrule (0 none)
+        first_visit:
+          type: boolean
+          description: one update per distinct (state, module) pair per episode
+        centre:
+          type: boolean
+          description: the value term centred over the executable modules tried
+        fallback:
+          type: boolean
+          description: when none reaches θ within the cycle bound, the most active executable module
+        executable_max:
+          type: boolean
+          description: Q-learning, the bootstrap maximum over executable modules only
+        hold_goals:
+          type: boolean
+          description: san-rl-consistent, the goal term spread at the network's own priorities
+        reward_to_go:
+          type: boolean
+          description: a decision's return is the reward after it, not the whole episode's
+        hold_choice:
+          type: boolean
+          description: a state's first choice in an episode holds at its later decisions
+        balanced_exploration:
+          type: boolean
+          description: an exploration takes the executable module tried least in the state
         pi:
           type: number
           exclusiveMinimum: true
@@ -2004,7 +2060,7 @@ components:
           maximum: 1
     AgentParams:
       type: object
-      description: Every effective parameter; the Q-learning baseline uses only gamma, alpha and epsilon.
+      description: Every effective parameter (the learner's as in `LearnerParamsInput`, then the network's); the Q-learning baseline uses gamma, alpha, epsilon, alpha_min and executable_max.
       required: [gamma, alpha, epsilon, pi, theta, phi, zeta, delta, omega, theta_decay]
       properties:
         gamma:
@@ -2255,7 +2311,7 @@ components:
     QEntry:
       type: object
       additionalProperties: false
-      required: [state, module, value]
+      required: [state, module, value, visits]
       properties:
         state:
           $ref: '#/components/schemas/State'
@@ -2264,9 +2320,12 @@ components:
         value:
           type: number
           description: Q(s, x); for per-goal values, Σ_g (p_g / Σp) Q_g(s, x) under the current priorities.
+        visits:
+          type: number
+          description: How many updates the pair has had (the visit-aware step and san-rl-consistent's trust use it).
         values:
           type: object
-          description: Per-goal values Q_g(s, x) by goal name (san-rl-vector only; a goal not yet learned is 0).
+          description: Per-goal values Q_g(s, x) by goal name (san-rl-vector and san-rl-consistent; a goal not yet learned is 0).
           additionalProperties:
             type: number
     QTable:
@@ -2284,6 +2343,7 @@ components:
           - state: [Enemy]
             module: Hide
             value: -0.1476
+            visits: 31
             values:
               reach_target: -0.25
               stay_safe: -0.035

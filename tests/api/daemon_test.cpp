@@ -723,6 +723,67 @@ TEST(VectorAgent, ShowsPerGoalValuesCombinedUnderThePriorities) {
   EXPECT_EQ(again.get(base()).json()["episodes"], 33);
 }
 
+// ---- A san-rl-consistent agent: created with its name alone it gets the sound settings;
+// its counts and moments are stored with its values, so after a restart it chooses and goes
+// on learning exactly as the daemon that trained it would have. ----
+TEST(ConsistentAgent, DefaultsValidationAndItsLearningSurviveARestart) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  auto body = k_agent;
+  body["learner"] = "san-rl-consistent";
+  json qtable, policy;
+  std::int64_t id = 0, twin = 0;
+  const auto base = [](std::int64_t a) { return "/v1/agents/" + std::to_string(a); };
+  {
+    Daemon d(db);
+    for (const auto& [params, path] : std::vector<std::pair<json, std::string>>{
+             {{{"hold_choice", 1}}, "params.hold_choice"},
+             {{{"confidence", 11}}, "params.confidence"},
+             {{{"trust", -1}}, "params.trust"},
+             {{{"alpha_min", "0.1"}}, "params.alpha_min"},
+             {{{"hold", true}}, "params.hold"}}) {
+      auto bad = body;
+      bad["params"] = params;
+      const auto r = d.post("/v1/agents", bad);
+      EXPECT_EQ(r.status, 400) << params;
+      EXPECT_EQ(r.json()["error"]["path"], path) << r.body;
+    }
+    EXPECT_TRUE(d.get("/v1/agents").json()["items"].empty()) << "a refused agent is not stored";
+
+    id = create_agent(d, body);
+    const auto agent = d.get(base(id)).json();
+    EXPECT_EQ(agent["learner"], "san-rl-consistent");
+    const auto& p = agent["params"];
+    EXPECT_EQ(p["gamma"], 1.0);
+    EXPECT_EQ(p["epsilon"], 0.2);
+    EXPECT_EQ(p["confidence"], 2.0);
+    for (const char* flag : {"first_visit", "centre", "fallback", "reward_to_go", "hold_choice", "balanced_exploration"})
+      EXPECT_EQ(p[flag], true) << flag;
+    auto paper = k_agent;
+    EXPECT_EQ(d.get(base(create_agent(d, paper))).json()["params"]["hold_choice"], false) << "san-rl keeps the paper's";
+    twin = create_agent(d, body);  // the same seed and settings, never restarted
+
+    train(d, id, 40);
+    qtable = d.get(base(id) + "/qtable").json();
+    EXPECT_EQ(qtable["learner"], "san-rl-consistent");
+    ASSERT_FALSE(qtable["entries"].empty());
+    double visits = 0;
+    for (const auto& e : qtable["entries"]) visits += e["visits"].get<double>();
+    EXPECT_GE(visits, 40.0) << "one update per distinct pair per episode, at least one pair each";
+    policy = d.get(base(id) + "/policy").json();
+    d.signal(SIGTERM);
+    EXPECT_EQ(d.wait(5s), 0) << d.log();
+  }
+  Daemon again(db);
+  EXPECT_EQ(again.get(base(id) + "/qtable").json(), qtable);
+  EXPECT_EQ(again.get(base(id) + "/policy").json(), policy);
+  // Restarted after 40 episodes, then 20 more: the same table as 60 in one daemon.
+  train(again, id, 20);
+  train(again, twin, 60);
+  auto entries = [&](std::int64_t a) { return again.get(base(a) + "/qtable").json()["entries"]; };
+  EXPECT_EQ(entries(id), entries(twin)) << "counts and moments were restored with the values";
+}
+
 // A network without goals gives per-goal values a single table: every learner trains on it
 // (the daemon once crashed storing a san-rl-vector agent's first episode there).
 TEST(VectorAgent, ANetworkWithoutGoalsTrainsWithEveryLearner) {

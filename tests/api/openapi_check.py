@@ -441,8 +441,9 @@ PROPERTIES = {
     "EnemyDocument": ["position", "fire_range", "fire_interval", "hit_k", "hit_p_max"],
     "RobotParamsDocument": ["speed", "max_turn_rate", "sensor_range", "hit_damage", "hit_slowdown", "hide_beta"],
     "CreateAgentRequest": ["name", "network", "learner", "world", "params", "seed", "priorities"],
-    "LearnerParamsInput": ["gamma", "alpha", "epsilon", "pi", "theta", "phi", "zeta", "delta", "omega",
-                           "theta_decay"],
+    "LearnerParamsInput": ["gamma", "alpha", "epsilon", "alpha_min", "trust", "margin", "confidence", "first_visit",
+                           "centre", "fallback", "executable_max", "hold_goals", "reward_to_go", "hold_choice",
+                           "balanced_exploration", "pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"],
     "AgentParams": ["gamma", "alpha", "epsilon", "pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"],
     "Agent": ["id", "name", "network", "learner", "world", "params", "seed", "priorities", "episodes", "run",
               "link", "created_at"],
@@ -454,7 +455,7 @@ PROPERTIES = {
     "EpisodeList": ["total", "offset", "limit", "items"],
     "RunList": ["total", "offset", "limit", "items"],
     "QTable": ["learner", "modules", "goals", "priorities", "entries"],
-    "QEntry": ["state", "module", "value", "values"],
+    "QEntry": ["state", "module", "value", "visits", "values"],
     "Policy": ["priorities", "policy"],
     "PolicyEntry": ["state", "module"],
     "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "domain", "achieved", "pose", "health",
@@ -495,12 +496,12 @@ REQUIRED = {
     "SymbolicModule": {"name"},
     "SymbolicEvent": {"name", "literal", "rate"},
     "SymbolicReward": {"goal", "kind"},
-    # Per-goal values (goals, priorities, values) only for san-rl-vector agents.
+    # Per-goal values (goals, priorities, values) only for san-rl-vector and san-rl-consistent agents.
     "QTable": {"learner", "modules", "entries"},
-    "QEntry": {"state", "module", "value"},
+    "QEntry": {"state", "module", "value", "visits"},
 }
 ENUMS = {
-    "Learner": ["san-rl", "q-learning", "san-rl-vector"],
+    "Learner": ["san-rl-consistent", "san-rl", "q-learning", "san-rl-vector"],
     "Mode": ["train", "test"],
     "Pace": ["max", "realtime"],
     "Outcome": ["reached", "dead", "timeout", "achieved", "horizon"],
