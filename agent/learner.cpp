@@ -345,6 +345,7 @@ QLearner::QLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParam
 void QLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
   previous_.reset();
+  previous_accrued_ = 0;
   undo_.clear();
 }
 
@@ -378,8 +379,11 @@ std::optional<Decision> QLearner::decide(const State& s) {
     std::optional<double> max_next;
     for (std::size_t x = 0; x < row.size(); ++x)
       if (!params_.executable_max || network().executable(x, s)) max_next = max_next ? std::max(*max_next, row[x]) : row[x];
-    update(previous_->first, previous_->second, params_.gamma * max_next.value_or(0.0));  // r = 0 before the end
+    // r = 0 before the end, or with reward_to_go what accrued since the previous decision.
+    const double r = params_.reward_to_go ? combine_reward(accrued_, priorities()) - previous_accrued_ : 0.0;
+    update(previous_->first, previous_->second, r + params_.gamma * max_next.value_or(0.0));
   }
+  if (params_.reward_to_go) previous_accrued_ = combine_reward(accrued_, priorities());
   const auto current = table.row(s);  // the update above may have changed this very row
   last_row_.assign(current.begin(), current.end());
   Decision d;
@@ -395,8 +399,10 @@ std::optional<Decision> QLearner::decide(const State& s) {
 }
 
 void QLearner::end_episode(double reward, std::span<const double>) {
-  if (mode_ == EpisodeMode::train && previous_) update(previous_->first, previous_->second, reward);
+  if (mode_ == EpisodeMode::train && previous_)
+    update(previous_->first, previous_->second, params_.reward_to_go ? reward - previous_accrued_ : reward);
   previous_.reset();
+  previous_accrued_ = 0;
   undo_.clear();
 }
 

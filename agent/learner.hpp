@@ -55,6 +55,8 @@ struct LearnerParams {
   // A decision's return is what the reward became after it (the final components minus what
   // they had accrued when it was taken, World::reward_accrued) rather than the whole
   // episode's: a module is credited with its own consequences, not with the decisions before.
+  // Q-learning: each step's reward is what accrued over it (time costs reward as it passes),
+  // the terminal reward the rest, so an episode's rewards still sum to its reward.
   bool reward_to_go = false;
   // The first choice in a state holds at every later decision in that state in the episode
   // (an exploration included): the episode follows one choice per state, so a pair's return
@@ -297,6 +299,7 @@ class QLearner final : public Learner {
   void update(const State& s, std::size_t x, double target);
 
   std::optional<std::pair<State, std::size_t>> previous_;
+  double previous_accrued_ = 0;  // the combined reward accrued at the previous decision (reward_to_go)
   std::vector<double> last_row_;
   // The values and visits this episode changed, as they were before it (for a cancel).
   struct Undo {

@@ -26,6 +26,7 @@ struct ReproduceOptions {
   std::size_t before_episodes = 100;   // per run, with an empty Q-table
   std::size_t transfer_episodes = 20;  // per run, on fig6
   std::size_t sweep_episodes = 20;     // per run and priority
+  std::size_t study_episodes = 50;     // per run and priority in the study of every learner
   agent::LearnerParams learner;        // γ, α, ε
   std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr

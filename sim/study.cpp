@@ -34,7 +34,7 @@ std::vector<Entrant> entrants() {
   using agent::default_params;
   // The sound estimates of issue 13 on the paper's two: γ = 1, and for SAN-RL first-visit,
   // visit-aware steps, the centred value term, the fallback and reward-to-go; for Q-learning
-  // the bootstrap maximum over the modules that can run.
+  // the bootstrap maximum over the modules that can run and the reward as it accrues.
   agent::LearnerParams sound_san = default_params(LearnerKind::san_rl);
   sound_san.gamma = 1;
   sound_san.first_visit = true;
@@ -45,6 +45,7 @@ std::vector<Entrant> entrants() {
   agent::LearnerParams sound_q = default_params(LearnerKind::q_learning);
   sound_q.gamma = 1;
   sound_q.executable_max = true;
+  sound_q.reward_to_go = true;
   return {{"san-rl", LearnerKind::san_rl, default_params(LearnerKind::san_rl), false, "#1f77b4"},
           {"q-learning", LearnerKind::q_learning, default_params(LearnerKind::q_learning), false, "#ff7f0e"},
           {"san-rl (sound)", LearnerKind::san_rl, sound_san, false, "#aec7e8"},
@@ -147,7 +148,7 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
                         {"train_episodes", o.train_episodes},
                         {"block", o.block},
                         {"tests_per_block", k_tests_per_block},
-                        {"sweep_episodes", o.sweep_episodes},
+                        {"sweep_episodes", o.study_episodes},
                         {"points", study.points.size()}};
 
   // ---- the best reference at the training priorities: what "95 % of the best" refers to ----
@@ -197,6 +198,18 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
     progress("study " + study.name + ": " + learners[l].name + " trained");
   }
 
+  // The best reference on the very episodes of each run's final block: the learner's final
+  // block against it, paired.
+  std::vector<double> reference_final(o.runs, 0.0);
+  {
+    std::size_t best_k = 0;
+    for (std::size_t k = 0; k < study.references.size(); ++k)
+      if (study.references[k].name == best_name) best_k = k;
+    for (std::size_t r = 0; r < o.runs; ++r)
+      reference_final[r] = mean_reward(
+          *references[best_k], default_w,
+          agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_test_stream), r), blocks - 1), k_tests_per_block);
+  }
   svg::Chart learning_chart{study.name + ": greedy test reward while learning (mean of " + std::to_string(o.runs) +
                                 " runs, 95 % band)",
                             "training episode", "mean test reward",
@@ -228,10 +241,13 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
       auto it = std::find_if(run.begin(), run.end(), [&](double v) { return v >= threshold; });
       if (it != run.end()) per_run.push_back(static_cast<double>((static_cast<std::size_t>(it - run.begin()) + 1) * o.block));
     }
+    std::vector<double> behind;
+    for (std::size_t r = 0; r < o.runs; ++r) behind.push_back(block_means[l][r].back() - reference_final[r]);
     learning_chart.series.push_back(std::move(series));
     learning[learners[l].name] = {
         {"curve", curve},
         {"final_block", to_json(final_block[l])},
+        {"final_block_minus_best_reference", to_json(estimate_of(behind))},
         {"episodes_to_95", reach[l] ? ordered_json(*reach[l]) : ordered_json(nullptr)},
         {"runs_reaching_95", per_run.size()},
         {"episodes_to_95_per_run", per_run.empty() ? ordered_json(nullptr) : to_json(estimate_of(per_run))},
@@ -268,7 +284,7 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
     std::vector<double> ref_mean(references.size(), 0.0);
     for (std::size_t k = 0; k < references.size(); ++k)
       for (std::size_t r = 0; r < o.runs; ++r) {
-        ref[k][r] = mean_reward(*references[k], pt.priorities, point_seed(r), o.sweep_episodes);
+        ref[k][r] = mean_reward(*references[k], pt.priorities, point_seed(r), o.study_episodes);
         ref_mean[k] += ref[k][r] / static_cast<double>(o.runs);
       }
     const auto best = static_cast<std::size_t>(std::max_element(ref_mean.begin(), ref_mean.end()) - ref_mean.begin());
@@ -284,7 +300,7 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
     for (std::size_t l = 0; l < n_learners; ++l) {
       std::vector<double> reward, regret;
       for (std::size_t r = 0; r < o.runs; ++r) {
-        reward.push_back(mean_reward(trained[l][r]->learner(), pt.priorities, point_seed(r), o.sweep_episodes));
+        reward.push_back(mean_reward(trained[l][r]->learner(), pt.priorities, point_seed(r), o.study_episodes));
         regret.push_back(ref[best][r] - reward.back());
         total_regret[l][r] += regret.back();
       }
@@ -331,12 +347,13 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
      << o.runs << " runs per learner (seed " << o.seed << "), " << o.train_episodes
      << " training episodes at the network's priorities, " << k_tests_per_block << " greedy tests after every "
      << o.block << "; then, without retraining, " << study.points.size() << " priority vectors ("
-     << o.sweep_episodes << " test episodes each per run), each learner and reference on the same episodes. "
+     << o.study_episodes << " test episodes each per run), each learner and reference on the same episodes. "
      << "Regret is against the better of the references (";
   for (std::size_t k = 0; k < study.references.size(); ++k) md << (k ? ", " : "") << study.references[k].name;
   md << ") at each point; the total is summed over the points, per run. Intervals are 95 %.\n\n"
-     << "| learner | total regret | minus san-rl (paired) | EUM | final block | episodes to 95 % of " << best_name
-     << " | wasted / episode | undecided / episode |\n|---|---|---|---|---|---|---|---|\n";
+     << "| learner | total regret | minus san-rl (paired) | EUM | final block | final block minus " << best_name
+     << " (paired) | episodes to 95 % of " << best_name
+     << " | wasted / episode | undecided / episode |\n|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t l = 0; l < n_learners; ++l) {
     const auto& s = summary[learners[l].name];
     const auto& j = learning[learners[l].name];
@@ -346,13 +363,13 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
     };
     md << "| " << learners[l].name << " | " << ci(s["total_regret"]) << " | "
        << (l == 0 ? std::string("-") : ci(s["minus_san_rl_total_regret"])) << " | " << fmt(eum[l], 4) << " | "
-       << fmt_ci(final_block[l]) << " | "
+       << fmt_ci(final_block[l]) << " | " << ci(j["final_block_minus_best_reference"]) << " | "
        << (reach[l] ? std::to_string(*reach[l]) : "not in " + std::to_string(o.train_episodes)) << " ("
        << j["runs_reaching_95"].get<std::size_t>() << " of " << o.runs << " runs) | "
        << fmt(j["wasted_decisions_per_episode"]["mean"].get<double>(), 2) << " | "
        << fmt(j["undecided_decisions_per_episode"]["mean"].get<double>(), 2) << " |\n";
   }
-  md << "| best reference | 0 | | " << fmt(eum_best, 4) << " | | | | |\n\n"
+  md << "| best reference | 0 | | " << fmt(eum_best, 4) << " | | | | | |\n\n"
      << "Regret by point (`" << study.prefix << "_sweep.csv`, `" << study.prefix << "_regret.svg`):\n\n| priorities | better reference |";
   for (const auto& e : learners) md << " " << e.name << " |";
   md << "\n|---|---|";

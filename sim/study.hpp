@@ -47,7 +47,7 @@ struct Study {
 std::vector<StudyPoint> one_at_a_time(const agent::Network& network, const std::vector<std::string>& goals,
                                       const std::vector<double>& values);
 
-// Uses runs, seed, train_episodes, block and sweep_episodes; report goes under "study" and
+// Uses runs, seed, train_episodes, block and study_episodes; report goes under "study" and
 // the Markdown is returned as the file "<prefix>_study.md" beside its CSVs and SVGs.
 ReproduceOutput run_study(const Study& study, const ReproduceOptions& options);
 

@@ -310,6 +310,25 @@ TEST(SanRlConsistent, KnownValuesOverruleTheNetworkOnlyByAConfidentGap) {
   EXPECT_EQ(validate(bad)->path, "confidence");
 }
 
+// Q-learning with reward_to_go: time costs reward as it passes. By tick 3, when the second
+// decision is taken, health had accrued −0.1 and time −0.2 (−0.15 at 1:1): the first step's
+// target is that, where the paper's Q-learning sees 0 until the end.
+TEST(QLearning, RewardAsItAccruesMakesTheStepsCostWhatTheyCost) {
+  for (const bool to_go : {true, false}) {
+    LearnerParams p{1.0, 1.0, 0.0};
+    p.reward_to_go = to_go;
+    p.executable_max = true;
+    Harness h(LearnerKind::q_learning, {{0, false, true}, {3, false, false}, {6, true, false}}, 100, p);
+    h.world.accrue(3, -0.1, -0.2);
+    const auto r = h.run(1);
+    ASSERT_GE(r.decisions, 2U);
+    const auto first = h.world.started().at(0) == 0 ? k_hide : k_go;
+    const double q = h.learner->q_table().value(state(h.network(), "Enemy"), first);
+    if (to_go) EXPECT_DOUBLE_EQ(q, -0.15);
+    else EXPECT_DOUBLE_EQ(q, 0.0);
+  }
+}
+
 // A cancelled episode never happened: what Q-learning updated on its way is put back.
 TEST(QLearning, ACancelledEpisodeLeavesItsValuesAsTheyWere) {
   struct CancelAfter final : EpisodeObserver {

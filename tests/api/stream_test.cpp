@@ -327,7 +327,7 @@ TEST(Stream, ADaemonStoppingSendsEachClientItsRunsEndAndCloses) {
     for (int i = 0; i < 100000 && !client->closed(); ++i)
       if (auto f = client->next(10s); f && (*f)["type"] == "run") last_run = (*f)["run"];
     ASSERT_TRUE(client->closed());
-    EXPECT_EQ(client->close_code(), 1001) << client->recent();
+    EXPECT_EQ(client->close_code(), 1001) << client->recent() << d.log();
     ASSERT_TRUE(last_run) << client->recent();
     EXPECT_EQ((*last_run)["status"], "interrupted") << client->recent();
   }

@@ -313,6 +313,22 @@ TEST(ReproduceStudy, JobsSetsEveryLearnerSideBySideDeterministically) {
   EXPECT_NE(nowhere.err.find("--map: no built-in map \"nowhere\""), std::string::npos) << nowhere.err;
 }
 
+// Issue 13 on the paper map (the default run's study): Q-learning with time costing reward
+// as it passes (and the maximum over modules that can run) settles on the better fixed
+// policy where the paper's does not; no new learner is ever left without a choice.
+TEST(ReproduceStudy, TheSoundQLearningBaselineSettlesOnThePaperMap) {
+#ifndef SANRL_OPTIMIZED
+  GTEST_SKIP() << "runs in the release preset";
+#endif
+  const auto& learning = default_run()["study"]["learning"];
+  EXPECT_GT(learning["q-learning (sound)"]["final_block_minus_best_reference"]["mean"].get<double>(), -0.03)
+      << learning["q-learning (sound)"].dump();
+  EXPECT_LT(learning["q-learning"]["final_block_minus_best_reference"]["ci95"][1].get<double>(), -0.03)
+      << "the paper's baseline does not settle";
+  for (const char* l : {"san-rl (sound)", "san-rl-consistent"})
+    EXPECT_EQ(learning[l]["undecided_decisions_per_episode"]["mean"], 0.0) << l;
+}
+
 // The reconfiguration claims of issue 13 on the default run (30 runs, seed 1). On jobs the
 // reward-optimal order is A first up to goal_b 9 : 1, where san-rl flips at 1.1; on ambush
 // hiding is best at every priority of the sweep, where san-rl runs into fire above 1.0.
