@@ -4,6 +4,7 @@ add_library(sanrl_agent
   json_document.cpp
   network.cpp
   spreading.cpp
+  policy.cpp
   learner.cpp
   world.cpp
   episode.cpp)

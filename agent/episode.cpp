@@ -6,7 +6,7 @@
 
 namespace sanrl::agent {
 
-EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
+EpisodeResult run_episode(Policy& learner, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
                           EpisodeMode mode, EpisodeObserver* observer, EpisodeLimits limits) {
   EpisodeResult result;
   world.reset(mix_seed(episode_seed, 0));
@@ -57,6 +57,8 @@ EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& bi
 
   for (auto c : binding.component) result.components.push_back(world.reward_component(c));
   result.reward = combine_reward(result.components, learner.priorities());
+  result.outcome = world.outcome_name();
+  result.duration = world.time();
   learner.end_episode(result.reward, result.components);
   return result;
 }

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "agent/learner.hpp"
@@ -14,6 +15,8 @@ namespace sanrl::agent {
 struct EpisodeResult {
   double reward = 0;               // combined under the priorities the episode ran with
   std::vector<double> components;  // by goal index
+  std::string outcome;             // World::outcome_name() at the end ("" when cancelled)
+  double duration = 0;             // World::time() at the end, s
   std::size_t decisions = 0;
   std::size_t wasted_decisions = 0;  // decisions for a module that was not executable
   std::size_t explored_decisions = 0;
@@ -42,7 +45,7 @@ struct EpisodeLimits {
 
 // The world and the learner each get their own stream from episode_seed, so an episode is
 // a function of the seed and the Q-table it starts from.
-EpisodeResult run_episode(Learner& learner, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
+EpisodeResult run_episode(Policy& policy, World& world, const WorldBinding& binding, std::uint64_t episode_seed,
                           EpisodeMode mode, EpisodeObserver* observer = nullptr, EpisodeLimits limits = {});
 
 }  // namespace sanrl::agent

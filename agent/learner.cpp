@@ -75,28 +75,12 @@ LearnerParams default_params(LearnerKind kind) {
 
 Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
                  std::size_t value_tables)
-    : net_(std::move(network)),
+    : Policy(std::move(network)),
       params_(params),
-      priorities_(net_->network().default_priorities()),
       q_(std::max<std::size_t>(value_tables, 1), QTable(net_->module_count())),
       visits_(net_->module_count()),
       rng_(seed) {
   if (auto e = validate(params_)) throw std::invalid_argument(e->what());
-}
-
-std::optional<Error> Learner::set_priorities(std::vector<double> priorities) {
-  const auto& goals = network().goals;
-  if (priorities.size() != goals.size()) return Error{"priorities", "expected one priority per goal"};
-  for (std::size_t g = 0; g < goals.size(); ++g)
-    if (auto why = priority_error(priorities[g])) return Error{goals[g].name, *why};
-  std::lock_guard lock(priorities_mutex_);
-  priorities_ = std::move(priorities);
-  return std::nullopt;
-}
-
-std::vector<double> Learner::priorities() const {
-  std::lock_guard lock(priorities_mutex_);
-  return priorities_;
 }
 
 void Learner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {

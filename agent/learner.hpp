@@ -15,6 +15,7 @@
 #include <tuple>
 #include <vector>
 
+#include "agent/policy.hpp"
 #include "agent/q_table.hpp"
 #include "agent/random.hpp"
 #include "agent/result.hpp"
@@ -84,18 +85,6 @@ std::optional<Error> validate(const LearnerParams& params);
 // learners and san-rl-vector, the sound ones for san-rl-consistent.
 LearnerParams default_params(LearnerKind kind);
 
-enum class EpisodeMode { train, test };  // test: greedy (ε = 0) and no update
-
-struct Decision {
-  std::size_t module = 0;
-  bool explored = false;
-  bool executable = true;  // false only for Q-learning, which may pick any module
-  std::size_t cycles = 0;  // spreading cycles it took (0 for Q-learning)
-  std::optional<double> threshold;  // θ when the module was selected (SAN-RL only)
-  bool fallback = false;   // no module reached θ: the most active executable one was taken
-  bool overruled = false;  // san-rl-consistent: the values overruled the network's choice
-};
-
 // A (state, module) pair a learner's values changed.
 struct Touched {
   State state;
@@ -103,24 +92,16 @@ struct Touched {
   friend bool operator==(const Touched&, const Touched&) = default;
 };
 
-class Learner {
+// A policy that learns: its values, their visit counts, and the update at the end of a
+// training episode (or, for Q-learning, along it).
+class Learner : public Policy {
  public:
   // value_tables: 1, or one per goal for a learner with per-goal values.
   Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
           std::size_t value_tables = 1);
-  virtual ~Learner() = default;
-  Learner(const Learner&) = delete;
-  Learner& operator=(const Learner&) = delete;
 
   [[nodiscard]] virtual LearnerKind kind() const = 0;
-  [[nodiscard]] const Network& network() const { return net_->network(); }
-  [[nodiscard]] const std::shared_ptr<const SpreadingNetwork>& spreading_network() const { return net_; }
   [[nodiscard]] const LearnerParams& params() const { return params_; }
-
-  // The current goal priorities, by goal index; the next decision uses them. Safe to call
-  // from another thread while an episode runs (the daemon changes priorities mid-run).
-  [[nodiscard]] std::vector<double> priorities() const;
-  std::optional<Error> set_priorities(std::vector<double> priorities);
 
   // The learned values: one table Q(s, x), or for a learner with per-goal values one table
   // Q_g(s, x) per goal, by goal index. q_table() is the first.
@@ -137,31 +118,14 @@ class Learner {
   // The pairs the last episode's updates changed (in every table and in visits()); the daemon
   // stores these rows only.
   [[nodiscard]] const std::vector<Touched>& touched() const { return touched_; }
-  // A cancelled episode never happened: the values it changed so far (Q-learning updates as
-  // it goes) are put back.
-  virtual void discard_episode() {}
-
   // A new episode: its randomness reseeded, history cleared, activations at rest.
-  virtual void begin_episode(std::uint64_t episode_seed, EpisodeMode mode);
-  // The reward components accrued so far (by goal index), told before each decision.
-  void note_accrued(std::span<const double> accrued) { accrued_.assign(accrued.begin(), accrued.end()); }
-  // A decision in state s; nullopt when nothing can be chosen.
-  virtual std::optional<Decision> decide(const State& s) = 0;
-  // The episode's reward, combined under the current priorities, and its components by goal
-  // index; a training episode updates Q.
-  virtual void end_episode(double reward, std::span<const double> components) = 0;
-
-  // The module chosen greedily (ε = 0, from rest) in s under the current priorities.
-  [[nodiscard]] virtual std::optional<std::size_t> greedy_choice(const State& s) const = 0;
-
-  // Every module's activation at the last decision (Q(s,·) for Q-learning).
-  [[nodiscard]] virtual std::span<const double> activation() const = 0;
+  void begin_episode(std::uint64_t episode_seed, EpisodeMode mode) override;
+  void note_accrued(std::span<const double> accrued) override { accrued_.assign(accrued.begin(), accrued.end()); }
+  // A training episode updates the values.
+  void end_episode(double reward, std::span<const double> components) override = 0;
 
  protected:
-  std::shared_ptr<const SpreadingNetwork> net_;
   LearnerParams params_;
-  mutable std::mutex priorities_mutex_;
-  std::vector<double> priorities_;  // guarded by priorities_mutex_
   // A pair's next step size: the visit-aware one when alpha_min > 0 (counting this update),
   // else alpha; records the pair as touched.
   double step(const State& s, std::size_t x);

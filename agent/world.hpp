@@ -41,6 +41,10 @@ class World {
   // reward-to-go credits a decision with the final value minus this, what came after it.
   // 0 for a world that does not say (a decision is then credited with the whole reward).
   [[nodiscard]] virtual double reward_accrued(std::size_t /*i*/) const { return 0; }
+  // How the episode ended, in the world's own words ("reached", "dead", "timeout";
+  // "achieved", "horizon"), "running" before the end; and the episode's time so far, s.
+  [[nodiscard]] virtual std::string outcome_name() const = 0;
+  [[nodiscard]] virtual double time() const = 0;
 };
 
 // How a network's conditions, modules and goals map onto a world's names.

@@ -243,8 +243,6 @@ agent::Result<agent::WorldBinding> bind_spec(const agent::Network& network, cons
 // A world for a run, with what its stream frames show.
 struct RunWorld {
   std::unique_ptr<agent::World> world;
-  std::function<double()> time;
-  std::function<std::string()> outcome;
   std::function<json()> tick_fields;
   bool paced_by_world = false;  // a robot runs in its own time
 };
@@ -253,8 +251,6 @@ RunWorld sim_run_world(const sim::Map& map) {
   auto owned = std::make_unique<sim::NavigationWorld>(map);
   const sim::NavigationWorld* w = owned.get();
   RunWorld r;
-  r.time = [w] { return w->time(); };
-  r.outcome = [w] { return std::string(sim::to_string(w->outcome())); };
   r.tick_fields = [w] {
     json enemies = json::array();
     for (std::size_t i = 0; i < w->map().enemies.size(); ++i) {
@@ -279,8 +275,6 @@ RunWorld symbolic_run_world(const sim::SymbolicDomain& domain) {
   auto owned = std::make_unique<sim::SymbolicWorld>(domain);
   const sim::SymbolicWorld* w = owned.get();
   RunWorld r;
-  r.time = [w] { return w->time(); };
-  r.outcome = [w] { return std::string(w->outcome()); };
   r.tick_fields = [w] {
     const auto& net = w->domain().network;
     json conditions = json::object(), achieved = json::object();
@@ -304,8 +298,6 @@ RunWorld robot_run_world(robot_bridge::RobotLink& link, const WorldSpec& spec, s
   const robot_bridge::RobotWorld* w = owned.get();
   RunWorld r;
   r.paced_by_world = true;
-  r.time = [w] { return w->time(); };
-  r.outcome = [w] { return std::string(sim::to_string(w->outcome())); };
   r.tick_fields = [w] {
     json enemies = json::array();
     for (const auto& e : w->enemies()) enemies.push_back({{"x", e.x}, {"y", e.y}});
@@ -346,7 +338,7 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     pending_.state = s;
     pending_.decision = d;
     pending_.activation.assign(activation.begin(), activation.end());
-    pending_.time = world_.time();
+    pending_.time = world_.world->time();
     unpublished_decision_ = true;
     if (now - hosted_.last_decision_frame >= gate(hosted_.decision_rate)) publish_decision(now);
   }
@@ -363,7 +355,7 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
     }
     if (unpublished_decision_ && now - hosted_.last_decision_frame >= gate(hosted_.decision_rate)) publish_decision(now);
     if (realtime_) {
-      const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.time()));
+      const auto due = started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.world->time()));
       if (due > now) std::this_thread::sleep_until(due);
     }
   }
@@ -395,7 +387,7 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
 
   void publish_tick() {
     const auto id = hosted_.record.id;
-    json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.time()}};
+    json frame = {{"type", "tick"}, {"agent_id", id}, {"episode", episode_}, {"time", world_.world->time()}};
     frame.update(world_.tick_fields());
     host_.publish(id, FrameKind::tick, frame);
     unpublished_tick_ = false;
@@ -922,8 +914,8 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       e.reward = result.reward;
       e.components = json::object();
       for (std::size_t g = 0; g < network.goals.size(); ++g) e.components[network.goals[g].name] = result.components[g];
-      e.outcome = run_world.outcome();
-      e.duration = run_world.time();
+      e.outcome = result.outcome;
+      e.duration = result.duration;
       e.priorities = priorities_json(network, h->learner->priorities());
       e.decisions = static_cast<std::int64_t>(result.decisions);
       e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);

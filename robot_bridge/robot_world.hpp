@@ -62,8 +62,9 @@ class RobotWorld final : public agent::World {
   const sim::Map& task() const { return task_; }
   const sim::Pose& pose() const { return pose_; }
   double health() const { return health_; }
-  double time() const { return time_; }  // s of the episode, pauses excluded
+  double time() const override { return time_; }  // s of the episode, pauses excluded
   sim::Outcome outcome() const { return outcome_; }
+  std::string outcome_name() const override { return std::string(sim::to_string(outcome_)); }
   std::optional<std::size_t> behaviour() const { return behaviour_; }
   const std::vector<sim::Vec2>& enemies() const { return enemies_; }  // as last detected
   bool paused() const { return paused_; }

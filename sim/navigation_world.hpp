@@ -68,8 +68,9 @@ class NavigationWorld final : public agent::World {
   const Pose& pose() const { return pose_; }
   double health() const { return health_; }
   double speed_factor() const { return speed_factor_; }
-  double time() const { return time_; }                 // s of simulated time
+  double time() const override { return time_; }        // s of simulated time
   Outcome outcome() const { return outcome_; }
+  std::string outcome_name() const override { return std::string(to_string(outcome_)); }
   std::optional<std::size_t> behaviour() const { return behaviour_; }  // running, if any
   const std::vector<Shot>& shots() const { return shots_; }           // this episode's
   Percept percept() const;                                              // what the robot senses now

@@ -26,21 +26,15 @@ std::optional<FixedPolicyKind> fixed_policy_from_string(std::string_view name) {
 std::vector<std::string_view> fixed_policy_names() { return {"always-go", "hide-when-enemy"}; }
 
 FixedPolicy::FixedPolicy(std::shared_ptr<const agent::SpreadingNetwork> network, FixedPolicyKind policy)
-    : Learner(std::move(network), {}, 0),
+    : ScriptedPolicy(std::move(network)),
       policy_(policy),
       go_to_target_(require(this->network().find_module("GoToTarget"), "module GoToTarget")),
       hide_(require(this->network().find_module("Hide"), "module Hide")),
-      enemy_(require(this->network().find_condition("Enemy"), "condition Enemy")),
-      zeros_(this->network().modules.size(), 0.0) {}
+      enemy_(require(this->network().find_condition("Enemy"), "condition Enemy")) {}
 
 std::optional<std::size_t> FixedPolicy::greedy_choice(const agent::State& s) const {
   if (policy_ == FixedPolicyKind::hide_when_enemy && s.condition(enemy_)) return hide_;
   return go_to_target_;
-}
-
-std::optional<agent::Decision> FixedPolicy::decide(const agent::State& s) {
-  const auto module = *greedy_choice(s);
-  return agent::Decision{module, false, network().executable(module, s), 0, std::nullopt};
 }
 
 }  // namespace sanrl::sim

@@ -36,7 +36,7 @@ constexpr double k_settle = 0.01;
 constexpr std::uint64_t k_learning_stream = 1, k_before_stream = 2, k_policy_stream = 3, k_figure_stream = 4,
                         k_sweep_stream = 5, k_retrain_stream = 6;
 
-std::unique_ptr<agent::Learner> make_fixed_policy(std::string_view name,
+std::unique_ptr<agent::Policy> make_fixed_policy(std::string_view name,
                                                   std::shared_ptr<const agent::SpreadingNetwork> net) {
   return std::make_unique<FixedPolicy>(std::move(net), *fixed_policy_from_string(name));
 }
@@ -392,7 +392,7 @@ ReproduceOutput reproduce(const ReproduceOptions& o) {
   auto best_fixed = [&](double p_target, double p_safe) -> std::size_t {
     return levels[0].reward(p_target, p_safe).mean >= levels[1].reward(p_target, p_safe).mean ? 0 : 1;
   };
-  auto evaluate_at = [&](agent::Learner& learner, double p_target, double p_safe, std::uint64_t run_seed) {
+  auto evaluate_at = [&](agent::Policy& learner, double p_target, double p_safe, std::uint64_t run_seed) {
     AtPoint result;
     const auto previous = learner.priorities();
     if (auto err = learner.set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());

@@ -32,12 +32,12 @@ constexpr double k_urgent = 2.0;  // deliver_mail for the urgent package
 
 // The two orders a person would script for the office robot: each goal's errand done start
 // to finish, the trash first (on the way: the robot starts beside it) or the mail first.
-// They are the reference of the sweep's regret, run like the learners (as Learners, through
-// agent::run_episode), and never learn.
-class ErrandOrder final : public agent::Learner {
+// They are the reference of the sweep's regret, scripted policies run like the learners
+// (through agent::run_episode).
+class ErrandOrder final : public agent::ScriptedPolicy {
  public:
   ErrandOrder(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first)
-      : Learner(net, {}, 0), mail_first_(mail_first), zeros_(net->module_count(), 0.0) {
+      : ScriptedPolicy(net), mail_first_(mail_first) {
     const auto& n = net->network();
     for (const char* c : {"AtMailroom", "AtOffice", "AtTrashBin", "HasMail", "HasTrash", "MailWaiting",
                           "TrashInOffice", "MailDelivered", "TrashCollected", "HandsFree"})
@@ -46,13 +46,6 @@ class ErrandOrder final : public agent::Learner {
                           "PickUpTrash", "DumpTrash"})
       module_.push_back(n.find_module(m).value());
   }
-  [[nodiscard]] agent::LearnerKind kind() const override { return agent::LearnerKind::san_rl; }
-  std::optional<agent::Decision> decide(const agent::State& s) override {
-    auto x = greedy_choice(s);
-    if (!x) return std::nullopt;
-    return agent::Decision{*x, false, network().executable(*x, s), 0, std::nullopt};
-  }
-  void end_episode(double, std::span<const double>) override {}
   [[nodiscard]] std::optional<std::size_t> greedy_choice(const agent::State& s) const override {
     auto is = [&](std::size_t c) { return s.condition(cond_[c]); };
     enum { mailroom, office, bin, has_mail, has_trash, waiting, trash, delivered, collected };
@@ -72,12 +65,10 @@ class ErrandOrder final : public agent::Learner {
     auto first = mail_first_ ? mail() : trash_errand();
     return first ? first : (mail_first_ ? trash_errand() : mail());
   }
-  [[nodiscard]] std::span<const double> activation() const override { return zeros_; }
 
  private:
   bool mail_first_;
   std::vector<std::size_t> cond_, module_;
-  std::vector<double> zeros_;
 };
 
 // What a test episode shows besides its reward: when each errand was done.
@@ -107,7 +98,7 @@ struct Episodes {
 
 }  // namespace
 
-std::unique_ptr<agent::Learner> office_errand_order(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first) {
+std::unique_ptr<agent::Policy> office_errand_order(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first) {
   return std::make_unique<ErrandOrder>(std::move(net), mail_first);
 }
 
@@ -244,7 +235,7 @@ ReproduceOutput reproduce_office(const ReproduceOptions& o) {
   // Every learner, and the two scripted orders, meet the same episodes at a point (the seeds
   // depend only on the point, the run and the episode), so the regret is paired.
   ErrandOrder orders[] = {ErrandOrder(net, false), ErrandOrder(net, true)};
-  auto run_at = [&](agent::Learner& learner, const std::vector<double>& w, std::uint64_t point_seed) {
+  auto run_at = [&](agent::Policy& learner, const std::vector<double>& w, std::uint64_t point_seed) {
     Episodes result;
     const auto previous = learner.priorities();
     if (auto err = learner.set_priorities(w)) throw std::logic_error(err->what());

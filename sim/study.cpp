@@ -57,33 +57,24 @@ std::vector<Entrant> entrants() {
 }
 
 // In each state, the first module of the list that can run; none when none can.
-class PreferencePolicy final : public agent::Learner {
+class PreferencePolicy final : public agent::ScriptedPolicy {
  public:
   PreferencePolicy(std::shared_ptr<const agent::SpreadingNetwork> net, const ReferencePolicy& reference)
-      : Learner(net, {}, 0), zeros_(net->module_count(), 0.0) {
+      : ScriptedPolicy(net) {
     for (const auto& name : reference.modules) {
       const auto x = net->network().find_module(name);
       if (!x) throw std::invalid_argument("reference " + reference.name + ": no module " + name);
       order_.push_back(*x);
     }
   }
-  [[nodiscard]] LearnerKind kind() const override { return LearnerKind::san_rl; }
-  std::optional<agent::Decision> decide(const agent::State& s) override {
-    auto x = greedy_choice(s);
-    if (!x) return std::nullopt;
-    return agent::Decision{*x, false, true, 0, std::nullopt};
-  }
-  void end_episode(double, std::span<const double>) override {}
   [[nodiscard]] std::optional<std::size_t> greedy_choice(const agent::State& s) const override {
     for (const auto x : order_)
       if (network().executable(x, s)) return x;
     return std::nullopt;
   }
-  [[nodiscard]] std::span<const double> activation() const override { return zeros_; }
 
  private:
   std::vector<std::size_t> order_;
-  std::vector<double> zeros_;
 };
 
 std::string csv_field(const std::string& s) { return s.find(',') == std::string::npos ? s : "\"" + s + "\""; }
@@ -127,10 +118,10 @@ ReproduceOutput run_study(const Study& study, const ReproduceOptions& o) {
   const std::size_t n_learners = learners.size(), blocks = o.train_episodes / o.block;
   const auto default_w = study.network.default_priorities();
 
-  std::vector<std::unique_ptr<agent::Learner>> references;
+  std::vector<std::unique_ptr<agent::Policy>> references;
   for (const auto& r : study.references)
     references.push_back(r.make ? r.make(net) : std::make_unique<PreferencePolicy>(net, r));
-  auto mean_reward = [&](agent::Learner& policy, const std::vector<double>& w, std::uint64_t seed, std::size_t n) {
+  auto mean_reward = [&](agent::Policy& policy, const std::vector<double>& w, std::uint64_t seed, std::size_t n) {
     const auto previous = policy.priorities();
     if (auto err = policy.set_priorities(w)) throw std::logic_error(err->what());
     double sum = 0;

@@ -26,7 +26,7 @@ struct ReferencePolicy {
   std::string name;
   std::vector<std::string> modules;
   // Or a scripted policy of its own (the office's errand orders).
-  std::function<std::unique_ptr<agent::Learner>(std::shared_ptr<const agent::SpreadingNetwork>)> make;
+  std::function<std::unique_ptr<agent::Policy>(std::shared_ptr<const agent::SpreadingNetwork>)> make;
 };
 
 struct StudyPoint {
@@ -59,6 +59,6 @@ ReproduceOutput study_navigation(const Map& map, const ReproduceOptions& options
 ReproduceOutput study_office(const ReproduceOptions& options);
 ReproduceOutput study_jobs(const ReproduceOptions& options);
 // The office's scripted errand orders (reproduce_office.cpp), for its study.
-std::unique_ptr<agent::Learner> office_errand_order(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first);
+std::unique_ptr<agent::Policy> office_errand_order(std::shared_ptr<const agent::SpreadingNetwork> net, bool mail_first);
 
 }  // namespace sanrl::sim

@@ -105,10 +105,11 @@ class SymbolicWorld final : public agent::World {
   // What the world shows (stream frames, reports, tests).
   const SymbolicDomain& domain() const { return domain_; }
   const agent::State& state() const { return state_; }
-  double time() const;  // s of simulated time
+  double time() const override;  // s of simulated time
   std::optional<std::size_t> behaviour() const { return running_; }  // running, if any
   // "achieved" (everything achieved before the horizon), "horizon", or "running".
   std::string_view outcome() const;
+  std::string outcome_name() const override { return std::string(outcome()); }
   // By goal: when its literal first held (nullopt if not yet), and how often it became true.
   const std::vector<std::optional<double>>& first_achieved() const { return first_achieved_; }
   const std::vector<std::size_t>& achievements() const { return achievements_; }

@@ -1,10 +1,12 @@
 // The two fixed policies of Figure 5 run through agent::run_episode, and their evaluation.
 #include <set>
+#include <type_traits>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "agent/learner.hpp"
 #include "sim/evaluate.hpp"
 #include "tests/sim/sim_helpers.hpp"
 
@@ -69,11 +71,20 @@ TEST(FixedPolicy, HideWhenEnemyHidesExactlyWhileAnEnemyIsInRange) {
   EXPECT_EQ(r.wasted_decisions, 0U);
 }
 
+// A scripted policy, no learner: training changes nothing, the same seed gives the same
+// episode; and the episode's result carries the world's outcome and time.
 TEST(FixedPolicy, NeverLearns) {
+  static_assert(!std::is_base_of_v<sanrl::agent::Learner, FixedPolicy>);
   PolicyHarness h(FixedPolicyKind::hide_when_enemy, *builtin_map("paper"));
+  const auto first = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, sanrl::agent::EpisodeMode::train);
+  EXPECT_EQ(first.outcome, to_string(h.world.outcome()));
+  EXPECT_EQ(first.duration, h.world.time());
   for (std::uint64_t seed = 0; seed < 5; ++seed)
     sanrl::agent::run_episode(h.policy, h.world, h.binding, seed, sanrl::agent::EpisodeMode::train);
-  EXPECT_EQ(h.policy.q_table().states(), 0U);
+  const auto again = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, sanrl::agent::EpisodeMode::train);
+  EXPECT_EQ(again.reward, first.reward);
+  EXPECT_EQ(again.decisions, first.decisions);
+  EXPECT_EQ(again.ticks, first.ticks);
 }
 
 TEST(Evaluate, SummarizesSeededTestEpisodes) {

@@ -53,6 +53,8 @@ class ScriptedWorld final : public agent::World {
   }
   bool halted() const override { return halted_; }
   bool episode_over() const override { return current().at_target; }
+  std::string outcome_name() const override { return episode_over() ? "reached" : "running"; }
+  double time() const override { return static_cast<double>(tick_); }
   double reward_component(std::size_t i) const override { return i == 0 ? health_component_ : time_component_; }
   // What each component has accrued from a tick on (0 before): for learners of reward-to-go.
   void accrue(std::size_t from_tick, double health, double time) { accrued_.push_back({from_tick, health, time}); }
