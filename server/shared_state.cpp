@@ -6,13 +6,20 @@ namespace sanrl::server {
 
 std::pair<std::shared_ptr<StreamChannel>, StreamChannel::Id> shared_state::join(
     std::int64_t agent, const api::Subscription& subscription, const std::shared_ptr<StreamSubscriber>& client) {
-  std::lock_guard lock(mutex_);  // held while joining, so that leave() cannot drop the channel meanwhile
-  auto& slot = channels_[agent];
-  if (!slot) slot = std::make_shared<StreamChannel>(agent, limits_);
-  std::erase_if(clients_, [](const std::weak_ptr<StreamSubscriber>& w) { return w.expired(); });
-  clients_.push_back(client);
-  const auto id = slot->join(subscription, client);
-  return {slot, id};
+  std::pair<std::shared_ptr<StreamChannel>, StreamChannel::Id> joined;
+  bool closed = false;
+  {
+    std::lock_guard lock(mutex_);  // held while joining, so that leave() cannot drop the channel meanwhile
+    auto& slot = channels_[agent];
+    if (!slot) slot = std::make_shared<StreamChannel>(agent, limits_);
+    std::erase_if(clients_, [](const std::weak_ptr<StreamSubscriber>& w) { return w.expired(); });
+    clients_.push_back(client);
+    joined = {slot, slot->join(subscription, client)};
+    closed = closed_;
+  }
+  // A client whose upgrade finished after close_all() is closed too (after the lock, as close_all does).
+  if (closed) client->close();
+  return joined;
 }
 
 void shared_state::leave(std::int64_t agent, StreamChannel::Id id) {
@@ -62,6 +69,7 @@ void shared_state::close_all() {
   std::vector<std::shared_ptr<StreamSubscriber>> all;  // before the lock: they may be the last owners
   {
     std::lock_guard lock(mutex_);
+    closed_ = true;
     for (auto& w : clients_)
       if (auto s = w.lock()) all.push_back(std::move(s));
   }

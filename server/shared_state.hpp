@@ -29,7 +29,8 @@ class shared_state final : public api::FrameSink {
   [[nodiscard]] double wanted_rate(std::int64_t agent, api::FrameKind kind) const override;
   void publish(std::int64_t agent, api::Frame frame) override;
   void end(std::int64_t agent, const std::string& reason) override;
-  // Closes every stream (daemon shutdown): each client is sent what it is owed, then 1001.
+  // Closes every stream (daemon shutdown): each client is sent what it is owed, then 1001;
+  // so is every client that joins afterwards.
   void close_all();
   // The stream clients still connected.
   [[nodiscard]] std::size_t clients() const;
@@ -41,6 +42,7 @@ class shared_state final : public api::FrameSink {
   mutable std::mutex mutex_;
   std::unordered_map<std::int64_t, std::shared_ptr<StreamChannel>> channels_;
   std::vector<std::weak_ptr<StreamSubscriber>> clients_;  // for close_all; expired ones pruned on join
+  bool closed_ = false;  // close_all() was called: a client joining later is closed at once
 };
 
 }  // namespace sanrl::server

@@ -1,5 +1,7 @@
 #include "server/websocket_session.hpp"
 
+#include <algorithm>
+
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
 
@@ -130,7 +132,9 @@ void websocket_session::on_write(beast::error_code ec, std::size_t) {
     watchdog_.cancel();
     return;
   }
-  if (more_ || woken_) return pump();
+  // Stopping: the drain starts (or goes on) now, even if this write had nothing after it; the
+  // stop that came during it found the session writing and left the drain to this.
+  if (stopping_ || more_ || woken_) return pump();
   if (after_write_) retry_at(*after_write_, StreamClock::now());
 }
 
@@ -138,7 +142,11 @@ void websocket_session::on_write(beast::error_code ec, std::size_t) {
 // close handshake past its deadline, ends the connection. One timer per client, not one per
 // write, since clients write tens of frames a second.
 void websocket_session::arm_watchdog() {
-  watchdog_.expires_after(std::max<StreamClock::duration>(state_->limits().timeout / 4, std::chrono::milliseconds(20)));
+  const auto period = std::max<StreamClock::duration>(state_->limits().timeout / 4, std::chrono::milliseconds(20));
+  auto at = StreamClock::now() + period;
+  // Never past a close deadline: re-arming (a tick already due when it was set) must not defer it.
+  if (close_deadline_) at = std::min(at, *close_deadline_);
+  watchdog_.expires_at(at);
   watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, shared_from_this()));
 }
 
@@ -185,8 +193,8 @@ void websocket_session::close() {
     self->stopping_ = true;
     self->retry_timer_.cancel();
     self->close_deadline_ = StreamClock::now() + std::chrono::seconds(2);
-    self->watchdog_.expires_at(*self->close_deadline_);
-    self->watchdog_.async_wait(beast::bind_front_handler(&websocket_session::on_watchdog, self));
+    self->arm_watchdog();  // at the deadline at the latest
+    // A write in flight goes on to the drain when it completes (on_write).
     if (!self->writing_) self->drain();
   });
 }
