@@ -28,15 +28,25 @@ std::optional<LearnerKind> learner_kind_from_string(std::string_view name) {
 
 std::span<const LearnerParamField> learner_param_fields() {
   using P = LearnerParams;
+  constexpr auto bit = [](LearnerKind k) { return 1U << static_cast<unsigned>(k); };
+  constexpr unsigned all = ~0U, q = bit(LearnerKind::q_learning), consistent = bit(LearnerKind::san_rl_consistent),
+                     san = bit(LearnerKind::san_rl) | bit(LearnerKind::san_rl_vector) | consistent;
   static const LearnerParamField fields[] = {
-      {"gamma", &P::gamma},          {"alpha", &P::alpha},
-      {"epsilon", &P::epsilon},      {"alpha_min", &P::alpha_min},
-      {"trust", &P::trust},          {"margin", &P::margin},
-      {"confidence", &P::confidence}, {"first_visit", nullptr, &P::first_visit},
-      {"centre", nullptr, &P::centre}, {"fallback", nullptr, &P::fallback},
-      {"executable_max", nullptr, &P::executable_max}, {"hold_goals", nullptr, &P::hold_goals},
-      {"reward_to_go", nullptr, &P::reward_to_go}, {"hold_choice", nullptr, &P::hold_choice},
-      {"balanced_exploration", nullptr, &P::balanced_exploration}};
+      {"gamma", &P::gamma, nullptr, all},
+      {"alpha", &P::alpha, nullptr, all},
+      {"epsilon", &P::epsilon, nullptr, all},
+      {"alpha_min", &P::alpha_min, nullptr, all},
+      {"trust", &P::trust, nullptr, consistent},
+      {"margin", &P::margin, nullptr, consistent},
+      {"confidence", &P::confidence, nullptr, consistent},
+      {"first_visit", nullptr, &P::first_visit, san},
+      {"centre", nullptr, &P::centre, san},
+      {"fallback", nullptr, &P::fallback, san},
+      {"executable_max", nullptr, &P::executable_max, q},
+      {"hold_goals", nullptr, &P::hold_goals, consistent},
+      {"reward_to_go", nullptr, &P::reward_to_go, all},
+      {"hold_choice", nullptr, &P::hold_choice, san},
+      {"balanced_exploration", nullptr, &P::balanced_exploration, san}};
   return fields;
 }
 
@@ -134,18 +144,26 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   history_.clear();
   history_accrued_.clear();
   held_.clear();
+  held_priorities_.clear();
 }
 
 std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
-                                             std::vector<double>& values_scratch,
-                                             std::vector<double>& input_scratch) const {
+                                             std::vector<double>& values_scratch, std::vector<double>& input_scratch,
+                                             std::optional<std::size_t> held) const {
   const auto w = priorities();
   const auto values = value_row(s, w, values_scratch);
   selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
   auto selection = selector.decide(epsilon, rng, params_.fallback);
-  if (!selection) return std::nullopt;
+  if (!selection) {
+    if (held) return Decision{*held, false, true, 0, std::nullopt, false, false};
+    return std::nullopt;
+  }
   Decision d{selection->module, selection->explored, true, selection->cycles, selection->theta, selection->fallback, false};
-  if (!d.explored) {
+  if (held) {
+    d.module = *held;
+    d.explored = false;
+    d.fallback = false;
+  } else if (!d.explored) {
     review(s, values, selector.executable_modules(), d);
   } else if (params_.balanced_exploration) {
     // The executable module tried least (the first of equals after a random start).
@@ -163,18 +181,20 @@ std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const Sta
 }
 
 std::optional<Decision> SanRlLearner::decide(const State& s) {
+  std::optional<std::size_t> held;
   if (params_.hold_choice) {
-    const auto held = std::find_if(held_.begin(), held_.end(), [&](const auto& h) { return h.first == s; });
-    if (held != held_.end()) {  // executable: executability is the state's
-      history_.emplace_back(s, held->second);
-      if (params_.reward_to_go) history_accrued_.push_back(accrued_);
-      return Decision{held->second, false, true, 0, std::nullopt, false, false};
+    // A priority change mid-episode is a new task: the choices are made afresh.
+    if (auto w = priorities(); w != held_priorities_) {
+      held_.clear();
+      held_priorities_ = std::move(w);
     }
+    const auto it = std::find_if(held_.begin(), held_.end(), [&](const auto& h) { return h.first == s; });
+    if (it != held_.end()) held = it->second;  // executable: executability is the state's
   }
-  const double epsilon = mode_ == EpisodeMode::train ? params_.epsilon : 0.0;
-  auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_);
+  const double epsilon = mode_ == EpisodeMode::train && !held ? params_.epsilon : 0.0;
+  auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_, held);
   if (!d) return std::nullopt;
-  if (params_.hold_choice) held_.emplace_back(s, d->module);
+  if (params_.hold_choice && !held) held_.emplace_back(s, d->module);
   history_.emplace_back(s, d->module);
   if (params_.reward_to_go) history_accrued_.push_back(accrued_);
   // As the selecting cycle left them, the chosen module's before its reset.
@@ -259,10 +279,11 @@ void SanRlConsistentLearner::review(const State& s, std::span<const double> valu
   // it is known, a known module the reward rates higher in s, by more than the margin and the
   // values' own uncertainty, is chosen instead.
   const auto visited = visits_.row(s);
-  if (visited[d.module] < params_.trust) return;
+  const double trust = std::max(params_.trust, 1.0);  // a module never tried is never known
+  if (visited[d.module] < trust) return;
   std::optional<std::size_t> best;
   for (const auto x : executable)
-    if (visited[x] >= params_.trust && (!best || values[x] > values[*best])) best = x;
+    if (visited[x] >= trust && (!best || values[x] > values[*best])) best = x;
   if (!best || *best == d.module) return;
   double bar = params_.margin;
   if (params_.confidence > 0) {
@@ -300,10 +321,10 @@ double SanRlConsistentLearner::standard_error(const State& s, std::size_t x, std
       const double covariance = moments_[i].value(s, x) - q_[g].value(s, x) * q_[h].value(s, x);
       variance += (g == h ? 1.0 : 2.0) * w[g] * w[h] * covariance;
     }
-  // A running mean of n returns has variance σ²/n; with a floor α on the step, an exponential
-  // average's, σ² α / (2 − α).
-  const double a = params_.alpha_min;
-  const double factor = std::max(1.0 / n, a > 0 ? a / (2 - a) : 0.0);
+  // A running mean of n returns has variance σ²/n; an exponential average with step α (the
+  // floor alpha_min, or alpha itself without visit-aware steps), σ² α / (2 − α).
+  const double a = params_.alpha_min > 0 ? params_.alpha_min : params_.alpha;
+  const double factor = params_.alpha_min > 0 ? std::max(1.0 / n, a / (2 - a)) : a / (2 - a);
   return std::sqrt(std::max(variance, 0.0) * factor);
 }
 

@@ -77,6 +77,9 @@ struct LearnerParamField {
   const char* name;
   double LearnerParams::*number = nullptr;  // else a flag
   bool LearnerParams::*flag = nullptr;
+  unsigned learners = ~0U;  // the learners it applies to, a bit per LearnerKind
+
+  [[nodiscard]] bool applies_to(LearnerKind kind) const { return (learners >> static_cast<unsigned>(kind)) & 1U; }
 };
 std::span<const LearnerParamField> learner_param_fields();
 // Every field in range ([0, 1]; trust [0, 1e6], confidence [0, 10]); names the field otherwise.
@@ -169,8 +172,11 @@ class SanRlLearner : public Learner {
   virtual void review(const State& /*s*/, std::span<const double> /*values*/,
                       const std::vector<std::uint32_t>& /*executable*/, Decision& /*d*/) const {}
   // The decision from a selector situated in s (shared by decide and greedy_choice).
+  // held: the module this state's earlier decision chose (hold_choice); the network spreads as
+  // ever, and that module runs.
   std::optional<Decision> choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
-                                 std::vector<double>& values_scratch, std::vector<double>& input_scratch) const;
+                                 std::vector<double>& values_scratch, std::vector<double>& input_scratch,
+                                 std::optional<std::size_t> held = std::nullopt) const;
   // The update at the end of a training episode.
   virtual void learn(double reward, std::span<const double> components);
   // After each pair's update, with its step and its targets (one per table).
@@ -189,6 +195,7 @@ class SanRlLearner : public Learner {
   std::vector<double> decision_activation_;
   std::vector<double> value_scratch_, input_scratch_;
   std::vector<std::pair<State, std::size_t>> held_;  // this episode's choice per state (hold_choice)
+  std::vector<double> held_priorities_;              // the priorities they were chosen under
   std::vector<double> targets_;                       // update_from_history's, per table
 };
 

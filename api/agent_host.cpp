@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 #include <thread>
+#include <unordered_map>
 
 #include "agent/episode.hpp"
 #include "agent/network.hpp"
@@ -108,6 +109,12 @@ std::string moment_row(const agent::Network& net, std::size_t g, std::size_t h) 
 void load_q(agent::Learner& learner, const std::vector<storage::QValueRecord>& rows) {
   const auto& net = learner.network();
   auto* consistent = dynamic_cast<agent::SanRlConsistentLearner*>(&learner);
+  std::unordered_map<std::string, std::size_t> moments;  // row name -> moment table, named once
+  if (consistent) {
+    std::size_t i = 0;
+    for (std::size_t g = 0; g < net.goals.size(); ++g)
+      for (std::size_t h = g; h < net.goals.size(); ++h, ++i) moments.emplace(moment_row(net, g, h), i);
+  }
   for (const auto& r : rows) {
     auto x = net.find_module(r.module);
     if (!x) continue;
@@ -115,11 +122,8 @@ void load_q(agent::Learner& learner, const std::vector<storage::QValueRecord>& r
     if (r.goal == k_visits_row) {
       learner.visits().at(s, *x) = r.value;
     } else if (r.goal.starts_with(k_moment_row)) {
-      if (!consistent) continue;
-      std::size_t i = 0;
-      for (std::size_t g = 0; g < net.goals.size(); ++g)
-        for (std::size_t h = g; h < net.goals.size(); ++h, ++i)
-          if (r.goal == moment_row(net, g, h) && i < consistent->moments().size()) consistent->moments()[i].at(s, *x) = r.value;
+      const auto m = moments.find(r.goal);
+      if (m != moments.end() && m->second < consistent->moments().size()) consistent->moments()[m->second].at(s, *x) = r.value;
     } else if (auto t = table_of(learner, r.goal)) {
       learner.q_tables()[*t].at(s, *x) = r.value;
     }
@@ -608,6 +612,7 @@ json AgentHost::agent_json(const Hosted& h) {
   const auto& r = h.record;
   json params = r.params;
   for (const auto& f : agent::learner_param_fields()) {
+    if (!f.applies_to(h.kind)) continue;
     if (f.number) params[f.name] = h.params.*(f.number);
     else params[f.name] = h.params.*(f.flag);
   }
@@ -663,6 +668,8 @@ Expected<json> AgentHost::create_agent(const json& body) {
       bool san_key = false;
       for (const char* k : k_san_params) san_key = san_key || key == k;
       if (!field && !san_key) return bad_request("params." + key, "unknown field");
+      if (field && !field->applies_to(*kind))
+        return bad_request("params." + key, "not a parameter of " + r.learner);
       if (field && field->flag) {
         if (!value.is_boolean()) return bad_request("params." + key, "expected true or false");
         r.params[key] = value.get<bool>();
@@ -690,6 +697,12 @@ Expected<json> AgentHost::create_agent(const json& body) {
     return copy;
   }());
   if (!probe.ok()) return probe.error();
+  // Stored whole, not as overrides: a later version's defaults do not change this agent.
+  for (const auto& f : agent::learner_param_fields()) {
+    if (!f.applies_to(*kind)) continue;
+    if (f.number) r.params[f.name] = probe.value()->params.*(f.number);
+    else r.params[f.name] = probe.value()->params.*(f.flag);
+  }
   const auto& network = probe.value()->net->network();
   auto world = world_spec(store_, body["world"], "world", network);
   if (!world.ok()) return world.error();

@@ -1728,7 +1728,7 @@ components:
         make a literal true at a `rate` per second while it is false; each goal's reward
         component is the time to achieve it (`-t / horizon`, -1 if never) or, for kind
         `count`, the achievements within the horizon over a `target`. Either a built-in
-        (`{"kind": "symbolic", "domain": "office"}`, stored as given) or the whole document
+        (`{"kind": "symbolic", "domain": "office"}` or `"jobs"`, stored as given) or the whole document
         inline (validated against the network, errors naming the field such as
         `world.modules[2].success` with status 422; stored with every setting filled in).
         Modules it does not list take 1 s and always succeed; goals it gives no reward take
@@ -1970,7 +1970,10 @@ components:
       additionalProperties: false
       description: |
         Overrides of the learner's defaults and of the network's spreading parameters (ranges
-        as in `SpreadingParamsInput`); each key optional. The paper's learners default to γ 0.9,
+        as in `SpreadingParamsInput`); each key optional. A parameter of another learner is
+        refused (400, path `params.<name>`): trust, margin, confidence and hold_goals are
+        san-rl-consistent's; first_visit, centre, fallback, hold_choice and
+        balanced_exploration the SAN-RL learners'; executable_max Q-learning's. The paper's learners default to γ 0.9,
         α 0.1, ε 0.1 and every flag off; san-rl-consistent to γ 1, α_min 0.05, ε 0.2, trust 3,
         confidence 2 and first_visit, centre, fallback, reward_to_go, hold_choice and
         balanced_exploration on.
@@ -2060,7 +2063,7 @@ components:
           maximum: 1
     AgentParams:
       type: object
-      description: Every effective parameter (the learner's as in `LearnerParamsInput`, then the network's); the Q-learning baseline uses gamma, alpha, epsilon, alpha_min and executable_max.
+      description: Every effective parameter, the learner's (those of `LearnerParamsInput` that apply to it; the Q-learning baseline has gamma, alpha, epsilon, alpha_min, executable_max and reward_to_go) then the network's.
       required: [gamma, alpha, epsilon, pi, theta, phi, zeta, delta, omega, theta_decay]
       properties:
         gamma:

@@ -225,9 +225,10 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (runs < 1 || runs > 1000) throw UsageError("--runs: must be between 1 and 1000");
   if (domain != "navigation" && domain != "office" && domain != "jobs")
     throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation, office or jobs)");
-  if (vm.count("map") && !vm["map"].defaulted() && domain != "navigation")
-    throw UsageError("--map: only with --domain navigation");
-  const auto map = load_map(map_name);
+  const bool map_given = vm.count("map") && !vm["map"].defaulted();
+  if (map_given && domain != "navigation") throw UsageError("--map: only with --domain navigation");
+  // The built-in paper map unless --map names another (a file called "paper" is not it).
+  const auto map = map_given ? load_map(map_name) : *sim::builtin_map("paper");
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
   if (vm.count("omega")) {
@@ -245,7 +246,8 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   // The paper's experiments where they apply, then every learner side by side.
   sim::ReproduceOutput result;
   if (domain == "office") result = sim::reproduce_office(options);
-  else if (domain == "navigation" && map.name == "paper" && map_name == "paper") result = sim::reproduce(options);
+  else if (domain == "navigation" && (!map_given || (map_name == "paper" && !std::filesystem::exists(map_name))))
+    result = sim::reproduce(options);
   auto study = domain == "office" ? sim::study_office(options)
                : domain == "jobs" ? sim::study_jobs(options)
                                   : sim::study_navigation(map, options);
@@ -272,7 +274,9 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   for (const auto& [name, contents] : result.files) write(name, contents);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   err << "reproduce: wrote " << result.files.size() + 1 << " files to " << dir << " in " << std::fixed
-      << std::setprecision(1) << seconds << " s (report.md sets each result beside the paper's claim)" << std::endl;
+      << std::setprecision(1) << seconds << " s (report.md"
+      << (result.report.contains("paper") ? " sets each result beside the paper's claim)" : ")")
+      << std::endl;
   return k_exit_ok;
 }
 

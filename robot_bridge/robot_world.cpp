@@ -334,4 +334,11 @@ double RobotWorld::reward_component(std::size_t i) const {
   return std::clamp(health_ - 1, -1.0, 0.0);
 }
 
+double RobotWorld::reward_accrued(std::size_t i) const {
+  if (episode_over()) return reward_component(i);
+  // As the simulator's: reached this instant, with the health it has now.
+  if (i == sim::k_time_component) return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
+  return std::clamp(health_ - 1, -1.0, 0.0);
+}
+
 }  // namespace sanrl::robot_bridge

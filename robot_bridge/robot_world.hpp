@@ -58,6 +58,7 @@ class RobotWorld final : public agent::World {
   bool halted() const override { return halted_; }
   bool episode_over() const override { return outcome_ != sim::Outcome::running; }
   double reward_component(std::size_t i) const override;
+  double reward_accrued(std::size_t i) const override;
 
   const sim::Map& task() const { return task_; }
   const sim::Pose& pose() const { return pose_; }

@@ -400,7 +400,7 @@ ReproduceOutput study_navigation(const Map& map, const ReproduceOptions& options
 ReproduceOutput study_office(const ReproduceOptions& options) {
   auto domain = builtin_symbolic_domain("office").value();
   SymbolicWorld world(domain);
-  Study study{"the office domain", "office", domain.network, &world,
+  Study study{"the office domain", "office_study", domain.network, &world,
               {{"trash-on-the-way", {}, [](auto net) { return office_errand_order(std::move(net), false); }},
                {"mail-first", {}, [](auto net) { return office_errand_order(std::move(net), true); }}},
               {}};

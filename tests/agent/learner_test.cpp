@@ -259,6 +259,40 @@ TEST(SoundEstimates, AHeldChoiceRepeatsAtEveryVisitOfItsState) {
   }
 }
 
+// A held choice holds only while the priorities do: a change mid-episode is a new task, and
+// the next decision in the state is made afresh (the network spreading at the new ones).
+TEST(SoundEstimates, APriorityChangeMidEpisodeReleasesTheHeldChoices) {
+  const auto net = navigation(0.0);
+  const auto& n = net->network();
+  const auto enemy = state(n, "Enemy");
+  auto p = default_params(LearnerKind::san_rl_consistent);
+  p.epsilon = 0;
+  auto learner = make_learner(LearnerKind::san_rl_consistent, net, p, 1);
+  const std::vector<double> safe{0.2, 1.0}, hurry{5.0, 1.0};
+  ASSERT_FALSE(learner->set_priorities(safe));
+  const auto at_safe = learner->greedy_choice(enemy);
+  ASSERT_FALSE(learner->set_priorities(hurry));
+  const auto at_hurry = learner->greedy_choice(enemy);
+  ASSERT_TRUE(at_safe && at_hurry);
+  ASSERT_NE(*at_safe, *at_hurry) << "the goal term decides between them";
+
+  ASSERT_FALSE(learner->set_priorities(safe));
+  learner->begin_episode(1, EpisodeMode::test);
+  const auto first = learner->decide(enemy);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->module, *at_safe);
+  (void)learner->decide(state(n, ""));
+  const auto again = learner->decide(enemy);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->module, *at_safe) << "held";
+  EXPECT_GT(again->cycles, 0U) << "the network spreads at a held decision too";
+  ASSERT_FALSE(learner->set_priorities(hurry));
+  (void)learner->decide(state(n, ""));
+  const auto after = learner->decide(enemy);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->module, *at_hurry) << "chosen afresh after the change";
+}
+
 // An exploration with balanced_exploration takes the module tried least in the state.
 TEST(SoundEstimates, BalancedExplorationTriesTheLeastTriedModule) {
   const auto net = navigation(1.0);

@@ -748,6 +748,12 @@ TEST(ConsistentAgent, DefaultsValidationAndItsLearningSurviveARestart) {
       EXPECT_EQ(r.status, 400) << params;
       EXPECT_EQ(r.json()["error"]["path"], path) << r.body;
     }
+    auto q = body;
+    q["learner"] = "q-learning";
+    q["params"] = {{"hold_choice", true}};
+    const auto other = d.post("/v1/agents", q);
+    EXPECT_EQ(other.status, 400);
+    EXPECT_EQ(other.json()["error"]["path"], "params.hold_choice") << "a parameter of another learner";
     EXPECT_TRUE(d.get("/v1/agents").json()["items"].empty()) << "a refused agent is not stored";
 
     id = create_agent(d, body);
@@ -760,7 +766,10 @@ TEST(ConsistentAgent, DefaultsValidationAndItsLearningSurviveARestart) {
     for (const char* flag : {"first_visit", "centre", "fallback", "reward_to_go", "hold_choice", "balanced_exploration"})
       EXPECT_EQ(p[flag], true) << flag;
     auto paper = k_agent;
-    EXPECT_EQ(d.get(base(create_agent(d, paper))).json()["params"]["hold_choice"], false) << "san-rl keeps the paper's";
+    const auto paper_params = d.get(base(create_agent(d, paper))).json()["params"];
+    EXPECT_EQ(paper_params["hold_choice"], false) << "san-rl keeps the paper's";
+    EXPECT_EQ(paper_params["gamma"], 0.9);
+    EXPECT_FALSE(paper_params.contains("confidence")) << "only the parameters that apply";
     twin = create_agent(d, body);  // the same seed and settings, never restarted
 
     train(d, id, 40);

@@ -357,8 +357,11 @@ TEST(ReproduceOffice, WritesItsReportDeterministicallyAndOnlyQLearningWastesDeci
   reproduce(dir.path() + "/b", quick);
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
   for (const char* name : {"report.md", "office_learning.csv", "office_learning.svg", "office_sweep.csv",
-                           "office_sweep_regret.svg"})
+                           "office_sweep_regret.svg", "office_study_learning.csv", "office_study_sweep.csv",
+                           "office_study_regret.svg"})
     EXPECT_TRUE(std::filesystem::exists(dir.path() + "/a/" + name)) << name;
+  EXPECT_TRUE(slurp(dir.path() + "/a/office_sweep.csv").starts_with("learner,goal,priority,mean_reward,best_order"))
+      << "the study writes beside the office sweep, not over it";
   EXPECT_EQ(a["domain"], "office");
   const auto& learn = a["learning"];
   EXPECT_EQ(learn["san_rl"]["curve"].size(), 20U);
