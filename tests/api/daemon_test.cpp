@@ -772,7 +772,14 @@ TEST(ConsistentAgent, DefaultsValidationAndItsLearningSurviveARestart) {
     EXPECT_FALSE(paper_params.contains("confidence")) << "only the parameters that apply";
     twin = create_agent(d, body);  // the same seed and settings, never restarted
 
+    StreamClient stream(d.port(), base(id) + "/stream?types=decision&decision_hz=all");
     train(d, id, 40);
+    EXPECT_TRUE(stream.until(
+        [](const json& f) {
+          return f["type"] == "decision" && f["activation"].contains("Hide") && f["activation"].contains("GoToTarget");
+        },
+        10s))
+        << "its decisions are streamed with the network's activations\n" << stream.recent();
     qtable = d.get(base(id) + "/qtable").json();
     EXPECT_EQ(qtable["learner"], "san-rl-consistent");
     ASSERT_FALSE(qtable["entries"].empty());

@@ -545,7 +545,7 @@ async function tokenStory(binary, dist) {
 
 // ---- main -------------------------------------------------------------------------------
 
-// ---- a symbolic world (the built-in office domain) with per-goal values ----------------------
+// ---- a symbolic world (the built-in office domain) with the recommended learner --------------
 
 async function symbolicStory(binary) {
   const daemon = await new Daemon(binary, '', 'symbolic').ready();
@@ -554,7 +554,7 @@ async function symbolicStory(binary) {
   await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
   await page.waitForSelector('[data-testid="new-agent-form"][data-ready="true"]', { timeout: 15000 });
   await page.fill(tid('new-agent-name'), 'courier');
-  await page.selectOption(tid('new-agent-learner'), 'san-rl-vector');
+  await page.selectOption(tid('new-agent-learner'), 'san-rl-consistent');
   await page.selectOption(tid('new-agent-world-kind'), 'symbolic');
   check(await page.locator(tid('new-agent-domain')).isVisible(), 'a symbolic world asks for no domain');
   check(!(await page.locator(tid('new-agent-map')).isVisible()), 'a symbolic world still asks for a map');
@@ -565,7 +565,7 @@ async function symbolicStory(binary) {
   const item = page.locator(`${tid('agent-item')}.selected`);
   await item.waitFor({ timeout: 10000 });
   const agents = (await daemon.get('/v1/agents')).items;
-  check(agents.length === 1 && agents[0].learner === 'san-rl-vector' && agents[0].network === 'office'
+  check(agents.length === 1 && agents[0].learner === 'san-rl-consistent' && agents[0].network === 'office'
     && agents[0].world.kind === 'symbolic' && agents[0].world.domain === 'office', `the agent created is not the one asked for: ${JSON.stringify(agents)}`);
   const net = (await daemon.get('/v1/networks/office')).network;
   await waitFor('the office network graph', async () => (await page.locator(tid('network-graph')).getAttribute('data-modules')) === String(net.modules.length));

@@ -226,7 +226,8 @@ export class NetworkView {
   showThreshold(frame) {
     if (!this.agent) return;
     const parts = [];
-    if (this.agent.learner === 'san-rl') {
+    const spreads = this.agent.learner !== 'q-learning';  // every SAN-RL learner has a threshold
+    if (spreads) {
       if (frame && typeof frame.threshold === 'number') parts.push(`θ ${fmt(frame.threshold, 2)}`);
       else parts.push(`θ₀ ${fmt(this.agent.params.theta, 1)}`);
     }
@@ -234,7 +235,7 @@ export class NetworkView {
     this.decisionLabel.textContent = frame
       ? `episode ${frame.episode}, t ${fmt(frame.time, 2)} s: chose ${frame.module}${frame.explored ? ' (exploring)' : ''}${frame.executable === false ? ' (not executable)' : ''}`
       : 'at rest: no decision seen yet';
-    this.thresholdLabel.title = this.agent.learner === 'san-rl'
+    this.thresholdLabel.title = spreads
       ? 'θ: the activation a module needs to be chosen (θ₀ is its initial value; it decays while nothing can be chosen)'
       : 'the Q-learning baseline has no threshold';
   }
