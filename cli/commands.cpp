@@ -197,6 +197,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   sim::ReproduceOptions options;
   long long runs = 30;
   std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
+  bool no_study = false;
   double omega = -1;
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("runs", po::value(&runs)->default_value(30),
@@ -211,6 +212,9 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
       "episodes per fixed policy for their reward levels")(
+      "no-study", po::bool_switch(&no_study), "the paper's experiments only (navigation on the paper map, office)")(
+      "study-episodes", po::value(&options.study_episodes)->default_value(options.study_episodes),
+      "test episodes per run and priority vector in the study of every learner, 1 to 100000")(
       "omega", po::value(&omega), "the value-function weight omega of the network, 0 to 1000000 (default: the "
       "network's, 20): how much the learned values weigh against the goal activations");
   po::variables_map vm;
@@ -229,8 +233,14 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (map_given && domain != "navigation") throw UsageError("--map: only with --domain navigation");
   // The built-in paper map unless --map names another (a file called "paper" is not it).
   const auto map = map_given ? load_map(map_name) : *sim::builtin_map("paper");
+  const bool paper_map =
+      domain == "navigation" && (!map_given || (map_name == "paper" && !std::filesystem::exists(map_name)));
+  if (no_study && domain != "office" && !paper_map)
+    throw UsageError("--no-study: the paper's experiments run on the paper map and the office only");
   if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
+  if (options.study_episodes < 1 || options.study_episodes > 100'000)
+    throw UsageError("--study-episodes: must be between 1 and 100000");
   if (vm.count("omega")) {
     if (!std::isfinite(omega) || omega < 0 || omega > agent::k_max_weight) throw UsageError("--omega: must be a number from 0 to 1000000");
     options.omega = omega;
@@ -246,24 +256,26 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   // The paper's experiments where they apply, then every learner side by side.
   sim::ReproduceOutput result;
   if (domain == "office") result = sim::reproduce_office(options);
-  else if (domain == "navigation" && (!map_given || (map_name == "paper" && !std::filesystem::exists(map_name))))
-    result = sim::reproduce(options);
-  auto study = domain == "office" ? sim::study_office(options)
-               : domain == "jobs" ? sim::study_jobs(options)
-                                  : sim::study_navigation(map, options);
-  if (result.report.empty()) result.report["domain"] = domain == "navigation" ? "navigation (" + map.name + ")" : domain;
-  result.report["study"] = std::move(study.report["study"]);
-  std::string md;
-  for (auto& [name, contents] : study.files) {
-    if (name.ends_with("_study.md")) md = std::move(contents);
-    else result.files.emplace_back(std::move(name), std::move(contents));
+  else if (paper_map) result = sim::reproduce(options);
+  if (!no_study) {
+    auto study = domain == "office" ? sim::study_office(options)
+                 : domain == "jobs" ? sim::study_jobs(options)
+                                    : sim::study_navigation(map, options);
+    if (result.report.empty()) result.report["domain"] = domain == "navigation" ? "navigation (" + map.name + ")" : domain;
+    result.report["study"] = std::move(study.report["study"]);
+    std::string md;
+    for (auto& [name, contents] : study.files) {
+      if (name.ends_with("_study.md")) md = std::move(contents);
+      else result.files.emplace_back(std::move(name), std::move(contents));
+    }
+    auto report_md =
+        std::find_if(result.files.begin(), result.files.end(), [](const auto& f) { return f.first == "report.md"; });
+    if (report_md == result.files.end())
+      result.files.emplace_back("report.md", "# SAN-RL: every learner on " + result.report["domain"].get<std::string>() +
+                                                 "\n\n" + md);
+    else
+      report_md->second += "\n" + md;
   }
-  auto report_md = std::find_if(result.files.begin(), result.files.end(), [](const auto& f) { return f.first == "report.md"; });
-  if (report_md == result.files.end())
-    result.files.emplace_back("report.md", "# SAN-RL: every learner on " + result.report["domain"].get<std::string>() +
-                                               "\n\n" + md);
-  else
-    report_md->second += "\n" + md;
   auto write = [&](const std::string& name, const std::string& contents) {
     const auto path = std::filesystem::path(dir) / name;
     std::ofstream file(path, std::ios::binary);

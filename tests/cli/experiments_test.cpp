@@ -104,7 +104,7 @@ json reproduce(const std::string& dir, std::vector<std::string> args) {
 
 TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "300", "--seed", "5"};
+  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "300", "--seed", "5", "--no-study"};
   const auto a = reproduce(dir.path() + "/a", quick);
   const auto b = reproduce(dir.path() + "/b", quick);
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
@@ -158,7 +158,7 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   EXPECT_EQ(a["learning"]["san_rl_vector"]["curve"], a["learning"]["san_rl"]["curve"])
       << "at equal priorities the per-goal values add up to SAN-RL's own";
 
-  const auto other = reproduce(dir.path() + "/c", {"--runs", "1", "--policy-episodes", "300", "--seed", "6"});
+  const auto other = reproduce(dir.path() + "/c", {"--runs", "1", "--policy-episodes", "300", "--seed", "6", "--no-study"});
   EXPECT_NE(other["learning"]["san_rl"]["curve"], a["learning"]["san_rl"]["curve"]);
 }
 
@@ -181,7 +181,7 @@ TEST(Reproduce, RejectsBadArguments) {
 // re-weigh, so it behaves as SAN-RL does at every point of the sweep.
 TEST(ReproduceOffice, OmegaWeighsTheLearnedValues) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--domain", "office", "--runs", "1", "--seed", "3"};
+  const std::vector<std::string> quick = {"--domain", "office", "--runs", "1", "--seed", "3", "--no-study"};
   auto with = [&](const char* sub, const char* omega) {
     auto args = quick;
     if (omega) args.insert(args.end(), {"--omega", omega});
@@ -283,7 +283,7 @@ TEST(Reproduce, TheSweepComparesTheLearnersOnTheDefaultRun) {
 // for navigation only, and an unknown one is named.
 TEST(ReproduceStudy, JobsSetsEveryLearnerSideBySideDeterministically) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--domain", "jobs", "--runs", "2", "--seed", "4"};
+  const std::vector<std::string> quick = {"--domain", "jobs", "--runs", "2", "--seed", "4", "--study-episodes", "10"};
   const auto a = reproduce(dir.path() + "/a", quick);
   reproduce(dir.path() + "/b", quick);
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
@@ -308,6 +308,12 @@ TEST(ReproduceStudy, JobsSetsEveryLearnerSideBySideDeterministically) {
   const auto office_map = run_process({SANRL_CLI, "reproduce", "--domain", "office", "--map", "ambush", "--runs", "1"});
   EXPECT_EQ(office_map.exit_code, 2);
   EXPECT_NE(office_map.err.find("--map: only with --domain navigation"), std::string::npos) << office_map.err;
+  const auto only = run_process({SANRL_CLI, "reproduce", "--domain", "jobs", "--no-study"});
+  EXPECT_EQ(only.exit_code, 2);
+  EXPECT_NE(only.err.find("--no-study: the paper's experiments run on"), std::string::npos) << only.err;
+  const auto few = run_process({SANRL_CLI, "reproduce", "--domain", "jobs", "--study-episodes", "0"});
+  EXPECT_EQ(few.exit_code, 2);
+  EXPECT_NE(few.err.find("--study-episodes: must be between 1 and 100000"), std::string::npos) << few.err;
   const auto nowhere = run_process({SANRL_CLI, "reproduce", "--map", "nowhere", "--runs", "1"});
   EXPECT_EQ(nowhere.exit_code, 2);
   EXPECT_NE(nowhere.err.find("--map: no built-in map \"nowhere\""), std::string::npos) << nowhere.err;
@@ -327,6 +333,21 @@ TEST(ReproduceStudy, TheSoundQLearningBaselineSettlesOnThePaperMap) {
       << "the paper's baseline does not settle";
   for (const char* l : {"san-rl (sound)", "san-rl-consistent"})
     EXPECT_EQ(learning[l]["undecided_decisions_per_episode"]["mean"], 0.0) << l;
+}
+
+// A map of one's own: the study alone (the paper's experiments are the paper map's), every
+// learner trained and swept on it, the report named after it.
+TEST(ReproduceStudy, RunsEveryLearnerOnAMapFile) {
+  TempDir dir;
+  dir.write("corridor.json", R"({"name": "corridor", "start": {"x": 0, "y": 0}, "target": {"x": 12, "y": 0},
+    "enemies": [{"position": {"x": 6, "y": 1}}]})");
+  const auto j = reproduce(dir.path() + "/out", {"--map", dir.path() + "/corridor.json", "--runs", "1",
+                                                 "--study-episodes", "2", "--seed", "2"});
+  EXPECT_EQ(j["domain"], "navigation (corridor)");
+  EXPECT_FALSE(j.contains("learning")) << "the paper's experiments run on the paper map";
+  EXPECT_EQ(j["study"]["sweep"].size(), 32U * 7U);
+  for (const char* name : {"report.md", "navigation_learning.csv", "navigation_sweep.csv", "navigation_regret.svg"})
+    EXPECT_TRUE(std::filesystem::exists(dir.path() + "/out/" + name)) << name;
 }
 
 // The reconfiguration claims of issue 13 on the default run (30 runs, seed 1). On jobs the
@@ -352,7 +373,7 @@ TEST(ReproduceStudy, TheConsistentLearnerChoosesByTheRewardOnJobsAndAmbush) {
 // The office domain: a quick run writes its report, figures and curves, the same twice.
 TEST(ReproduceOffice, WritesItsReportDeterministicallyAndOnlyQLearningWastesDecisions) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--domain", "office", "--runs", "2", "--seed", "3"};
+  const std::vector<std::string> quick = {"--domain", "office", "--runs", "2", "--seed", "3", "--study-episodes", "5"};
   const auto a = reproduce(dir.path() + "/a", quick);
   reproduce(dir.path() + "/b", quick);
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
