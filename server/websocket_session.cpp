@@ -25,6 +25,10 @@ websocket_session::~websocket_session() {
 }
 
 void websocket_session::run(http::request<http::string_body> request) {
+  // Subscribed before the handshake's answer goes out: a client that starts a run as soon as
+  // its stream is open sees that run from its first frame.
+  metrics_.websocket_clients(+1);
+  std::tie(channel_, id_) = state_->join(agent_, subscription_, shared_from_this());
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(http::field::server, "sanrld"); }));
@@ -47,8 +51,7 @@ void websocket_session::on_accept(beast::error_code ec) {
   ws_.text(true);
   // Clients have nothing to say: what they send is read and dropped, a few KiB at most.
   ws_.read_message_max(4096);
-  metrics_.websocket_clients(+1);
-  std::tie(channel_, id_) = state_->join(agent_, subscription_, shared_from_this());
+  accepted_ = true;
   arm_watchdog();
   do_read();
   pump();
@@ -88,7 +91,7 @@ void websocket_session::wake() {
 // Asks the channel for the next frame and writes it; or waits for the time a rate names,
 // or for a wake.
 void websocket_session::pump() {
-  if (writing_ || !channel_) return;
+  if (writing_ || !channel_ || !accepted_) return;
   if (stopping_) return drain();
   if (closing_) return;
   const auto now = StreamClock::now();
@@ -200,7 +203,7 @@ void websocket_session::close() {
 }
 
 void websocket_session::drain() {
-  if (closing_) return;
+  if (closing_ || !accepted_) return;  // before the handshake is done, on_accept drains
   auto next = channel_ ? channel_->drain(id_) : StreamChannel::Next{};
   if (next.batch) next.frame = std::make_shared<const std::string>(next.batch->render(agent_));
   if (next.frame) {

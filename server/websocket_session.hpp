@@ -62,6 +62,7 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   std::optional<StreamClock::time_point> after_write_;  // when to ask again once the write is done
   bool writing_ = false, closing_ = false;
   bool stopping_ = false;  // the daemon is stopping: what is owed, then 1001
+  bool accepted_ = false;  // the handshake is done: frames may be written
   bool more_ = false;   // the channel has more to send at once
   bool woken_ = false;  // woken while writing
 };
