@@ -44,6 +44,15 @@ std::optional<ApiError> only_keys(const json& body, std::initializer_list<const 
   return std::nullopt;
 }
 
+// Every parameter of the learner, by name, into out (what an agent shows and stores).
+void put_learner_params(agent::LearnerKind kind, const agent::LearnerParams& params, json& out) {
+  for (const auto& f : agent::learner_param_fields()) {
+    if (!f.applies_to(kind)) continue;
+    if (f.number) out[f.name] = params.*(f.number);
+    else out[f.name] = params.*(f.flag);
+  }
+}
+
 const agent::LearnerParamField* learner_field(std::string_view key) {
   for (const auto& f : agent::learner_param_fields())
     if (key == f.name) return &f;
@@ -611,11 +620,7 @@ json run_json(const storage::RunRecord& r) {
 json AgentHost::agent_json(const Hosted& h) {
   const auto& r = h.record;
   json params = r.params;
-  for (const auto& f : agent::learner_param_fields()) {
-    if (!f.applies_to(h.kind)) continue;
-    if (f.number) params[f.name] = h.params.*(f.number);
-    else params[f.name] = h.params.*(f.flag);
-  }
+  put_learner_params(h.kind, h.params, params);
   const auto& p = h.net->network().params;
   params["pi"] = p.pi;
   params["theta"] = p.theta;
@@ -698,11 +703,7 @@ Expected<json> AgentHost::create_agent(const json& body) {
   }());
   if (!probe.ok()) return probe.error();
   // Stored whole, not as overrides: a later version's defaults do not change this agent.
-  for (const auto& f : agent::learner_param_fields()) {
-    if (!f.applies_to(*kind)) continue;
-    if (f.number) r.params[f.name] = probe.value()->params.*(f.number);
-    else r.params[f.name] = probe.value()->params.*(f.flag);
-  }
+  put_learner_params(*kind, probe.value()->params, r.params);
   const auto& network = probe.value()->net->network();
   auto world = world_spec(store_, body["world"], "world", network);
   if (!world.ok()) return world.error();
