@@ -52,6 +52,12 @@ class JsonChecker {
     return j.is_array() || fail(path, "expected an array, got " + describe(j));
   }
 
+  bool boolean(const json& j, const std::string& path, bool& out) {
+    if (!j.is_boolean()) return fail(path, "expected true or false, got " + describe(j));
+    out = j.get<bool>();
+    return true;
+  }
+
   // A finite number.
   bool number(const json& j, const std::string& path, double& out) {
     if (!j.is_number()) return fail(path, "expected a number, got " + describe(j));

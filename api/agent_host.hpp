@@ -1,8 +1,12 @@
 #pragma once
 // The agent host: the agents the daemon keeps, their runs on a worker pool, and the
-// operations of the REST contract on them. It knows the algorithm and the storage, not
-// HTTP or sockets: the server gives it an Executor for runs and a FrameSink for streams.
-#include <atomic>
+// operations of the REST contract on them. It orchestrates; the pieces are apart:
+// - api/requests: the request bodies, parsed and checked;
+// - api/worlds: the kinds of world and their runs (a robot's is registered from outside);
+// - api/frames: the stream frames; api/values: the values as stored and read back;
+// - storage::Store: where everything is kept.
+// It knows no HTTP and no socket: the server gives it an Executor for runs and a FrameSink
+// for streams. The run loop is agent_host_run.cpp.
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -12,45 +16,25 @@
 #include <optional>
 #include <string>
 #include <string_view>
-#include <variant>
 
 #include <nlohmann/json.hpp>
 
-#include "agent/learner.hpp"
-#include "agent/spreading.hpp"
+#include "api/errors.hpp"
 #include "api/metrics.hpp"
 #include "api/stream.hpp"
-#include "robot_bridge/robot_link.hpp"
+#include "api/worlds.hpp"
 #include "storage/store.hpp"
 
 namespace sanrl::api {
 
-using nlohmann::json;
-
-// A failed request: its HTTP status, a stable code and a message (and the JSON path).
-struct ApiError {
-  int status = 400;
-  std::string code;
-  std::string message;
-  std::string path;
-};
-
-template <class T>
-class Expected {
- public:
-  Expected(T value) : v_(std::move(value)) {}        // NOLINT: implicit, like std::expected
-  Expected(ApiError error) : v_(std::move(error)) {}  // NOLINT
-  [[nodiscard]] bool ok() const { return v_.index() == 0; }
-  [[nodiscard]] T& value() { return std::get<0>(v_); }
-  [[nodiscard]] const ApiError& error() const { return std::get<1>(v_); }
-
- private:
-  std::variant<T, ApiError> v_;
-};
-
 class AgentHost {
  public:
-  AgentHost(storage::Store& store, Executor& executor, FrameSink& frames, Metrics& metrics);
+  using json = nlohmann::json;
+
+  // worlds: the kinds of world agents may name (the built-in ones unless given more); it must
+  // outlive the host.
+  AgentHost(storage::Store& store, Executor& executor, FrameSink& frames, Metrics& metrics,
+            const WorldKinds& worlds = builtin_world_kinds());
   ~AgentHost();
   AgentHost(const AgentHost&) = delete;
   AgentHost& operator=(const AgentHost&) = delete;
@@ -81,7 +65,7 @@ class AgentHost {
   Expected<json> get_run(std::int64_t id, std::int64_t run);
   Expected<json> list_runs(std::int64_t id, std::int64_t offset, std::int64_t limit);
   Expected<json> cancel_run(std::int64_t id, std::int64_t run);
-  Expected<json> episodes(std::int64_t id, const std::optional<std::string>& mode, std::int64_t offset,
+  Expected<json> episodes(std::int64_t id, std::optional<storage::RunMode> mode, std::int64_t offset,
                           std::int64_t limit);
   Expected<json> q_table(std::int64_t id);
   Expected<json> policy(std::int64_t id);
@@ -102,13 +86,14 @@ class AgentHost {
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
-  // The robot link of an agent whose world is a robot (nullptr for the simulator).
-  std::shared_ptr<robot_bridge::RobotLink> connect(std::int64_t agent, const json& world);
+  // The link an agent's world keeps open (a robot's), or nullptr.
+  std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 
   storage::Store& store_;
   Executor& executor_;
   FrameSink& frames_;
   Metrics& metrics_;
+  const WorldKinds& worlds_;
   Logger logger_;
 
   std::mutex mutex_;
@@ -117,8 +102,5 @@ class AgentHost {
   int active_runs_ = 0;
   bool stopping_ = false;
 };
-
-// A state as the list of its true conditions, the same way everywhere.
-json state_json(const agent::Network& network, const agent::State& s);
 
 }  // namespace sanrl::api

@@ -13,6 +13,7 @@
 namespace sanrl::api {
 namespace {
 
+using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 Response json_response(int status, const json& body) {
@@ -151,9 +152,6 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     return fn(body.value());
   };
 
-  struct Spec {
-    const char* pattern;
-  };
   std::optional<Route> r;
   auto is = [&](const char* pattern) {
     r = match(segments, pattern);
@@ -256,9 +254,11 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     }
     if (is("/v1/agents/{id}/episodes")) {
       if (req.method != "GET") return method_not_allowed("GET");
-      std::optional<std::string> mode = query(url, "mode");
-      if (mode && *mode != "train" && *mode != "test")
-        return error_response({400, "bad_request", "expected \"train\" or \"test\"", "mode"});
+      std::optional<storage::RunMode> mode;
+      if (auto name = query(url, "mode")) {
+        mode = storage::run_mode_from_string(*name);
+        if (!mode) return error_response(bad_request("mode", "expected \"train\" or \"test\""));
+      }
       std::int64_t offset = 0, limit = 0;
       if (auto bad = page(offset, limit)) return *bad;
       return reply(host.episodes(*id, mode, offset, limit));

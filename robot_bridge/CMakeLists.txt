@@ -12,5 +12,11 @@ target_link_libraries(sanrl_robot_bridge
   PUBLIC sanrl::agent sanrl::sim Boost::headers nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE Boost::url sanrl_options)
 
+# sanrl::robot_kind — the robot as a kind of world for the daemon's agents (api/worlds); the
+# daemon registers it, so that the API itself needs no robot.
+add_library(sanrl_robot_kind robot_kind.cpp)
+add_library(sanrl::robot_kind ALIAS sanrl_robot_kind)
+target_link_libraries(sanrl_robot_kind PUBLIC sanrl::api PRIVATE sanrl::robot_bridge sanrl_options)
+
 add_executable(sanrl-simbot simbot_main.cpp simbot.cpp)
 target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::cli Boost::program_options sanrl_options)

@@ -13,6 +13,7 @@ add_library(sanrl_server
 add_library(sanrl::server ALIAS sanrl_server)
 target_link_libraries(sanrl_server
   PUBLIC sanrl::api
+  PRIVATE sanrl::robot_kind
   PRIVATE sanrl::cli Boost::program_options Threads::Threads sanrl_options)
 
 # The dashboard bundle goes into the binary (web_embedded.cpp.in, .incbin), rebuilt when the

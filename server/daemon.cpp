@@ -17,6 +17,7 @@
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
 #include "cli/version.hpp"
+#include "robot_bridge/robot_kind.hpp"
 #include "server/listener.hpp"
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
@@ -185,13 +186,16 @@ int run_daemon(const std::vector<std::string>& args) {
     }
 
     const DatabaseLock db_lock(c.db);
-    storage::Store store(c.db);
+    const auto store = storage::open_store(c.db);
     api::Metrics metrics;
     WorkerPool workers(c.threads);
     StreamLimits stream_limits;
     stream_limits.timeout = std::chrono::duration_cast<StreamClock::duration>(std::chrono::duration<double>(c.stream_timeout));
     auto streams = std::make_shared<shared_state>(stream_limits);
-    api::AgentHost host(store, workers, *streams, metrics);
+    // The kinds of world agents may name: the built-in ones and a robot over rosbridge.
+    api::WorldKinds worlds;
+    worlds.add(robot_bridge::robot_world_kind());
+    api::AgentHost host(*store, workers, *streams, metrics, worlds);
     host.set_logger([](std::string_view severity, const std::string& line) {
       log(severity == "warn" ? LogLevel::warn : severity == "error" ? LogLevel::error : severity == "debug" ? LogLevel::debug
                                                                                                      : LogLevel::info,

@@ -1,23 +1,37 @@
 #pragma once
-// The daemon's storage (ARCHITECTURE.md, "Storage"): networks, maps, agents, Q-tables,
-// episodes and runs in one SQLite file. WAL, synchronous=NORMAL, foreign keys on; numbered
-// migrations, each applied in the transaction that bumps PRAGMA user_version.
+// The daemon's storage: networks, maps, agents, Q-tables, episodes and runs. The host and the
+// tests see only this interface; storage/sqlite_store.hpp is the embedded implementation.
 //
-// An episode's row and the Q-values it changed are written in one transaction, so the
-// stored Q-table is always the one after the stored episodes.
-//
-// Thread safety: every method takes the store's mutex; one connection, one writer.
+// What every implementation guarantees:
+// - an episode's row, the Q-values it changed, the agent's episode count and its run's
+//   progress are written in one transaction, so the stored Q-table is always the one after
+//   the stored episodes, and a killed process loses no acknowledged episode;
+// - every method may be called from any thread.
 #include <cstdint>
-#include <mutex>
+#include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-#include "storage/sqlite.hpp"
-
 namespace sanrl::storage {
+
+// What a run does, how fast, and where it is; stored and shown as their names. Each has one
+// to_string and one parser (nullopt for a name that is none of them).
+enum class RunMode { train, test };
+enum class Pace { max, realtime };  // as fast as the machine goes, or in the world's time
+enum class RunStatus { queued, running, completed, cancelled, interrupted, failed };
+
+[[nodiscard]] std::string_view to_string(RunMode mode);
+[[nodiscard]] std::string_view to_string(Pace pace);
+[[nodiscard]] std::string_view to_string(RunStatus status);
+[[nodiscard]] std::optional<RunMode> run_mode_from_string(std::string_view name);
+[[nodiscard]] std::optional<Pace> pace_from_string(std::string_view name);
+[[nodiscard]] std::optional<RunStatus> run_status_from_string(std::string_view name);
+// completed, cancelled, interrupted and failed: the run will not change again.
+[[nodiscard]] bool is_final(RunStatus status);
 
 struct NamedDocument {  // a network or a map
   std::string name;
@@ -29,8 +43,8 @@ struct AgentRecord {
   std::int64_t id = 0;
   std::string name;
   std::string network;
-  std::string learner;        // "san-rl" | "san-rl-vector" | "q-learning"
-  nlohmann::json world;       // {"kind":"sim","map":"paper"} | {"kind":"robot",...}
+  std::string learner;        // agent::to_string(LearnerKind)
+  nlohmann::json world;       // {"kind":"sim","map":"paper"}, {"kind":"robot",...}, {"kind":"symbolic",...}
   nlohmann::json params;      // learner and SAN parameters as created
   std::uint64_t seed = 0;
   nlohmann::json priorities;  // {"goal": value}
@@ -49,10 +63,10 @@ struct EpisodeRecord {
   std::int64_t agent_id = 0;
   std::int64_t index = 0;
   std::optional<std::int64_t> run_id;
-  std::string mode;     // "train" | "test"
+  RunMode mode = RunMode::train;
   double reward = 0;
   nlohmann::json components;  // {"goal": value}
-  std::string outcome;        // reached | dead | timeout
+  std::string outcome;        // the world's (navigation: reached | dead | timeout | idle)
   double duration = 0;        // s of simulated time
   nlohmann::json priorities;  // the ones it ran under
   std::int64_t decisions = 0, wasted_decisions = 0, ticks = 0;
@@ -61,63 +75,61 @@ struct EpisodeRecord {
 struct RunRecord {
   std::int64_t id = 0;
   std::int64_t agent_id = 0;
-  std::string mode, pace;
+  RunMode mode = RunMode::train;
+  Pace pace = Pace::max;
   std::int64_t episodes = 0;       // requested
   std::int64_t completed = 0;
-  std::string status;              // queued | running | completed | cancelled | interrupted | failed
+  RunStatus status = RunStatus::queued;
   std::string error;
   std::string created_at, finished_at;
 };
 
 class Store {
  public:
-  // Opens or creates the database and brings its schema up to date.
-  explicit Store(const std::string& path);
+  virtual ~Store() = default;
 
-  [[nodiscard]] int schema_version();
+  [[nodiscard]] virtual int schema_version() = 0;
 
   // Networks and maps by name; put fails (returns false) when the name exists.
-  bool put_network(const NamedDocument& doc);
-  std::optional<NamedDocument> network(const std::string& name);
-  std::vector<NamedDocument> networks();
-  bool put_map(const NamedDocument& doc);
-  std::optional<NamedDocument> map(const std::string& name);
-  std::vector<NamedDocument> maps();
+  virtual bool put_network(const NamedDocument& doc) = 0;
+  virtual std::optional<NamedDocument> network(const std::string& name) = 0;
+  virtual std::vector<NamedDocument> networks() = 0;
+  virtual bool put_map(const NamedDocument& doc) = 0;
+  virtual std::optional<NamedDocument> map(const std::string& name) = 0;
+  virtual std::vector<NamedDocument> maps() = 0;
 
-  AgentRecord create_agent(AgentRecord agent);  // assigns id and created_at
-  std::optional<AgentRecord> agent(std::int64_t id);
-  std::vector<AgentRecord> agents();
-  bool delete_agent(std::int64_t id);  // with its episodes, Q-values and runs
-  void set_priorities(std::int64_t agent_id, const nlohmann::json& priorities);
-  void set_world(std::int64_t agent_id, const nlohmann::json& world);
+  virtual AgentRecord create_agent(AgentRecord agent) = 0;  // assigns id and created_at
+  virtual std::optional<AgentRecord> agent(std::int64_t id) = 0;
+  virtual std::vector<AgentRecord> agents() = 0;
+  virtual bool delete_agent(std::int64_t id) = 0;  // with its episodes, Q-values and runs
+  virtual void set_priorities(std::int64_t agent_id, const nlohmann::json& priorities) = 0;
+  virtual void set_world(std::int64_t agent_id, const nlohmann::json& world) = 0;
 
-  std::vector<QValueRecord> q_values(std::int64_t agent_id);
+  virtual std::vector<QValueRecord> q_values(std::int64_t agent_id) = 0;
 
   // One transaction: the episode row, the changed Q-values, the agent's episode count and
   // its run's progress.
-  void record_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed);
-  std::vector<EpisodeRecord> episodes(std::int64_t agent_id, const std::optional<std::string>& mode,
-                                      std::int64_t offset, std::int64_t limit);
-  std::int64_t episode_count(std::int64_t agent_id, const std::optional<std::string>& mode);
+  virtual void record_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed) = 0;
+  virtual std::vector<EpisodeRecord> episodes(std::int64_t agent_id, std::optional<RunMode> mode, std::int64_t offset,
+                                              std::int64_t limit) = 0;
+  virtual std::int64_t episode_count(std::int64_t agent_id, std::optional<RunMode> mode) = 0;
 
-  RunRecord create_run(RunRecord run);
-  std::optional<RunRecord> run(std::int64_t agent_id, std::int64_t run_id);
+  virtual RunRecord create_run(RunRecord run) = 0;
+  virtual std::optional<RunRecord> run(std::int64_t agent_id, std::int64_t run_id) = 0;
   // An agent's runs, newest first, and how many it has.
-  std::vector<RunRecord> runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit);
-  std::int64_t run_count(std::int64_t agent_id);
-  void set_run_status(std::int64_t run_id, const std::string& status, const std::string& error = "");
+  virtual std::vector<RunRecord> runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) = 0;
+  virtual std::int64_t run_count(std::int64_t agent_id) = 0;
+  // finished_at is set when the status is a final one.
+  virtual void set_run_status(std::int64_t run_id, RunStatus status, const std::string& error = "") = 0;
   // At start-up: runs left queued or running by a crash become interrupted; returns how many.
-  int interrupt_unfinished_runs();
+  virtual int interrupt_unfinished_runs() = 0;
 
   // PRAGMA integrity_check: "ok" when the file is sound.
-  std::string integrity_check();
-
- private:
-  void migrate();
-  AgentRecord read_agent(Statement& s);
-
-  std::mutex mutex_;
-  Database db_;
+  virtual std::string integrity_check() = 0;
 };
+
+// Opens or creates the store at a location and brings its schema up to date: a SQLite file
+// path (or ":memory:"). Throws std::runtime_error with the reason when it cannot.
+std::unique_ptr<Store> open_store(const std::string& location);
 
 }  // namespace sanrl::storage

@@ -2,6 +2,7 @@
 // the Q-values they changed, the file is reopened and everything is still there.
 #include <gtest/gtest.h>
 
+#include "storage/sqlite.hpp"
 #include "storage/store.hpp"
 #include "tests/support/process.hpp"
 
@@ -27,7 +28,7 @@ EpisodeRecord episode(std::int64_t agent, std::int64_t index, std::optional<std:
   e.agent_id = agent;
   e.index = index;
   e.run_id = run;
-  e.mode = index % 2 ? "test" : "train";
+  e.mode = index % 2 ? RunMode::test : RunMode::train;
   e.reward = -0.25;
   e.components = {{"reach_target", -0.3}, {"stay_safe", -0.2}};
   e.outcome = "reached";
@@ -43,76 +44,76 @@ TEST(Store, KeepsEverythingAcrossReopen) {
   const auto path = dir.path() + "/sanrl.db";
   std::int64_t id = 0, run_id = 0;
   {
-    Store store(path);
-    EXPECT_EQ(store.schema_version(), 3);
-    EXPECT_TRUE(store.put_network({"navigation", json{{"name", "navigation"}}, true}));
-    EXPECT_FALSE(store.put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
-    const auto agent = store.create_agent(new_agent());
+    auto store = open_store(path);
+    EXPECT_EQ(store->schema_version(), 3);
+    EXPECT_TRUE(store->put_network({"navigation", json{{"name", "navigation"}}, true}));
+    EXPECT_FALSE(store->put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
+    const auto agent = store->create_agent(new_agent());
     id = agent.id;
     EXPECT_GT(id, 0);
     EXPECT_FALSE(agent.created_at.empty());
-    run_id = store.create_run({0, id, "train", "max", 10, 0, "running", "", "", ""}).id;
-    store.record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02, ""}, {"[]", "GoToTarget", -0.03, ""}});
-    store.record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, ""}});
-    store.set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
+    run_id = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
+    store->record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02, ""}, {"[]", "GoToTarget", -0.03, ""}});
+    store->record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, ""}});
+    store->set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
-  Store store(path);
-  EXPECT_EQ(store.schema_version(), 3) << "migrations are applied once";
-  const auto agent = store.agent(id);
+  auto store = open_store(path);
+  EXPECT_EQ(store->schema_version(), 3) << "migrations are applied once";
+  const auto agent = store->agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
   EXPECT_EQ(agent->priorities["reach_target"], 1.1);
-  const auto q = store.q_values(id);
+  const auto q = store->q_values(id);
   ASSERT_EQ(q.size(), 2U);
   EXPECT_EQ(q[0].state, R"(["Enemy"])");
   EXPECT_DOUBLE_EQ(q[0].value, -0.05) << "the later episode's value replaced the earlier";
-  EXPECT_EQ(store.episode_count(id, std::nullopt), 2);
-  EXPECT_EQ(store.episode_count(id, "test"), 1);
-  const auto page = store.episodes(id, std::nullopt, 1, 10);
+  EXPECT_EQ(store->episode_count(id, std::nullopt), 2);
+  EXPECT_EQ(store->episode_count(id, RunMode::test), 1);
+  const auto page = store->episodes(id, std::nullopt, 1, 10);
   ASSERT_EQ(page.size(), 1U);
   EXPECT_EQ(page[0].index, 1);
   EXPECT_EQ(page[0].components["stay_safe"], -0.2);
-  EXPECT_EQ(store.run(id, run_id)->completed, 2);
-  EXPECT_EQ(store.integrity_check(), "ok");
+  EXPECT_EQ(store->run(id, run_id)->completed, 2);
+  EXPECT_EQ(store->integrity_check(), "ok");
 }
 
 TEST(Store, UnfinishedRunsBecomeInterrupted) {
-  Store store(":memory:");
-  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
-  const auto id = store.create_agent(new_agent()).id;
-  const auto running = store.create_run({0, id, "train", "max", 10, 0, "running", "", "", ""}).id;
-  const auto done = store.create_run({0, id, "test", "max", 5, 0, "running", "", "", ""}).id;
-  store.set_run_status(done, "completed");
-  EXPECT_EQ(store.interrupt_unfinished_runs(), 1);
-  EXPECT_EQ(store.run(id, running)->status, "interrupted");
-  EXPECT_FALSE(store.run(id, running)->finished_at.empty());
-  EXPECT_EQ(store.run(id, done)->status, "completed");
-  EXPECT_FALSE(store.run(id + 1, running)) << "a run is addressed through its agent";
+  auto store = open_store(":memory:");
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const auto running = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
+  const auto done = store->create_run({0, id, RunMode::test, Pace::max, 5, 0, RunStatus::running, "", "", ""}).id;
+  store->set_run_status(done, RunStatus::completed);
+  EXPECT_EQ(store->interrupt_unfinished_runs(), 1);
+  EXPECT_EQ(store->run(id, running)->status, RunStatus::interrupted);
+  EXPECT_FALSE(store->run(id, running)->finished_at.empty());
+  EXPECT_EQ(store->run(id, done)->status, RunStatus::completed);
+  EXPECT_FALSE(store->run(id + 1, running)) << "a run is addressed through its agent";
 }
 
 TEST(Store, DeletingAnAgentDeletesItsEpisodesAndValues) {
-  Store store(":memory:");
-  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
-  const auto id = store.create_agent(new_agent()).id;
-  store.record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
-  EXPECT_TRUE(store.delete_agent(id));
-  EXPECT_FALSE(store.delete_agent(id));
-  EXPECT_FALSE(store.agent(id));
-  EXPECT_TRUE(store.q_values(id).empty());
-  EXPECT_EQ(store.episode_count(id, std::nullopt), 0);
+  auto store = open_store(":memory:");
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  store->record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
+  EXPECT_TRUE(store->delete_agent(id));
+  EXPECT_FALSE(store->delete_agent(id));
+  EXPECT_FALSE(store->agent(id));
+  EXPECT_TRUE(store->q_values(id).empty());
+  EXPECT_EQ(store->episode_count(id, std::nullopt), 0);
 }
 
 // san-rl-vector keeps one value per goal for the same (state, module): rows apart by goal,
 // beside a learner's single Q (goal "").
 TEST(Store, PerGoalValuesAreKeptApart) {
-  Store store(":memory:");
-  ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
-  const auto id = store.create_agent(new_agent()).id;
-  store.record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target"},
+  auto store = open_store(":memory:");
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  store->record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target"},
                                                       {R"(["Enemy"])", "Hide", -0.01, "stay_safe"}});
-  store.record_episode(episode(id, 1, std::nullopt), {{R"(["Enemy"])", "Hide", -0.04, "stay_safe"},
+  store->record_episode(episode(id, 1, std::nullopt), {{R"(["Enemy"])", "Hide", -0.04, "stay_safe"},
                                                       {R"(["Enemy"])", "Hide", -0.3, ""}});
-  const auto q = store.q_values(id);
+  const auto q = store->q_values(id);
   ASSERT_EQ(q.size(), 3U);
   EXPECT_EQ(q[0].goal, "");
   EXPECT_DOUBLE_EQ(q[0].value, -0.3);
@@ -129,19 +130,19 @@ TEST(Store, AgentIdsAreNeverReused) {
   const auto path = dir.path() + "/sanrl.db";
   std::int64_t first = 0, second = 0;
   {
-    Store store(path);
-    ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
-    first = store.create_agent(new_agent()).id;
-    second = store.create_agent(new_agent()).id;
+    auto store = open_store(path);
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    first = store->create_agent(new_agent()).id;
+    second = store->create_agent(new_agent()).id;
     EXPECT_GT(second, first);
-    EXPECT_TRUE(store.delete_agent(second));
+    EXPECT_TRUE(store->delete_agent(second));
   }
-  Store store(path);
-  const auto third = store.create_agent(new_agent()).id;
+  auto store = open_store(path);
+  const auto third = store->create_agent(new_agent()).id;
   EXPECT_GT(third, second) << "the deleted agent's id is not handed out again";
-  EXPECT_TRUE(store.delete_agent(first));
-  EXPECT_TRUE(store.delete_agent(third));
-  EXPECT_GT(store.create_agent(new_agent()).id, third) << "nor is it when no agent is left";
+  EXPECT_TRUE(store->delete_agent(first));
+  EXPECT_TRUE(store->delete_agent(third));
+  EXPECT_GT(store->create_agent(new_agent()).id, third) << "nor is it when no agent is left";
 }
 
 // A file from before migration 3 (user_version 2, no id counter) keeps its agents and their
@@ -151,29 +152,43 @@ TEST(Store, MigrationThreeKeepsExistingAgents) {
   const auto path = dir.path() + "/sanrl.db";
   std::int64_t kept = 0;
   {
-    Store store(path);
-    ASSERT_TRUE(store.put_network({"navigation", json::object(), true}));
-    (void)store.create_agent(new_agent());
-    kept = store.create_agent(new_agent()).id;
-    store.record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
+    auto store = open_store(path);
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    (void)store->create_agent(new_agent());
+    kept = store->create_agent(new_agent()).id;
+    store->record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
   }
   {
     Database db(path);  // back to version 2, as a daemon before this change left the file
     db.execute("DROP TABLE counters; PRAGMA user_version = 2");
   }
-  Store store(path);
-  EXPECT_EQ(store.schema_version(), 3);
-  ASSERT_TRUE(store.agent(kept));
-  EXPECT_EQ(store.episode_count(kept, std::nullopt), 1);
-  EXPECT_EQ(store.q_values(kept).size(), 1U);
-  EXPECT_EQ(store.create_agent(new_agent()).id, kept + 1);
-  EXPECT_EQ(store.integrity_check(), "ok");
+  auto store = open_store(path);
+  EXPECT_EQ(store->schema_version(), 3);
+  ASSERT_TRUE(store->agent(kept));
+  EXPECT_EQ(store->episode_count(kept, std::nullopt), 1);
+  EXPECT_EQ(store->q_values(kept).size(), 1U);
+  EXPECT_EQ(store->create_agent(new_agent()).id, kept + 1);
+  EXPECT_EQ(store->integrity_check(), "ok");
 }
 
 TEST(Store, AnAgentNeedsAKnownNetwork) {
-  Store store(":memory:");
-  EXPECT_THROW(store.create_agent(new_agent()), SqliteError);
-  EXPECT_TRUE(store.agents().empty()) << "the failed insert left nothing behind";
+  auto store = open_store(":memory:");
+  EXPECT_THROW(store->create_agent(new_agent()), std::runtime_error);
+  EXPECT_TRUE(store->agents().empty()) << "the failed insert left nothing behind";
+}
+
+// Each name reads back as what wrote it, and nothing else is one.
+TEST(Store, RunNamesRoundTrip) {
+  for (auto s : {RunStatus::queued, RunStatus::running, RunStatus::completed, RunStatus::cancelled,
+                 RunStatus::interrupted, RunStatus::failed})
+    EXPECT_EQ(run_status_from_string(to_string(s)), s);
+  EXPECT_EQ(to_string(RunStatus::interrupted), "interrupted");
+  EXPECT_EQ(to_string(Pace::realtime), "realtime");
+  EXPECT_EQ(run_mode_from_string("test"), RunMode::test);
+  EXPECT_FALSE(run_status_from_string("done"));
+  EXPECT_FALSE(pace_from_string("Max")) << "names are exact";
+  EXPECT_TRUE(is_final(RunStatus::failed));
+  EXPECT_FALSE(is_final(RunStatus::queued));
 }
 
 }  // namespace

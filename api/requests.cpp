@@ -1,0 +1,138 @@
+#include "api/requests.hpp"
+
+#include <algorithm>
+#include <iterator>
+#include <string_view>
+
+#include "agent/json_checker.hpp"
+
+namespace sanrl::api {
+namespace {
+
+using nlohmann::json;
+using agent::JsonChecker;
+
+const agent::LearnerParamField* learner_field(std::string_view key) {
+  for (const auto& f : agent::learner_param_fields())
+    if (key == f.name) return &f;
+  return nullptr;
+}
+
+bool is_spreading_param(std::string_view key) {
+  return std::find(std::begin(k_spreading_params), std::end(k_spreading_params), key) != std::end(k_spreading_params);
+}
+
+// An agent's params: each a known name of this learner or of the spreading, of its type. The
+// ranges are the learner's and the network's own validation (agent::validate, the network
+// loader), which the host runs on the merged parameters.
+bool check_params(JsonChecker& check, const json& p, agent::LearnerKind kind, json& out) {
+  if (!p.is_object()) return check.fail("params", "expected an object, got " + JsonChecker::describe(p));
+  out = json::object();
+  for (const auto& [key, value] : p.items()) {
+    const auto path = JsonChecker::child("params", key);
+    const auto* field = learner_field(key);
+    if (!field && !is_spreading_param(key)) {
+      std::string known;
+      for (const auto& f : agent::learner_param_fields())
+        if (f.applies_to(kind)) known += std::string(known.empty() ? "" : ", ") + f.name;
+      for (const char* k : k_spreading_params) known += std::string(", ") + k;
+      return check.fail(path, "unknown key (expected one of " + known + ")");
+    }
+    if (field && !field->applies_to(kind))
+      return check.fail(path, "not a parameter of " + std::string(agent::to_string(kind)));
+    if (field && field->flag) {
+      bool flag = false;
+      if (!check.boolean(value, path, flag)) return false;
+      out[key] = flag;
+    } else {
+      double number = 0;
+      if (!check.number(value, path, number)) return false;
+      out[key] = number;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+Expected<CreateAgentRequest> parse_create_agent(const json& body) {
+  JsonChecker check;
+  CreateAgentRequest r;
+  if (!check.object(body, "", {"name", "network", "learner", "world", "params", "seed", "priorities"}, {}))
+    return bad_request(*check.error);
+  if (!body.contains("network") || !body["network"].is_string()) return bad_request("network", "expected a network name");
+  r.network = body["network"].get<std::string>();
+  const auto kind = body.contains("learner") && body["learner"].is_string()
+                        ? agent::learner_kind_from_string(body["learner"].get<std::string>())
+                        : std::nullopt;
+  if (!kind)
+    return bad_request("learner", "expected \"san-rl-consistent\", \"san-rl\", \"san-rl-vector\" or \"q-learning\"");
+  r.learner = *kind;
+  if (body.contains("name")) {
+    const auto& name = body["name"];
+    if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 128)
+      return bad_request("name", "expected a string of 1 to 128 characters");
+    r.name = name.get<std::string>();
+  }
+  if (!body.contains("world")) return bad_request("world", "missing required key");
+  r.world = body["world"];
+  if (body.contains("params") && !check_params(check, body["params"], r.learner, r.params))
+    return bad_request(*check.error);
+  if (!body.contains("params")) r.params = json::object();
+  if (body.contains("seed")) {
+    const auto& s = body["seed"];
+    // Stores keep signed 64-bit integers: seeds go up to 2^63 - 1.
+    if (!s.is_number_integer() || (!s.is_number_unsigned() && s.get<std::int64_t>() < 0) ||
+        (s.is_number_unsigned() && s.get<std::uint64_t>() > 0x7FFFFFFFFFFFFFFFULL))
+      return bad_request("seed", "expected an integer from 0 to 9223372036854775807");
+    r.seed = s.get<std::uint64_t>();
+  }
+  r.priorities = json::object();
+  if (body.contains("priorities")) {
+    const auto& p = body["priorities"];
+    if (!p.is_object()) return bad_request("priorities", "expected an object, got " + JsonChecker::describe(p));
+    r.priorities = p;
+  }
+  return r;
+}
+
+Expected<StartRunRequest> parse_start_run(const json& body) {
+  JsonChecker check;
+  if (!check.object(body, "", {"mode", "episodes", "pace"}, {})) return bad_request(*check.error);
+  StartRunRequest r;
+  const auto mode = body.contains("mode") && body["mode"].is_string()
+                        ? storage::run_mode_from_string(body["mode"].get<std::string>())
+                        : std::nullopt;
+  if (!mode) return bad_request("mode", "expected \"train\" or \"test\"");
+  r.mode = *mode;
+  const auto& episodes = body.contains("episodes") ? body["episodes"] : json();
+  if (!episodes.is_number_integer() || episodes.get<std::int64_t>() < 1 ||
+      episodes.get<std::int64_t>() > k_max_run_episodes)
+    return bad_request("episodes", "expected an integer from 1 to " + std::to_string(k_max_run_episodes));
+  r.episodes = episodes.get<std::int64_t>();
+  if (body.contains("pace")) {
+    const auto pace = body["pace"].is_string() ? storage::pace_from_string(body["pace"].get<std::string>()) : std::nullopt;
+    if (!pace) return bad_request("pace", "expected \"max\" or \"realtime\"");
+    r.pace = *pace;
+  }
+  return r;
+}
+
+std::optional<ApiError> apply_priorities(const agent::Network& net, const json& body, const std::string& path_prefix,
+                                         std::vector<double>& w) {
+  if (!body.is_object())
+    return bad_request(path_prefix.empty() ? "" : path_prefix.substr(0, path_prefix.size() - 1),
+                       "expected a JSON object of goal priorities");
+  auto updated = w;
+  for (const auto& [key, value] : body.items()) {
+    auto g = net.find_goal(key);
+    if (!g) return bad_request(path_prefix + key, "unknown goal \"" + key + "\"");
+    if (!value.is_number()) return bad_request(path_prefix + key, "expected a number, got " + JsonChecker::describe(value));
+    if (auto why = agent::priority_error(value.get<double>())) return bad_request(path_prefix + key, *why);
+    updated[*g] = value.get<double>();
+  }
+  w = std::move(updated);
+  return std::nullopt;
+}
+
+}  // namespace sanrl::api

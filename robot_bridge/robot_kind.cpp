@@ -1,0 +1,105 @@
+#include "robot_bridge/robot_kind.hpp"
+
+#include <stdexcept>
+
+#include "robot_bridge/robot_link.hpp"
+#include "robot_bridge/robot_world.hpp"
+#include "sim/navigation_world.hpp"
+
+namespace sanrl::robot_bridge {
+namespace {
+
+using nlohmann::json;
+
+json status_json(const LinkSettings& settings, const LinkStatus& st) {
+  return {{"url", settings.url}, {"state", to_string(st.state)}, {"error", st.error}, {"connects", st.connects},
+          {"since", st.since}};
+}
+
+// The agent's RobotLink, as the host holds a world's link.
+class Link final : public api::WorldLink {
+ public:
+  Link(LinkSettings settings, RobotLink::Handlers handlers) : link(std::move(settings), std::move(handlers)) {}
+  void interrupt() override { link.interrupt(); }
+  [[nodiscard]] json status() const override { return status_json(link.settings(), link.status()); }
+  RobotLink link;
+};
+
+class RobotSpec final : public api::ResolvedWorld {
+ public:
+  RobotSpec(RobotWorldSettings settings, sim::Map task)
+      : settings_(std::move(settings)), task_(std::move(task)), document_(to_json(settings_)) {}
+
+  [[nodiscard]] const json& document() const override { return document_; }
+  // The robot's task is the navigation task: the network binds as to the simulator's world.
+  [[nodiscard]] agent::Result<agent::WorldBinding> bind(const agent::Network& network) const override {
+    return agent::WorldBinding::bind(network, sim::NavigationWorld(task_));
+  }
+
+  [[nodiscard]] api::RunWorld make_run(api::WorldLink* link, std::function<bool()> cancelled) const override {
+    auto* robot = dynamic_cast<Link*>(link);
+    if (!robot) throw std::runtime_error("the agent's robot link is not open");
+    const double min_time = sim::NavigationWorld(task_).min_time();
+    auto owned = std::make_unique<RobotWorld>(robot->link, settings_, task_, min_time, std::move(cancelled));
+    const RobotWorld* w = owned.get();
+    api::RunWorld r;
+    r.paced_by_world = true;
+    r.tick_fields = [w] {
+      json enemies = json::array();
+      for (const auto& e : w->enemies()) enemies.push_back({{"x", e.x}, {"y", e.y}});
+      const auto& pose = w->pose();
+      const auto behaviour = w->behaviour();
+      return json{{"world", "robot"},
+                  {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
+                  {"health", w->health()}, {"enemies", enemies},
+                  {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
+                  {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
+                  {"paused", w->paused()}};
+    };
+    r.world = std::move(owned);
+    return r;
+  }
+
+ private:
+  RobotWorldSettings settings_;
+  sim::Map task_;
+  json document_;
+};
+
+class RobotKind final : public api::WorldKind {
+ public:
+  [[nodiscard]] std::string_view name() const override { return "robot"; }
+
+  [[nodiscard]] api::Expected<std::unique_ptr<api::ResolvedWorld>> resolve(const json& world, const std::string& path,
+                                                                           const agent::Network&,
+                                                                           storage::Store& store) const override {
+    auto settings = parse_robot_world(world, path);
+    if (!settings.ok()) return api::bad_request(settings.error().path, settings.error().message);
+    auto task = api::stored_map(store, settings.value().map, path);
+    if (!task.ok()) return task.error();
+    return std::unique_ptr<api::ResolvedWorld>(
+        std::make_unique<RobotSpec>(std::move(settings).value(), std::move(task).value()));
+  }
+
+  [[nodiscard]] std::shared_ptr<api::WorldLink> connect(const json& document, api::LinkHooks hooks) const override {
+    auto settings = parse_robot_world(document, "world");
+    if (!settings.ok()) return nullptr;  // stored documents were checked when they were stored
+    auto link_settings = settings.value().link;
+    RobotLink::Handlers handlers;
+    handlers.on_status = [on_status = hooks.on_status, link_settings](const LinkStatus& st) {
+      if (on_status) on_status(status_json(link_settings, st), st.state == LinkState::connected);
+    };
+    handlers.on_fault = [on_fault = hooks.on_fault](std::string_view kind, const std::string&) {
+      if (on_fault) on_fault(kind);
+    };
+    handlers.log = hooks.log;
+    handlers.on_command_latency = hooks.on_command_latency;
+    return std::make_shared<Link>(std::move(link_settings), std::move(handlers));
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<api::WorldKind> robot_world_kind() { return std::make_unique<RobotKind>(); }
+
+}  // namespace sanrl::robot_bridge

@@ -1,0 +1,470 @@
+#include "storage/sqlite_store.hpp"
+
+#include <array>
+#include <stdexcept>
+#include <string_view>
+
+namespace sanrl::storage {
+namespace {
+
+using nlohmann::json;
+
+// A stored name read back: the schema only ever holds names to_string wrote.
+template <class T>
+T parse_stored(std::optional<T> value, const char* column) {
+  if (!value) throw std::runtime_error(std::string("storage: unexpected value in ") + column);
+  return *value;
+}
+
+// Migration k brings user_version from k to k + 1.
+constexpr std::array<std::string_view, 3> k_migrations = {
+    R"sql(
+CREATE TABLE networks (
+  name TEXT PRIMARY KEY,
+  document TEXT NOT NULL,
+  builtin INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TABLE maps (
+  name TEXT PRIMARY KEY,
+  document TEXT NOT NULL,
+  builtin INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TABLE agents (
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL,
+  network TEXT NOT NULL REFERENCES networks(name),
+  learner TEXT NOT NULL,
+  world TEXT NOT NULL,
+  params TEXT NOT NULL,
+  seed INTEGER NOT NULL,
+  priorities TEXT NOT NULL,
+  episodes INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TABLE runs (
+  id INTEGER PRIMARY KEY,
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  mode TEXT NOT NULL,
+  pace TEXT NOT NULL,
+  episodes INTEGER NOT NULL,
+  completed INTEGER NOT NULL DEFAULT 0,
+  status TEXT NOT NULL,
+  error TEXT NOT NULL DEFAULT '',
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+  finished_at TEXT NOT NULL DEFAULT ''
+);
+CREATE TABLE episodes (
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  run_id INTEGER REFERENCES runs(id) ON DELETE SET NULL,
+  mode TEXT NOT NULL,
+  reward REAL NOT NULL,
+  components TEXT NOT NULL,
+  outcome TEXT NOT NULL,
+  duration REAL NOT NULL,
+  priorities TEXT NOT NULL,
+  decisions INTEGER NOT NULL,
+  wasted_decisions INTEGER NOT NULL,
+  ticks INTEGER NOT NULL,
+  PRIMARY KEY (agent_id, idx)
+);
+CREATE INDEX episodes_by_mode ON episodes(agent_id, mode, idx);
+CREATE TABLE q_values (
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  module TEXT NOT NULL,
+  value REAL NOT NULL,
+  PRIMARY KEY (agent_id, state, module)
+);
+)sql",
+    // Per-goal values Q_g(s, x) (san-rl-vector): a goal column, '' for a learner's single Q.
+    R"sql(
+CREATE TABLE q_values_by_goal (
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  module TEXT NOT NULL,
+  goal TEXT NOT NULL DEFAULT '',
+  value REAL NOT NULL,
+  PRIMARY KEY (agent_id, state, module, goal)
+);
+INSERT INTO q_values_by_goal (agent_id, state, module, value) SELECT agent_id, state, module, value FROM q_values;
+DROP TABLE q_values;
+ALTER TABLE q_values_by_goal RENAME TO q_values;
+)sql",
+    // Agent ids are never reused: an id a deleted agent had (in an old dashboard tab, in a
+    // script) must not address a newer agent. The last id handed out is kept here, because
+    // a rowid table gives max(id) + 1, which is a deleted agent's id again.
+    R"sql(
+CREATE TABLE counters (
+  name TEXT PRIMARY KEY,
+  value INTEGER NOT NULL
+);
+INSERT INTO counters (name, value) VALUES ('agent_id', COALESCE((SELECT max(id) FROM agents), 0));
+)sql",
+};
+
+}  // namespace
+
+SqliteStore::SqliteStore(const std::string& path) : db_(path) {
+  // busy_timeout first, so the pragmas below wait for a lock instead of failing.
+  db_.execute("PRAGMA busy_timeout = 5000");
+  db_.execute("PRAGMA journal_mode = WAL");
+  db_.execute("PRAGMA synchronous = NORMAL");
+  db_.execute("PRAGMA foreign_keys = ON");
+  migrate();
+}
+
+int SqliteStore::schema_version() {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "PRAGMA user_version");
+  s.step();
+  return static_cast<int>(s.column_int(0));
+}
+
+void SqliteStore::migrate() {
+  for (;;) {
+    Transaction tx(db_);
+    Statement s(db_, "PRAGMA user_version");
+    s.step();
+    const auto version = static_cast<std::size_t>(s.column_int(0));
+    s.reset();
+    if (version >= k_migrations.size()) return;  // the transaction rolls back: nothing to do
+    db_.execute(k_migrations[version]);
+    db_.execute("PRAGMA user_version = " + std::to_string(version + 1));
+    tx.commit();
+  }
+}
+
+namespace {
+bool put_document(Database& db, const char* table, const NamedDocument& doc) {
+  Transaction tx(db);
+  Statement exists(db, std::string("SELECT 1 FROM ") + table + " WHERE name = ?");
+  exists.bind(1, doc.name);
+  if (exists.step()) return false;
+  Statement insert(db, std::string("INSERT INTO ") + table + " (name, document, builtin) VALUES (?, ?, ?)");
+  insert.bind(1, doc.name).bind(2, doc.document.dump()).bind(3, std::int64_t{doc.builtin ? 1 : 0});
+  insert.run();
+  tx.commit();
+  return true;
+}
+
+std::vector<NamedDocument> documents(Database& db, const char* table, const std::string* name) {
+  Statement s(db, std::string("SELECT name, document, builtin FROM ") + table +
+                      (name ? " WHERE name = ?" : " ORDER BY builtin DESC, rowid"));  // built-ins first, then as added
+  if (name) s.bind(1, *name);
+  std::vector<NamedDocument> out;
+  while (s.step()) out.push_back({s.column_text(0), json::parse(s.column_text(1)), s.column_int(2) != 0});
+  return out;
+}
+}  // namespace
+
+bool SqliteStore::put_network(const NamedDocument& doc) {
+  std::lock_guard lock(mutex_);
+  return put_document(db_, "networks", doc);
+}
+std::optional<NamedDocument> SqliteStore::network(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  auto d = documents(db_, "networks", &name);
+  if (d.empty()) return std::nullopt;
+  return d.front();
+}
+std::vector<NamedDocument> SqliteStore::networks() {
+  std::lock_guard lock(mutex_);
+  return documents(db_, "networks", nullptr);
+}
+bool SqliteStore::put_map(const NamedDocument& doc) {
+  std::lock_guard lock(mutex_);
+  return put_document(db_, "maps", doc);
+}
+std::optional<NamedDocument> SqliteStore::map(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  auto d = documents(db_, "maps", &name);
+  if (d.empty()) return std::nullopt;
+  return d.front();
+}
+std::vector<NamedDocument> SqliteStore::maps() {
+  std::lock_guard lock(mutex_);
+  return documents(db_, "maps", nullptr);
+}
+
+AgentRecord SqliteStore::read_agent(Statement& s) {
+  AgentRecord a;
+  a.id = s.column_int(0);
+  a.name = s.column_text(1);
+  a.network = s.column_text(2);
+  a.learner = s.column_text(3);
+  a.world = json::parse(s.column_text(4));
+  a.params = json::parse(s.column_text(5));
+  a.seed = static_cast<std::uint64_t>(s.column_int(6));
+  a.priorities = json::parse(s.column_text(7));
+  a.episodes = s.column_int(8);
+  a.created_at = s.column_text(9);
+  return a;
+}
+
+constexpr const char* k_agent_columns =
+    "SELECT id, name, network, learner, world, params, seed, priorities, episodes, created_at FROM agents";
+
+AgentRecord SqliteStore::create_agent(AgentRecord a) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement next(db_, "UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
+  if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the agent id counter is missing");
+  const auto id = next.column_int(0);
+  next.reset();
+  Statement s(db_,
+              "INSERT INTO agents (id, name, network, learner, world, params, seed, priorities) "
+              "VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  s.bind(1, id)
+      .bind(2, a.name)
+      .bind(3, a.network)
+      .bind(4, a.learner)
+      .bind(5, a.world.dump())
+      .bind(6, a.params.dump())
+      .bind(7, static_cast<std::int64_t>(a.seed))
+      .bind(8, a.priorities.dump());
+  s.run();
+  Statement read(db_, std::string(k_agent_columns) + " WHERE id = ?");
+  read.bind(1, id);
+  read.step();
+  auto stored = read_agent(read);
+  read.reset();
+  tx.commit();
+  return stored;
+}
+
+std::optional<AgentRecord> SqliteStore::agent(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string(k_agent_columns) + " WHERE id = ?");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_agent(s);
+}
+
+std::vector<AgentRecord> SqliteStore::agents() {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string(k_agent_columns) + " ORDER BY id");
+  std::vector<AgentRecord> out;
+  while (s.step()) out.push_back(read_agent(s));
+  return out;
+}
+
+bool SqliteStore::delete_agent(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement s(db_, "DELETE FROM agents WHERE id = ?");
+  s.bind(1, id);
+  s.run();
+  const bool deleted = db_.changes() > 0;
+  tx.commit();
+  return deleted;
+}
+
+void SqliteStore::set_priorities(std::int64_t agent_id, const json& priorities) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement s(db_, "UPDATE agents SET priorities = ? WHERE id = ?");
+  s.bind(1, priorities.dump()).bind(2, agent_id);
+  s.run();
+  tx.commit();
+}
+
+void SqliteStore::set_world(std::int64_t agent_id, const json& world) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement s(db_, "UPDATE agents SET world = ? WHERE id = ?");
+  s.bind(1, world.dump()).bind(2, agent_id);
+  s.run();
+  tx.commit();
+}
+
+std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "SELECT state, module, value, goal FROM q_values WHERE agent_id = ? ORDER BY state, module, goal");
+  s.bind(1, agent_id);
+  std::vector<QValueRecord> out;
+  while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2), s.column_text(3)});
+  return out;
+}
+
+void SqliteStore::record_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement insert(db_,
+                   "INSERT INTO episodes (agent_id, idx, run_id, mode, reward, components, outcome, duration, "
+                   "priorities, decisions, wasted_decisions, ticks) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  insert.bind(1, e.agent_id).bind(2, e.index);
+  if (e.run_id) {
+    insert.bind(3, *e.run_id);
+  } else {
+    insert.bind_null(3);
+  }
+  insert.bind(4, to_string(e.mode))
+      .bind(5, e.reward)
+      .bind(6, e.components.dump())
+      .bind(7, e.outcome)
+      .bind(8, e.duration)
+      .bind(9, e.priorities.dump())
+      .bind(10, e.decisions)
+      .bind(11, e.wasted_decisions)
+      .bind(12, e.ticks);
+  insert.run();
+  Statement upsert(db_,
+                   "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES (?, ?, ?, ?, ?) "
+                   "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value");
+  for (const auto& q : changed) {
+    upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.goal).bind(5, q.value);
+    upsert.run();
+  }
+  Statement count(db_, "UPDATE agents SET episodes = ? WHERE id = ?");
+  count.bind(1, e.index + 1).bind(2, e.agent_id);
+  count.run();
+  if (e.run_id) {
+    Statement progress(db_, "UPDATE runs SET completed = completed + 1 WHERE id = ?");
+    progress.bind(1, *e.run_id);
+    progress.run();
+  }
+  tx.commit();
+}
+
+namespace {
+EpisodeRecord read_episode(Statement& s) {
+  EpisodeRecord e;
+  e.agent_id = s.column_int(0);
+  e.index = s.column_int(1);
+  if (!s.column_is_null(2)) e.run_id = s.column_int(2);
+  e.mode = parse_stored(run_mode_from_string(s.column_text(3)), "episodes.mode");
+  e.reward = s.column_double(4);
+  e.components = json::parse(s.column_text(5));
+  e.outcome = s.column_text(6);
+  e.duration = s.column_double(7);
+  e.priorities = json::parse(s.column_text(8));
+  e.decisions = s.column_int(9);
+  e.wasted_decisions = s.column_int(10);
+  e.ticks = s.column_int(11);
+  return e;
+}
+}  // namespace
+
+std::vector<EpisodeRecord> SqliteStore::episodes(std::int64_t agent_id, std::optional<RunMode> mode,
+                                                 std::int64_t offset, std::int64_t limit) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT agent_id, idx, run_id, mode, reward, components, outcome, duration, priorities, "
+                               "decisions, wasted_decisions, ticks FROM episodes WHERE agent_id = ?") +
+                       (mode ? " AND mode = ?" : "") + " ORDER BY idx LIMIT ? OFFSET ?");
+  int i = 1;
+  s.bind(i++, agent_id);
+  if (mode) s.bind(i++, to_string(*mode));
+  s.bind(i, limit);
+  s.bind(i + 1, offset);
+  std::vector<EpisodeRecord> out;
+  while (s.step()) out.push_back(read_episode(s));
+  return out;
+}
+
+std::int64_t SqliteStore::episode_count(std::int64_t agent_id, std::optional<RunMode> mode) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT COUNT(*) FROM episodes WHERE agent_id = ?") + (mode ? " AND mode = ?" : ""));
+  s.bind(1, agent_id);
+  if (mode) s.bind(2, to_string(*mode));
+  s.step();
+  return s.column_int(0);
+}
+
+namespace {
+constexpr const char* k_run_columns =
+    "SELECT id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at FROM runs";
+RunRecord read_run(Statement& s) {
+  RunRecord r;
+  r.id = s.column_int(0);
+  r.agent_id = s.column_int(1);
+  r.mode = parse_stored(run_mode_from_string(s.column_text(2)), "runs.mode");
+  r.pace = parse_stored(pace_from_string(s.column_text(3)), "runs.pace");
+  r.episodes = s.column_int(4);
+  r.completed = s.column_int(5);
+  r.status = parse_stored(run_status_from_string(s.column_text(6)), "runs.status");
+  r.error = s.column_text(7);
+  r.created_at = s.column_text(8);
+  r.finished_at = s.column_text(9);
+  return r;
+}
+}  // namespace
+
+RunRecord SqliteStore::create_run(RunRecord r) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement s(db_, "INSERT INTO runs (agent_id, mode, pace, episodes, status) VALUES (?, ?, ?, ?, ?)");
+  s.bind(1, r.agent_id)
+      .bind(2, to_string(r.mode))
+      .bind(3, to_string(r.pace))
+      .bind(4, r.episodes)
+      .bind(5, to_string(r.status));
+  s.run();
+  const auto id = db_.last_insert_rowid();
+  Statement read(db_, std::string(k_run_columns) + " WHERE id = ?");
+  read.bind(1, id);
+  read.step();
+  auto stored = read_run(read);
+  read.reset();
+  tx.commit();
+  return stored;
+}
+
+std::optional<RunRecord> SqliteStore::run(std::int64_t agent_id, std::int64_t run_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string(k_run_columns) + " WHERE id = ? AND agent_id = ?");
+  s.bind(1, run_id).bind(2, agent_id);
+  if (!s.step()) return std::nullopt;
+  return read_run(s);
+}
+
+std::vector<RunRecord> SqliteStore::runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string(k_run_columns) + " WHERE agent_id = ? ORDER BY id DESC LIMIT ? OFFSET ?");
+  s.bind(1, agent_id).bind(2, limit).bind(3, offset);
+  std::vector<RunRecord> out;
+  while (s.step()) out.push_back(read_run(s));
+  return out;
+}
+
+std::int64_t SqliteStore::run_count(std::int64_t agent_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "SELECT COUNT(*) FROM runs WHERE agent_id = ?");
+  s.bind(1, agent_id);
+  s.step();
+  return s.column_int(0);
+}
+
+void SqliteStore::set_run_status(std::int64_t run_id, RunStatus status, const std::string& error) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  const bool finished = is_final(status);
+  Statement s(db_, std::string("UPDATE runs SET status = ?, error = ?") +
+                       (finished ? ", finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')" : "") + " WHERE id = ?");
+  s.bind(1, to_string(status)).bind(2, error).bind(3, run_id);
+  s.run();
+  tx.commit();
+}
+
+int SqliteStore::interrupt_unfinished_runs() {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  db_.execute(
+      "UPDATE runs SET status = 'interrupted', finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
+      "WHERE status IN ('queued', 'running')");
+  const int n = db_.changes();
+  tx.commit();
+  return n;
+}
+
+std::string SqliteStore::integrity_check() {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "PRAGMA integrity_check");
+  std::string result;
+  while (s.step()) result += (result.empty() ? "" : "; ") + s.column_text(0);
+  return result;
+}
+
+}  // namespace sanrl::storage

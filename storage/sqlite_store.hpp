@@ -1,0 +1,59 @@
+#pragma once
+// The embedded store: one SQLite file. WAL, synchronous=NORMAL (a committed episode
+// survives the process being killed, not a power cut), foreign keys on; numbered
+// migrations, each applied in the transaction that bumps PRAGMA user_version.
+//
+// Thread safety: every method takes the store's mutex; one connection, one writer.
+#include <mutex>
+
+#include "storage/sqlite.hpp"
+#include "storage/store.hpp"
+
+namespace sanrl::storage {
+
+class SqliteStore final : public Store {
+ public:
+  // Opens or creates the database file (or ":memory:") and brings its schema up to date.
+  explicit SqliteStore(const std::string& path);
+
+  [[nodiscard]] int schema_version() override;
+
+  bool put_network(const NamedDocument& doc) override;
+  std::optional<NamedDocument> network(const std::string& name) override;
+  std::vector<NamedDocument> networks() override;
+  bool put_map(const NamedDocument& doc) override;
+  std::optional<NamedDocument> map(const std::string& name) override;
+  std::vector<NamedDocument> maps() override;
+
+  AgentRecord create_agent(AgentRecord agent) override;
+  std::optional<AgentRecord> agent(std::int64_t id) override;
+  std::vector<AgentRecord> agents() override;
+  bool delete_agent(std::int64_t id) override;
+  void set_priorities(std::int64_t agent_id, const nlohmann::json& priorities) override;
+  void set_world(std::int64_t agent_id, const nlohmann::json& world) override;
+
+  std::vector<QValueRecord> q_values(std::int64_t agent_id) override;
+
+  void record_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed) override;
+  std::vector<EpisodeRecord> episodes(std::int64_t agent_id, std::optional<RunMode> mode, std::int64_t offset,
+                                      std::int64_t limit) override;
+  std::int64_t episode_count(std::int64_t agent_id, std::optional<RunMode> mode) override;
+
+  RunRecord create_run(RunRecord run) override;
+  std::optional<RunRecord> run(std::int64_t agent_id, std::int64_t run_id) override;
+  std::vector<RunRecord> runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) override;
+  std::int64_t run_count(std::int64_t agent_id) override;
+  void set_run_status(std::int64_t run_id, RunStatus status, const std::string& error = "") override;
+  int interrupt_unfinished_runs() override;
+
+  std::string integrity_check() override;
+
+ private:
+  void migrate();
+  AgentRecord read_agent(Statement& s);
+
+  std::mutex mutex_;
+  Database db_;
+};
+
+}  // namespace sanrl::storage
