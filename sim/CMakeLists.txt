@@ -18,3 +18,19 @@ add_library(sanrl::sim ALIAS sanrl_sim)
 target_link_libraries(sanrl_sim
   PUBLIC sanrl::agent
   PRIVATE sanrl_options)
+
+# The built-ins are these files of examples/, generated into examples.cpp (sim/examples.hpp)
+# and regenerated when one changes; builtin.cpp says what each is.
+set(example_files)
+foreach(name maps/paper.json maps/fig6.json maps/ambush.json
+             networks/navigation.json networks/office.json networks/jobs.json
+             worlds/office.json worlds/jobs.json)
+  list(APPEND example_files ${name} ${PROJECT_SOURCE_DIR}/examples/${name})
+endforeach()
+sanrl_embed(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/examples.cpp
+  HEADER sim/examples.hpp
+  NAMESPACE sanrl::sim::examples
+  COMMENT "The built-in maps, networks and worlds from examples/"
+  FILES ${example_files})
+target_sources(sanrl_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/examples.cpp)

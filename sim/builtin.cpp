@@ -1,14 +1,18 @@
-// The built-in maps, networks and symbolic world, as the JSON text a user would write: the
-// maps go through parse_map like a user's file (and are written out as examples/maps/*.json),
-// the navigation network is examples/networks/navigation.json exactly.
+// The built-in maps, networks and symbolic worlds are the files of examples/, built into the
+// library (sim/CMakeLists.txt lists them; examples.hpp): the maps go through parse_map like a
+// user's file, the networks and worlds are handed out as their text. What each file is, and
+// why its numbers are what they are, is said here beside its name.
 #include <stdexcept>
+#include <string>
 
+#include "sim/examples.hpp"
 #include "sim/map.hpp"
 #include "sim/symbolic_world.hpp"
 
 namespace sanrl::sim {
 namespace {
 
+// examples/maps/paper.json:
 // The paper's map (§4.1, Figure 2; WORLD.md), calibrated: A = always-go and B =
 // hide-when-enemy (Figure 5) must be within 0.02 of each other with B ahead at priorities
 // 1.0 : 1.0, and A ahead at reach_target 1.1 : stay_safe 1.0, each with 95 % confidence.
@@ -31,86 +35,27 @@ namespace {
 // B is not untouchable: turning away at the 6.5 m sensor edge takes it to 5.75 m (a
 // 0.8 m turning radius at 180 °/s), so the enemy's first shot comes at about 5.94 m and
 // hits about one time in six; it never dies. Seeds were never tuned.
-constexpr std::string_view k_paper_map = R"({
-  "name": "paper",
-  "start": {"x": 0, "y": 0},
-  "heading": 0,
-  "target": {"x": 20, "y": 0},
-  "target_radius": 0.5,
-  "enemies": [
-    {"position": {"x": 10, "y": 0}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2}
-  ],
-  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
-            "hide_beta": 24},
-  "tick": 0.05,
-  "time_limit": 60,
-  "idle_time": 1.0
-}
-)";
+constexpr std::string_view k_paper_map_file = "maps/paper.json";
 
+// examples/maps/fig6.json:
 // The transfer map (§4.3, Figure 6): twice as long, three enemies of the paper's kind. The
 // straight line from the start to the target runs through the fire ranges of the first two
 // (2 m and 3 m off the line); the third, 8 m off it, stands beside the way round the second,
 // so a robot that hides meets it too (and Hide steers from two enemies at once).
-constexpr std::string_view k_fig6_map = R"({
-  "name": "fig6",
-  "start": {"x": 0, "y": 0},
-  "heading": 0,
-  "target": {"x": 40, "y": 0},
-  "target_radius": 0.5,
-  "enemies": [
-    {"position": {"x": 10, "y": 2}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2},
-    {"position": {"x": 25, "y": -3}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2},
-    {"position": {"x": 31, "y": 8}, "fire_range": 6.0, "fire_interval": 2.0, "hit_k": 1.0, "hit_p_max": 0.2}
-  ],
-  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
-            "hide_beta": 24},
-  "tick": 0.05,
-  "time_limit": 120,
-  "idle_time": 1.0
-}
-)";
+constexpr std::string_view k_fig6_map_file = "maps/fig6.json";
 
+// examples/maps/ambush.json:
 // A held-out kind of danger (issue 13): one enemy astride the path that fires twice as often
 // and hits from further away (hit_k 1.6 m, at most 0.35 a shot), else the paper's map. Running
 // straight at it dies in about two episodes of three, hiding never dies, so hide-when-enemy
 // beats always-go at every reach_target priority up to 5 (stay_safe 1): a map where the
 // paper's goal-driven flip at reach_target 1.1 drives the robot into fire.
-constexpr std::string_view k_ambush_map = R"({
-  "name": "ambush",
-  "start": {"x": 0, "y": 0},
-  "heading": 0,
-  "target": {"x": 20, "y": 0},
-  "target_radius": 0.5,
-  "enemies": [
-    {"position": {"x": 10, "y": 0}, "fire_range": 6.0, "fire_interval": 1.0, "hit_k": 1.6, "hit_p_max": 0.35}
-  ],
-  "robot": {"speed": 2.5, "max_turn_rate": 180, "sensor_range": 6.5, "hit_damage": 0.6, "hit_slowdown": 0.8,
-            "hide_beta": 24},
-  "tick": 0.05,
-  "time_limit": 60,
-  "idle_time": 1.0
-}
-)";
+constexpr std::string_view k_ambush_map_file = "maps/ambush.json";
 
-// The paper's network (Figure 3): examples/networks/navigation.json.
-constexpr std::string_view k_navigation_network = R"({
-  "name": "navigation",
-  "conditions": ["AtTarget", "Enemy"],
-  "modules": [
-    {"name": "GoToTarget", "pre": ["!AtTarget"], "add": ["AtTarget"]},
-    {"name": "Hide", "pre": ["Enemy"], "add": ["!Enemy"], "del": []}
-  ],
-  "goals": [
-    {"name": "reach_target", "literal": "AtTarget", "priority": 1.0},
-    {"name": "stay_safe", "literal": "!Enemy", "priority": 1.0}
-  ],
-  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
-             "omega": 20, "theta_decay": 0.9}
-}
-)";
+// examples/networks/navigation.json: the paper's network (Figure 3).
+constexpr std::string_view k_navigation_network_file = "networks/navigation.json";
 
-
+// examples/networks/office.json:
 // The office robot of the paper's introduction: it delivers mail and collects trash. Mail
 // comes in a basket (carrying it leaves the hands free), trash needs the hands. The robot
 // starts in the office beside the trash, the package is on its way to the mailroom. Under
@@ -129,114 +74,40 @@ constexpr std::string_view k_navigation_network = R"({
 // first; this one still does.
 // WaitForMail is written in the network as making MailWaiting true (that is what it is
 // for); in the world its effect is nothing, the mail comes by itself (event mail_arrives).
-constexpr std::string_view k_office_network = R"({
-  "name": "office",
-  "conditions": ["AtMailroom", "AtOffice", "AtTrashBin", "HasMail", "HasTrash", "MailWaiting",
-                 "TrashInOffice", "MailDelivered", "TrashCollected", "HandsFree"],
-  "modules": [
-    {"name": "GoToMailroom", "pre": ["!AtMailroom", "!HasMail", "!MailDelivered"], "add": ["AtMailroom"], "del": ["AtOffice", "AtTrashBin"]},
-    {"name": "GoToOffice", "pre": [], "add": ["AtOffice"], "del": ["AtMailroom", "AtTrashBin"]},
-    {"name": "GoToTrashBin", "pre": ["!AtTrashBin", "HasTrash"], "add": ["AtTrashBin"], "del": ["AtMailroom", "AtOffice"]},
-    {"name": "WaitForMail", "pre": ["AtMailroom", "!MailWaiting"], "add": ["MailWaiting"]},
-    {"name": "PickUpMail", "pre": ["AtMailroom", "MailWaiting"], "add": ["HasMail"], "del": ["MailWaiting"]},
-    {"name": "DeliverMail", "pre": ["AtOffice", "HasMail"], "add": ["MailDelivered"], "del": ["HasMail"]},
-    {"name": "PickUpTrash", "pre": ["AtOffice", "TrashInOffice", "HandsFree"], "add": ["HasTrash"],
-     "del": ["TrashInOffice", "HandsFree"]},
-    {"name": "DumpTrash", "pre": ["AtTrashBin", "HasTrash"], "add": ["TrashCollected", "HandsFree"],
-     "del": ["HasTrash"]}
-  ],
-  "goals": [
-    {"name": "deliver_mail", "literal": "MailDelivered", "priority": 1.0},
-    {"name": "collect_trash", "literal": "TrashCollected", "priority": 1.0}
-  ],
-  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
-             "omega": 20, "theta_decay": 0.9}
-}
-)";
+constexpr std::string_view k_office_network_file = "networks/office.json";
 
+// examples/worlds/office.json:
 // Its world. Walking between rooms takes 4 s and goes astray one time in ten; trash is
 // fiddly (2 s, 80 %). Mail arrives at the mailroom at 0.5 per second (2 s on average, so it
 // is usually there when the robot is), new trash at 0.05 per second. A goal's component is
 // the time to achieve it over the 60 s horizon. Without failures the trash-on-the-way order
 // takes 7 s for the trash and 17 s for the mail (reward −0.2 at 1:1), mail first 10 s and
 // 17 s (−0.225); at deliver_mail 2 : 1 mail first is the better, −0.206 against −0.228.
-constexpr std::string_view k_office_world = R"({
-  "kind": "symbolic",
-  "name": "office",
-  "tick": 0.5,
-  "horizon": 60,
-  "idle_time": 1.0,
-  "initial": ["AtOffice", "HandsFree", "TrashInOffice"],
-  "modules": [
-    {"name": "GoToMailroom", "duration": 4, "success": 0.9},
-    {"name": "GoToOffice", "duration": 4, "success": 0.9},
-    {"name": "GoToTrashBin", "duration": 4, "success": 0.9},
-    {"name": "WaitForMail", "duration": 1, "success": 1.0, "effects": []},
-    {"name": "PickUpMail", "duration": 1, "success": 0.95},
-    {"name": "DeliverMail", "duration": 1, "success": 1.0},
-    {"name": "PickUpTrash", "duration": 2, "success": 0.8},
-    {"name": "DumpTrash", "duration": 1, "success": 1.0}
-  ],
-  "events": [
-    {"name": "mail_arrives", "literal": "MailWaiting", "rate": 0.5},
-    {"name": "trash_appears", "literal": "TrashInOffice", "rate": 0.05}
-  ],
-  "rewards": [
-    {"goal": "deliver_mail", "kind": "time"},
-    {"goal": "collect_trash", "kind": "time"}
-  ],
-  "until": "achieved"
-}
-)";
+constexpr std::string_view k_office_world_file = "worlds/office.json";
 
+// examples/networks/jobs.json and examples/worlds/jobs.json:
 // Two jobs, weighted shortest job first: A takes 1 s, B 9 s, each succeeds four times in five
 // (a failure costs its duration and leaves the job to do). A goal's component is its job's
 // completion time over the 60 s horizon, so the reward-optimal order is A first unless
 // goal_b / goal_a > 9 (the ratio of the durations), while the network's goal term sides
 // with the higher priority: the paper's rule flips to B first at goal_b 1.1.
-constexpr std::string_view k_jobs_network = R"({
-  "name": "jobs",
-  "conditions": ["DoneA", "DoneB"],
-  "modules": [
-    {"name": "DoA", "pre": ["!DoneA"], "add": ["DoneA"]},
-    {"name": "DoB", "pre": ["!DoneB"], "add": ["DoneB"]}
-  ],
-  "goals": [
-    {"name": "goal_a", "literal": "DoneA", "priority": 1.0},
-    {"name": "goal_b", "literal": "DoneB", "priority": 1.0}
-  ],
-  "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50,
-             "omega": 20, "theta_decay": 0.9}
-}
-)";
+constexpr std::string_view k_jobs_network_file = "networks/jobs.json";
+constexpr std::string_view k_jobs_world_file = "worlds/jobs.json";
 
-constexpr std::string_view k_jobs_world = R"({
-  "kind": "symbolic",
-  "name": "jobs",
-  "tick": 0.5,
-  "horizon": 60,
-  "idle_time": 1.0,
-  "initial": [],
-  "modules": [
-    {"name": "DoA", "duration": 1, "success": 0.8},
-    {"name": "DoB", "duration": 9, "success": 0.8}
-  ],
-  "events": [],
-  "rewards": [
-    {"goal": "goal_a", "kind": "time"},
-    {"goal": "goal_b", "kind": "time"}
-  ],
-  "until": "achieved"
+// The text of examples/<path>; a path not in sim/CMakeLists.txt's list is a build mistake.
+std::string_view example(std::string_view path) {
+  for (const auto& file : examples::all())
+    if (file.name == path) return file.data;
+  throw std::logic_error("examples/" + std::string(path) + " is not built in (sim/CMakeLists.txt)");
 }
-)";
 
 }  // namespace
 
 std::optional<Map> builtin_map(std::string_view name) {
   std::string_view text;
-  if (name == "paper") text = k_paper_map;
-  else if (name == "fig6") text = k_fig6_map;
-  else if (name == "ambush") text = k_ambush_map;
+  if (name == "paper") text = example(k_paper_map_file);
+  else if (name == "fig6") text = example(k_fig6_map_file);
+  else if (name == "ambush") text = example(k_ambush_map_file);
   else return std::nullopt;
   auto map = parse_map(text);
   if (!map) throw std::logic_error("built-in map " + std::string(name) + " is invalid: " + map.error().what());
@@ -246,23 +117,23 @@ std::optional<Map> builtin_map(std::string_view name) {
 std::vector<std::string> builtin_map_names() { return {"paper", "fig6", "ambush"}; }
 
 std::string_view builtin_network_json(std::string_view name) {
-  if (name == "navigation") return k_navigation_network;
-  if (name == "office") return k_office_network;
-  if (name == "jobs") return k_jobs_network;
+  if (name == "navigation") return example(k_navigation_network_file);
+  if (name == "office") return example(k_office_network_file);
+  if (name == "jobs") return example(k_jobs_network_file);
   return {};
 }
 
 std::vector<std::string> builtin_network_names() { return {"navigation", "office", "jobs"}; }
 
 std::string_view builtin_symbolic_json(std::string_view name) {
-  if (name == "office") return k_office_world;
-  if (name == "jobs") return k_jobs_world;
+  if (name == "office") return example(k_office_world_file);
+  if (name == "jobs") return example(k_jobs_world_file);
   return {};
 }
 
 std::string_view builtin_symbolic_network(std::string_view name) {
-  if (name == "office") return k_office_network;
-  if (name == "jobs") return k_jobs_network;
+  if (name == "office") return example(k_office_network_file);
+  if (name == "jobs") return example(k_jobs_network_file);
   return {};
 }
 

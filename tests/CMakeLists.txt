@@ -17,6 +17,7 @@ file(GLOB sim_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*_t
 if(sim_test_sources)
   add_executable(sim_tests ${sim_test_sources})
   target_link_libraries(sim_tests PRIVATE sanrl::sim GTest::gtest_main sanrl_options)
+  target_compile_definitions(sim_tests PRIVATE SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(sim_tests DISCOVERY_MODE PRE_TEST)
 endif()
 

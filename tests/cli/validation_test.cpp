@@ -1,5 +1,6 @@
 // Every rejection of a network file, a state or a priority, through `sanrl spread` as a user
 // meets it: a message on stderr naming the offending path, nothing on stdout, exit 2.
+#include <fstream>
 #include <functional>
 #include <ostream>
 #include <string>
@@ -15,20 +16,11 @@ using nlohmann::json;
 using sanrl::test::run_process;
 using sanrl::test::TempDir;
 
+// The paper's network, the file that is also the built-in "navigation".
 json navigation() {
-  return json::parse(R"({
-    "name": "navigation",
-    "conditions": ["AtTarget", "Enemy"],
-    "modules": [
-      {"name": "GoToTarget", "pre": ["!AtTarget"], "add": ["AtTarget"]},
-      {"name": "Hide", "pre": ["Enemy"], "add": ["!Enemy"], "del": []}
-    ],
-    "goals": [
-      {"name": "reach_target", "literal": "AtTarget", "priority": 1.0},
-      {"name": "stay_safe", "literal": "!Enemy", "priority": 1.0}
-    ],
-    "params": {"pi": 20, "theta": 45, "phi": 20, "zeta": 70, "delta": 50, "omega": 20, "theta_decay": 0.9}
-  })");
+  std::ifstream in(SANRL_SOURCE_DIR "/examples/networks/navigation.json");
+  EXPECT_TRUE(in) << "cannot read examples/networks/navigation.json";
+  return json::parse(in);
 }
 
 struct Rejection {

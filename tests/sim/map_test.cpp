@@ -17,8 +17,8 @@ namespace {
 using namespace sanrl::sim;
 using nlohmann::json;
 
-// The repository root, from this file's own path (tests/sim/map_test.cpp).
-std::filesystem::path source_root() { return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path(); }
+// The repository root (tests/CMakeLists.txt): not __FILE__, which ccache's base_dir makes relative.
+std::filesystem::path source_root() { return SANRL_SOURCE_DIR; }
 
 std::string read_file(const std::filesystem::path& p) {
   std::ifstream in(p);
