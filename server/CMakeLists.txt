@@ -13,15 +13,21 @@ add_library(sanrl_server
 add_library(sanrl::server ALIAS sanrl_server)
 target_link_libraries(sanrl_server
   PUBLIC sanrl::api
-  PRIVATE sanrl::cli Boost::program_options Threads::Threads sanrl_options)
+  PRIVATE sanrl::common Boost::program_options Threads::Threads sanrl_options)
 
-# The dashboard bundle goes into the binary (web_embedded.cpp.in, .incbin), rebuilt when the
-# bundle changes; without SANRL_WEB, `/` is a page that says how to build it.
+# The dashboard bundle goes into the binary: web_embedded.cpp, generated from web/dist
+# (cmake/embed.cmake, one byte array per file) and regenerated when the bundle changes; without
+# SANRL_WEB, `/` is a page that says how to build it.
 if(SANRL_WEB)
-  configure_file(web_embedded.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_embedded.cpp @ONLY)
+  sanrl_embed(
+    OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_embedded.cpp
+    HEADER server/web_embedded.hpp
+    NAMESPACE sanrl::server::web_embedded
+    COMMENT "The dashboard bundle (web/dist) as C++ arrays"
+    FILES index.html ${SANRL_WEB_DIST_DIR}/index.html
+          app.js ${SANRL_WEB_DIST_DIR}/app.js
+          app.css ${SANRL_WEB_DIST_DIR}/app.css)
   target_sources(sanrl_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/web_embedded.cpp)
-  set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/web_embedded.cpp PROPERTIES
-    OBJECT_DEPENDS "${SANRL_WEB_DIST_DIR}/index.html;${SANRL_WEB_DIST_DIR}/app.js;${SANRL_WEB_DIST_DIR}/app.css")
   add_dependencies(sanrl_server sanrl_web)
 else()
   target_sources(sanrl_server PRIVATE web_none.cpp)
