@@ -20,7 +20,7 @@
 #include "agent/network.hpp"
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
-#include "cli/version.hpp"
+#include "common/version.hpp"
 #include "sim/evaluate.hpp"
 #include "sim/map.hpp"
 #include "sim/policies.hpp"
@@ -77,23 +77,7 @@ agent::Network load_network(const std::string& path) {
   return std::move(network).value();
 }
 
-}  // namespace
-
-sim::Map load_map(const std::string& path) {
-  auto builtin = sim::builtin_map(path);
-  if (builtin && !std::filesystem::exists(path)) return *builtin;
-  if (!std::filesystem::exists(path) && path.find('/') == std::string::npos &&
-      path.find(".json") == std::string::npos) {
-    std::string names;
-    for (const auto& n : sim::builtin_map_names()) names += (names.empty() ? "" : ", ") + n;
-    throw UsageError("--map: no built-in map \"" + path + "\" (built in: " + names + ") and no such file");
-  }
-  auto map = sim::parse_map(read_file("--map", path));
-  if (!map) throw UsageError(path + ": " + map.error().what());
-  return std::move(map).value();
-}
-
-namespace {
+using sim::load_map;  // --map, shared with sanrl-simbot
 
 // Parses a subcommand's options; returns false when --help was printed.
 bool parse_options(const std::vector<std::string>& args, const po::options_description& desc,

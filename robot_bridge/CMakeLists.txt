@@ -13,4 +13,4 @@ target_link_libraries(sanrl_robot_bridge
   PRIVATE Boost::url sanrl_options)
 
 add_executable(sanrl-simbot simbot_main.cpp simbot.cpp)
-target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::cli Boost::program_options sanrl_options)
+target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::common Boost::program_options sanrl_options)

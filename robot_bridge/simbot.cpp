@@ -10,10 +10,11 @@
 #include <boost/asio.hpp>
 #include <boost/program_options.hpp>
 
-#include "cli/commands.hpp"
-#include "cli/version.hpp"
+#include "common/usage_error.hpp"
+#include "common/version.hpp"
 #include "robot_bridge/rosbridge.hpp"
 #include "robot_bridge/rosbridge_server.hpp"
+#include "sim/map.hpp"
 #include "sim/navigation_world.hpp"
 
 namespace sanrl::robot_bridge {
@@ -177,14 +178,14 @@ int run_simbot(int argc, char** argv) {
       return 0;
     }
     if (vm.count("version")) {
-      std::cout << "sanrl-simbot " << cli::k_version << "\n";
+      std::cout << "sanrl-simbot " << k_version << "\n";
       return 0;
     }
     po::notify(vm);
-    if (o.rate < 0 || o.rate > 1000) throw cli::UsageError("--rate: must be between 0 and 1000");
-    if (o.cmd_timeout < 0) throw cli::UsageError("--cmd-timeout: must be >= 0");
-    if (o.stamps != "ros1" && o.stamps != "ros2") throw cli::UsageError("--stamps: expected ros1 or ros2");
-    sim::Map map = cli::load_map(o.map);
+    if (o.rate < 0 || o.rate > 1000) throw UsageError("--rate: must be between 0 and 1000");
+    if (o.cmd_timeout < 0) throw UsageError("--cmd-timeout: must be >= 0");
+    if (o.stamps != "ros1" && o.stamps != "ros2") throw UsageError("--stamps: expected ros1 or ros2");
+    sim::Map map = sim::load_map(o.map);
     if (o.rate > 0) map.tick = 1.0 / o.rate;
     map.time_limit = 1e9;  // the bridge keeps the episode's clock; the robot just lives on
 
@@ -199,13 +200,13 @@ int run_simbot(int argc, char** argv) {
     return 0;
   } catch (const po::error& e) {
     std::cerr << "sanrl-simbot: " << e.what() << "\n";
-    return cli::k_exit_usage;
-  } catch (const cli::UsageError& e) {
+    return k_exit_usage;
+  } catch (const UsageError& e) {
     std::cerr << "sanrl-simbot: " << e.what() << "\n";
-    return cli::k_exit_usage;
+    return k_exit_usage;
   } catch (const std::exception& e) {
     std::cerr << "sanrl-simbot: " << e.what() << "\n";
-    return cli::k_exit_failure;
+    return k_exit_failure;
   }
 }
 

@@ -16,7 +16,8 @@
 
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
-#include "cli/version.hpp"
+#include "common/usage_error.hpp"
+#include "common/version.hpp"
 #include "server/listener.hpp"
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
@@ -49,10 +50,6 @@ class WorkerPool final : public api::Executor {
 
  private:
   net::thread_pool pool_;
-};
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
 };
 
 // One daemon per database: a second one would mark the first one's runs interrupted and
@@ -153,7 +150,7 @@ int run_daemon(const std::vector<std::string>& args) {
       return 0;
     }
     if (vm.count("version")) {
-      std::cout << "sanrld " << cli::k_version << "\n";
+      std::cout << "sanrld " << k_version << "\n";
       return 0;
     }
     if (vm.count("config")) {
@@ -200,11 +197,11 @@ int run_daemon(const std::vector<std::string>& args) {
     host.start();
 
     net::io_context ioc{static_cast<int>(c.threads)};
-    ServerContext context{host, metrics, api::RouterOptions{token, cli::k_version, std::move(web)}, streams,
+    ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
     auto server = std::make_shared<listener>(ioc, endpoint, context);
     const auto bound = server->local_endpoint();
-    log_info("sanrld " + std::string(cli::k_version) + " listening on " + bound.address().to_string() + ":" +
+    log_info("sanrld " + std::string(k_version) + " listening on " + bound.address().to_string() + ":" +
              std::to_string(bound.port()) + " (database " + c.db + (token ? ", token required for changes" : "") +
              ")");
     log_info("dashboard at http://" + (bound.address().is_v6() ? "[" + bound.address().to_string() + "]"

@@ -34,3 +34,5 @@ sanrl_embed(
   COMMENT "The built-in maps, networks and worlds from examples/"
   FILES ${example_files})
 target_sources(sanrl_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/examples.cpp)
+# load_map's UsageError.
+target_link_libraries(sanrl_sim PUBLIC sanrl::common)

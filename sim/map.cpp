@@ -1,13 +1,19 @@
 #include "sim/map.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <initializer_list>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "agent/json_document.hpp"
 #include "agent/network.hpp"
+#include "common/usage_error.hpp"
 #include "sim/document_checker.hpp"
 #include "sim/navigation_world.hpp"
 
@@ -47,6 +53,17 @@ bool read_robot(Checker& check, const json& j, RobotParams& r) {
          check.number(j, path, "hit_damage", r.hit_damage, Range::non_negative) &&
          check.number(j, path, "hit_slowdown", r.hit_slowdown, Range::slowdown) &&
          check.number(j, path, "hide_beta", r.hide_beta, Range::beta);
+}
+
+// The text of a --map file; UsageError if it is not a readable file.
+std::string read_map_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw UsageError("--map: \"" + path + "\" is a directory, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError("--map: cannot read \"" + path + "\": " + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 json point_json(const Vec2& p) { return {{"x", p.x}, {"y", p.y}}; }
@@ -134,6 +151,20 @@ json to_json(const Map& map) {
           {"tick", map.tick},
           {"time_limit", map.time_limit},
           {"idle_time", map.idle_time}};
+}
+
+Map load_map(const std::string& path) {
+  auto builtin = builtin_map(path);
+  if (builtin && !std::filesystem::exists(path)) return *builtin;
+  if (!std::filesystem::exists(path) && path.find('/') == std::string::npos &&
+      path.find(".json") == std::string::npos) {
+    std::string names;
+    for (const auto& n : builtin_map_names()) names += (names.empty() ? "" : ", ") + n;
+    throw UsageError("--map: no built-in map \"" + path + "\" (built in: " + names + ") and no such file");
+  }
+  auto map = parse_map(read_map_file(path));
+  if (!map) throw UsageError(path + ": " + map.error().what());
+  return std::move(map).value();
 }
 
 }  // namespace sanrl::sim

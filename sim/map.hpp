@@ -58,6 +58,10 @@ nlohmann::json to_json(const Map& map);
 std::optional<Map> builtin_map(std::string_view name);
 std::vector<std::string> builtin_map_names();
 
+// What a program's --map names: a map file, or the name of a built-in map. The one function
+// here that reads a file; UsageError (common/usage_error.hpp) names --map or the file.
+Map load_map(const std::string& path);
+
 // The paper's network (goals reach_target on AtTarget and stay_safe on !Enemy), as JSON text.
 std::string_view builtin_network_json(std::string_view name);  // empty if unknown
 std::vector<std::string> builtin_network_names();

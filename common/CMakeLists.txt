@@ -1,0 +1,8 @@
+# sanrl::common — the little every program shares, with no dependencies: the version
+# (common/version.hpp, from version.hpp.in), UsageError and the exit codes (common/usage_error.hpp).
+configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/common/version.hpp @ONLY)
+
+add_library(sanrl_common INTERFACE)
+add_library(sanrl::common ALIAS sanrl_common)
+target_include_directories(sanrl_common INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(sanrl_common INTERFACE sanrl_options_public)
