@@ -1,10 +1,11 @@
 #pragma once
-// A generic symbolic world, described in JSON beside a network (issue 7): the network's own
+// A generic symbolic world, described in JSON beside a network: the network's own
 // conditions and modules, each module taking a duration and succeeding with a probability,
 // its effects by default its add and delete lists; exogenous events that make a literal true
 // at a rate (trash appears, a package arrives); per goal a reward component; a horizon. So
 // any network can be tried before there is a robot. The office robot of the paper's
-// introduction is the built-in domain `office` (sim/builtin.cpp).
+// introduction is the built-in domain `office` (examples/worlds/office.json, described in
+// sim/builtin.cpp).
 #include <cstddef>
 #include <cstdint>
 #include <optional>

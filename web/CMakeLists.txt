@@ -1,8 +1,8 @@
-# sanrl_web: the browser dashboard (issue 6), plain JavaScript bundled by esbuild with uPlot and
-# Cytoscape.js (all pinned with their whole dependency tree in package-lock.json). `npm ci`
-# installs them into this directory of the build tree, then build.mjs writes dist/index.html,
-# dist/app.js and dist/app.css there, which sanrld embeds. SANRL_WEB_DIST_DIR tells the parent
-# where they are.
+# sanrl_web: the browser dashboard sanrld serves at `/`, plain JavaScript bundled by esbuild with
+# uPlot and Cytoscape.js (all pinned with their whole dependency tree in package-lock.json).
+# `npm ci` installs them into this directory of the build tree, then build.mjs writes
+# dist/index.html, dist/app.js and dist/app.css there, which sanrld embeds (server/CMakeLists.txt).
+# SANRL_WEB_DIST_DIR tells the parent where they are.
 find_program(SANRL_NODE_EXECUTABLE NAMES node nodejs DOC "Node.js, to build the dashboard (web) and for tests/roslib, tests/web")
 find_program(SANRL_NPM_EXECUTABLE NAMES npm DOC "npm, to install the dashboard's build dependencies (web)")
 
