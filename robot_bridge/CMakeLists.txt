@@ -19,4 +19,4 @@ add_library(sanrl::robot_kind ALIAS sanrl_robot_kind)
 target_link_libraries(sanrl_robot_kind PUBLIC sanrl::api PRIVATE sanrl::robot_bridge sanrl_options)
 
 add_executable(sanrl-simbot simbot_main.cpp simbot.cpp)
-target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::cli Boost::program_options sanrl_options)
+target_link_libraries(sanrl-simbot PRIVATE sanrl::robot_bridge sanrl::common Boost::program_options sanrl_options)
