@@ -1,7 +1,7 @@
 #pragma once
-// The two learners of the paper over one network: SAN-RL (§3, ALGORITHM.md §4) and the
-// Q-learning baseline (ALGORITHM.md §5); SAN-RL with one value per goal (ALGORITHM.md §7,
-// per-goal value decomposition); and SAN-RL with reward-consistent reconfiguration, whose
+// The two learners of the paper over one network: SAN-RL (§3; docs/algorithm.md §4) and the
+// Q-learning baseline (§4.6 there); SAN-RL with one value per goal (a per-goal value
+// decomposition); and SAN-RL with reward-consistent reconfiguration, whose
 // values estimate each goal's reward soundly and lead the choice where they are known.
 #include <cstddef>
 #include <cstdint>
@@ -28,7 +28,7 @@ std::string_view to_string(LearnerKind kind);
 std::optional<LearnerKind> learner_kind_from_string(std::string_view name);
 
 // The paper's settings (§4.2), overridable per agent, and the sound estimates, off in the
-// paper's learners (ALGORITHM.md §4, §5) and on in san-rl-consistent.
+// paper's learners and on in san-rl-consistent (docs/algorithm.md §4.7).
 struct LearnerParams {
   double gamma = 0.9;    // discount (1: the values estimate the episode's reward itself)
   double alpha = 0.1;    // learning rate

@@ -1,5 +1,5 @@
 #pragma once
-// The network model of ALGORITHM.md §1 and its JSON file format, loaded and validated.
+// The network model (docs/algorithm.md §1) and its JSON file format, loaded and validated.
 #include <cstddef>
 #include <optional>
 #include <string>

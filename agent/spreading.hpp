@@ -1,5 +1,5 @@
 #pragma once
-// Spreading activation (ALGORITHM.md §2) and action selection (§3).
+// Spreading activation and action selection (docs/algorithm.md §2).
 //
 // The link structures are fixed when a network is loaded. Successor and predecessor links
 // run module -> literal -> module, so they are kept as sparse module×literal matrices and a

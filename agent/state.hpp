@@ -1,5 +1,5 @@
 #pragma once
-// Conditions, literals and the state S(t) of the network (ALGORITHM.md §1).
+// Conditions, literals and the state S(t) of the network (docs/algorithm.md §1).
 #include <cstddef>
 #include <cstdint>
 #include <functional>

@@ -4,8 +4,8 @@ info:
   version: 0.1.0
   description: |
     The REST and WebSocket interface of `sanrld`, the daemon that hosts SAN-RL agents
-    (spreading activation networks with reinforcement learning; see ALGORITHM.md, WORLD.md
-    and ARCHITECTURE.md in the design folder). One version: every path is under `/v1`
+    (spreading activation networks with reinforcement learning; see docs/algorithm.md,
+    docs/navigation-world.md and ARCHITECTURE.md in the repository). One version: every path is under `/v1`
     except `/metrics`.
 
     ## Conventions
@@ -28,7 +28,7 @@ info:
       (parameters such as `; charset=utf-8` are allowed) is answered 415.
     - **Validation.** Malformed JSON, a value of the wrong type, an unknown field or a value
       out of range (body or query) is 400 (with `path` where one value is at fault). A network or map *document* that is valid JSON but breaks the document rules
-      (ALGORITHM.md §1, WORLD.md; including its unknown keys and wrong types) is 422 with
+      (docs/algorithm.md §1, docs/navigation-world.md; including its unknown keys and wrong types) is 422 with
       `path`. An unknown agent, network, map or run is 404, as is any unknown route. A
       request that is valid but conflicts with the current state (a name that exists, an
       active run) is 409.
@@ -97,7 +97,7 @@ paths:
       operationId: createNetwork
       summary: Store a network document
       description: |
-        Validates the document (ALGORITHM.md §1) and stores it completed: every module's
+        Validates the document (docs/algorithm.md §1) and stores it completed: every module's
         `del` is present and holds the negations of its `add` (and `add` the negations of its
         `del`), every goal has its `priority` (default 1.0) and `params` has all seven keys
         (defaults π 20, θ 45, φ 20, ζ 70, δ 50, ω 20, θ decay 0.9). Networks are read-only
@@ -217,7 +217,7 @@ paths:
       operationId: createMap
       summary: Store a map document
       description: |
-        Validates the map (WORLD.md; `sim/map.hpp`) and stores it completed with every
+        Validates the map (docs/navigation-world.md; `sim/map.hpp`) and stores it completed with every
         default filled in. Besides the per-field ranges, a map is rejected (422) when `tick`
         exceeds `time_limit` (path `tick`), when the start is already within `target_radius`
         of the target (path `start`), or when GoToTarget cannot reach the target within
@@ -1413,7 +1413,7 @@ components:
       type: object
       additionalProperties: false
       description: |
-        A network as users write it (ALGORITHM.md §1). Also rejected (422): an unknown
+        A network as users write it (docs/algorithm.md §1). Also rejected (422): an unknown
         condition in a literal, duplicate condition, module or goal names, a literal beside its
         negation in one list, a literal in both `add` and `del`, two goals on one literal.
       required: [name, conditions, modules, goals]
@@ -1587,7 +1587,7 @@ components:
     MapDocument:
       type: object
       additionalProperties: false
-      description: A map as users write it (WORLD.md, `sim/map.hpp`); numbers must be finite.
+      description: A map as users write it (docs/navigation-world.md, `sim/map.hpp`); numbers must be finite.
       required: [name, start, target]
       properties:
         name:

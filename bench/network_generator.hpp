@@ -7,7 +7,7 @@
 // on distinct conditions (so no list holds a literal beside its negation, and nothing is
 // both added and deleted); after completion |a_x| and |d_x| are 2-3. The number of
 // conditions is chosen so that a module has about `links_per_module` module-to-module
-// links (successor + predecessor + conflictor, ALGORITHM.md §1).
+// links (successor + predecessor + conflictor, docs/algorithm.md §1).
 #include <algorithm>
 #include <cmath>
 #include <cstddef>

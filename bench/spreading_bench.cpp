@@ -1,4 +1,4 @@
-// The cost of spreading activation (ALGORITHM.md §2) and of a decision (§3) on random
+// The cost of spreading activation (docs/algorithm.md §2) and of a decision on random
 // networks of N modules with about 10 module-to-module links each, against the floor one
 // cycle cannot beat: a sparse matrix-vector product with as many nonzeros as links.
 //

@@ -100,7 +100,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   std::string seed_text = "0";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")(
-      "network", po::value(&network_path)->required(), "network file (JSON, ALGORITHM.md §1)")(
+      "network", po::value(&network_path)->required(), "network file (JSON, docs/algorithm.md §1)")(
       "state", po::value(&state_text)->required(),
       "the state: true conditions, comma-separated ('Enemy' or 'Enemy,!AtTarget'); the others are false")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default: the network's)")(

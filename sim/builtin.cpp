@@ -13,10 +13,10 @@ namespace sanrl::sim {
 namespace {
 
 // examples/maps/paper.json:
-// The paper's map (§4.1, Figure 2; WORLD.md), calibrated: A = always-go and B =
+// The paper's map (§4.1, Figure 2; docs/navigation-world.md), calibrated: A = always-go and B =
 // hide-when-enemy (Figure 5) must be within 0.02 of each other with B ahead at priorities
 // 1.0 : 1.0, and A ahead at reach_target 1.1 : stay_safe 1.0, each with 95 % confidence.
-// Two numbers differ from WORLD.md's first guess; everything else is as written there.
+// Two numbers differ from the first design's guess (hide_beta 10°, hit_k 0.9).
 //
 // - hide_beta 10° -> 24°. Forced by the geometry, not by the criteria: Hide heads along the
 //   tangent to the 6 m fire circle turned β outward, so it closes in until the heading is

@@ -1,5 +1,5 @@
 #pragma once
-// Measuring the two fixed policies of Figure 5 on a map (WORLD.md, "Calibration"): seeded
+// Measuring the two fixed policies of Figure 5 on a map (docs/navigation-world.md, "Calibration"): seeded
 // test episodes through agent::run_episode, means with 95 % confidence intervals, and the
 // paired difference R(B) − R(A) over the same episode seeds (common random numbers).
 #include <cstddef>

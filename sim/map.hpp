@@ -1,5 +1,5 @@
 #pragma once
-// The navigation world's maps (WORLD.md): every number of the world is a field of the map
+// The navigation world's maps (docs/navigation-world.md): every number of the world is a field of the map
 // JSON, so users can write their own; `paper` and `fig6` are built in.
 #include <optional>
 #include <string>
@@ -54,7 +54,7 @@ agent::Result<Map> parse_map(std::string_view json_text);
 agent::Result<Map> map_from_json(const nlohmann::json& document);
 nlohmann::json to_json(const Map& map);
 
-// Built-in maps by name: "paper" (WORLD.md) and "fig6" (the transfer map, several enemies).
+// Built-in maps by name: "paper" (the calibrated map of §4.1) and "fig6" (the transfer map, several enemies).
 std::optional<Map> builtin_map(std::string_view name);
 std::vector<std::string> builtin_map_names();
 

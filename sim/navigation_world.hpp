@@ -1,5 +1,5 @@
 #pragma once
-// The navigation world of the paper (§4.1, WORLD.md) as an agent::World: a unicycle robot,
+// The navigation world of the paper (§4.1; docs/navigation-world.md) as an agent::World: a unicycle robot,
 // a target, stationary enemies that shoot, in simulated time.
 #include <cstddef>
 #include <cstdint>

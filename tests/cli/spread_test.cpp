@@ -1,4 +1,4 @@
-// `sanrl spread` against activations computed by hand from ALGORITHM.md §2-3.
+// `sanrl spread` against activations computed by hand from docs/algorithm.md §2.
 #include <cmath>
 #include <optional>
 #include <string>
@@ -124,7 +124,7 @@ TEST(Spread, NonExecutableModuleIsNeverSelected) {
 // via B (and its predecessor Deliver->Fetch); conflictors Fetch->Deliver via A, and
 // Fetch<->Block both ways (A and !B); Guard deletes only its own precondition.
 // The expected values come from tests/reference/spread_reference.py, a plain-loop, exact
-// (Fraction) reading of ALGORITHM.md written without the engine's code.
+// (Fraction) reading of docs/algorithm.md written without the engine's code.
 //
 // Cycle 1 in {A}, by hand: φ gives Fetch 20, Guard 20, Block 20, Deliver 0 (B false);
 // goals give Deliver 1.5·70/2/2 = 105/4, Block 105/4, Guard 0.5·70 = 35; the protected A is

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Independent reference for `sanrl spread`, written from ALGORITHM.md sections 1-3 only.
+"""Independent reference for `sanrl spread`, written from the algorithm's contract only
+(docs/algorithm.md §1-2).
 
 Exact arithmetic with fractions.Fraction; plain loops, no matrices.
 Fixed state, epsilon = 0, no value function (step 7 = 0).

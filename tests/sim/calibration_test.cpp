@@ -1,4 +1,4 @@
-// The calibration of the paper's map (WORLD.md): A = always-go and B = hide-when-enemy
+// The calibration of the paper's map (docs/navigation-world.md): A = always-go and B = hide-when-enemy
 // (Figure 5) must be close, B ahead at priorities 1.0 : 1.0 by less than 0.02, and A ahead
 // at reach_target 1.1 : stay_safe 1.0.
 //
@@ -7,7 +7,7 @@
 //   probability, so E[R(B)] − E[R(A)] has no sampling noise (milliseconds);
 // - sampled, as the learners meet it: 20,000 seeded episodes per policy, whose paired
 //   estimate must agree with the exact value (a few seconds in Debug);
-// - sampled at WORLD.md's 100,000 episodes per policy with 95 % paired CIs, the criteria
+// - sampled at the design's 100,000 episodes per policy with 95 % paired CIs, the criteria
 //   themselves. That takes about 5 s optimized but about 18 s in a Debug build, so it runs
 //   in optimized builds only: ctest --preset release -R Calibration. At 20,000 the paired
 //   CI (±0.0035) is too wide to clear the 1.1 : 1.0 bound (the difference is −0.004), so a

@@ -1,5 +1,5 @@
 // The navigation world's mechanics: time, shots and hits, death, slow-down, min_time,
-// reward components and determinism (WORLD.md).
+// reward components and determinism (docs/navigation-world.md).
 #include <cmath>
 #include <numbers>
 #include <stdexcept>

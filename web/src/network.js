@@ -1,6 +1,6 @@
 // The agent's network as a Cytoscape graph: conditions (true/false from `tick` frames),
 // competence modules (activation from `decision` frames, the chosen one highlighted),
-// goals, and Maes' links between modules (ALGORITHM.md §1): a successor link x→y for each
+// goals, and Maes' links between modules (docs/algorithm.md §1): a successor link x→y for each
 // literal in x's add list and y's precondition list, a predecessor link y→x for each of
 // those, and a conflictor link x→y for each literal in x's precondition list and y's
 // delete list. Laid out by Cytoscape's `preset` layout in three columns.
