@@ -31,6 +31,12 @@ add_executable(server_tests server/stream_channel_test.cpp server/shared_state_t
 target_link_libraries(server_tests PRIVATE sanrl::server GTest::gtest_main sanrl_options)
 gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
 
+# The REST contract in one process: the router and the agent host over a temporary store,
+# with a test executor and frame sink; no socket, no sanrld.
+add_executable(router_tests api/router_test.cpp)
+target_link_libraries(router_tests PRIVATE sanrl::api sanrl_test_support GTest::gtest_main sanrl_options)
+gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST)
+
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
 add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp api/churn_test.cpp support/daemon.cpp)

@@ -1,0 +1,558 @@
+// The REST contract in one process: api::handle_request over an AgentHost on a temporary
+// SQLite file, runs executed when the test drains them, stream frames recorded. No socket,
+// no sanrld, no sleeps: what the daemon tests show over HTTP, here with nothing between the
+// request and the router.
+#include "api/router.hpp"
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "api/agent_host.hpp"
+#include "api/metrics.hpp"
+#include "api/stream.hpp"
+#include "storage/store.hpp"
+#include "tests/support/process.hpp"
+
+namespace {
+
+using nlohmann::json;
+using namespace sanrl;
+
+// The one place the tests make a store (the storage interface puts its SQLite
+// implementation behind this line).
+std::unique_ptr<storage::Store> open_store(const std::string& path) { return std::make_unique<storage::Store>(path); }
+
+// Keeps posted jobs until the test drains them, then runs them on the test's thread: a run
+// is queued after its POST, finished after drain(), and nothing runs in between.
+class QueuedExecutor final : public api::Executor {
+ public:
+  void post(std::function<void()> job) override { jobs_.push_back(std::move(job)); }
+  [[nodiscard]] std::size_t pending() const { return jobs_.size(); }
+  // Runs every job, those posted by jobs too; returns how many ran.
+  int drain() {
+    int ran = 0;
+    for (; !jobs_.empty() && ran < 1000; ++ran) {
+      auto job = std::move(jobs_.front());
+      jobs_.pop_front();
+      job();
+    }
+    return ran;
+  }
+
+ private:
+  std::deque<std::function<void()>> jobs_;
+};
+
+// A client of every frame of every agent: each frame as the stream would send it (an
+// episode rendered from its numbers), in the order the host published them.
+class RecordingSink final : public api::FrameSink {
+ public:
+  struct Recorded {
+    std::int64_t agent = 0;
+    api::FrameKind kind = api::FrameKind::tick;
+    json frame;
+    bool barrier = false;
+  };
+
+  [[nodiscard]] bool has_subscribers(std::int64_t /*agent*/) const override { return true; }
+  [[nodiscard]] double wanted_rate(std::int64_t /*agent*/, api::FrameKind /*kind*/) const override {
+    return std::numeric_limits<double>::infinity();  // every tick and decision
+  }
+  void publish(std::int64_t agent, api::Frame frame) override {
+    const auto text = frame.episode ? api::episode_frame(*frame.episode) : *frame.text;
+    frames_.push_back({agent, frame.kind, json::parse(text), frame.barrier});
+  }
+  void end(std::int64_t agent, const std::string& reason) override { ended_.emplace_back(agent, reason); }
+
+  [[nodiscard]] std::vector<Recorded> of(std::int64_t agent, api::FrameKind kind) const {
+    std::vector<Recorded> out;
+    for (const auto& r : frames_)
+      if (r.agent == agent && r.kind == kind) out.push_back(r);
+    return out;
+  }
+  [[nodiscard]] const std::vector<Recorded>& all() const { return frames_; }
+  [[nodiscard]] const std::vector<std::pair<std::int64_t, std::string>>& ended() const { return ended_; }
+  void clear() { frames_.clear(); }
+
+ private:
+  std::vector<Recorded> frames_;
+  std::vector<std::pair<std::int64_t, std::string>> ended_;
+};
+
+const json k_agent = {{"name", "scout"},
+                      {"network", "navigation"},
+                      {"learner", "san-rl"},
+                      {"world", {{"kind", "sim"}, {"map", "paper"}}},
+                      {"seed", 2002}};
+
+// A host over a fresh database, started as sanrld starts it, and requests to its router
+// written as a user sends them: method, target, body and headers.
+class Router : public ::testing::Test {
+ protected:
+  Router() : store_(open_store(dir_.path() + "/sanrl.db")), host_(*store_, executor_, sink_, metrics_) {
+    options_.version = "0.0.0-test";
+    host_.start();
+  }
+  // A run still queued is run out, so that the host's shutdown has nothing to wait for.
+  ~Router() override { executor_.drain(); }
+
+  api::Response request(const std::string& method, const std::string& target, const std::string& body = "",
+                        const std::map<std::string, std::string>& headers = {}) {
+    api::Request r;
+    r.method = method;
+    r.target = target;
+    r.body = body;
+    // The fields the server copies from the HTTP request.
+    if (auto it = headers.find("Content-Type"); it != headers.end()) r.content_type = it->second;
+    if (auto it = headers.find("Authorization"); it != headers.end()) r.authorization = it->second;
+    if (auto it = headers.find("If-None-Match"); it != headers.end()) r.if_none_match = it->second;
+    return api::handle_request(r, host_, metrics_, options_);
+  }
+  api::Response get(const std::string& target) { return request("GET", target); }
+  api::Response post(const std::string& target, const json& body) {
+    return request("POST", target, body.dump(), {{"Content-Type", "application/json"}});
+  }
+  api::Response put(const std::string& target, const json& body) {
+    return request("PUT", target, body.dump(), {{"Content-Type", "application/json"}});
+  }
+
+  std::int64_t create_agent(const json& body = k_agent) {
+    const auto r = post("/v1/agents", body);
+    EXPECT_EQ(r.status, 201) << r.body;
+    return json::parse(r.body)["id"].get<std::int64_t>();
+  }
+
+  sanrl::test::TempDir dir_;
+  std::unique_ptr<storage::Store> store_;
+  QueuedExecutor executor_;
+  RecordingSink sink_;
+  api::Metrics metrics_;
+  api::RouterOptions options_;
+  api::AgentHost host_;  // last: it goes before what it uses
+};
+
+json body(const api::Response& r) { return json::parse(r.body); }
+
+std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
+
+TEST_F(Router, HealthSaysOkWithTheVersionAndOnlyAnswersGet) {
+  const auto r = get("/v1/health");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.content_type, "application/json");
+  const auto h = body(r);
+  EXPECT_EQ(h["status"], "ok");
+  EXPECT_EQ(h["version"], "0.0.0-test");
+  EXPECT_EQ(h["agents"], 0);
+  EXPECT_EQ(h["active_runs"], 0);
+  const auto posted = request("POST", "/v1/health", "{}", {{"Content-Type", "application/json"}});
+  EXPECT_EQ(posted.status, 405);
+  EXPECT_EQ(body(posted)["error"]["code"], "method_not_allowed");
+  EXPECT_EQ(posted.headers.at("Allow"), "GET");
+}
+
+TEST_F(Router, ATokenGuardsEveryChangeAndNoRead) {
+  options_.token = "s3cret-token";
+  const std::string agent = k_agent.dump();
+  auto with = [](std::string auth) {
+    return std::map<std::string, std::string>{{"Content-Type", "application/json"}, {"Authorization", std::move(auth)}};
+  };
+  for (const char* wrong : {"", "Bearer wrong-token!", "Bearer s3cret-token-and-more", "s3cret-token", "Basic s3cret-token"}) {
+    const auto r = request("POST", "/v1/agents", agent, with(wrong));
+    EXPECT_EQ(r.status, 401) << wrong;
+    EXPECT_EQ(body(r)["error"]["code"], "unauthorized") << wrong;
+    EXPECT_EQ(r.headers.at("WWW-Authenticate"), "Bearer");
+  }
+  EXPECT_EQ(get("/v1/agents").status, 200) << "reading needs no token";
+  EXPECT_TRUE(body(get("/v1/agents"))["items"].empty()) << "nothing was created";
+  const auto ok = request("POST", "/v1/agents", agent, with("Bearer s3cret-token"));
+  ASSERT_EQ(ok.status, 201) << ok.body;
+  const auto base = agent_path(body(ok)["id"].get<std::int64_t>());
+  EXPECT_EQ(request("PUT", base + "/priorities", R"({"stay_safe":1.5})", with("bearer s3cret-token")).status, 200)
+      << "the scheme is case-insensitive";
+  EXPECT_EQ(request("PUT", base + "/priorities", R"({"stay_safe":2})", with("")).status, 401);
+  EXPECT_EQ(request("POST", base + "/runs", R"({"mode":"train","episodes":1})", with("")).status, 401);
+  EXPECT_EQ(executor_.pending(), 0U) << "no run was started";
+  EXPECT_EQ(request("DELETE", base).status, 401);
+  EXPECT_EQ(body(get(base + "/priorities"))["stay_safe"], 1.5);
+  EXPECT_EQ(request("DELETE", base, "", {{"Authorization", "Bearer s3cret-token"}}).status, 204);
+  EXPECT_EQ(get(base).status, 404);
+}
+
+TEST_F(Router, AgentsAreCreatedListedReadAndDeleted) {
+  const auto created = post("/v1/agents", k_agent);
+  ASSERT_EQ(created.status, 201) << created.body;
+  const auto agent = body(created);
+  const auto id = agent["id"].get<std::int64_t>();
+  EXPECT_GE(id, 1);
+  EXPECT_EQ(agent["name"], "scout");
+  EXPECT_EQ(agent["network"], "navigation");
+  EXPECT_EQ(agent["learner"], "san-rl");
+  EXPECT_EQ(agent["world"], k_agent["world"]);
+  EXPECT_EQ(agent["seed"], 2002);
+  EXPECT_EQ(agent["priorities"], json({{"reach_target", 1.0}, {"stay_safe", 1.0}}));
+  EXPECT_EQ(agent["episodes"], 0);
+  EXPECT_TRUE(agent["run"].is_null());
+  EXPECT_EQ(agent["params"]["theta"], 45) << "shown with the network's parameters";
+
+  const auto base = agent_path(id);
+  EXPECT_EQ(body(get(base)), agent) << "read back as created";
+  const auto list = body(get("/v1/agents"));
+  ASSERT_EQ(list["items"].size(), 1U);
+  EXPECT_EQ(list["items"][0], agent);
+  EXPECT_EQ(body(get("/v1/health"))["agents"], 1);
+  EXPECT_EQ(get(base + "/").status, 200) << "a trailing slash is the same resource";
+
+  const auto deleted = request("DELETE", base);
+  EXPECT_EQ(deleted.status, 204);
+  EXPECT_TRUE(deleted.body.empty());
+  ASSERT_EQ(sink_.ended().size(), 1U) << "its streams are ended";
+  EXPECT_EQ(sink_.ended()[0].first, id);
+  EXPECT_NE(sink_.ended()[0].second.find("deleted"), std::string::npos);
+  EXPECT_EQ(get(base).status, 404);
+  EXPECT_EQ(request("DELETE", base).status, 404);
+  EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
+  EXPECT_GT(create_agent(), id) << "a deleted agent's id is not handed out again";
+}
+
+// What daemon_test.cpp sends over HTTP, here straight to the router: status, code and path
+// as the contract (openapi.yaml) gives them, and nothing changes.
+TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
+  const auto id = create_agent();
+  const auto base = agent_path(id);
+  const auto before_agent = body(get(base));
+  const auto before_agents = body(get("/v1/agents"));
+  const json bad_network = {{"name", "broken"},
+                            {"conditions", {"A"}},
+                            {"modules", {{{"name", "M"}, {"pre", {"Enemi"}}, {"add", {"A"}}}}},
+                            {"goals", json::array()}};
+  const std::string nav = R"("network":"navigation","learner":"san-rl")";
+  const std::string sim = R"("world":{"kind":"sim","map":"paper"})";
+  struct Case {
+    const char* what;
+    std::string method, target, body;
+    bool json_type;
+    int status;
+    const char* code;
+    const char* path;  // nullptr: the error names none
+  };
+  const Case cases[] = {
+      {"malformed JSON", "PUT", base + "/priorities", "{\"stay_safe\": ", true, 400, "invalid_json", nullptr},
+      {"wrong type", "PUT", base + "/priorities", R"({"stay_safe":"high"})", true, 400, "bad_request", "stay_safe"},
+      {"not an object", "PUT", base + "/priorities", "[1,2]", true, 400, "bad_request", nullptr},
+      {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", true, 400, "invalid_json", nullptr},
+      {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", true, 400, "invalid_json", nullptr},
+      {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", true, 400, "bad_request", "stay_safe"},
+      {"invalid UTF-8 in a body", "PUT", base + "/priorities", "{\"stay_safe\xff\":1}", true, 400, "invalid_json", nullptr},
+      {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", true, 400, "bad_request", "speed"},
+      {"invalid UTF-8 in a path", "GET", "/v1/networks/%ff", "", false, 404, "not_found", nullptr},
+      {"invalid UTF-8 in an agent path", "GET", "/v1/agents/%ff", "", false, 404, "not_found", nullptr},
+      {"unknown field", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"colour":"red"})", true, 400, "bad_request",
+       "colour"},
+      {"unknown learner", "POST", "/v1/agents", R"({"network":"navigation","learner":"sarsa",)" + sim + "}", true, 400,
+       "bad_request", "learner"},
+      {"bad learner param", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"alpha":3}})", true, 400,
+       "bad_request", "params.alpha"},
+      {"bad SAN param", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"theta_decay":1.5}})", true, 400,
+       "bad_request", "params.theta_decay"},
+      {"SAN param pi", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"pi":0}})", true, 400, "bad_request",
+       "params.pi"},
+      {"negative seed", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"seed":-1})", true, 400, "bad_request", "seed"},
+      {"seed beyond 2^63", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"seed":18446744073709551615})", true, 400,
+       "bad_request", "seed"},
+      {"no world", "POST", "/v1/agents", "{" + nav + "}", true, 400, "bad_request", "world"},
+      {"robot world without url", "POST", "/v1/agents", "{" + nav + R"(,"world":{"kind":"robot"}})", true, 400,
+       "bad_request", "world.url"},
+      {"robot world bad topic", "POST", "/v1/agents",
+       "{" + nav + R"(,"world":{"kind":"robot","url":"ws://127.0.0.1:9090","topics":{"odom":{"topic":"odom topic"}}}})",
+       true, 400, "bad_request", "world.topics.odom.topic"},
+      {"unknown world kind", "POST", "/v1/agents", "{" + nav + R"(,"world":{"kind":"symbolc"}})", true, 400,
+       "bad_request", "world.kind"},
+      {"unknown network", "POST", "/v1/agents", R"({"network":"nope","learner":"san-rl",)" + sim + "}", true, 404,
+       "not_found", "network"},
+      {"unknown map", "POST", "/v1/agents", "{" + nav + R"(,"world":{"kind":"sim","map":"moon"}})", true, 404,
+       "not_found", "world.map"},
+      {"unknown domain", "POST", "/v1/agents",
+       R"({"network":"office","learner":"san-rl","world":{"kind":"symbolic","domain":"kitchen"}})", true, 404,
+       "not_found", "world.domain"},
+      {"a world the network cannot run in", "POST", "/v1/agents",
+       "{" + nav + R"(,"world":{"kind":"symbolic","domain":"office"}})", true, 422, "invalid_document",
+       "world.initial[0]"},
+      {"unknown agent", "GET", "/v1/agents/999", "", false, 404, "not_found", nullptr},
+      {"unknown agent priorities", "PUT", "/v1/agents/999/priorities", R"({"stay_safe":1})", true, 404, "not_found",
+       nullptr},
+      {"unknown run", "GET", base + "/runs/999", "", false, 404, "not_found", nullptr},
+      {"unknown network name", "GET", "/v1/networks/nope", "", false, 404, "not_found", nullptr},
+      {"unknown path", "GET", "/v1/nothing", "", false, 404, "not_found", nullptr},
+      {"wrong content type", "PUT", base + "/priorities", R"({"stay_safe":1.2})", false, 415, "unsupported_media_type",
+       nullptr},
+      {"invalid network", "POST", "/v1/networks", bad_network.dump(), true, 422, "invalid_document", "modules[0].pre[0]"},
+      {"invalid map", "POST", "/v1/maps", R"({"name":"m","start":{"x":0,"y":0},"target":{"x":9,"y":0},"tick":-1})", true,
+       422, "invalid_document", "tick"},
+      {"a taken network name", "POST", "/v1/networks", body(get("/v1/networks/navigation"))["network"].dump(), true, 409,
+       "conflict", "name"},
+      {"bad run mode", "POST", base + "/runs", R"({"mode":"play","episodes":1})", true, 400, "bad_request", "mode"},
+      {"too many episodes", "POST", base + "/runs", R"({"mode":"train","episodes":100000000})", true, 400,
+       "bad_request", "episodes"},
+      {"bad run pace", "POST", base + "/runs", R"({"mode":"train","episodes":1,"pace":"slow"})", true, 400,
+       "bad_request", "pace"},
+      {"unknown run field", "POST", base + "/runs", R"({"mode":"train","episodes":1,"speed":2})", true, 400,
+       "bad_request", "speed"},
+      {"bad episodes paging", "GET", base + "/episodes?limit=0", "", false, 400, "bad_request", "limit"},
+      {"bad runs paging", "GET", base + "/runs?offset=-1", "", false, 400, "bad_request", "offset"},
+      {"bad episodes mode", "GET", base + "/episodes?mode=play", "", false, 400, "bad_request", "mode"},
+      {"a world for an agent, bad url", "PUT", base + "/world", R"({"kind":"robot","url":"ws://"})", true, 400,
+       "bad_request", "world.url"},
+      {"a world for an agent, bad tick", "PUT", base + "/world", R"({"kind":"sim","map":"paper","tick":-1})", true, 400,
+       "bad_request", "world.tick"},
+  };
+  for (const auto& c : cases) {
+    std::map<std::string, std::string> headers;
+    if (c.json_type) headers["Content-Type"] = "application/json";
+    const auto r = request(c.method, c.target, c.body, headers);
+    EXPECT_EQ(r.status, c.status) << c.what << ": " << r.body;
+    json e;
+    ASSERT_NO_THROW(e = body(r)) << c.what;
+    EXPECT_EQ(e["error"]["code"], c.code) << c.what << ": " << r.body;
+    EXPECT_FALSE(e["error"]["message"].get<std::string>().empty()) << c.what;
+    if (c.path) {
+      EXPECT_EQ(e["error"].value("path", "(none)"), c.path) << c.what << ": " << r.body;
+    } else {
+      EXPECT_FALSE(e["error"].contains("path")) << c.what << ": " << r.body;
+    }
+  }
+  EXPECT_EQ(body(get(base)), before_agent) << "nothing changed";
+  EXPECT_EQ(body(get("/v1/agents")), before_agents);
+  EXPECT_EQ(executor_.pending(), 0U) << "no run was started";
+  for (const auto& f : sink_.all()) EXPECT_NE(f.kind, api::FrameKind::priorities) << f.frame;
+}
+
+TEST_F(Router, UnknownResourcesAre404AndWrongMethods405) {
+  const auto base = agent_path(create_agent());
+  for (const char* target : {"/v1/agents/999", "/v1/agents/0", "/v1/agents/abc", "/v1/agents/999/qtable",
+                             "/v1/agents/999/runs", "/v1/agents/999/episodes", "/v1/nothing", "/v2/agents", "/",
+                             "/v1/maps/moon"}) {
+    const auto r = get(target);
+    EXPECT_EQ(r.status, 404) << target;
+    EXPECT_EQ(body(r)["error"]["code"], "not_found") << target << ": " << r.body;
+  }
+  EXPECT_EQ(get(base + "/runs/abc").status, 404);
+  const std::pair<std::string, std::string> wrong[] = {
+      {"PATCH " + base, "GET, DELETE"},
+      {"PUT " + base + "/runs", "GET, POST"},
+      {"POST " + base + "/priorities", "GET, PUT"},
+      {"GET " + base + "/world", "PUT"},
+      {"DELETE " + base + "/qtable", "GET"},
+      {"PUT /v1/agents", "GET, POST"},
+      {"DELETE /v1/networks", "GET, POST"},
+      {"POST /metrics", "GET"},
+      {"POST " + base + "/stream", "GET"},
+  };
+  for (const auto& [line, allowed] : wrong) {
+    const auto space = line.find(' ');
+    const auto r = request(line.substr(0, space), line.substr(space + 1), "{}", {{"Content-Type", "application/json"}});
+    EXPECT_EQ(r.status, 405) << line;
+    EXPECT_EQ(body(r)["error"]["code"], "method_not_allowed") << line;
+    EXPECT_EQ(r.headers.at("Allow"), allowed) << line;
+  }
+  const auto stream = get(base + "/stream");
+  EXPECT_EQ(stream.status, 426) << "a stream is a WebSocket upgrade, which the server answers";
+  EXPECT_EQ(body(stream)["error"]["code"], "upgrade_required");
+  EXPECT_EQ(request("GET", "/v1/agents/1 2").status, 400) << "not a valid target";
+}
+
+TEST_F(Router, APriorityChangeIsStoredAndStreamed) {
+  const auto id = create_agent();
+  const auto base = agent_path(id);
+  sink_.clear();
+  const auto r = put(base + "/priorities", {{"stay_safe", 1.1}});
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json expected = {{"reach_target", 1.0}, {"stay_safe", 1.1}};
+  EXPECT_EQ(body(r), expected) << "every goal, the unnamed ones kept";
+  const auto frames = sink_.of(id, api::FrameKind::priorities);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].frame["type"], "priorities");
+  EXPECT_EQ(frames[0].frame["agent_id"], id);
+  EXPECT_EQ(frames[0].frame["priorities"], expected);
+  EXPECT_TRUE(frames[0].frame["wall_time"].is_number());
+  EXPECT_EQ(sink_.all().size(), 1U) << "nothing else";
+  EXPECT_EQ(body(get(base + "/priorities")), expected);
+  EXPECT_EQ(body(get(base))["priorities"], expected);
+  // The policy follows at once, with no training: in {Enemy} the safer goal wins.
+  const auto policy = body(get(base + "/policy"));
+  bool found = false;
+  for (const auto& p : policy["policy"]) {
+    if (p["state"] != json::array({"Enemy"})) continue;
+    found = true;
+    EXPECT_EQ(p["module"], "Hide");
+  }
+  EXPECT_TRUE(found) << policy;
+}
+
+// A run through the router: queued by its POST, executed when the test drains the executor;
+// the sink sees the run's status changes around its episodes, and what it saw is stored.
+TEST_F(Router, ARunStreamsItsEpisodesAndIsReadBack) {
+  const auto id = create_agent();
+  const auto base = agent_path(id);
+  sink_.clear();
+  const auto started = post(base + "/runs", {{"mode", "train"}, {"episodes", 4}});
+  ASSERT_EQ(started.status, 202) << started.body;
+  const auto run = body(started);
+  const auto run_id = run["id"].get<std::int64_t>();
+  const auto run_path = base + "/runs/" + std::to_string(run_id);
+  EXPECT_EQ(run["status"], "queued");
+  EXPECT_EQ(run["episodes"], 4);
+  EXPECT_EQ(body(get(run_path))["status"], "queued");
+  EXPECT_EQ(body(get(base))["run"]["id"], run_id);
+  EXPECT_EQ(body(get("/v1/health"))["active_runs"], 1);
+  const auto second = post(base + "/runs", {{"mode", "train"}, {"episodes", 1}});
+  EXPECT_EQ(second.status, 409) << "one run per agent";
+  EXPECT_EQ(body(second)["error"]["code"], "conflict");
+  ASSERT_EQ(executor_.pending(), 1U);
+
+  EXPECT_EQ(executor_.drain(), 1);
+  const auto finished = body(get(run_path));
+  EXPECT_EQ(finished["status"], "completed");
+  EXPECT_EQ(finished["completed"], 4);
+  EXPECT_FALSE(finished["finished_at"].get<std::string>().empty());
+  EXPECT_TRUE(body(get(base))["run"].is_null());
+  EXPECT_EQ(body(get(base))["episodes"], 4);
+  EXPECT_EQ(body(get("/v1/health"))["active_runs"], 0);
+
+  // Run frames: queued, running, then the stored run at its end; each status change a barrier.
+  const auto runs = sink_.of(id, api::FrameKind::run);
+  ASSERT_GE(runs.size(), 3U);
+  EXPECT_EQ(runs.front().frame["run"]["status"], "queued");
+  EXPECT_EQ(runs[1].frame["run"]["status"], "running");
+  EXPECT_EQ(runs.back().frame["run"], finished) << "the last run frame is the stored run";
+  EXPECT_TRUE(runs.front().barrier && runs[1].barrier && runs.back().barrier);
+  // Episode frames: one per episode, in order, before the run's end.
+  const auto episodes = sink_.of(id, api::FrameKind::episode);
+  ASSERT_EQ(episodes.size(), 4U);
+  const auto stored = body(get(base + "/episodes?mode=train"));
+  EXPECT_EQ(stored["total"], 4);
+  ASSERT_EQ(stored["items"].size(), 4U);
+  for (std::size_t i = 0; i < episodes.size(); ++i) {
+    const auto& f = episodes[i].frame;
+    const auto& e = stored["items"][i];
+    EXPECT_EQ(f["type"], "episode");
+    EXPECT_EQ(f["agent_id"], id);
+    EXPECT_EQ(f["episode"], i);
+    EXPECT_EQ(f["run_id"], run_id);
+    EXPECT_EQ(f["mode"], "train");
+    EXPECT_EQ(e["index"], i);
+    EXPECT_EQ(f["reward"], e["reward"]) << "the frame reports the stored episode";
+    EXPECT_EQ(f["outcome"], e["outcome"]);
+    EXPECT_EQ(f["duration"], e["duration"]);
+    EXPECT_EQ(f["components"], e["components"]);
+    EXPECT_EQ(e["priorities"], json({{"reach_target", 1.0}, {"stay_safe", 1.0}}));
+  }
+  const auto& all = sink_.all();
+  std::size_t last_episode = 0, end = 0;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].kind == api::FrameKind::episode) last_episode = i;
+    if (all[i].kind == api::FrameKind::run && all[i].frame["run"]["status"] == "completed") end = i;
+  }
+  EXPECT_LT(last_episode, end) << "the episodes come before the run's end";
+  // Decisions and ticks, every one (the sink wants them all), of the run's episodes.
+  const auto decisions = sink_.of(id, api::FrameKind::decision), ticks = sink_.of(id, api::FrameKind::tick);
+  ASSERT_FALSE(decisions.empty());
+  ASSERT_FALSE(ticks.empty());
+  std::set<std::string> modules;
+  std::int64_t decided = 0;
+  for (const auto& d : decisions) modules.insert(d.frame["module"].get<std::string>());
+  for (const auto& e : stored["items"]) decided += e["decisions"].get<std::int64_t>();
+  EXPECT_EQ(static_cast<std::int64_t>(decisions.size()), decided) << "one frame per decision";
+  for (const auto& m : modules) EXPECT_TRUE(m == "GoToTarget" || m == "Hide") << m;
+  EXPECT_TRUE(ticks.front().frame["pose"].contains("x"));
+  EXPECT_EQ(ticks.back().frame["episode"], 3);
+  EXPECT_FALSE(body(get(base + "/qtable"))["entries"].empty()) << "it learnt";
+  EXPECT_EQ(body(get(base + "/episodes?mode=test"))["total"], 0);
+  const auto listed = body(get(base + "/runs"));
+  EXPECT_EQ(listed["total"], 1);
+  EXPECT_EQ(listed["items"][0], finished);
+}
+
+// The same seed and the same runs give the same episodes: an agent is a function of them.
+TEST_F(Router, TwoAgentsOfOneSeedRunTheSameEpisodes) {
+  const auto a = create_agent(), b = create_agent();
+  for (auto id : {a, b}) ASSERT_EQ(post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 6}}).status, 202);
+  EXPECT_EQ(executor_.drain(), 2);
+  auto episodes = [&](std::int64_t id) {
+    auto items = body(get(agent_path(id) + "/episodes"))["items"];
+    for (auto& e : items) e.erase("run_id");  // the runs differ; what ran in them must not
+    return items;
+  };
+  ASSERT_EQ(episodes(a).size(), 6U);
+  EXPECT_EQ(episodes(a), episodes(b));
+  EXPECT_EQ(body(get(agent_path(a) + "/qtable"))["entries"], body(get(agent_path(b) + "/qtable"))["entries"]);
+}
+
+TEST_F(Router, AQueuedRunIsCancelledAtOnce) {
+  const auto id = create_agent();
+  const auto base = agent_path(id);
+  const auto run = body(post(base + "/runs", {{"mode", "train"}, {"episodes", 5}}));
+  const auto run_path = base + "/runs/" + std::to_string(run["id"].get<std::int64_t>());
+  sink_.clear();
+  const auto cancelled = request("DELETE", run_path);
+  EXPECT_EQ(cancelled.status, 202);
+  EXPECT_EQ(body(cancelled)["status"], "cancelled");
+  const auto runs = sink_.of(id, api::FrameKind::run);
+  ASSERT_EQ(runs.size(), 1U);
+  EXPECT_EQ(runs[0].frame["run"]["status"], "cancelled");
+  EXPECT_TRUE(body(get(base))["run"].is_null()) << "the agent is free at once";
+  EXPECT_EQ(executor_.drain(), 1);
+  EXPECT_EQ(body(get(run_path))["status"], "cancelled") << "the worker found it gone";
+  EXPECT_EQ(body(get(base))["episodes"], 0);
+  EXPECT_EQ(sink_.of(id, api::FrameKind::episode).size(), 0U);
+  EXPECT_EQ(request("DELETE", run_path).status, 202) << "cancelling a finished run changes nothing";
+}
+
+TEST_F(Router, TheDashboardIsServedRevalidatedAndReadOnly) {
+  options_.web = [](std::string_view name) -> std::optional<api::WebFile> {
+    if (name == "index.html") return api::WebFile{"text/html; charset=utf-8", "<!doctype html><html>sanrl</html>"};
+    return std::nullopt;
+  };
+  const auto page = get("/");
+  ASSERT_EQ(page.status, 200);
+  EXPECT_EQ(page.content_type, "text/html; charset=utf-8");
+  EXPECT_EQ(page.body, "<!doctype html><html>sanrl</html>");
+  EXPECT_EQ(get("/index.html").body, page.body);
+  EXPECT_NE(page.headers.at("Content-Security-Policy").find("default-src 'self'"), std::string::npos);
+  const auto etag = page.headers.at("ETag");
+  const auto again = request("GET", "/", "", {{"If-None-Match", etag}});
+  EXPECT_EQ(again.status, 304);
+  EXPECT_TRUE(again.body.empty());
+  EXPECT_EQ(request("GET", "/", "", {{"If-None-Match", "\"other\""}}).status, 200);
+  const auto posted = request("POST", "/", "{}", {{"Content-Type", "application/json"}});
+  EXPECT_EQ(posted.status, 405);
+  EXPECT_EQ(posted.headers.at("Allow"), "GET, HEAD");
+  EXPECT_EQ(get("/app.css").status, 404) << "a file the bundle lacks";
+  EXPECT_EQ(get("/app.jsx").status, 404);
+}
+
+TEST_F(Router, RequestsAreCountedByRouteAndStatus) {
+  (void)create_agent();
+  (void)get("/v1/agents/999");
+  (void)get("/v1/nothing");
+  const auto metrics = get("/metrics");
+  ASSERT_EQ(metrics.status, 200);
+  EXPECT_EQ(metrics.content_type, "text/plain; version=0.0.4; charset=utf-8");
+  for (const char* line : {"sanrl_http_requests_total{route=\"/v1/agents\",status=\"201\"} 1",
+                           "sanrl_http_requests_total{route=\"/v1/agents/{id}\",status=\"404\"} 1",
+                           "sanrl_http_requests_total{route=\"unmatched\",status=\"404\"} 1"})
+    EXPECT_NE(metrics.body.find(line), std::string::npos) << line << "\n" << metrics.body;
+}
+
+}  // namespace
