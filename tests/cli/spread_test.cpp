@@ -1,6 +1,7 @@
 // `sanrl spread` against activations computed by hand from ALGORITHM.md §2-3.
 #include <cmath>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -79,10 +80,21 @@ TEST(Spread, NavigationAtEqualPrioritiesIsATieUntilTheThresholdFalls) {
   EXPECT_NEAR(cycles[9]["theta"].get<double>(), 45, k_tolerance);
 }
 
+// The tie of cycle 9 above, under sixteen seeds: each seed repeats its whole report, and the
+// seeds do not all break the tie the same way (a tie-break that ignored the seed would, and
+// one that ignored it for a clock or a device would not repeat).
 TEST(Spread, TieBreakIsSeeded) {
-  const auto a = spread({"--network", k_navigation, "--state", "Enemy", "--cycles", "40", "--seed", "7"});
-  const auto b = spread({"--network", k_navigation, "--state", "Enemy", "--cycles", "40", "--seed", "7"});
-  EXPECT_EQ(a, b);
+  std::set<std::string> winners;
+  for (int seed = 0; seed < 16; ++seed) {
+    const std::vector<std::string> args = {"--network", k_navigation, "--state", "Enemy", "--cycles", "12",
+                                           "--seed", std::to_string(seed)};
+    const auto a = spread(args), b = spread(args);
+    EXPECT_EQ(a, b) << "seed " << seed;
+    const auto& tie = a.at("cycles").at(8);
+    ASSERT_TRUE(tie.at("selected").is_string()) << "seed " << seed << ": " << tie;
+    winners.insert(tie.at("selected").get<std::string>());
+  }
+  EXPECT_EQ(winners, (std::set<std::string>{"GoToTarget", "Hide"})) << "every seed broke the tie the same way";
 }
 
 // Raising reach_target by 0.1 gives GoToTarget 77 against Hide's 70: from rest

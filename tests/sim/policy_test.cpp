@@ -1,4 +1,5 @@
 // The two fixed policies of Figure 5 run through agent::run_episode, and their evaluation.
+#include <optional>
 #include <set>
 #include <type_traits>
 #include <stdexcept>
@@ -71,18 +72,50 @@ TEST(FixedPolicy, HideWhenEnemyHidesExactlyWhileAnEnemyIsInRange) {
   EXPECT_EQ(r.wasted_decisions, 0U);
 }
 
-// A scripted policy, no learner: training changes nothing, the same seed gives the same
-// episode; and the episode's result carries the world's outcome and time.
+// A scripted policy, no learner: training episodes change nothing. A SAN-RL learner in the
+// same training episodes changes its values (so they are episodes one learns from), while the
+// fixed policy keeps choosing by its rule, never explores, and repeats an episode exactly.
 TEST(FixedPolicy, NeverLearns) {
   static_assert(!std::is_base_of_v<sanrl::agent::Learner, FixedPolicy>);
+  using sanrl::agent::EpisodeMode;
   PolicyHarness h(FixedPolicyKind::hide_when_enemy, *builtin_map("paper"));
-  const auto first = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, sanrl::agent::EpisodeMode::train);
+  auto learner = sanrl::agent::make_learner(sanrl::agent::LearnerKind::san_rl, h.net, {}, 3);
+  std::vector<State> states;
+  for (const char* literals : {"", "Enemy", "AtTarget", "AtTarget,Enemy"})
+    states.push_back(sanrl::agent::parse_state(h.net->network(), literals).value());
+  auto choices = [&](const sanrl::agent::Policy& p) {
+    std::vector<std::optional<std::size_t>> out;
+    for (const auto& st : states) out.push_back(p.greedy_choice(st));
+    return out;
+  };
+  const std::vector<std::optional<std::size_t>> rule = {k_go, k_hide_module, k_go, k_hide_module};
+  ASSERT_EQ(choices(h.policy), rule);
+  const auto learner_before = learner->q_table().rows();
+  const auto first = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, EpisodeMode::train);
   EXPECT_EQ(first.outcome, to_string(h.world.outcome()));
   EXPECT_EQ(first.duration, h.world.time());
-  for (std::uint64_t seed = 0; seed < 5; ++seed)
-    sanrl::agent::run_episode(h.policy, h.world, h.binding, seed, sanrl::agent::EpisodeMode::train);
-  const auto again = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, sanrl::agent::EpisodeMode::train);
+
+  Decisions d;
+  for (std::uint64_t seed = 0; seed < 30; ++seed) {
+    const auto fixed = sanrl::agent::run_episode(h.policy, h.world, h.binding, seed, EpisodeMode::train, &d);
+    EXPECT_EQ(fixed.explored_decisions, 0U) << "seed " << seed << ": a fixed policy never explores";
+    (void)sanrl::agent::run_episode(*learner, h.world, h.binding, seed, EpisodeMode::train);
+  }
+  EXPECT_NE(learner->q_table().rows(), learner_before) << "the episodes are ones a learner learns from";
+  ASSERT_GT(d.made.size(), 30U);
+  std::set<bool> enemy_seen;
+  for (const auto& [enemy, module] : d.made) {
+    EXPECT_EQ(module, enemy ? k_hide_module : k_go) << "every training decision is the rule's";
+    enemy_seen.insert(enemy);
+  }
+  EXPECT_EQ(enemy_seen.size(), 2U) << "decisions with and without an enemy";
+  EXPECT_EQ(choices(h.policy), rule) << "its greedy choices are still the rule";
+  for (double a : h.policy.activation()) EXPECT_EQ(a, 0.0);
+
+  const auto again = sanrl::agent::run_episode(h.policy, h.world, h.binding, 3, EpisodeMode::train);
   EXPECT_EQ(again.reward, first.reward);
+  EXPECT_EQ(again.components, first.components);
+  EXPECT_EQ(again.outcome, first.outcome);
   EXPECT_EQ(again.decisions, first.decisions);
   EXPECT_EQ(again.ticks, first.ticks);
 }
