@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <boost/asio.hpp>
@@ -45,27 +46,30 @@ json wait_run(const Daemon& d, std::int64_t agent, std::int64_t run) {
 }
 
 // How an episode ended on the stream: its tick frames, the time of the latest, and the
-// duration its episode frame gave (-1 until seen).
+// duration its episode frame gave (-1 until seen); why the reading stopped short, if it did.
 struct EpisodeEnd {
   int ticks = 0;
   double last_tick = -1, duration = -1;
+  std::string short_of;
 };
 
 // Reads frames until the episode is stored and its last tick, which a client's tick rate may
-// hold back up to a period, is seen; or until the stream stays silent for 5 s.
+// hold back up to a period, is seen.
 EpisodeEnd read_to_episode_end(StreamClient& stream, std::int64_t episode) {
   EpisodeEnd e;
-  for (int i = 0; i < 100000 && !(e.duration >= 0 && e.last_tick >= e.duration); ++i) {
-    auto f = stream.next(5s);
-    if (!f) break;
-    if ((*f)["type"] == "episodes" && (*f)["last"] == episode) e.duration = (*f)["last_episode"]["duration"].get<double>();
-    if ((*f)["episode"] != episode) continue;
-    if ((*f)["type"] == "tick") {
-      ++e.ticks;
-      e.last_tick = std::max(e.last_tick, (*f)["time"].get<double>());
-    }
-    if ((*f)["type"] == "episode") e.duration = (*f)["duration"].get<double>();
-  }
+  const auto seen = stream.until(
+      [&](const json& f) {
+        const auto type = f["type"].get<std::string>();
+        if (type == "episodes" && f["last"] == episode) e.duration = f["last_episode"]["duration"].get<double>();
+        if (type == "tick" && f["episode"] == episode) {
+          ++e.ticks;
+          e.last_tick = std::max(e.last_tick, f["time"].get<double>());
+        }
+        if (type == "episode" && f["episode"] == episode) e.duration = f["duration"].get<double>();
+        return e.duration >= 0 && e.last_tick >= e.duration;
+      },
+      120s);
+  if (!seen) e.short_of = seen.message();
   return e;
 }
 
@@ -100,33 +104,34 @@ TEST(Daemon, TrainWatchReconfigureAndRestart) {
     EXPECT_EQ(d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}}).status, 409) << "one run per agent";
     // The stream shows the run, its decisions and its episodes.
     bool saw_decision = false, saw_episode = false, saw_run = false;
-    for (int i = 0; i < 2000 && !(saw_decision && saw_episode && saw_run); ++i) {
-      auto f = stream.next(10s);
-      ASSERT_TRUE(f) << "the stream went quiet";
-      const auto type = (*f)["type"].get<std::string>();
-      EXPECT_EQ((*f)["agent_id"], id);
-      if (type == "decision") {
-        saw_decision = true;
-        EXPECT_TRUE((*f)["activation"].contains("Hide"));
-        EXPECT_TRUE((*f)["state"].is_array());
-        // SAN-RL selects once an activation reaches θ, which starts at 45 and only decays.
-        ASSERT_TRUE((*f)["threshold"].is_number()) << f->dump();
-        EXPECT_GT((*f)["threshold"].get<double>(), 0);
-        EXPECT_LE((*f)["threshold"].get<double>(), 45);
-        if (!(*f)["explored"].get<bool>()) {  // the greedy choice reached θ; an explored one need not
-          EXPECT_GE((*f)["activation"][(*f)["module"].get<std::string>()].get<double>(),
-                    (*f)["threshold"].get<double>());
-        }
-      }
-      if (type == "episodes") {  // by default, episodes come in batches
-        saw_episode = true;
-        EXPECT_GE((*f)["count"].get<int>(), 1);
-        EXPECT_TRUE((*f)["components"].contains("stay_safe"));
-        EXPECT_EQ((*f)["last_episode"]["episode"], (*f)["last"]);
-      }
-      if (type == "run") saw_run = true;
-    }
-    EXPECT_TRUE(saw_decision && saw_episode && saw_run);
+    EXPECT_TRUE(stream.until(
+        [&](const json& f) {
+          const auto type = f["type"].get<std::string>();
+          EXPECT_EQ(f["agent_id"], id);
+          if (type == "decision") {
+            saw_decision = true;
+            EXPECT_TRUE(f["activation"].contains("Hide"));
+            EXPECT_TRUE(f["state"].is_array());
+            // SAN-RL selects once an activation reaches θ, which starts at 45 and only decays.
+            EXPECT_TRUE(f["threshold"].is_number()) << f.dump();
+            if (f["threshold"].is_number()) {
+              EXPECT_GT(f["threshold"].get<double>(), 0);
+              EXPECT_LE(f["threshold"].get<double>(), 45);
+              if (!f["explored"].get<bool>()) {  // the greedy choice reached θ; an explored one need not
+                EXPECT_GE(f["activation"][f["module"].get<std::string>()].get<double>(), f["threshold"].get<double>());
+              }
+            }
+          }
+          if (type == "episodes") {  // by default, episodes come in batches
+            saw_episode = true;
+            EXPECT_GE(f["count"].get<int>(), 1);
+            EXPECT_TRUE(f["components"].contains("stay_safe"));
+            EXPECT_EQ(f["last_episode"]["episode"], f["last"]);
+          }
+          if (type == "run") saw_run = true;
+          return saw_decision && saw_episode && saw_run;
+        },
+        120s));
     const auto finished = wait_run(d, id, run.json()["id"].get<std::int64_t>());
     EXPECT_EQ(finished["status"], "completed");
     EXPECT_EQ(finished["completed"], 200);
@@ -421,9 +426,13 @@ TEST(Daemon, GracefulShutdownWithinFiveSeconds) {
     Daemon d(db);
     id = create_agent(d);
     const auto base = "/v1/agents/" + std::to_string(id);
+    std::optional<StreamClient> stream(std::in_place, d.port(), base + "/stream?types=tick");
     run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 50}, {"pace", "realtime"}}).json()["id"].get<std::int64_t>();
     ASSERT_TRUE(eventually([&] { return d.get(base + "/runs/" + std::to_string(run)).json()["status"] == "running"; }));
-    std::this_thread::sleep_for(300ms);
+    // Inside an episode: the robot has moved. (The watcher leaves before the signal, so that
+    // the time measured is the run's stopping, not a stream's closing.)
+    ASSERT_TRUE(stream->until([](const json& f) { return f["type"] == "tick" && f["time"].get<double>() > 0.2; }, 30s));
+    stream.reset();
     const auto start = std::chrono::steady_clock::now();
     d.signal(SIGTERM);
     EXPECT_EQ(d.wait(5s), 0) << d.log();
@@ -444,42 +453,39 @@ TEST(Daemon, PriorityChangeReachesARunningAgentAndItsStream) {
   StreamClient stream(d.port(), base + "/stream?tick_hz=10");
   const auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 3}, {"pace", "realtime"}});
   ASSERT_EQ(run.status, 202);
-  // Ticks arrive while it runs, at about the requested rate.
+  // Ticks arrive while it runs.
   int ticks = 0;
-  for (int i = 0; i < 200 && ticks < 3; ++i) {
-    auto f = stream.next(5s);
-    ASSERT_TRUE(f);
-    if ((*f)["type"] == "tick") {
-      ++ticks;
-      EXPECT_TRUE((*f)["pose"].contains("x"));
-      EXPECT_TRUE((*f)["conditions"].contains("Enemy"));
-    }
-  }
-  EXPECT_EQ(ticks, 3);
+  EXPECT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] != "tick") return false;
+        EXPECT_TRUE(f["pose"].contains("x"));
+        EXPECT_TRUE(f["conditions"].contains("Enemy"));
+        return ++ticks == 3;
+      },
+      60s));
   ASSERT_EQ(d.put(base + "/priorities", {{"reach_target", 1.3}}).status, 200);
-  bool saw = false;
-  for (int i = 0; i < 500 && !saw; ++i) {
-    auto f = stream.next(5s);
-    ASSERT_TRUE(f);
-    if ((*f)["type"] == "priorities") {
-      saw = true;
-      EXPECT_EQ((*f)["priorities"]["reach_target"], 1.3);
-    }
-  }
-  EXPECT_TRUE(saw);
+  json priorities;
+  ASSERT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "priorities") priorities = f;
+        return !priorities.is_null();
+      },
+      60s));
+  EXPECT_EQ(priorities["priorities"]["reach_target"], 1.3);
   EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
   const auto cancelled = wait_run(d, id, run.json()["id"].get<std::int64_t>());
   EXPECT_EQ(cancelled["status"], "cancelled");
   // The stream's last run frame is the stored run, with the time it finished.
-  std::optional<json> last_run;
-  for (int i = 0; i < 2000 && !(last_run && (*last_run)["status"] == "cancelled"); ++i) {
-    auto f = stream.next(5s);
-    ASSERT_TRUE(f) << "no run frame for the cancel";
-    if ((*f)["type"] == "run") last_run = (*f)["run"];
-  }
-  ASSERT_TRUE(last_run);
-  EXPECT_NE((*last_run)["finished_at"], "");
-  EXPECT_EQ(*last_run, cancelled);
+  json last_run;
+  ASSERT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "run") last_run = f["run"];
+        return f["type"] == "run" && f["run"]["status"] == "cancelled";
+      },
+      60s))
+      << "no run frame for the cancel";
+  EXPECT_NE(last_run["finished_at"], "");
+  EXPECT_EQ(last_run, cancelled);
   // The episode that ran under the new priorities says so.
   const auto episodes = d.get(base + "/episodes").json();
   for (const auto& e : episodes["items"]) EXPECT_TRUE(e["priorities"].contains("reach_target"));
@@ -526,10 +532,10 @@ TEST(Daemon, TickRateKeepsTheLatestTick) {
   StreamClient stream(d.port(), base + "/stream?tick_hz=1");
   const auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}, {"pace", "realtime"}});
   ASSERT_EQ(run.status, 202);
-  const auto [ticks, last_tick, duration] = read_to_episode_end(stream, 0);
-  ASSERT_GT(duration, 2.0);
+  const auto [ticks, last_tick, duration, short_of] = read_to_episode_end(stream, 0);
+  ASSERT_GT(duration, 2.0) << short_of;
   EXPECT_LE(ticks, static_cast<int>(duration) + 2) << "at most one tick a second";
-  EXPECT_NEAR(last_tick, duration, 1e-9) << "the episode's last tick was never sent";
+  EXPECT_NEAR(last_tick, duration, 1e-9) << "the episode's last tick was never sent\n" << short_of;
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
 }
 
@@ -544,8 +550,8 @@ TEST(Daemon, RunAtPaceMaxEndsWithItsLastTick) {
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 40}, {"pace", "max"}});
   ASSERT_EQ(run.status, 202);
   const auto end = read_to_episode_end(stream, 39);
-  ASSERT_GE(end.duration, 0) << "the last episode was never seen";
-  EXPECT_NEAR(end.last_tick, end.duration, 1e-9) << "the run's last tick was never sent";
+  ASSERT_GE(end.duration, 0) << "the last episode was never seen\n" << end.short_of;
+  EXPECT_NEAR(end.last_tick, end.duration, 1e-9) << "the run's last tick was never sent\n" << end.short_of;
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
 }
 
@@ -779,7 +785,7 @@ TEST(ConsistentAgent, DefaultsValidationAndItsLearningSurviveARestart) {
           return f["type"] == "decision" && f["activation"].contains("Hide") && f["activation"].contains("GoToTarget");
         },
         10s))
-        << "its decisions are streamed with the network's activations\n" << stream.recent();
+        << "its decisions are streamed with the network's activations";
     qtable = d.get(base(id) + "/qtable").json();
     EXPECT_EQ(qtable["learner"], "san-rl-consistent");
     ASSERT_FALSE(qtable["entries"].empty());
@@ -854,20 +860,18 @@ TEST(Daemon, SymbolicWorldAgentsTrainAndBadDocumentsNameTheField) {
   StreamClient stream(d.port(), base + "/stream?tick_hz=60");
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 20}});
   ASSERT_EQ(run.status, 202) << run.body;
-  bool saw_tick = false;
-  for (int i = 0; i < 2000 && !saw_tick; ++i) {
-    auto f = stream.next(5s);
-    if (!f) break;
-    if ((*f)["type"] == "tick") {
-      saw_tick = true;
-      EXPECT_EQ((*f)["world"], "symbolic");
-      EXPECT_EQ((*f)["domain"], "office");
-      EXPECT_TRUE((*f)["conditions"].contains("HasMail"));
-      EXPECT_TRUE((*f)["achieved"].contains("deliver_mail"));
-      EXPECT_FALSE(f->contains("pose"));
-    }
-  }
-  EXPECT_TRUE(saw_tick);
+  json tick;
+  EXPECT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "tick") tick = f;
+        return !tick.is_null();
+      },
+      60s));
+  EXPECT_EQ(tick["world"], "symbolic");
+  EXPECT_EQ(tick["domain"], "office");
+  EXPECT_TRUE(tick["conditions"].contains("HasMail"));
+  EXPECT_TRUE(tick["achieved"].contains("deliver_mail"));
+  EXPECT_FALSE(tick.contains("pose"));
   ASSERT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
   const auto episodes = d.get(base + "/episodes?limit=100").json();
   ASSERT_EQ(episodes["total"], 20);

@@ -114,7 +114,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
   ASSERT_TRUE(runs_only.until([&](const json& f) {
     runs_only_types.insert(f["type"].get<std::string>());
     return run_ended(f, run_id);
-  }, 120s)) << runs_only.recent();
+  }, 120s));
   EXPECT_EQ(runs_only_types, std::set<std::string>{"run"});
 
   Coverage b;
@@ -125,7 +125,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
     b.add(f);
     if (f["type"] == "episodes") batch = f;
     return run_ended(f, run_id);
-  }, 120s)) << batched.recent();
+  }, 120s));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   EXPECT_EQ(batched_types, (std::set<std::string>{"episodes", "run"}));
   EXPECT_TRUE(b.ordered);
@@ -145,7 +145,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
     every_types.insert(f["type"].get<std::string>());
     e.add(f);
     return run_ended(f, run_id);
-  }, 120s)) << every.recent();
+  }, 120s));
   EXPECT_TRUE(e.ordered);
   EXPECT_EQ(e.next, 2000);
   EXPECT_GT(e.frames, 0) << "episodes one by one while it keeps up";
@@ -169,7 +169,7 @@ TEST(Stream, ASlowClientIsThinnedAndStaysConnected) {
   ASSERT_TRUE(reader.until([&](const json& f) {
     r.add(f);
     return run_ended(f, run_id);
-  }, 120s)) << reader.recent();
+  }, 120s));
   EXPECT_TRUE(r.ordered);
   EXPECT_EQ(r.next, 3000);
   // The slow one takes a frame every 50 ms through the run; then it reads what is left.
@@ -186,7 +186,7 @@ TEST(Stream, ASlowClientIsThinnedAndStaysConnected) {
   ASSERT_TRUE(slow.until([&](const json& f) {
     s.add(f);
     return run_ended(f, run_id);
-  }, 60s)) << slow.recent();
+  }, 60s));
   EXPECT_FALSE(slow.closed());
   EXPECT_TRUE(s.ordered);
   EXPECT_EQ(s.next, 3000) << "its batches still cover every episode";
@@ -227,8 +227,7 @@ TEST(Stream, AClientThatNeverReadsIsClosedWithinTheTimeout) {
   EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 1; }));
   // The reader is still served, the run still runs.
   const auto before = d.get(base + "/runs/" + std::to_string(run_id)).json()["completed"].get<std::int64_t>();
-  ASSERT_TRUE(reader.until([&](const json& f) { return f["type"] == "episodes" && f["last"] > before; }, 30s))
-      << reader.recent();
+  ASSERT_TRUE(reader.until([&](const json& f) { return f["type"] == "episodes" && f["last"] > before; }, 30s));
   EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run_id)).json()["status"], "running");
   EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run_id)).status, 202);
   EXPECT_EQ(d.wait_run(id, run_id)["status"], "cancelled");
@@ -320,7 +319,7 @@ TEST(Stream, ADaemonStoppingSendsEachClientItsRunsEndAndCloses) {
   StreamClient quiet(d.port(), base + "/stream?types=run");
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
-  ASSERT_TRUE(busy.until([](const json& f) { return f["type"] == "episodes"; }, 30s)) << busy.recent();
+  ASSERT_TRUE(busy.until([](const json& f) { return f["type"] == "episodes"; }, 30s));
   d.signal(SIGTERM);
   for (auto* client : {&busy, &quiet}) {
     std::optional<json> last_run;
@@ -365,7 +364,7 @@ TEST(Stream, EveryDecisionForAClientThatAsks) {
     if (f["type"] == "decision") ++decisions;
     if (f["type"] == "episode") episode = f;
     return !episode.is_null();
-  }, 60s)) << all.recent();
+  }, 60s));
   EXPECT_EQ(decisions, episode["decisions"]) << "one frame per decision of the episode";
 }
 

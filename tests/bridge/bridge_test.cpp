@@ -47,29 +47,24 @@ double metric(const Daemon& d, const std::string& line_start) {
   return at == std::string::npos ? 0 : std::stod(text.substr(at + line_start.size() + 1));
 }
 
-// The modules decided on in one episode, read off the stream until its episode frame.
+// The modules decided on in one episode, read off the stream until its episode frame; why
+// the reading stopped short, if it did.
 struct Watched {
   std::vector<std::string> modules;
   json episode;
-  bool saw_paused = false;
-  std::vector<json> links;
+  std::string short_of;
 };
 
 Watched watch_episode(StreamClient& stream, std::chrono::seconds timeout = 120s) {
   Watched w;
-  const auto until = Clock::now() + timeout;
-  while (Clock::now() < until) {
-    auto f = stream.next(5s);
-    if (!f) continue;
-    const auto type = (*f)["type"].get<std::string>();
-    if (type == "decision") w.modules.push_back((*f)["module"].get<std::string>());
-    if (type == "tick" && (*f).value("paused", false)) w.saw_paused = true;
-    if (type == "link") w.links.push_back(*f);
-    if (type == "episode") {
-      w.episode = *f;
-      return w;
-    }
-  }
+  const auto seen = stream.until(
+      [&](const json& f) {
+        if (f["type"] == "decision") w.modules.push_back(f["module"].get<std::string>());
+        if (f["type"] == "episode") w.episode = f;
+        return !w.episode.is_null();
+      },
+      timeout);
+  if (!seen) w.short_of = seen.message();
   return w;
 }
 
@@ -183,7 +178,7 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
       auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
       ASSERT_EQ(run.status, 202) << run.body;
       const auto w = watch_episode(stream);
-      ASSERT_FALSE(w.episode.is_null()) << "no episode in the simulator";
+      ASSERT_FALSE(w.episode.is_null()) << "no episode in the simulator\n" << w.short_of;
       EXPECT_TRUE(contains(w.modules, s.expect)) << w.episode.dump();
       if (std::string(s.expect) == "GoToTarget") {
         EXPECT_FALSE(contains(w.modules, "Hide"));
@@ -200,7 +195,7 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
     auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
     ASSERT_EQ(run.status, 202) << run.body;
     const auto w = watch_episode(stream);
-    ASSERT_FALSE(w.episode.is_null()) << "no episode on the robot\n" << d.log();
+    ASSERT_FALSE(w.episode.is_null()) << "no episode on the robot\n" << w.short_of << d.log();
     EXPECT_TRUE(contains(w.modules, s.expect)) << w.episode.dump();
     if (std::string(s.expect) == "GoToTarget") {
       EXPECT_FALSE(contains(w.modules, "Hide")) << "straight through";
@@ -235,27 +230,21 @@ TEST(Bridge, ARobotThatDiesMidEpisodeIsReportedAndReconnected) {
   auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
   ASSERT_EQ(run.status, 202) << run.body;
   // Into the episode.
-  bool moving = false;
-  for (int i = 0; i < 500 && !moving; ++i) {
-    auto f = stream.next(5s);
-    ASSERT_TRUE(f);
-    moving = (*f)["type"] == "tick" && (*f)["time"].get<double>() > 1.0;
-  }
-  ASSERT_TRUE(moving);
+  ASSERT_TRUE(stream.until([](const json& f) { return f["type"] == "tick" && f["time"].get<double>() > 1.0; }, 60s));
   bot->kill();
   // Reported on the stream and on the agent.
-  bool down = false, paused = false;
-  for (int i = 0; i < 500 && !(down && paused); ++i) {
-    auto f = stream.next(5s);
-    if (!f) break;
-    if ((*f)["type"] == "link" && (*f)["state"] != "connected") {
-      down = true;
-      EXPECT_FALSE((*f)["error"].get<std::string>().empty()) << f->dump();
-    }
-    if ((*f)["type"] == "tick" && (*f).value("paused", false)) paused = true;
-  }
-  EXPECT_TRUE(down) << "a link frame says the robot is gone";
-  EXPECT_TRUE(paused) << "the episode pauses without odometry";
+  json down;
+  bool paused = false;
+  EXPECT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "link" && f["state"] != "connected") down = f;
+        if (f["type"] == "tick" && f.value("paused", false)) paused = true;
+        return !down.is_null() && paused;
+      },
+      60s))
+      << "a link frame says the robot is gone (" << !down.is_null() << "), the episode pauses without odometry ("
+      << paused << ")";
+  EXPECT_FALSE(down.value("error", std::string()).empty()) << down.dump();
   EXPECT_NE(link_state(d, id), "connected");
   EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run.json()["id"].get<int>())).json()["status"], "running");
   // Back.
@@ -298,26 +287,27 @@ TEST(Bridge, StaleOdometryStopsTheRobotWithinTheLimit) {
   const auto zero_at = robot.commands().back().at;
   const double after = std::chrono::duration<double>(zero_at - stopped).count();
   EXPECT_LT(after, limit + 0.5) << "zero Twist " << after << " s after the last odometry";
+  EXPECT_TRUE(stream.until([](const json& f) { return f["type"] == "tick" && f.value("paused", false); }, 30s))
+      << "tick frames say the episode is paused";
+  // Not a wait for something to happen but a window in which nothing may: no command moves
+  // the robot while its odometry is stale.
   std::this_thread::sleep_for(500ms);
   EXPECT_FALSE(robot.moving_since(zero_at)) << "no motion on stale odometry";
-  bool paused = false;
-  for (int i = 0; i < 200 && !paused; ++i) {
-    auto f = stream.next(2s);
-    if (!f) break;
-    paused = (*f)["type"] == "tick" && (*f).value("paused", false);
-  }
-  EXPECT_TRUE(paused) << "tick frames say the episode is paused";
 
   const auto resumed = Clock::now();
   robot.publishing(true);
   EXPECT_TRUE(eventually([&] { return robot.moving_since(resumed); }, 5s)) << "driven again";
 
+  const auto cancelling = Clock::now();
   ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
   EXPECT_EQ(wait_run(d, id, run.json()["id"])["status"], "cancelled");
-  std::this_thread::sleep_for(200ms);
-  const auto last = robot.commands().back();
-  EXPECT_EQ(last.linear, 0);
-  EXPECT_EQ(last.angular, 0);
+  EXPECT_TRUE(eventually(
+      [&] {
+        const auto last = robot.commands().back();
+        return last.at > cancelling && last.linear == 0 && last.angular == 0;
+      },
+      5s))
+      << "the last command is a zero Twist";
   EXPECT_EQ(d.get(base + "/episodes").json()["total"], 0) << "the cancelled episode is not stored";
 }
 

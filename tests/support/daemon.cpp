@@ -265,16 +265,21 @@ std::optional<nlohmann::json> StreamClient::next(std::chrono::milliseconds timeo
   return std::exchange(impl.frame, std::nullopt);
 }
 
-std::optional<nlohmann::json> StreamClient::until(const std::function<bool(const nlohmann::json&)>& pred,
-                                                 std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
+testing::AssertionResult StreamClient::until(const std::function<bool(const nlohmann::json&)>& pred,
+                                             std::chrono::milliseconds timeout) {
+  const auto start = std::chrono::steady_clock::now(), end = start + timeout;
+  int read = 0;
+  while (!closed_ && std::chrono::steady_clock::now() < end) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
     auto f = next(std::max(left, std::chrono::milliseconds(1)));
-    if (f && pred(*f)) return f;
-    if (closed_) break;
+    if (!f) continue;
+    ++read;
+    if (pred(*f)) return testing::AssertionSuccess();
   }
-  return std::nullopt;
+  const auto waited = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start);
+  return testing::AssertionFailure() << "no frame matched " << (closed_ ? "before the stream closed" : "within the timeout")
+                                     << " (" << read << " frames read in " << waited.count()
+                                     << " ms); the last ones:\n" << recent();
 }
 
 void StreamClient::send(const std::string& text) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 namespace sanrl::test {
@@ -47,8 +48,10 @@ class Daemon {
   [[nodiscard]] nlohmann::json wait_run(std::int64_t agent, std::int64_t run,
                                         std::chrono::milliseconds timeout = std::chrono::seconds(120)) const;
 
-  // Sends a signal; stop() waits for the exit and returns the exit code (128 + signal).
+  // Sends a signal to the daemon, and does not wait.
   void signal(int sig) const;
+  // Waits up to the timeout for the daemon to exit; returns its exit code (128 + the signal
+  // that killed it), or -1 if it is still running.
   int wait(std::chrono::milliseconds timeout);
   [[nodiscard]] bool running() const;
 
@@ -103,10 +106,12 @@ class StreamClient {
   ~StreamClient();
   // The next frame, or nullopt at a timeout or when the server closed the stream.
   std::optional<nlohmann::json> next(std::chrono::milliseconds timeout);
-  // Reads until a frame satisfies pred and returns it; nullopt when the stream stays silent
-  // for the whole timeout or closes. recent() then says what came last.
-  std::optional<nlohmann::json> until(const std::function<bool(const nlohmann::json&)>& pred,
-                                      std::chrono::milliseconds timeout);
+  // Reads frames until one satisfies pred (which keeps what it needs of the frames it is
+  // shown), for at most the timeout in all. On failure (the timeout, or the server closed the
+  // stream) the result says which and carries the last frames read, so that
+  // ASSERT_TRUE(stream.until(...)) explains itself.
+  testing::AssertionResult until(const std::function<bool(const nlohmann::json&)>& pred,
+                                 std::chrono::milliseconds timeout);
   // Sends a text message to the server (which has nothing to hear from a client).
   void send(const std::string& text);
   // The last frames read (up to 8), for a failure message.
