@@ -153,44 +153,54 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
   EXPECT_EQ(d.get(base + "/episodes").json()["total"], 2000);
 }
 
-// A client that reads slowly is sent less: coarser batches, fewer ticks. It stays connected,
-// sees the whole run, and a client that keeps up gets every episode one by one.
+// Two clients of every episode, one by one while they keep up. The one that reads slowly (a
+// small socket buffer, one frame while the other is read for 50 ms) is sent less, not
+// dropped: once behind, its episodes come merged into batches that still cover every one,
+// and it stays connected; the one that keeps up gets each episode. Which frames are merged or
+// kept for a slow client is the stream channel's policy, unit-tested at length in
+// tests/server/stream_channel_test.cpp; here it is behind a real socket, over a short run.
 TEST(Stream, ASlowClientIsThinnedAndStaysConnected) {
   TempDir dir;
   Daemon d(dir.path() + "/sanrl.db", {"--stream-timeout", "300"});
   const auto id = create_agent(d);
   const auto base = "/v1/agents/" + std::to_string(id);
-  StreamClient slow(d.port(), base + "/stream?tick_hz=60&episode_hz=60");
+  StreamClient slow(d.port(), base + "/stream?tick_hz=60&episode_hz=0", 1024);
   StreamClient reader(d.port(), base + "/stream?episode_hz=0");
-  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 3000}});
+  constexpr std::int64_t k_episodes = 300;
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", k_episodes}});
   ASSERT_EQ(run.status, 202);
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  Coverage r;
-  ASSERT_TRUE(reader.until([&](const json& f) {
-    r.add(f);
-    return run_ended(f, run_id);
-  }, 120s));
-  EXPECT_TRUE(r.ordered);
-  EXPECT_EQ(r.next, 3000);
-  // The slow one takes a frame every 50 ms through the run; then it reads what is left.
-  Coverage s;
-  int ticks = 0, frames = 0;
-  for (int i = 0; i < 60; ++i) {
-    auto f = slow.next(5s);
+  Coverage r, s;
+  bool reader_done = false, slow_done = false;
+  int slow_frames = 0;
+  for (int i = 0; i < 5000 && !slow_done; ++i) {
+    if (!reader_done) {
+      (void)reader.until([&](const json& f) {
+        r.add(f);
+        return reader_done = run_ended(f, run_id);
+      }, 50ms);
+    }
+    auto f = slow.next(10s);
     ASSERT_TRUE(f) << slow.recent();
-    ++frames;
+    ++slow_frames;
     s.add(*f);
-    if ((*f)["type"] == "tick") ++ticks;
-    std::this_thread::sleep_for(50ms);
+    slow_done = run_ended(*f, run_id);
   }
-  ASSERT_TRUE(slow.until([&](const json& f) {
-    s.add(f);
-    return run_ended(f, run_id);
-  }, 60s));
+  ASSERT_TRUE(slow_done) << slow.recent();
+  if (!reader_done) {
+    ASSERT_TRUE(reader.until([&](const json& f) {
+      r.add(f);
+      return run_ended(f, run_id);
+    }, 60s));
+  }
+  EXPECT_TRUE(r.ordered);
+  EXPECT_EQ(r.next, k_episodes);
+  EXPECT_GT(r.frames, 0) << "episodes one by one while it keeps up";
   EXPECT_FALSE(slow.closed());
   EXPECT_TRUE(s.ordered);
-  EXPECT_EQ(s.next, 3000) << "its batches still cover every episode";
-  EXPECT_LT(s.batches, 3000);
+  EXPECT_EQ(s.next, k_episodes) << "its batches still cover every episode";
+  EXPECT_GT(s.batches, 0) << "once behind, its episodes are merged (" << slow_frames << " frames)";
+  EXPECT_LT(s.frames, k_episodes);
   EXPECT_EQ(metric(d, "sanrl_stream_clients_closed_total{reason=\"slow\"}"), 0);
   EXPECT_EQ(metric(d, "sanrl_stream_clients_closed_total{reason=\"stalled\"}"), 0);
   EXPECT_EQ(metric(d, "sanrl_websocket_clients"), 2) << "both still connected";
