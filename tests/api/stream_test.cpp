@@ -294,11 +294,14 @@ TEST(Stream, AClientThatHalfClosesIsLetGo) {
   ASSERT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 3; }));
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
-  std::this_thread::sleep_for(1500ms);  // their buffers fill: the server has writes waiting
+  // The run goes on until their buffers are full and the server has writes waiting: the
+  // frames of 500 episodes are far more than a socket of 1 KiB that nobody reads takes.
+  const auto run_path = base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>());
+  ASSERT_TRUE(eventually([&] { return d.get(run_path).json()["completed"].get<std::int64_t>() >= 500; }, 60s));
   for (auto& socket : gone) socket.shutdown(boost::asio::ip::tcp::socket::shutdown_send);
   EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 0; }, 10s))
       << "a stream timeout of 60 s, and yet they are gone at once";
-  EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
+  EXPECT_EQ(d.request("DELETE", run_path).status, 202);
 }
 
 // A client that talks: a message over 4 KiB ends its stream (1009, message too big, when the
