@@ -1,5 +1,7 @@
 #include "api/router.hpp"
 
+#include "api/agent_host.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>

@@ -1,6 +1,7 @@
 #pragma once
 // Request routing as a pure function (the Beast `handle_request` shape): a request in, a
-// response out, testable with no socket.
+// response out, testable with no socket. Only the router's source knows the host's insides:
+// the server includes this header without Eigen or storage.
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -8,10 +9,15 @@
 #include <string>
 #include <string_view>
 
-#include "api/agent_host.hpp"
+#include <variant>
+
+#include "api/errors.hpp"
 #include "api/metrics.hpp"
+#include "api/stream.hpp"
 
 namespace sanrl::api {
+
+class AgentHost;
 
 struct Request {
   std::string method;  // "GET", "PUT", ...

@@ -39,6 +39,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+using nlohmann::json;
+
 constexpr int k_rate = 60;
 constexpr int k_other_topics = 15;
 

@@ -12,6 +12,8 @@
 #include <boost/url/parse.hpp>
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 namespace net = boost::asio;
 namespace beast = boost::beast;

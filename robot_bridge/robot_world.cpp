@@ -10,6 +10,8 @@
 #include "agent/json_checker.hpp"
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 
 using json = nlohmann::json;

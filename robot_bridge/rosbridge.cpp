@@ -4,6 +4,8 @@
 #include <limits>
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 
 using agent::Error;

@@ -15,7 +15,6 @@
 
 namespace sanrl::robot_bridge {
 
-using nlohmann::json;
 
 // A ROS time: ROS 1 writes {"secs","nsecs"}, ROS 2 {"sec","nanosec"}; both are read.
 struct Stamp {
@@ -35,35 +34,35 @@ struct Odometry {
 // An incoming frame, split into op and fields; errors say what is wrong with the frame.
 struct Frame {
   std::string op;
-  json body;  // the whole frame
+  nlohmann::json body;  // the whole frame
 };
 // Not JSON, not an object, or no string "op": the frame is malformed.
 agent::Result<Frame> parse_frame(std::string_view text);
 
 // Messages, checked for the fields the bridge reads (other fields are ignored, as ROS
 // message types grow). Errors name the field: `pose.pose.position.x: expected a number`.
-agent::Result<Odometry> parse_odometry(const json& msg);
-agent::Result<std::vector<sim::Vec2>> parse_pose_array(const json& msg);  // positions
-agent::Result<double> parse_float32(const json& msg);
-agent::Result<sim::VelocityCommand> parse_twist(const json& msg);  // linear.x, angular.z
-agent::Result<std::optional<Stamp>> parse_header_stamp(const json& msg);
+agent::Result<Odometry> parse_odometry(const nlohmann::json& msg);
+agent::Result<std::vector<sim::Vec2>> parse_pose_array(const nlohmann::json& msg);  // positions
+agent::Result<double> parse_float32(const nlohmann::json& msg);
+agent::Result<sim::VelocityCommand> parse_twist(const nlohmann::json& msg);  // linear.x, angular.z
+agent::Result<std::optional<Stamp>> parse_header_stamp(const nlohmann::json& msg);
 
-json stamp_json(Stamp stamp, StampStyle style);
-json odometry_message(const sim::Pose& pose, const sim::VelocityCommand& twist, Stamp stamp, StampStyle style,
+nlohmann::json stamp_json(Stamp stamp, StampStyle style);
+nlohmann::json odometry_message(const sim::Pose& pose, const sim::VelocityCommand& twist, Stamp stamp, StampStyle style,
                       std::uint32_t seq);
-json pose_array_message(const std::vector<sim::Vec2>& positions, Stamp stamp, StampStyle style, std::uint32_t seq);
-json float32_message(double value);
-json twist_message(const sim::VelocityCommand& command);
+nlohmann::json pose_array_message(const std::vector<sim::Vec2>& positions, Stamp stamp, StampStyle style, std::uint32_t seq);
+nlohmann::json float32_message(double value);
+nlohmann::json twist_message(const sim::VelocityCommand& command);
 
 // Operations (only the fields each needs; ids let replies be matched).
-json advertise_op(std::string_view topic, std::string_view type, std::string_view id = {});
-json unadvertise_op(std::string_view topic, std::string_view id = {});
-json publish_op(std::string_view topic, json msg);
-json subscribe_op(std::string_view topic, std::string_view type, int throttle_rate_ms, int queue_length,
+nlohmann::json advertise_op(std::string_view topic, std::string_view type, std::string_view id = {});
+nlohmann::json unadvertise_op(std::string_view topic, std::string_view id = {});
+nlohmann::json publish_op(std::string_view topic, nlohmann::json msg);
+nlohmann::json subscribe_op(std::string_view topic, std::string_view type, int throttle_rate_ms, int queue_length,
                   std::string_view id = {});
-json unsubscribe_op(std::string_view topic, std::string_view id = {});
-json call_service_op(std::string_view service, json args, std::string_view id);
-json service_response_op(std::string_view service, std::string_view id, json values, bool result);
-json status_op(std::string_view level, std::string_view msg, std::string_view id = {});
+nlohmann::json unsubscribe_op(std::string_view topic, std::string_view id = {});
+nlohmann::json call_service_op(std::string_view service, nlohmann::json args, std::string_view id);
+nlohmann::json service_response_op(std::string_view service, std::string_view id, nlohmann::json values, bool result);
+nlohmann::json status_op(std::string_view level, std::string_view msg, std::string_view id = {});
 
 }  // namespace sanrl::robot_bridge

@@ -9,6 +9,8 @@
 #include "robot_bridge/rosbridge.hpp"
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 namespace net = boost::asio;
 namespace beast = boost::beast;

@@ -22,9 +22,9 @@ namespace sanrl::robot_bridge {
 class RosbridgeServer {
  public:
   using json = nlohmann::json;
-  using TopicHandler = std::function<void(const json& msg)>;
+  using TopicHandler = std::function<void(const nlohmann::json& msg)>;
   // Returns {result, values}: values is the response object, or an error text when false.
-  using ServiceHandler = std::function<std::pair<bool, json>(const json& args)>;
+  using ServiceHandler = std::function<std::pair<bool, nlohmann::json>(const nlohmann::json& args)>;
   using Logger = std::function<void(const std::string&)>;
 
   RosbridgeServer(boost::asio::io_context& ioc, const std::string& address, unsigned short port, Logger log = {});
@@ -42,7 +42,7 @@ class RosbridgeServer {
   void add_service(const std::string& name, ServiceHandler handler);
 
   // Publishes msg on topic (serialized once) to every client subscribed.
-  void publish(const std::string& topic, const json& msg);
+  void publish(const std::string& topic, const nlohmann::json& msg);
   // Sends text as is to every client (fault tests: malformed frames).
   void send_raw(const std::string& text);
   // Drops every connection at once, as a crashed robot would (fault tests).

@@ -18,6 +18,8 @@
 #include "sim/navigation_world.hpp"
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 namespace net = boost::asio;
 namespace po = boost::program_options;

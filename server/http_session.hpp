@@ -6,7 +6,6 @@
 #include <memory>
 #include <optional>
 
-#include "api/agent_host.hpp"
 #include "api/metrics.hpp"
 #include "api/router.hpp"
 #include "server/net.hpp"

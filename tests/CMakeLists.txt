@@ -35,7 +35,7 @@ gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180
 # The REST contract in one process: the router and the agent host over a temporary store,
 # with a test executor and frame sink; no socket, no sanrld.
 add_executable(router_tests api/router_test.cpp)
-target_link_libraries(router_tests PRIVATE sanrl::api sanrl_test_support GTest::gtest_main sanrl_options)
+target_link_libraries(router_tests PRIVATE sanrl::api sanrl::robot_kind sanrl_test_support GTest::gtest_main sanrl_options)
 gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST)
 
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.

@@ -3,6 +3,7 @@
 // no sanrld, no sleeps: what the daemon tests show over HTTP, here with nothing between the
 // request and the router.
 #include "api/router.hpp"
+#include "robot_bridge/robot_kind.hpp"
 
 #include <cstdint>
 #include <deque>
@@ -29,10 +30,6 @@ namespace {
 
 using nlohmann::json;
 using namespace sanrl;
-
-// The one place the tests make a store (the storage interface puts its SQLite
-// implementation behind this line).
-std::unique_ptr<storage::Store> open_store(const std::string& path) { return std::make_unique<storage::Store>(path); }
 
 // Keeps posted jobs until the test drains them, then runs them on the test's thread: a run
 // is queued after its POST, finished after drain(), and nothing runs in between.
@@ -101,7 +98,10 @@ const json k_agent = {{"name", "scout"},
 // written as a user sends them: method, target, body and headers.
 class Router : public ::testing::Test {
  protected:
-  Router() : store_(open_store(dir_.path() + "/sanrl.db")), host_(*store_, executor_, sink_, metrics_) {
+  Router()
+      : store_(storage::open_store(dir_.path() + "/sanrl.db")),
+        worlds_(with_robots()),
+        host_(*store_, executor_, sink_, metrics_, worlds_) {
     options_.version = "0.0.0-test";
     host_.start();
   }
@@ -134,8 +134,16 @@ class Router : public ::testing::Test {
     return json::parse(r.body)["id"].get<std::int64_t>();
   }
 
+  // The kinds of world sanrld registers: the built-in ones and the robot's.
+  static api::WorldKinds with_robots() {
+    api::WorldKinds kinds;
+    kinds.add(robot_bridge::robot_world_kind());
+    return kinds;
+  }
+
   sanrl::test::TempDir dir_;
   std::unique_ptr<storage::Store> store_;
+  api::WorldKinds worlds_;
   QueuedExecutor executor_;
   RecordingSink sink_;
   api::Metrics metrics_;
@@ -553,6 +561,28 @@ TEST_F(Router, RequestsAreCountedByRouteAndStatus) {
                            "sanrl_http_requests_total{route=\"/v1/agents/{id}\",status=\"404\"} 1",
                            "sanrl_http_requests_total{route=\"unmatched\",status=\"404\"} 1"})
     EXPECT_NE(metrics.body.find(line), std::string::npos) << line << "\n" << metrics.body;
+}
+
+// The kinds of world are a registry: a host given only the built-in ones (sim, symbolic)
+// refuses a robot world by its kind, naming the kinds it has, and stores nothing.
+TEST(WorldKinds, AHostKnowsOnlyTheKindsItIsGiven) {
+  sanrl::test::TempDir dir;
+  auto store = storage::open_store(dir.path() + "/sanrl.db");
+  QueuedExecutor executor;
+  RecordingSink sink;
+  api::Metrics metrics;
+  api::AgentHost host(*store, executor, sink, metrics);
+  host.start();
+  api::Request r{"POST", "/v1/agents", "application/json", "", "",
+                 R"({"network":"navigation","learner":"san-rl","world":{"kind":"robot","url":"ws://127.0.0.1:9"}})"};
+  const auto refused = api::handle_request(r, host, metrics, {});
+  EXPECT_EQ(refused.status, 400) << refused.body;
+  const auto error = json::parse(refused.body)["error"];
+  EXPECT_EQ(error["path"], "world.kind");
+  EXPECT_EQ(error["message"], "expected \"sim\" or \"symbolic\"");
+  EXPECT_TRUE(store->agents().empty());
+  r.body = R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"}})";
+  EXPECT_EQ(api::handle_request(r, host, metrics, {}).status, 201) << "the built-in kinds are there";
 }
 
 }  // namespace

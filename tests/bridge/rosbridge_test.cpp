@@ -19,6 +19,8 @@
 #include "robot_bridge/rosbridge_server.hpp"
 
 namespace sanrl::robot_bridge {
+
+using nlohmann::json;
 namespace {
 
 using namespace std::chrono_literals;
