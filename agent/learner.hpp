@@ -222,8 +222,9 @@ class SanRlVectorLearner : public SanRlLearner {
 // in s); the current priorities weigh the values, Σ_g (p_g / Σp) Q_g(s, x): the value of x
 // in s under the reward those priorities define. The network spreads at the current
 // priorities too, or, with hold_goals (off by default), at the network file's, the ones it
-// was trained at, so that the priorities then reach the choice through the values only. Where every module in play
-// is known (tried `trust` times), the best-valued one is chosen over the network's choice;
+// was trained at, so that the priorities then reach the choice through the values only.
+// Where every module in play is known (tried `trust` times), the best-valued one is chosen
+// over the network's choice;
 // before learning, and in states not yet tried, the network decides, goal-directed as ever.
 // So a priority nudged by 0.1 moves the choice only where the reward says it should.
 class SanRlConsistentLearner final : public SanRlVectorLearner {
