@@ -224,7 +224,7 @@ int run_daemon(const std::vector<std::string>& args) {
       stopper = std::thread([&] {
         host.shutdown();
         // Each stream client gets what it is owed (its run's last frame) and a close frame,
-        // for at most 2 s; then the network threads end.
+        // for at most 3 s; then the network threads end.
         streams->close_all();
         for (int i = 0; i < 300 && streams->clients() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
         ioc.stop();
