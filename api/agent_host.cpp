@@ -275,17 +275,21 @@ Expected<AgentHost::json> AgentHost::get_agent(std::int64_t id) {
 }
 
 Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
-  std::shared_ptr<Hosted> gone;
+  auto h = find(id);
+  if (!h) return not_found(no_agent(id));
+  std::shared_ptr<WorldLink> link;
   {
+    std::lock_guard change(h->changes);
     std::lock_guard lock(mutex_);
     auto it = agents_.find(id);
-    if (it == agents_.end()) return not_found(no_agent(id));
-    if (it->second->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
+    if (h->deleted || it == agents_.end() || it->second != h) return not_found(no_agent(id));
+    if (h->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
     store_.delete_agent(id);
-    gone = std::move(it->second);
+    h->deleted = true;
+    link = std::move(h->link);
     agents_.erase(it);
   }
-  gone.reset();  // a robot link stops the robot and closes, outside the lock
+  link.reset();  // a robot link stops the robot and closes, outside the locks
   frames_.end(id, "agent " + std::to_string(id) + " was deleted");
   return json(nullptr);
 }
@@ -299,12 +303,16 @@ Expected<AgentHost::json> AgentHost::get_priorities(std::int64_t id) {
 Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json& body) {
   auto h = find(id);
   if (!h) return not_found(no_agent(id));
+  // The whole change under the agent's change lock: two changes of different goals both
+  // hold, and their frames go out in the order they were made.
+  std::lock_guard change(h->changes);
+  if (h->deleted) return not_found(no_agent(id));
   const auto& network = h->net->network();
   auto w = h->learner->priorities();
   if (auto e = apply_priorities(network, body, "", w)) return *e;
   const auto priorities = priorities_json(network, w);
   {
-    std::lock_guard lock(mutex_);  // one writer at a time: store, then swap in
+    std::lock_guard lock(mutex_);  // store, then swap in
     store_.set_priorities(id, priorities);
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities;
@@ -316,6 +324,9 @@ Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json&
 Expected<AgentHost::json> AgentHost::put_world(std::int64_t id, const json& body) {
   auto h = find(id);
   if (!h) return not_found(no_agent(id));
+  // One world change at a time: the stored world and the open link are always the same one.
+  std::lock_guard change(h->changes);
+  if (h->deleted) return not_found(no_agent(id));
   auto world = worlds_.resolve(body, "world", h->net->network(), store_);
   if (!world.ok()) return world.error();
   auto binding = world.value()->bind(h->net->network());
@@ -353,6 +364,7 @@ Expected<AgentHost::json> AgentHost::start_run(std::int64_t id, const json& body
   {
     std::lock_guard lock(mutex_);
     if (stopping_) return unavailable("the daemon is shutting down");
+    if (auto it = agents_.find(id); it == agents_.end() || it->second != h) return not_found(no_agent(id));
     if (h->run) return conflict("agent " + std::to_string(id) + " already has run " + std::to_string(h->run->id));
     stored = store_.create_run(run);
     h->run = stored;

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <mutex>
 #include <optional>
 
 #include "agent/learner.hpp"
@@ -20,6 +21,10 @@ struct AgentHost::Hosted {
   std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
   std::shared_ptr<WorldLink> link;          // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
+  // One change at a time of the agent's priorities, world or existence, each whole: read,
+  // store, swap in and publish. Taken before AgentHost::mutex_, never after it.
+  std::mutex changes;
+  bool deleted = false;  // guarded by changes: a change that waited for a delete finds it gone
   // When the last tick and decision frames were built, kept across episodes so that a run at
   // pace max, whose episodes last less than a frame period, is sampled all through its
   // episodes; and the rates the stream's clients want (all the run thread's).

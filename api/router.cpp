@@ -1,7 +1,5 @@
 #include "api/router.hpp"
 
-#include "api/agent_host.hpp"
-
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -11,6 +9,8 @@
 
 #include <boost/url/parse.hpp>
 #include <boost/url/url_view.hpp>
+
+#include "api/agent_host.hpp"
 
 namespace sanrl::api {
 namespace {
@@ -160,6 +160,25 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     if (r) route_name = pattern;
     return r.has_value();
   };
+  // The contract refuses what it does not define, in the query as in a body: a parameter the
+  // route does not take, or one given twice, is 400 naming it.
+  auto bad_query = [&](std::initializer_list<std::string_view> allowed) -> std::optional<Response> {
+    std::vector<std::string> seen;
+    for (auto param : url.params()) {
+      const std::string key = param.key;
+      if (key.empty() && !param.has_value) continue;  // "?", a trailing "&"
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+        std::string names;
+        for (auto k : allowed) names += std::string(names.empty() ? "" : ", ") + std::string(k);
+        return error_response(bad_request(key, names.empty() ? "unknown query parameter (this resource takes none)"
+                                                              : "unknown query parameter (expected " + names + ")"));
+      }
+      if (std::find(seen.begin(), seen.end(), key) != seen.end())
+        return error_response(bad_request(key, "given more than once"));
+      seen.push_back(key);
+    }
+    return std::nullopt;
+  };
 
   if (is("/metrics")) {
     if (req.method != "GET") return method_not_allowed("GET");
@@ -169,6 +188,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     return resp;
   }
   if (is("/v1/health")) {
+    if (auto bad = bad_query({})) return *bad;
     if (req.method != "GET") return method_not_allowed("GET");
     auto h = host.health();
     h["version"] = opts.version;
@@ -177,17 +197,20 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
   for (const char* kind : {"networks", "maps"}) {
     const bool networks = std::string(kind) == "networks";
     if (is(networks ? "/v1/networks" : "/v1/maps")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method == "GET") return json_response(200, networks ? host.list_networks() : host.list_maps());
       if (req.method == "POST")
         return with_body([&](const json& b) { return reply(networks ? host.create_network(b) : host.create_map(b), 201); });
       return method_not_allowed("GET, POST");
     }
     if (is(networks ? "/v1/networks/{name}" : "/v1/maps/{name}")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method != "GET") return method_not_allowed("GET");
       return reply(networks ? host.get_network(r->params[0]) : host.get_map(r->params[0]));
     }
   }
   if (is("/v1/agents")) {
+    if (auto bad = bad_query({})) return *bad;
     if (req.method == "GET") return json_response(200, host.list_agents());
     if (req.method == "POST") return with_body([&](const json& b) { return reply(host.create_agent(b), 201); });
     return method_not_allowed("GET, POST");
@@ -200,6 +223,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return error_response(error(404, "not_found", "no agent \"" + segments[2] + "\""));
     }
     if (is("/v1/agents/{id}")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method == "GET") return reply(host.get_agent(*id));
       if (req.method == "DELETE") {
         if (auto denied = authorize()) return *denied;
@@ -210,11 +234,13 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return method_not_allowed("GET, DELETE");
     }
     if (is("/v1/agents/{id}/priorities")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method == "GET") return reply(host.get_priorities(*id));
       if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_priorities(*id, b)); });
       return method_not_allowed("GET, PUT");
     }
     if (is("/v1/agents/{id}/world")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_world(*id, b)); });
       return method_not_allowed("PUT");
     }
@@ -236,6 +262,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return std::nullopt;
     };
     if (is("/v1/agents/{id}/runs")) {
+      if (auto bad = bad_query({"offset", "limit"})) return *bad;
       if (req.method == "POST") return with_body([&](const json& b) { return reply(host.start_run(*id, b), 202); });
       if (req.method == "GET") {
         std::int64_t offset = 0, limit = 0;
@@ -245,6 +272,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return method_not_allowed("GET, POST");
     }
     if (is("/v1/agents/{id}/runs/{run}")) {
+      if (auto bad = bad_query({})) return *bad;
       const auto run = parse_id(r->params[1]);
       if (!run) return error_response(error(404, "not_found", "no run \"" + r->params[1] + "\""));
       if (req.method == "GET") return reply(host.get_run(*id, *run));
@@ -255,6 +283,7 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return method_not_allowed("GET, DELETE");
     }
     if (is("/v1/agents/{id}/episodes")) {
+      if (auto bad = bad_query({"mode", "offset", "limit"})) return *bad;
       if (req.method != "GET") return method_not_allowed("GET");
       std::optional<storage::RunMode> mode;
       if (auto name = query(url, "mode")) {
@@ -266,10 +295,12 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return reply(host.episodes(*id, mode, offset, limit));
     }
     if (is("/v1/agents/{id}/qtable")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method != "GET") return method_not_allowed("GET");
       return reply(host.q_table(*id));
     }
     if (is("/v1/agents/{id}/policy")) {
+      if (auto bad = bad_query({})) return *bad;
       if (req.method != "GET") return method_not_allowed("GET");
       return reply(host.policy(*id));
     }

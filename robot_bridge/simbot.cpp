@@ -187,12 +187,22 @@ int run_simbot(int argc, char** argv) {
     if (o.rate < 0 || o.rate > 1000) throw UsageError("--rate: must be between 0 and 1000");
     if (o.cmd_timeout < 0) throw UsageError("--cmd-timeout: must be >= 0");
     if (o.stamps != "ros1" && o.stamps != "ros2") throw UsageError("--stamps: expected ros1 or ros2");
+    boost::system::error_code bad_address;
+    (void)net::ip::make_address(o.address, bad_address);
+    if (bad_address) throw UsageError("--address: invalid address \"" + o.address + "\"");
     sim::Map map = sim::load_map(o.map);
     if (o.rate > 0) map.tick = 1.0 / o.rate;
     map.time_limit = 1e9;  // the bridge keeps the episode's clock; the robot just lives on
 
     net::io_context ioc(1);
-    Simbot bot(ioc, o, std::move(map));
+    std::optional<Simbot> served;
+    try {
+      served.emplace(ioc, o, std::move(map));
+    } catch (const boost::system::system_error& e) {  // the address is not this machine's, the port is taken
+      throw std::runtime_error("cannot listen on " + o.address + ":" + std::to_string(o.port) + ": " +
+                               e.code().message());
+    }
+    Simbot& bot = *served;
     net::signal_set signals(ioc, SIGINT, SIGTERM);
     signals.async_wait([&](boost::system::error_code, int) { ioc.stop(); });
     log_line("serving map \"" + o.map + "\" as a rosbridge v2 robot on ws://" + o.address + ":" +

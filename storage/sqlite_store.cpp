@@ -17,7 +17,7 @@ T parse_stored(std::optional<T> value, const char* column) {
 }
 
 // Migration k brings user_version from k to k + 1.
-constexpr std::array<std::string_view, 3> k_migrations = {
+constexpr std::array<std::string_view, 4> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -102,6 +102,11 @@ CREATE TABLE counters (
   value INTEGER NOT NULL
 );
 INSERT INTO counters (name, value) VALUES ('agent_id', COALESCE((SELECT max(id) FROM agents), 0));
+)sql",
+    // Nor are run ids: a deleted agent's runs go with it, and a rowid table would hand their
+    // ids out again to a newer run (an old stream's or script's run id then names another).
+    R"sql(
+INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FROM runs), 0));
 )sql",
 };
 
@@ -395,14 +400,18 @@ RunRecord read_run(Statement& s) {
 RunRecord SqliteStore::create_run(RunRecord r) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement s(db_, "INSERT INTO runs (agent_id, mode, pace, episodes, status) VALUES (?, ?, ?, ?, ?)");
-  s.bind(1, r.agent_id)
-      .bind(2, to_string(r.mode))
-      .bind(3, to_string(r.pace))
-      .bind(4, r.episodes)
-      .bind(5, to_string(r.status));
+  Statement next(db_, "UPDATE counters SET value = value + 1 WHERE name = 'run_id' RETURNING value");
+  if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the run id counter is missing");
+  const auto id = next.column_int(0);
+  next.reset();
+  Statement s(db_, "INSERT INTO runs (id, agent_id, mode, pace, episodes, status) VALUES (?, ?, ?, ?, ?, ?)");
+  s.bind(1, id)
+      .bind(2, r.agent_id)
+      .bind(3, to_string(r.mode))
+      .bind(4, to_string(r.pace))
+      .bind(5, r.episodes)
+      .bind(6, to_string(r.status));
   s.run();
-  const auto id = db_.last_insert_rowid();
   Statement read(db_, std::string(k_run_columns) + " WHERE id = ?");
   read.bind(1, id);
   read.step();

@@ -36,7 +36,7 @@ gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180
 # with a test executor and frame sink; no socket, no sanrld.
 add_executable(router_tests api/router_test.cpp)
 target_link_libraries(router_tests PRIVATE sanrl::api sanrl::robot_kind sanrl_test_support GTest::gtest_main sanrl_options)
-gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST)
+gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS concurrency)
 
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
@@ -89,6 +89,8 @@ set_tests_properties(sanrl.no_arguments PROPERTIES WILL_FAIL TRUE)
 add_test(NAME simbot.help COMMAND sanrl-simbot --help)
 add_test(NAME simbot.bad_map COMMAND sanrl-simbot --map nowhere)
 set_tests_properties(simbot.bad_map PROPERTIES WILL_FAIL TRUE)
+add_test(NAME simbot.bad_address COMMAND sanrl-simbot --address 1.2.3.4.5 --port 0)
+set_tests_properties(simbot.bad_address PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: --address: invalid address")
 
 # Protocol fidelity: roslibjs (a rosbridge client nobody here wrote) against sanrl-simbot.
 add_subdirectory(roslib)

@@ -5,15 +5,18 @@
 #include "api/router.hpp"
 #include "robot_bridge/robot_kind.hpp"
 
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -69,11 +72,13 @@ class RecordingSink final : public api::FrameSink {
   }
   void publish(std::int64_t agent, api::Frame frame) override {
     const auto text = frame.episode ? api::episode_frame(*frame.episode) : *frame.text;
+    std::lock_guard lock(mutex_);  // requests on several threads publish at once
     frames_.push_back({agent, frame.kind, json::parse(text), frame.barrier});
   }
   void end(std::int64_t agent, const std::string& reason) override { ended_.emplace_back(agent, reason); }
 
   [[nodiscard]] std::vector<Recorded> of(std::int64_t agent, api::FrameKind kind) const {
+    std::lock_guard lock(mutex_);
     std::vector<Recorded> out;
     for (const auto& r : frames_)
       if (r.agent == agent && r.kind == kind) out.push_back(r);
@@ -84,6 +89,7 @@ class RecordingSink final : public api::FrameSink {
   void clear() { frames_.clear(); }
 
  private:
+  mutable std::mutex mutex_;
   std::vector<Recorded> frames_;
   std::vector<std::pair<std::int64_t, std::string>> ended_;
 };
@@ -320,6 +326,12 @@ TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
       {"bad episodes paging", "GET", base + "/episodes?limit=0", "", false, 400, "bad_request", "limit"},
       {"bad runs paging", "GET", base + "/runs?offset=-1", "", false, 400, "bad_request", "offset"},
       {"bad episodes mode", "GET", base + "/episodes?mode=play", "", false, 400, "bad_request", "mode"},
+      {"unknown query parameter", "GET", base + "/episodes?zz=1", "", false, 400, "bad_request", "zz"},
+      {"a query parameter given twice", "GET", base + "/episodes?limit=1&limit=2", "", false, 400, "bad_request",
+       "limit"},
+      {"a query where none is taken", "GET", base + "?verbose=1", "", false, 400, "bad_request", "verbose"},
+      {"a query on a run start", "POST", base + "/runs?episodes=5", R"({"mode":"train","episodes":1})", true, 400,
+       "bad_request", "episodes"},
       {"a world for an agent, bad url", "PUT", base + "/world", R"({"kind":"robot","url":"ws://"})", true, 400,
        "bad_request", "world.url"},
       {"a world for an agent, bad tick", "PUT", base + "/world", R"({"kind":"sim","map":"paper","tick":-1})", true, 400,
@@ -583,6 +595,101 @@ TEST(WorldKinds, AHostKnowsOnlyTheKindsItIsGiven) {
   EXPECT_TRUE(store->agents().empty());
   r.body = R"({"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"}})";
   EXPECT_EQ(api::handle_request(r, host, metrics, {}).status, 201) << "the built-in kinds are there";
+}
+
+// A store that takes its time over a priority change, as a loaded disk does: the window in
+// which two changes of one agent could interleave is wide open.
+class SlowPriorityStore final : public storage::Store {
+ public:
+  explicit SlowPriorityStore(std::unique_ptr<storage::Store> inner) : inner_(std::move(inner)) {}
+  void set_priorities(std::int64_t agent_id, const json& priorities) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    inner_->set_priorities(agent_id, priorities);
+  }
+  int schema_version() override { return inner_->schema_version(); }
+  bool put_network(const storage::NamedDocument& d) override { return inner_->put_network(d); }
+  std::optional<storage::NamedDocument> network(const std::string& n) override { return inner_->network(n); }
+  std::vector<storage::NamedDocument> networks() override { return inner_->networks(); }
+  bool put_map(const storage::NamedDocument& d) override { return inner_->put_map(d); }
+  std::optional<storage::NamedDocument> map(const std::string& n) override { return inner_->map(n); }
+  std::vector<storage::NamedDocument> maps() override { return inner_->maps(); }
+  storage::AgentRecord create_agent(storage::AgentRecord a) override { return inner_->create_agent(std::move(a)); }
+  std::optional<storage::AgentRecord> agent(std::int64_t id) override { return inner_->agent(id); }
+  std::vector<storage::AgentRecord> agents() override { return inner_->agents(); }
+  bool delete_agent(std::int64_t id) override { return inner_->delete_agent(id); }
+  void set_world(std::int64_t id, const json& w) override { inner_->set_world(id, w); }
+  std::vector<storage::QValueRecord> q_values(std::int64_t id) override { return inner_->q_values(id); }
+  void record_episode(const storage::EpisodeRecord& e, const std::vector<storage::QValueRecord>& q) override {
+    inner_->record_episode(e, q);
+  }
+  std::vector<storage::EpisodeRecord> episodes(std::int64_t id, std::optional<storage::RunMode> m, std::int64_t o,
+                                               std::int64_t l) override {
+    return inner_->episodes(id, m, o, l);
+  }
+  std::int64_t episode_count(std::int64_t id, std::optional<storage::RunMode> m) override {
+    return inner_->episode_count(id, m);
+  }
+  storage::RunRecord create_run(storage::RunRecord r) override { return inner_->create_run(std::move(r)); }
+  std::optional<storage::RunRecord> run(std::int64_t a, std::int64_t r) override { return inner_->run(a, r); }
+  std::vector<storage::RunRecord> runs(std::int64_t a, std::int64_t o, std::int64_t l) override {
+    return inner_->runs(a, o, l);
+  }
+  std::int64_t run_count(std::int64_t a) override { return inner_->run_count(a); }
+  void set_run_status(std::int64_t r, storage::RunStatus s, const std::string& e) override {
+    inner_->set_run_status(r, s, e);
+  }
+  int interrupt_unfinished_runs() override { return inner_->interrupt_unfinished_runs(); }
+  std::string integrity_check() override { return inner_->integrity_check(); }
+
+ private:
+  std::unique_ptr<storage::Store> inner_;
+};
+
+// Two users change different goals of one agent at the same moment, again and again: each
+// change holds (none is lost to the other's read of the old set), and the last priorities
+// frame is what is stored, so a dashboard's sliders end where the agent is.
+TEST(ConcurrentChanges, PriorityChangesAllHoldAndTheirFramesEndAtTheStoredSet) {
+  sanrl::test::TempDir dir;
+  SlowPriorityStore store(storage::open_store(dir.path() + "/sanrl.db"));
+  QueuedExecutor executor;
+  RecordingSink sink;
+  api::Metrics metrics;
+  api::AgentHost host(store, executor, sink, metrics);
+  host.start();
+  auto send = [&](const std::string& method, const std::string& target, const json& body) {
+    return api::handle_request({method, target, "application/json", "", "", body.is_null() ? "" : body.dump()}, host,
+                               metrics, {});
+  };
+  const auto created = send("POST", "/v1/agents", k_agent);
+  ASSERT_EQ(created.status, 201) << created.body;
+  const auto id = json::parse(created.body)["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  constexpr int k_changes = 100;
+  auto change = [&](const char* goal) {
+    for (int i = 1; i <= k_changes; ++i) {
+      const auto r = send("PUT", base + "/priorities", {{goal, 1.0 + i / 1000.0}});
+      if (r.status != 200) ADD_FAILURE() << goal << " " << i << ": " << r.body;
+    }
+  };
+  std::thread a(change, "reach_target"), b(change, "stay_safe");
+  a.join();
+  b.join();
+  const json expected = {{"reach_target", 1.0 + k_changes / 1000.0}, {"stay_safe", 1.0 + k_changes / 1000.0}};
+  EXPECT_EQ(json::parse(send("GET", base + "/priorities", nullptr).body), expected);
+  EXPECT_EQ(store.agent(id)->priorities, expected) << "as stored";
+  const auto frames = sink.of(id, api::FrameKind::priorities);
+  ASSERT_EQ(frames.size(), 2U * k_changes);
+  EXPECT_EQ(frames.back().frame["priorities"], expected) << "the last frame is the stored set";
+  // Each goal only ever rises: a frame (a stored set, in the order stored) never carries a
+  // goal back to a value another change had already moved it past.
+  double rt = 0, ss = 0;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const auto& p = frames[k].frame["priorities"];
+    EXPECT_GE(p["reach_target"].get<double>(), rt) << "frame " << k << ": " << p;
+    EXPECT_GE(p["stay_safe"].get<double>(), ss) << "frame " << k << ": " << p;
+    rt = p["reach_target"].get<double>();
+    ss = p["stay_safe"].get<double>();
+  }
 }
 
 }  // namespace

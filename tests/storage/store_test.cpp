@@ -45,7 +45,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
     auto store = open_store(path);
-    EXPECT_EQ(store->schema_version(), 3);
+    EXPECT_EQ(store->schema_version(), 4);
     EXPECT_TRUE(store->put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store->put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
     const auto agent = store->create_agent(new_agent());
@@ -58,7 +58,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
     store->set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
   auto store = open_store(path);
-  EXPECT_EQ(store->schema_version(), 3) << "migrations are applied once";
+  EXPECT_EQ(store->schema_version(), 4) << "migrations are applied once";
   const auto agent = store->agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
@@ -163,7 +163,7 @@ TEST(Store, MigrationThreeKeepsExistingAgents) {
     db.execute("DROP TABLE counters; PRAGMA user_version = 2");
   }
   auto store = open_store(path);
-  EXPECT_EQ(store->schema_version(), 3);
+  EXPECT_EQ(store->schema_version(), 4);
   ASSERT_TRUE(store->agent(kept));
   EXPECT_EQ(store->episode_count(kept, std::nullopt), 1);
   EXPECT_EQ(store->q_values(kept).size(), 1U);
@@ -175,6 +175,46 @@ TEST(Store, AnAgentNeedsAKnownNetwork) {
   auto store = open_store(":memory:");
   EXPECT_THROW(store->create_agent(new_agent()), std::runtime_error);
   EXPECT_TRUE(store->agents().empty()) << "the failed insert left nothing behind";
+}
+
+// Nor is a run's id, once its agent (and with it its runs) is deleted and the file reopened.
+TEST(Store, RunIdsAreNeverReused) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  std::int64_t last = 0;
+  {
+    auto store = open_store(path);
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    const auto id = store->create_agent(new_agent()).id;
+    (void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""});
+    last = store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id;
+    EXPECT_TRUE(store->delete_agent(id));
+  }
+  auto store = open_store(path);
+  const auto id = store->create_agent(new_agent()).id;
+  EXPECT_GT(store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last);
+}
+
+// A file from before migration 4 (no run id counter) goes on after the highest run id it has.
+TEST(Store, MigrationFourFollowsTheRunsThere) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  std::int64_t agent = 0, last = 0;
+  {
+    auto store = open_store(path);
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    agent = store->create_agent(new_agent()).id;
+    for (int i = 0; i < 3; ++i)
+      last = store->create_run({0, agent, RunMode::train, Pace::max, 1, 0, RunStatus::completed, "", "", ""}).id;
+  }
+  {
+    Database db(path);  // back to version 3, as a daemon before this change left the file
+    db.execute("DELETE FROM counters WHERE name = 'run_id'; PRAGMA user_version = 3");
+  }
+  auto store = open_store(path);
+  EXPECT_EQ(store->schema_version(), 4);
+  EXPECT_EQ(store->run_count(agent), 3);
+  EXPECT_EQ(store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last + 1);
 }
 
 // Each name reads back as what wrote it, and nothing else is one.
