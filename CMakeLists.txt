@@ -24,10 +24,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS program_options)
 
-# Libraries first (one per folder, arrows one way: agent <- sim <- api <- server),
-# then the thin executables that wire them.
+# Libraries first (one per folder, arrows one way: agent <- sim <- api <- server, and
+# sim <- experiments for the command line), then the thin executables that wire them.
 add_subdirectory(agent)
 add_subdirectory(sim)
+add_subdirectory(experiments)
 add_subdirectory(storage)
 add_subdirectory(robot_bridge)
 add_subdirectory(api)

@@ -21,11 +21,10 @@
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
 #include "cli/version.hpp"
-#include "sim/evaluate.hpp"
+#include "experiments/evaluate.hpp"
+#include "experiments/reproduce.hpp"
 #include "sim/map.hpp"
 #include "sim/policies.hpp"
-#include "sim/reproduce.hpp"
-#include "sim/study.hpp"
 
 namespace sanrl::cli {
 namespace po = boost::program_options;
@@ -188,13 +187,13 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   auto priorities = agent::parse_priorities(network, priorities_text);
   if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
   const auto result =
-      sim::evaluate_policy(map, *policy, priorities.value(), static_cast<std::size_t>(episodes), seed);
-  out << sim::to_json(result).dump(2) << "\n";
+      experiments::evaluate_policy(map, *policy, priorities.value(), static_cast<std::size_t>(episodes), seed);
+  out << experiments::to_json(result).dump(2) << "\n";
   return k_exit_ok;
 }
 
 int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  sim::ReproduceOptions options;
+  experiments::ReproduceOptions options;
   long long runs = 30;
   std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
   bool no_study = false;
@@ -254,28 +253,8 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (ec) throw UsageError("--out: cannot create \"" + dir + "\": " + ec.message());
   const auto started = std::chrono::steady_clock::now();
   // The paper's experiments where they apply, then every learner side by side.
-  sim::ReproduceOutput result;
-  if (domain == "office") result = sim::reproduce_office(options);
-  else if (paper_map) result = sim::reproduce(options);
-  if (!no_study) {
-    auto study = domain == "office" ? sim::study_office(options)
-                 : domain == "jobs" ? sim::study_jobs(options)
-                                    : sim::study_navigation(map, options);
-    if (result.report.empty()) result.report["domain"] = domain == "navigation" ? "navigation (" + map.name + ")" : domain;
-    result.report["study"] = std::move(study.report["study"]);
-    std::string md;
-    for (auto& [name, contents] : study.files) {
-      if (name.ends_with("_study.md")) md = std::move(contents);
-      else result.files.emplace_back(std::move(name), std::move(contents));
-    }
-    auto report_md =
-        std::find_if(result.files.begin(), result.files.end(), [](const auto& f) { return f.first == "report.md"; });
-    if (report_md == result.files.end())
-      result.files.emplace_back("report.md", "# SAN-RL: every learner on " + result.report["domain"].get<std::string>() +
-                                                 "\n\n" + md);
-    else
-      report_md->second += "\n" + md;
-  }
+  const auto result =
+      experiments::reproduce({domain, map, domain == "office" || paper_map, !no_study}, options);
   auto write = [&](const std::string& name, const std::string& contents) {
     const auto path = std::filesystem::path(dir) / name;
     std::ofstream file(path, std::ios::binary);

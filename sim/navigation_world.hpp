@@ -91,7 +91,7 @@ class NavigationWorld final : public agent::World {
 
   // Analysis and tests: until cleared (nullopt), shot k of every episode (counted from its
   // reset) hits iff outcomes[k], shots past the end miss, and nothing is drawn. The exact
-  // expectation over the shot tree (expected_outcome, sim/evaluate.hpp) is built on it.
+  // expectation over the shot tree (expected_outcome, experiments/evaluate.hpp) is built on it.
   void force_hit_outcomes(std::optional<std::vector<bool>> outcomes) { forced_hits_ = std::move(outcomes); }
 
  private:

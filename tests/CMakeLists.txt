@@ -20,6 +20,13 @@ if(sim_test_sources)
   gtest_discover_tests(sim_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
+# The experiments layer (experiments/): the fixed policies' measurement and calibration, the
+# shared pieces (estimates, scoped priorities, the learning-curve runner) and the renderers.
+file(GLOB experiments_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cpp)
+add_executable(experiments_tests ${experiments_test_sources})
+target_link_libraries(experiments_tests PRIVATE sanrl::experiments GTest::gtest_main sanrl_options)
+gtest_discover_tests(experiments_tests DISCOVERY_MODE PRE_TEST)
+
 # Storage on real SQLite files.
 add_executable(storage_tests storage/store_test.cpp)
 target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)

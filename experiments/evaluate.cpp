@@ -1,4 +1,4 @@
-#include "sim/evaluate.hpp"
+#include "experiments/evaluate.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,42 +12,17 @@
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
 
-namespace sanrl::sim {
+namespace sanrl::experiments {
+
+using sim::FixedPolicy;
+using sim::NavigationWorld;
+
 namespace {
 
-constexpr double k_z95 = 1.96;
-
 std::shared_ptr<const agent::SpreadingNetwork> navigation_network() {
-  auto network = agent::parse_network(builtin_network_json("navigation"));
+  auto network = agent::parse_network(sim::builtin_network_json("navigation"));
   if (!network) throw std::logic_error("built-in network navigation is invalid: " + network.error().what());
   return std::make_shared<const agent::SpreadingNetwork>(std::move(network).value());
-}
-
-struct MeanSd {
-  double mean = 0, sd = 0;
-  Interval ci95;
-};
-
-// Two passes over the values (exact enough for any n here).
-MeanSd mean_sd(std::span<const double> values) {
-  MeanSd m;
-  const auto n = static_cast<double>(values.size());
-  if (values.empty()) return m;
-  for (double v : values) m.mean += v;
-  m.mean /= n;
-  double squares = 0;
-  for (double v : values) squares += (v - m.mean) * (v - m.mean);
-  m.sd = values.size() > 1 ? std::sqrt(squares / (n - 1)) : 0.0;
-  const double half = k_z95 * m.sd / std::sqrt(n);
-  m.ci95 = {m.mean - half, m.mean + half};
-  return m;
-}
-
-std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities) {
-  std::vector<double> r;
-  r.reserve(episodes.size());
-  for (const auto& e : episodes) r.push_back(agent::combine_reward(e.components, priorities));
-  return r;
 }
 
 // One priority per goal of the navigation network, each finite and >= 0.
@@ -109,7 +84,7 @@ void expand(PolicyRunner& runner, std::vector<bool> script, double probability, 
 }
 
 FixedPolicyKind policy_kind(std::string_view name) {
-  auto kind = fixed_policy_from_string(name);
+  auto kind = sim::fixed_policy_from_string(name);
   if (!kind) throw std::invalid_argument("unknown policy \"" + std::string(name) + "\" (always-go, hide-when-enemy)");
   return *kind;
 }
@@ -122,14 +97,18 @@ PolicyComparison compare(const Map& map, std::span<const PolicyEpisode> a, std::
   const auto ra = rewards(a, priorities), rb = rewards(b, priorities);
   std::vector<double> d(ra.size());
   for (std::size_t i = 0; i < d.size(); ++i) d[i] = rb[i] - ra[i];
-  const auto m = mean_sd(d);
-  c.difference = m.mean;
-  c.difference_sd = m.sd;
-  c.ci95 = m.ci95;
+  c.difference = two_pass_estimate(d);
   return c;
 }
 
 }  // namespace
+
+std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities) {
+  std::vector<double> r;
+  r.reserve(episodes.size());
+  for (const auto& e : episodes) r.push_back(agent::combine_reward(e.components, priorities));
+  return r;
+}
 
 std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
                                       std::uint64_t seed) {
@@ -148,16 +127,13 @@ EvaluationResult summarize(const Map& map, FixedPolicyKind policy, std::span<con
 
   EvaluationResult r;
   r.map = map.name;
-  r.policy = std::string(to_string(policy));
+  r.policy = std::string(sim::to_string(policy));
   r.episodes = episodes.size();
   r.seed = seed;
   for (const auto& g : goals) r.goals.push_back(g.name);
   r.mean_components.assign(goals.size(), 0.0);
 
-  const auto m = mean_sd(rewards(episodes, priorities));
-  r.mean_reward = m.mean;
-  r.reward_sd = m.sd;
-  r.ci95 = m.ci95;
+  r.reward = two_pass_estimate(rewards(episodes, priorities));
   r.priorities = std::move(priorities);
   if (episodes.empty()) return r;
 
@@ -223,7 +199,7 @@ ExpectedOutcome expected_outcome(const Map& map, FixedPolicyKind policy, std::ve
 
   ExpectedOutcome e;
   e.map = map.name;
-  e.policy = std::string(to_string(policy));
+  e.policy = std::string(sim::to_string(policy));
   for (const auto& g : goals) e.goals.push_back(g.name);
   e.branches = branches.size();
   e.components.assign(goals.size(), 0.0);
@@ -249,7 +225,9 @@ ExpectedOutcome expected_outcome(const Map& map, FixedPolicyKind policy, std::ve
   return e;
 }
 
-nlohmann::json to_json(const Interval& interval) { return nlohmann::json::array({interval.low, interval.high}); }
+namespace {
+nlohmann::json interval(const Estimate& e) { return nlohmann::json::array({e.low, e.high}); }
+}  // namespace
 
 nlohmann::json to_json(const EvaluationResult& r) {
   nlohmann::json priorities = nlohmann::json::object(), components = nlohmann::json::object();
@@ -262,9 +240,9 @@ nlohmann::json to_json(const EvaluationResult& r) {
           {"episodes", r.episodes},
           {"seed", r.seed},
           {"priorities", priorities},
-          {"mean_reward", r.mean_reward},
-          {"reward_sd", r.reward_sd},
-          {"ci95", to_json(r.ci95)},
+          {"mean_reward", r.reward.mean},
+          {"reward_sd", r.reward.sd},
+          {"ci95", interval(r.reward)},
           {"components", components},
           {"death_rate", r.death_rate},
           {"reach_rate", r.reach_rate},
@@ -278,8 +256,8 @@ nlohmann::json to_json(const EvaluationResult& r) {
 nlohmann::json to_json(const PolicyComparison& c) {
   return {{"a", to_json(c.a)},
           {"b", to_json(c.b)},
-          {"difference", {{"of", "R(b) - R(a), paired by episode seed"}, {"mean", c.difference},
-                          {"sd", c.difference_sd}, {"ci95", to_json(c.ci95)}}}};
+          {"difference", {{"of", "R(b) - R(a), paired by episode seed"}, {"mean", c.difference.mean},
+                          {"sd", c.difference.sd}, {"ci95", interval(c.difference)}}}};
 }
 
 nlohmann::json to_json(const ExpectedOutcome& e) {
@@ -303,4 +281,4 @@ nlohmann::json to_json(const ExpectedOutcome& e) {
           {"mean_hits", e.mean_hits}};
 }
 
-}  // namespace sanrl::sim
+}  // namespace sanrl::experiments

@@ -6,7 +6,7 @@
 
 #include "sim/map.hpp"
 
-namespace sanrl::sim::svg {
+namespace sanrl::experiments::svg {
 
 struct Series {
   std::string label;
@@ -35,12 +35,12 @@ std::string line_chart(const Chart& chart);
 
 struct Trajectory {
   std::string label;
-  std::vector<Vec2> points;
-  std::vector<Vec2> hits;  // where the robot was hit
+  std::vector<sim::Vec2> points;
+  std::vector<sim::Vec2> hits;  // where the robot was hit
   std::string color = "#1f77b4";
 };
 
 // The map to scale: target, start, each enemy with its sensor and fire circles, and paths.
-std::string map_figure(const std::string& title, const Map& map, const std::vector<Trajectory>& paths);
+std::string map_figure(const std::string& title, const sim::Map& map, const std::vector<Trajectory>& paths);
 
-}  // namespace sanrl::sim::svg
+}  // namespace sanrl::experiments::svg

@@ -1,11 +1,10 @@
 #pragma once
-// `sanrl reproduce`: the paper's experiments (§4) on the built-in network and maps, as a
-// report (JSON), a CSV per curve, SVG figures and a Markdown page setting each result
-// beside the paper's claim. Pure computation: the caller writes the files.
+// The settings every experiment of `sanrl reproduce` reads, and what a reproduction writes.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,7 +13,7 @@
 
 #include "agent/learner.hpp"
 
-namespace sanrl::sim {
+namespace sanrl::experiments {
 
 struct ReproduceOptions {
   std::size_t runs = 30;               // independent runs of each learner
@@ -30,21 +29,23 @@ struct ReproduceOptions {
   agent::LearnerParams learner;        // γ, α, ε
   std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr
+
+  void report(const std::string& line) const {
+    if (progress) progress(line);
+  }
+  // std::invalid_argument unless there is a run and the blocks divide the training.
+  void check() const {
+    if (runs == 0) throw std::invalid_argument("runs must be at least 1");
+    if (block == 0 || train_episodes % block != 0)
+      throw std::invalid_argument("train_episodes must be a multiple of block");
+  }
 };
+
+using File = std::pair<std::string, std::string>;  // name, contents
 
 struct ReproduceOutput {
-  nlohmann::ordered_json report;                            // report.json
-  std::vector<std::pair<std::string, std::string>> files;  // other files: name, contents
+  nlohmann::ordered_json report;  // report.json
+  std::vector<File> files;        // the other files
 };
 
-ReproduceOutput reproduce(const ReproduceOptions& options);
-
-// The office domain (the built-in symbolic world `office`): SAN-RL, Q-learning and
-// san-rl-vector learning at equal priorities (curves, episodes to 95 % of the best observed
-// return, decisions wasted on modules that cannot run), then reconfigured without retraining:
-// the urgent package (deliver_mail raised) and a sweep of each goal's priority, with regret
-// against the better of two scripted errand orders. Uses runs, seed, train_episodes,
-// tests_per_episode, block, sweep_episodes and learner.
-ReproduceOutput reproduce_office(const ReproduceOptions& options);
-
-}  // namespace sanrl::sim
+}  // namespace sanrl::experiments

@@ -1,5 +1,5 @@
 #pragma once
-// Measuring the two fixed policies of Figure 5 on a map (WORLD.md, "Calibration"): seeded
+// Measuring the two fixed policies of Figure 5 on a map (the navigation world's runner) (WORLD.md, "Calibration"): seeded
 // test episodes through agent::run_episode, means with 95 % confidence intervals, and the
 // paired difference R(B) − R(A) over the same episode seeds (common random numbers).
 #include <cstddef>
@@ -11,16 +11,16 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "experiments/estimate.hpp"
 #include "sim/map.hpp"
 #include "sim/navigation_world.hpp"
 #include "sim/policies.hpp"
 
-namespace sanrl::sim {
+namespace sanrl::experiments {
 
-// A 95 % confidence interval, normal approximation: mean ± 1.96 sd / √n.
-struct Interval {
-  double low = 0, high = 0;
-};
+using sim::FixedPolicyKind;
+using sim::Map;
+using sim::Outcome;
 
 // One test episode of a fixed policy. A fixed policy ignores the priorities, so its
 // reward components (and everything else here) do not depend on them: one run of
@@ -35,6 +35,9 @@ struct PolicyEpisode {
 
 // Episode i is run with agent::run_episode in EpisodeMode::test, seeded mix_seed(seed, i),
 // with the built-in network "navigation".
+// The reward of each episode under the priorities (one per goal): the components combined.
+std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities);
+
 std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
                                       std::uint64_t seed);
 
@@ -45,9 +48,7 @@ struct EvaluationResult {
   std::uint64_t seed = 0;
   std::vector<std::string> goals;  // the navigation network's: reach_target, stay_safe
   std::vector<double> priorities;  // by goal
-  double mean_reward = 0;
-  double reward_sd = 0;
-  Interval ci95;                        // of the mean reward
+  Estimate reward;                      // mean ± 1.96 sd / √n (two_pass_estimate)
   std::vector<double> mean_components;  // by goal
   double death_rate = 0, reach_rate = 0, timeout_rate = 0;
   double mean_time = 0;          // s, over all episodes
@@ -71,9 +72,7 @@ EvaluationResult evaluate_policy(const Map& map, FixedPolicyKind policy, std::ve
 // A = always-go (Figure 5a) and B = hide-when-enemy (Figure 5b) on the same episode seeds.
 struct PolicyComparison {
   EvaluationResult a, b;
-  double difference = 0;     // mean over episodes of R_B(i) − R_A(i)
-  double difference_sd = 0;  // of the per-episode differences
-  Interval ci95;             // of the mean difference
+  Estimate difference;  // of R_B(i) − R_A(i) over the episodes
 };
 
 PolicyComparison compare_policies(const Map& map, std::vector<double> priorities, std::size_t episodes,
@@ -103,9 +102,8 @@ struct ExpectedOutcome {
 ExpectedOutcome expected_outcome(const Map& map, FixedPolicyKind policy, std::vector<double> priorities,
                                  std::size_t max_branches = 1U << 16);
 
-nlohmann::json to_json(const Interval& interval);
 nlohmann::json to_json(const EvaluationResult& result);
 nlohmann::json to_json(const PolicyComparison& comparison);
 nlohmann::json to_json(const ExpectedOutcome& outcome);
 
-}  // namespace sanrl::sim
+}  // namespace sanrl::experiments

@@ -16,11 +16,12 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/evaluate.hpp"
+#include "experiments/evaluate.hpp"
 
 namespace {
 
-using namespace sanrl::sim;
+using namespace sanrl::experiments;
+using sanrl::sim::builtin_map;
 
 const std::vector<double> k_equal = {1.0, 1.0};
 const std::vector<double> k_target_first = {1.1, 1.0};  // reach_target, stay_safe
@@ -58,13 +59,13 @@ TEST(Calibration, TheSampledPairedEstimateAgreesWithTheExactValue) {
   for (const auto& c : sampled) {
     const auto a = expected_outcome(paper, FixedPolicyKind::always_go, c.a.priorities);
     const auto b = expected_outcome(paper, FixedPolicyKind::hide_when_enemy, c.b.priorities);
-    EXPECT_NEAR(c.a.mean_reward, a.reward, 3.29 * c.a.reward_sd / root_n);
-    EXPECT_NEAR(c.b.mean_reward, b.reward, 3.29 * c.b.reward_sd / root_n);
-    EXPECT_NEAR(c.difference, b.reward - a.reward, 3.29 * c.difference_sd / root_n)
+    EXPECT_NEAR(c.a.reward.mean, a.reward, 3.29 * c.a.reward.sd / root_n);
+    EXPECT_NEAR(c.b.reward.mean, b.reward, 3.29 * c.b.reward.sd / root_n);
+    EXPECT_NEAR(c.difference.mean, b.reward - a.reward, 3.29 * c.difference.sd / root_n)
         << "priorities " << c.a.priorities[0] << " : " << c.a.priorities[1];
     EXPECT_NEAR(c.a.death_rate, a.death_rate, 3.29 * std::sqrt(a.death_rate * (1 - a.death_rate)) / root_n);
     // The exact sd of one episode's reward is what the sample shows.
-    EXPECT_NEAR(c.a.reward_sd, a.reward_sd, 0.01);
+    EXPECT_NEAR(c.a.reward.sd, a.reward_sd, 0.01);
   }
 }
 
@@ -74,10 +75,10 @@ TEST(Calibration, TheCriteriaHoldWithPairedConfidenceOver100000EpisodesPerPolicy
 #else
   const auto c = compare_policies(*builtin_map("paper"), {k_equal, k_target_first}, 100'000, k_seed);
   // 1.0 : 1.0: R(B) − R(A) > 0 and < 0.02, with 95 % confidence.
-  EXPECT_GT(c[0].ci95.low, 0.0) << "R(B) - R(A) = " << c[0].difference;
-  EXPECT_LT(c[0].ci95.high, 0.02) << "R(B) - R(A) = " << c[0].difference;
+  EXPECT_GT(c[0].difference.low, 0.0) << "R(B) - R(A) = " << c[0].difference.mean;
+  EXPECT_LT(c[0].difference.high, 0.02) << "R(B) - R(A) = " << c[0].difference.mean;
   // 1.1 : 1.0: R(A) − R(B) > 0, with 95 % confidence.
-  EXPECT_LT(c[1].ci95.high, 0.0) << "R(B) - R(A) = " << c[1].difference;
+  EXPECT_LT(c[1].difference.high, 0.0) << "R(B) - R(A) = " << c[1].difference.mean;
 #endif
 }
 

@@ -1,4 +1,4 @@
-#include "sim/svg.hpp"
+#include "experiments/render/svg.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <limits>
 #include <sstream>
 
-namespace sanrl::sim::svg {
+namespace sanrl::experiments::svg {
 namespace {
 
 std::string num(double v) {
@@ -143,7 +143,7 @@ std::string line_chart(const Chart& c) {
   return o.str();
 }
 
-std::string map_figure(const std::string& title, const Map& map, const std::vector<Trajectory>& paths) {
+std::string map_figure(const std::string& title, const sim::Map& map, const std::vector<Trajectory>& paths) {
   double x0 = std::min(map.start.x, map.target.x), x1 = std::max(map.start.x, map.target.x);
   double y0 = std::min(map.start.y, map.target.y), y1 = std::max(map.start.y, map.target.y);
   for (const auto& e : map.enemies) {
@@ -216,4 +216,4 @@ std::string map_figure(const std::string& title, const Map& map, const std::vect
   return o.str();
 }
 
-}  // namespace sanrl::sim::svg
+}  // namespace sanrl::experiments::svg
