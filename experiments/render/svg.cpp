@@ -44,8 +44,19 @@ double nice_step(double span, int ticks) {
   return 10 * magnitude;
 }
 
+// Width of a text in px, from its characters (UTF-8 code points): wider than a sans-serif
+// font's average glyph, so a figure sized by it clips none of its text.
+double text_width(const std::string& s, double font_size) {
+  std::size_t n = 0;
+  for (const char c : s) n += (static_cast<unsigned char>(c) & 0xC0U) != 0x80U;
+  return static_cast<double>(n) * font_size * 0.62;
+}
+
+// The chart's plot is 500 x 365 px; the legend column on its right and the figure grow to
+// fit the longest label and the title.
 constexpr double k_width = 760, k_height = 460;
 constexpr double k_left = 70, k_right = 190, k_top = 40, k_bottom = 55;
+constexpr double k_legend_text = 44, k_legend_row = 20, k_margin = 10;
 
 }  // namespace
 
@@ -75,13 +86,20 @@ std::string line_chart(const Chart& c) {
   y0 -= pad;
   y1 += pad;
 
-  const double pw = k_width - k_left - k_right, ph = k_height - k_top - k_bottom;
+  double legend_width = 0;
+  for (const auto& l : c.levels) legend_width = std::max(legend_width, text_width(l.label, 12));
+  for (const auto& s : c.series) legend_width = std::max(legend_width, text_width(s.label, 12));
+  const double right = std::max(k_right, std::ceil(k_legend_text + legend_width + k_margin));
+  const double width = std::max({k_width - k_right + right, std::ceil(k_left + text_width(c.title, 15) + k_margin)});
+  const auto entries = static_cast<double>(c.levels.size() + c.series.size());
+  const double height = std::max(k_height, std::ceil(k_top + k_margin + k_legend_row * entries + k_margin));
+  const double pw = width - k_left - right, ph = k_height - k_top - k_bottom;
   auto px = [&](double x) { return k_left + (x - x0) / (x1 - x0) * pw; };
   auto py = [&](double y) { return k_top + (y1 - y) / (y1 - y0) * ph; };
 
   std::ostringstream o;
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << k_width << "\" height=\"" << k_height
-    << "\" viewBox=\"0 0 " << k_width << " " << k_height << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+    << "\" viewBox=\"0 0 " << width << " " << height << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     << "<text x=\"" << k_left << "\" y=\"24\" font-size=\"15\" font-weight=\"bold\">" << escape(c.title) << "</text>\n";
   // Grid and ticks.
@@ -107,8 +125,9 @@ std::string line_chart(const Chart& c) {
   auto legend = [&](const std::string& label, const std::string& color, bool dashed) {
     o << "<line x1=\"" << k_left + pw + 14 << "\" y1=\"" << legend_y << "\" x2=\"" << k_left + pw + 38 << "\" y2=\""
       << legend_y << "\" stroke=\"" << color << "\" stroke-width=\"2\"" << (dashed ? " stroke-dasharray=\"6 4\"" : "")
-      << "/>\n<text x=\"" << k_left + pw + 44 << "\" y=\"" << legend_y + 4 << "\">" << escape(label) << "</text>\n";
-    legend_y += 20;
+      << "/>\n<text x=\"" << k_left + pw + k_legend_text << "\" y=\"" << legend_y + 4 << "\">" << escape(label)
+      << "</text>\n";
+    legend_y += k_legend_row;
   };
 
   for (const auto& l : c.levels) {
@@ -118,9 +137,11 @@ std::string line_chart(const Chart& c) {
   }
   if (c.marker_x) {
     o << "<line x1=\"" << num(px(*c.marker_x)) << "\" y1=\"" << k_top << "\" x2=\"" << num(px(*c.marker_x))
-      << "\" y2=\"" << k_top + ph << "\" stroke=\"#d62728\" stroke-dasharray=\"2 3\"/>\n<text x=\""
-      << num(px(*c.marker_x) + 4) << "\" y=\"" << k_top + 14 << "\" fill=\"#d62728\">" << escape(c.marker_label)
-      << "</text>\n";
+      << "\" y2=\"" << k_top + ph << "\" stroke=\"#d62728\" stroke-dasharray=\"2 3\"/>\n";
+    // Right of the line, or left of it where the figure ends first.
+    const bool left_of = px(*c.marker_x) + 4 + text_width(c.marker_label, 12) > width;
+    o << "<text x=\"" << num(px(*c.marker_x) + (left_of ? -4 : 4)) << "\" y=\"" << k_top + 14 << "\""
+      << (left_of ? " text-anchor=\"end\"" : "") << " fill=\"#d62728\">" << escape(c.marker_label) << "</text>\n";
   }
   for (const auto& s : c.series) {
     if (!s.low.empty() && s.low.size() == s.x.size() && s.high.size() == s.x.size()) {
@@ -165,7 +186,12 @@ std::string map_figure(const std::string& title, const sim::Map& map, const std:
   const double scale = plot_w / (x1 - x0);  // px per metre, the same on both axes
   const double plot_h = (y1 - y0) * scale;
   const double top = 40, left = 20, legend_h = 24.0 * static_cast<double>(paths.size() + 2);
-  const double width = left * 2 + plot_w, height = top + plot_h + legend_h + 30;
+  const std::string key =
+      "■ start, ● target (green), ● enemy: fire range (red), sensor range (orange, dashed); grid 5 m";
+  // As wide as the map, or as its widest text.
+  double text = std::max(text_width(title, 15), text_width(key, 12));
+  for (const auto& t : paths) text = std::max(text, 30 + text_width(t.label + " (× = hit)", 12));
+  const double width = std::max(left * 2 + plot_w, std::ceil(left * 2 + text)), height = top + plot_h + legend_h + 30;
   auto px = [&](double x) { return left + (x - x0) * scale; };
   auto py = [&](double y) { return top + (y1 - y) * scale; };  // y up, as on a map
 
@@ -210,8 +236,7 @@ std::string map_figure(const std::string& title, const sim::Map& map, const std:
       << "\">" << escape(t.label) << " (× = hit)</text>\n";
     ly += 22;
   }
-  o << "<text x=\"" << left << "\" y=\"" << num(ly + 4)
-    << "\">■ start, ● target (green), ● enemy: fire range (red), sensor range (orange, dashed); grid 5 m</text>\n";
+  o << "<text x=\"" << left << "\" y=\"" << num(ly + 4) << "\">" << key << "</text>\n";
   o << "</svg>\n";
   return o.str();
 }
