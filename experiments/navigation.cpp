@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <tuple>
 
 #include "agent/agent.hpp"
 #include "agent/network.hpp"
@@ -178,7 +179,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
         if (log.states[k] == enemy_state)
           level.enemy_target.add(std::pow(o.learner.gamma, static_cast<double>(log.states.size() - 1 - k)) * r.reward);
     }
-    o.report("reproduce: fixed policy " + std::string(k_policy_names[p]) + " evaluated over " +
+    o.note_progress("reproduce: fixed policy " + std::string(k_policy_names[p]) + " evaluated over " +
              std::to_string(o.policy_episodes) + " episodes");
   }
   result.bias.reward_gap = levels[1].reward(1, 1).mean - levels[0].reward(1, 1).mean;
@@ -225,7 +226,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     if (settled) curve.settled_by_episode = (*settled + 1) * o.block;
     curve.wasted_per_run = estimate_of(wasted);
     curve.idle_in_no_enemy_fraction = static_cast<double>(idles) / static_cast<double>(o.runs);
-    o.report("reproduce: " + std::string(k_learner_names[l]) + " trained, " + std::to_string(o.runs) + " runs of " +
+    o.note_progress("reproduce: " + std::string(k_learner_names[l]) + " trained, " + std::to_string(o.runs) + " runs of " +
              std::to_string(o.train_episodes) + " episodes");
   }
 
@@ -248,7 +249,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     }
     before.reach = wilson(reached, before.episodes);
   }
-  o.report("reproduce: before-learning baselines done");
+  o.note_progress("reproduce: before-learning baselines done");
 
   // ---- Figure 5: one trajectory of each fixed policy on paper ----
   for (std::size_t p = 0; p < 2; ++p) {
@@ -285,7 +286,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     TrajectoryRecorder rec_go(fig6.world);
     always.run_episode(fig6.world, fig6.binding, EpisodeMode::test, &rec_go);
     t.go = rec_go.path();
-    o.report("reproduce: transfer to fig6 done");
+    o.note_progress("reproduce: transfer to fig6 done");
   }
 
   // ---- §4.4: reconfiguration without retraining, and the sweep ----
@@ -377,7 +378,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
         result.sweep.push_back({l, g, p, p_target, p_safe, at, std::max(ra, rb), ra, rb});
       }
     }
-    o.report(std::string("reproduce: ") + k_swept_goals[g] + " sweep done");
+    o.note_progress(std::string("reproduce: ") + k_swept_goals[g] + " sweep done");
   }
   for (std::size_t l = 0; l < k_sweep_learners; ++l) {
     auto& s = result.summary[l];
@@ -394,7 +395,7 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   const double d_time = levels[0].mean_component(reach) - levels[1].mean_component(reach);
   const double d_health = levels[0].mean_component(safe) - levels[1].mean_component(safe);
   result.reward_flip = d_time != 0 ? -d_health / d_time : 0.0;
-  o.report("reproduce: reconfiguration sweep done");
+  o.note_progress("reproduce: reconfiguration sweep done");
   return result;
 }
 

@@ -86,9 +86,8 @@ OfficeResult run_office(const ReproduceOptions& o) {
   result.options = o;
   result.options.progress = nullptr;
   result.domain = sim::builtin_symbolic_domain("office").value();
-  sim::SymbolicDomain domain = result.domain;
-  if (o.omega) domain.network.params.omega = *o.omega;
-  result.domain = domain;
+  if (o.omega) result.domain.network.params.omega = *o.omega;
+  const auto& domain = result.domain;
   auto net = std::make_shared<const agent::SpreadingNetwork>(domain.network);
   const auto& network = net->network();
   result.omega = network.params.omega;
@@ -109,7 +108,7 @@ OfficeResult run_office(const ReproduceOptions& o) {
   for (std::size_t l = 0; l < k_office_learners; ++l) {
     trained[l] = train_runs(k_kinds[l], net, o.learner, o.runs, agent::mix_seed(o.seed, k_learning_stream), world,
                             binding, schedule);
-    o.report("reproduce office: " + std::string(k_names[l]) + " trained, " + std::to_string(o.runs) + " runs of " +
+    o.note_progress("reproduce office: " + std::string(k_names[l]) + " trained, " + std::to_string(o.runs) + " runs of " +
              std::to_string(o.train_episodes) + " episodes");
   }
   // The mean curve (over runs) of each learner; the best observed return is the best point of
@@ -206,8 +205,6 @@ OfficeResult run_office(const ReproduceOptions& o) {
   for (std::size_t s = 0; s < 2; ++s)
     for (auto& u : result.urgency) {
       const auto w = weights(u.p_mail, u.p_trash);
-      u.p_mail = w[mail];
-      u.p_trash = w[trash];
       for (std::size_t r = 0; r < o.runs; ++r) {
         const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream + 1), r);
         auto& learner = trained[k_office_sweepers[s]][r].agent->learner();
@@ -217,7 +214,7 @@ OfficeResult run_office(const ReproduceOptions& o) {
               world, mail, trash);
       }
     }
-  o.report("reproduce office: reconfiguration done");
+  o.note_progress("reproduce office: reconfiguration done");
   return result;
 }
 

@@ -30,7 +30,7 @@ struct ReproduceOptions {
   std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr
 
-  void report(const std::string& line) const {
+  void note_progress(const std::string& line) const {
     if (progress) progress(line);
   }
   // std::invalid_argument unless there is a run and the blocks divide the training.

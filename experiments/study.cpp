@@ -143,7 +143,7 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
   for (std::size_t l = 0; l < n_learners; ++l) {
     trained[l] = train_runs(learners[l].kind, learners[l].no_values ? net0 : net, learners[l].params, o.runs,
                             agent::mix_seed(o.seed, k_train_stream), world, bind, schedule, hooks);
-    o.report("study " + study.name + ": " + learners[l].name + " trained");
+    o.note_progress("study " + study.name + ": " + learners[l].name + " trained");
   }
 
   // The best reference on the very episodes of each run's final block: the learner's final
@@ -208,7 +208,7 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
       result.learners[l].eum += p.reward.back().mean / points;
     }
     result.points.push_back(std::move(p));
-    o.report("study " + study.name + ": point " + std::to_string(i + 1) + " of " + std::to_string(study.points.size()));
+    o.note_progress("study " + study.name + ": point " + std::to_string(i + 1) + " of " + std::to_string(study.points.size()));
   }
   for (std::size_t l = 0; l < n_learners; ++l) {
     result.learners[l].total_regret = estimate_of(total_regret[l]);
