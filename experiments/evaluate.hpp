@@ -1,7 +1,8 @@
 #pragma once
-// Measuring the two fixed policies of Figure 5 on a map (the navigation world's runner) (WORLD.md, "Calibration"): seeded
+// Measuring the two fixed policies of Figure 5 on a map (WORLD.md, "Calibration"): seeded
 // test episodes through agent::run_episode, means with 95 % confidence intervals, and the
-// paired difference R(B) − R(A) over the same episode seeds (common random numbers).
+// paired difference R(B) − R(A) over the same episode seeds (common random numbers). The
+// navigation world's runner for `sanrl evaluate`; the paper's experiments keep its episodes.
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -33,11 +34,11 @@ struct PolicyEpisode {
   std::size_t hits = 0;
 };
 
-// Episode i is run with agent::run_episode in EpisodeMode::test, seeded mix_seed(seed, i),
-// with the built-in network "navigation".
 // The reward of each episode under the priorities (one per goal): the components combined.
 std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities);
 
+// Episode i is run with agent::run_episode in EpisodeMode::test, seeded mix_seed(seed, i),
+// with the built-in network "navigation".
 std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
                                       std::uint64_t seed);
 
