@@ -20,7 +20,7 @@
 #include "agent/network.hpp"
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
-#include "cli/version.hpp"
+#include "common/version.hpp"
 #include "experiments/evaluate.hpp"
 #include "experiments/reproduce.hpp"
 #include "sim/map.hpp"
@@ -76,23 +76,7 @@ agent::Network load_network(const std::string& path) {
   return std::move(network).value();
 }
 
-}  // namespace
-
-sim::Map load_map(const std::string& path) {
-  auto builtin = sim::builtin_map(path);
-  if (builtin && !std::filesystem::exists(path)) return *builtin;
-  if (!std::filesystem::exists(path) && path.find('/') == std::string::npos &&
-      path.find(".json") == std::string::npos) {
-    std::string names;
-    for (const auto& n : sim::builtin_map_names()) names += (names.empty() ? "" : ", ") + n;
-    throw UsageError("--map: no built-in map \"" + path + "\" (built in: " + names + ") and no such file");
-  }
-  auto map = sim::parse_map(read_file("--map", path));
-  if (!map) throw UsageError(path + ": " + map.error().what());
-  return std::move(map).value();
-}
-
-namespace {
+using sim::load_map;  // --map, shared with sanrl-simbot
 
 // Parses a subcommand's options; returns false when --help was printed.
 bool parse_options(const std::vector<std::string>& args, const po::options_description& desc,
@@ -115,7 +99,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   std::string seed_text = "0";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")(
-      "network", po::value(&network_path)->required(), "network file (JSON, ALGORITHM.md §1)")(
+      "network", po::value(&network_path)->required(), "network file (JSON, docs/algorithm.md §1)")(
       "state", po::value(&state_text)->required(),
       "the state: true conditions, comma-separated ('Enemy' or 'Enemy,!AtTarget'); the others are false")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default: the network's)")(

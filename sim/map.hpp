@@ -1,5 +1,5 @@
 #pragma once
-// The navigation world's maps (WORLD.md): every number of the world is a field of the map
+// The navigation world's maps (docs/navigation-world.md): every number of the world is a field of the map
 // JSON, so users can write their own; `paper` and `fig6` are built in.
 #include <optional>
 #include <string>
@@ -54,9 +54,13 @@ agent::Result<Map> parse_map(std::string_view json_text);
 agent::Result<Map> map_from_json(const nlohmann::json& document);
 nlohmann::json to_json(const Map& map);
 
-// Built-in maps by name: "paper" (WORLD.md) and "fig6" (the transfer map, several enemies).
+// Built-in maps by name: "paper" (the calibrated map of §4.1) and "fig6" (the transfer map, several enemies).
 std::optional<Map> builtin_map(std::string_view name);
 std::vector<std::string> builtin_map_names();
+
+// What a program's --map names: a map file, or the name of a built-in map. The one function
+// here that reads a file; UsageError (common/usage_error.hpp) names --map or the file.
+Map load_map(const std::string& path);
 
 // The paper's network (goals reach_target on AtTarget and stay_safe on !Enemy), as JSON text.
 std::string_view builtin_network_json(std::string_view name);  // empty if unknown

@@ -17,6 +17,7 @@ file(GLOB sim_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*_t
 if(sim_test_sources)
   add_executable(sim_tests ${sim_test_sources})
   target_link_libraries(sim_tests PRIVATE sanrl::sim GTest::gtest_main sanrl_options)
+  target_compile_definitions(sim_tests PRIVATE SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(sim_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
@@ -37,6 +38,12 @@ gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST)
 add_executable(server_tests server/stream_channel_test.cpp server/shared_state_test.cpp)
 target_link_libraries(server_tests PRIVATE sanrl::server GTest::gtest_main sanrl_options)
 gtest_discover_tests(server_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
+
+# The REST contract in one process: the router and the agent host over a temporary store,
+# with a test executor and frame sink; no socket, no sanrld.
+add_executable(router_tests api/router_test.cpp)
+target_link_libraries(router_tests PRIVATE sanrl::api sanrl::robot_kind sanrl_test_support GTest::gtest_main sanrl_options)
+gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST)
 
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)

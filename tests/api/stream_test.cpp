@@ -114,7 +114,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
   ASSERT_TRUE(runs_only.until([&](const json& f) {
     runs_only_types.insert(f["type"].get<std::string>());
     return run_ended(f, run_id);
-  }, 120s)) << runs_only.recent();
+  }, 120s));
   EXPECT_EQ(runs_only_types, std::set<std::string>{"run"});
 
   Coverage b;
@@ -125,7 +125,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
     b.add(f);
     if (f["type"] == "episodes") batch = f;
     return run_ended(f, run_id);
-  }, 120s)) << batched.recent();
+  }, 120s));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   EXPECT_EQ(batched_types, (std::set<std::string>{"episodes", "run"}));
   EXPECT_TRUE(b.ordered);
@@ -145,7 +145,7 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
     every_types.insert(f["type"].get<std::string>());
     e.add(f);
     return run_ended(f, run_id);
-  }, 120s)) << every.recent();
+  }, 120s));
   EXPECT_TRUE(e.ordered);
   EXPECT_EQ(e.next, 2000);
   EXPECT_GT(e.frames, 0) << "episodes one by one while it keeps up";
@@ -153,44 +153,54 @@ TEST(Stream, TypesAndRatesShapeWhatEachClientGets) {
   EXPECT_EQ(d.get(base + "/episodes").json()["total"], 2000);
 }
 
-// A client that reads slowly is sent less: coarser batches, fewer ticks. It stays connected,
-// sees the whole run, and a client that keeps up gets every episode one by one.
+// Two clients of every episode, one by one while they keep up. The one that reads slowly (a
+// small socket buffer, one frame while the other is read for 50 ms) is sent less, not
+// dropped: once behind, its episodes come merged into batches that still cover every one,
+// and it stays connected; the one that keeps up gets each episode. Which frames are merged or
+// kept for a slow client is the stream channel's policy, unit-tested at length in
+// tests/server/stream_channel_test.cpp; here it is behind a real socket, over a short run.
 TEST(Stream, ASlowClientIsThinnedAndStaysConnected) {
   TempDir dir;
   Daemon d(dir.path() + "/sanrl.db", {"--stream-timeout", "300"});
   const auto id = create_agent(d);
   const auto base = "/v1/agents/" + std::to_string(id);
-  StreamClient slow(d.port(), base + "/stream?tick_hz=60&episode_hz=60");
+  StreamClient slow(d.port(), base + "/stream?tick_hz=60&episode_hz=0", 1024);
   StreamClient reader(d.port(), base + "/stream?episode_hz=0");
-  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 3000}});
+  constexpr std::int64_t k_episodes = 300;
+  const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", k_episodes}});
   ASSERT_EQ(run.status, 202);
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  Coverage r;
-  ASSERT_TRUE(reader.until([&](const json& f) {
-    r.add(f);
-    return run_ended(f, run_id);
-  }, 120s)) << reader.recent();
-  EXPECT_TRUE(r.ordered);
-  EXPECT_EQ(r.next, 3000);
-  // The slow one takes a frame every 50 ms through the run; then it reads what is left.
-  Coverage s;
-  int ticks = 0, frames = 0;
-  for (int i = 0; i < 60; ++i) {
-    auto f = slow.next(5s);
+  Coverage r, s;
+  bool reader_done = false, slow_done = false;
+  int slow_frames = 0;
+  for (int i = 0; i < 5000 && !slow_done; ++i) {
+    if (!reader_done) {
+      (void)reader.until([&](const json& f) {
+        r.add(f);
+        return reader_done = run_ended(f, run_id);
+      }, 50ms);
+    }
+    auto f = slow.next(10s);
     ASSERT_TRUE(f) << slow.recent();
-    ++frames;
+    ++slow_frames;
     s.add(*f);
-    if ((*f)["type"] == "tick") ++ticks;
-    std::this_thread::sleep_for(50ms);
+    slow_done = run_ended(*f, run_id);
   }
-  ASSERT_TRUE(slow.until([&](const json& f) {
-    s.add(f);
-    return run_ended(f, run_id);
-  }, 60s)) << slow.recent();
+  ASSERT_TRUE(slow_done) << slow.recent();
+  if (!reader_done) {
+    ASSERT_TRUE(reader.until([&](const json& f) {
+      r.add(f);
+      return run_ended(f, run_id);
+    }, 60s));
+  }
+  EXPECT_TRUE(r.ordered);
+  EXPECT_EQ(r.next, k_episodes);
+  EXPECT_GT(r.frames, 0) << "episodes one by one while it keeps up";
   EXPECT_FALSE(slow.closed());
   EXPECT_TRUE(s.ordered);
-  EXPECT_EQ(s.next, 3000) << "its batches still cover every episode";
-  EXPECT_LT(s.batches, 3000);
+  EXPECT_EQ(s.next, k_episodes) << "its batches still cover every episode";
+  EXPECT_GT(s.batches, 0) << "once behind, its episodes are merged (" << slow_frames << " frames)";
+  EXPECT_LT(s.frames, k_episodes);
   EXPECT_EQ(metric(d, "sanrl_stream_clients_closed_total{reason=\"slow\"}"), 0);
   EXPECT_EQ(metric(d, "sanrl_stream_clients_closed_total{reason=\"stalled\"}"), 0);
   EXPECT_EQ(metric(d, "sanrl_websocket_clients"), 2) << "both still connected";
@@ -227,8 +237,7 @@ TEST(Stream, AClientThatNeverReadsIsClosedWithinTheTimeout) {
   EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 1; }));
   // The reader is still served, the run still runs.
   const auto before = d.get(base + "/runs/" + std::to_string(run_id)).json()["completed"].get<std::int64_t>();
-  ASSERT_TRUE(reader.until([&](const json& f) { return f["type"] == "episodes" && f["last"] > before; }, 30s))
-      << reader.recent();
+  ASSERT_TRUE(reader.until([&](const json& f) { return f["type"] == "episodes" && f["last"] > before; }, 30s));
   EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run_id)).json()["status"], "running");
   EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run_id)).status, 202);
   EXPECT_EQ(d.wait_run(id, run_id)["status"], "cancelled");
@@ -285,11 +294,14 @@ TEST(Stream, AClientThatHalfClosesIsLetGo) {
   ASSERT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 3; }));
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
-  std::this_thread::sleep_for(1500ms);  // their buffers fill: the server has writes waiting
+  // The run goes on until their buffers are full and the server has writes waiting: the
+  // frames of 500 episodes are far more than a socket of 1 KiB that nobody reads takes.
+  const auto run_path = base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>());
+  ASSERT_TRUE(eventually([&] { return d.get(run_path).json()["completed"].get<std::int64_t>() >= 500; }, 60s));
   for (auto& socket : gone) socket.shutdown(boost::asio::ip::tcp::socket::shutdown_send);
   EXPECT_TRUE(eventually([&] { return metric(d, "sanrl_websocket_clients") == 0; }, 10s))
       << "a stream timeout of 60 s, and yet they are gone at once";
-  EXPECT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
+  EXPECT_EQ(d.request("DELETE", run_path).status, 202);
 }
 
 // A client that talks: a message over 4 KiB ends its stream (1009, message too big, when the
@@ -320,7 +332,7 @@ TEST(Stream, ADaemonStoppingSendsEachClientItsRunsEndAndCloses) {
   StreamClient quiet(d.port(), base + "/stream?types=run");
   const auto run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
-  ASSERT_TRUE(busy.until([](const json& f) { return f["type"] == "episodes"; }, 30s)) << busy.recent();
+  ASSERT_TRUE(busy.until([](const json& f) { return f["type"] == "episodes"; }, 30s));
   d.signal(SIGTERM);
   for (auto* client : {&busy, &quiet}) {
     std::optional<json> last_run;
@@ -365,7 +377,7 @@ TEST(Stream, EveryDecisionForAClientThatAsks) {
     if (f["type"] == "decision") ++decisions;
     if (f["type"] == "episode") episode = f;
     return !episode.is_null();
-  }, 60s)) << all.recent();
+  }, 60s));
   EXPECT_EQ(decisions, episode["decisions"]) << "one frame per decision of the episode";
 }
 
