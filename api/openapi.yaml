@@ -203,7 +203,7 @@ paths:
     get:
       tags: [maps]
       operationId: listMaps
-      summary: All maps, built-in ones (`paper`, `fig6`) first
+      summary: All maps, built-in ones (`paper`, `fig6`, `ambush`) first
       security: []
       responses:
         '200':

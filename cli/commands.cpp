@@ -150,7 +150,7 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   std::string seed_text = "1";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("map", po::value(&map_name)->required(),
-                                                   "a built-in map (paper, fig6) or a map file")(
+                                                   "a built-in map (paper, fig6, ambush) or a map file")(
       "policy", po::value(&policy_name)->required(), "always-go | hide-when-enemy")(
       "episodes", po::value(&episodes)->default_value(10000), "test episodes, 1 to 10000000")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default 1.0 each)")(

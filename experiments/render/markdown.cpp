@@ -60,7 +60,7 @@ std::string markdown(const NavigationResult& r) {
         "wastes time looks better to Q-learning than one that makes progress: idling in {} (Hide, not executable) has "
         "the target gamma * max Q({}, .), closer to 0 than the reward GoToTarget leads to. So the baseline learns to idle "
         "until the time limit in many runs, and its test reward stays below both fixed policies. The paper saw "
-        "Q-learning \"quickly learn\" that Hide was not valuable; under the reward as WORLD.md reads it, it does not.\n\n";
+        "Q-learning \"quickly learn\" that Hide was not valuable; under this world's reward (docs/navigation-world.md), it does not.\n\n";
   md << "## Reconfiguration sweeps\n\nEach goal's priority from 0.5 to 2.0, the other at 1.0. san-rl and "
         "san-rl-vector (one value per goal, combined under the current priorities) are trained once at 1:1; "
         "san-rl and a Q-learner are also retrained at each point, with the reward of that point (the Q-learner "

@@ -199,7 +199,7 @@ TEST(ReproduceOffice, OmegaWeighsTheLearnedValues) {
   }
 }
 
-// The paper's four claims (ALGORITHM.md §6) on the default run: 30 runs, seed 1. It takes
+// The paper's four claims (docs/algorithm.md; README, "The paper's experiments") on the default run: 30 runs, seed 1. It takes
 // seconds optimised and minutes in a Debug or sanitizer build, so it runs in the release
 // suite (the README's test command runs that too).
 // The default run, made once for the tests that read it.
