@@ -3,8 +3,8 @@
 // glyph of a sans-serif font, so a text that passes here is not clipped in a browser.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <optional>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -20,17 +20,27 @@ using namespace sanrl::experiments;
 
 constexpr double k_char_width = 0.6;  // of the font size
 
+// An attribute's text in a tag (` name="…"`), if it is there. Plain string search: the
+// renderers write one attribute per name, always double-quoted.
+std::optional<std::string> attribute_text(const std::string& tag, const std::string& name) {
+  const std::string key = name + "=\"";
+  for (auto at = tag.find(key); at != std::string::npos; at = tag.find(key, at + 1)) {
+    if (at == 0 || (tag[at - 1] != ' ' && tag[at - 1] != '\n' && tag[at - 1] != '\t')) continue;
+    const auto begin = at + key.size(), end = tag.find('"', begin);
+    if (end == std::string::npos) return std::nullopt;
+    return tag.substr(begin, end - begin);
+  }
+  return std::nullopt;
+}
+
 std::optional<double> attribute(const std::string& tag, const std::string& name) {
-  const std::regex re("\\s" + name + "=\"([^\"]*)\"");
-  std::smatch m;
-  if (!std::regex_search(tag, m, re)) return std::nullopt;
-  return std::stod(m[1].str());
+  const auto text = attribute_text(tag, name);
+  if (!text) return std::nullopt;
+  return std::stod(*text);
 }
 
 std::string string_attribute(const std::string& tag, const std::string& name) {
-  const std::regex re("\\s" + name + "=\"([^\"]*)\"");
-  std::smatch m;
-  return std::regex_search(tag, m, re) ? m[1].str() : "";
+  return attribute_text(tag, name).value_or("");
 }
 
 // Characters as a reader sees them: entities are one, UTF-8 sequences are one.
@@ -52,14 +62,19 @@ std::size_t characters(const std::string& s) {
 // Every <text> of the figure, each a failure message when it sticks out.
 std::vector<std::string> overflows(const std::string& svg) {
   std::vector<std::string> out;
-  std::smatch root;
-  if (!std::regex_search(svg, root, std::regex("<svg[^>]*>"))) return {"no <svg> element"};
-  const std::string root_tag = root.str();
+  const auto root_at = svg.find("<svg");
+  const auto root_end = root_at == std::string::npos ? std::string::npos : svg.find('>', root_at);
+  if (root_end == std::string::npos) return {"no <svg> element"};
+  const std::string root_tag = svg.substr(root_at, root_end + 1 - root_at);
   const double width = attribute(root_tag, "width").value_or(0), height = attribute(root_tag, "height").value_or(0);
   const double base_size = attribute(root_tag, "font-size").value_or(16);
-  const std::regex text_re("(<text[^>]*>)([^<]*)</text>");
-  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), text_re); it != std::sregex_iterator(); ++it) {
-    const std::string tag = (*it)[1].str(), content = (*it)[2].str();
+  for (auto at = svg.find("<text", root_end); at != std::string::npos; at = svg.find("<text", at + 1)) {
+    const auto tag_end = svg.find('>', at), close = svg.find("</text>", at);
+    if (tag_end == std::string::npos || close == std::string::npos || close < tag_end) {
+      out.push_back("a <text> element that does not close");
+      break;
+    }
+    const std::string tag = svg.substr(at, tag_end + 1 - at), content = svg.substr(tag_end + 1, close - tag_end - 1);
     const double size = attribute(tag, "font-size").value_or(base_size);
     const double w = static_cast<double>(characters(content)) * size * k_char_width;
     const std::string anchor = string_attribute(tag, "text-anchor");
@@ -67,11 +82,12 @@ std::vector<std::string> overflows(const std::string& svg) {
     const double after = w - before;
     double x = 0, y = 0;
     bool vertical = false;
-    std::smatch t;
     const std::string transform = string_attribute(tag, "transform");
-    if (std::regex_search(transform, t, std::regex("translate\\(([-0-9.]+),\\s*([-0-9.]+)\\)"))) {
-      x = std::stod(t[1].str());
-      y = std::stod(t[2].str());
+    if (const auto t = transform.find("translate("); t != std::string::npos) {
+      char* rest = nullptr;
+      x = std::strtod(transform.c_str() + t + 10, &rest);
+      while (*rest == ',' || *rest == ' ') ++rest;
+      y = std::strtod(rest, nullptr);
       vertical = transform.find("rotate(-90)") != std::string::npos;
     } else {
       x = attribute(tag, "x").value_or(0);
