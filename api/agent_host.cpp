@@ -25,12 +25,6 @@ void put_learner_params(agent::LearnerKind kind, const agent::LearnerParams& par
   }
 }
 
-const agent::LearnerParamField* learner_field(std::string_view key) {
-  for (const auto& f : agent::learner_param_fields())
-    if (key == f.name) return &f;
-  return nullptr;
-}
-
 json entry(const storage::NamedDocument& d, const char* field) {
   return {{"name", d.name}, {"builtin", d.builtin}, {field, d.document}};
 }
@@ -108,7 +102,7 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the overrides.
   agent::LearnerParams params = agent::default_params(*kind);
   for (const auto& [key, value] : record.params.items()) {
-    if (const auto* f = learner_field(key)) {
+    if (const auto* f = learner_param_field(key)) {
       if (f->number) params.*(f->number) = value.get<double>();
       else params.*(f->flag) = value.get<bool>();
     } else {

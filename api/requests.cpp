@@ -12,12 +12,6 @@ namespace {
 using nlohmann::json;
 using agent::JsonChecker;
 
-const agent::LearnerParamField* learner_field(std::string_view key) {
-  for (const auto& f : agent::learner_param_fields())
-    if (key == f.name) return &f;
-  return nullptr;
-}
-
 bool is_spreading_param(std::string_view key) {
   return std::find(std::begin(k_spreading_params), std::end(k_spreading_params), key) != std::end(k_spreading_params);
 }
@@ -30,7 +24,7 @@ bool check_params(JsonChecker& check, const json& p, agent::LearnerKind kind, js
   out = json::object();
   for (const auto& [key, value] : p.items()) {
     const auto path = JsonChecker::child("params", key);
-    const auto* field = learner_field(key);
+    const auto* field = learner_param_field(key);
     if (!field && !is_spreading_param(key)) {
       std::string known;
       for (const auto& f : agent::learner_param_fields())
@@ -54,6 +48,12 @@ bool check_params(JsonChecker& check, const json& p, agent::LearnerKind kind, js
 }
 
 }  // namespace
+
+const agent::LearnerParamField* learner_param_field(std::string_view name) {
+  for (const auto& f : agent::learner_param_fields())
+    if (name == f.name) return &f;
+  return nullptr;
+}
 
 Expected<CreateAgentRequest> parse_create_agent(const json& body) {
   JsonChecker check;

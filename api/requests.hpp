@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,9 @@ inline constexpr std::int64_t k_max_run_episodes = 100000;
 // valid priority. An error names the field: path_prefix + goal.
 [[nodiscard]] std::optional<ApiError> apply_priorities(const agent::Network& network, const nlohmann::json& body,
                                                        const std::string& path_prefix, std::vector<double>& w);
+
+// A learner parameter by its documented name (agent::learner_param_fields), or nullptr.
+[[nodiscard]] const agent::LearnerParamField* learner_param_field(std::string_view name);
 
 // The spreading parameters an agent's params may override (the network's "params").
 inline constexpr const char* k_spreading_params[] = {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"};
