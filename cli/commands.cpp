@@ -126,21 +126,27 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   selector.situate(state.value(), priorities.value());
   agent::Rng rng(seed);
 
-  ordered_json report;
-  report["cycles"] = ordered_json::array();
+  // {"cycles": [...]}, written one cycle at a time: memory stays O(modules), not
+  // O(modules × cycles), and the bytes are those of the whole document dumped at once.
+  out << R"({"cycles":[)";
   for (long long k = 0; k < cycles; ++k) {
     selector.spread_cycle();
+    // Appended, not activation[name] = ...: an ordered_json object looks a key up by a linear
+    // search, which made a cycle O(modules²). Module names are unique (network_from_json).
     ordered_json activation = ordered_json::object();
+    auto& by_name = activation.get_ref<ordered_json::object_t&>();
+    by_name.reserve(net.modules.size());
     for (std::size_t x = 0; x < net.modules.size(); ++x)
-      activation[net.modules[x].name] = selector.activation()[static_cast<Eigen::Index>(x)];
+      by_name.emplace_back(net.modules[x].name, selector.activation()[static_cast<Eigen::Index>(x)]);
     auto check = selector.check_candidates(0.0, rng);
     ordered_json cycle;
     cycle["activation"] = std::move(activation);
     cycle["theta"] = check.theta;
     cycle["selected"] = check.selected ? ordered_json(net.modules[*check.selected].name) : ordered_json(nullptr);
-    report["cycles"].push_back(std::move(cycle));
+    if (k > 0) out << ',';
+    out << cycle.dump();
   }
-  out << report.dump() << "\n";
+  out << "]}\n";
   return k_exit_ok;
 }
 
