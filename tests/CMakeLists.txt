@@ -8,6 +8,7 @@ target_link_libraries(sanrl_test_support PUBLIC sanrl_options_public PRIVATE san
 # Engine suites against the agent library's public interface.
 add_executable(agent_tests
   agent/selection_test.cpp
+  agent/spreading_test.cpp
   agent/learner_test.cpp)
 target_link_libraries(agent_tests PRIVATE sanrl::agent GTest::gtest_main sanrl_options)
 gtest_discover_tests(agent_tests DISCOVERY_MODE PRE_TEST)
