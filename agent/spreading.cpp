@@ -8,12 +8,41 @@
 namespace sanrl::agent {
 namespace {
 
-using Triplet = Eigen::Triplet<double, std::int32_t>;
-
-std::int32_t idx(std::size_t i) { return static_cast<std::int32_t>(i); }
 Eigen::Index eix(std::size_t i) { return static_cast<Eigen::Index>(i); }
+std::uint32_t u32(std::size_t i) { return static_cast<std::uint32_t>(i); }
 
 double inverse(std::size_t count) { return count == 0 ? 0.0 : 1.0 / static_cast<double>(count); }
+
+// One list of every module (c_x, a_x or d_x) as rows.
+template <typename List>
+CompressedRows by_module(const std::vector<CompetenceModule>& modules, List list) {
+  CompressedRows rows;
+  for (const auto& m : modules) {
+    const auto& literals = list(m);
+    rows.index.insert(rows.index.end(), literals.begin(), literals.end());
+    rows.offset.push_back(u32(rows.index.size()));
+  }
+  return rows;
+}
+
+// The transpose, by counting: row j lists the modules whose list holds j, in module order.
+CompressedRows by_literal(const CompressedRows& modules, std::size_t literals) {
+  CompressedRows rows;
+  rows.offset.assign(literals + 1, 0);
+  for (auto j : modules.index) ++rows.offset[j + 1];
+  for (std::size_t j = 0; j < literals; ++j) rows.offset[j + 1] += rows.offset[j];
+  rows.index.resize(modules.index.size());
+  std::vector<std::uint32_t> fill(rows.offset.begin(), rows.offset.end() - 1);
+  for (std::size_t x = 0; x < modules.rows(); ++x)
+    for (auto j : modules.row(x)) rows.index[fill[j]++] = u32(x);
+  return rows;
+}
+
+std::vector<double> inverse_sizes(const CompressedRows& rows) {
+  std::vector<double> out(rows.rows());
+  for (std::size_t r = 0; r < rows.rows(); ++r) out[r] = inverse(rows.size(r));
+  return out;
+}
 
 }  // namespace
 
@@ -21,81 +50,46 @@ SpreadingNetwork::SpreadingNetwork(Network network) : net_(std::move(network)) {
   const std::size_t n = net_.modules.size();
   const std::size_t literals = literal_count();
 
-  std::vector<std::size_t> m_count(literals, 0), a_count(literals, 0), u_count(literals, 0);
-  for (const auto& x : net_.modules) {
-    for (auto j : x.pre) ++m_count[j];
-    for (auto j : x.add) ++a_count[j];
-    for (auto j : x.del) ++u_count[j];
-  }
-  inv_m_.resize(eix(literals));
-  inv_a_.resize(eix(literals));
-  inv_u_.resize(eix(literals));
-  for (std::size_t j = 0; j < literals; ++j) {
-    inv_m_[eix(j)] = inverse(m_count[j]);
-    inv_a_[eix(j)] = inverse(a_count[j]);
-    inv_u_[eix(j)] = inverse(u_count[j]);
-  }
-
-  std::vector<Triplet> pre, add, del, pre_t, add_t;
-  for (std::size_t x = 0; x < n; ++x) {
-    const auto& m = net_.modules[x];
-    for (auto j : m.pre) {
-      pre.emplace_back(idx(x), idx(j), inverse(m.pre.size()));
-      pre_t.emplace_back(idx(j), idx(x), 1.0);
-    }
-    for (auto j : m.add) {
-      add.emplace_back(idx(x), idx(j), inverse(m.add.size()));
-      add_t.emplace_back(idx(j), idx(x), 1.0);
-    }
-    for (auto j : m.del) del.emplace_back(idx(x), idx(j), inverse(m.del.size()));
-  }
-  auto build = [](SparseRows& mat, std::size_t rows, std::size_t cols, const std::vector<Triplet>& t) {
-    mat.resize(eix(rows), eix(cols));
-    mat.setFromTriplets(t.begin(), t.end());
-    mat.makeCompressed();
-  };
-  build(pre_by_module_, n, literals, pre);
-  build(add_by_module_, n, literals, add);
-  build(del_by_module_, n, literals, del);
-  build(pre_by_literal_, literals, n, pre_t);
-  build(add_by_literal_, literals, n, add_t);
-
-  // Modules by literal, to enumerate the module pairs that share a literal.
-  std::vector<std::vector<std::uint32_t>> in_pre(literals), in_add(literals), in_del(literals);
-  for (std::size_t x = 0; x < n; ++x) {
-    for (auto j : net_.modules[x].pre) in_pre[j].push_back(static_cast<std::uint32_t>(x));
-    for (auto j : net_.modules[x].add) in_add[j].push_back(static_cast<std::uint32_t>(x));
-    for (auto j : net_.modules[x].del) in_del[j].push_back(static_cast<std::uint32_t>(x));
-  }
+  pre_ = by_module(net_.modules, [](const CompetenceModule& m) -> const auto& { return m.pre; });
+  add_ = by_module(net_.modules, [](const CompetenceModule& m) -> const auto& { return m.add; });
+  del_ = by_module(net_.modules, [](const CompetenceModule& m) -> const auto& { return m.del; });
+  m_ = by_literal(pre_, literals);
+  a_ = by_literal(add_, literals);
+  u_ = by_literal(del_, literals);
+  inv_pre_ = inverse_sizes(pre_);
+  inv_add_ = inverse_sizes(add_);
+  inv_del_ = inverse_sizes(del_);
+  inv_m_ = inverse_sizes(m_);
+  inv_a_ = inverse_sizes(a_);
+  inv_u_ = inverse_sizes(u_);
 
   // Successor links x -> y for j ∈ a_x ∩ c_y (x ≠ y), counted for reporting only.
   {
     std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
     for (std::size_t j = 0; j < literals; ++j)
-      for (auto x : in_add[j])
-        for (auto y : in_pre[j])
+      for (auto x : a_.row(j))
+        for (auto y : m_.row(j))
           if (x != y) pairs.emplace_back(x, y);
     std::sort(pairs.begin(), pairs.end());
     successor_links_ = static_cast<std::size_t>(std::unique(pairs.begin(), pairs.end()) - pairs.begin());
   }
 
-  // Conflictor links x -> y for j ∈ c_x ∩ d_y (x ≠ y), with their literals.
+  // Conflictor links x -> y for j ∈ c_x ∩ d_y (x ≠ y), with their literals, keyed (y, x):
+  // ordered by the module they inhibit.
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<ConflictLiteral>> links;
   for (std::size_t j = 0; j < literals; ++j)
-    for (auto x : in_pre[j])
-      for (auto y : in_del[j])
-        if (x != y)
-          links[{x, y}].push_back(
-              {static_cast<LiteralIndex>(j), inv_u_[eix(j)] * inverse(net_.modules[y].del.size())});
+    for (auto x : m_.row(j))
+      for (auto y : u_.row(j))
+        if (x != y) links[{y, x}].push_back({static_cast<LiteralIndex>(j), inv_u_[j] * inv_del_[y]});
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::int32_t> link_index;
   for (const auto& [pair, lits] : links) {
     link_index[pair] = static_cast<std::int32_t>(conflicts_.size());
-    const auto begin = static_cast<std::uint32_t>(conflict_literals_.size());
+    const auto begin = u32(conflict_literals_.size());
     conflict_literals_.insert(conflict_literals_.end(), lits.begin(), lits.end());
-    conflicts_.push_back({pair.first, pair.second, begin, static_cast<std::uint32_t>(conflict_literals_.size()), -1});
+    conflicts_.push_back({pair.second, pair.first, begin, u32(conflict_literals_.size()), -1});
   }
   for (auto& link : conflicts_) {
-    auto it = link_index.find({link.y, link.x});
+    auto it = link_index.find({link.x, link.y});  // the link y -> x, keyed (x, y)
     if (it != link_index.end()) link.reverse = it->second;
   }
 
@@ -103,25 +97,22 @@ SpreadingNetwork::SpreadingNetwork(Network network) : net_(std::move(network)) {
     const auto& m = net_.modules[x];
     for (auto j : m.pre)
       if (std::find(m.add.begin(), m.add.end(), j) != m.add.end())
-        self_achieving_.push_back({static_cast<std::uint32_t>(x), j, inv_a_[eix(j)] * inverse(m.add.size())});
+        self_achieving_.push_back({u32(x), j, inv_a_[j] * inv_add_[x]});
   }
 }
 
 ActionSelector::ActionSelector(std::shared_ptr<const SpreadingNetwork> network) : net_(std::move(network)) {
   if (!net_) throw std::invalid_argument("ActionSelector needs a network");
   const auto n = eix(net_->module_count());
-  const auto literals = eix(net_->literal_count());
+  const auto literals = net_->literal_count();
   alpha_ = Eigen::VectorXd::Zero(n);
+  next_ = Eigen::VectorXd::Zero(n);
   executable_mask_ = Eigen::VectorXd::Zero(n);
-  non_executable_mask_ = Eigen::VectorXd::Ones(n);
   external_input_ = Eigen::VectorXd::Zero(n);
   self_backward_ = Eigen::VectorXd::Zero(n);
-  backward_gain_ = Eigen::VectorXd::Zero(literals);
-  forward_gain_ = Eigen::VectorXd::Zero(literals);
-  by_module_.resize(n);
-  spread_.resize(n);
-  by_literal_.resize(literals);
-  holds_.resize(literals);
+  backward_.assign(literals, 0.0);
+  forward_.assign(literals, 0.0);
+  conflict_offset_.assign(static_cast<std::size_t>(n) + 1, 0);
   reset();
 }
 
@@ -131,114 +122,137 @@ void ActionSelector::reset() {
 }
 
 void ActionSelector::situate(const State& s, std::span<const double> priorities, std::span<const double> q_row) {
-  const auto& net = net_->network();
+  const auto& links = *net_;
+  const auto& net = links.network();
   const auto& p = net.params;
   const std::size_t n = net.modules.size();
-  const std::size_t literals = net_->literal_count();
+  const std::size_t literals = links.literal_count();
   if (s.size() != net.conditions.size()) throw std::invalid_argument("state does not match the network");
   if (priorities.size() != net.goals.size()) throw std::invalid_argument("priorities do not match the goals");
   if (!q_row.empty() && q_row.size() != n) throw std::invalid_argument("Q row does not match the modules");
 
-  auto& holds = holds_;
-  for (std::size_t j = 0; j < literals; ++j) holds[eix(j)] = s.holds(static_cast<LiteralIndex>(j)) ? 1.0 : 0.0;
+  // Of each condition's two literals exactly one is false: c when c is false, !c when true.
+  false_literals_.clear();
+  for (std::size_t c = 0; c < net.conditions.size(); ++c) false_literals_.push_back(literal_of(c, s.condition(c)));
 
+  // Step 1, from the state: φ Σ_{j ∈ S ∩ c_x} 1/|M(j)|/|c_x|; and which modules are executable.
   executable_.clear();
   for (std::size_t x = 0; x < n; ++x) {
-    const bool e = net.executable(x, s);
-    executable_mask_[eix(x)] = e ? 1.0 : 0.0;
-    if (e) executable_.push_back(static_cast<std::uint32_t>(x));
+    double true_pre = 0;
+    bool executable = true;
+    for (auto j : links.pre_.row(x)) {
+      if (s.holds(j)) {
+        true_pre += links.inv_m_[j];
+      } else {
+        executable = false;
+      }
+    }
+    external_input_[eix(x)] = p.phi * true_pre * links.inv_pre_[x];
+    executable_mask_[eix(x)] = executable ? 1.0 : 0.0;
+    if (executable) executable_.push_back(u32(x));
   }
-  non_executable_mask_ = 1.0 - executable_mask_.array();
 
-  // Step 1, from the state: φ Σ_{j ∈ S ∩ c_x} 1/|M(j)|/|c_x|.
-  by_literal_ = p.phi * holds.cwiseProduct(net_->inv_m_);
-  external_input_.noalias() = net_->pre_by_module_ * by_literal_;
-
-  // Steps 2 and 3, from the goals and taken by the protected goals, scaled by priority.
-  auto& achieve = backward_gain_;  // borrowed as scratch; set for real below
-  auto& protect = forward_gain_;
-  achieve.setZero();
-  protect.setZero();
+  // Steps 2 and 3, from the goals and taken by the protected goals, scaled by priority:
+  // only the modules that achieve or undo a goal's literal are visited.
   for (std::size_t g = 0; g < net.goals.size(); ++g) {
-    const auto j = eix(net.goals[g].literal);
-    if (holds[j] != 0) {
-      protect[j] += priorities[g] * p.delta * net_->inv_u_[j];
+    const auto j = net.goals[g].literal;
+    if (s.holds(j)) {
+      const double taken = priorities[g] * p.delta * links.inv_u_[j];
+      for (auto y : links.u_.row(j)) external_input_[y] -= taken * links.inv_del_[y];
     } else {
-      achieve[j] += priorities[g] * p.zeta * net_->inv_a_[j];
+      const double given = priorities[g] * p.zeta * links.inv_a_[j];
+      for (auto y : links.a_.row(j)) external_input_[y] += given * links.inv_add_[y];
     }
   }
-  external_input_.noalias() += net_->add_by_module_ * achieve;
-  external_input_.noalias() -= net_->del_by_module_ * protect;
 
   // Step 7, from the learned value function.
   if (!q_row.empty())
     external_input_ += p.omega * Eigen::Map<const Eigen::VectorXd>(q_row.data(), eix(n));
 
-  // Steps 4 and 5 only spread for false literals.
-  backward_gain_ = (1.0 - holds.array()) * net_->inv_a_.array();
-  forward_gain_ = (p.phi / p.zeta) * (1.0 - holds.array()) * net_->inv_m_.array();
+  // Steps 4 and 5 only spread through false literals; the cycles write those and leave the
+  // true ones at 0.
+  backward_.assign(literals, 0.0);
+  forward_.assign(literals, 0.0);
 
-  // A non-executable module never spreads backward to itself. (An executable one has no
-  // false precondition, so step 5 never reaches itself.)
+  // A module never spreads backward to itself. (A false precondition makes it
+  // non-executable; an executable one has none, so step 5 never reaches itself.)
   self_backward_.setZero();
-  for (const auto& link : net_->self_achieving_)
-    if (non_executable_mask_[link.x] != 0 && holds[eix(link.j)] == 0) self_backward_[link.x] += link.weight;
+  for (const auto& link : links.self_achieving_)
+    if (!s.holds(link.j)) self_backward_[link.x] += link.weight;
 
   // Step 6: the conflictor links whose literal holds now, and which of them go both ways.
   auto& weight = conflict_weight_;
-  weight.assign(net_->conflicts_.size(), 0.0);
-  for (std::size_t k = 0; k < net_->conflicts_.size(); ++k) {
-    const auto& link = net_->conflicts_[k];
+  weight.assign(links.conflicts_.size(), 0.0);
+  for (std::size_t k = 0; k < links.conflicts_.size(); ++k) {
+    const auto& link = links.conflicts_[k];
     double w = 0;
     for (auto i = link.begin; i < link.end; ++i) {
-      const auto& cl = net_->conflict_literals_[i];
-      w += cl.weight * holds[eix(cl.j)];  // branch-free: holds is 0 or 1
+      const auto& cl = links.conflict_literals_[i];
+      if (s.holds(cl.j)) w += cl.weight;
     }
     weight[k] = w;
   }
   conflicts_.clear();
-  for (std::size_t k = 0; k < net_->conflicts_.size(); ++k) {
+  conflict_offset_.assign(n + 1, 0);
+  for (std::size_t k = 0; k < links.conflicts_.size(); ++k) {  // in order of y
     if (weight[k] == 0) continue;
-    const auto& link = net_->conflicts_[k];
+    const auto& link = links.conflicts_[k];
     const bool mutual = link.reverse >= 0 && weight[static_cast<std::size_t>(link.reverse)] != 0;
-    conflicts_.push_back({link.x, link.y, (p.delta / p.zeta) * weight[k], mutual});
+    conflicts_.push_back({link.x, mutual, (p.delta / p.zeta) * weight[k]});
+    ++conflict_offset_[link.y + 1];
   }
+  for (std::size_t y = 0; y < n; ++y) conflict_offset_[y + 1] += conflict_offset_[y];
 }
 
 void ActionSelector::spread_cycle() {
-  const auto& net = *net_;
-  const double pi = net.network().params.pi;
+  const auto& links = *net_;
+  const auto& p = links.network().params;
+  const std::size_t n = links.module_count();
+  const double* alpha = alpha_.data();  // the previous cycle's, read by every step
+  const double* executable = executable_mask_.data();
+  const double forward_gain = p.phi / p.zeta;
 
-  // Step 4, backward: a non-executable x gives α_x/|A(j)|/|a_y| to each y achieving one of
-  // its false preconditions j.
-  by_module_ = non_executable_mask_.cwiseProduct(alpha_);
-  by_literal_.noalias() = net.pre_by_literal_ * by_module_;
-  by_literal_.array() *= backward_gain_.array();
-  spread_.noalias() = net.add_by_module_ * by_literal_;
-  spread_ -= self_backward_.cwiseProduct(alpha_);
-
-  // Step 5, forward: an executable x gives α_x(φ/ζ)/|M(j)|/|c_y| to each y for the false
-  // preconditions j of y that x achieves.
-  by_module_ = executable_mask_.cwiseProduct(alpha_);
-  by_literal_.noalias() = net.add_by_literal_ * by_module_;
-  by_literal_.array() *= forward_gain_.array();
-  spread_.noalias() += net.pre_by_module_ * by_literal_;
-
-  // Step 6, inhibition, from the previous cycle's activations; when two modules conflict
-  // both ways only the stronger inhibits (both on a tie).
-  by_module_.setZero();
-  for (const auto& c : conflicts_) {
-    const double ax = alpha_[c.x];
-    const double ay = alpha_[c.y];
-    if (c.mutual && ax < ay) continue;
-    by_module_[c.y] += std::min(ax * c.weight, ay);
+  // Literal pass, over the false literals only.
+  // Step 4, backward: every x ∈ M(j) has j false, so is not executable; it wants j made true
+  // and gives α_x/|A(j)| to be shared by the modules that achieve j.
+  // Step 5, forward: every executable x ∈ A(j) gives α_x(φ/ζ)/|M(j)| to the modules that
+  // need j.
+  for (auto j : false_literals_) {
+    double wanting = 0;
+    for (auto x : links.m_.row(j)) wanting += alpha[x];
+    double achieving = 0;
+    for (auto x : links.a_.row(j)) achieving += executable[x] * alpha[x];
+    backward_[j] = wanting * links.inv_a_[j];
+    forward_[j] = achieving * forward_gain * links.inv_m_[j];
   }
 
-  // Step 8.
-  alpha_ += external_input_ + spread_ - by_module_;
-  alpha_ = alpha_.cwiseMax(0.0);
-  const double sum = alpha_.sum();
-  if (sum > 0) alpha_ *= static_cast<double>(alpha_.size()) * pi / sum;
+  // Module pass, fused: y takes its share 1/|a_y| of what its add list is wanted for (step
+  // 4, less its share to itself) and 1/|c_y| of what its preconditions are offered (step 5),
+  // loses to its active conflictor links (step 6), and is updated and clamped (step 8).
+  double sum = 0;
+  for (std::size_t y = 0; y < n; ++y) {
+    const double ay = alpha[y];
+    double back = 0;
+    for (auto j : links.add_.row(y)) back += backward_[j];
+    double fwd = 0;
+    for (auto j : links.pre_.row(y)) fwd += forward_[j];
+    double inhibition = 0;
+    for (auto k = conflict_offset_[y]; k < conflict_offset_[y + 1]; ++k) {
+      const auto& c = conflicts_[k];
+      const double ax = alpha[c.x];
+      // When two modules conflict both ways only the stronger inhibits (both on a tie).
+      const double taken = std::min(ax * c.weight, ay);
+      inhibition += c.mutual && ax < ay ? 0.0 : taken;
+    }
+    const double spread = back * links.inv_add_[y] - self_backward_[eix(y)] * ay + fwd * links.inv_pre_[y];
+    const double a = std::max(0.0, ay + external_input_[eix(y)] + spread - inhibition);
+    next_[eix(y)] = a;
+    sum += a;
+  }
+
+  // Step 8, normalised to the mean π.
+  alpha_.swap(next_);
+  if (sum > 0) alpha_ *= static_cast<double>(n) * p.pi / sum;
 }
 
 SelectionCheck ActionSelector::check_candidates(double epsilon, Rng& rng) {

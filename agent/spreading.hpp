@@ -2,10 +2,11 @@
 // Spreading activation and action selection (docs/algorithm.md §2).
 //
 // The link structures are fixed when a network is loaded. Successor and predecessor links
-// run module -> literal -> module, so they are kept as sparse module×literal matrices and a
-// cycle is a few sparse products (a link set M(j) shared by many modules costs O(|M(j)|),
-// not O(|M(j)|²)). Conflictor links need the pairwise min(·, α_y) of step 6, so they are kept
-// as explicit module pairs.
+// run module -> literal -> module, so they are kept as compressed rows (module -> its
+// literals, literal -> its modules) and a cycle is two passes over them (a link set M(j)
+// shared by many modules costs O(|M(j)|), not O(|M(j)|²)). Conflictor links need the
+// pairwise min(·, α_y) of step 6, so they are kept as explicit module pairs, ordered by the
+// module they inhibit so that the module pass sums them in place.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -14,13 +15,25 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/SparseCore>
 
 #include "agent/network.hpp"
 #include "agent/random.hpp"
 #include "agent/state.hpp"
 
 namespace sanrl::agent {
+
+// Compressed rows of indices: row r is index[offset[r] .. offset[r + 1]). One contiguous
+// array instead of a vector per row, so a pass over all rows streams through memory.
+struct CompressedRows {
+  std::vector<std::uint32_t> offset{0};
+  std::vector<std::uint32_t> index;
+
+  [[nodiscard]] std::size_t rows() const { return offset.size() - 1; }
+  [[nodiscard]] std::span<const std::uint32_t> row(std::size_t r) const {
+    return {index.data() + offset[r], index.data() + offset[r + 1]};
+  }
+  [[nodiscard]] std::size_t size(std::size_t r) const { return offset[r + 1] - offset[r]; }
+};
 
 class SpreadingNetwork {
  public:
@@ -35,7 +48,6 @@ class SpreadingNetwork {
 
  private:
   friend class ActionSelector;
-  using SparseRows = Eigen::SparseMatrix<double, Eigen::RowMajor, std::int32_t>;
 
   // A conflictor link x -> y: some j in c_x ∩ d_y (x takes from y while j holds).
   struct ConflictorLink {
@@ -49,13 +61,11 @@ class SpreadingNetwork {
   };
 
   Network net_;
-  SparseRows pre_by_module_;   // n×L, 1/|c_x| where j ∈ c_x
-  SparseRows add_by_module_;   // n×L, 1/|a_x| where j ∈ a_x
-  SparseRows del_by_module_;   // n×L, 1/|d_x| where j ∈ d_x
-  SparseRows pre_by_literal_;  // L×n, 1 where x ∈ M(j)
-  SparseRows add_by_literal_;  // L×n, 1 where x ∈ A(j)
-  Eigen::VectorXd inv_m_, inv_a_, inv_u_;  // 1/|M(j)|, 1/|A(j)|, 1/|U(j)| (0 for empty sets)
-  std::vector<ConflictorLink> conflicts_;
+  CompressedRows pre_, add_, del_;  // by module: c_x, a_x, d_x
+  CompressedRows m_, a_, u_;        // by literal: M(j), A(j), U(j)
+  std::vector<double> inv_pre_, inv_add_, inv_del_;  // 1/|c_x|, 1/|a_x|, 1/|d_x| (0 for empty lists)
+  std::vector<double> inv_m_, inv_a_, inv_u_;        // 1/|M(j)|, 1/|A(j)|, 1/|U(j)| (0 for empty sets)
+  std::vector<ConflictorLink> conflicts_;  // ordered by (y, x)
   std::vector<ConflictLiteral> conflict_literals_;
   // j ∈ c_x ∩ a_x: a module never spreads to itself, so this is taken back out of step 4.
   struct SelfLink {
@@ -126,9 +136,9 @@ class ActionSelector {
 
  private:
   struct ActiveConflict {
-    std::uint32_t x, y;
-    double weight;      // (δ/ζ) Σ_{j ∈ c_x ∩ d_y ∩ S} 1/|U(j)|/|d_y|
+    std::uint32_t x;    // the inhibiting module; the inhibited one is the row's
     bool mutual;        // y also holds a true precondition that x deletes
+    double weight;      // (δ/ζ) Σ_{j ∈ c_x ∩ d_y ∩ S} 1/|U(j)|/|d_y|
   };
 
   std::shared_ptr<const SpreadingNetwork> net_;
@@ -137,17 +147,21 @@ class ActionSelector {
   double chosen_activation_ = 0;
 
   // The situation.
-  Eigen::VectorXd executable_mask_, non_executable_mask_;
-  Eigen::VectorXd external_input_;  // steps 1 + 2 − 3 + 7
-  Eigen::VectorXd backward_gain_;   // per literal: (1 − s_j) / |A(j)|
-  Eigen::VectorXd forward_gain_;    // per literal: (1 − s_j) (φ/ζ) / |M(j)|
-  Eigen::VectorXd self_backward_;   // per module: what step 4 would give itself, per unit α
-  std::vector<ActiveConflict> conflicts_;
+  Eigen::VectorXd executable_mask_;  // 1 or 0 per module
+  Eigen::VectorXd external_input_;   // steps 1 + 2 − 3 + 7
+  Eigen::VectorXd self_backward_;    // per module: what step 4 would give itself, per unit α
+  std::vector<LiteralIndex> false_literals_;  // one per condition: the only ones that spread
+  std::vector<ActiveConflict> conflicts_;     // the links active in S, by inhibited module
+  std::vector<std::uint32_t> conflict_offset_;  // module y's links: [offset[y], offset[y + 1])
   std::vector<std::uint32_t> executable_;
 
+  // Per literal, written by the literal pass of a cycle and read by its module pass; a true
+  // literal's entries stay 0 for the whole situation.
+  std::vector<double> backward_, forward_;
+
   // Scratch, kept to avoid allocating per cycle or per situation.
-  Eigen::VectorXd by_module_, by_literal_, spread_, holds_;
-  std::vector<double> conflict_weight_;
+  Eigen::VectorXd next_;
+  std::vector<double> achieve_, protect_, conflict_weight_;
 };
 
 }  // namespace sanrl::agent
