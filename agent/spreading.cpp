@@ -170,9 +170,17 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     external_input_ += p.omega * Eigen::Map<const Eigen::VectorXd>(q_row.data(), eix(n));
 
   // Steps 4 and 5 only spread through false literals; the cycles write those and leave the
-  // true ones at 0.
+  // true ones at 0. Of the achievers A(j) of a false literal only the executable ones spread
+  // forward: listed once here, so that a cycle reads neither the others nor a mask.
   backward_.assign(literals, 0.0);
   forward_.assign(literals, 0.0);
+  offering_.offset.assign(1, 0);
+  offering_.index.clear();
+  for (auto j : false_literals_) {
+    for (auto x : links.a_.row(j))
+      if (executable_mask_[x] != 0) offering_.index.push_back(x);
+    offering_.offset.push_back(u32(offering_.index.size()));
+  }
 
   // A module never spreads backward to itself. (A false precondition makes it
   // non-executable; an executable one has none, so step 5 never reaches itself.)
@@ -209,7 +217,6 @@ void ActionSelector::spread_cycle() {
   const auto& p = links.network().params;
   const std::size_t n = links.module_count();
   const double* alpha = alpha_.data();  // the previous cycle's, read by every step
-  const double* executable = executable_mask_.data();
   const double forward_gain = p.phi / p.zeta;
 
   // Literal pass, over the false literals only.
@@ -217,11 +224,12 @@ void ActionSelector::spread_cycle() {
   // and gives α_x/|A(j)| to be shared by the modules that achieve j.
   // Step 5, forward: every executable x ∈ A(j) gives α_x(φ/ζ)/|M(j)| to the modules that
   // need j.
-  for (auto j : false_literals_) {
+  for (std::size_t c = 0; c < false_literals_.size(); ++c) {
+    const auto j = false_literals_[c];
     double wanting = 0;
     for (auto x : links.m_.row(j)) wanting += alpha[x];
     double achieving = 0;
-    for (auto x : links.a_.row(j)) achieving += executable[x] * alpha[x];
+    for (auto x : offering_.row(c)) achieving += alpha[x];
     backward_[j] = wanting * links.inv_a_[j];
     forward_[j] = achieving * forward_gain * links.inv_m_[j];
   }

@@ -151,6 +151,7 @@ class ActionSelector {
   Eigen::VectorXd external_input_;   // steps 1 + 2 − 3 + 7
   Eigen::VectorXd self_backward_;    // per module: what step 4 would give itself, per unit α
   std::vector<LiteralIndex> false_literals_;  // one per condition: the only ones that spread
+  CompressedRows offering_;  // per false literal j (in that order): the executable x ∈ A(j)
   std::vector<ActiveConflict> conflicts_;     // the links active in S, by inhibited module
   std::vector<std::uint32_t> conflict_offset_;  // module y's links: [offset[y], offset[y + 1])
   std::vector<std::uint32_t> executable_;
