@@ -112,7 +112,7 @@ ActionSelector::ActionSelector(std::shared_ptr<const SpreadingNetwork> network) 
   self_backward_ = Eigen::VectorXd::Zero(n);
   backward_.assign(literals, 0.0);
   forward_.assign(literals, 0.0);
-  conflict_offset_.assign(static_cast<std::size_t>(n) + 1, 0);
+  inhibition_.assign(static_cast<std::size_t>(n), 0.0);
   reset();
 }
 
@@ -201,15 +201,12 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     weight[k] = w;
   }
   conflicts_.clear();
-  conflict_offset_.assign(n + 1, 0);
   for (std::size_t k = 0; k < links.conflicts_.size(); ++k) {  // in order of y
     if (weight[k] == 0) continue;
     const auto& link = links.conflicts_[k];
     const bool mutual = link.reverse >= 0 && weight[static_cast<std::size_t>(link.reverse)] != 0;
-    conflicts_.push_back({link.x, mutual, (p.delta / p.zeta) * weight[k]});
-    ++conflict_offset_[link.y + 1];
+    conflicts_.push_back({link.x, link.y, (p.delta / p.zeta) * weight[k], mutual});
   }
-  for (std::size_t y = 0; y < n; ++y) conflict_offset_[y + 1] += conflict_offset_[y];
 }
 
 void ActionSelector::spread_cycle() {
@@ -234,9 +231,20 @@ void ActionSelector::spread_cycle() {
     forward_[j] = achieving * forward_gain * links.inv_m_[j];
   }
 
+  // Step 6, inhibition, over the active links in one flat loop: a module has 0, 1 or a few,
+  // and a loop per module would end at a branch mispredicted about once a module.
+  std::fill(inhibition_.begin(), inhibition_.end(), 0.0);
+  for (const auto& c : conflicts_) {
+    const double ax = alpha[c.x];
+    const double ay = alpha[c.y];
+    // When two modules conflict both ways only the stronger inhibits (both on a tie).
+    const double taken = std::min(ax * c.weight, ay);
+    inhibition_[c.y] += c.mutual && ax < ay ? 0.0 : taken;
+  }
+
   // Module pass, fused: y takes its share 1/|a_y| of what its add list is wanted for (step
   // 4, less its share to itself) and 1/|c_y| of what its preconditions are offered (step 5),
-  // loses to its active conflictor links (step 6), and is updated and clamped (step 8).
+  // loses what step 6 took, and is updated and clamped (step 8).
   double sum = 0;
   for (std::size_t y = 0; y < n; ++y) {
     const double ay = alpha[y];
@@ -244,16 +252,8 @@ void ActionSelector::spread_cycle() {
     for (auto j : links.add_.row(y)) back += backward_[j];
     double fwd = 0;
     for (auto j : links.pre_.row(y)) fwd += forward_[j];
-    double inhibition = 0;
-    for (auto k = conflict_offset_[y]; k < conflict_offset_[y + 1]; ++k) {
-      const auto& c = conflicts_[k];
-      const double ax = alpha[c.x];
-      // When two modules conflict both ways only the stronger inhibits (both on a tie).
-      const double taken = std::min(ax * c.weight, ay);
-      inhibition += c.mutual && ax < ay ? 0.0 : taken;
-    }
     const double spread = back * links.inv_add_[y] - self_backward_[eix(y)] * ay + fwd * links.inv_pre_[y];
-    const double a = std::max(0.0, ay + external_input_[eix(y)] + spread - inhibition);
+    const double a = std::max(0.0, ay + external_input_[eix(y)] + spread - inhibition_[y]);
     next_[eix(y)] = a;
     sum += a;
   }

@@ -6,7 +6,7 @@
 // literals, literal -> its modules) and a cycle is two passes over them (a link set M(j)
 // shared by many modules costs O(|M(j)|), not O(|M(j)|²)). Conflictor links need the
 // pairwise min(·, α_y) of step 6, so they are kept as explicit module pairs, ordered by the
-// module they inhibit so that the module pass sums them in place.
+// module they inhibit.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -136,9 +136,9 @@ class ActionSelector {
 
  private:
   struct ActiveConflict {
-    std::uint32_t x;    // the inhibiting module; the inhibited one is the row's
-    bool mutual;        // y also holds a true precondition that x deletes
+    std::uint32_t x, y;
     double weight;      // (δ/ζ) Σ_{j ∈ c_x ∩ d_y ∩ S} 1/|U(j)|/|d_y|
+    bool mutual;        // y also holds a true precondition that x deletes
   };
 
   std::shared_ptr<const SpreadingNetwork> net_;
@@ -152,8 +152,7 @@ class ActionSelector {
   Eigen::VectorXd self_backward_;    // per module: what step 4 would give itself, per unit α
   std::vector<LiteralIndex> false_literals_;  // one per condition: the only ones that spread
   CompressedRows offering_;  // per false literal j (in that order): the executable x ∈ A(j)
-  std::vector<ActiveConflict> conflicts_;     // the links active in S, by inhibited module
-  std::vector<std::uint32_t> conflict_offset_;  // module y's links: [offset[y], offset[y + 1])
+  std::vector<ActiveConflict> conflicts_;     // the links active in S, in order of y
   std::vector<std::uint32_t> executable_;
 
   // Per literal, written by the literal pass of a cycle and read by its module pass; a true
@@ -162,7 +161,7 @@ class ActionSelector {
 
   // Scratch, kept to avoid allocating per cycle or per situation.
   Eigen::VectorXd next_;
-  std::vector<double> achieve_, protect_, conflict_weight_;
+  std::vector<double> conflict_weight_, inhibition_;
 };
 
 }  // namespace sanrl::agent
