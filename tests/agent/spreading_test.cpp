@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -21,6 +22,13 @@ namespace {
 using namespace sanrl::agent;
 
 constexpr double k_tolerance = 1e-9;
+
+// "c" + std::to_string(i), appended: GCC 12 warns falsely (-Wrestrict) on the operator+.
+std::string numbered(const char* prefix, std::size_t i) {
+  std::string name(prefix);
+  name += std::to_string(i);
+  return name;
+}
 
 bool contains(const std::vector<LiteralIndex>& list, LiteralIndex j) {
   return std::find(list.begin(), list.end(), j) != list.end();
@@ -130,7 +138,7 @@ void expect_engine_matches_oracle(const Network& net, std::uint64_t seed, bool w
   ActionSelector selector(shared);
   Rng rng(mix_seed(seed, 7));
   for (int situation = 0; situation < 3; ++situation) {
-    SCOPED_TRACE("situation " + std::to_string(situation));
+    SCOPED_TRACE(numbered("situation ", static_cast<std::size_t>(situation)));
     const auto s = sanrl::bench::random_state(net, mix_seed(seed, 100 + static_cast<std::uint64_t>(situation)));
     std::vector<double> w = net.default_priorities();
     for (auto& v : w) v = 2 * rng.uniform();
@@ -155,7 +163,7 @@ void expect_engine_matches_oracle(const Network& net, std::uint64_t seed, bool w
 
 TEST(Spreading, GeneratedNetworksMatchThePairwiseFormulas) {
   for (const auto& c : {Case{12, 4, 1}, Case{60, 10, 2}, Case{150, 10, 3}, Case{150, 30, 4}, Case{300, 6, 5}}) {
-    SCOPED_TRACE("modules " + std::to_string(c.modules) + ", links/module " + std::to_string(c.links_per_module));
+    SCOPED_TRACE(numbered("modules ", c.modules) + ", links/module " + std::to_string(c.links_per_module));
     sanrl::bench::GeneratorParams params;
     params.modules = c.modules;
     params.links_per_module = c.links_per_module;
@@ -174,19 +182,19 @@ Network chain(std::size_t n) {
   nlohmann::json doc;
   doc["name"] = "chain";
   auto& conds = doc["conditions"] = nlohmann::json::array();
-  for (std::size_t i = 0; i <= n; ++i) conds.push_back("c" + std::to_string(i));
+  for (std::size_t i = 0; i <= n; ++i) conds.push_back(numbered("c", i));
   auto& modules = doc["modules"] = nlohmann::json::array();
   for (std::size_t i = 0; i < n; ++i) {
-    auto c = [](std::size_t k) { return "c" + std::to_string(k); };
+    auto c = [](std::size_t k) { return numbered("c", k); };
     nlohmann::json pre = {c(i)}, add = {c(i + 1)}, del = nlohmann::json::array();
     if (i % 5 == 3) add.push_back(c(i));  // keeps its own precondition
     if (i >= 2 && i % 5 != 3) del.push_back(c(i - 1));
     // Modules i and i + 2 (i % 7 == 0) delete each other's precondition: a mutual conflict.
     if (i % 7 == 0 && i + 2 < n) del.push_back(c(i + 2));
     if (i % 7 == 2 && i >= 2) del.push_back(c(i - 2));
-    modules.push_back({{"name", "m" + std::to_string(i)}, {"pre", pre}, {"add", add}, {"del", del}});
+    modules.push_back({{"name", numbered("m", i)}, {"pre", pre}, {"add", add}, {"del", del}});
   }
-  doc["goals"] = {{{"name", "end"}, {"literal", "c" + std::to_string(n)}}, {{"name", "mid"}, {"literal", "c2"}}};
+  doc["goals"] = {{{"name", "end"}, {"literal", numbered("c", n)}}, {{"name", "mid"}, {"literal", "c2"}}};
   auto net = network_from_json(doc);
   EXPECT_TRUE(net.ok()) << (net.ok() ? "" : net.error().what());
   return std::move(net).value();

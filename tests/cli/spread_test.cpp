@@ -1,5 +1,7 @@
 // `sanrl spread` against activations computed by hand from docs/algorithm.md §2.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <optional>
 #include <set>
 #include <string>
@@ -18,6 +20,13 @@ using sanrl::test::run_process;
 constexpr double k_tolerance = 1e-9;
 const std::string k_navigation = SANRL_SOURCE_DIR "/examples/networks/navigation.json";
 const std::string k_four_modules = SANRL_SOURCE_DIR "/tests/data/four_modules.json";
+
+// "c" + std::to_string(i), appended: GCC 12 warns falsely (-Wrestrict) on the operator+.
+std::string numbered(const char* prefix, std::size_t i) {
+  std::string name(prefix);
+  name += std::to_string(i);
+  return name;
+}
 
 json spread(std::vector<std::string> args) {
   args.insert(args.begin(), {SANRL_CLI, "spread"});
@@ -220,6 +229,42 @@ TEST(Spread, ThresholdFallsByTheDecayAndResetsAfterASelection) {
       EXPECT_GE(cycles[k]["activation"][cycles[k]["selected"].get<std::string>()].get<double>(), theta);
     }
   }
+}
+
+// A chain of 2,000 modules (the output is written a cycle at a time, and each cycle's
+// activations are appended rather than looked up by name): every module, in network order,
+// once per cycle, and the mean activation π.
+TEST(Spread, LargeChainListsEveryModuleInNetworkOrder) {
+  constexpr std::size_t n = 2000;
+  nlohmann::json doc = {{"name", "chain"}, {"conditions", json::array()}, {"modules", json::array()}};
+  for (std::size_t i = 0; i <= n; ++i) doc["conditions"].push_back(numbered("c", i));
+  for (std::size_t i = 0; i < n; ++i)
+    doc["modules"].push_back({{"name", numbered("m", i)},
+                              {"pre", {numbered("c", i)}},
+                              {"add", {numbered("c", i + 1)}},
+                              {"del", {numbered("c", i)}}});
+  doc["goals"] = {{{"name", "end"}, {"literal", numbered("c", n)}}};
+  const auto path = std::filesystem::path(testing::TempDir()) / "spread_chain.json";
+  std::ofstream(path) << doc.dump();
+
+  const auto r = run_process({SANRL_CLI, "spread", "--network", path.string(), "--state", "c0", "--cycles", "3"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_FALSE(r.out.empty());
+  EXPECT_EQ(r.out.back(), '\n');
+  const auto report = nlohmann::ordered_json::parse(r.out);
+  ASSERT_EQ(report.at("cycles").size(), 3U);
+  for (const auto& cycle : report.at("cycles")) {
+    const auto& activation = cycle.at("activation");
+    ASSERT_EQ(activation.size(), n);
+    std::size_t i = 0;
+    double sum = 0;
+    for (const auto& [name, value] : activation.items()) {
+      EXPECT_EQ(name, numbered("m", i++));
+      sum += value.get<double>();
+    }
+    EXPECT_NEAR(sum, 20.0 * n, 1e-6);
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
