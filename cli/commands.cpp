@@ -22,6 +22,7 @@
 #include "agent/spreading.hpp"
 #include "common/version.hpp"
 #include "experiments/evaluate.hpp"
+#include "experiments/parallel.hpp"
 #include "experiments/reproduce.hpp"
 #include "sim/map.hpp"
 #include "sim/policies.hpp"
@@ -66,6 +67,21 @@ std::uint64_t parse_seed(const std::string& option, const std::string& text) {
     throw UsageError(option + ": expected an integer from 0 to 18446744073709551615, got \"" + text + "\"");
   return v;
 }
+
+// --threads: 1 to k_max_threads, as digits. The result is the same for any count; only the
+// wall time changes.
+std::size_t parse_threads(const std::string& text) {
+  std::size_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || text.empty() || v < 1 ||
+      v > experiments::k_max_threads)
+    throw UsageError("--threads: must be an integer from 1 to " + std::to_string(experiments::k_max_threads) +
+                     ", got \"" + text + "\"");
+  return v;
+}
+
+constexpr const char* k_threads_help =
+    "threads to run on, 1 to 256 (default: the machine's cores); the result is the same for any count";
 
 // A network file, or the name of a built-in network ("navigation").
 agent::Network load_network(const std::string& path) {
@@ -147,23 +163,25 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
 int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   std::string map_name, policy_name, priorities_text;
   long long episodes = 10000;
-  std::string seed_text = "1";
+  std::string seed_text = "1", threads_text = std::to_string(experiments::default_threads());
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("map", po::value(&map_name)->required(),
                                                    "a built-in map (paper, fig6, ambush) or a map file")(
       "policy", po::value(&policy_name)->required(), "always-go | hide-when-enemy")(
       "episodes", po::value(&episodes)->default_value(10000), "test episodes, 1 to 10000000")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default 1.0 each)")(
-      "seed", po::value(&seed_text)->default_value(seed_text), "episode i is seeded from (seed, i)");
+      "seed", po::value(&seed_text)->default_value(seed_text), "episode i is seeded from (seed, i)")(
+      "threads", po::value(&threads_text)->default_value(threads_text), k_threads_help);
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
                      "Usage: sanrl evaluate --map paper|FILE --policy always-go|hide-when-enemy --episodes N "
-                     "[--priorities reach_target=1.1,stay_safe=1.0] [--seed S]\n\nRuns a fixed policy of the paper's "
-                     "Figure 5 on a map and prints its mean reward (95 % CI), reward components, death and reach "
+                     "[--priorities reach_target=1.1,stay_safe=1.0] [--seed S] [--threads N]\n\nRuns a fixed policy "
+                     "of the paper's Figure 5 on a map and prints its mean reward (95 % CI), reward components, death and reach "
                      "rates and mean time as JSON.\n"))
     return k_exit_ok;
   if (episodes < 1 || episodes > 10'000'000) throw UsageError("--episodes: must be between 1 and 10000000");
   const auto seed = parse_seed("--seed", seed_text);
+  const auto threads = parse_threads(threads_text);
   const auto policy = sim::fixed_policy_from_string(policy_name);
   if (!policy) throw UsageError("--policy: unknown policy \"" + policy_name + "\" (use always-go or hide-when-enemy)");
   const auto map = load_map(map_name);
@@ -171,7 +189,8 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   auto priorities = agent::parse_priorities(network, priorities_text);
   if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
   const auto result =
-      experiments::evaluate_policy(map, *policy, priorities.value(), static_cast<std::size_t>(episodes), seed);
+      experiments::evaluate_policy(map, *policy, priorities.value(), static_cast<std::size_t>(episodes), seed,
+                                   threads);
   out << experiments::to_json(result).dump(2) << "\n";
   return k_exit_ok;
 }
@@ -180,6 +199,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   experiments::ReproduceOptions options;
   long long runs = 30;
   std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
+  std::string threads_text = std::to_string(experiments::default_threads());
   bool no_study = false;
   double omega = -1;
   po::options_description desc("Options");
@@ -199,11 +219,14 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "study-episodes", po::value(&options.study_episodes)->default_value(options.study_episodes),
       "test episodes per run and priority vector in the study of every learner, 1 to 100000")(
       "omega", po::value(&omega), "the value-function weight omega of the network, 0 to 1000000 (default: the "
-      "network's, 20): how much the learned values weigh against the goal activations");
+      "network's, 20): how much the learned values weigh against the goal activations")(
+      "threads", po::value(&threads_text)->default_value(threads_text),
+      "threads to run on, 1 to 256 (default: the machine's cores): runs and blocks of episodes split over them, "
+      "each with its own seeded stream, so the report is the same for any count");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
                      "Usage: sanrl reproduce [--domain navigation|office|jobs] [--map NAME|FILE] [--runs R] [--seed S] "
-                     "[--omega W] [--out DIR]\n\n"
+                     "[--omega W] [--threads N] [--out DIR]\n\n"
                      "Reproduces section 4 of the paper (Figures 4-6, reconfiguration 4.4), or with --domain office "
                      "compares the learners on the office robot; then sets every learner side by side (the paper's, "
                      "the sound ones, san-rl-consistent, omega 0) against scripted references over a priority sweep. "
@@ -229,6 +252,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
     options.omega = omega;
   }
   options.seed = parse_seed("--seed", seed_text);
+  options.threads = parse_threads(threads_text);
   options.runs = static_cast<std::size_t>(runs);
   options.progress = [&err](const std::string& line) { err << line << std::endl; };
 

@@ -11,6 +11,7 @@
 #include "agent/network.hpp"
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
+#include "experiments/parallel.hpp"
 
 namespace sanrl::experiments {
 
@@ -111,11 +112,16 @@ std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<c
 }
 
 std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
-                                      std::uint64_t seed) {
-  PolicyRunner runner(map, policy);
-  std::vector<PolicyEpisode> out;
-  out.reserve(episodes);
-  for (std::size_t i = 0; i < episodes; ++i) out.push_back(runner.run(agent::mix_seed(seed, i)));
+                                      std::uint64_t seed, std::size_t threads) {
+  // Episode i lands in slot i whichever thread ran it: the order, and every sum over it, is
+  // that of one thread.
+  std::vector<PolicyEpisode> out(episodes);
+  const std::size_t blocks = (episodes + k_policy_block - 1) / k_policy_block;
+  parallel_for(blocks, threads, [&](std::size_t b) {
+    PolicyRunner runner(map, policy);
+    const std::size_t end = std::min(episodes, (b + 1) * k_policy_block);
+    for (std::size_t i = b * k_policy_block; i < end; ++i) out[i] = runner.run(agent::mix_seed(seed, i));
+  });
   return out;
 }
 
@@ -164,26 +170,26 @@ EvaluationResult summarize(const Map& map, FixedPolicyKind policy, std::span<con
 }
 
 EvaluationResult evaluate_policy(const Map& map, FixedPolicyKind policy, std::vector<double> priorities,
-                                 std::size_t episodes, std::uint64_t seed) {
-  const auto runs = run_policy(map, policy, episodes, seed);
+                                 std::size_t episodes, std::uint64_t seed, std::size_t threads) {
+  const auto runs = run_policy(map, policy, episodes, seed, threads);
   return summarize(map, policy, runs, std::move(priorities), seed);
 }
 
 EvaluationResult evaluate_policy(const Map& map, std::string_view policy, std::vector<double> priorities,
-                                 std::size_t episodes, std::uint64_t seed) {
-  return evaluate_policy(map, policy_kind(policy), std::move(priorities), episodes, seed);
+                                 std::size_t episodes, std::uint64_t seed, std::size_t threads) {
+  return evaluate_policy(map, policy_kind(policy), std::move(priorities), episodes, seed, threads);
 }
 
 PolicyComparison compare_policies(const Map& map, std::vector<double> priorities, std::size_t episodes,
-                                  std::uint64_t seed) {
-  return std::move(compare_policies(map, std::vector<std::vector<double>>{std::move(priorities)}, episodes, seed)
-                       .front());
+                                  std::uint64_t seed, std::size_t threads) {
+  return std::move(
+      compare_policies(map, std::vector<std::vector<double>>{std::move(priorities)}, episodes, seed, threads).front());
 }
 
 std::vector<PolicyComparison> compare_policies(const Map& map, const std::vector<std::vector<double>>& priorities,
-                                               std::size_t episodes, std::uint64_t seed) {
-  const auto a = run_policy(map, FixedPolicyKind::always_go, episodes, seed);
-  const auto b = run_policy(map, FixedPolicyKind::hide_when_enemy, episodes, seed);
+                                               std::size_t episodes, std::uint64_t seed, std::size_t threads) {
+  const auto a = run_policy(map, FixedPolicyKind::always_go, episodes, seed, threads);
+  const auto b = run_policy(map, FixedPolicyKind::hide_when_enemy, episodes, seed, threads);
   std::vector<PolicyComparison> out;
   for (const auto& p : priorities) out.push_back(compare(map, a, b, p, seed));
   return out;

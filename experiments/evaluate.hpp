@@ -39,9 +39,11 @@ struct PolicyEpisode {
 std::vector<double> rewards(std::span<const PolicyEpisode> episodes, std::span<const double> priorities);
 
 // Episode i is run with agent::run_episode in EpisodeMode::test, seeded mix_seed(seed, i),
-// with the built-in network "navigation".
+// with the built-in network "navigation". In blocks of k_policy_block episodes over up to
+// `threads` threads, each block on its own world: the episodes are the same for any count.
+inline constexpr std::size_t k_policy_block = 1024;
 std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, std::size_t episodes,
-                                      std::uint64_t seed);
+                                      std::uint64_t seed, std::size_t threads = 1);
 
 struct EvaluationResult {
   std::string map;
@@ -65,11 +67,12 @@ EvaluationResult summarize(const Map& map, FixedPolicyKind policy, std::span<con
                            std::vector<double> priorities, std::uint64_t seed);
 
 // policy: "always-go" | "hide-when-enemy" (std::invalid_argument otherwise: check user input
-// with fixed_policy_from_string first); priorities by goal: reach_target, stay_safe.
+// with fixed_policy_from_string first); priorities by goal: reach_target, stay_safe. The
+// episodes split over up to `threads` threads (run_policy), the result the same for any count.
 EvaluationResult evaluate_policy(const Map& map, std::string_view policy, std::vector<double> priorities,
-                                 std::size_t episodes, std::uint64_t seed);
+                                 std::size_t episodes, std::uint64_t seed, std::size_t threads = 1);
 EvaluationResult evaluate_policy(const Map& map, FixedPolicyKind policy, std::vector<double> priorities,
-                                 std::size_t episodes, std::uint64_t seed);
+                                 std::size_t episodes, std::uint64_t seed, std::size_t threads = 1);
 
 // A = always-go (Figure 5a) and B = hide-when-enemy (Figure 5b) on the same episode seeds.
 struct PolicyComparison {
@@ -78,10 +81,10 @@ struct PolicyComparison {
 };
 
 PolicyComparison compare_policies(const Map& map, std::vector<double> priorities, std::size_t episodes,
-                                  std::uint64_t seed);
+                                  std::uint64_t seed, std::size_t threads = 1);
 // The same episodes summarized under several priority settings (one comparison each).
 std::vector<PolicyComparison> compare_policies(const Map& map, const std::vector<std::vector<double>>& priorities,
-                                               std::size_t episodes, std::uint64_t seed);
+                                               std::size_t episodes, std::uint64_t seed, std::size_t threads = 1);
 
 // The exact expectation of a fixed policy on a map. The world is deterministic but for its
 // hits, so every sequence of hits and misses is run once (agent::run_episode, test mode) and

@@ -2,6 +2,7 @@
 
 #include "agent/episode.hpp"
 #include "agent/random.hpp"
+#include "experiments/parallel.hpp"
 #include "experiments/priority_guard.hpp"
 
 namespace sanrl::experiments {
@@ -25,7 +26,7 @@ TrainingRun train_run(std::unique_ptr<agent::Agent> a, agent::World& world, cons
     }
     if ((e + 1) % s.block == 0) {
       const auto b = e / s.block;
-      if (hooks.block_test) out.block_means[b] = hooks.block_test(*a, run, b);
+      if (hooks.block_test) out.block_means[b] = hooks.block_test(*a, world, run, b);
       if (hooks.on_block_end) hooks.on_block_end(*a, run, b);
     }
   }
@@ -33,17 +34,37 @@ TrainingRun train_run(std::unique_ptr<agent::Agent> a, agent::World& world, cons
   return out;
 }
 
+namespace {
+
+TrainingRun train_run_r(agent::LearnerKind kind, const std::shared_ptr<const agent::SpreadingNetwork>& net,
+                        const agent::LearnerParams& params, std::uint64_t stream_seed, std::size_t r,
+                        agent::World& world, const agent::WorldBinding& binding, const CurveSchedule& schedule,
+                        const CurveHooks& hooks) {
+  const auto seed = agent::mix_seed(stream_seed, r);
+  auto a = std::make_unique<agent::Agent>(agent::make_learner(kind, net, params, seed), seed);
+  return train_run(std::move(a), world, binding, schedule, r, hooks);
+}
+
+}  // namespace
+
 std::vector<TrainingRun> train_runs(agent::LearnerKind kind, const std::shared_ptr<const agent::SpreadingNetwork>& net,
                                     const agent::LearnerParams& params, std::size_t runs, std::uint64_t stream_seed,
                                     agent::World& world, const agent::WorldBinding& binding,
                                     const CurveSchedule& schedule, const CurveHooks& hooks) {
   std::vector<TrainingRun> out;
-  for (std::size_t r = 0; r < runs; ++r) {
-    const auto seed = agent::mix_seed(stream_seed, r);
-    auto a = std::make_unique<agent::Agent>(agent::make_learner(kind, net, params, seed), seed);
-    out.push_back(train_run(std::move(a), world, binding, schedule, r, hooks));
-  }
+  for (std::size_t r = 0; r < runs; ++r)
+    out.push_back(train_run_r(kind, net, params, stream_seed, r, world, binding, schedule, hooks));
   return out;
+}
+
+std::vector<TrainingRun> train_runs(agent::LearnerKind kind, const std::shared_ptr<const agent::SpreadingNetwork>& net,
+                                    const agent::LearnerParams& params, std::size_t runs, std::uint64_t stream_seed,
+                                    const WorldFactory& make_world, const agent::WorldBinding& binding,
+                                    const CurveSchedule& schedule, const CurveHooks& hooks, std::size_t threads) {
+  return parallel_map<TrainingRun>(runs, threads, [&](std::size_t r) {
+    const auto world = make_world();
+    return train_run_r(kind, net, params, stream_seed, r, *world, binding, schedule, hooks);
+  });
 }
 
 std::vector<Estimate> curve_over_runs(const std::vector<TrainingRun>& runs) {

@@ -28,10 +28,15 @@ struct TrainingRun {
   double wasted = 0, decisions = 0, undecided = 0;  // summed over the training episodes
 };
 
+// A fresh world of an experiment's kind: each run, on whichever thread, trains in its own.
+using WorldFactory = std::function<std::unique_ptr<agent::World>()>;
+
 // Hooks at each block's end, after its last training episode: `block_test` gives the block's
-// value (seeded tests of the caller's own; it replaces the per-episode tests' mean), then
-// `on_block_end` looks at the agent (e.g. its greedy choice in some state).
-using BlockTest = std::function<double(agent::Agent&, std::size_t run, std::size_t block)>;
+// value (seeded tests of the caller's own, in the run's world; it replaces the per-episode
+// tests' mean), then `on_block_end` looks at the agent (e.g. its greedy choice in some
+// state). Runs on several threads call them at once, each for its own run: a hook writes
+// only what belongs to its run.
+using BlockTest = std::function<double(agent::Agent&, agent::World&, std::size_t run, std::size_t block)>;
 using BlockEnd = std::function<void(agent::Agent&, std::size_t run, std::size_t block)>;
 
 struct CurveHooks {
@@ -44,11 +49,18 @@ struct CurveHooks {
 TrainingRun train_run(std::unique_ptr<agent::Agent> a, agent::World& world, const agent::WorldBinding& binding,
                       const CurveSchedule& schedule, std::size_t run, const CurveHooks& hooks = {});
 
-// `runs` runs of a learner, run r seeded mix_seed(stream_seed, r).
+// `runs` runs of a learner, run r seeded mix_seed(stream_seed, r), one after another in `world`.
 std::vector<TrainingRun> train_runs(agent::LearnerKind kind, const std::shared_ptr<const agent::SpreadingNetwork>& net,
                                     const agent::LearnerParams& params, std::size_t runs, std::uint64_t stream_seed,
                                     agent::World& world, const agent::WorldBinding& binding,
                                     const CurveSchedule& schedule, const CurveHooks& hooks = {});
+// The same runs over up to `threads` threads, each in a world of its own from make_world
+// (the binding serves them all: it maps names, and every world of a kind has the same).
+// Run r is the same for any count.
+std::vector<TrainingRun> train_runs(agent::LearnerKind kind, const std::shared_ptr<const agent::SpreadingNetwork>& net,
+                                    const agent::LearnerParams& params, std::size_t runs, std::uint64_t stream_seed,
+                                    const WorldFactory& make_world, const agent::WorldBinding& binding,
+                                    const CurveSchedule& schedule, const CurveHooks& hooks, std::size_t threads);
 
 // The curve: each block's mean over the runs, with its interval.
 std::vector<Estimate> curve_over_runs(const std::vector<TrainingRun>& runs);

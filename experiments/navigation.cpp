@@ -10,6 +10,7 @@
 #include "agent/network.hpp"
 #include "agent/spreading.hpp"
 #include "experiments/learning_curve.hpp"
+#include "experiments/parallel.hpp"
 #include "experiments/priority_guard.hpp"
 #include "sim/navigation_world.hpp"
 #include "sim/policies.hpp"
@@ -43,6 +44,24 @@ struct BoundWorld {
   agent::WorldBinding binding;
   BoundWorld(const sim::Map& map, const agent::Network& net)
       : world(map), binding(agent::WorldBinding::bind(net, world).value()) {}
+};
+
+// A fixed policy's test episode on the paper map, with SAN-RL's targets γ^i r of the decisions
+// it took in {Enemy} (Figure 5's levels and the discount bias).
+struct LevelEpisode {
+  PolicyEpisode episode;
+  std::vector<double> enemy_targets;
+};
+
+// An empty Q-table's test episode.
+struct BeforeEpisode {
+  double reward = 0, wasted = 0, decisions = 0;
+  bool reached = false;
+};
+
+// Outcomes counted over a run's (or a block's) episodes on fig6.
+struct Tally {
+  std::size_t reached = 0, dead = 0, episodes = 0;
 };
 
 // Records the robot's path and where it was hit.
@@ -163,22 +182,44 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   BoundWorld fig6(result.fig6_map, network);
   result.omega = network.params.omega;
   result.min_time = paper.world.min_time();
+  // Every thread runs on worlds of its own; the work splits by run or by block of episodes,
+  // each an agent seeded as the one-thread loop seeds it, and is merged in that loop's order.
+  auto paper_world = [&] { return BoundWorld(result.paper_map, network); };
+  auto fig6_world = [&] { return BoundWorld(result.fig6_map, network); };
+  const WorldFactory new_paper_world = [&]() -> std::unique_ptr<agent::World> {
+    return std::make_unique<sim::NavigationWorld>(result.paper_map);
+  };
+  auto blocks_of = [](std::size_t episodes) { return (episodes + k_policy_block - 1) / k_policy_block; };
 
   // ---- The two fixed policies of Figure 5: their levels, and what γ^i makes of them ----
   auto& levels = result.levels;
   for (std::size_t p = 0; p < 2; ++p) {
     auto& level = levels[p];
     level.name = k_policy_names[p];
-    agent::Agent policy(make_fixed_policy(level.name, net), agent::mix_seed(o.seed, k_policy_stream));
-    for (std::size_t e = 0; e < o.policy_episodes; ++e) {
-      DecisionLog log;
-      const auto r = policy.run_episode(paper.world, paper.binding, EpisodeMode::test, &log);
-      level.episodes.push_back({r.components, paper.world.outcome(), paper.world.time(), log.states.size(),
-                                paper.world.hits()});
-      for (std::size_t k = 0; k < log.states.size(); ++k)
-        if (log.states[k] == enemy_state)
-          level.enemy_target.add(std::pow(o.learner.gamma, static_cast<double>(log.states.size() - 1 - k)) * r.reward);
-    }
+    // Episode e of the policy's agent, by blocks: block b's agent starts at its first episode.
+    const auto blocks = parallel_map<std::vector<LevelEpisode>>(
+        blocks_of(o.policy_episodes), o.threads, paper_world, [&](BoundWorld& w, std::size_t b) {
+          const std::size_t first = b * k_policy_block, end = std::min(o.policy_episodes, first + k_policy_block);
+          agent::Agent policy(make_fixed_policy(level.name, net), agent::mix_seed(o.seed, k_policy_stream), first);
+          std::vector<LevelEpisode> out;
+          for (std::size_t e = first; e < end; ++e) {
+            DecisionLog log;
+            const auto r = policy.run_episode(w.world, w.binding, EpisodeMode::test, &log);
+            LevelEpisode episode{{r.components, w.world.outcome(), w.world.time(), log.states.size(), w.world.hits()},
+                                 {}};
+            for (std::size_t k = 0; k < log.states.size(); ++k)
+              if (log.states[k] == enemy_state)
+                episode.enemy_targets.push_back(
+                    std::pow(o.learner.gamma, static_cast<double>(log.states.size() - 1 - k)) * r.reward);
+            out.push_back(std::move(episode));
+          }
+          return out;
+        });
+    for (const auto& block : blocks)
+      for (const auto& e : block) {
+        level.episodes.push_back(e.episode);
+        for (const double target : e.enemy_targets) level.enemy_target.add(target);
+      }
     o.note_progress("reproduce: fixed policy " + std::string(k_policy_names[p]) + " evaluated over " +
              std::to_string(o.policy_episodes) + " episodes");
   }
@@ -197,8 +238,8 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     hooks.on_block_end = [&](agent::Agent& a, std::size_t r, std::size_t b) {
       hides[r][b] = a.learner().greedy_choice(enemy_state) != go;
     };
-    runs[l] = train_runs(k_learners[l], net, o.learner, o.runs, agent::mix_seed(o.seed, k_learning_stream), paper.world,
-                         paper.binding, schedule, hooks);
+    runs[l] = train_runs(k_learners[l], net, o.learner, o.runs, agent::mix_seed(o.seed, k_learning_stream),
+                         new_paper_world, paper.binding, schedule, hooks, o.threads);
     auto& curve = result.learning[l];
     curve.name = k_learner_names[l];
     curve.key = k_learner_keys[l];
@@ -234,19 +275,27 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   for (std::size_t l = 0; l < 2; ++l) {
     auto& before = result.before[l];
     before.key = k_learner_keys[l];
+    const auto per_run = parallel_map<std::vector<BeforeEpisode>>(
+        o.runs, o.threads, paper_world, [&](BoundWorld& w, std::size_t r) {
+          const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_before_stream), r);
+          agent::Agent a(agent::make_learner(k_learners[l], net, o.learner, seed), seed);
+          std::vector<BeforeEpisode> out;
+          for (std::size_t e = 0; e < o.before_episodes; ++e) {
+            const auto res = a.run_episode(w.world, w.binding, EpisodeMode::test);
+            out.push_back({res.reward, static_cast<double>(res.wasted_decisions), static_cast<double>(res.decisions),
+                           w.world.outcome() == Outcome::reached});
+          }
+          return out;
+        });
     std::size_t reached = 0;
-    for (std::size_t r = 0; r < o.runs; ++r) {
-      const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_before_stream), r);
-      agent::Agent a(agent::make_learner(k_learners[l], net, o.learner, seed), seed);
-      for (std::size_t e = 0; e < o.before_episodes; ++e) {
-        const auto res = a.run_episode(paper.world, paper.binding, EpisodeMode::test);
-        before.reward.add(res.reward);
-        before.wasted.add(static_cast<double>(res.wasted_decisions));
-        before.decisions.add(static_cast<double>(res.decisions));
-        reached += paper.world.outcome() == Outcome::reached;
+    for (const auto& run : per_run)
+      for (const auto& e : run) {
+        before.reward.add(e.reward);
+        before.wasted.add(e.wasted);
+        before.decisions.add(e.decisions);
+        reached += e.reached;
         ++before.episodes;
       }
-    }
     before.reach = wilson(reached, before.episodes);
   }
   o.note_progress("reproduce: before-learning baselines done");
@@ -262,19 +311,40 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   // ---- Figure 6: the trained SAN-RL policy on fig6, beside always-go ----
   {
     auto& t = result.transfer;
-    for (auto& run : runs[k_san])
-      for (std::size_t e = 0; e < o.transfer_episodes; ++e) {
-        run.agent->run_episode(fig6.world, fig6.binding, EpisodeMode::test);
-        t.reached += fig6.world.outcome() == Outcome::reached;
-        t.dead += fig6.world.outcome() == Outcome::dead;
-        ++t.episodes;
-      }
-    agent::Agent always(make_fixed_policy("always-go", net), agent::mix_seed(o.seed, k_figure_stream + 1));
-    for (std::size_t e = 0; e < t.episodes; ++e) {
-      always.run_episode(fig6.world, fig6.binding, EpisodeMode::test);
-      t.go_reached += fig6.world.outcome() == Outcome::reached;
-      t.go_dead += fig6.world.outcome() == Outcome::dead;
+    auto count = [](Tally& tally, const sim::NavigationWorld& world) {
+      tally.reached += world.outcome() == Outcome::reached;
+      tally.dead += world.outcome() == Outcome::dead;
+      ++tally.episodes;
+    };
+    for (const auto& run : parallel_map<Tally>(o.runs, o.threads, fig6_world, [&](BoundWorld& w, std::size_t r) {
+           Tally tally;
+           for (std::size_t e = 0; e < o.transfer_episodes; ++e) {
+             runs[k_san][r].agent->run_episode(w.world, w.binding, EpisodeMode::test);
+             count(tally, w.world);
+           }
+           return tally;
+         })) {
+      t.reached += run.reached;
+      t.dead += run.dead;
+      t.episodes += run.episodes;
     }
+    const auto go_seed = agent::mix_seed(o.seed, k_figure_stream + 1);
+    for (const auto& block : parallel_map<Tally>(blocks_of(t.episodes), o.threads, fig6_world,
+                                                 [&](BoundWorld& w, std::size_t b) {
+                                                   const std::size_t first = b * k_policy_block;
+                                                   const std::size_t end = std::min(t.episodes, first + k_policy_block);
+                                                   agent::Agent always(make_fixed_policy("always-go", net), go_seed, first);
+                                                   Tally tally;
+                                                   for (std::size_t e = first; e < end; ++e) {
+                                                     always.run_episode(w.world, w.binding, EpisodeMode::test);
+                                                     count(tally, w.world);
+                                                   }
+                                                   return tally;
+                                                 })) {
+      t.go_reached += block.reached;
+      t.go_dead += block.dead;
+    }
+    agent::Agent always(make_fixed_policy("always-go", net), go_seed, t.episodes);
     // The figure shows a reaching episode (the first of up to 20) and says how typical it is.
     std::optional<TrajectoryRecorder> rec;
     while (t.san_tried < 20 && (!rec || fig6.world.outcome() != Outcome::reached)) {
@@ -300,7 +370,8 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   auto point_seed = [&](std::uint64_t point, std::size_t r) {
     return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), point), r);
   };
-  auto evaluate_at = [&](agent::Policy& learner, double p_target, double p_safe, std::uint64_t run_seed) {
+  auto evaluate_at = [&](BoundWorld& w, agent::Policy& learner, double p_target, double p_safe,
+                         std::uint64_t run_seed) {
     AtPoint at;
     const ScopedPriorities reconfigured(learner, weights(p_target, p_safe));
     at.go = learner.greedy_choice(enemy_state) == go;
@@ -309,48 +380,82 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     const auto n = static_cast<double>(o.sweep_episodes);
     for (std::size_t e = 0; e < o.sweep_episodes; ++e) {
       const auto seed = agent::mix_seed(run_seed, e);
-      const double r = agent::run_episode(learner, paper.world, paper.binding, seed, EpisodeMode::test).reward;
-      const double rb = agent::run_episode(*best, paper.world, paper.binding, seed, EpisodeMode::test).reward;
+      const double r = agent::run_episode(learner, w.world, w.binding, seed, EpisodeMode::test).reward;
+      const double rb = agent::run_episode(*best, w.world, w.binding, seed, EpisodeMode::test).reward;
       at.reward += r / n;
       at.regret += (rb - r) / n;
     }
     return at;
   };
-  // The agents trained at equal priorities (learner index l), reconfigured to (p_target, p_safe).
-  auto reconfigure = [&](std::size_t l, double p_target, double p_safe, std::uint64_t point) {
-    std::vector<AtPoint> per_run;
-    for (std::size_t r = 0; r < o.runs; ++r)
-      per_run.push_back(evaluate_at(runs[l][r].agent->learner(), p_target, p_safe, point_seed(point, r)));
-    return summarize(per_run, best_fixed(p_target, p_safe));
+  // Run r's agent trained at equal priorities (learner index l), reconfigured to (p_target,
+  // p_safe). One thread at a time per agent: the items that reconfigure it are by run.
+  auto reconfigured = [&](BoundWorld& w, std::size_t l, std::size_t r, double p_target, double p_safe,
+                          std::uint64_t point) {
+    return evaluate_at(w, runs[l][r].agent->learner(), p_target, p_safe, point_seed(point, r));
   };
   // The references that retrain: a learner trained afresh at (p_target, p_safe), so its reward
   // is the one those priorities define; as many training episodes as the others had at 1:1.
   // The Q-learner learns undiscounted (γ = 1): the sweep scores the episode's reward itself,
   // and with γ < 1 and a negative final reward, idling in place (a module that cannot run
   // leaves the state as it was) is worth γ·Q, which goes to 0, better than any real reward.
-  auto retrain = [&](agent::LearnerKind kind, double p_target, double p_safe, std::uint64_t point) {
-    std::vector<AtPoint> per_run;
+  auto retrained = [&](BoundWorld& w, agent::LearnerKind kind, std::size_t r, double p_target, double p_safe,
+                       std::uint64_t point) {
     auto params = o.learner;
     if (kind == agent::LearnerKind::q_learning) params.gamma = 1.0;
-    for (std::size_t r = 0; r < o.runs; ++r) {
-      const auto seed = agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_retrain_stream), point), r);
-      agent::Agent q(agent::make_learner(kind, net, params, seed), seed);
-      if (auto err = q.learner().set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
-      for (std::size_t e = 0; e < o.train_episodes; ++e) q.run_episode(paper.world, paper.binding, EpisodeMode::train);
-      per_run.push_back(evaluate_at(q.learner(), p_target, p_safe, point_seed(point, r)));
-    }
-    return summarize(per_run, best_fixed(p_target, p_safe));
+    const auto seed = agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_retrain_stream), point), r);
+    agent::Agent q(agent::make_learner(kind, net, params, seed), seed);
+    if (auto err = q.learner().set_priorities(weights(p_target, p_safe))) throw std::logic_error(err->what());
+    for (std::size_t e = 0; e < o.train_episodes; ++e) q.run_episode(w.world, w.binding, EpisodeMode::train);
+    return evaluate_at(w, q.learner(), p_target, p_safe, point_seed(point, r));
   };
-  for (const auto& [key, p_target, p_safe, point] :
-       {std::tuple{"equal", 1.0, 1.0, 1000}, {"target_1_1", 1.1, 1.0, 1001}, {"safe_1_1", 1.0, 1.1, 1002}})
-    result.settings.push_back({key, p_target, p_safe, reconfigure(k_san, p_target, p_safe, static_cast<std::uint64_t>(point)),
+  const std::tuple<const char*, double, double, std::uint64_t> setting_points[] = {
+      {"equal", 1.0, 1.0, 1000}, {"target_1_1", 1.1, 1.0, 1001}, {"safe_1_1", 1.0, 1.1, 1002}};
+  const auto setting_runs = parallel_map<std::vector<AtPoint>>(o.runs, o.threads, paper_world, [&](BoundWorld& w,
+                                                                                                 std::size_t r) {
+    std::vector<AtPoint> at;
+    for (const auto& [key, p_target, p_safe, point] : setting_points)
+      at.push_back(reconfigured(w, k_san, r, p_target, p_safe, point));
+    return at;
+  });
+  for (std::size_t i = 0; i < std::size(setting_points); ++i) {
+    const auto& [key, p_target, p_safe, point] = setting_points[i];
+    std::vector<AtPoint> per_run;
+    for (const auto& run : setting_runs) per_run.push_back(run[i]);
+    result.settings.push_back({key, p_target, p_safe, summarize(per_run, best_fixed(p_target, p_safe)),
                                levels[0].reward(p_target, p_safe).mean, levels[1].reward(p_target, p_safe).mean});
+  }
 
   // The sweep: each goal's priority from 0.5 to 2.0 in steps of 0.1, the other at 1.0, for
   // san-rl and san-rl-vector (trained once at 1:1) and the learners retrained at each point.
   std::vector<std::array<std::vector<double>, 2>> sweep_regret(k_sweep_learners);
   for (auto& s : sweep_regret) s.fill(std::vector<double>(o.runs, 0.0));
   std::vector<std::vector<double>> total_regret(k_sweep_learners, std::vector<double>(o.runs, 0.0));
+  // Point g * k_steps + step: the swept goal g's priority 0.5 + 0.1 step, the other at 1.0.
+  const std::size_t n_points = 2 * k_steps;
+  auto point_priorities = [&](std::size_t point) {
+    const double p = 0.5 + 0.1 * static_cast<double>(point % k_steps);
+    return point < k_steps ? std::pair{p, 1.0} : std::pair{1.0, p};
+  };
+  // at[point][l][r], computed by items of their own: one per (trained-once learner, run),
+  // through every point, and one per (retrained learner, point, run), heaviest first.
+  std::vector<std::array<std::vector<AtPoint>, k_sweep_learners>> at(n_points);
+  for (auto& a : at) a.fill(std::vector<AtPoint>(o.runs));
+  const std::size_t once_items = 2 * o.runs;
+  parallel_for(once_items + 2 * n_points * o.runs, o.threads, paper_world, [&](BoundWorld& w, std::size_t item) {
+    if (item < once_items) {
+      const std::size_t l = item / o.runs, r = item % o.runs;
+      for (std::size_t point = 0; point < n_points; ++point) {
+        const auto [p_target, p_safe] = point_priorities(point);
+        at[point][l][r] = reconfigured(w, l == 0 ? k_san : k_vector, r, p_target, p_safe, point);
+      }
+      return;
+    }
+    const std::size_t rest = item - once_items, l = 2 + rest / (n_points * o.runs);
+    const std::size_t point = rest / o.runs % n_points, r = rest % o.runs;
+    const auto [p_target, p_safe] = point_priorities(point);
+    at[point][l][r] = retrained(w, l == 2 ? agent::LearnerKind::q_learning : agent::LearnerKind::san_rl, r, p_target,
+                                p_safe, point);
+  });
   for (std::size_t g = 0; g < 2; ++g) {
     std::vector<bool> previous_go(k_sweep_learners, false);
     for (std::size_t step = 0; step < k_steps; ++step) {
@@ -363,19 +468,16 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
       result.fixed_eum[2][g] += rb / steps;
       result.fixed_eum[0][g] += std::max(ra, rb) / steps;
       for (std::size_t l = 0; l < k_sweep_learners; ++l) {
-        const auto at = l == 0 ? reconfigure(k_san, p_target, p_safe, point)
-                        : l == 1 ? reconfigure(k_vector, p_target, p_safe, point)
-                        : l == 2 ? retrain(agent::LearnerKind::q_learning, p_target, p_safe, point)
-                                 : retrain(agent::LearnerKind::san_rl, p_target, p_safe, point);
-        const bool now_go = at.go_rate.mean > 0.5;
+        const auto at_point = summarize(at[point][l], best_fixed(p_target, p_safe));
+        const bool now_go = at_point.go_rate.mean > 0.5;
         if (step > 0 && now_go != previous_go[l] && !result.flips[l][g]) result.flips[l][g] = p;
         previous_go[l] = now_go;
         for (std::size_t r = 0; r < o.runs; ++r) {
-          total_regret[l][r] += at.regret_per_run[r];
-          sweep_regret[l][g][r] += at.regret_per_run[r];
+          total_regret[l][r] += at_point.regret_per_run[r];
+          sweep_regret[l][g][r] += at_point.regret_per_run[r];
         }
-        result.summary[l].eum[g] += at.reward.mean / steps;
-        result.sweep.push_back({l, g, p, p_target, p_safe, at, std::max(ra, rb), ra, rb});
+        result.summary[l].eum[g] += at_point.reward.mean / steps;
+        result.sweep.push_back({l, g, p, p_target, p_safe, at_point, std::max(ra, rb), ra, rb});
       }
     }
     o.note_progress(std::string("reproduce: ") + k_swept_goals[g] + " sweep done");

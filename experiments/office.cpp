@@ -6,6 +6,7 @@
 
 #include "agent/agent.hpp"
 #include "experiments/learning_curve.hpp"
+#include "experiments/parallel.hpp"
 #include "experiments/priority_guard.hpp"
 
 namespace sanrl::experiments {
@@ -62,17 +63,38 @@ class ErrandOrder final : public agent::ScriptedPolicy {
   std::vector<std::size_t> cond_, module_;
 };
 
-void add(Errands& e, const agent::EpisodeResult& r, const sim::SymbolicWorld& w, std::size_t mail_goal,
-         std::size_t trash_goal) {
-  e.reward.add(r.reward);
-  e.wasted.add(static_cast<double>(r.wasted_decisions));
+// What Errands counts of one test episode.
+struct ErrandEpisode {
+  double reward = 0, wasted = 0, mail_time = 0, trash_time = 0;
+  bool mail_first = false;
+};
+
+ErrandEpisode errand_episode(const agent::EpisodeResult& r, const sim::SymbolicWorld& w, std::size_t mail_goal,
+                             std::size_t trash_goal) {
   const auto& first = w.first_achieved();
   const double horizon = w.domain().horizon;
-  e.mail_time.add(first[mail_goal].value_or(horizon));
-  e.trash_time.add(first[trash_goal].value_or(horizon));
-  e.mail_first += first[mail_goal].value_or(horizon + 1) < first[trash_goal].value_or(horizon + 1);
+  return {r.reward, static_cast<double>(r.wasted_decisions), first[mail_goal].value_or(horizon),
+          first[trash_goal].value_or(horizon),
+          first[mail_goal].value_or(horizon + 1) < first[trash_goal].value_or(horizon + 1)};
+}
+
+void add(Errands& e, const ErrandEpisode& episode) {
+  e.reward.add(episode.reward);
+  e.wasted.add(episode.wasted);
+  e.mail_time.add(episode.mail_time);
+  e.trash_time.add(episode.trash_time);
+  e.mail_first += episode.mail_first;
   ++e.n;
 }
+
+// What a thread reconfigures on: its own world and errand orders (a policy's priorities are
+// set for each point, so no two threads share one).
+struct OfficeBench {
+  sim::SymbolicWorld world;
+  ErrandOrder orders[2];
+  OfficeBench(const sim::SymbolicDomain& domain, const std::shared_ptr<const agent::SpreadingNetwork>& net)
+      : world(domain), orders{ErrandOrder(net, false), ErrandOrder(net, true)} {}
+};
 
 }  // namespace
 
@@ -106,8 +128,10 @@ OfficeResult run_office(const ReproduceOptions& o) {
   const CurveSchedule schedule{o.train_episodes, o.block, o.tests_per_episode};
   std::array<std::vector<TrainingRun>, k_office_learners> trained;
   for (std::size_t l = 0; l < k_office_learners; ++l) {
-    trained[l] = train_runs(k_kinds[l], net, o.learner, o.runs, agent::mix_seed(o.seed, k_learning_stream), world,
-                            binding, schedule);
+    trained[l] = train_runs(
+        k_kinds[l], net, o.learner, o.runs, agent::mix_seed(o.seed, k_learning_stream),
+        [&]() -> std::unique_ptr<agent::World> { return std::make_unique<sim::SymbolicWorld>(domain); }, binding,
+        schedule, {}, o.threads);
     o.note_progress("reproduce office: " + std::string(k_names[l]) + " trained, " + std::to_string(o.runs) + " runs of " +
              std::to_string(o.train_episodes) + " episodes");
   }
@@ -141,13 +165,14 @@ OfficeResult run_office(const ReproduceOptions& o) {
   // ---- reconfiguration: trained at 1:1, then priorities changed with no retraining ----
   // Every learner, and the two scripted orders, meet the same episodes at a point (the seeds
   // depend only on the point, the run and the episode), so the regret is paired.
-  ErrandOrder orders[] = {ErrandOrder(net, false), ErrandOrder(net, true)};
-  auto run_at = [&](agent::Policy& learner, const std::vector<double>& w, std::uint64_t point_seed) {
+  auto run_at = [&](OfficeBench& bench, agent::Policy& learner, const std::vector<double>& w,
+                    std::uint64_t point_seed) {
     Errands errands;
     const ScopedPriorities at(learner, w);
     for (std::size_t e = 0; e < o.sweep_episodes; ++e)
-      add(errands, agent::run_episode(learner, world, binding, agent::mix_seed(point_seed, e), EpisodeMode::test), world,
-          mail, trash);
+      add(errands, errand_episode(agent::run_episode(learner, bench.world, binding, agent::mix_seed(point_seed, e),
+                                                     EpisodeMode::test),
+                                  bench.world, mail, trash));
     return errands;
   };
   struct Point {
@@ -157,23 +182,55 @@ OfficeResult run_office(const ReproduceOptions& o) {
   std::vector<Point> points;
   for (double p : k_sweep) points.push_back({p, 1.0, "deliver_mail"});
   for (double p : k_sweep) points.push_back({1.0, p, "collect_trash"});
+  auto point_seed = [&](std::size_t i, std::size_t r) {
+    return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), i), r);
+  };
+  // The urgent package: the same trained agents at 1:1 and at deliver_mail 2:1, pooled over runs.
+  result.urgency[0] = {"equal", 1, 1, {}};
+  result.urgency[1] = {"mail_urgent", k_urgent, 1, {}};
+  // Everything run r's agents meet, on a thread of its own (its agents are reconfigured at
+  // each point, so one thread has them); merged below in the order of the runs.
+  struct RunSweep {
+    std::vector<std::array<Errands, 2>> order, sweeper;                 // by point, then order or sweeper
+    std::array<std::array<std::vector<ErrandEpisode>, 2>, 2> urgency;  // by sweeper, setting
+  };
+  const auto by_run = parallel_map<RunSweep>(
+      o.runs, o.threads, [&] { return OfficeBench(domain, net); },
+      [&](OfficeBench& bench, std::size_t r) {
+        RunSweep run;
+        for (std::size_t i = 0; i < points.size(); ++i) {
+          const auto w = weights(points[i].p_mail, points[i].p_trash);
+          auto& order = run.order.emplace_back();
+          for (std::size_t k = 0; k < 2; ++k) order[k] = run_at(bench, bench.orders[k], w, point_seed(i, r));
+          auto& sweeper = run.sweeper.emplace_back();
+          for (std::size_t s = 0; s < 2; ++s)
+            sweeper[s] = run_at(bench, trained[k_office_sweepers[s]][r].agent->learner(), w, point_seed(i, r));
+        }
+        const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream + 1), r);
+        for (std::size_t s = 0; s < 2; ++s)
+          for (std::size_t u = 0; u < 2; ++u) {
+            auto& learner = trained[k_office_sweepers[s]][r].agent->learner();
+            const ScopedPriorities at(learner, weights(result.urgency[u].p_mail, result.urgency[u].p_trash));
+            for (std::size_t e = 0; e < o.sweep_episodes; ++e)
+              run.urgency[s][u].push_back(errand_episode(
+                  agent::run_episode(learner, bench.world, binding, agent::mix_seed(seed, e), EpisodeMode::test),
+                  bench.world, mail, trash));
+          }
+        return run;
+      });
+
   std::vector<double> total_regret[2] = {std::vector<double>(o.runs, 0.0), std::vector<double>(o.runs, 0.0)};
   for (std::size_t i = 0; i < points.size(); ++i) {
     const auto& pt = points[i];
-    const auto w = weights(pt.p_mail, pt.p_trash);
-    auto point_seed = [&](std::size_t r) {
-      return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), i), r);
-    };
     std::array<double, 2> order_reward{0, 0};
     std::vector<std::vector<double>> per_run_order(2, std::vector<double>(o.runs, 0.0));
     for (std::size_t r = 0; r < o.runs; ++r)
       for (std::size_t k = 0; k < 2; ++k) {
-        per_run_order[k][r] = run_at(orders[k], w, point_seed(r)).reward.mean();
+        per_run_order[k][r] = by_run[r].order[i][k].reward.mean();
         order_reward[k] += per_run_order[k][r] / static_cast<double>(o.runs);
       }
     const std::size_t best_order = order_reward[1] > order_reward[0] ? 1 : 0;
     for (std::size_t s = 0; s < 2; ++s) {
-      const auto l = k_office_sweepers[s];
       OfficePoint point;
       point.sweeper = s;
       point.goal = pt.goal;
@@ -185,7 +242,7 @@ OfficeResult run_office(const ReproduceOptions& o) {
       RunningStats reward;
       std::vector<double> regret;
       for (std::size_t r = 0; r < o.runs; ++r) {
-        const auto at = run_at(trained[l][r].agent->learner(), w, point_seed(r));
+        const auto& at = by_run[r].sweeper[i][s];
         regret.push_back(per_run_order[best_order][r] - at.reward.mean());
         total_regret[s][r] += regret.back();
         point.mail_first += at.mail_first;
@@ -199,21 +256,10 @@ OfficeResult run_office(const ReproduceOptions& o) {
   }
   for (std::size_t s = 0; s < 2; ++s) result.total_regret[s] = estimate_of(total_regret[s]);
   result.vector_minus_san_rl = paired_difference(total_regret[1], total_regret[0]);
-  // The urgent package: the same trained agents at 1:1 and at deliver_mail 2:1, pooled over runs.
-  result.urgency[0] = {"equal", 1, 1, {}};
-  result.urgency[1] = {"mail_urgent", k_urgent, 1, {}};
   for (std::size_t s = 0; s < 2; ++s)
-    for (auto& u : result.urgency) {
-      const auto w = weights(u.p_mail, u.p_trash);
-      for (std::size_t r = 0; r < o.runs; ++r) {
-        const auto seed = agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream + 1), r);
-        auto& learner = trained[k_office_sweepers[s]][r].agent->learner();
-        const ScopedPriorities at(learner, w);
-        for (std::size_t e = 0; e < o.sweep_episodes; ++e)
-          add(u.by_sweeper[s], agent::run_episode(learner, world, binding, agent::mix_seed(seed, e), EpisodeMode::test),
-              world, mail, trash);
-      }
-    }
+    for (std::size_t u = 0; u < 2; ++u)
+      for (const auto& run : by_run)
+        for (const auto& episode : run.urgency[s][u]) add(result.urgency[u].by_sweeper[s], episode);
   o.note_progress("reproduce office: reconfiguration done");
   return result;
 }

@@ -29,6 +29,9 @@ struct ReproduceOptions {
   agent::LearnerParams learner;        // γ, α, ε
   std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr
+  // Threads the runs and blocks of episodes split over (experiments/parallel.hpp); the result
+  // is the same for any count, so the report does not record it.
+  std::size_t threads = 1;
 
   void note_progress(const std::string& line) const {
     if (progress) progress(line);

@@ -95,7 +95,8 @@ ReproduceOutput reproduce(const ReproduceRequest& request, const ReproduceOption
 Study navigation_study(const sim::Map& map) {
   auto network = agent::parse_network(sim::builtin_network_json("navigation"));
   if (!network) throw std::logic_error(network.error().what());
-  Study study{"the " + map.name + " map", "navigation", network.value(), std::make_shared<sim::NavigationWorld>(map),
+  Study study{"the " + map.name + " map", "navigation", network.value(),
+              [map]() -> std::unique_ptr<agent::World> { return std::make_unique<sim::NavigationWorld>(map); },
               {{"always-go", {"GoToTarget"}, {}}, {"hide-when-enemy", {"Hide", "GoToTarget"}, {}}},
               {}};
   study.points = one_at_a_time(study.network, {"reach_target", "stay_safe"}, steps(0.5, 2.0, 0.1));
@@ -104,7 +105,8 @@ Study navigation_study(const sim::Map& map) {
 
 Study office_study() {
   auto domain = sim::builtin_symbolic_domain("office").value();
-  Study study{"the office domain", "office_study", domain.network, std::make_shared<sim::SymbolicWorld>(domain),
+  Study study{"the office domain", "office_study", domain.network,
+              [domain]() -> std::unique_ptr<agent::World> { return std::make_unique<sim::SymbolicWorld>(domain); },
               {{"trash-on-the-way", {}, [](auto net) { return office_errand_order(std::move(net), false); }},
                {"mail-first", {}, [](auto net) { return office_errand_order(std::move(net), true); }}},
               {}};
@@ -114,7 +116,8 @@ Study office_study() {
 
 Study jobs_study() {
   auto domain = sim::builtin_symbolic_domain("jobs").value();
-  Study study{"the jobs domain", "jobs", domain.network, std::make_shared<sim::SymbolicWorld>(domain),
+  Study study{"the jobs domain", "jobs", domain.network,
+              [domain]() -> std::unique_ptr<agent::World> { return std::make_unique<sim::SymbolicWorld>(domain); },
               {{"A first", {"DoA", "DoB"}, {}}, {"B first", {"DoB", "DoA"}, {}}},
               {}};
   study.points = one_at_a_time(study.network, {"goal_b"}, {0.5, 1, 1.1, 1.5, 2, 3, 5, 8, 10, 12});

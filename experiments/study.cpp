@@ -5,6 +5,7 @@
 
 #include "agent/agent.hpp"
 #include "experiments/learning_curve.hpp"
+#include "experiments/parallel.hpp"
 
 namespace sanrl::experiments {
 namespace {
@@ -80,8 +81,9 @@ std::vector<StudyPoint> one_at_a_time(const agent::Network& network, const std::
 
 StudyResult run_study(const Study& study, const ReproduceOptions& o) {
   o.check();
-  if (!study.world || study.references.empty() || study.points.empty()) throw std::invalid_argument("empty study");
-  auto& world = *study.world;
+  if (!study.make_world || study.references.empty() || study.points.empty()) throw std::invalid_argument("empty study");
+  const auto own_world = study.make_world();  // this thread's
+  auto& world = *own_world;
   agent::Network network = study.network;
   if (o.omega) network.params.omega = *o.omega;
   const auto net = std::make_shared<const agent::SpreadingNetwork>(network);
@@ -105,11 +107,15 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
     if (std::find(result.swept_goals.begin(), result.swept_goals.end(), p.goal) == result.swept_goals.end())
       result.swept_goals.push_back(p.goal);
 
-  std::vector<std::unique_ptr<agent::Policy>> references;
-  for (const auto& r : study.references) {
-    references.push_back(r.make ? r.make(net) : std::make_unique<PreferencePolicy>(net, r));
-    result.references.push_back(r.name);
-  }
+  // The references, a set per thread (a policy's priorities are set for each point).
+  auto make_references = [&] {
+    std::vector<std::unique_ptr<agent::Policy>> policies;
+    for (const auto& r : study.references)
+      policies.push_back(r.make ? r.make(net) : std::make_unique<PreferencePolicy>(net, r));
+    return policies;
+  };
+  const auto references = make_references();
+  for (const auto& r : study.references) result.references.push_back(r.name);
   auto mean_reward = [&](agent::Policy& policy, const std::vector<double>& w, std::uint64_t seed, std::size_t n) {
     return mean_test_reward(policy, world, bind, w, seed, n);
   };
@@ -135,14 +141,15 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
     return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_test_stream), r), b);
   };
   CurveHooks hooks;
-  hooks.block_test = [&](agent::Agent& a, std::size_t r, std::size_t b) {
-    return mean_reward(a.learner(), default_w, block_seed(r, b), k_tests_per_block);
+  hooks.block_test = [&](agent::Agent& a, agent::World& run_world, std::size_t r, std::size_t b) {
+    return mean_test_reward(a.learner(), run_world, bind, default_w, block_seed(r, b), k_tests_per_block);
   };
   const CurveSchedule schedule{o.train_episodes, o.block, 0};
   std::vector<std::vector<TrainingRun>> trained(n_learners);
   for (std::size_t l = 0; l < n_learners; ++l) {
     trained[l] = train_runs(learners[l].kind, learners[l].no_values ? net0 : net, learners[l].params, o.runs,
-                            agent::mix_seed(o.seed, k_train_stream), world, bind, schedule, hooks);
+                            agent::mix_seed(o.seed, k_train_stream), study.make_world, bind, schedule, hooks,
+                            o.threads);
     o.note_progress("study " + study.name + ": " + learners[l].name + " trained");
   }
 
@@ -175,18 +182,45 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
   }
 
   // ---- reconfiguration: every point met on the same episodes by every learner and reference ----
+  // Run r's trained agents and the references through every point, a run per item (its agents
+  // are reconfigured at each point, so one thread has them): mean rewards by point, then
+  // reference or learner; merged below in the order of the runs.
+  auto point_seed = [&](std::size_t i, std::size_t r) {
+    return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), i), r);
+  };
+  struct Bench {
+    std::unique_ptr<agent::World> world;
+    std::vector<std::unique_ptr<agent::Policy>> references;
+  };
+  struct RunSweep {
+    std::vector<std::vector<double>> reference, learner;  // by point, then reference or learner
+  };
+  const auto by_run = parallel_map<RunSweep>(
+      o.runs, o.threads, [&] { return Bench{study.make_world(), make_references()}; },
+      [&](Bench& bench, std::size_t r) {
+        RunSweep run;
+        for (std::size_t i = 0; i < study.points.size(); ++i) {
+          const auto& w = study.points[i].priorities;
+          auto& ref = run.reference.emplace_back();
+          for (const auto& policy : bench.references)
+            ref.push_back(mean_test_reward(*policy, *bench.world, bind, w, point_seed(i, r), o.study_episodes));
+          auto& learned = run.learner.emplace_back();
+          for (std::size_t l = 0; l < n_learners; ++l)
+            learned.push_back(mean_test_reward(trained[l][r].agent->learner(), *bench.world, bind, w, point_seed(i, r),
+                                               o.study_episodes));
+        }
+        return run;
+      });
+  o.note_progress("study " + study.name + ": " + std::to_string(study.points.size()) + " points of the sweep done");
   std::vector<std::vector<double>> total_regret(n_learners, std::vector<double>(o.runs, 0.0));
   const auto points = static_cast<double>(study.points.size());
   for (std::size_t i = 0; i < study.points.size(); ++i) {
     const auto& pt = study.points[i];
-    auto point_seed = [&](std::size_t r) {
-      return agent::mix_seed(agent::mix_seed(agent::mix_seed(o.seed, k_sweep_stream), i), r);
-    };
     std::vector<std::vector<double>> ref(references.size(), std::vector<double>(o.runs, 0.0));
     std::vector<double> ref_mean(references.size(), 0.0);
     for (std::size_t k = 0; k < references.size(); ++k)
       for (std::size_t r = 0; r < o.runs; ++r) {
-        ref[k][r] = mean_reward(*references[k], pt.priorities, point_seed(r), o.study_episodes);
+        ref[k][r] = by_run[r].reference[i][k];
         ref_mean[k] += ref[k][r] / static_cast<double>(o.runs);
       }
     StudyPointResult p;
@@ -199,7 +233,7 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
     for (std::size_t l = 0; l < n_learners; ++l) {
       std::vector<double> reward, regret;
       for (std::size_t r = 0; r < o.runs; ++r) {
-        reward.push_back(mean_reward(trained[l][r].agent->learner(), pt.priorities, point_seed(r), o.study_episodes));
+        reward.push_back(by_run[r].learner[i][l]);
         regret.push_back(ref[p.best][r] - reward.back());
         total_regret[l][r] += regret.back();
       }
@@ -208,7 +242,6 @@ StudyResult run_study(const Study& study, const ReproduceOptions& o) {
       result.learners[l].eum += p.reward.back().mean / points;
     }
     result.points.push_back(std::move(p));
-    o.note_progress("study " + study.name + ": point " + std::to_string(i + 1) + " of " + std::to_string(study.points.size()));
   }
   for (std::size_t l = 0; l < n_learners; ++l) {
     result.learners[l].total_regret = estimate_of(total_regret[l]);

@@ -40,7 +40,8 @@ struct Study {
   std::string name;     // the domain or map, for titles and the report
   std::string prefix;   // of the files it writes: <prefix>_learning.csv, ...
   agent::Network network;
-  std::shared_ptr<agent::World> world;  // reset by every episode
+  // A fresh world of the domain: the study's threads each run in their own (every episode resets it).
+  std::function<std::unique_ptr<agent::World>()> make_world;
   std::vector<ReferencePolicy> references;
   std::vector<StudyPoint> points;
 };
@@ -96,7 +97,7 @@ struct StudyResult {
   double eum_best = 0;
 };
 
-// Uses runs, seed, train_episodes, block and study_episodes.
+// Uses runs, seed, train_episodes, block, study_episodes and threads.
 StudyResult run_study(const Study& study, const ReproduceOptions& options);
 
 }  // namespace sanrl::experiments

@@ -124,7 +124,7 @@ TEST_F(JobsWorld, TheLearningCurveRunnerRecordsABlockPerBlockOfTraining) {
   EXPECT_DOUBLE_EQ(curve[0].mean, 0.5 * (runs[0].block_means[0] + runs[1].block_means[0]));
   // A block test of the caller's replaces the per-episode tests' mean.
   CurveHooks fixed;
-  fixed.block_test = [](agent::Agent&, std::size_t, std::size_t block) { return -0.1 * static_cast<double>(block); };
+  fixed.block_test = [](agent::Agent&, agent::World&, std::size_t, std::size_t block) { return -0.1 * static_cast<double>(block); };
   const auto tested = train_runs(agent::LearnerKind::san_rl, net, params, 1, 42, world, binding, {20, 5, 0}, fixed);
   ASSERT_EQ(tested[0].block_means.size(), 4U);
   for (std::size_t b = 0; b < 4; ++b) EXPECT_DOUBLE_EQ(tested[0].block_means[b], -0.1 * static_cast<double>(b));
