@@ -68,6 +68,21 @@ TEST(Evaluate, SameSeedSameResult) {
   EXPECT_NE(a["mean_reward"], c["mean_reward"]);
 }
 
+// More episodes than one block (experiments::k_policy_block, 1024), so that two threads
+// share them: the very same digits as one thread.
+TEST(Evaluate, TheSameOutputForAnyThreadCount) {
+  auto run = [](const char* threads) {
+    const auto r = run_process({SANRL_CLI, "evaluate", "--map", "paper", "--policy", "hide-when-enemy", "--episodes",
+                                "2500", "--seed", "4", "--threads", threads});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return r.out;
+  };
+  const auto one = run("1");
+  EXPECT_EQ(json::parse(one)["episodes"], 2500);
+  EXPECT_EQ(one, run("2"));
+  EXPECT_EQ(one, run("3"));
+}
+
 TEST(Evaluate, RejectsBadInputNamingIt) {
   TempDir dir;
   const auto bad_map = dir.write("map.json", R"({"name":"m","start":{"x":0,"y":0},"target":{"x":9,"y":0},
@@ -83,6 +98,13 @@ TEST(Evaluate, RejectsBadInputNamingIt) {
       {{"--map", "paper", "--policy", "always-go", "--priorities", "stay_safe=-2"}, "stay_safe: must be >= 0"},
       {{"--map", "paper", "--policy", "always-go", "--episodes", "0"}, "--episodes: must be between"},
       {{"--map", "paper", "--policy", "always-go", "--seed", "-1"}, "--seed: expected an integer"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "0"}, "--threads: must be an integer from 1 to 256"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "-2"}, "--threads: must be an integer from 1 to 256"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "two"}, R"(--threads: must be an integer from 1 to 256, got "two")"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "257"}, "--threads: must be an integer from 1 to 256"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "99999999999999999999"}, "--threads: must be"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", "2.5"}, "--threads: must be"},
+      {{"--map", "paper", "--policy", "always-go", "--threads", ""}, "--threads: must be"},
   };
   for (const auto& c : cases) {
     std::vector<std::string> argv = {SANRL_CLI, "evaluate"};
@@ -102,12 +124,40 @@ json reproduce(const std::string& dir, std::vector<std::string> args) {
   return json::parse(slurp(dir + "/report.json"));
 }
 
+// Every file of a reproduction, by name.
+std::map<std::string, std::string> files_in(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    files[entry.path().filename().string()] = slurp(entry.path().string());
+  return files;
+}
+
+// The same files, byte for byte (a name at a time, so that a failure says which).
+void expect_same_files(const std::string& a, const std::string& b) {
+  const auto fa = files_in(a), fb = files_in(b);
+  EXPECT_GT(fa.size(), 3U);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (const auto& [name, contents] : fa) {
+    ASSERT_TRUE(fb.contains(name)) << name;
+    EXPECT_TRUE(contents == fb.at(name)) << name << " differs";
+  }
+}
+
+// One thread and two: the same seeds, the same report (the runs and blocks of episodes are
+// merged in their order, never in the order the threads finished them).
 TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "300", "--seed", "5", "--no-study"};
-  const auto a = reproduce(dir.path() + "/a", quick);
-  const auto b = reproduce(dir.path() + "/b", quick);
+  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "1500", "--seed", "5", "--no-study"};
+  auto with_threads = [&](const char* sub, const char* threads) {
+    auto args = quick;
+    args.insert(args.end(), {"--threads", threads});
+    return reproduce(dir.path() + sub, args);
+  };
+  const auto a = with_threads("/a", "1");
+  const auto b = with_threads("/b", "2");
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
+  expect_same_files(dir.path() + "/a", dir.path() + "/b");
+  EXPECT_EQ(a["policies"]["always_go"]["reward"]["n"], 1500) << "more episodes than one block of 1024";
   for (const char* name : {"report.md", "learning_san_rl.csv", "learning_q_learning.csv", "learning_san_rl_vector.csv",
                            "sweep.csv", "fig4_learning.svg", "fig5_policies.svg", "fig6_transfer.svg", "sweep.svg",
                            "sweep_stay_safe.svg", "sweep_regret.svg"}) {
@@ -162,6 +212,29 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   EXPECT_NE(other["learning"]["san_rl"]["curve"], a["learning"]["san_rl"]["curve"]);
 }
 
+// Every domain, with the study of every learner: the same files for 1 and 2 threads.
+TEST(Reproduce, EveryDomainWritesTheSameFilesForAnyThreadCount) {
+  TempDir dir;
+  const std::vector<std::vector<std::string>> domains = {
+      {"--domain", "office", "--runs", "3"},
+      {"--domain", "jobs", "--runs", "3"},
+      {"--map", "fig6", "--runs", "3"},  // navigation, the study alone
+  };
+  int i = 0;
+  for (auto args : domains) {
+    args.insert(args.end(), {"--seed", "2", "--study-episodes", "2"});
+    const auto name = dir.path() + "/" + std::to_string(i++);
+    auto one = args, two = args;
+    one.insert(one.end(), {"--threads", "1"});
+    two.insert(two.end(), {"--threads", "2"});
+    const auto a = reproduce(name + "-1", one);
+    reproduce(name + "-2", two);
+    EXPECT_TRUE(a.contains("study")) << args[1];
+    SCOPED_TRACE(args[1]);
+    expect_same_files(name + "-1", name + "-2");
+  }
+}
+
 TEST(Reproduce, RejectsBadArguments) {
   const auto r = run_process({SANRL_CLI, "reproduce", "--runs", "0"});
   EXPECT_EQ(r.exit_code, 2);
@@ -169,6 +242,11 @@ TEST(Reproduce, RejectsBadArguments) {
   const auto bad_dir = run_process({SANRL_CLI, "reproduce", "--runs", "1", "--out", "/proc/no/such/dir"});
   EXPECT_EQ(bad_dir.exit_code, 2);
   EXPECT_NE(bad_dir.err.find("--out: cannot create"), std::string::npos) << bad_dir.err;
+  for (const char* threads : {"0", "-1", "257", "many", "1e2"}) {
+    const auto bad = run_process({SANRL_CLI, "reproduce", "--domain", "jobs", "--runs", "1", "--threads", threads});
+    EXPECT_EQ(bad.exit_code, 2) << threads;
+    EXPECT_NE(bad.err.find("--threads: must be an integer from 1 to 256"), std::string::npos) << threads << ": " << bad.err;
+  }
   for (const char* omega : {"-1", "nan", "1e7", "much"}) {
     const auto bad_omega = run_process({SANRL_CLI, "reproduce", "--domain", "office", "--runs", "1", "--omega", omega});
     EXPECT_EQ(bad_omega.exit_code, 2) << omega;
