@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <memory>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 #include "agent/agent.hpp"
 #include "agent/network.hpp"
@@ -316,31 +318,33 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
       tally.dead += world.outcome() == Outcome::dead;
       ++tally.episodes;
     };
-    for (const auto& run : parallel_map<Tally>(o.runs, o.threads, fig6_world, [&](BoundWorld& w, std::size_t r) {
-           Tally tally;
-           for (std::size_t e = 0; e < o.transfer_episodes; ++e) {
-             runs[k_san][r].agent->run_episode(w.world, w.binding, EpisodeMode::test);
-             count(tally, w.world);
-           }
-           return tally;
-         })) {
+    // Run r's trained agent, its episodes after its training: one thread has it.
+    auto san_run = [&](BoundWorld& w, std::size_t r) {
+      Tally tally;
+      for (std::size_t e = 0; e < o.transfer_episodes; ++e) {
+        runs[k_san][r].agent->run_episode(w.world, w.binding, EpisodeMode::test);
+        count(tally, w.world);
+      }
+      return tally;
+    };
+    for (const auto& run : parallel_map<Tally>(o.runs, o.threads, fig6_world, san_run)) {
       t.reached += run.reached;
       t.dead += run.dead;
       t.episodes += run.episodes;
     }
+    // As many episodes of always-go, by blocks, block b's agent from its first episode on.
     const auto go_seed = agent::mix_seed(o.seed, k_figure_stream + 1);
-    for (const auto& block : parallel_map<Tally>(blocks_of(t.episodes), o.threads, fig6_world,
-                                                 [&](BoundWorld& w, std::size_t b) {
-                                                   const std::size_t first = b * k_policy_block;
-                                                   const std::size_t end = std::min(t.episodes, first + k_policy_block);
-                                                   agent::Agent always(make_fixed_policy("always-go", net), go_seed, first);
-                                                   Tally tally;
-                                                   for (std::size_t e = first; e < end; ++e) {
-                                                     always.run_episode(w.world, w.binding, EpisodeMode::test);
-                                                     count(tally, w.world);
-                                                   }
-                                                   return tally;
-                                                 })) {
+    auto go_block = [&](BoundWorld& w, std::size_t b) {
+      const std::size_t first = b * k_policy_block, end = std::min(t.episodes, first + k_policy_block);
+      agent::Agent always(make_fixed_policy("always-go", net), go_seed, first);
+      Tally tally;
+      for (std::size_t e = first; e < end; ++e) {
+        always.run_episode(w.world, w.binding, EpisodeMode::test);
+        count(tally, w.world);
+      }
+      return tally;
+    };
+    for (const auto& block : parallel_map<Tally>(blocks_of(t.episodes), o.threads, fig6_world, go_block)) {
       t.go_reached += block.reached;
       t.go_dead += block.dead;
     }
@@ -410,13 +414,13 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
   };
   const std::tuple<const char*, double, double, std::uint64_t> setting_points[] = {
       {"equal", 1.0, 1.0, 1000}, {"target_1_1", 1.1, 1.0, 1001}, {"safe_1_1", 1.0, 1.1, 1002}};
-  const auto setting_runs = parallel_map<std::vector<AtPoint>>(o.runs, o.threads, paper_world, [&](BoundWorld& w,
-                                                                                                 std::size_t r) {
+  auto settings_of_run = [&](BoundWorld& w, std::size_t r) {
     std::vector<AtPoint> at;
     for (const auto& [key, p_target, p_safe, point] : setting_points)
       at.push_back(reconfigured(w, k_san, r, p_target, p_safe, point));
     return at;
-  });
+  };
+  const auto setting_runs = parallel_map<std::vector<AtPoint>>(o.runs, o.threads, paper_world, settings_of_run);
   for (std::size_t i = 0; i < std::size(setting_points); ++i) {
     const auto& [key, p_target, p_safe, point] = setting_points[i];
     std::vector<AtPoint> per_run;
