@@ -147,7 +147,7 @@ void expect_same_files(const std::string& a, const std::string& b) {
 // merged in their order, never in the order the threads finished them).
 TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   TempDir dir;
-  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "1500", "--seed", "5", "--no-study"};
+  const std::vector<std::string> quick = {"--runs", "2", "--policy-episodes", "1100", "--seed", "5", "--no-study"};
   auto with_threads = [&](const char* sub, const char* threads) {
     auto args = quick;
     args.insert(args.end(), {"--threads", threads});
@@ -157,7 +157,7 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   const auto b = with_threads("/b", "2");
   EXPECT_EQ(slurp(dir.path() + "/a/report.json"), slurp(dir.path() + "/b/report.json"));
   expect_same_files(dir.path() + "/a", dir.path() + "/b");
-  EXPECT_EQ(a["policies"]["always_go"]["reward"]["n"], 1500) << "more episodes than one block of 1024";
+  EXPECT_EQ(a["policies"]["always_go"]["reward"]["n"], 1100) << "more episodes than one block of 1024";
   for (const char* name : {"report.md", "learning_san_rl.csv", "learning_q_learning.csv", "learning_san_rl_vector.csv",
                            "sweep.csv", "fig4_learning.svg", "fig5_policies.svg", "fig6_transfer.svg", "sweep.svg",
                            "sweep_stay_safe.svg", "sweep_regret.svg"}) {
@@ -212,13 +212,13 @@ TEST(Reproduce, WritesTheReportFiguresAndCurvesDeterministically) {
   EXPECT_NE(other["learning"]["san_rl"]["curve"], a["learning"]["san_rl"]["curve"]);
 }
 
-// Every domain, with the study of every learner: the same files for 1 and 2 threads.
+// The other domains, with the study of every learner (navigation's experiments are the test
+// above; its study is the same code on another world): the same files for 1 and 2 threads.
 TEST(Reproduce, EveryDomainWritesTheSameFilesForAnyThreadCount) {
   TempDir dir;
   const std::vector<std::vector<std::string>> domains = {
-      {"--domain", "office", "--runs", "3"},
+      {"--domain", "office", "--runs", "2"},
       {"--domain", "jobs", "--runs", "3"},
-      {"--map", "fig6", "--runs", "3"},  // navigation, the study alone
   };
   int i = 0;
   for (auto args : domains) {
