@@ -262,14 +262,15 @@ BENCHMARK(BM_SparseMatVecFloor)->Apply(module_counts);
 BENCHMARK(BM_SparseMatVecRandom)->Apply(module_counts);
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  // Other formats (bench/ratios.sh reads JSON) stay as the library writes them.
+  // Other formats (bench/ratios.sh reads JSON) stay as the library writes them. Looked for
+  // before Initialize, which takes the library's flags out of argv.
   bool console = true;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg(argv[i]);
     if (arg.starts_with("--benchmark_format=") && arg != "--benchmark_format=console") console = false;
   }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   if (console) {
     RatioReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);
