@@ -1,5 +1,6 @@
 #include "api/agent_host.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <random>
 
@@ -31,6 +32,14 @@ json entry(const storage::NamedDocument& d, const char* field) {
 
 std::string no_agent(std::int64_t id) { return "no agent " + std::to_string(id); }
 
+// Two creates may store their agents in one order and host them in the other.
+template <class Hosted>
+void insert_by_id(std::vector<std::shared_ptr<Hosted>>& by_id, std::shared_ptr<Hosted> h) {
+  auto at = std::upper_bound(by_id.begin(), by_id.end(), h->record.id,
+                             [](std::int64_t v, const auto& a) { return v < a->record.id; });
+  by_id.insert(at, std::move(h));
+}
+
 }  // namespace
 
 // ---- start-up and shutdown ----
@@ -57,6 +66,7 @@ void AgentHost::start() {
     auto hosted = build(std::move(record));
     if (!hosted.ok()) continue;
     hosted.value()->link = connect(id, hosted.value()->record.world);
+    by_id_.push_back(hosted.value());  // the store lists them by id
     agents_[id] = std::move(hosted.value());
   }
 }
@@ -210,11 +220,42 @@ AgentHost::json AgentHost::agent_json(const Hosted& h) {
           {"episodes", r.episodes}, {"run", run},         {"link", link},               {"created_at", r.created_at}};
 }
 
-AgentHost::json AgentHost::list_agents() {
-  std::lock_guard lock(mutex_);
-  json items = json::array();
-  for (const auto& [id, h] : agents_) items.push_back(agent_json(*h));
-  return {{"items", items}};
+std::shared_ptr<const std::string> AgentHost::agent_text(Hosted& h) {
+  Hosted::Shown now{h.revision, h.record.episodes, h.run ? h.run->id : 0, h.run ? h.run->completed : 0,
+                    h.run ? static_cast<int>(h.run->status) : -1};
+  // A robot agent's link status changes on the link's own thread: never cached.
+  if (h.text && !h.link && h.shown == now) return h.text;
+  auto text = std::make_shared<const std::string>(agent_json(h).dump(-1, ' ', false, json::error_handler_t::replace));
+  if (!h.link) {
+    h.text = text;
+    h.shown = now;
+  }
+  return text;
+}
+
+std::string AgentHost::list_agents(std::int64_t offset, std::int64_t limit) {
+  std::vector<std::shared_ptr<const std::string>> page;
+  std::size_t total = 0;
+  {
+    std::lock_guard lock(mutex_);
+    total = by_id_.size();
+    const auto first = static_cast<std::size_t>(std::min<std::int64_t>(offset, static_cast<std::int64_t>(total)));
+    const auto last = std::min(total, first + static_cast<std::size_t>(limit));
+    page.reserve(last - first);
+    for (auto i = first; i < last; ++i) page.push_back(agent_text(*by_id_[i]));
+  }
+  // The answer is assembled from the agents' own texts outside the lock.
+  std::string out = "{\"total\":" + std::to_string(total) + ",\"offset\":" + std::to_string(offset) +
+                    ",\"limit\":" + std::to_string(limit) + ",\"items\":[";
+  std::size_t size = out.size() + 2;
+  for (const auto& t : page) size += t->size() + 1;
+  out.reserve(size);
+  for (std::size_t i = 0; i < page.size(); ++i) {
+    if (i) out += ',';
+    out += *page[i];
+  }
+  out += "]}";
+  return out;
 }
 
 Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
@@ -258,14 +299,15 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   hosted.value()->link = connect(stored.id, stored.world);
   std::lock_guard lock(mutex_);
   agents_[stored.id] = hosted.value();
+  insert_by_id(by_id_, hosted.value());
   return agent_json(*hosted.value());
 }
 
-Expected<AgentHost::json> AgentHost::get_agent(std::int64_t id) {
-  auto h = find(id);
-  if (!h) return not_found(no_agent(id));
+Expected<std::shared_ptr<const std::string>> AgentHost::get_agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  return agent_json(*h);
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return not_found(no_agent(id));
+  return agent_text(*it->second);
 }
 
 Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
@@ -282,6 +324,8 @@ Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
     h->deleted = true;
     link = std::move(h->link);
     agents_.erase(it);
+    auto at = std::lower_bound(by_id_.begin(), by_id_.end(), id, [](const auto& a, std::int64_t v) { return a->record.id < v; });
+    if (at != by_id_.end() && *at == h) by_id_.erase(at);
   }
   link.reset();  // a robot link stops the robot and closes, outside the locks
   frames_.end(id, "agent " + std::to_string(id) + " was deleted");
@@ -310,6 +354,7 @@ Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json&
     store_.set_priorities(id, priorities);
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities;
+    ++h->revision;
   }
   publish(id, FrameKind::priorities, priorities_frame(id, priorities));
   return priorities;
@@ -332,12 +377,14 @@ Expected<AgentHost::json> AgentHost::put_world(std::int64_t id, const json& body
     if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
     store_.set_world(id, document);
     h->record.world = document;
+    ++h->revision;
     old_link = std::move(h->link);
   }
   old_link.reset();  // the old robot stops and its link closes before the new one opens
   auto link = connect(id, document);
   std::lock_guard lock(mutex_);
   h->link = std::move(link);
+  ++h->revision;
   return agent_json(*h);
 }
 

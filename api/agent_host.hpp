@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -54,9 +55,12 @@ class AgentHost {
   Expected<json> get_map(const std::string& name);
   Expected<json> create_map(const json& body);
 
-  json list_agents();
+  // The page [offset, offset + limit) of the agents by id, with the total: already
+  // serialised, each agent from its cache (a page costs O(limit), not O(agents)).
+  std::string list_agents(std::int64_t offset, std::int64_t limit);
   Expected<json> create_agent(const json& body);
-  Expected<json> get_agent(std::int64_t id);
+  // The agent as JSON text, serialised once until it changes.
+  Expected<std::shared_ptr<const std::string>> get_agent(std::int64_t id);
   Expected<json> delete_agent(std::int64_t id);
   Expected<json> get_priorities(std::int64_t id);
   Expected<json> put_priorities(std::int64_t id, const json& body);
@@ -81,6 +85,8 @@ class AgentHost {
 
   std::shared_ptr<Hosted> find(std::int64_t id);
   json agent_json(const Hosted& h);  // caller holds mutex_
+  // agent_json as text, from the agent's cache when nothing it shows has changed; caller holds mutex_.
+  std::shared_ptr<const std::string> agent_text(Hosted& h);
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
   // Stamps the frame with the wall clock and hands it to the sink; a run frame whose status
   // changed is a barrier (episodes go to the sink as their numbers).
@@ -99,6 +105,8 @@ class AgentHost {
   std::mutex mutex_;
   std::condition_variable runs_done_;
   std::map<std::int64_t, std::shared_ptr<Hosted>> agents_;
+  // The same agents in id order, for a page by offset without walking the ones before it.
+  std::vector<std::shared_ptr<Hosted>> by_id_;
   int active_runs_ = 0;
   bool stopping_ = false;
 };

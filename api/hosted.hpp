@@ -2,9 +2,11 @@
 // The host's own record of an agent (private to agent_host*.cpp).
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 
 #include "agent/learner.hpp"
 #include "agent/spreading.hpp"
@@ -25,6 +27,18 @@ struct AgentHost::Hosted {
   // store, swap in and publish. Taken before AgentHost::mutex_, never after it.
   std::mutex changes;
   bool deleted = false;  // guarded by changes: a change that waited for a delete finds it gone
+  // The agent as served (GET, the list), kept until what it shows changes; guarded by
+  // AgentHost::mutex_. Changes the host makes (priorities, world) bump `revision`; the run
+  // thread's (episodes, run progress) are seen by comparing what the text was made from.
+  struct Shown {
+    std::uint64_t revision = 0;
+    std::int64_t episodes = -1, run_id = 0, run_completed = 0;
+    int run_status = -1;  // none
+    bool operator==(const Shown&) const = default;
+  };
+  std::uint64_t revision = 0;
+  Shown shown;
+  std::shared_ptr<const std::string> text;
   // When the last tick and decision frames were built, kept across episodes so that a run at
   // pace max, whose episodes last less than a frame period, is sampled all through its
   // episodes; and the rates the stream's clients want (all the run thread's).

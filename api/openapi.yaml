@@ -308,15 +308,23 @@ paths:
     get:
       tags: [agents]
       operationId: listAgents
-      summary: All agents, by id
+      summary: The agents, by id
       security: []
+      parameters:
+        - $ref: '#/components/parameters/Offset'
+        - $ref: '#/components/parameters/Limit'
       responses:
         '200':
-          description: Every agent.
+          description: |
+            `total` counts every agent the daemon hosts; `items` is the page
+            `[offset, offset + limit)` of them in id order (empty past the end). A page costs
+            the same whatever the number of agents.
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/AgentList'
+        '400':
+          $ref: '#/components/responses/BadRequest'
     post:
       tags: [agents]
       operationId: createAgent
@@ -2166,8 +2174,20 @@ components:
           format: date-time
     AgentList:
       type: object
-      required: [items]
+      required: [total, offset, limit, items]
       properties:
+        total:
+          type: integer
+          minimum: 0
+        offset:
+          type: integer
+          minimum: 0
+          description: The offset asked for.
+        limit:
+          type: integer
+          minimum: 1
+          maximum: 1000
+          description: The limit asked for (or the default).
         items:
           type: array
           items:

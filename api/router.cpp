@@ -27,6 +27,13 @@ Response json_response(int status, const json& body) {
   return r;
 }
 
+// A JSON body already serialised (an agent, a page of agents).
+Response text_response(std::string body) {
+  Response r;
+  r.body = std::move(body);
+  return r;
+}
+
 ApiError error(int status, std::string code, std::string message) { return {status, std::move(code), std::move(message), ""}; }
 
 template <class T>
@@ -180,6 +187,23 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     return std::nullopt;
   };
 
+  // ?offset=&limit= of a list: the offset from 0, a page of 1 to 1000 (100 by default).
+  auto page = [&](std::int64_t& offset, std::int64_t& limit) -> std::optional<Response> {
+    offset = 0;
+    limit = 100;
+    for (auto [key, out, lo, hi] : {std::tuple{"offset", &offset, std::int64_t{0}, std::int64_t{1} << 40},
+                                    std::tuple{"limit", &limit, std::int64_t{1}, std::int64_t{1000}}}) {
+      if (auto v = query(url, key)) {
+        std::int64_t n = 0;
+        auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), n);
+        if (ec != std::errc() || p != v->data() + v->size() || n < lo || n > hi)
+          return error_response({400, "bad_request",
+                                 "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi), key});
+        *out = n;
+      }
+    }
+    return std::nullopt;
+  };
   if (is("/metrics")) {
     if (req.method != "GET") return method_not_allowed("GET");
     Response resp;
@@ -210,8 +234,12 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     }
   }
   if (is("/v1/agents")) {
-    if (auto bad = bad_query({})) return *bad;
-    if (req.method == "GET") return json_response(200, host.list_agents());
+    if (auto bad = bad_query({"offset", "limit"})) return *bad;
+    if (req.method == "GET") {
+      std::int64_t offset = 0, limit = 0;
+      if (auto bad = page(offset, limit)) return *bad;
+      return text_response(host.list_agents(offset, limit));
+    }
     if (req.method == "POST") return with_body([&](const json& b) { return reply(host.create_agent(b), 201); });
     return method_not_allowed("GET, POST");
   }
@@ -224,7 +252,11 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     }
     if (is("/v1/agents/{id}")) {
       if (auto bad = bad_query({})) return *bad;
-      if (req.method == "GET") return reply(host.get_agent(*id));
+      if (req.method == "GET") {
+        auto text = host.get_agent(*id);
+        if (!text.ok()) return error_response(text.error());
+        return text_response(*text.value());
+      }
       if (req.method == "DELETE") {
         if (auto denied = authorize()) return *denied;
         auto res = host.delete_agent(*id);
@@ -244,23 +276,6 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       if (req.method == "PUT") return with_body([&](const json& b) { return reply(host.put_world(*id, b)); });
       return method_not_allowed("PUT");
     }
-    // ?offset=&limit= of a list: the offset from 0, a page of 1 to 1000 (100 by default).
-    auto page = [&](std::int64_t& offset, std::int64_t& limit) -> std::optional<Response> {
-      offset = 0;
-      limit = 100;
-      for (auto [key, out, lo, hi] : {std::tuple{"offset", &offset, std::int64_t{0}, std::int64_t{1} << 40},
-                                      std::tuple{"limit", &limit, std::int64_t{1}, std::int64_t{1000}}}) {
-        if (auto v = query(url, key)) {
-          std::int64_t n = 0;
-          auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), n);
-          if (ec != std::errc() || p != v->data() + v->size() || n < lo || n > hi)
-            return error_response({400, "bad_request",
-                                   "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi), key});
-          *out = n;
-        }
-      }
-      return std::nullopt;
-    };
     if (is("/v1/agents/{id}/runs")) {
       if (auto bad = bad_query({"offset", "limit"})) return *bad;
       if (req.method == "POST") return with_body([&](const json& b) { return reply(host.start_run(*id, b), 202); });

@@ -376,7 +376,7 @@ EXPECTED = {
     "/v1/networks/{name}": {"get": {"200", "404"}},
     "/v1/maps": {"get": {"200"}, "post": {"201", "400", "401", "409", "413", "415", "422"}},
     "/v1/maps/{name}": {"get": {"200", "404"}},
-    "/v1/agents": {"get": {"200"}, "post": {"201", "400", "401", "404", "413", "415", "422"}},
+    "/v1/agents": {"get": {"200", "400"}, "post": {"201", "400", "401", "404", "413", "415", "422"}},
     "/v1/agents/{id}": {"get": {"200", "404"}, "delete": {"204", "401", "404", "409"}},
     "/v1/agents/{id}/priorities": {
         "get": {"200", "404"},
@@ -454,6 +454,7 @@ PROPERTIES = {
                 "wasted_decisions", "ticks"],
     "EpisodeList": ["total", "offset", "limit", "items"],
     "RunList": ["total", "offset", "limit", "items"],
+    "AgentList": ["total", "offset", "limit", "items"],
     "QTable": ["learner", "modules", "goals", "priorities", "entries"],
     "QEntry": ["state", "module", "value", "visits", "values"],
     "Policy": ["priorities", "policy"],
@@ -837,6 +838,9 @@ def run(path: str) -> int:
     check(lim.get("minimum") == 1 and lim.get("maximum") == 1000 and lim.get("default") == 100, "limit is 1..1000,"
           " default 100")
     check(params.get("offset", {}).get("schema", {}).get("default") == 0, "offset defaults to 0")
+    for path in ("/v1/agents", "/v1/agents/{id}/runs"):
+        pparams = {x.get("name") for x in (deref(doc, y) for y in paths.get(path, {}).get("get", {}).get("parameters", []))}
+        check(pparams == {"offset", "limit"}, f"GET {path} takes offset and limit")
     stream = paths.get("/v1/agents/{id}/stream", {}).get("get", {})
     sparams = {x.get("name"): x for x in (deref(doc, y) for y in stream.get("parameters", [])) if x.get("in") == "query"}
     check(set(sparams) == {"types", "tick_hz", "decision_hz", "episode_hz"},

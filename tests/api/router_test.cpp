@@ -240,6 +240,82 @@ TEST_F(Router, AgentsAreCreatedListedReadAndDeleted) {
   EXPECT_GT(create_agent(), id) << "a deleted agent's id is not handed out again";
 }
 
+// The list is paged as runs and episodes are: offset, limit, total; ids in order, whatever
+// was deleted between them; bad pages are 400 naming the parameter and change nothing.
+TEST_F(Router, AgentsAreListedAPageAtATime) {
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 7; ++i) ids.push_back(create_agent());
+  ASSERT_EQ(request("DELETE", agent_path(ids[2])).status, 204);
+  ids.erase(ids.begin() + 2);
+
+  const auto all = body(get("/v1/agents"));
+  EXPECT_EQ(all["total"], 6);
+  EXPECT_EQ(all["offset"], 0);
+  EXPECT_EQ(all["limit"], 100) << "the default page";
+  ASSERT_EQ(all["items"].size(), 6U);
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(all["items"][i]["id"], ids[i]);
+
+  const auto page = body(get("/v1/agents?offset=2&limit=3"));
+  EXPECT_EQ(page["total"], 6);
+  EXPECT_EQ(page["offset"], 2);
+  EXPECT_EQ(page["limit"], 3);
+  ASSERT_EQ(page["items"].size(), 3U);
+  EXPECT_EQ(page["items"][0], body(get(agent_path(ids[2])))) << "each item is the agent as GET shows it";
+  EXPECT_EQ(page["items"][2]["id"], ids[4]);
+  const auto tail = body(get("/v1/agents?offset=5&limit=3"));
+  ASSERT_EQ(tail["items"].size(), 1U);
+  EXPECT_EQ(tail["items"][0]["id"], ids[5]);
+  const auto past = body(get("/v1/agents?offset=6"));
+  EXPECT_EQ(past["total"], 6);
+  EXPECT_TRUE(past["items"].empty()) << "past the end: an empty page";
+
+  for (const char* target : {"/v1/agents?limit=0", "/v1/agents?limit=1001", "/v1/agents?limit=x", "/v1/agents?offset=-1",
+                             "/v1/agents?offset=1.5", "/v1/agents?offset=", "/v1/agents?limit=2&limit=3",
+                             "/v1/agents?page=2"}) {
+    const auto r = get(target);
+    EXPECT_EQ(r.status, 400) << target;
+    const std::string name = std::string(target).find("page") != std::string::npos     ? "page"
+                             : std::string(target).find("offset") != std::string::npos ? "offset"
+                                                                                      : "limit";
+    EXPECT_EQ(body(r)["error"]["path"], name) << target;
+  }
+  EXPECT_EQ(body(get("/v1/agents"))["total"], 6) << "nothing changed";
+}
+
+// GET serves the agent's serialised text until it changes: every change shows at once.
+TEST_F(Router, AnAgentReadAfterAChangeShowsTheChange) {
+  const auto id = create_agent();
+  const auto base = agent_path(id);
+  const auto before = body(get(base));
+  EXPECT_EQ(body(get(base)), before) << "read twice, the same";
+
+  ASSERT_EQ(put(base + "/priorities", {{"stay_safe", 2.5}}).status, 200);
+  EXPECT_EQ(body(get(base))["priorities"]["stay_safe"], 2.5);
+  EXPECT_EQ(body(get("/v1/agents"))["items"][0]["priorities"]["stay_safe"], 2.5);
+
+  ASSERT_EQ(put(base + "/world", {{"kind", "sim"}, {"map", "fig6"}}).status, 200);
+  EXPECT_EQ(body(get(base))["world"]["map"], "fig6");
+
+  const auto run = post(base + "/runs", {{"mode", "train"}, {"episodes", 2}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  const auto queued = body(get(base));
+  EXPECT_EQ(queued["run"]["status"], "queued");
+  EXPECT_EQ(queued["run"]["id"], body(run)["id"]);
+  executor_.drain();
+  const auto after = body(get(base));
+  EXPECT_TRUE(after["run"].is_null()) << "the run has ended";
+  EXPECT_EQ(after["episodes"], 2) << "the learning shows";
+  EXPECT_EQ(body(get("/v1/agents"))["items"][0], after);
+
+  const auto again = post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(again.status, 202);
+  ASSERT_EQ(request("DELETE", base + "/runs/" + std::to_string(body(again)["id"].get<std::int64_t>())).status, 202);
+  EXPECT_TRUE(body(get(base))["run"].is_null()) << "a queued run cancelled";
+  ASSERT_EQ(request("DELETE", base).status, 204);
+  EXPECT_EQ(get(base).status, 404);
+  EXPECT_EQ(body(get("/v1/agents"))["total"], 0);
+}
+
 // What daemon_test.cpp sends over HTTP, here straight to the router: status, code and path
 // as the contract (openapi.yaml) gives them, and nothing changes.
 TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {

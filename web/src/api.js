@@ -88,7 +88,7 @@ export const api = {
   network: (name) => request('GET', `/v1/networks/${encodeURIComponent(name)}`),
   maps: () => request('GET', '/v1/maps'),
   map: (name) => request('GET', `/v1/maps/${encodeURIComponent(name)}`),
-  agents: () => request('GET', '/v1/agents'),
+  agents: (offset, limit) => request('GET', `/v1/agents?offset=${offset}&limit=${limit}`),
   agent: (id) => request('GET', `/v1/agents/${id}`),
   createAgent: (body) => request('POST', '/v1/agents', body),
   deleteAgent: (id) => request('DELETE', `/v1/agents/${id}`),

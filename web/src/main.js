@@ -12,10 +12,13 @@ import { CurveView } from './curve.js';
 import { $, el, showError, showInfo } from './ui.js';
 
 const ACTIVE = new Set(['queued', 'running']);
+const AGENT_PAGE = 100;  // agents listed at a time: the daemon may host thousands
 
 const state = {
-  agents: new Map(),      // id -> Agent (GET /v1/agents)
+  agents: new Map(),      // id -> Agent: the page of GET /v1/agents shown, and the selected one
   agentsLoaded: false,
+  agentOffset: 0,         // the page of the list shown, AGENT_PAGE agents from here
+  agentTotal: 0,          // how many agents the daemon hosts
   runs: new Map(),        // id -> the agent's latest Run known (the API lists only the active one)
   networks: new Map(),    // name -> Network
   maps: new Map(),        // name -> Map
@@ -114,8 +117,16 @@ function worldText(agent) {
 function renderAgents() {
   const list = $('agent-list');
   const items = [...state.agents.values()].sort((a, b) => a.id - b.id);
-  $('agent-count').textContent = items.length ? String(items.length) : '';
+  const total = Math.max(state.agentTotal, items.length);
+  $('agent-count').textContent = total ? String(total) : '';
   $('agent-list-empty').hidden = !state.agentsLoaded || items.length > 0;
+  const paged = state.agentOffset > 0 || total > AGENT_PAGE;
+  $('agent-pager').hidden = !paged;
+  if (paged) {
+    $('agent-range').textContent = `${Math.min(state.agentOffset + 1, total)}–${Math.min(state.agentOffset + AGENT_PAGE, total)} of ${total}`;
+    $('agent-prev').disabled = state.agentOffset === 0;
+    $('agent-next').disabled = state.agentOffset + AGENT_PAGE >= total;
+  }
   list.replaceChildren(...items.map((a) => {
     const run = state.runs.get(a.id) || null;
     const selected = state.selected && state.selected.id === a.id;
@@ -148,10 +159,18 @@ function renderAgents() {
 
 async function refreshAgents() {
   let list;
+  const offset = state.agentOffset;
   try {
-    list = await api.agents();
+    list = await api.agents(offset, AGENT_PAGE);
   } catch (err) {
     return;
+  }
+  if (offset !== state.agentOffset) return;  // the user turned the page meanwhile
+  state.agentTotal = list.total;
+  if (list.items.length === 0 && offset > 0 && list.total > 0) {
+    // Past the end (agents were deleted): show the last page instead.
+    state.agentOffset = Math.floor((list.total - 1) / AGENT_PAGE) * AGENT_PAGE;
+    return refreshAgents();
   }
   const seen = new Set();
   for (const a of list.items) {
@@ -159,9 +178,18 @@ async function refreshAgents() {
     state.agents.set(a.id, a);
     syncRun(a);
   }
-  // An agent the list lacks may be newer than the list: it is gone only when GET says so.
+  // Which ids this page covers: from its first (or the start) to its last (or the end when
+  // the page is not full, for an agent newer than the list).
+  const first = offset === 0 || !list.items.length ? -Infinity : list.items[0].id;
+  const last = list.items.length === AGENT_PAGE ? list.items[list.items.length - 1].id : Infinity;
   for (const id of [...state.agents.keys()]) {
     if (seen.has(id)) continue;
+    if (id < first || id > last) {
+      // On another page: not listed here (the selected agent stays, as it is shown).
+      if (!state.selected || state.selected.id !== id) state.agents.delete(id);
+      continue;
+    }
+    // An agent the list lacks may be newer than the list: it is gone only when GET says so.
     api.agent(id).catch((err) => {
       if (!(err instanceof ApiError && err.status === 404) || !state.agents.has(id)) return;
       if (state.selected && state.selected.id === id) agentGone(id);
@@ -540,6 +568,14 @@ async function createAgent(ev) {
   button.disabled = true;
   try {
     const agent = await api.createAgent(body);
+    // The newest agent is on the last page: show that one.
+    state.agentTotal += 1;
+    const lastPage = Math.floor((state.agentTotal - 1) / AGENT_PAGE) * AGENT_PAGE;
+    if (lastPage !== state.agentOffset) {
+      state.agentOffset = lastPage;
+      state.agents.clear();
+      refreshAgents();
+    }
     state.agents.set(agent.id, agent);
     $('new-name').value = '';
     showInfo(`Created agent ${agent.name} #${agent.id}.`);
@@ -559,6 +595,16 @@ $('run-form').addEventListener('submit', startRun);
 $('run-cancel').addEventListener('click', cancelRun);
 $('agent-delete').addEventListener('click', deleteAgent);
 $('new-agent-form').addEventListener('submit', createAgent);
+function turnAgentPage(step) {
+  const offset = Math.max(0, state.agentOffset + step * AGENT_PAGE);
+  if (offset === state.agentOffset || offset >= Math.max(state.agentTotal, 1)) return;
+  state.agentOffset = offset;
+  for (const id of [...state.agents.keys()]) if (!state.selected || state.selected.id !== id) state.agents.delete(id);
+  renderAgents();
+  refreshAgents();
+}
+$('agent-prev').addEventListener('click', () => turnAgentPage(-1));
+$('agent-next').addEventListener('click', () => turnAgentPage(1));
 $('new-world-kind').addEventListener('change', worldKindChanged);
 $('new-domain').addEventListener('change', domainChanged);
 window.addEventListener('hashchange', () => {
