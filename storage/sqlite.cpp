@@ -34,6 +34,13 @@ void Database::execute(std::string_view sql) {
   }
 }
 
+Database::Lease Database::prepared(std::string_view sql) {
+  auto it = statements_.find(std::string(sql));
+  if (it == statements_.end())
+    it = statements_.emplace(std::string(sql), std::make_unique<Statement>(*this, sql)).first;
+  return Lease(*it->second);
+}
+
 std::int64_t Database::last_insert_rowid() const { return sqlite3_last_insert_rowid(db_.get()); }
 int Database::changes() const { return sqlite3_changes(db_.get()); }
 
@@ -91,19 +98,20 @@ std::string Statement::column_text(int index) const {
 }
 bool Statement::column_is_null(int index) const { return sqlite3_column_type(stmt_.get(), index) == SQLITE_NULL; }
 
-Transaction::Transaction(Database& db) : db_(db) { db_.execute("BEGIN IMMEDIATE"); }
+Transaction::Transaction(Database& db) : db_(db) { db_.prepared("BEGIN IMMEDIATE")->run(); }
 
 Transaction::~Transaction() {
   if (!done_) {
     try {
-      db_.execute("ROLLBACK");
-    } catch (...) {  // a destructor never throws; SQLite has already rolled back on error
+      // Only inside a transaction: SQLite may have rolled back on an error already.
+      if (!sqlite3_get_autocommit(db_.handle())) db_.prepared("ROLLBACK")->run();
+    } catch (...) {  // a destructor never throws
     }
   }
 }
 
 void Transaction::commit() {
-  db_.execute("COMMIT");
+  db_.prepared("COMMIT")->run();
   done_ = true;
 }
 

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 
 struct sqlite3;
 struct sqlite3_stmt;
@@ -63,6 +64,26 @@ class Database {
  public:
   // Opens (creating) the file; ":memory:" for tests.
   explicit Database(const std::string& path);
+  // Its cached statements point back at it: it stays where it was made.
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+
+  // A statement of this SQL text, prepared at its first use and kept for the connection's
+  // life (SQLITE_PREPARE_PERSISTENT), so a hot query is parsed and planned once. The lease
+  // resets it (bindings too) when it goes, even on an exception. One lease of a text at a time.
+  class Lease {
+   public:
+    explicit Lease(Statement& s) : s_(&s) {}
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ~Lease() { s_->reset(); }
+    Statement& operator*() const { return *s_; }
+    Statement* operator->() const { return s_; }
+
+   private:
+    Statement* s_;
+  };
+  [[nodiscard]] Lease prepared(std::string_view sql);
 
   void execute(std::string_view sql);  // one or more statements, no results
   [[nodiscard]] std::int64_t last_insert_rowid() const;
@@ -75,6 +96,8 @@ class Database {
     void operator()(sqlite3* db) const;
   };
   std::unique_ptr<sqlite3, Closer> db_;
+  // After db_: finalized before the connection closes.
+  std::unordered_map<std::string, std::unique_ptr<Statement>> statements_;
 };
 
 // BEGIN IMMEDIATE: takes the write lock up front, so a writer never deadlocks upgrading.

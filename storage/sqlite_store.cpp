@@ -123,7 +123,8 @@ SqliteStore::SqliteStore(const std::string& path) : db_(path) {
 
 int SqliteStore::schema_version() {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "PRAGMA user_version");
+  auto s_use = db_.prepared("PRAGMA user_version");
+  auto& s = *s_use;
   s.step();
   return static_cast<int>(s.column_int(0));
 }
@@ -131,7 +132,8 @@ int SqliteStore::schema_version() {
 void SqliteStore::migrate() {
   for (;;) {
     Transaction tx(db_);
-    Statement s(db_, "PRAGMA user_version");
+    auto s_use = db_.prepared("PRAGMA user_version");
+    auto& s = *s_use;
     s.step();
     const auto version = static_cast<std::size_t>(s.column_int(0));
     s.reset();
@@ -145,10 +147,12 @@ void SqliteStore::migrate() {
 namespace {
 bool put_document(Database& db, const char* table, const NamedDocument& doc) {
   Transaction tx(db);
-  Statement exists(db, std::string("SELECT 1 FROM ") + table + " WHERE name = ?");
+  auto exists_use = db.prepared(std::string("SELECT 1 FROM ") + table + " WHERE name = ?");
+  auto& exists = *exists_use;
   exists.bind(1, doc.name);
   if (exists.step()) return false;
-  Statement insert(db, std::string("INSERT INTO ") + table + " (name, document, builtin) VALUES (?, ?, ?)");
+  auto insert_use = db.prepared(std::string("INSERT INTO ") + table + " (name, document, builtin) VALUES (?, ?, ?)");
+  auto& insert = *insert_use;
   insert.bind(1, doc.name).bind(2, doc.document.dump()).bind(3, std::int64_t{doc.builtin ? 1 : 0});
   insert.run();
   tx.commit();
@@ -156,8 +160,9 @@ bool put_document(Database& db, const char* table, const NamedDocument& doc) {
 }
 
 std::vector<NamedDocument> documents(Database& db, const char* table, const std::string* name) {
-  Statement s(db, std::string("SELECT name, document, builtin FROM ") + table +
-                      (name ? " WHERE name = ?" : " ORDER BY builtin DESC, rowid"));  // built-ins first, then as added
+  auto s_use = db.prepared(std::string("SELECT name, document, builtin FROM ") + table +
+                      (name ? " WHERE name = ?" : " ORDER BY builtin DESC, rowid"));
+  auto& s = *s_use;  // built-ins first, then as added
   if (name) s.bind(1, *name);
   std::vector<NamedDocument> out;
   while (s.step()) out.push_back({s.column_text(0), json::parse(s.column_text(1)), s.column_int(2) != 0});
@@ -215,13 +220,15 @@ constexpr const char* k_agent_columns =
 AgentRecord SqliteStore::create_agent(AgentRecord a) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement next(db_, "UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
+  auto next_use = db_.prepared("UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
+  auto& next = *next_use;
   if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the agent id counter is missing");
   const auto id = next.column_int(0);
   next.reset();
-  Statement s(db_,
+  auto s_use = db_.prepared(
               "INSERT INTO agents (id, name, network, learner, world, params, seed, priorities) "
               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  auto& s = *s_use;
   s.bind(1, id)
       .bind(2, a.name)
       .bind(3, a.network)
@@ -231,7 +238,8 @@ AgentRecord SqliteStore::create_agent(AgentRecord a) {
       .bind(7, static_cast<std::int64_t>(a.seed))
       .bind(8, a.priorities.dump());
   s.run();
-  Statement read(db_, std::string(k_agent_columns) + " WHERE id = ?");
+  auto read_use = db_.prepared(std::string(k_agent_columns) + " WHERE id = ?");
+  auto& read = *read_use;
   read.bind(1, id);
   read.step();
   auto stored = read_agent(read);
@@ -242,7 +250,8 @@ AgentRecord SqliteStore::create_agent(AgentRecord a) {
 
 std::optional<AgentRecord> SqliteStore::agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string(k_agent_columns) + " WHERE id = ?");
+  auto s_use = db_.prepared(std::string(k_agent_columns) + " WHERE id = ?");
+  auto& s = *s_use;
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_agent(s);
@@ -250,7 +259,8 @@ std::optional<AgentRecord> SqliteStore::agent(std::int64_t id) {
 
 std::vector<AgentRecord> SqliteStore::agents() {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string(k_agent_columns) + " ORDER BY id");
+  auto s_use = db_.prepared(std::string(k_agent_columns) + " ORDER BY id");
+  auto& s = *s_use;
   std::vector<AgentRecord> out;
   while (s.step()) out.push_back(read_agent(s));
   return out;
@@ -259,7 +269,8 @@ std::vector<AgentRecord> SqliteStore::agents() {
 bool SqliteStore::delete_agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement s(db_, "DELETE FROM agents WHERE id = ?");
+  auto s_use = db_.prepared("DELETE FROM agents WHERE id = ?");
+  auto& s = *s_use;
   s.bind(1, id);
   s.run();
   const bool deleted = db_.changes() > 0;
@@ -270,7 +281,8 @@ bool SqliteStore::delete_agent(std::int64_t id) {
 void SqliteStore::set_priorities(std::int64_t agent_id, const json& priorities) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement s(db_, "UPDATE agents SET priorities = ? WHERE id = ?");
+  auto s_use = db_.prepared("UPDATE agents SET priorities = ? WHERE id = ?");
+  auto& s = *s_use;
   s.bind(1, priorities.dump()).bind(2, agent_id);
   s.run();
   tx.commit();
@@ -279,7 +291,8 @@ void SqliteStore::set_priorities(std::int64_t agent_id, const json& priorities) 
 void SqliteStore::set_world(std::int64_t agent_id, const json& world) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement s(db_, "UPDATE agents SET world = ? WHERE id = ?");
+  auto s_use = db_.prepared("UPDATE agents SET world = ? WHERE id = ?");
+  auto& s = *s_use;
   s.bind(1, world.dump()).bind(2, agent_id);
   s.run();
   tx.commit();
@@ -287,7 +300,8 @@ void SqliteStore::set_world(std::int64_t agent_id, const json& world) {
 
 std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT state, module, value, goal FROM q_values WHERE agent_id = ? ORDER BY state, module, goal");
+  auto s_use = db_.prepared("SELECT state, module, value, goal FROM q_values WHERE agent_id = ? ORDER BY state, module, goal");
+  auto& s = *s_use;
   s.bind(1, agent_id);
   std::vector<QValueRecord> out;
   while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2), s.column_text(3)});
@@ -297,9 +311,10 @@ std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {
 void SqliteStore::record_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement insert(db_,
+  auto insert_use = db_.prepared(
                    "INSERT INTO episodes (agent_id, idx, run_id, mode, reward, components, outcome, duration, "
                    "priorities, decisions, wasted_decisions, ticks) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  auto& insert = *insert_use;
   insert.bind(1, e.agent_id).bind(2, e.index);
   if (e.run_id) {
     insert.bind(3, *e.run_id);
@@ -316,18 +331,21 @@ void SqliteStore::record_episode(const EpisodeRecord& e, const std::vector<QValu
       .bind(11, e.wasted_decisions)
       .bind(12, e.ticks);
   insert.run();
-  Statement upsert(db_,
+  auto upsert_use = db_.prepared(
                    "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES (?, ?, ?, ?, ?) "
                    "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value");
+  auto& upsert = *upsert_use;
   for (const auto& q : changed) {
     upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.goal).bind(5, q.value);
     upsert.run();
   }
-  Statement count(db_, "UPDATE agents SET episodes = ? WHERE id = ?");
+  auto count_use = db_.prepared("UPDATE agents SET episodes = ? WHERE id = ?");
+  auto& count = *count_use;
   count.bind(1, e.index + 1).bind(2, e.agent_id);
   count.run();
   if (e.run_id) {
-    Statement progress(db_, "UPDATE runs SET completed = completed + 1 WHERE id = ?");
+    auto progress_use = db_.prepared("UPDATE runs SET completed = completed + 1 WHERE id = ?");
+    auto& progress = *progress_use;
     progress.bind(1, *e.run_id);
     progress.run();
   }
@@ -356,9 +374,10 @@ EpisodeRecord read_episode(Statement& s) {
 std::vector<EpisodeRecord> SqliteStore::episodes(std::int64_t agent_id, std::optional<RunMode> mode,
                                                  std::int64_t offset, std::int64_t limit) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT agent_id, idx, run_id, mode, reward, components, outcome, duration, priorities, "
+  auto s_use = db_.prepared(std::string("SELECT agent_id, idx, run_id, mode, reward, components, outcome, duration, priorities, "
                                "decisions, wasted_decisions, ticks FROM episodes WHERE agent_id = ?") +
                        (mode ? " AND mode = ?" : "") + " ORDER BY idx LIMIT ? OFFSET ?");
+  auto& s = *s_use;
   int i = 1;
   s.bind(i++, agent_id);
   if (mode) s.bind(i++, to_string(*mode));
@@ -371,7 +390,8 @@ std::vector<EpisodeRecord> SqliteStore::episodes(std::int64_t agent_id, std::opt
 
 std::int64_t SqliteStore::episode_count(std::int64_t agent_id, std::optional<RunMode> mode) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT COUNT(*) FROM episodes WHERE agent_id = ?") + (mode ? " AND mode = ?" : ""));
+  auto s_use = db_.prepared(std::string("SELECT COUNT(*) FROM episodes WHERE agent_id = ?") + (mode ? " AND mode = ?" : ""));
+  auto& s = *s_use;
   s.bind(1, agent_id);
   if (mode) s.bind(2, to_string(*mode));
   s.step();
@@ -400,11 +420,13 @@ RunRecord read_run(Statement& s) {
 RunRecord SqliteStore::create_run(RunRecord r) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Statement next(db_, "UPDATE counters SET value = value + 1 WHERE name = 'run_id' RETURNING value");
+  auto next_use = db_.prepared("UPDATE counters SET value = value + 1 WHERE name = 'run_id' RETURNING value");
+  auto& next = *next_use;
   if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the run id counter is missing");
   const auto id = next.column_int(0);
   next.reset();
-  Statement s(db_, "INSERT INTO runs (id, agent_id, mode, pace, episodes, status) VALUES (?, ?, ?, ?, ?, ?)");
+  auto s_use = db_.prepared("INSERT INTO runs (id, agent_id, mode, pace, episodes, status) VALUES (?, ?, ?, ?, ?, ?)");
+  auto& s = *s_use;
   s.bind(1, id)
       .bind(2, r.agent_id)
       .bind(3, to_string(r.mode))
@@ -412,7 +434,8 @@ RunRecord SqliteStore::create_run(RunRecord r) {
       .bind(5, r.episodes)
       .bind(6, to_string(r.status));
   s.run();
-  Statement read(db_, std::string(k_run_columns) + " WHERE id = ?");
+  auto read_use = db_.prepared(std::string(k_run_columns) + " WHERE id = ?");
+  auto& read = *read_use;
   read.bind(1, id);
   read.step();
   auto stored = read_run(read);
@@ -423,7 +446,8 @@ RunRecord SqliteStore::create_run(RunRecord r) {
 
 std::optional<RunRecord> SqliteStore::run(std::int64_t agent_id, std::int64_t run_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string(k_run_columns) + " WHERE id = ? AND agent_id = ?");
+  auto s_use = db_.prepared(std::string(k_run_columns) + " WHERE id = ? AND agent_id = ?");
+  auto& s = *s_use;
   s.bind(1, run_id).bind(2, agent_id);
   if (!s.step()) return std::nullopt;
   return read_run(s);
@@ -431,7 +455,8 @@ std::optional<RunRecord> SqliteStore::run(std::int64_t agent_id, std::int64_t ru
 
 std::vector<RunRecord> SqliteStore::runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string(k_run_columns) + " WHERE agent_id = ? ORDER BY id DESC LIMIT ? OFFSET ?");
+  auto s_use = db_.prepared(std::string(k_run_columns) + " WHERE agent_id = ? ORDER BY id DESC LIMIT ? OFFSET ?");
+  auto& s = *s_use;
   s.bind(1, agent_id).bind(2, limit).bind(3, offset);
   std::vector<RunRecord> out;
   while (s.step()) out.push_back(read_run(s));
@@ -440,7 +465,8 @@ std::vector<RunRecord> SqliteStore::runs(std::int64_t agent_id, std::int64_t off
 
 std::int64_t SqliteStore::run_count(std::int64_t agent_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT COUNT(*) FROM runs WHERE agent_id = ?");
+  auto s_use = db_.prepared("SELECT COUNT(*) FROM runs WHERE agent_id = ?");
+  auto& s = *s_use;
   s.bind(1, agent_id);
   s.step();
   return s.column_int(0);
@@ -450,8 +476,9 @@ void SqliteStore::set_run_status(std::int64_t run_id, RunStatus status, const st
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   const bool finished = is_final(status);
-  Statement s(db_, std::string("UPDATE runs SET status = ?, error = ?") +
+  auto s_use = db_.prepared(std::string("UPDATE runs SET status = ?, error = ?") +
                        (finished ? ", finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')" : "") + " WHERE id = ?");
+  auto& s = *s_use;
   s.bind(1, to_string(status)).bind(2, error).bind(3, run_id);
   s.run();
   tx.commit();
@@ -470,7 +497,8 @@ int SqliteStore::interrupt_unfinished_runs() {
 
 std::string SqliteStore::integrity_check() {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "PRAGMA integrity_check");
+  auto s_use = db_.prepared("PRAGMA integrity_check");
+  auto& s = *s_use;
   std::string result;
   while (s.step()) result += (result.empty() ? "" : "; ") + s.column_text(0);
   return result;
