@@ -104,9 +104,9 @@ void AgentHost::shutdown() {
 
 // Builds the in-memory agent from its record: network with its parameters, learner, Q.
 Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentRecord record) {
-  auto doc = store_.network(record.network);
+  auto doc = network_document(record.network);
   if (!doc) return not_found("no network \"" + record.network + "\"");
-  json network_doc = doc->document;
+  json network_doc = std::move(*doc);
   const auto kind = agent::learner_kind_from_string(record.learner);
   if (!kind) return bad_request("learner", "unknown learner \"" + record.learner + "\"");
   // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the overrides.
@@ -120,12 +120,12 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
     }
   }
   if (auto e = agent::validate(params)) return bad_request("params." + e->path, e->message);
-  auto net = agent::network_from_json(network_doc);
-  if (!net.ok()) return bad_request(net.error().path, net.error().message);  // already params.<key>
+  auto net = compiled_network(network_doc);
+  if (!net.ok()) return net.error();
   auto h = std::make_shared<Hosted>();
   h->kind = *kind;
   h->params = params;
-  h->net = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
+  h->net = std::move(net).value();
   h->learner = agent::make_learner(h->kind, h->net, params, record.seed);
   const auto& network = h->net->network();
   std::vector<double> w = network.default_priorities();
@@ -135,6 +135,29 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   load_values(*h->learner, store_.q_values(record.id));
   h->record = std::move(record);
   return h;
+}
+
+std::optional<AgentHost::json> AgentHost::network_document(const std::string& name) {
+  std::lock_guard lock(networks_mutex_);
+  if (auto it = network_documents_.find(name); it != network_documents_.end()) return it->second;
+  auto doc = store_.network(name);
+  if (!doc) return std::nullopt;
+  return network_documents_.emplace(name, std::move(doc->document)).first->second;
+}
+
+Expected<std::shared_ptr<const agent::SpreadingNetwork>> AgentHost::compiled_network(const json& document) {
+  const auto key = document.dump();
+  std::lock_guard lock(networks_mutex_);
+  auto& slot = compiled_[key];
+  if (auto shared = slot.lock()) return shared;
+  auto net = agent::network_from_json(document);
+  if (!net.ok()) {
+    compiled_.erase(key);
+    return bad_request(net.error().path, net.error().message);  // already params.<key>
+  }
+  auto shared = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
+  slot = shared;
+  return shared;
 }
 
 std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {

@@ -26,6 +26,10 @@
 #include "api/worlds.hpp"
 #include "storage/store.hpp"
 
+namespace sanrl::agent {
+class SpreadingNetwork;
+}
+
 namespace sanrl::api {
 
 class AgentHost {
@@ -92,6 +96,11 @@ class AgentHost {
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
+  // The compiled network of a network document (with an agent's parameters): one for every
+  // agent of the same document, as it never changes. Stored networks never change either,
+  // so their documents are read once.
+  std::optional<json> network_document(const std::string& name);
+  Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const json& document);
   // The link an agent's world keeps open (a robot's), or nullptr.
   std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 
@@ -101,6 +110,10 @@ class AgentHost {
   Metrics& metrics_;
   const WorldKinds& worlds_;
   Logger logger_;
+
+  std::mutex networks_mutex_;  // guards the two below, taken alone
+  std::map<std::string, json> network_documents_;
+  std::map<std::string, std::weak_ptr<const agent::SpreadingNetwork>> compiled_;
 
   std::mutex mutex_;
   std::condition_variable runs_done_;

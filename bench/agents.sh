@@ -12,16 +12,16 @@ tmp=${BENCH_TMP:-$( [ -d /dev/shm ] && echo /dev/shm || echo /tmp )}
 dir=$(mktemp -d -p "$tmp")
 trap 'kill $(cat "$dir/pid") 2>/dev/null || true; rm -rf "$dir"' EXIT
 
-start() {  # starts sanrld on the database; sets port, base; prints the seconds to its first answer
+start() {  # starts sanrld on the database (at most 60 s); sets port, base, and up: the seconds to its first answer
   : >"$dir/log"
   local t0; t0=$(date +%s.%N)
-  "$build/server/sanrld" --listen 127.0.0.1:0 --db "$dir/sanrl.db" --threads 2 2>"$dir/log" &
+  "$build/server/sanrld" --listen 127.0.0.1:0 --db "$dir/sanrl.db" --threads 2 >/dev/null 2>"$dir/log" &
   echo $! >"$dir/pid"
-  for _ in $(seq 1200); do grep -q 'listening on' "$dir/log" 2>/dev/null && break; sleep 0.01; done
+  for _ in $(seq 6000); do grep -q 'listening on' "$dir/log" 2>/dev/null && break; sleep 0.01; done
   port=$(grep -o 'listening on 127.0.0.1:[0-9]*' "$dir/log" | cut -d: -f2)
   base="http://127.0.0.1:$port"
   curl -sf "$base/v1/health" >/dev/null
-  python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.3f}')" "$t0" "$(date +%s.%N)"
+  up=$(python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.3f}')" "$t0" "$(date +%s.%N)")
 }
 stop() {
   local pid; pid=$(cat "$dir/pid")
@@ -29,7 +29,7 @@ stop() {
 }
 rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$(cat "$dir/pid")/status"; }
 
-start >/dev/null
+start
 sleep 0.5
 rss0=$(rss_kib)
 echo "== creating $n agents through POST /v1/agents (at most 600 s)"
@@ -73,7 +73,8 @@ echo "RSS after the reads: $rss2 KiB ($(( (rss2 - rss0) / n )) KiB per agent wit
 stop
 echo "== start-up with $n agents in the database"
 for i in 1 2 3; do
-  echo "start $i: $(start) s to the first answer"
+  start
+  echo "start $i: $up s to the first answer"
   [ "$i" = 1 ] && echo "  RSS at rest after the restart: $(( ($(rss_kib) - rss0) / n )) KiB per agent (above an empty daemon's $rss0 KiB)"
   stop
 done
