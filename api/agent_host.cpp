@@ -372,9 +372,11 @@ Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json&
   auto w = h->learner->priorities();
   if (auto e = apply_priorities(network, body, "", w)) return *e;
   const auto priorities = priorities_json(network, w);
+  // Store, then swap in. The commit runs under the change lock only (it orders this agent's
+  // changes): the host's lock, which every read takes, is not held through a commit.
+  store_.set_priorities(id, priorities);
   {
-    std::lock_guard lock(mutex_);  // store, then swap in
-    store_.set_priorities(id, priorities);
+    std::lock_guard lock(mutex_);
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities;
     ++h->revision;

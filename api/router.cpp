@@ -102,25 +102,25 @@ struct Route {
   std::vector<std::string> params;
 };
 
-// Matches "/v1/agents/3/runs/7" against patterns with {x} segments.
+// Matches "/v1/agents/3/runs/7" against patterns with {x} segments, walking the pattern in
+// place (it runs for every route tried, on every request).
 std::optional<Route> match(const std::vector<std::string>& segments, const char* pattern) {
-  std::vector<std::string> parts;
-  std::string p = pattern;
-  std::size_t start = 1;
-  while (start <= p.size()) {
-    auto end = p.find('/', start);
-    if (end == std::string::npos) end = p.size();
-    parts.push_back(p.substr(start, end - start));
+  const std::string_view p = pattern;
+  std::size_t start = 1, i = 0;
+  for (; start <= p.size(); ++i) {
+    const auto end = std::min(p.find('/', start), p.size());
+    const auto part = p.substr(start, end - start);
+    if (i >= segments.size()) return std::nullopt;
+    if (part.front() != '{' && part != segments[i]) return std::nullopt;
     start = end + 1;
   }
-  if (parts.size() != segments.size()) return std::nullopt;
+  if (i != segments.size()) return std::nullopt;
   Route r{pattern, {}};
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    if (parts[i].front() == '{') {
-      r.params.push_back(segments[i]);
-    } else if (parts[i] != segments[i]) {
-      return std::nullopt;
-    }
+  start = 1;
+  for (i = 0; start <= p.size(); ++i) {
+    const auto end = std::min(p.find('/', start), p.size());
+    if (p[start] == '{') r.params.push_back(segments[i]);
+    start = end + 1;
   }
   return r;
 }

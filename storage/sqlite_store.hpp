@@ -3,8 +3,13 @@
 // survives the process being killed, not a power cut), foreign keys on; numbered
 // migrations, each applied in the transaction that bumps PRAGMA user_version.
 //
-// Thread safety: every method takes the store's mutex; one connection, one writer.
+// Thread safety: every method takes the store's mutex; one connection, one writer; its
+// statements are prepared once and reused under that mutex.
+#include <condition_variable>
+#include <exception>
 #include <mutex>
+#include <string>
+#include <vector>
 
 #include "storage/sqlite.hpp"
 #include "storage/store.hpp"
@@ -54,6 +59,20 @@ class SqliteStore final : public Store {
 
   std::mutex mutex_;
   Database db_;
+
+  // Group commit of priority changes: a writer queues its change; the first one finding no
+  // leader becomes it, writes every change queued so far in one transaction, and wakes the
+  // others. Concurrent changes then cost one commit, not one each.
+  struct PendingPriorities {
+    std::int64_t agent = 0;
+    std::string text;
+    bool done = false;
+    std::exception_ptr error;
+  };
+  std::mutex queue_mutex_;  // taken before mutex_, never after it
+  std::condition_variable queue_done_;
+  std::vector<PendingPriorities*> queue_;
+  bool leader_ = false;
 };
 
 }  // namespace sanrl::storage

@@ -2,6 +2,9 @@
 // the Q-values they changed, the file is reopened and everything is still there.
 #include <gtest/gtest.h>
 
+#include <thread>
+#include <vector>
+
 #include "storage/sqlite.hpp"
 #include "storage/store.hpp"
 #include "tests/support/process.hpp"
@@ -232,3 +235,28 @@ TEST(Store, RunNamesRoundTrip) {
 }
 
 }  // namespace
+
+// Priority changes from many threads at once are committed in groups: every change holds, each
+// agent ends at the last one its thread wrote, and the file is sound across a reopen.
+TEST(Store, ConcurrentPriorityChangesAllHold) {
+  sanrl::test::TempDir dir;
+  const auto path = dir.path() + "/sanrl.db";
+  constexpr int k_threads = 8, k_changes = 50;
+  std::vector<std::int64_t> ids;
+  {
+    auto store = open_store(path);
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    for (int t = 0; t < k_threads; ++t) ids.push_back(store->create_agent(new_agent()).id);
+    std::vector<std::thread> writers;
+    for (int t = 0; t < k_threads; ++t)
+      writers.emplace_back([&, t] {
+        for (int k = 1; k <= k_changes; ++k) store->set_priorities(ids[t], {{"reach_target", t * 1000 + k}});
+      });
+    for (auto& w : writers) w.join();
+    for (int t = 0; t < k_threads; ++t)
+      EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], t * 1000 + k_changes) << "agent " << ids[t];
+  }
+  auto store = open_store(path);
+  for (int t = 0; t < k_threads; ++t) EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], t * 1000 + k_changes);
+  EXPECT_EQ(store->integrity_check(), "ok");
+}
