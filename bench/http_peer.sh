@@ -63,13 +63,25 @@ cmp -s <(curl -sf "http://127.0.0.1:$nport/v1/agents/1") <(curl -sf "$base/v1/ag
   { echo "nginx does not serve the same body"; exit 1; }
 
 rps() { grep -E 'Requests/sec' | awk '{print $2}'; }
+reqs() { grep -E 'requests in' | awk '{print $1}'; }
+# CPU time (clock ticks) of processes: what a request costs the server, which the other
+# processes on a shared machine change less than they change its throughput.
+ticks() { for p in "$@"; do awk '{print $14 + $15}' "/proc/$p/stat"; done | awk '{s+=$1} END {print s}'; }
+nginx_pids() { echo "$(cat "$dir/nginx.pid") $(pgrep -P "$(cat "$dir/nginx.pid")" | tr '\n' ' ')"; }
+per_request() {  # TICKS_BEFORE TICKS_AFTER REQUESTS -> µs of CPU per request
+  python3 -c "import os,sys; a,b,n=map(float,sys.argv[1:]); print(f'{(b-a)/os.sysconf(\"SC_CLK_TCK\")*1e6/n:.1f}')" "$@"
+}
 echo "== P4: GET /v1/agents/1 vs nginx, the same JSON ($(wc -c <"$dir/www/v1/agents/1") bytes), wrk -t2 -c32 -d${secs}s"
+t0=$(ticks "$(cat "$dir/pid")")
 wrk -t2 -c32 -d"${secs}s" --latency "$base/v1/agents/1" >"$dir/sanrl.txt"
+t1=$(ticks "$(cat "$dir/pid")")
+n0=$(ticks $(nginx_pids))
 wrk -t2 -c32 -d"${secs}s" --latency "http://127.0.0.1:$nport/v1/agents/1" >"$dir/nginx.txt"
+n1=$(ticks $(nginx_pids))
 wrk -t2 -c32 -d"${secs}s" "$base/v1/health" >"$dir/health.txt"
 s=$(rps <"$dir/sanrl.txt"); g=$(rps <"$dir/nginx.txt"); h=$(rps <"$dir/health.txt")
-echo "sanrld GET agent: $s req/s (p99 $(awk '/ 99%/ {print $2}' "$dir/sanrl.txt")); /v1/health: $h req/s"
-echo "nginx  static:    $g req/s (p99 $(awk '/ 99%/ {print $2}' "$dir/nginx.txt"))"
+echo "sanrld GET agent: $s req/s (p99 $(awk '/ 99%/ {print $2}' "$dir/sanrl.txt"), $(per_request "$t0" "$t1" "$(reqs <"$dir/sanrl.txt")") µs CPU each); /v1/health: $h req/s"
+echo "nginx  static:    $g req/s (p99 $(awk '/ 99%/ {print $2}' "$dir/nginx.txt"), $(per_request "$n0" "$n1" "$(reqs <"$dir/nginx.txt")") µs CPU each)"
 python3 -c "import sys; print(f'P4 = {float(sys.argv[1]) / float(sys.argv[2]):.2f}')" "$s" "$g"
 kill "$(cat "$dir/nginx.pid")"; rm -f "$dir/nginx.pid"
 
