@@ -104,23 +104,22 @@ void AgentHost::shutdown() {
 
 // Builds the in-memory agent from its record: network with its parameters, learner, Q.
 Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentRecord record) {
-  auto doc = network_document(record.network);
-  if (!doc) return not_found("no network \"" + record.network + "\"");
-  json network_doc = std::move(*doc);
   const auto kind = agent::learner_kind_from_string(record.learner);
   if (!kind) return bad_request("learner", "unknown learner \"" + record.learner + "\"");
-  // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the overrides.
+  // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the
+  // overrides; the rest are the network's spreading parameters.
   agent::LearnerParams params = agent::default_params(*kind);
+  json spreading = json::object();
   for (const auto& [key, value] : record.params.items()) {
     if (const auto* f = learner_param_field(key)) {
       if (f->number) params.*(f->number) = value.get<double>();
       else params.*(f->flag) = value.get<bool>();
     } else {
-      network_doc["params"][key] = value;
+      spreading[key] = value;
     }
   }
   if (auto e = agent::validate(params)) return bad_request("params." + e->path, e->message);
-  auto net = compiled_network(network_doc);
+  auto net = compiled_network(record.network, spreading);
   if (!net.ok()) return net.error();
   auto h = std::make_shared<Hosted>();
   h->kind = *kind;
@@ -137,19 +136,24 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   return h;
 }
 
-std::optional<AgentHost::json> AgentHost::network_document(const std::string& name) {
-  std::lock_guard lock(networks_mutex_);
-  if (auto it = network_documents_.find(name); it != network_documents_.end()) return it->second;
+const AgentHost::json* AgentHost::network_document_locked(const std::string& name) {
+  if (auto it = network_documents_.find(name); it != network_documents_.end()) return &it->second;
   auto doc = store_.network(name);
-  if (!doc) return std::nullopt;
-  return network_documents_.emplace(name, std::move(doc->document)).first->second;
+  if (!doc) return nullptr;
+  return &network_documents_.emplace(name, std::move(doc->document)).first->second;
 }
 
-Expected<std::shared_ptr<const agent::SpreadingNetwork>> AgentHost::compiled_network(const json& document) {
-  const auto key = document.dump();
+Expected<std::shared_ptr<const agent::SpreadingNetwork>> AgentHost::compiled_network(const std::string& name,
+                                                                                    const json& spreading) {
+  const auto key = name + '\n' + spreading.dump();
   std::lock_guard lock(networks_mutex_);
+  if (auto it = compiled_.find(key); it != compiled_.end())
+    if (auto shared = it->second.lock()) return shared;
+  auto doc = network_document_locked(name);
+  if (!doc) return not_found("no network \"" + name + "\"");
+  json document = *doc;
+  for (const auto& [k, value] : spreading.items()) document["params"][k] = value;
   auto& slot = compiled_[key];
-  if (auto shared = slot.lock()) return shared;
   auto net = agent::network_from_json(document);
   if (!net.ok()) {
     compiled_.erase(key);

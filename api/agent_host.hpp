@@ -96,11 +96,12 @@ class AgentHost {
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
-  // The compiled network of a network document (with an agent's parameters): one for every
-  // agent of the same document, as it never changes. Stored networks never change either,
-  // so their documents are read once.
-  std::optional<json> network_document(const std::string& name);
-  Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const json& document);
+  // A stored network with an agent's spreading parameters, compiled: one for every agent of
+  // the same network and parameters, as it never changes. Stored networks never change
+  // either, so their documents are read once (the pointer stays valid).
+  Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const std::string& name,
+                                                                            const json& spreading);
+  const json* network_document_locked(const std::string& name);  // caller holds networks_mutex_
   // The link an agent's world keeps open (a robot's), or nullptr.
   std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 

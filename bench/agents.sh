@@ -61,6 +61,8 @@ cat >"$dir/one.lua" <<LUA
 math.randomseed(2)
 request = function() return wrk.format("GET", "/v1/agents/" .. math.random(1, $n)) end
 LUA
+t=$(curl -s -o /dev/null -w '%{time_total} %{size_download}' "$base/v1/agents")
+echo "GET /v1/agents (its default answer): ${t% *} s, ${t#* } bytes"
 # The first pass serialises every agent once (its cache); the figures are of the second.
 wrk -t1 -c1 -d3s -s "$dir/page.lua" "$base" >/dev/null
 echo "== a page of 100 at a random offset (1 connection, 5 s)"

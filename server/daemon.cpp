@@ -40,6 +40,7 @@ struct Config {
   std::string web_dir;
   double request_timeout = 10;
   double stream_timeout = 10;
+  std::string synchronous = "normal";
 };
 
 // The runs' worker pool, never the network threads.
@@ -137,6 +138,9 @@ int run_daemon(const std::vector<std::string>& args) {
       "stream-timeout", po::value(&c.stream_timeout)->default_value(c.stream_timeout),
       "seconds a stream client may leave a run, priorities or link frame unread (or take no data) before it is "
       "closed")(
+      "synchronous", po::value(&c.synchronous)->default_value(c.synchronous),
+      "normal: a commit survives sanrld being killed, not a power cut; full: a power cut too (an fsync per "
+      "commit)")(
       "web-dir", po::value(&c.web_dir),
       "serve the dashboard from this directory (read on every request) instead of the built-in one")(
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
@@ -170,6 +174,7 @@ int run_daemon(const std::vector<std::string>& args) {
     if (!(c.stream_timeout >= 0.1 && c.stream_timeout <= 3600))
       throw UsageError("--stream-timeout: must be between 0.1 and 3600 seconds");
     if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
+    if (c.synchronous != "normal" && c.synchronous != "full") throw UsageError("--synchronous: expected normal or full");
     const auto endpoint = parse_listen(c.listen);
     std::optional<std::string> token;
     if (!c.token_file.empty()) token = read_token(c.token_file);
@@ -183,7 +188,8 @@ int run_daemon(const std::vector<std::string>& args) {
     }
 
     const DatabaseLock db_lock(c.db);
-    const auto store = storage::open_store(c.db);
+    const auto store = storage::open_store(
+        c.db, c.synchronous == "full" ? storage::Durability::full : storage::Durability::normal);
     api::Metrics metrics;
     WorkerPool workers(c.threads);
     StreamLimits stream_limits;

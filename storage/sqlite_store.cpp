@@ -112,11 +112,11 @@ INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FR
 
 }  // namespace
 
-SqliteStore::SqliteStore(const std::string& path) : db_(path) {
+SqliteStore::SqliteStore(const std::string& path, Durability durability) : db_(path) {
   // busy_timeout first, so the pragmas below wait for a lock instead of failing.
   db_.execute("PRAGMA busy_timeout = 5000");
   db_.execute("PRAGMA journal_mode = WAL");
-  db_.execute("PRAGMA synchronous = NORMAL");
+  db_.execute(durability == Durability::full ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
   db_.execute("PRAGMA foreign_keys = ON");
   migrate();
 }

@@ -1,6 +1,6 @@
 #pragma once
-// The embedded store: one SQLite file. WAL, synchronous=NORMAL (a committed episode
-// survives the process being killed, not a power cut), foreign keys on; numbered
+// The embedded store: one SQLite file. WAL, synchronous=NORMAL by default (a committed episode
+// survives the process being killed, not a power cut; FULL on request), foreign keys on; numbered
 // migrations, each applied in the transaction that bumps PRAGMA user_version.
 //
 // Thread safety: every method takes the store's mutex; one connection, one writer; its
@@ -19,7 +19,7 @@ namespace sanrl::storage {
 class SqliteStore final : public Store {
  public:
   // Opens or creates the database file (or ":memory:") and brings its schema up to date.
-  explicit SqliteStore(const std::string& path);
+  explicit SqliteStore(const std::string& path, Durability durability = Durability::normal);
 
   [[nodiscard]] int schema_version() override;
 

@@ -32,6 +32,8 @@ std::optional<RunStatus> run_status_from_string(std::string_view name) { return 
 
 bool is_final(RunStatus status) { return status != RunStatus::queued && status != RunStatus::running; }
 
-std::unique_ptr<Store> open_store(const std::string& location) { return std::make_unique<SqliteStore>(location); }
+std::unique_ptr<Store> open_store(const std::string& location, Durability durability) {
+  return std::make_unique<SqliteStore>(location, durability);
+}
 
 }  // namespace sanrl::storage

@@ -128,8 +128,14 @@ class Store {
   virtual std::string integrity_check() = 0;
 };
 
+// How a commit is made durable. `normal` (SQLite's synchronous=NORMAL in WAL mode): a commit
+// survives the process being killed, not the machine losing power (the last commits before
+// a power cut may be lost; the file stays sound). `full` (synchronous=FULL): it survives a
+// power cut too, at an fsync per commit.
+enum class Durability { normal, full };
+
 // Opens or creates the store at a location and brings its schema up to date: a SQLite file
 // path (or ":memory:"). Throws std::runtime_error with the reason when it cannot.
-std::unique_ptr<Store> open_store(const std::string& location);
+std::unique_ptr<Store> open_store(const std::string& location, Durability durability = Durability::normal);
 
 }  // namespace sanrl::storage

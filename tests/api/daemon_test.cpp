@@ -566,6 +566,32 @@ TEST(Daemon, CommandLine) {
   const auto level = sanrl::test::run_process({SANRLD, "--log-level", "loud"});
   EXPECT_EQ(level.exit_code, 2);
   EXPECT_NE(level.err.find("--log-level"), std::string::npos);
+  const auto sync = sanrl::test::run_process({SANRLD, "--synchronous", "sometimes"});
+  EXPECT_EQ(sync.exit_code, 2);
+  EXPECT_NE(sync.err.find("--synchronous: expected normal or full"), std::string::npos) << sync.err;
+}
+
+// With --synchronous full a change is kept as with the default, and many agents are listed a
+// page at a time, each page as GET shows its agents, across a restart.
+TEST(Daemon, FullSynchronousKeepsChangesAndAgentsArePaged) {
+  TempDir dir;
+  const auto db = dir.path() + "/sanrl.db";
+  std::vector<std::int64_t> ids;
+  {
+    Daemon d(db, {"--synchronous", "full"});
+    for (int i = 0; i < 5; ++i) ids.push_back(create_agent(d));
+    ASSERT_EQ(d.put("/v1/agents/" + std::to_string(ids[3]) + "/priorities", {{"stay_safe", 3}}).status, 200);
+  }
+  Daemon d(db);
+  const auto page = d.get("/v1/agents?offset=2&limit=2").json();
+  EXPECT_EQ(page["total"], 5);
+  ASSERT_EQ(page["items"].size(), 2U);
+  EXPECT_EQ(page["items"][0]["id"], ids[2]);
+  EXPECT_EQ(page["items"][1], d.get("/v1/agents/" + std::to_string(ids[3])).json());
+  EXPECT_EQ(page["items"][1]["priorities"]["stay_safe"], 3);
+  const auto bad = d.get("/v1/agents?offset=x");
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_EQ(bad.json()["error"]["path"], "offset");
 }
 
 // A run still waiting for a worker is cancelled at once: the agent is free again at once,

@@ -241,22 +241,23 @@ TEST(Store, RunNamesRoundTrip) {
 TEST(Store, ConcurrentPriorityChangesAllHold) {
   sanrl::test::TempDir dir;
   const auto path = dir.path() + "/sanrl.db";
-  constexpr int k_threads = 8, k_changes = 50;
+  constexpr std::size_t k_threads = 8;
+  constexpr int k_changes = 50;
   std::vector<std::int64_t> ids;
   {
     auto store = open_store(path);
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
-    for (int t = 0; t < k_threads; ++t) ids.push_back(store->create_agent(new_agent()).id);
+    for (std::size_t t = 0; t < k_threads; ++t) ids.push_back(store->create_agent(new_agent()).id);
     std::vector<std::thread> writers;
-    for (int t = 0; t < k_threads; ++t)
+    for (std::size_t t = 0; t < k_threads; ++t)
       writers.emplace_back([&, t] {
-        for (int k = 1; k <= k_changes; ++k) store->set_priorities(ids[t], {{"reach_target", t * 1000 + k}});
+        for (int k = 1; k <= k_changes; ++k) store->set_priorities(ids[t], {{"reach_target", static_cast<int>(t) * 1000 + k}});
       });
     for (auto& w : writers) w.join();
-    for (int t = 0; t < k_threads; ++t)
-      EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], t * 1000 + k_changes) << "agent " << ids[t];
+    for (std::size_t t = 0; t < k_threads; ++t)
+      EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], static_cast<int>(t) * 1000 + k_changes) << "agent " << ids[t];
   }
   auto store = open_store(path);
-  for (int t = 0; t < k_threads; ++t) EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], t * 1000 + k_changes);
+  for (std::size_t t = 0; t < k_threads; ++t) EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], static_cast<int>(t) * 1000 + k_changes);
   EXPECT_EQ(store->integrity_check(), "ok");
 }
