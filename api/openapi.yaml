@@ -485,7 +485,10 @@ paths:
         set is stored and swapped into the agent at once: the next decision of a running
         episode uses it (no restart, no retraining), and a `priorities` frame goes to the
         agent's stream. The reward of an episode is combined with the priorities in force at
-        its end (weights p / Σp; all equal when every priority is 0).
+        its end (weights p / Σp; all equal when every priority is 0). The answer comes after
+        the change is committed: at the default `sanrld --synchronous normal` it survives the
+        daemon being killed, not the machine losing power; with `--synchronous full` it
+        survives a power cut too. Concurrent changes are committed together.
       requestBody:
         required: true
         content:

@@ -588,6 +588,42 @@ async function symbolicStory(binary) {
   await daemon.stop();
 }
 
+// ---- many agents: the list pages ------------------------------------------------------------
+//
+// 150 agents made through the API: the list shows the first 100 and the total, the pager
+// turns to the other 50 and back, and an agent of the second page can be selected there.
+async function pagingStory(binary) {
+  const daemon = await new Daemon(binary, '', 'paging').ready();
+  const ids = [];
+  for (let i = 0; i < 150; i++) {
+    const r = await daemon.rest('POST', '/v1/agents', { name: `a${i}`, network: 'navigation', learner: 'san-rl', world: { kind: 'sim', map: 'paper' }, seed: i + 1 });
+    check(r.status === 201, `creating agent ${i} answered ${r.status}`);
+    ids.push(r.body.id);
+  }
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  const shown = async () => page.locator(tid('agent-item')).evaluateAll((els) => els.map((e) => Number(e.dataset.agentId)));
+  await waitFor('the first page of 100 agents', async () => (await shown()).length === 100);
+  check(JSON.stringify(await shown()) === JSON.stringify(ids.slice(0, 100)), 'the first page is not the first 100 agents by id');
+  check((await page.locator(tid('agent-range')).textContent()) === '1–100 of 150', `the pager says "${await page.locator(tid('agent-range')).textContent()}"`);
+  check(await page.locator(tid('agent-prev')).isDisabled(), 'the first page can go back');
+  await page.click(tid('agent-next'));
+  await waitFor('the second page of 50 agents', async () => JSON.stringify(await shown()) === JSON.stringify(ids.slice(100)));
+  check((await page.locator(tid('agent-range')).textContent()) === '101–150 of 150', 'the pager does not show the second page');
+  check(await page.locator(tid('agent-next')).isDisabled(), 'the last page can go on');
+  await page.click(`${tid('agent-item')}[data-agent-id="${ids[120]}"]`);
+  await waitFor('an agent of the second page selected', async () => (await page.locator(`${tid('agent-item')}.selected`).getAttribute('data-agent-id')) === String(ids[120]));
+  await page.waitForTimeout(3500);  // a refresh of the list keeps the page
+  check(JSON.stringify(await shown()) === JSON.stringify(ids.slice(100)), 'a refresh of the list left the second page');
+  await page.click(tid('agent-prev'));
+  await waitFor('back to the first page (with the selected agent)', async () => (await shown()).length === 101);
+  await shot(page, '13-agent-pages');
+  log('150 agents: pages of 100 and 50');
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
 // ---- a long training run, watched ----------------------------------------------------------
 //
 // 100,000-episode training runs at pace max, watched for 60 s (a new run is started from the
@@ -690,6 +726,7 @@ async function main() {
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
   await symbolicStory(path.resolve(binary));
+  await pagingStory(path.resolve(binary));
 }
 
 let code = 0;
