@@ -1,5 +1,6 @@
 #include "api/agent_host.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <random>
 
@@ -31,6 +32,14 @@ json entry(const storage::NamedDocument& d, const char* field) {
 
 std::string no_agent(std::int64_t id) { return "no agent " + std::to_string(id); }
 
+// Two creates may store their agents in one order and host them in the other.
+template <class Hosted>
+void insert_by_id(std::vector<std::shared_ptr<Hosted>>& by_id, std::shared_ptr<Hosted> h) {
+  auto at = std::upper_bound(by_id.begin(), by_id.end(), h->record.id,
+                             [](std::int64_t v, const auto& a) { return v < a->record.id; });
+  by_id.insert(at, std::move(h));
+}
+
 }  // namespace
 
 // ---- start-up and shutdown ----
@@ -57,6 +66,7 @@ void AgentHost::start() {
     auto hosted = build(std::move(record));
     if (!hosted.ok()) continue;
     hosted.value()->link = connect(id, hosted.value()->record.world);
+    by_id_.push_back(hosted.value());  // the store lists them by id
     agents_[id] = std::move(hosted.value());
   }
 }
@@ -94,28 +104,27 @@ void AgentHost::shutdown() {
 
 // Builds the in-memory agent from its record: network with its parameters, learner, Q.
 Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentRecord record) {
-  auto doc = store_.network(record.network);
-  if (!doc) return not_found("no network \"" + record.network + "\"");
-  json network_doc = doc->document;
   const auto kind = agent::learner_kind_from_string(record.learner);
   if (!kind) return bad_request("learner", "unknown learner \"" + record.learner + "\"");
-  // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the overrides.
+  // The learner's own defaults (the paper's, or san-rl-consistent's sound ones), then the
+  // overrides; the rest are the network's spreading parameters.
   agent::LearnerParams params = agent::default_params(*kind);
+  json spreading = json::object();
   for (const auto& [key, value] : record.params.items()) {
     if (const auto* f = learner_param_field(key)) {
       if (f->number) params.*(f->number) = value.get<double>();
       else params.*(f->flag) = value.get<bool>();
     } else {
-      network_doc["params"][key] = value;
+      spreading[key] = value;
     }
   }
   if (auto e = agent::validate(params)) return bad_request("params." + e->path, e->message);
-  auto net = agent::network_from_json(network_doc);
-  if (!net.ok()) return bad_request(net.error().path, net.error().message);  // already params.<key>
+  auto net = compiled_network(record.network, spreading);
+  if (!net.ok()) return net.error();
   auto h = std::make_shared<Hosted>();
   h->kind = *kind;
   h->params = params;
-  h->net = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
+  h->net = std::move(net).value();
   h->learner = agent::make_learner(h->kind, h->net, params, record.seed);
   const auto& network = h->net->network();
   std::vector<double> w = network.default_priorities();
@@ -125,6 +134,34 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   load_values(*h->learner, store_.q_values(record.id));
   h->record = std::move(record);
   return h;
+}
+
+const AgentHost::json* AgentHost::network_document_locked(const std::string& name) {
+  if (auto it = network_documents_.find(name); it != network_documents_.end()) return &it->second;
+  auto doc = store_.network(name);
+  if (!doc) return nullptr;
+  return &network_documents_.emplace(name, std::move(doc->document)).first->second;
+}
+
+Expected<std::shared_ptr<const agent::SpreadingNetwork>> AgentHost::compiled_network(const std::string& name,
+                                                                                    const json& spreading) {
+  const auto key = name + '\n' + spreading.dump();
+  std::lock_guard lock(networks_mutex_);
+  if (auto it = compiled_.find(key); it != compiled_.end())
+    if (auto shared = it->second.lock()) return shared;
+  auto doc = network_document_locked(name);
+  if (!doc) return not_found("no network \"" + name + "\"");
+  json document = *doc;
+  for (const auto& [k, value] : spreading.items()) document["params"][k] = value;
+  auto& slot = compiled_[key];
+  auto net = agent::network_from_json(document);
+  if (!net.ok()) {
+    compiled_.erase(key);
+    return bad_request(net.error().path, net.error().message);  // already params.<key>
+  }
+  auto shared = std::make_shared<const agent::SpreadingNetwork>(std::move(net).value());
+  slot = shared;
+  return shared;
 }
 
 std::shared_ptr<AgentHost::Hosted> AgentHost::find(std::int64_t id) {
@@ -210,11 +247,42 @@ AgentHost::json AgentHost::agent_json(const Hosted& h) {
           {"episodes", r.episodes}, {"run", run},         {"link", link},               {"created_at", r.created_at}};
 }
 
-AgentHost::json AgentHost::list_agents() {
-  std::lock_guard lock(mutex_);
-  json items = json::array();
-  for (const auto& [id, h] : agents_) items.push_back(agent_json(*h));
-  return {{"items", items}};
+std::shared_ptr<const std::string> AgentHost::agent_text(Hosted& h) {
+  Hosted::Shown now{h.revision, h.record.episodes, h.run ? h.run->id : 0, h.run ? h.run->completed : 0,
+                    h.run ? static_cast<int>(h.run->status) : -1};
+  // A robot agent's link status changes on the link's own thread: never cached.
+  if (h.text && !h.link && h.shown == now) return h.text;
+  auto text = std::make_shared<const std::string>(agent_json(h).dump(-1, ' ', false, json::error_handler_t::replace));
+  if (!h.link) {
+    h.text = text;
+    h.shown = now;
+  }
+  return text;
+}
+
+std::string AgentHost::list_agents(std::int64_t offset, std::int64_t limit) {
+  std::vector<std::shared_ptr<const std::string>> page;
+  std::size_t total = 0;
+  {
+    std::lock_guard lock(mutex_);
+    total = by_id_.size();
+    const auto first = static_cast<std::size_t>(std::min<std::int64_t>(offset, static_cast<std::int64_t>(total)));
+    const auto last = std::min(total, first + static_cast<std::size_t>(limit));
+    page.reserve(last - first);
+    for (auto i = first; i < last; ++i) page.push_back(agent_text(*by_id_[i]));
+  }
+  // The answer is assembled from the agents' own texts outside the lock.
+  std::string out = "{\"total\":" + std::to_string(total) + ",\"offset\":" + std::to_string(offset) +
+                    ",\"limit\":" + std::to_string(limit) + ",\"items\":[";
+  std::size_t size = out.size() + 2;
+  for (const auto& t : page) size += t->size() + 1;
+  out.reserve(size);
+  for (std::size_t i = 0; i < page.size(); ++i) {
+    if (i) out += ',';
+    out += *page[i];
+  }
+  out += "]}";
+  return out;
 }
 
 Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
@@ -258,14 +326,15 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   hosted.value()->link = connect(stored.id, stored.world);
   std::lock_guard lock(mutex_);
   agents_[stored.id] = hosted.value();
+  insert_by_id(by_id_, hosted.value());
   return agent_json(*hosted.value());
 }
 
-Expected<AgentHost::json> AgentHost::get_agent(std::int64_t id) {
-  auto h = find(id);
-  if (!h) return not_found(no_agent(id));
+Expected<std::shared_ptr<const std::string>> AgentHost::get_agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  return agent_json(*h);
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return not_found(no_agent(id));
+  return agent_text(*it->second);
 }
 
 Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
@@ -282,6 +351,8 @@ Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
     h->deleted = true;
     link = std::move(h->link);
     agents_.erase(it);
+    auto at = std::lower_bound(by_id_.begin(), by_id_.end(), id, [](const auto& a, std::int64_t v) { return a->record.id < v; });
+    if (at != by_id_.end() && *at == h) by_id_.erase(at);
   }
   link.reset();  // a robot link stops the robot and closes, outside the locks
   frames_.end(id, "agent " + std::to_string(id) + " was deleted");
@@ -305,11 +376,14 @@ Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json&
   auto w = h->learner->priorities();
   if (auto e = apply_priorities(network, body, "", w)) return *e;
   const auto priorities = priorities_json(network, w);
+  // Store, then swap in. The commit runs under the change lock only (it orders this agent's
+  // changes): the host's lock, which every read takes, is not held through a commit.
+  store_.set_priorities(id, priorities);
   {
-    std::lock_guard lock(mutex_);  // store, then swap in
-    store_.set_priorities(id, priorities);
+    std::lock_guard lock(mutex_);
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities;
+    ++h->revision;
   }
   publish(id, FrameKind::priorities, priorities_frame(id, priorities));
   return priorities;
@@ -332,12 +406,14 @@ Expected<AgentHost::json> AgentHost::put_world(std::int64_t id, const json& body
     if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
     store_.set_world(id, document);
     h->record.world = document;
+    ++h->revision;
     old_link = std::move(h->link);
   }
   old_link.reset();  // the old robot stops and its link closes before the new one opens
   auto link = connect(id, document);
   std::lock_guard lock(mutex_);
   h->link = std::move(link);
+  ++h->revision;
   return agent_json(*h);
 }
 

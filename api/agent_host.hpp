@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,6 +25,10 @@
 #include "api/stream.hpp"
 #include "api/worlds.hpp"
 #include "storage/store.hpp"
+
+namespace sanrl::agent {
+class SpreadingNetwork;
+}
 
 namespace sanrl::api {
 
@@ -54,9 +59,12 @@ class AgentHost {
   Expected<json> get_map(const std::string& name);
   Expected<json> create_map(const json& body);
 
-  json list_agents();
+  // The page [offset, offset + limit) of the agents by id, with the total: already
+  // serialised, each agent from its cache (a page costs O(limit), not O(agents)).
+  std::string list_agents(std::int64_t offset, std::int64_t limit);
   Expected<json> create_agent(const json& body);
-  Expected<json> get_agent(std::int64_t id);
+  // The agent as JSON text, serialised once until it changes.
+  Expected<std::shared_ptr<const std::string>> get_agent(std::int64_t id);
   Expected<json> delete_agent(std::int64_t id);
   Expected<json> get_priorities(std::int64_t id);
   Expected<json> put_priorities(std::int64_t id, const json& body);
@@ -81,11 +89,19 @@ class AgentHost {
 
   std::shared_ptr<Hosted> find(std::int64_t id);
   json agent_json(const Hosted& h);  // caller holds mutex_
+  // agent_json as text, from the agent's cache when nothing it shows has changed; caller holds mutex_.
+  std::shared_ptr<const std::string> agent_text(Hosted& h);
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
   // Stamps the frame with the wall clock and hands it to the sink; a run frame whose status
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
   Expected<std::shared_ptr<Hosted>> build(storage::AgentRecord record);
+  // A stored network with an agent's spreading parameters, compiled: one for every agent of
+  // the same network and parameters, as it never changes. Stored networks never change
+  // either, so their documents are read once (the pointer stays valid).
+  Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const std::string& name,
+                                                                            const json& spreading);
+  const json* network_document_locked(const std::string& name);  // caller holds networks_mutex_
   // The link an agent's world keeps open (a robot's), or nullptr.
   std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 
@@ -96,9 +112,15 @@ class AgentHost {
   const WorldKinds& worlds_;
   Logger logger_;
 
+  std::mutex networks_mutex_;  // guards the two below, taken alone
+  std::map<std::string, json> network_documents_;
+  std::map<std::string, std::weak_ptr<const agent::SpreadingNetwork>> compiled_;
+
   std::mutex mutex_;
   std::condition_variable runs_done_;
   std::map<std::int64_t, std::shared_ptr<Hosted>> agents_;
+  // The same agents in id order, for a page by offset without walking the ones before it.
+  std::vector<std::shared_ptr<Hosted>> by_id_;
   int active_runs_ = 0;
   bool stopping_ = false;
 };
