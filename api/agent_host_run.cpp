@@ -212,13 +212,15 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
   }
   run.status = status;
   run.error = error;
-  try {
-    store_.set_run_status(run.id, status, error);
-    if (auto stored = store_.run(id, run.id)) run = *stored;  // with the finished_at it got
-  } catch (...) {  // the database is gone: the run shows as interrupted at the next start
-  }
   {
+    // The final status is stored and the agent freed under one lock, as a run is created:
+    // a client that reads the run as finished may start the next one at once.
     std::lock_guard lock(mutex_);
+    try {
+      store_.set_run_status(run.id, status, error);
+      if (auto stored = store_.run(id, run.id)) run = *stored;  // with the finished_at it got
+    } catch (...) {  // the database is gone: the run shows as interrupted at the next start
+    }
     h->run.reset();
     h->cancel = false;
     --active_runs_;
