@@ -3,7 +3,6 @@
 // taken from <random>, whose algorithms differ between standard libraries: a run must be
 // the same function of its seed everywhere.
 #include <cstdint>
-#include <random>
 
 namespace sanrl::agent {
 
@@ -15,26 +14,49 @@ constexpr std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t index) {
   return z ^ (z >> 31);
 }
 
+// xoshiro256** (Blackman and Vigna, 2018): 256 bits of state, so reseeding costs four
+// SplitMix64 steps. The world and every learner reseed once per episode; the 312-word
+// Mersenne Twister this replaces spent more time seeding than drawing.
 class Rng {
  public:
-  explicit Rng(std::uint64_t seed = 0) : engine_(seed) {}
-  void reseed(std::uint64_t seed) { engine_.seed(seed); }
+  explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
+
+  // The state is SplitMix64's outputs 0..3 from `seed`, as the authors recommend; never all
+  // zero, since SplitMix64 is a bijection of distinct inputs.
+  constexpr void reseed(std::uint64_t seed) {
+    for (std::uint64_t i = 0; i < 4; ++i) s_[i] = mix_seed(seed, i);
+  }
+
+  // The next 64 random bits.
+  constexpr std::uint64_t next() {
+    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
 
   // Uniform in [0, 1) with 53 random bits.
-  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
   bool bernoulli(double p) { return uniform() < p; }
 
   // Uniform integer in [0, n), n > 0, without modulo bias: values below 2^64 mod n
   // are rejected, so every residue has the same number of preimages.
   std::uint64_t below(std::uint64_t n) {
     const std::uint64_t reject_below = (0 - n) % n;
-    std::uint64_t r = engine_();
-    while (r < reject_below) r = engine_();
+    std::uint64_t r = next();
+    while (r < reject_below) r = next();
     return r % n;
   }
 
  private:
-  std::mt19937_64 engine_;  // the engine itself is fully specified by the standard
+  static constexpr std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+  std::uint64_t s_[4] = {};
 };
 
 }  // namespace sanrl::agent

@@ -34,7 +34,8 @@ void check_priorities(const agent::Network& network, const std::vector<double>& 
     if (auto why = agent::priority_error(priorities[g])) throw std::invalid_argument(goals[g].name + ": " + *why);
 }
 
-// Runs fixed-policy test episodes on one world.
+// Runs fixed-policy test episodes on one world, through the episode loop over the concrete
+// (final) policy and world types: no virtual call per tick.
 struct PolicyRunner {
   FixedPolicy learner;
   NavigationWorld world;
@@ -50,7 +51,7 @@ struct PolicyRunner {
   }
 
   PolicyEpisode run(std::uint64_t episode_seed) {
-    auto r = agent::run_episode(learner, world, binding, episode_seed, agent::EpisodeMode::test);
+    auto r = agent::run_episode_on(learner, world, binding, episode_seed, agent::EpisodeMode::test);
     return {std::move(r.components), world.outcome(), world.time(), r.decisions, world.hits()};
   }
 };

@@ -13,6 +13,9 @@ add_library(sanrl::sim ALIAS sanrl_sim)
 target_link_libraries(sanrl_sim
   PUBLIC sanrl::agent
   PRIVATE sanrl_options)
+# The world step takes square roots of sums of squares, never of a negative: no errno to set,
+# so sqrt is the one instruction, not a branch around a libm call.
+target_compile_options(sanrl_sim PRIVATE -fno-math-errno)
 
 # The built-ins are these files of examples/, generated into examples.cpp (sim/examples.hpp)
 # and regenerated when one changes; builtin.cpp says what each is.

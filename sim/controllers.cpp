@@ -1,5 +1,7 @@
 #include "sim/controllers.hpp"
 
+#include "sim/kinematics.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -58,5 +60,20 @@ VelocityCommand hide(const Percept& p, const ControllerParams& c) {
 }
 
 double wrap_angle(double radians) { return wrap(radians); }
+
+Pose integrate(const Pose& p, const VelocityCommand& c, double dt) {
+  const double turn = c.angular * dt;
+  Pose next = p;
+  if (std::abs(turn) < 1e-12) {
+    next.position.x += c.linear * dt * std::cos(p.heading);
+    next.position.y += c.linear * dt * std::sin(p.heading);
+  } else {
+    const double radius = c.linear / c.angular;
+    next.position.x += radius * (std::sin(p.heading + turn) - std::sin(p.heading));
+    next.position.y -= radius * (std::cos(p.heading + turn) - std::cos(p.heading));
+  }
+  next.heading = wrap(p.heading + turn);
+  return next;
+}
 
 }  // namespace sanrl::sim

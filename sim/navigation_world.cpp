@@ -14,22 +14,6 @@ constexpr double k_degree = std::numbers::pi / 180;
 // compared with a reload or an idle time.
 constexpr double k_time_epsilon = 1e-9;
 
-// The unicycle: the command held for dt, integrated exactly (a straight line or an arc).
-Pose integrate(const Pose& p, const VelocityCommand& c, double dt) {
-  const double turn = c.angular * dt;
-  Pose next = p;
-  if (std::abs(turn) < 1e-12) {
-    next.position.x += c.linear * dt * std::cos(p.heading);
-    next.position.y += c.linear * dt * std::sin(p.heading);
-  } else {
-    const double radius = c.linear / c.angular;
-    next.position.x += radius * (std::sin(p.heading + turn) - std::sin(p.heading));
-    next.position.y -= radius * (std::cos(p.heading + turn) - std::cos(p.heading));
-  }
-  next.heading = wrap_angle(p.heading + turn);
-  return next;
-}
-
 }  // namespace
 
 const char* to_string(Outcome o) {
@@ -54,6 +38,14 @@ std::optional<double> straight_line_time(const Map& map) {
 }
 
 NavigationWorld::NavigationWorld(Map map, double min_time) : map_(std::move(map)), min_time_(min_time) {
+  target_radius2_ = map_.target_radius * map_.target_radius;
+  sensor_range2_ = map_.robot.sensor_range * map_.robot.sensor_range;
+  for (const auto& e : map_.enemies) fire_range2_.push_back(e.fire_range * e.fire_range);
+  const double max_turn_rate = map_.robot.max_turn_rate * k_degree;
+  turn_limit_ = TurnLimit::of(max_turn_rate, map_.tick);
+  vector_turns_ = max_turn_rate * map_.tick <= k_max_vector_turn;
+  beta_ = rotation(map_.robot.hide_beta * k_degree);
+  start_heading_ = rotation(map_.heading * k_degree);
   reset(0);
 }
 
@@ -66,6 +58,8 @@ NavigationWorld::NavigationWorld(Map map) : NavigationWorld(std::move(map), 0.0)
 void NavigationWorld::reset(std::uint64_t episode_seed) {
   rng_.reseed(episode_seed);
   pose_ = {map_.start, map_.heading * k_degree};
+  heading_ = {start_heading_.cos, start_heading_.sin};
+  heading_stale_ = false;
   health_ = 1;
   speed_factor_ = 1;
   time_ = 0;
@@ -82,21 +76,29 @@ void NavigationWorld::reset(std::uint64_t episode_seed) {
   sense();
 }
 
-void NavigationWorld::sense() {
-  const auto distance = [&](const Vec2& p) {
-    const double dx = p.x - pose_.position.x, dy = p.y - pose_.position.y;
-    return std::sqrt(dx * dx + dy * dy);
-  };
-  at_target_ = distance(map_.target) <= map_.target_radius;
-  enemy_visible_ = false;
-  enemy_distance_.resize(map_.enemies.size());
-  for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
-    enemy_distance_[i] = distance(map_.enemies[i].position);
-    enemy_visible_ = enemy_visible_ || enemy_distance_[i] <= map_.robot.sensor_range;
+const Pose& NavigationWorld::pose() const {
+  if (heading_stale_) {
+    pose_.heading = std::atan2(heading_.y, heading_.x);
+    if (pose_.heading == -std::numbers::pi) pose_.heading = std::numbers::pi;  // into (−π, π], as wrap_angle
+    heading_stale_ = false;
   }
+  return pose_;
 }
 
-bool NavigationWorld::condition(std::size_t i) const { return i == k_at_target ? at_target_ : enemy_visible_; }
+void NavigationWorld::sense() {
+  // Squared distances: a range is only compared with them.
+  const auto distance2 = [&](const Vec2& p) {
+    const double dx = p.x - pose_.position.x, dy = p.y - pose_.position.y;
+    return dx * dx + dy * dy;
+  };
+  at_target_ = distance2(map_.target) <= target_radius2_;
+  enemy_visible_ = false;
+  enemy_distance2_.resize(map_.enemies.size());
+  for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
+    enemy_distance2_[i] = distance2(map_.enemies[i].position);
+    enemy_visible_ = enemy_visible_ || enemy_distance2_[i] <= sensor_range2_;
+  }
+}
 
 bool NavigationWorld::executable(std::size_t behaviour) const {
   return behaviour == k_go_to_target ? !at_target_ : enemy_visible_;
@@ -116,10 +118,45 @@ void NavigationWorld::stop() {
 }
 
 Percept NavigationWorld::percept() const {
-  Percept p{pose_, map_.target, {}};
+  Percept p{pose(), map_.target, {}};
   for (std::size_t i = 0; i < map_.enemies.size(); ++i)
-    if (enemy_distance_[i] <= map_.robot.sensor_range) p.enemies.push_back(map_.enemies[i].position);
+    if (enemy_distance2_[i] <= sensor_range2_) p.enemies.push_back(map_.enemies[i].position);
   return p;
+}
+
+void NavigationWorld::move() {
+  if (external_ || !vector_turns_) {
+    // The controllers' angle form, integrated exactly.
+    pose_ = integrate(pose(), command(), map_.tick);
+    heading_ = {std::cos(pose_.heading), std::sin(pose_.heading)};
+    return;
+  }
+  if (!behaviour_ || !behaviour_executable_) return;  // nothing runs, or idling: stand still
+  Rotation turn;
+  if (*behaviour_ == k_go_to_target) {
+    turn = turn_toward(heading_, {map_.target.x - pose_.position.x, map_.target.y - pose_.position.y}, turn_limit_);
+  } else {
+    // Hide steers around the fire circle of the nearest enemy it sees, away from them all.
+    Vec2 repulsion;
+    double nearest2 = std::numeric_limits<double>::infinity(), fire_range = 0;
+    for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
+      const double d2 = enemy_distance2_[i];
+      if (d2 > sensor_range2_) continue;
+      if (d2 > 0) {
+        const double inverse = 1 / d2;
+        repulsion.x += (pose_.position.x - map_.enemies[i].position.x) * inverse;
+        repulsion.y += (pose_.position.y - map_.enemies[i].position.y) * inverse;
+      }
+      if (d2 < nearest2) {
+        nearest2 = d2;
+        fire_range = map_.enemies[i].fire_range;
+      }
+    }
+    const Vec2 u = hide_direction(heading_, repulsion, std::sqrt(nearest2), fire_range, beta_);
+    turn = turn_toward_unit(heading_, u, turn_limit_);
+  }
+  arc_step(pose_.position, heading_, turn, map_.robot.speed * speed_factor_ * map_.tick);
+  heading_stale_ = true;
 }
 
 VelocityCommand NavigationWorld::command() {
@@ -133,14 +170,14 @@ VelocityCommand NavigationWorld::command() {
   c.max_turn_rate = map_.robot.max_turn_rate * k_degree;
   c.hide_beta = map_.robot.hide_beta * k_degree;
   c.tick = map_.tick;
-  percept_.pose = pose_;
+  percept_.pose = pose();
   percept_.target = map_.target;
   percept_.enemies.clear();
   if (*behaviour_ == k_go_to_target) return go_to_target(percept_, c);
   // Hide steers around the fire circle of the nearest enemy it sees.
   double nearest = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
-    const double d = enemy_distance_[i];
+    const double d = std::sqrt(enemy_distance2_[i]);
     if (d > map_.robot.sensor_range) continue;
     percept_.enemies.push_back(map_.enemies[i].position);
     if (d < nearest) {
@@ -154,10 +191,10 @@ VelocityCommand NavigationWorld::command() {
 void NavigationWorld::shoot() {
   for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
     const Enemy& e = map_.enemies[i];
-    const double d = enemy_distance_[i];
-    in_range_[i] = d <= e.fire_range ? 1 : 0;
+    in_range_[i] = enemy_distance2_[i] <= fire_range2_[i] ? 1 : 0;
     if (!in_range_[i] || time_ + k_time_epsilon < next_shot_[i]) continue;
     // A shot: the moment the robot is in range with the enemy's reload done.
+    const double d = std::sqrt(enemy_distance2_[i]);
     const double p_hit = d > 0 ? std::min(e.hit_p_max, e.hit_k / d) : e.hit_p_max;
     const std::size_t k = shots_.size();
     const bool hit = forced_hits_ ? k < forced_hits_->size() && (*forced_hits_)[k] : rng_.bernoulli(p_hit);
@@ -173,7 +210,7 @@ void NavigationWorld::shoot() {
 
 void NavigationWorld::tick() {
   if (episode_over()) return;
-  pose_ = integrate(pose_, command(), map_.tick);
+  move();
   ++ticks_;
   time_ = static_cast<double>(ticks_) * map_.tick;
   sense();

@@ -10,6 +10,7 @@
 #include "agent/random.hpp"
 #include "agent/world.hpp"
 #include "sim/controllers.hpp"
+#include "sim/kinematics.hpp"
 #include "sim/map.hpp"
 
 namespace sanrl::sim {
@@ -54,7 +55,7 @@ class NavigationWorld final : public agent::World {
   std::vector<std::string> behaviour_names() const override { return {"GoToTarget", "Hide"}; }
   std::vector<std::string> reward_literals() const override { return {"AtTarget", "!Enemy"}; }
   void reset(std::uint64_t episode_seed) override;
-  bool condition(std::size_t i) const override;
+  bool condition(std::size_t i) const override { return i == k_at_target ? at_target_ : enemy_visible_; }
   void start(std::size_t behaviour) override;
   void stop() override;
   void tick() override;
@@ -65,7 +66,7 @@ class NavigationWorld final : public agent::World {
 
   // What the world shows (stream frames, figures, tests).
   const Map& map() const { return map_; }
-  const Pose& pose() const { return pose_; }
+  const Pose& pose() const;
   double health() const { return health_; }
   double speed_factor() const { return speed_factor_; }
   double time() const override { return time_; }        // s of simulated time
@@ -100,13 +101,26 @@ class NavigationWorld final : public agent::World {
 
   void sense();  // the conditions and enemy distances at the current pose
   bool executable(std::size_t behaviour) const;
+  void move();   // the kinematics of one tick
   VelocityCommand command();
   void shoot();
 
   Map map_;
   double min_time_ = 0;
+  // Fixed by the map, computed once: the squares of the ranges that are only compared, the
+  // turn limit and β as rotations, and whether turns are small enough for arc_step.
+  double target_radius2_ = 0, sensor_range2_ = 0;
+  std::vector<double> fire_range2_;  // per enemy
+  TurnLimit turn_limit_;
+  Rotation beta_, start_heading_;
+  bool vector_turns_ = true;
+
   agent::Rng rng_;
-  Pose pose_;
+  // The heading is kept as a unit vector; pose_.heading, its angle, is computed from it when
+  // somebody asks (pose(), percept()), not every tick.
+  mutable Pose pose_;
+  mutable bool heading_stale_ = false;
+  Vec2 heading_{1, 0};
   double health_ = 1, speed_factor_ = 1, time_ = 0;
   Outcome outcome_ = Outcome::running;
   std::optional<std::size_t> behaviour_;
@@ -115,7 +129,7 @@ class NavigationWorld final : public agent::World {
   bool halted_ = false;
   std::size_t ticks_ = 0, hits_ = 0;
   bool at_target_ = false, enemy_visible_ = false;  // the conditions, sensed every tick
-  std::vector<double> enemy_distance_;               // per enemy, at the current pose
+  std::vector<double> enemy_distance2_;              // per enemy, squared, at the current pose
   Percept percept_;                                  // scratch for the controllers
   std::vector<std::uint8_t> in_range_;  // per enemy: robot inside its fire range
   std::vector<double> next_shot_;       // per enemy: time of its next shot while in range
