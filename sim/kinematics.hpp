@@ -57,43 +57,52 @@ inline Rotation compose(const Rotation& a, const Rotation& b) {
 }
 
 // hide (controllers.cpp) on unit vectors: the direction Hide steers, from the seen enemies'
-// summed repulsion Σ (p − e)/d², the nearest one's distance and its fire range, and β; a
-// unit vector.
-inline Vec2 hide_direction(const Vec2& heading, const Vec2& repulsion, double nearest, double fire_range,
+// summed repulsion Σ (p − e)/d², the nearest one's squared distance and its fire range r, and
+// β; a unit vector.
+inline Vec2 hide_direction(const Vec2& heading, const Vec2& repulsion, double nearest2, double fire_range,
                            const Rotation& beta) {
   // Toward the enemies: against their repulsion; standing on one (or between two that
   // cancel), straight ahead.
   const double r2 = dot(repulsion, repulsion);
   const double inverse = r2 == 0 ? 0 : 1 / std::sqrt(r2);
   const Vec2 toward = r2 == 0 ? heading : Vec2{-repulsion.x * inverse, -repulsion.y * inverse};
-  // The tangent to the fire circle makes asin(x) with that line, x = fire_range / d (90° on
-  // or inside the circle); β more turns it outward.
-  const double x = std::min(1.0, fire_range / std::max(nearest, 1e-12));
-  const Rotation offset = compose({std::sqrt(1 - x * x), x}, beta);
+  // The tangent to the fire circle makes asin(r/d) with that line (90° on or inside the
+  // circle): its sine r/d, its cosine √(d² − r²)/d. β more turns it outward.
+  const double nearest2_ = std::max(nearest2, 1e-24), fire2 = fire_range * fire_range;
+  const double inverse_d = 1 / std::sqrt(nearest2_);
+  const Rotation tangent = fire2 >= nearest2_ ? Rotation{0, 1}
+                                              : Rotation{std::sqrt(nearest2_ - fire2) * inverse_d, fire_range * inverse_d};
+  const Rotation offset = compose(tangent, beta);
   // The side nearer the heading: left when the enemies are to its right, or dead ahead (the tie).
   const bool go_left = cross(heading, toward) <= 0;
   return rotate(toward, go_left ? offset : Rotation{offset.cos, -offset.sin});
 }
 
 // One tick of the unicycle turning by `turn` (|θ| ≤ k_max_vector_turn) while driving
-// `distance` along its arc. The arc's chord points along the heading turned θ/2 and is
-// distance · sin(θ/2) / (θ/2) long; that ratio is a series in s = sin(θ/2), since
-// (θ/2) / s = asin(s) / s = 1 + s²/6 + 3s⁴/40 + 5s⁶/112 + 35s⁸/1152 + 63s¹⁰/2816 + …,
-// whose next term, 231s¹²/13312, is below 2e-14 for |θ| ≤ k_max_vector_turn.
+// `distance` along its arc. In the frame of the heading h the arc ends at
+//   distance · (sin θ / θ,  (1 − cos θ) / θ),
+// and both ratios are series in q = sin²(θ/2) = (1 − cos θ)/2, with no θ, square root or
+// division: sin θ / θ = f(q), (1 − cos θ)/θ = sin θ · g(q). Eight terms each; the next,
+// below 1e-18 for q ≤ sin²(0.1), is past a double's precision.
+inline double arc_f(double q) {  // sin θ / θ
+  const double q2 = q * q, q4 = q2 * q2;
+  return (1 - 2.0 / 3 * q) + q2 * (-4.0 / 45 - 8.0 / 189 * q) +
+         q4 * ((-368.0 / 14175 - 8416.0 / 467775 * q) + q2 * (-8562368.0 / 638512875 - 20097152.0 / 1915538625 * q));
+}
+inline double arc_g(double q) {  // (1 − cos θ) / (θ sin θ)
+  const double q2 = q * q, q4 = q2 * q2;
+  return (0.5 + 1.0 / 6 * q) + q2 * (11.0 / 90 + 191.0 / 1890 * q) +
+         q4 * ((2497.0 / 28350 + 14797.0 / 187110 * q) + q2 * (92427157.0 / 1277025750 + 36740617.0 / 547296750 * q));
+}
+
 inline void arc_step(Vec2& position, Vec2& heading, const Rotation& turn, double distance) {
-  const double half_cos = std::sqrt(0.5 * (1 + turn.cos));  // cos(θ/2) > 0 for |θ| < π
-  const double half_sin = turn.sin / (2 * half_cos);
-  const double s2 = half_sin * half_sin;
-  const double asin_ratio =
-      1 + s2 * (1.0 / 6 + s2 * (3.0 / 40 + s2 * (5.0 / 112 + s2 * (35.0 / 1152 + s2 * (63.0 / 2816)))));
-  const double chord = distance / asin_ratio;
-  const Vec2 mid = rotate(heading, {half_cos, half_sin});
-  position.x += chord * mid.x;
-  position.y += chord * mid.y;
+  const double q = 0.5 * (1 - turn.cos);
+  const double along = distance * arc_f(q), across = distance * turn.sin * arc_g(q);
+  position.x += along * heading.x - across * heading.y;
+  position.y += along * heading.y + across * heading.x;
   heading = rotate(heading, turn);
   // Rounding would let |heading| drift from 1 over a long episode: one Newton step back.
-  const double norm2 = dot(heading, heading);
-  const double fix = 0.5 * (3 - norm2);
+  const double fix = 0.5 * (3 - dot(heading, heading));
   heading.x *= fix;
   heading.y *= fix;
 }

@@ -152,7 +152,7 @@ void NavigationWorld::move() {
         fire_range = map_.enemies[i].fire_range;
       }
     }
-    const Vec2 u = hide_direction(heading_, repulsion, std::sqrt(nearest2), fire_range, beta_);
+    const Vec2 u = hide_direction(heading_, repulsion, nearest2, fire_range, beta_);
     turn = turn_toward_unit(heading_, u, turn_limit_);
   }
   arc_step(pose_.position, heading_, turn, map_.robot.speed * speed_factor_ * map_.tick);
