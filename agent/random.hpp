@@ -19,12 +19,22 @@ constexpr std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t index) {
 // Mersenne Twister this replaces spent more time seeding than drawing.
 class Rng {
  public:
-  explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
+  constexpr explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
 
   // The state is SplitMix64's outputs 0..3 from `seed`, as the authors recommend; never all
   // zero, since SplitMix64 is a bijection of distinct inputs.
   constexpr void reseed(std::uint64_t seed) {
     for (std::uint64_t i = 0; i < 4; ++i) s_[i] = mix_seed(seed, i);
+  }
+
+  // A given state (not all zero): the reference test vectors start from one.
+  static constexpr Rng with_state(std::uint64_t s0, std::uint64_t s1, std::uint64_t s2, std::uint64_t s3) {
+    Rng r;
+    r.s_[0] = s0;
+    r.s_[1] = s1;
+    r.s_[2] = s2;
+    r.s_[3] = s3;
+    return r;
   }
 
   // The next 64 random bits.

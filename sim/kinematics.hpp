@@ -33,14 +33,17 @@ struct TurnLimit {
   }
 };
 inline constexpr double k_max_vector_turn = 0.2;  // rad per tick (229 °/s at the default tick)
+inline constexpr double k_behind = 1e-15;          // |sin| of a turn of π, to rounding
 
 // turn_toward (controllers.cpp) on unit vectors: the turn from `heading` onto the unit vector
 // `u`, or the largest step toward it. A direction straight behind turns left, as wrap_angle
-// maps −π to π.
+// maps −π to π; "straight" to rounding, since π itself is not a double (a heading of 180°
+// has a sine of 1.2e-16).
 inline Rotation turn_toward_unit(const Vec2& heading, const Vec2& u, const TurnLimit& limit) {
   const Rotation onto{dot(heading, u), cross(heading, u)};
   if (onto.cos >= limit.max_step.cos) return onto;  // within one tick's reach
-  return {limit.max_step.cos, onto.sin >= 0 ? limit.max_step.sin : -limit.max_step.sin};
+  const bool left = onto.sin >= 0 || (onto.cos < 0 && onto.sin > -k_behind);
+  return {limit.max_step.cos, left ? limit.max_step.sin : -limit.max_step.sin};
 }
 
 // The same toward a direction of any length (0 reads as east, as atan2(0, 0) = 0).
