@@ -1,10 +1,14 @@
 // Simulator throughput with the SAN-RL agent deciding, single thread: ticks/s and
-// episodes/s on the built-in maps, training and greedy test episodes.
+// episodes/s on the built-in maps, training and greedy test episodes. The BM_*Paper runs go
+// through agent::Agent, over the virtual World as the daemon and `reproduce` run; the
+// *Direct variant runs the same episodes through run_episode_on over the concrete world (the
+// loop `evaluate` uses), to show what the virtual calls per tick cost.
 #include <memory>
 
 #include <benchmark/benchmark.h>
 
 #include "agent/agent.hpp"
+#include "agent/episode.hpp"
 #include "agent/network.hpp"
 #include "agent/spreading.hpp"
 #include "sim/map.hpp"
@@ -14,7 +18,8 @@ namespace {
 
 using namespace sanrl;
 
-void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerKind kind, agent::EpisodeMode mode) {
+void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerKind kind, agent::EpisodeMode mode,
+                  bool direct = false) {
   auto net = std::make_shared<const agent::SpreadingNetwork>(
       agent::parse_network(sim::builtin_network_json("navigation")).value());
   sim::NavigationWorld world(*sim::builtin_map(map_name));
@@ -23,8 +28,10 @@ void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerK
   // Learn a little first, so test episodes run a learned policy.
   for (int e = 0; e < 50; ++e) a.run_episode(world, binding, agent::EpisodeMode::train);
   std::size_t ticks = 0, episodes = 0, decisions = 0;
+  std::uint64_t k = 1000;
   for (auto _ : state) {
-    const auto r = a.run_episode(world, binding, mode);
+    const auto r = direct ? agent::run_episode_on(a.policy(), world, binding, agent::mix_seed(7, k++), mode)
+                          : a.run_episode(world, binding, mode);
     ticks += r.ticks;
     decisions += r.decisions;
     ++episodes;
@@ -37,12 +44,16 @@ void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerK
 }
 
 void BM_SanRlTrainPaper(benchmark::State& s) { run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::train); }
+void BM_SanRlTrainPaperDirect(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::train, true);
+}
 void BM_SanRlTestPaper(benchmark::State& s) { run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::test); }
 void BM_SanRlTestFig6(benchmark::State& s) { run_episodes(s, "fig6", agent::LearnerKind::san_rl, agent::EpisodeMode::test); }
 void BM_QLearningTrainPaper(benchmark::State& s) {
   run_episodes(s, "paper", agent::LearnerKind::q_learning, agent::EpisodeMode::train);
 }
 BENCHMARK(BM_SanRlTrainPaper);
+BENCHMARK(BM_SanRlTrainPaperDirect);
 BENCHMARK(BM_SanRlTestPaper);
 BENCHMARK(BM_SanRlTestFig6);
 BENCHMARK(BM_QLearningTrainPaper);

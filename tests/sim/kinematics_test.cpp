@@ -1,10 +1,12 @@
 // The world's fast step (sim/kinematics.hpp) against the definitions it replaces in the inner
 // loop: arc_step against the exact arc of `integrate`, the unit-vector controllers against
 // go_to_target and hide, and a whole NavigationWorld trajectory against the angle forms
-// stepped by hand. And the random source the world draws its hits from.
+// stepped by hand. And the random sources: the lazily seeded Mersenne Twister the world draws
+// its hits from, and agent::FastRng.
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -17,6 +19,7 @@
 namespace {
 
 using namespace sanrl::sim;
+using sanrl::agent::FastRng;
 using sanrl::agent::Rng;
 
 constexpr double k_pi = std::numbers::pi;
@@ -182,9 +185,21 @@ TEST(WorldStep, ThePoseShowsTheHeadingInMinusPiToPi) {
   }
 }
 
+TEST(Random, TheLazyMersenneTwisterIsStdMt19937_64BitForBit) {
+  for (std::uint64_t seed : std::vector<std::uint64_t>{0, 1, 5489, 2002, ~std::uint64_t{0}, sanrl::agent::mix_seed(7, 3)}) {
+    std::mt19937_64 standard(seed);
+    sanrl::agent::Mt19937_64 lazy(seed);
+    for (int i = 0; i < 1000; ++i) ASSERT_EQ(lazy(), standard()) << "seed " << seed << " draw " << i;  // 3 blocks
+    // Reseeded mid-block, as the world is every episode.
+    standard.seed(seed + 1);
+    lazy.seed(seed + 1);
+    for (int i = 0; i < 400; ++i) ASSERT_EQ(lazy(), standard()) << "reseeded " << seed + 1 << " draw " << i;
+  }
+}
+
 TEST(Random, IsXoshiro256StarStarOnTheReferenceVectors) {
   // The authors' reference output from the state {1, 2, 3, 4}.
-  Rng rng = Rng::with_state(1, 2, 3, 4);
+  FastRng rng = FastRng::with_state(1, 2, 3, 4);
   const std::vector<std::uint64_t> expected = {11520, 0, 1509978240, 1215971899390074240};
   for (auto e : expected) EXPECT_EQ(rng.next(), e);
 }
@@ -192,8 +207,8 @@ TEST(Random, IsXoshiro256StarStarOnTheReferenceVectors) {
 TEST(Random, IsSeededFromSplitMix64) {
   // SplitMix64's first output from 0.
   EXPECT_EQ(sanrl::agent::mix_seed(0, 0), 0xE220A8397B1DCDAFULL);
-  Rng seeded(2002);
-  Rng by_hand = Rng::with_state(sanrl::agent::mix_seed(2002, 0), sanrl::agent::mix_seed(2002, 1),
+  FastRng seeded(2002);
+  FastRng by_hand = FastRng::with_state(sanrl::agent::mix_seed(2002, 0), sanrl::agent::mix_seed(2002, 1),
                                 sanrl::agent::mix_seed(2002, 2), sanrl::agent::mix_seed(2002, 3));
   const std::vector<std::uint64_t> expected = {7814802333969651690ULL, 4209315131281834360ULL, 12172821642687440220ULL};
   for (auto e : expected) {
@@ -203,7 +218,7 @@ TEST(Random, IsSeededFromSplitMix64) {
 }
 
 TEST(Random, UniformIsInTheUnitIntervalWithTheRightMean) {
-  Rng rng(3);
+  FastRng rng(3);
   double sum = 0;
   constexpr int n = 100'000;
   for (int i = 0; i < n; ++i) {
