@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs sanrl_bench and prints, per network size N, the cost of one spreading cycle and of
 # one decision against the sparse matrix-vector floor (medians of 3 repetitions, CPU time).
+# The simulator against its NumPy and Python peers (P1) is bench/sim_ratios.sh.
 #
 #   bash bench/ratios.sh [path/to/sanrl_bench] [extra benchmark flags...]
 set -euo pipefail
