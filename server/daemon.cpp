@@ -206,39 +206,25 @@ int run_daemon(const std::vector<std::string>& args) {
     });
     host.start();
 
-    // One io_context per I/O thread, each with its own acceptor on the port (SO_REUSEPORT),
-    // as nginx runs a worker per core: a connection stays on the thread that accepted it, and
-    // the threads share no scheduler queue.
-    std::vector<std::unique_ptr<net::io_context>> iocs;
-    for (unsigned i = 0; i < c.threads; ++i) iocs.push_back(std::make_unique<net::io_context>(1));
+    net::io_context ioc{static_cast<int>(c.threads)};
     ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
-    std::vector<std::shared_ptr<listener>> servers;
-    if (c.threads > 1 && endpoint.port() != 0) {
-      // SO_REUSEPORT would let this daemon share a port another process of the same user
-      // holds: a plain bind first, so that a taken port still fails as "address in use".
-      tcp::acceptor probe(*iocs[0]);
-      probe.open(endpoint.protocol());
-      probe.set_option(net::socket_base::reuse_address(true));
-      probe.bind(endpoint);
-    }
-    servers.push_back(std::make_shared<listener>(*iocs[0], endpoint, context, c.threads > 1));
-    const auto bound = servers[0]->local_endpoint();  // port 0 picked one: the others take it too
-    for (unsigned i = 1; i < c.threads; ++i) servers.push_back(std::make_shared<listener>(*iocs[i], bound, context, true));
+    auto server = std::make_shared<listener>(ioc, endpoint, context);
+    const auto bound = server->local_endpoint();
     log_info("sanrld " + std::string(k_version) + " listening on " + bound.address().to_string() + ":" +
              std::to_string(bound.port()) + " (database " + c.db + (token ? ", token required for changes" : "") +
              ")");
     log_info("dashboard at http://" + (bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
                                                                  : bound.address().to_string()) +
              ":" + std::to_string(bound.port()) + "/" + (c.web_dir.empty() ? "" : " (from " + c.web_dir + ")"));
-    for (auto& server : servers) server->run();
+    server->run();
 
-    net::signal_set signals(*iocs[0], SIGINT, SIGTERM);
+    net::signal_set signals(ioc, SIGINT, SIGTERM);
     std::thread stopper;
     signals.async_wait([&](beast::error_code ec, int signal) {
       if (ec) return;
       log_info(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": shutting down");
-      for (auto& server : servers) server->stop();
+      server->stop();
       // Runs stop at an episode boundary (the running episode is discarded), streams close,
       // then the network threads end.
       stopper = std::thread([&] {
@@ -247,13 +233,13 @@ int run_daemon(const std::vector<std::string>& args) {
         // for at most 3 s; then the network threads end.
         streams->close_all();
         for (int i = 0; i < 300 && streams->clients() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        for (auto& ioc : iocs) ioc->stop();
+        ioc.stop();
       });
     });
 
     std::vector<std::thread> threads;
-    for (unsigned i = 1; i < c.threads; ++i) threads.emplace_back([&, i] { iocs[i]->run(); });
-    iocs[0]->run();
+    for (unsigned i = 1; i < c.threads; ++i) threads.emplace_back([&] { ioc.run(); });
+    ioc.run();
     for (auto& t : threads) t.join();
     if (stopper.joinable()) stopper.join();
     workers.join();

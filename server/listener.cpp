@@ -4,11 +4,10 @@
 
 namespace sanrl::server {
 
-listener::listener(net::io_context& ioc, tcp::endpoint endpoint, ServerContext& context, bool reuse_port)
+listener::listener(net::io_context& ioc, tcp::endpoint endpoint, ServerContext& context)
     : ioc_(ioc), acceptor_(net::make_strand(ioc)), context_(context) {
   acceptor_.open(endpoint.protocol());
   acceptor_.set_option(net::socket_base::reuse_address(true));
-  if (reuse_port) acceptor_.set_option(net::detail::socket_option::boolean<SOL_SOCKET, SO_REUSEPORT>(true));
   acceptor_.bind(endpoint);
   acceptor_.listen(net::socket_base::max_listen_connections);
 }

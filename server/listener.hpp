@@ -9,9 +9,8 @@ namespace sanrl::server {
 
 class listener : public std::enable_shared_from_this<listener> {
  public:
-  // Binds at once (port 0 picks a free one); throws on failure. With reuse_port, several
-  // listeners (one per io_context) share the port and the kernel spreads connections over them.
-  listener(net::io_context& ioc, tcp::endpoint endpoint, ServerContext& context, bool reuse_port = false);
+  // Binds at once (port 0 picks a free one); throws on failure.
+  listener(net::io_context& ioc, tcp::endpoint endpoint, ServerContext& context);
   void run();
   void stop();
   [[nodiscard]] tcp::endpoint local_endpoint() const { return acceptor_.local_endpoint(); }
