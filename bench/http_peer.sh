@@ -34,6 +34,7 @@ curl -sf -XPOST "$base/v1/agents" -H 'Content-Type: application/json' \
 # The peer: nginx with the agent's JSON as a file, on another loopback port.
 mkdir -p "$dir/www/v1/agents" "$dir/nginx"
 curl -sf "$base/v1/agents/1" >"$dir/www/v1/agents/1"
+chmod -R a+rX "$dir"  # nginx's workers may run as another user
 nport=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 cat >"$dir/nginx.conf" <<CONF
 daemon off;

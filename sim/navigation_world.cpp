@@ -14,6 +14,18 @@ constexpr double k_degree = std::numbers::pi / 180;
 // compared with a reload or an idle time.
 constexpr double k_time_epsilon = 1e-9;
 
+// The largest x with √x <= r. A squared distance compared with it decides exactly what the
+// distance compared with r decides (√ is correctly rounded, so monotone), where r·r, rounded,
+// may fall an ulp to either side and flip a robot standing exactly on a range.
+double square_bound(double r) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  double x = r * r;
+  if (!std::isfinite(x)) return x;
+  while (x > 0 && std::sqrt(x) > r) x = std::nextafter(x, 0.0);
+  for (double up = std::nextafter(x, inf); std::sqrt(up) <= r; up = std::nextafter(x, inf)) x = up;
+  return x;
+}
+
 }  // namespace
 
 const char* to_string(Outcome o) {
@@ -38,9 +50,9 @@ std::optional<double> straight_line_time(const Map& map) {
 }
 
 NavigationWorld::NavigationWorld(Map map, double min_time) : map_(std::move(map)), min_time_(min_time) {
-  target_radius2_ = map_.target_radius * map_.target_radius;
-  sensor_range2_ = map_.robot.sensor_range * map_.robot.sensor_range;
-  for (const auto& e : map_.enemies) fire_range2_.push_back(e.fire_range * e.fire_range);
+  target_radius2_ = square_bound(map_.target_radius);
+  sensor_range2_ = square_bound(map_.robot.sensor_range);
+  for (const auto& e : map_.enemies) fire_range2_.push_back(square_bound(e.fire_range));
   const double max_turn_rate = map_.robot.max_turn_rate * k_degree;
   turn_limit_ = TurnLimit::of(max_turn_rate, map_.tick);
   vector_turns_ = max_turn_rate * map_.tick <= k_max_vector_turn;

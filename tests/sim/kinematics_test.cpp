@@ -172,6 +172,26 @@ TEST(WorldStep, HideFollowsTheExactArcsAroundAnEnemy) {
   }
 }
 
+// A range holds a robot at a distance d iff d <= range, with d = √(dx² + dy²) as the world
+// computes it: also a robot exactly on the circle, where range² rounded may miss it.
+TEST(WorldStep, ARangeHoldsExactlyTheDistancesNotAboveIt) {
+  Rng rng(7);
+  int on_the_circle = 0;
+  for (int i = 0; i < 3000; ++i) {
+    Map m = test::open_map();
+    const double range = 1 + 9 * rng.uniform(), angle = 2 * k_pi * rng.uniform();
+    m.robot.sensor_range = range;
+    Vec2 at{m.start.x + range * std::cos(angle), m.start.y + range * std::sin(angle)};
+    if (i % 2 == 1) at.x = std::nextafter(at.x, i % 4 == 1 ? 1e9 : -1e9);  // an ulp off the circle
+    m = test::with_enemy(std::move(m), at);
+    const double dx = at.x - m.start.x, dy = at.y - m.start.y, d = std::sqrt(dx * dx + dy * dy);
+    on_the_circle += d == range ? 1 : 0;
+    NavigationWorld world(m);
+    ASSERT_EQ(world.condition(k_enemy), d <= range) << "range " << range << " distance " << d;
+  }
+  EXPECT_GT(on_the_circle, 100);  // the case that matters was drawn
+}
+
 TEST(WorldStep, ThePoseShowsTheHeadingInMinusPiToPi) {
   Map m = test::open_map();
   m.heading = 170;
