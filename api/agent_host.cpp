@@ -153,6 +153,9 @@ Expected<std::shared_ptr<const agent::SpreadingNetwork>> AgentHost::compiled_net
   if (!doc) return not_found("no network \"" + name + "\"");
   json document = *doc;
   for (const auto& [k, value] : spreading.items()) document["params"][k] = value;
+  // A miss compiles; drop the networks no agent holds any more, so the map stays as small as
+  // the parameter sets in use.
+  std::erase_if(compiled_, [](const auto& entry) { return entry.second.expired(); });
   auto& slot = compiled_[key];
   auto net = agent::network_from_json(document);
   if (!net.ok()) {
