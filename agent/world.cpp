@@ -50,9 +50,15 @@ void reward_weights(std::span<const double> priorities, std::span<double> weight
 }
 
 double combine_reward(std::span<const double> components, std::span<const double> priorities) {
-  std::vector<double> w(components.size());
-  reward_weights(priorities, w);
-  return std::inner_product(components.begin(), components.end(), w.begin(), 0.0);
+  // reward_weights and the inner product fused, with no vector of weights: evaluations call
+  // this for every episode at every point of a sweep. The same operations in the same order.
+  const double total = std::accumulate(priorities.begin(), priorities.end(), 0.0);
+  double sum = 0.0;
+  for (std::size_t g = 0; g < components.size(); ++g) {
+    const double w = total > 0 ? priorities[g] / total : 1.0 / static_cast<double>(components.size());
+    sum = sum + components[g] * w;
+  }
+  return sum;
 }
 
 }  // namespace sanrl::agent
