@@ -6,6 +6,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "agent/learner.hpp"
@@ -59,11 +60,17 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
 
 // ---- implementation ----
 
-// WorldBinding::sense over the concrete world.
+// WorldBinding::sense over the concrete world, into a state of the binding's size: every
+// condition is written, so the episode loop senses each tick into the same State.
+template <class W>
+void sense_into(const WorldBinding& binding, const W& world, State& s) {
+  for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
+}
+
 template <class W>
 State sense_state(const WorldBinding& binding, const W& world) {
   State s(binding.condition.size());
-  for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
+  sense_into(binding, world, s);
   return s;
 }
 
@@ -75,9 +82,13 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
   learner.begin_episode(mix_seed(episode_seed, 1), mode);
 
   State state = sense_state(binding, world);
+  State next = state;  // sensed into after every tick; swapped with state when it changes
   std::vector<double> accrued(binding.component.size(), 0.0);
   bool must_decide = true;
-  while (!world.episode_over()) {
+  // Only a tick changes the world: episode_over is asked once before the first and once
+  // after each.
+  bool over = world.episode_over();
+  while (!over) {
     if (must_decide) {
       for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
       learner.note_accrued(accrued);
@@ -111,10 +122,11 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
         return result;
       }
     }
-    if (world.episode_over()) break;
-    State next = sense_state(binding, world);
+    over = world.episode_over();
+    if (over) break;
+    sense_into(binding, world, next);
     must_decide = world.halted() || next != state;
-    state = std::move(next);
+    if (must_decide) std::swap(state, next);
   }
 
   for (auto c : binding.component) result.components.push_back(world.reward_component(c));
