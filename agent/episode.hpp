@@ -60,13 +60,6 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
 
 // ---- implementation ----
 
-// WorldBinding::sense over the concrete world, into a state of the binding's size: every
-// condition is written, so the episode loop senses each tick into the same State.
-template <class W>
-void sense_into(const WorldBinding& binding, const W& world, State& s) {
-  for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
-}
-
 template <class W>
 State sense_state(const WorldBinding& binding, const W& world) {
   State s(binding.condition.size());
@@ -112,15 +105,19 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
       }
       must_decide = false;
     }
+    if (!observer) {
+      // Nobody watches the ticks: the world runs them to the next decision on its own.
+      over = world.run_ticks(binding, state, result.ticks, limits.max_ticks);
+      must_decide = true;
+      continue;
+    }
     world.tick();
     if (++result.ticks > limits.max_ticks) throw std::runtime_error("episode exceeded its tick limit");
-    if (observer) {
-      observer->on_tick(world);
-      if (observer->cancelled()) {
-        result.cancelled = true;
-        learner.discard_episode();  // and its history is dropped at the next begin_episode
-        return result;
-      }
+    observer->on_tick(world);
+    if (observer->cancelled()) {
+      result.cancelled = true;
+      learner.discard_episode();  // and its history is dropped at the next begin_episode
+      return result;
     }
     over = world.episode_over();
     if (over) break;

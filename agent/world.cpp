@@ -43,6 +43,10 @@ State WorldBinding::sense(const World& world) const {
   return s;
 }
 
+bool World::run_ticks(const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks) {
+  return run_ticks_on(*this, binding, s, ticks, max_ticks);
+}
+
 void reward_weights(std::span<const double> priorities, std::span<double> weights) {
   const double total = std::accumulate(priorities.begin(), priorities.end(), 0.0);
   for (std::size_t g = 0; g < weights.size(); ++g)

@@ -4,13 +4,17 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "agent/network.hpp"
 #include "agent/result.hpp"
 
 namespace sanrl::agent {
+
+struct WorldBinding;
 
 class World {
  public:
@@ -45,6 +49,13 @@ class World {
   // "achieved", "horizon"), "running" before the end; and the episode's time so far, s.
   [[nodiscard]] virtual std::string outcome_name() const = 0;
   [[nodiscard]] virtual double time() const = 0;
+
+  // The ticks between two decisions of an episode: ticks until the episode is over (true) or
+  // a decision is due (false): the behaviour halted or the state sensed through the binding
+  // differs from s, which then holds the new one. Counts them in ticks, and throws past
+  // max_ticks. This default is run_ticks_on over the virtual calls; a final world overrides
+  // it with run_ticks_on over itself, so that every per-tick call is direct.
+  virtual bool run_ticks(const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks);
 };
 
 // How a network's conditions, modules and goals map onto a world's names.
@@ -57,6 +68,29 @@ struct WorldBinding {
 
   [[nodiscard]] State sense(const World& world) const;
 };
+
+// WorldBinding::sense over the concrete world, into a state of the binding's size: every
+// condition is written, so the episode loop senses each tick into the same State.
+template <class W>
+void sense_into(const WorldBinding& binding, const W& world, State& s) {
+  for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
+}
+
+// World::run_ticks over the concrete world.
+template <class W>
+bool run_ticks_on(W& world, const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks) {
+  State next = s;  // sensed into after every tick
+  for (;;) {
+    world.tick();
+    if (++ticks > max_ticks) throw std::runtime_error("episode exceeded its tick limit");
+    if (world.episode_over()) return true;
+    sense_into(binding, world, next);
+    if (world.halted() || next != s) {
+      std::swap(s, next);
+      return false;
+    }
+  }
+}
 
 // The episode's scalar reward: Σ_g (p_g / Σp) · component_g (equal weights when Σp = 0).
 double combine_reward(std::span<const double> components, std::span<const double> priorities);

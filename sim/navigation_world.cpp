@@ -234,6 +234,11 @@ void NavigationWorld::tick() {
   }
 }
 
+bool NavigationWorld::run_ticks(const agent::WorldBinding& binding, agent::State& s, std::size_t& ticks,
+                                std::size_t max_ticks) {
+  return agent::run_ticks_on(*this, binding, s, ticks, max_ticks);
+}
+
 double NavigationWorld::reward_component(std::size_t i) const {
   if (i == k_time_component) {
     if (outcome_ != Outcome::reached) return -1;

@@ -63,6 +63,9 @@ class NavigationWorld final : public agent::World {
   bool episode_over() const override { return outcome_ != Outcome::running; }
   double reward_component(std::size_t i) const override;
   double reward_accrued(std::size_t i) const override;
+  // agent::run_ticks_on over this world: its ticks, sensing and checks as direct calls.
+  bool run_ticks(const agent::WorldBinding& binding, agent::State& s, std::size_t& ticks,
+                 std::size_t max_ticks) override;
 
   // What the world shows (stream frames, figures, tests).
   const Map& map() const { return map_; }
