@@ -6,7 +6,6 @@
 #include <span>
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "agent/learner.hpp"
@@ -75,7 +74,6 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
   learner.begin_episode(mix_seed(episode_seed, 1), mode);
 
   State state = sense_state(binding, world);
-  State next = state;  // sensed into after every tick; swapped with state when it changes
   std::vector<double> accrued(binding.component.size(), 0.0);
   bool must_decide = true;
   // Only a tick changes the world: episode_over is asked once before the first and once
@@ -121,9 +119,8 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
     }
     over = world.episode_over();
     if (over) break;
-    sense_into(binding, world, next);
-    must_decide = world.halted() || next != state;
-    if (must_decide) std::swap(state, next);
+    must_decide = world.halted() || sensed_differs(binding, world, state);
+    if (must_decide) sense_into(binding, world, state);
   }
 
   for (auto c : binding.component) result.components.push_back(world.reward_component(c));

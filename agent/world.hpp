@@ -6,7 +6,6 @@
 #include <span>
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "agent/network.hpp"
@@ -76,17 +75,24 @@ void sense_into(const WorldBinding& binding, const W& world, State& s) {
   for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
 }
 
+// Whether the world's conditions now differ from s, read bit by bit: no State is built for
+// it (a State just written and compared whole stalls the load of its words).
+template <class W>
+bool sensed_differs(const WorldBinding& binding, const W& world, const State& s) {
+  for (std::size_t c = 0; c < binding.condition.size(); ++c)
+    if (world.condition(binding.condition[c]) != s.condition(c)) return true;
+  return false;
+}
+
 // World::run_ticks over the concrete world.
 template <class W>
 bool run_ticks_on(W& world, const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks) {
-  State next = s;  // sensed into after every tick
   for (;;) {
     world.tick();
     if (++ticks > max_ticks) throw std::runtime_error("episode exceeded its tick limit");
     if (world.episode_over()) return true;
-    sense_into(binding, world, next);
-    if (world.halted() || next != s) {
-      std::swap(s, next);
+    if (world.halted() || sensed_differs(binding, world, s)) {
+      sense_into(binding, world, s);
       return false;
     }
   }
