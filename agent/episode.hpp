@@ -59,11 +59,10 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
 
 // ---- implementation ----
 
-// WorldBinding::sense over the concrete world.
 template <class W>
 State sense_state(const WorldBinding& binding, const W& world) {
   State s(binding.condition.size());
-  for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));
+  sense_into(binding, world, s);
   return s;
 }
 
@@ -77,7 +76,10 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
   State state = sense_state(binding, world);
   std::vector<double> accrued(binding.component.size(), 0.0);
   bool must_decide = true;
-  while (!world.episode_over()) {
+  // Only a tick changes the world: episode_over is asked once before the first and once
+  // after each.
+  bool over = world.episode_over();
+  while (!over) {
     if (must_decide) {
       for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
       learner.note_accrued(accrued);
@@ -101,20 +103,24 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
       }
       must_decide = false;
     }
+    if (!observer) {
+      // Nobody watches the ticks: the world runs them to the next decision on its own.
+      over = world.run_ticks(binding, state, result.ticks, limits.max_ticks);
+      must_decide = true;
+      continue;
+    }
     world.tick();
     if (++result.ticks > limits.max_ticks) throw std::runtime_error("episode exceeded its tick limit");
-    if (observer) {
-      observer->on_tick(world);
-      if (observer->cancelled()) {
-        result.cancelled = true;
-        learner.discard_episode();  // and its history is dropped at the next begin_episode
-        return result;
-      }
+    observer->on_tick(world);
+    if (observer->cancelled()) {
+      result.cancelled = true;
+      learner.discard_episode();  // and its history is dropped at the next begin_episode
+      return result;
     }
-    if (world.episode_over()) break;
-    State next = sense_state(binding, world);
-    must_decide = world.halted() || next != state;
-    state = std::move(next);
+    over = world.episode_over();
+    if (over) break;
+    must_decide = world.halted() || sensed_differs(binding, world, state);
+    if (must_decide) sense_into(binding, world, state);
   }
 
   for (auto c : binding.component) result.components.push_back(world.reward_component(c));
