@@ -7,14 +7,15 @@
 # - P5: PUT /v1/agents/1/priorities paced at about 1,000/s (8 connections, one request each
 #   8 ms), durable at the default synchronous=NORMAL, the p99 latency; and unpaced throughput.
 #   bash bench/http_peer.sh [build dir, default build/release] [sanrld options...]
-# The database goes in $BENCH_TMP (default /dev/shm when it exists).
+# The database goes in $BENCH_TMP, by default ${TMPDIR:-/tmp}: on a disk, as a user runs it
+# (in /dev/shm a commit would be durable against nothing, and P5 would measure memory).
 set -euo pipefail
 build=${1:-build/release}
 shift || true
 secs=${SECONDS_EACH:-10}
 command -v wrk >/dev/null || { echo "http_peer.sh: wrk is not installed"; exit 1; }
 command -v nginx >/dev/null || { echo "http_peer.sh: nginx is not installed"; exit 1; }
-tmp=${BENCH_TMP:-$( [ -d /dev/shm ] && echo /dev/shm || echo /tmp )}
+tmp=${BENCH_TMP:-${TMPDIR:-/tmp}}
 dir=$(mktemp -d -p "$tmp")
 cleanup() {
   kill "$(cat "$dir/pid" 2>/dev/null)" 2>/dev/null || true
