@@ -97,10 +97,14 @@ using sim::load_map;  // --map, shared with sanrl-simbot
 // Parses a subcommand's options; returns false when --help was printed.
 bool parse_options(const std::vector<std::string>& args, const po::options_description& desc,
                    po::variables_map& vm, std::ostream& out, const char* usage) {
-  po::store(po::command_line_parser(args).options(desc).style(po::command_line_style::unix_style ^
-                                                              po::command_line_style::allow_guessing)
-                .run(),
-            vm);
+  const auto parsed = po::command_line_parser(args)
+                          .options(desc)
+                          .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
+                          .run();
+  // No subcommand takes a bare argument: one is a typo or a missing --flag, not to be ignored.
+  for (const auto& o : parsed.options)
+    if (o.position_key >= 0) throw UsageError("unexpected argument \"" + o.value.front() + "\" (options are --name VALUE)");
+  po::store(parsed, vm);
   if (vm.count("help")) {
     out << usage << "\n" << desc;
     return false;
@@ -161,6 +165,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
     cycle["selected"] = check.selected ? ordered_json(net.modules[*check.selected].name) : ordered_json(nullptr);
     if (k > 0) out << ',';
     out << cycle.dump();
+    if (!out) break;  // the reader is gone or the disk is full: run() says so
   }
   out << "]}\n";
   return k_exit_ok;
@@ -204,6 +209,9 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
 int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   experiments::ReproduceOptions options;
   long long runs = 30;
+  // Read signed, then checked: program_options reads "-1" into an unsigned as 2^64 - 1.
+  long long policy_episodes = static_cast<long long>(options.policy_episodes);
+  long long study_episodes = static_cast<long long>(options.study_episodes);
   std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
   std::string threads_text = std::to_string(experiments::default_threads());
   bool no_study = false;
@@ -219,10 +227,10 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "the paper's own experiments run on the paper map only")(
       "seed", po::value(&seed_text)->default_value(seed_text), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
-      "policy-episodes", po::value(&options.policy_episodes)->default_value(options.policy_episodes),
+      "policy-episodes", po::value(&policy_episodes)->default_value(policy_episodes),
       "episodes per fixed policy for their reward levels")(
       "no-study", po::bool_switch(&no_study), "the paper's experiments only (navigation on the paper map, office)")(
-      "study-episodes", po::value(&options.study_episodes)->default_value(options.study_episodes),
+      "study-episodes", po::value(&study_episodes)->default_value(study_episodes),
       "test episodes per run and priority vector in the study of every learner, 1 to 100000")(
       "omega", po::value(&omega), "the value-function weight omega of the network, 0 to 1000000 (default: the "
       "network's, 20): how much the learned values weigh against the goal activations")(
@@ -249,10 +257,11 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       domain == "navigation" && (!map_given || (map_name == "paper" && !std::filesystem::exists(map_name)));
   if (no_study && domain != "office" && !paper_map)
     throw UsageError("--no-study: the paper's experiments run on the paper map and the office only");
-  if (options.policy_episodes < 1 || options.policy_episodes > 10'000'000)
+  if (policy_episodes < 1 || policy_episodes > 10'000'000)
     throw UsageError("--policy-episodes: must be between 1 and 10000000");
-  if (options.study_episodes < 1 || options.study_episodes > 100'000)
-    throw UsageError("--study-episodes: must be between 1 and 100000");
+  if (study_episodes < 1 || study_episodes > 100'000) throw UsageError("--study-episodes: must be between 1 and 100000");
+  options.policy_episodes = static_cast<std::size_t>(policy_episodes);
+  options.study_episodes = static_cast<std::size_t>(study_episodes);
   if (vm.count("omega")) {
     if (!std::isfinite(omega) || omega < 0 || omega > agent::k_max_weight) throw UsageError("--omega: must be a number from 0 to 1000000");
     options.omega = omega;
@@ -303,11 +312,24 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   }
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
-    if (command == "spread") return spread(rest, out);
-    if (command == "evaluate") return evaluate(rest, out);
-    if (command == "reproduce") return reproduce(rest, out, err);
-    err << "sanrl: unknown command \"" << command << "\"\n\n" << k_overview;
-    return k_exit_usage;
+    int code = k_exit_usage;
+    if (command == "spread") {
+      code = spread(rest, out);
+    } else if (command == "evaluate") {
+      code = evaluate(rest, out);
+    } else if (command == "reproduce") {
+      code = reproduce(rest, out, err);
+    } else {
+      err << "sanrl: unknown command \"" << command << "\"\n\n" << k_overview;
+      return k_exit_usage;
+    }
+    // What was printed must have arrived: a full disk or a closed pipe is a failure, not a 0.
+    out.flush();
+    if (!out) {
+      err << "sanrl " << command << ": error: cannot write the output (a full disk, or the reader closed it)\n";
+      return k_exit_failure;
+    }
+    return code;
   } catch (const UsageError& e) {
     err << "sanrl " << command << ": " << e.what() << "\n";
     return k_exit_usage;

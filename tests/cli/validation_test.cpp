@@ -179,6 +179,7 @@ const ArgumentRejection k_arguments[] = {
     {"negative_seed", {"--state", "Enemy", "--seed", "-5"},
      R"(--seed: expected an integer from 0 to 18446744073709551615, got "-5")"},
     {"seed_too_large", {"--state", "Enemy", "--seed", "18446744073709551616"}, "--seed: expected an integer"},
+    {"stray_argument", {"--state", "Enemy", "extra"}, R"(unexpected argument "extra")"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, ArgumentRejectionTest, ::testing::ValuesIn(k_arguments),
@@ -195,6 +196,35 @@ TEST(Cli, ADirectoryIsNotANetworkFile) {
   const auto r = run_process({SANRL_CLI, "spread", "--network", dir.path(), "--state", "Enemy"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--network: \"" + dir.path() + "\" is a directory, not a file"), std::string::npos) << r.err;
+}
+
+// Output that cannot be written (a full disk, a reader that went away) is a failure with a
+// message, not a silent 0.
+TEST(Cli, OutputThatCannotBeWrittenIsAFailure) {
+  const std::string sanrl = SANRL_CLI;
+  const std::string net = SANRL_SOURCE_DIR "/examples/networks/navigation.json";
+  for (const std::string& command :
+       {"'" + sanrl + "' spread --network '" + net + "' --state Enemy --cycles 3 >/dev/full",
+        "'" + sanrl + "' evaluate --map paper --policy always-go --episodes 10 >/dev/full",
+        "trap '' PIPE; '" + sanrl + "' spread --network '" + net + "' --state Enemy --cycles 100000 | head -c 1 >/dev/null; "
+        "exit ${PIPESTATUS[0]}"}) {
+    const auto r = run_process({"/bin/bash", "-c", command});
+    EXPECT_EQ(r.exit_code, 1) << command << "\nstderr: " << r.err;
+    EXPECT_NE(r.err.find("cannot write the output"), std::string::npos) << command << "\nstderr: " << r.err;
+  }
+}
+
+// A count read as unsigned would take "-1" as 2^64 - 1 (and a wrapped "-18446744073709551615"
+// as 1): every count is read signed and checked.
+TEST(Cli, NegativeCountsAreRefused) {
+  TempDir dir;
+  const auto r = run_process({SANRL_CLI, "reproduce", "--runs", "1", "--policy-episodes", "-18446744073709551615", "--out",
+                              dir.path() + "/out"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--policy-episodes"), std::string::npos) << r.err;
+  const auto study = run_process({SANRL_CLI, "reproduce", "--study-episodes", "-1", "--out", dir.path() + "/out"});
+  EXPECT_EQ(study.exit_code, 2) << study.err;
+  EXPECT_NE(study.err.find("--study-episodes: must be between 1 and 100000"), std::string::npos) << study.err;
 }
 
 TEST(Cli, UnknownCommandIsRejected) {
