@@ -63,7 +63,7 @@ class JsonChecker {
     if (!j.is_number()) return fail(path, "expected a number, got " + describe(j));
     const double v = j.get<double>();
     if (!std::isfinite(v)) return fail(path, "must be a finite number");
-    out = v;
+    out = v + 0.0;  // -0 is 0: stored and shown as 0, not "-0.0"
     return true;
   }
 

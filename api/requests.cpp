@@ -70,7 +70,12 @@ Expected<CreateAgentRequest> parse_create_agent(const json& body) {
   r.learner = *kind;
   if (body.contains("name")) {
     const auto& name = body["name"];
-    if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 128)
+    // Characters, not bytes: the parser has checked the UTF-8, so a character is a byte that
+    // does not continue one.
+    const auto characters = [](const std::string& s) {
+      return std::count_if(s.begin(), s.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; });
+    };
+    if (!name.is_string() || name.get<std::string>().empty() || characters(name.get<std::string>()) > 128)
       return bad_request("name", "expected a string of 1 to 128 characters");
     r.name = name.get<std::string>();
   }
@@ -125,11 +130,12 @@ std::optional<ApiError> apply_priorities(const agent::Network& net, const json& 
                        "expected a JSON object of goal priorities");
   auto updated = w;
   for (const auto& [key, value] : body.items()) {
+    const auto path = path_prefix + (key.empty() ? "\"\"" : key);  // the empty name shown as "", not as no path
     auto g = net.find_goal(key);
-    if (!g) return bad_request(path_prefix + key, "unknown goal \"" + key + "\"");
-    if (!value.is_number()) return bad_request(path_prefix + key, "expected a number, got " + JsonChecker::describe(value));
-    if (auto why = agent::priority_error(value.get<double>())) return bad_request(path_prefix + key, *why);
-    updated[*g] = value.get<double>();
+    if (!g) return bad_request(path, "unknown goal \"" + key + "\"");
+    if (!value.is_number()) return bad_request(path, "expected a number, got " + JsonChecker::describe(value));
+    if (auto why = agent::priority_error(value.get<double>())) return bad_request(path, *why);
+    updated[*g] = value.get<double>() + 0.0;  // -0 is 0
   }
   w = std::move(updated);
   return std::nullopt;

@@ -346,6 +346,9 @@ TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
       {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", true, 400, "bad_request", "stay_safe"},
       {"invalid UTF-8 in a body", "PUT", base + "/priorities", "{\"stay_safe\xff\":1}", true, 400, "invalid_json", nullptr},
       {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", true, 400, "bad_request", "speed"},
+      {"empty goal name", "PUT", base + "/priorities", R"({"":2})", true, 400, "bad_request", R"("")"},
+      {"name of 129 characters", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"name":")" + std::string(129, 'a') + "\"}",
+       true, 400, "bad_request", "name"},
       {"invalid UTF-8 in a path", "GET", "/v1/networks/%ff", "", false, 404, "not_found", nullptr},
       {"invalid UTF-8 in an agent path", "GET", "/v1/agents/%ff", "", false, 404, "not_found", nullptr},
       {"unknown field", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"colour":"red"})", true, 400, "bad_request",
@@ -466,6 +469,25 @@ TEST_F(Router, UnknownResourcesAre404AndWrongMethods405) {
   EXPECT_EQ(stream.status, 426) << "a stream is a WebSocket upgrade, which the server answers";
   EXPECT_EQ(body(stream)["error"]["code"], "upgrade_required");
   EXPECT_EQ(request("GET", "/v1/agents/1 2").status, 400) << "not a valid target";
+}
+
+// A name's limit is in characters (65 two-byte ones are 130 bytes), and -0 is 0.
+TEST_F(Router, NamesCountCharactersAndMinusZeroIsZero) {
+  std::string name;
+  for (int i = 0; i < 128; ++i) name += "\xc3\xa9";  // é
+  const auto r = post("/v1/agents", {{"name", name},
+                                     {"network", "navigation"},
+                                     {"learner", "san-rl"},
+                                     {"world", {{"kind", "sim"}, {"map", "paper"}}},
+                                     {"params", {{"omega", -0.0}}}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  EXPECT_EQ(body(r)["name"], name);
+  EXPECT_EQ(r.body.find("-0.0"), std::string::npos) << r.body;
+  const auto base = agent_path(body(r)["id"].get<std::int64_t>());
+  const auto p = put(base + "/priorities", {{"stay_safe", -0.0}});
+  ASSERT_EQ(p.status, 200) << p.body;
+  EXPECT_EQ(p.body.find("-0"), std::string::npos) << p.body;
+  EXPECT_EQ(get(base + "/priorities").body.find("-0"), std::string::npos);
 }
 
 TEST_F(Router, APriorityChangeIsStoredAndStreamed) {
