@@ -1,6 +1,8 @@
 #include "experiments/evaluate.hpp"
 
 #include <algorithm>
+#include <array>
+#include <optional>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -12,6 +14,7 @@
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
 #include "experiments/parallel.hpp"
+#include "sim/policy_lanes.hpp"
 
 namespace sanrl::experiments {
 
@@ -54,6 +57,47 @@ struct PolicyRunner {
   PolicyEpisode run(std::uint64_t episode_seed) {
     auto r = agent::run_episode_on(learner, world, binding, episode_seed, agent::EpisodeMode::test);
     return {std::move(r.components), world.outcome(), world.time(), r.decisions, world.hits()};
+  }
+
+  // Episodes first..end-1 of the evaluation seeded `seed`, into out[first..end-1]: in lanes
+  // (sim::PolicyLanes) when the map allows, the same episodes one at a time otherwise.
+  void run_block(std::uint64_t seed, std::size_t first, std::size_t end, std::span<PolicyEpisode> out) {
+    const auto when = lane_behaviours();
+    if (!when) {
+      for (std::size_t i = first; i < end; ++i) out[i] = run(agent::mix_seed(seed, i));
+      return;
+    }
+    // run_episode_on resets the world with the episode seed's stream 0.
+    std::vector<std::uint64_t> seeds;
+    for (std::size_t i = first; i < end; ++i) seeds.push_back(agent::mix_seed(agent::mix_seed(seed, i), 0));
+    std::vector<sim::LaneEpisode> episodes(seeds.size());
+    sim::PolicyLanes(world, *when).run(seeds, episodes);
+    for (std::size_t k = 0; k < episodes.size(); ++k) out[first + k] = episode_of(episodes[k]);
+  }
+
+  // The world behaviour the policy starts without and with Enemy; nullopt when the lanes
+  // cannot run this map or the binding does not sense exactly AtTarget and Enemy.
+  std::optional<std::array<std::size_t, 2>> lane_behaviours() const {
+    if (!sim::PolicyLanes::supports(world)) return std::nullopt;
+    auto conditions = binding.condition;
+    std::sort(conditions.begin(), conditions.end());
+    if (conditions != std::vector<std::size_t>{sim::k_at_target, sim::k_enemy}) return std::nullopt;
+    std::array<std::size_t, 2> when{};
+    for (const bool enemy : {false, true}) {
+      agent::State s(binding.condition.size());
+      for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, enemy && binding.condition[c] == sim::k_enemy);
+      const auto module = learner.greedy_choice(s);
+      if (!module) return std::nullopt;
+      when[enemy ? 1 : 0] = binding.behaviour[*module];
+    }
+    return when;
+  }
+
+  PolicyEpisode episode_of(const sim::LaneEpisode& e) const {
+    PolicyEpisode p{{}, e.outcome, e.time, e.decisions, e.hits};
+    for (const auto c : binding.component)
+      p.components.push_back(NavigationWorld::final_reward_component(c, e.outcome, e.time, e.health, world.min_time()));
+    return p;
   }
 };
 
@@ -120,8 +164,7 @@ std::vector<PolicyEpisode> run_policy(const Map& map, FixedPolicyKind policy, st
   const std::size_t blocks = (episodes + k_policy_block - 1) / k_policy_block;
   parallel_for(blocks, threads, [&](std::size_t b) {
     PolicyRunner runner(map, policy);
-    const std::size_t end = std::min(episodes, (b + 1) * k_policy_block);
-    for (std::size_t i = b * k_policy_block; i < end; ++i) out[i] = runner.run(agent::mix_seed(seed, i));
+    runner.run_block(seed, b * k_policy_block, std::min(episodes, (b + 1) * k_policy_block), out);
   });
   return out;
 }

@@ -7,6 +7,7 @@ add_library(sanrl_sim
   builtin.cpp
   controllers.cpp
   navigation_world.cpp
+  policy_lanes.cpp
   symbolic_world.cpp
   policies.cpp)
 add_library(sanrl::sim ALIAS sanrl_sim)

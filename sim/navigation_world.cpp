@@ -252,13 +252,18 @@ bool NavigationWorld::run_ticks(const agent::WorldBinding& binding, agent::State
 }
 
 double NavigationWorld::reward_component(std::size_t i) const {
+  return final_reward_component(i, outcome_, time_, health_, min_time_);
+}
+
+double NavigationWorld::final_reward_component(std::size_t i, Outcome outcome, double time, double health,
+                                               double min_time) {
   if (i == k_time_component) {
-    if (outcome_ != Outcome::reached) return -1;
+    if (outcome != Outcome::reached) return -1;
     // At most 0: only a path faster than GoToTarget's own could make it positive.
-    return std::clamp(1 - time_ / min_time_, -1.0, 0.0);
+    return std::clamp(1 - time / min_time, -1.0, 0.0);
   }
-  if (outcome_ == Outcome::dead) return -1;
-  return std::clamp(health_ - 1, -1.0, 0.0);  // health − 1, not −(1 − health): no −0 in the output
+  if (outcome == Outcome::dead) return -1;
+  return std::clamp(health - 1, -1.0, 0.0);  // health − 1, not −(1 − health): no −0 in the output
 }
 
 double NavigationWorld::reward_accrued(std::size_t i) const {

@@ -63,6 +63,8 @@ class NavigationWorld final : public agent::World {
   bool episode_over() const override { return outcome_ != Outcome::running; }
   double reward_component(std::size_t i) const override;
   double reward_accrued(std::size_t i) const override;
+  // reward_component of an episode that ended so, after `time` s with `health` left.
+  static double final_reward_component(std::size_t i, Outcome outcome, double time, double health, double min_time);
   // agent::run_ticks_on over this world: its ticks, sensing and checks as direct calls.
   bool run_ticks(const agent::WorldBinding& binding, agent::State& s, std::size_t& ticks,
                  std::size_t max_ticks) override;
@@ -100,6 +102,7 @@ class NavigationWorld final : public agent::World {
 
  private:
   friend std::optional<double> straight_line_time(const Map& map);
+  friend class PolicyLanes;  // runs this world's step on several episodes at once
   NavigationWorld(Map map, double min_time);
 
   void sense();  // the conditions and enemy distances at the current pose
