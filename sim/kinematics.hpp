@@ -87,13 +87,16 @@ inline Vec2 hide_direction(const Vec2& heading, const Vec2& repulsion, double ne
 // and both ratios are series in q = sin²(θ/2) = (1 − cos θ)/2, with no θ, square root or
 // division: sin θ / θ = f(q), (1 − cos θ)/θ = sin θ · g(q). Eight terms each; the next,
 // below 1e-18 for q ≤ sin²(0.1), is past a double's precision.
-inline double arc_f(double q) {  // sin θ / θ
-  const double q2 = q * q, q4 = q2 * q2;
+// Templates so that sim/policy_lanes.cpp evaluates the same expressions on pairs of lanes.
+template <class T>
+inline T arc_f(T q) {  // sin θ / θ
+  const T q2 = q * q, q4 = q2 * q2;
   return (1 - 2.0 / 3 * q) + q2 * (-4.0 / 45 - 8.0 / 189 * q) +
          q4 * ((-368.0 / 14175 - 8416.0 / 467775 * q) + q2 * (-8562368.0 / 638512875 - 20097152.0 / 1915538625 * q));
 }
-inline double arc_g(double q) {  // (1 − cos θ) / (θ sin θ)
-  const double q2 = q * q, q4 = q2 * q2;
+template <class T>
+inline T arc_g(T q) {  // (1 − cos θ) / (θ sin θ)
+  const T q2 = q * q, q4 = q2 * q2;
   return (0.5 + 1.0 / 6 * q) + q2 * (11.0 / 90 + 191.0 / 1890 * q) +
          q4 * ((2497.0 / 28350 + 14797.0 / 187110 * q) + q2 * (92427157.0 / 1277025750 + 36740617.0 / 547296750 * q));
 }

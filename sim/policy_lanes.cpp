@@ -1,6 +1,8 @@
 #include "sim/policy_lanes.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <emmintrin.h>
 #include <limits>
 #include <stdexcept>
 
@@ -12,10 +14,32 @@ constexpr double k_time_epsilon = 1e-9;
 // agent::EpisodeLimits' default guard.
 constexpr std::size_t k_max_ticks = 10'000'000;
 
+// Two lanes' doubles in one SSE2 register, with the arithmetic the scalar step uses: each
+// operation is the same IEEE operation on both, so a lane gets the doubles it would alone.
+struct Pair {
+  __m128d v;
+};
+struct Mask {
+  __m128d v;  // all ones where true
+};
+Pair splat(double a) { return {_mm_set1_pd(a)}; }
+Pair load(const double* p) { return {_mm_loadu_pd(p)}; }
+void store(double* p, Pair a) { _mm_storeu_pd(p, a.v); }
+Pair operator+(Pair a, Pair b) { return {_mm_add_pd(a.v, b.v)}; }
+Pair operator-(Pair a, Pair b) { return {_mm_sub_pd(a.v, b.v)}; }
+Pair operator*(Pair a, Pair b) { return {_mm_mul_pd(a.v, b.v)}; }
+Pair operator+(double a, Pair b) { return splat(a) + b; }
+Pair operator-(double a, Pair b) { return splat(a) - b; }
+Pair operator*(double a, Pair b) { return splat(a) * b; }
+Pair operator+(Pair a, double b) { return a + splat(b); }
+Pair operator-(Pair a, double b) { return a - splat(b); }
+Pair operator*(Pair a, double b) { return a * splat(b); }
+Pair select(Mask m, Pair a, Pair b) { return {_mm_or_pd(_mm_and_pd(m.v, a.v), _mm_andnot_pd(m.v, b.v))}; }
+
 }  // namespace
 
-PolicyLanes::PolicyLanes(const NavigationWorld& world, std::array<std::size_t, 2> behaviour_when, std::size_t lanes)
-    : behaviour_when_(behaviour_when), lanes_(std::max<std::size_t>(lanes, 1)) {
+PolicyLanes::PolicyLanes(const NavigationWorld& world, std::array<std::size_t, 2> behaviour_when)
+    : behaviour_when_(behaviour_when) {
   if (!supports(world)) throw std::invalid_argument("PolicyLanes: the map's turns are too large for the lanes");
   for (const auto b : behaviour_when)
     if (b > k_hide) throw std::out_of_range("PolicyLanes: no behaviour " + std::to_string(b));
@@ -37,158 +61,232 @@ PolicyLanes::PolicyLanes(const NavigationWorld& world, std::array<std::size_t, 2
     const Enemy& e = map.enemies[i];
     enemies_.push_back({e.position, e.fire_range, world.fire_range2_[i], e.fire_interval, e.hit_k, e.hit_p_max});
   }
-  distance2_.assign(lanes_ * enemies_.size(), 0.0);
-  next_shot_.assign(lanes_ * enemies_.size(), 0.0);
-  rng_.resize(lanes_);
+  distance2_.assign(enemies_.size(), Doubles{});
+  next_shot_.assign(enemies_.size(), Doubles{});
+  // Lanes without an episode stand at the start (they are stepped with the others, unused).
+  x_.fill(start_.x);
+  y_.fill(start_.y);
+  hx_.fill(start_heading_.x);
+  hy_.fill(start_heading_.y);
 }
 
 // NavigationWorld::reset, then the first decision of run_episode_on.
-void PolicyLanes::reset(Lane& lane, std::size_t episode, std::uint64_t seed) {
-  const std::size_t slot = lane.slot;
+void PolicyLanes::reset(std::size_t l, std::size_t episode, std::uint64_t seed) {
+  Lane& lane = lanes_[l];
   lane = Lane{};
-  lane.slot = slot;
+  lane.active = true;
   lane.episode = episode;
-  lane.position = start_;
-  lane.heading = start_heading_;
-  lane.step = speed_ * lane.speed_factor * tick_;
-  rng_[slot].reseed(seed);
-  std::fill_n(next_shot_.begin() + static_cast<std::ptrdiff_t>(slot * enemies_.size()), enemies_.size(), 0.0);
-  sense(lane);
-  decide(lane);
+  x_[l] = start_.x;
+  y_[l] = start_.y;
+  hx_[l] = start_heading_.x;
+  hy_[l] = start_heading_.y;
+  step_[l] = speed_ * lane.speed_factor * tick_;
+  ticks_[l] = 0;
+  for (auto& next_shot : next_shot_) next_shot[l] = 0;  // loaded: the first shot may come at once
+  rng_[l].reseed(seed);
+  sense_scalar(l);
+  decide(l);
 }
 
-void PolicyLanes::sense(Lane& lane) {
+void PolicyLanes::sense_scalar(std::size_t l) {
   const auto distance2 = [&](const Vec2& p) {
-    const double dx = p.x - lane.position.x, dy = p.y - lane.position.y;
+    const double dx = p.x - x_[l], dy = p.y - y_[l];
     return dx * dx + dy * dy;
   };
-  lane.at_target = distance2(target_) <= target_radius2_;
+  at_[l] = distance2(target_) <= target_radius2_ ? 1 : 0;
   bool visible = false;
-  double* d2 = distance2_.data() + lane.slot * enemies_.size();
   for (std::size_t i = 0; i < enemies_.size(); ++i) {
-    d2[i] = distance2(enemies_[i].position);
-    visible = visible || d2[i] <= sensor_range2_;
+    distance2_[i][l] = distance2(enemies_[i].position);
+    visible = visible || distance2_[i][l] <= sensor_range2_;
   }
-  lane.enemy = visible;
+  visible_[l] = visible ? 1 : 0;
+}
+
+void PolicyLanes::sense_all() {
+  const Pair one = splat(1), tick = splat(tick_), epsilon = splat(k_time_epsilon);
+  for (std::size_t l = 0; l < k_lanes; l += 2) {
+    const Pair x = load(&x_[l]), y = load(&y_[l]);
+    const Pair ticks = load(&ticks_[l]) + one;
+    store(&ticks_[l], ticks);
+    const Pair time = ticks * tick;
+    const Pair dx = splat(target_.x) - x, dy = splat(target_.y) - y;
+    store(&at_[l], Pair{_mm_and_pd(_mm_cmple_pd((dx * dx + dy * dy).v, splat(target_radius2_).v), one.v)});
+    Mask visible{_mm_setzero_pd()}, due{_mm_setzero_pd()};
+    for (std::size_t i = 0; i < enemies_.size(); ++i) {
+      const EnemyData& e = enemies_[i];
+      const Pair ex = splat(e.position.x) - x, ey = splat(e.position.y) - y;
+      const Pair d2 = ex * ex + ey * ey;
+      store(&distance2_[i][l], d2);
+      visible.v = _mm_or_pd(visible.v, _mm_cmple_pd(d2.v, splat(sensor_range2_).v));
+      // As NavigationWorld::shoot: in range, and the reload done.
+      const __m128d reloaded = _mm_cmpnlt_pd((time + epsilon).v, load(&next_shot_[i][l]).v);
+      due.v = _mm_or_pd(due.v, _mm_and_pd(_mm_cmple_pd(d2.v, splat(e.fire_range2).v), reloaded));
+    }
+    store(&visible_[l], Pair{_mm_and_pd(visible.v, one.v)});
+    store(&due_[l], Pair{_mm_and_pd(due.v, one.v)});
+  }
 }
 
 // The policy's decision in the sensed state, and NavigationWorld::start.
-void PolicyLanes::decide(Lane& lane) {
-  lane.state_at_target = lane.at_target;
-  lane.state_enemy = lane.enemy;
-  if (lane.enemy && !lane.at_target && lane.decisions < 64) lane.enemy_decisions |= std::uint64_t{1} << lane.decisions;
+void PolicyLanes::decide(std::size_t l) {
+  Lane& lane = lanes_[l];
+  const bool at = at_[l] != 0, enemy = visible_[l] != 0;
+  lane.state_at_target = at;
+  lane.state_enemy = enemy;
+  if (enemy && !at && lane.decisions < 64) lane.enemy_decisions |= std::uint64_t{1} << lane.decisions;
   ++lane.decisions;
-  const std::size_t b = behaviour_when_[lane.enemy ? 1 : 0];
+  const std::size_t b = behaviour_when_[enemy ? 1 : 0];
   lane.behaviour = static_cast<std::uint8_t>(b);
-  lane.executable = b == k_go_to_target ? !lane.at_target : lane.enemy;
-  lane.started = lane.time;
+  lane.executable = b == k_go_to_target ? !at : enemy;
+  lane.started = ticks_[l] * tick_;
   lane.halted = false;
+  go_[l] = lane.behaviour == k_go_to_target && lane.executable ? 1 : 0;
 }
 
-// NavigationWorld::move on the unit-vector path.
-void PolicyLanes::move(Lane& lane) const {
-  if (lane.behaviour == k_none || !lane.executable) return;  // nothing runs, or idling: stand still
-  Rotation turn;
-  if (lane.behaviour == k_go_to_target) {
-    turn = turn_toward(lane.heading, {target_.x - lane.position.x, target_.y - lane.position.y}, turn_limit_);
-  } else {
-    Vec2 repulsion;
-    double nearest2 = std::numeric_limits<double>::infinity(), fire_range = 0;
-    const double* d2s = distance2_.data() + lane.slot * enemies_.size();
-    for (std::size_t i = 0; i < enemies_.size(); ++i) {
-      const double d2 = d2s[i];
-      if (d2 > sensor_range2_) continue;
-      if (d2 > 0) {
-        const double inverse = 1 / d2;
-        repulsion.x += (lane.position.x - enemies_[i].position.x) * inverse;
-        repulsion.y += (lane.position.y - enemies_[i].position.y) * inverse;
-      }
-      if (d2 < nearest2) {
-        nearest2 = d2;
-        fire_range = enemies_[i].fire_range;
-      }
-    }
-    const Vec2 u = hide_direction(lane.heading, repulsion, nearest2, fire_range, beta_);
-    turn = turn_toward_unit(lane.heading, u, turn_limit_);
+// NavigationWorld::move of GoToTarget, for every lane where it runs, two lanes at a time
+// (SSE2): the same operations as turn_toward and arc_step, in the same order, so the same
+// doubles; the branches become selects.
+void PolicyLanes::go_moves() {
+  const Rotation max = turn_limit_.max_step;
+  const Pair zero{_mm_setzero_pd()}, one = splat(1), max_cos = splat(max.cos), max_sin = splat(max.sin),
+             right_sin = splat(-max.sin);
+  for (std::size_t l = 0; l < k_lanes; l += 2) {
+    const Pair x = load(&x_[l]), y = load(&y_[l]), hx = load(&hx_[l]), hy = load(&hy_[l]), step = load(&step_[l]);
+    // turn_toward toward the target (a zero direction reads as east).
+    const Pair dx = splat(target_.x) - x, dy = splat(target_.y) - y;
+    const Pair length2 = dx * dx + dy * dy;
+    const Pair inverse{_mm_div_pd(one.v, _mm_sqrt_pd(length2.v))};
+    const Mask zero_length{_mm_cmpeq_pd(length2.v, zero.v)};
+    const Pair ux = select(zero_length, one, dx * inverse), uy = select(zero_length, zero, dy * inverse);
+    // turn_toward_unit: within one tick's reach, or the largest step to the side it lies on.
+    const Pair onto_cos = hx * ux + hy * uy, onto_sin = hx * uy - hy * ux;
+    const Mask within{_mm_cmpge_pd(onto_cos.v, max_cos.v)};
+    const Mask left{_mm_or_pd(_mm_cmpge_pd(onto_sin.v, zero.v),
+                              _mm_and_pd(_mm_cmplt_pd(onto_cos.v, zero.v), _mm_cmpgt_pd(onto_sin.v, splat(-k_behind).v)))};
+    const Pair turn_cos = select(within, onto_cos, max_cos);
+    const Pair turn_sin = select(within, onto_sin, select(left, max_sin, right_sin));
+    // arc_step.
+    const Pair q = 0.5 * (1 - turn_cos);
+    const Pair along = step * arc_f(q), across = step * turn_sin * arc_g(q);
+    const Pair new_x = x + (along * hx - across * hy), new_y = y + (along * hy + across * hx);
+    Pair new_hx = hx * turn_cos - hy * turn_sin, new_hy = hx * turn_sin + hy * turn_cos;
+    const Pair fix = 0.5 * (3 - (new_hx * new_hx + new_hy * new_hy));
+    new_hx = new_hx * fix;
+    new_hy = new_hy * fix;
+    const Mask go{_mm_cmpneq_pd(load(&go_[l]).v, zero.v)};
+    store(&x_[l], select(go, new_x, x));
+    store(&y_[l], select(go, new_y, y));
+    store(&hx_[l], select(go, new_hx, hx));
+    store(&hy_[l], select(go, new_hy, hy));
   }
-  arc_step(lane.position, lane.heading, turn, lane.step);
 }
 
-bool PolicyLanes::after_move(Lane& lane) {
-  ++lane.ticks;
-  if (lane.ticks > k_max_ticks) throw std::runtime_error("episode exceeded its tick limit");
-  lane.time = static_cast<double>(lane.ticks) * tick_;
-  sense(lane);
+// NavigationWorld::move of Hide: around the fire circle of the nearest enemy it sees, away
+// from them all.
+void PolicyLanes::hide_move(std::size_t l) {
+  Vec2 position{x_[l], y_[l]}, heading{hx_[l], hy_[l]};
+  Vec2 repulsion;
+  double nearest2 = std::numeric_limits<double>::infinity(), fire_range = 0;
+  for (std::size_t i = 0; i < enemies_.size(); ++i) {
+    const double d2 = distance2_[i][l];
+    if (d2 > sensor_range2_) continue;
+    if (d2 > 0) {
+      const double inverse = 1 / d2;
+      repulsion.x += (position.x - enemies_[i].position.x) * inverse;
+      repulsion.y += (position.y - enemies_[i].position.y) * inverse;
+    }
+    if (d2 < nearest2) {
+      nearest2 = d2;
+      fire_range = enemies_[i].fire_range;
+    }
+  }
+  const Vec2 u = hide_direction(heading, repulsion, nearest2, fire_range, beta_);
+  arc_step(position, heading, turn_toward_unit(heading, u, turn_limit_), step_[l]);
+  x_[l] = position.x;
+  y_[l] = position.y;
+  hx_[l] = heading.x;
+  hy_[l] = heading.y;
+}
 
+bool PolicyLanes::settle(std::size_t l) {
+  Lane& lane = lanes_[l];
+  const bool at = at_[l] != 0, enemy = visible_[l] != 0;
+  const double time = ticks_[l] * tick_;
+  // Most ticks: no shot, no end, the behaviour runs on, the state is the one decided in.
+  if (due_[l] == 0 && !at && time + k_time_epsilon < time_limit_ && lane.executable &&
+      (lane.behaviour == k_go_to_target || enemy) && enemy == lane.state_enemy && at == lane.state_at_target &&
+      ticks_[l] <= static_cast<double>(k_max_ticks))
+    return false;
+
+  if (ticks_[l] > static_cast<double>(k_max_ticks)) throw std::runtime_error("episode exceeded its tick limit");
   // NavigationWorld::shoot.
-  const double* d2 = distance2_.data() + lane.slot * enemies_.size();
-  double* next_shot = next_shot_.data() + lane.slot * enemies_.size();
   for (std::size_t i = 0; i < enemies_.size(); ++i) {
     const EnemyData& e = enemies_[i];
-    if (!(d2[i] <= e.fire_range2) || lane.time + k_time_epsilon < next_shot[i]) continue;
-    const double d = std::sqrt(d2[i]);
+    const double d2 = distance2_[i][l];
+    double& next_shot = next_shot_[i][l];
+    if (!(d2 <= e.fire_range2) || time + k_time_epsilon < next_shot) continue;
+    const double d = std::sqrt(d2);
     const double p_hit = d > 0 ? std::min(e.hit_p_max, e.hit_k / d) : e.hit_p_max;
-    const bool hit = rng_[lane.slot].bernoulli(p_hit);
-    next_shot[i] = lane.time + e.fire_interval;
+    const bool hit = rng_[l].bernoulli(p_hit);
+    next_shot = time + e.fire_interval;
     if (hit) {
       ++lane.hits;
       lane.health -= hit_damage_;
       lane.speed_factor *= hit_slowdown_;
-      lane.step = speed_ * lane.speed_factor * tick_;
+      step_[l] = speed_ * lane.speed_factor * tick_;
     }
   }
 
   // The end of the episode, as NavigationWorld::tick decides it.
-  if (lane.health < 0 || lane.at_target || lane.time + k_time_epsilon >= time_limit_) return true;
+  if (lane.health < 0 || at || time + k_time_epsilon >= time_limit_) return true;
 
   if (lane.behaviour != k_none && !lane.halted) {
-    const bool done = !lane.executable ? lane.time - lane.started + k_time_epsilon >= idle_time_
-                      : lane.behaviour == k_go_to_target ? lane.at_target
-                                                         : !lane.enemy;
+    const bool done = !lane.executable ? time - lane.started + k_time_epsilon >= idle_time_
+                      : lane.behaviour == k_go_to_target ? at
+                                                         : !enemy;
     if (done) {
       lane.halted = true;
       lane.behaviour = k_none;
+      go_[l] = 0;
     }
   }
   // run_ticks_on: a decision when the behaviour halted or the sensed state changed.
-  if (lane.halted || lane.at_target != lane.state_at_target || lane.enemy != lane.state_enemy) decide(lane);
+  if (lane.halted || at != lane.state_at_target || enemy != lane.state_enemy) decide(l);
   return false;
 }
 
 void PolicyLanes::run(std::span<const std::uint64_t> world_seeds, std::span<LaneEpisode> out) {
   if (out.size() < world_seeds.size()) throw std::invalid_argument("PolicyLanes::run: too few results");
   const std::size_t n = world_seeds.size();
-  std::vector<Lane> lanes(std::min(lanes_, n));
-  std::size_t next = 0;
-  for (std::size_t l = 0; l < lanes.size(); ++l) {
-    lanes[l].slot = l;
-    reset(lanes[l], next, world_seeds[next]);
-    ++next;
+  std::size_t next = 0, active = 0;
+  for (std::size_t l = 0; l < k_lanes; ++l) {
+    lanes_[l].active = false;
+    go_[l] = 0;
+    if (next < n) {
+      reset(l, next, world_seeds[next]);
+      ++next;
+      ++active;
+    }
   }
-  std::size_t active = lanes.size();
   while (active > 0) {
-    // All moves first: the lanes' chains are independent, so they overlap.
-    for (std::size_t l = 0; l < active; ++l) move(lanes[l]);
-    for (std::size_t l = 0; l < active;) {
-      Lane& lane = lanes[l];
-      if (!after_move(lane)) {
-        ++l;
-        continue;
-      }
-      const Outcome outcome = lane.health < 0 ? Outcome::dead
-                              : lane.at_target ? Outcome::reached
-                                               : Outcome::timeout;
-      out[lane.episode] = {outcome, lane.time, lane.health, lane.decisions, lane.hits, lane.ticks,
-                           lane.enemy_decisions};
+    go_moves();
+    for (std::size_t l = 0; l < k_lanes; ++l)
+      if (lanes_[l].active && lanes_[l].behaviour == k_hide && lanes_[l].executable) hide_move(l);
+    sense_all();
+    for (std::size_t l = 0; l < k_lanes; ++l) {
+      if (!lanes_[l].active || !settle(l)) continue;
+      const Lane& lane = lanes_[l];
+      const bool at = at_[l] != 0;
+      const Outcome outcome = lane.health < 0 ? Outcome::dead : at ? Outcome::reached : Outcome::timeout;
+      out[lane.episode] = {outcome,    ticks_[l] * tick_, lane.health, lane.decisions, lane.hits,
+                           static_cast<std::size_t>(ticks_[l]), lane.enemy_decisions};
       if (next < n) {
-        reset(lane, next, world_seeds[next]);
+        reset(l, next, world_seeds[next]);
         ++next;
-        ++l;
-      } else {
-        // No episode left for this lane: the last active lane takes its place (its move of
-        // this round is done; its after_move is still to come, at index l).
+      } else {  // no episode left for this lane
+        lanes_[l].active = false;
+        go_[l] = 0;
         --active;
-        std::swap(lane, lanes[active]);
       }
     }
   }

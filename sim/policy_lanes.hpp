@@ -31,14 +31,15 @@ struct LaneEpisode {
 
 class PolicyLanes {
  public:
-  static constexpr std::size_t k_default_lanes = 8;
+  // Lanes stepped together: enough independent chains to fill the core, few enough that the
+  // episodes running out at the end of a block leave little idle.
+  static constexpr std::size_t k_lanes = 8;  // even: they are stepped in pairs
 
   // The episodes of `world`'s map (its precomputed ranges and straight-line time). A policy
   // that starts behaviour_when[e] whenever it decides with Enemy == e, deciding at the start,
   // when the behaviour halts and when AtTarget or Enemy changes: a FixedPolicy bound to the
   // navigation network. Needs supports(world).
-  PolicyLanes(const NavigationWorld& world, std::array<std::size_t, 2> behaviour_when,
-              std::size_t lanes = k_default_lanes);
+  PolicyLanes(const NavigationWorld& world, std::array<std::size_t, 2> behaviour_when);
 
   // The step the lanes run: the unit-vector kinematics (small turns), no external command.
   static bool supports(const NavigationWorld& world) { return world.vector_turns_ && !world.external_; }
@@ -48,25 +49,29 @@ class PolicyLanes {
 
  private:
   static constexpr std::uint8_t k_none = 2;  // no behaviour runs
+  using Doubles = std::array<double, k_lanes>;
 
-  // One episode's hot state (two cache lines); its per-enemy state and Rng live apart.
+  // What a lane's episode holds besides its pose and ranges, touched only on the slow path.
   struct Lane {
-    Vec2 position, heading;
-    double step = 0;  // speed · speed_factor · tick: the arc length of a tick
-    double speed_factor = 1, health = 1, time = 0, started = 0;
-    std::size_t ticks = 0, hits = 0, decisions = 0, episode = 0, slot = 0;
+    double speed_factor = 1, health = 1, started = 0;
+    std::size_t hits = 0, decisions = 0, episode = 0;
     std::uint64_t enemy_decisions = 0;
     std::uint8_t behaviour = k_none;
-    bool executable = true, halted = false, at_target = false, enemy = false;
+    bool executable = true, halted = false;
     bool state_at_target = false, state_enemy = false;  // the state decided in
+    bool active = false;                                // has an episode
   };
 
-  void reset(Lane& lane, std::size_t episode, std::uint64_t seed);
-  void sense(Lane& lane);
-  void decide(Lane& lane);
-  void move(Lane& lane) const;
-  // The rest of NavigationWorld::tick after the move; true when the episode is over.
-  bool after_move(Lane& lane);
+  void reset(std::size_t l, std::size_t episode, std::uint64_t seed);
+  void sense_scalar(std::size_t l);
+  void decide(std::size_t l);
+  void hide_move(std::size_t l);
+  // The moves of the GoToTarget lanes, side by side.
+  void go_moves();
+  // NavigationWorld::sense for every lane, with whether an enemy's shot is due.
+  void sense_all();
+  // The rest of NavigationWorld::tick for lane l; true when its episode is over.
+  bool settle(std::size_t l);
 
   // The map, as NavigationWorld holds it.
   Vec2 start_, target_;
@@ -81,12 +86,16 @@ class PolicyLanes {
   };
   std::vector<EnemyData> enemies_;
   std::array<std::size_t, 2> behaviour_when_;
-  std::size_t lanes_;
 
-  // Per lane slot: the enemies' squared distances at the pose and their next shot times
-  // (slot · enemies + i), and the world's random stream.
-  std::vector<double> distance2_, next_shot_;
-  std::vector<agent::Rng> rng_;
+  // The lanes' hot state, one array per quantity (structure of arrays): the pose, the arc
+  // length of a tick (speed · speed_factor · tick), the ticks run, 1 where GoToTarget moves.
+  Doubles x_{}, y_{}, hx_{}, hy_{}, step_{}, ticks_{}, go_{};
+  // Sensed: AtTarget, Enemy, a shot due (1 or 0).
+  Doubles at_{}, visible_{}, due_{};
+  // Per enemy i, per lane: the squared distance at the pose and the time of its next shot.
+  std::vector<Doubles> distance2_, next_shot_;
+  std::array<Lane, k_lanes> lanes_;
+  std::array<agent::Rng, k_lanes> rng_;
 };
 
 }  // namespace sanrl::sim
