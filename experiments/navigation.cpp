@@ -1,6 +1,8 @@
 #include "experiments/navigation.hpp"
 
 #include <algorithm>
+#include <array>
+#include <optional>
 #include <cmath>
 #include <iterator>
 #include <memory>
@@ -16,6 +18,7 @@
 #include "experiments/priority_guard.hpp"
 #include "sim/navigation_world.hpp"
 #include "sim/policies.hpp"
+#include "sim/policy_lanes.hpp"
 
 namespace sanrl::experiments {
 namespace {
@@ -54,6 +57,53 @@ struct LevelEpisode {
   PolicyEpisode episode;
   std::vector<double> enemy_targets;
 };
+
+// Episodes first..end-1 of a fixed policy's agent seeded agent_seed, as the loop below runs
+// them (agent::Agent, a DecisionLog), stepped in lanes (sim::PolicyLanes); nullopt when the
+// lanes cannot run them (then that loop does), or an episode took more decisions than the
+// lanes record.
+std::optional<std::vector<LevelEpisode>> level_in_lanes(std::string_view name,
+                                                        const std::shared_ptr<const agent::SpreadingNetwork>& net,
+                                                        const BoundWorld& w, std::uint64_t agent_seed,
+                                                        std::size_t first, std::size_t end, double gamma,
+                                                        const agent::State& enemy_state) {
+  const auto policy = make_fixed_policy(name, net);
+  const auto& network = policy->network();
+  auto conditions = w.binding.condition;
+  std::sort(conditions.begin(), conditions.end());
+  // The lanes decide on the world's AtTarget and Enemy, and log a decision in {Enemy}.
+  if (!sim::PolicyLanes::supports(w.world) || conditions != std::vector<std::size_t>{sim::k_at_target, sim::k_enemy})
+    return std::nullopt;
+  const agent::State no_enemy(network.conditions.size());
+  for (std::size_t c = 0; c < network.conditions.size(); ++c)
+    if (enemy_state.condition(c) != (w.binding.condition[c] == sim::k_enemy)) return std::nullopt;
+  std::array<std::size_t, 2> when{};
+  for (const auto* s : {&no_enemy, &enemy_state}) {
+    const auto module = policy->greedy_choice(*s);
+    if (!module) return std::nullopt;
+    when[s == &enemy_state ? 1 : 0] = w.binding.behaviour[*module];
+  }
+  // Agent::run_episode seeds episode e mix_seed(agent_seed, e); run_episode the world with stream 0.
+  std::vector<std::uint64_t> seeds;
+  for (std::size_t e = first; e < end; ++e) seeds.push_back(agent::mix_seed(agent::mix_seed(agent_seed, e), 0));
+  std::vector<sim::LaneEpisode> episodes(seeds.size());
+  sim::PolicyLanes(w.world, when).run(seeds, episodes);
+  const auto priorities = policy->priorities();
+  std::vector<LevelEpisode> out;
+  for (const auto& e : episodes) {
+    if (e.decisions > 64) return std::nullopt;
+    LevelEpisode episode{{{}, e.outcome, e.time, e.decisions, e.hits}, {}};
+    for (const auto c : w.binding.component)
+      episode.episode.components.push_back(
+          sim::NavigationWorld::final_reward_component(c, e.outcome, e.time, e.health, w.world.min_time()));
+    const double reward = agent::combine_reward(episode.episode.components, priorities);
+    for (std::size_t k = 0; k < e.decisions; ++k)
+      if ((e.enemy_decisions >> k) & 1)
+        episode.enemy_targets.push_back(std::pow(gamma, static_cast<double>(e.decisions - 1 - k)) * reward);
+    out.push_back(std::move(episode));
+  }
+  return out;
+}
 
 // An empty Q-table's test episode.
 struct BeforeEpisode {
@@ -202,7 +252,10 @@ NavigationResult run_navigation(const ReproduceOptions& o) {
     const auto blocks = parallel_map<std::vector<LevelEpisode>>(
         blocks_of(o.policy_episodes), o.threads, paper_world, [&](BoundWorld& w, std::size_t b) {
           const std::size_t first = b * k_policy_block, end = std::min(o.policy_episodes, first + k_policy_block);
-          agent::Agent policy(make_fixed_policy(level.name, net), agent::mix_seed(o.seed, k_policy_stream), first);
+          const std::uint64_t agent_seed = agent::mix_seed(o.seed, k_policy_stream);
+          if (auto lanes = level_in_lanes(level.name, net, w, agent_seed, first, end, o.learner.gamma, enemy_state))
+            return std::move(*lanes);
+          agent::Agent policy(make_fixed_policy(level.name, net), agent_seed, first);
           std::vector<LevelEpisode> out;
           for (std::size_t e = first; e < end; ++e) {
             DecisionLog log;

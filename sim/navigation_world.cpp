@@ -85,6 +85,7 @@ void NavigationWorld::reset(std::uint64_t episode_seed) {
   in_range_.assign(map_.enemies.size(), 0);
   next_shot_.assign(map_.enemies.size(), 0.0);  // loaded: the first shot may come at once
   shots_.clear();
+  enemy_distance2_.assign(map_.enemies.size(), 0.0);  // sized once: sense() only writes it
   sense();
 }
 
@@ -105,7 +106,6 @@ void NavigationWorld::sense() {
   };
   at_target_ = distance2(map_.target) <= target_radius2_;
   enemy_visible_ = false;
-  enemy_distance2_.resize(map_.enemies.size());
   for (std::size_t i = 0; i < map_.enemies.size(); ++i) {
     enemy_distance2_[i] = distance2(map_.enemies[i].position);
     enemy_visible_ = enemy_visible_ || enemy_distance2_[i] <= sensor_range2_;
