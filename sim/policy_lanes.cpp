@@ -1,6 +1,7 @@
 #include "sim/policy_lanes.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <emmintrin.h>
 #include <limits>
@@ -31,9 +32,6 @@ Pair operator*(Pair a, Pair b) { return {_mm_mul_pd(a.v, b.v)}; }
 Pair operator+(double a, Pair b) { return splat(a) + b; }
 Pair operator-(double a, Pair b) { return splat(a) - b; }
 Pair operator*(double a, Pair b) { return splat(a) * b; }
-Pair operator+(Pair a, double b) { return a + splat(b); }
-Pair operator-(Pair a, double b) { return a - splat(b); }
-Pair operator*(Pair a, double b) { return a * splat(b); }
 Pair select(Mask m, Pair a, Pair b) { return {_mm_or_pd(_mm_and_pd(m.v, a.v), _mm_andnot_pd(m.v, b.v))}; }
 
 }  // namespace
@@ -102,15 +100,17 @@ void PolicyLanes::sense_scalar(std::size_t l) {
   visible_[l] = visible ? 1 : 0;
 }
 
-void PolicyLanes::sense_all() {
+unsigned PolicyLanes::sense_all() {
   const Pair one = splat(1), tick = splat(tick_), epsilon = splat(k_time_epsilon);
+  unsigned attention = 0;
   for (std::size_t l = 0; l < k_lanes; l += 2) {
     const Pair x = load(&x_[l]), y = load(&y_[l]);
     const Pair ticks = load(&ticks_[l]) + one;
     store(&ticks_[l], ticks);
     const Pair time = ticks * tick;
     const Pair dx = splat(target_.x) - x, dy = splat(target_.y) - y;
-    store(&at_[l], Pair{_mm_and_pd(_mm_cmple_pd((dx * dx + dy * dy).v, splat(target_radius2_).v), one.v)});
+    const Mask at{_mm_cmple_pd((dx * dx + dy * dy).v, splat(target_radius2_).v)};
+    store(&at_[l], Pair{_mm_and_pd(at.v, one.v)});
     Mask visible{_mm_setzero_pd()}, due{_mm_setzero_pd()};
     for (std::size_t i = 0; i < enemies_.size(); ++i) {
       const EnemyData& e = enemies_[i];
@@ -122,9 +122,21 @@ void PolicyLanes::sense_all() {
       const __m128d reloaded = _mm_cmpnlt_pd((time + epsilon).v, load(&next_shot_[i][l]).v);
       due.v = _mm_or_pd(due.v, _mm_and_pd(_mm_cmple_pd(d2.v, splat(e.fire_range2).v), reloaded));
     }
-    store(&visible_[l], Pair{_mm_and_pd(visible.v, one.v)});
-    store(&due_[l], Pair{_mm_and_pd(due.v, one.v)});
+    const Pair visible_01{_mm_and_pd(visible.v, one.v)};
+    store(&visible_[l], visible_01);
+    // Nothing happens on this tick when no shot is due, the robot is not at the target, the
+    // time limit is ahead, the state is the one decided in, and the behaviour runs on
+    // (GoToTarget, or Hide with an enemy in sight): the rest of tick would change nothing.
+    const __m128d runs_on = _mm_or_pd(_mm_cmpneq_pd(load(&go_[l]).v, _mm_setzero_pd()),
+                                      _mm_and_pd(_mm_cmpneq_pd(load(&hide_[l]).v, _mm_setzero_pd()), visible.v));
+    __m128d quiet = _mm_andnot_pd(_mm_or_pd(due.v, at.v), runs_on);
+    quiet = _mm_and_pd(quiet, _mm_cmplt_pd((time + epsilon).v, splat(time_limit_).v));
+    quiet = _mm_and_pd(quiet, _mm_cmpeq_pd(load(&at_[l]).v, load(&state_at_[l]).v));
+    quiet = _mm_and_pd(quiet, _mm_cmpeq_pd(visible_01.v, load(&state_enemy_[l]).v));
+    quiet = _mm_and_pd(quiet, _mm_cmple_pd(ticks.v, splat(static_cast<double>(k_max_ticks)).v));
+    attention |= static_cast<unsigned>(~_mm_movemask_pd(quiet) & 3) << l;
   }
+  return attention;
 }
 
 // The policy's decision in the sensed state, and NavigationWorld::start.
@@ -141,6 +153,9 @@ void PolicyLanes::decide(std::size_t l) {
   lane.started = ticks_[l] * tick_;
   lane.halted = false;
   go_[l] = lane.behaviour == k_go_to_target && lane.executable ? 1 : 0;
+  hide_[l] = lane.behaviour == k_hide && lane.executable ? 1 : 0;
+  state_at_[l] = at ? 1 : 0;
+  state_enemy_[l] = enemy ? 1 : 0;
 }
 
 // NavigationWorld::move of GoToTarget, for every lane where it runs, two lanes at a time
@@ -212,12 +227,6 @@ bool PolicyLanes::settle(std::size_t l) {
   Lane& lane = lanes_[l];
   const bool at = at_[l] != 0, enemy = visible_[l] != 0;
   const double time = ticks_[l] * tick_;
-  // Most ticks: no shot, no end, the behaviour runs on, the state is the one decided in.
-  if (due_[l] == 0 && !at && time + k_time_epsilon < time_limit_ && lane.executable &&
-      (lane.behaviour == k_go_to_target || enemy) && enemy == lane.state_enemy && at == lane.state_at_target &&
-      ticks_[l] <= static_cast<double>(k_max_ticks))
-    return false;
-
   if (ticks_[l] > static_cast<double>(k_max_ticks)) throw std::runtime_error("episode exceeded its tick limit");
   // NavigationWorld::shoot.
   for (std::size_t i = 0; i < enemies_.size(); ++i) {
@@ -248,6 +257,7 @@ bool PolicyLanes::settle(std::size_t l) {
       lane.halted = true;
       lane.behaviour = k_none;
       go_[l] = 0;
+      hide_[l] = 0;
     }
   }
   // run_ticks_on: a decision when the behaviour halted or the sensed state changed.
@@ -262,6 +272,7 @@ void PolicyLanes::run(std::span<const std::uint64_t> world_seeds, std::span<Lane
   for (std::size_t l = 0; l < k_lanes; ++l) {
     lanes_[l].active = false;
     go_[l] = 0;
+    hide_[l] = 0;
     if (next < n) {
       reset(l, next, world_seeds[next]);
       ++next;
@@ -271,9 +282,9 @@ void PolicyLanes::run(std::span<const std::uint64_t> world_seeds, std::span<Lane
   while (active > 0) {
     go_moves();
     for (std::size_t l = 0; l < k_lanes; ++l)
-      if (lanes_[l].active && lanes_[l].behaviour == k_hide && lanes_[l].executable) hide_move(l);
-    sense_all();
-    for (std::size_t l = 0; l < k_lanes; ++l) {
+      if (hide_[l] != 0) hide_move(l);
+    for (unsigned attention = sense_all(); attention != 0; attention &= attention - 1) {
+      const auto l = static_cast<std::size_t>(std::countr_zero(attention));
       if (!lanes_[l].active || !settle(l)) continue;
       const Lane& lane = lanes_[l];
       const bool at = at_[l] != 0;
@@ -286,6 +297,7 @@ void PolicyLanes::run(std::span<const std::uint64_t> world_seeds, std::span<Lane
       } else {  // no episode left for this lane
         lanes_[l].active = false;
         go_[l] = 0;
+        hide_[l] = 0;
         --active;
       }
     }

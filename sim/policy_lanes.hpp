@@ -68,9 +68,10 @@ class PolicyLanes {
   void hide_move(std::size_t l);
   // The moves of the GoToTarget lanes, side by side.
   void go_moves();
-  // NavigationWorld::sense for every lane, with whether an enemy's shot is due.
-  void sense_all();
-  // The rest of NavigationWorld::tick for lane l; true when its episode is over.
+  // NavigationWorld::sense for every lane; bit l set where lane l needs settle (below).
+  unsigned sense_all();
+  // The rest of NavigationWorld::tick for lane l, on a tick where something happens (a shot
+  // due, the end, a halt, a change of the sensed state); true when its episode is over.
   bool settle(std::size_t l);
 
   // The map, as NavigationWorld holds it.
@@ -90,8 +91,8 @@ class PolicyLanes {
   // The lanes' hot state, one array per quantity (structure of arrays): the pose, the arc
   // length of a tick (speed · speed_factor · tick), the ticks run, 1 where GoToTarget moves.
   Doubles x_{}, y_{}, hx_{}, hy_{}, step_{}, ticks_{}, go_{};
-  // Sensed: AtTarget, Enemy, a shot due (1 or 0).
-  Doubles at_{}, visible_{}, due_{};
+  // Sensed: AtTarget, Enemy (1 or 0). The state decided in, and 1 where Hide moves.
+  Doubles at_{}, visible_{}, state_at_{}, state_enemy_{}, hide_{};
   // Per enemy i, per lane: the squared distance at the pose and the time of its next shot.
   std::vector<Doubles> distance2_, next_shot_;
   std::array<Lane, k_lanes> lanes_;

@@ -3,7 +3,9 @@
 // its neighbours ended.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -17,8 +19,9 @@ namespace {
 
 using test::PolicyHarness;
 
-// Four enemies around the line, a tight time limit and heavy hits: episodes end by death,
-// at the target and by timeout, some in a few ticks, some after hundreds.
+// Four enemies around the line, a tight time limit and heavy hits: always-go's episodes end
+// by death or at the target, after very different numbers of ticks; hide-when-enemy's at the
+// time limit.
 Map crowded_map() {
   Map m = test::open_map();
   m.name = "crowded";
@@ -54,7 +57,7 @@ void expect_lanes_match(FixedPolicyKind kind, const Map& map, std::size_t episod
   PolicyLanes(h.world, when).run(seeds, lanes);
 
   std::size_t outcomes[4] = {};
-  std::size_t min_ticks = SIZE_MAX, max_ticks = 0;
+  std::size_t min_ticks = static_cast<std::size_t>(-1), max_ticks = 0;
   for (std::size_t i = 0; i < episodes; ++i) {
     const auto r = h.run(agent::mix_seed(seed, i));
     const LaneEpisode& e = lanes[i];
@@ -73,9 +76,13 @@ void expect_lanes_match(FixedPolicyKind kind, const Map& map, std::size_t episod
   }
   EXPECT_EQ(outcomes[static_cast<int>(Outcome::running)], 0u);
   if (map.name == "crowded" && episodes > 100) {  // the map does what it is for
-    EXPECT_GT(outcomes[static_cast<int>(Outcome::dead)], 0u);
-    EXPECT_GT(outcomes[static_cast<int>(Outcome::reached)], 0u);
-    EXPECT_GT(max_ticks, 4 * min_ticks);
+    if (kind == FixedPolicyKind::always_go) {
+      EXPECT_GT(outcomes[static_cast<int>(Outcome::dead)], 0u);
+      EXPECT_GT(outcomes[static_cast<int>(Outcome::reached)], 0u);
+      EXPECT_GT(max_ticks, 4 * min_ticks);
+    } else {
+      EXPECT_GT(outcomes[static_cast<int>(Outcome::timeout)], 0u);  // Hide circles till the limit
+    }
   }
 }
 
@@ -93,7 +100,7 @@ TEST(PolicyLanes, SeveralEnemiesAndUnequalEpisodesMatch) {
 }
 
 TEST(PolicyLanes, FewerEpisodesThanLanes) {
-  for (std::size_t n : {0, 1, 3})
+  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{3}})
     expect_lanes_match(FixedPolicyKind::hide_when_enemy, crowded_map(), n, 5);
 }
 
