@@ -32,6 +32,8 @@ Pair operator*(Pair a, Pair b) { return {_mm_mul_pd(a.v, b.v)}; }
 Pair operator+(double a, Pair b) { return splat(a) + b; }
 Pair operator-(double a, Pair b) { return splat(a) - b; }
 Pair operator*(double a, Pair b) { return splat(a) * b; }
+Pair operator*(Pair a, double b) { return a * splat(b); }
+Pair negate(Pair a) { return {_mm_xor_pd(a.v, _mm_set1_pd(-0.0))}; }  // exact, as unary minus
 Pair select(Mask m, Pair a, Pair b) { return {_mm_or_pd(_mm_and_pd(m.v, a.v), _mm_andnot_pd(m.v, b.v))}; }
 
 }  // namespace
@@ -158,21 +160,72 @@ void PolicyLanes::decide(std::size_t l) {
   state_enemy_[l] = enemy ? 1 : 0;
 }
 
-// NavigationWorld::move of GoToTarget, for every lane where it runs, two lanes at a time
-// (SSE2): the same operations as turn_toward and arc_step, in the same order, so the same
-// doubles; the branches become selects.
-void PolicyLanes::go_moves() {
+// The direction Hide steers lanes l and l + 1 (NavigationWorld::move, hide_direction): around
+// the fire circle of the nearest enemy seen, away from them all; from the distances the last
+// sensing left.
+template <class Pair>
+std::pair<Pair, Pair> PolicyLanes::hide_direction_pair(std::size_t l, Pair x, Pair y, Pair hx, Pair hy) const {
+  const Pair zero{_mm_setzero_pd()}, one = splat(1);
+  Pair repulsion_x = zero, repulsion_y = zero, nearest2 = splat(std::numeric_limits<double>::infinity()),
+       fire_range = zero;
+  for (std::size_t i = 0; i < enemies_.size(); ++i) {
+    const EnemyData& e = enemies_[i];
+    const Pair d2 = load(&distance2_[i][l]);
+    const __m128d seen = _mm_cmpngt_pd(d2.v, splat(sensor_range2_).v);  // not beyond the range
+    const Mask repels{_mm_and_pd(seen, _mm_cmpgt_pd(d2.v, zero.v))};
+    const Pair inverse{_mm_div_pd(one.v, d2.v)};
+    repulsion_x = select(repels, repulsion_x + (x - splat(e.position.x)) * inverse, repulsion_x);
+    repulsion_y = select(repels, repulsion_y + (y - splat(e.position.y)) * inverse, repulsion_y);
+    const Mask nearer{_mm_and_pd(seen, _mm_cmplt_pd(d2.v, nearest2.v))};
+    nearest2 = select(nearer, d2, nearest2);
+    fire_range = select(nearer, splat(e.fire_range), fire_range);
+  }
+  // hide_direction: toward the enemies, against their repulsion (straight ahead when it is 0).
+  const Pair r2 = repulsion_x * repulsion_x + repulsion_y * repulsion_y;
+  const Mask no_repulsion{_mm_cmpeq_pd(r2.v, zero.v)};
+  const Pair inverse = select(no_repulsion, zero, Pair{_mm_div_pd(one.v, _mm_sqrt_pd(r2.v))});
+  const Pair toward_x = select(no_repulsion, hx, negate(repulsion_x) * inverse);
+  const Pair toward_y = select(no_repulsion, hy, negate(repulsion_y) * inverse);
+  // The tangent to the fire circle of the nearest (90° on or inside it), turned outward by β.
+  const Pair tiny = splat(1e-24);
+  const Pair nearest2_ = select(Mask{_mm_cmplt_pd(nearest2.v, tiny.v)}, tiny, nearest2);  // std::max
+  const Pair fire2 = fire_range * fire_range;
+  const Pair inverse_d{_mm_div_pd(one.v, _mm_sqrt_pd(nearest2_.v))};
+  const Mask inside{_mm_cmpge_pd(fire2.v, nearest2_.v)};
+  const Pair tangent_cos = select(inside, zero, Pair{_mm_sqrt_pd((nearest2_ - fire2).v)} * inverse_d);
+  const Pair tangent_sin = select(inside, one, fire_range * inverse_d);
+  const Pair offset_cos = tangent_cos * beta_.cos - tangent_sin * beta_.sin;
+  const Pair offset_sin = tangent_sin * beta_.cos + tangent_cos * beta_.sin;
+  // The side nearer the heading: left when the enemies are to its right, or dead ahead.
+  const Mask go_left{_mm_cmple_pd((hx * toward_y - hy * toward_x).v, zero.v)};
+  const Pair side_sin = select(go_left, offset_sin, negate(offset_sin));
+  return {toward_x * offset_cos - toward_y * side_sin, toward_x * side_sin + toward_y * offset_cos};
+}
+
+// NavigationWorld::move, two lanes at a time (SSE2): the direction each behaviour steers
+// (GoToTarget: the target's; Hide: hide_direction's), then turn_toward_unit and arc_step. The
+// same operations as the scalar step, in the same order, so the same doubles; its branches
+// become selects, and a lane that does not move keeps its pose.
+void PolicyLanes::moves() {
   const Rotation max = turn_limit_.max_step;
   const Pair zero{_mm_setzero_pd()}, one = splat(1), max_cos = splat(max.cos), max_sin = splat(max.sin),
              right_sin = splat(-max.sin);
   for (std::size_t l = 0; l < k_lanes; l += 2) {
     const Pair x = load(&x_[l]), y = load(&y_[l]), hx = load(&hx_[l]), hy = load(&hy_[l]), step = load(&step_[l]);
+    const Mask go{_mm_cmpneq_pd(load(&go_[l]).v, zero.v)}, hide{_mm_cmpneq_pd(load(&hide_[l]).v, zero.v)};
+    const Mask moving{_mm_or_pd(go.v, hide.v)};
+    if (_mm_movemask_pd(moving.v) == 0) continue;
     // turn_toward toward the target (a zero direction reads as east).
     const Pair dx = splat(target_.x) - x, dy = splat(target_.y) - y;
     const Pair length2 = dx * dx + dy * dy;
     const Pair inverse{_mm_div_pd(one.v, _mm_sqrt_pd(length2.v))};
     const Mask zero_length{_mm_cmpeq_pd(length2.v, zero.v)};
-    const Pair ux = select(zero_length, one, dx * inverse), uy = select(zero_length, zero, dy * inverse);
+    Pair ux = select(zero_length, one, dx * inverse), uy = select(zero_length, zero, dy * inverse);
+    if (_mm_movemask_pd(hide.v) != 0) {
+      const auto [hide_x, hide_y] = hide_direction_pair(l, x, y, hx, hy);
+      ux = select(hide, hide_x, ux);
+      uy = select(hide, hide_y, uy);
+    }
     // turn_toward_unit: within one tick's reach, or the largest step to the side it lies on.
     const Pair onto_cos = hx * ux + hy * uy, onto_sin = hx * uy - hy * ux;
     const Mask within{_mm_cmpge_pd(onto_cos.v, max_cos.v)};
@@ -188,39 +241,11 @@ void PolicyLanes::go_moves() {
     const Pair fix = 0.5 * (3 - (new_hx * new_hx + new_hy * new_hy));
     new_hx = new_hx * fix;
     new_hy = new_hy * fix;
-    const Mask go{_mm_cmpneq_pd(load(&go_[l]).v, zero.v)};
-    store(&x_[l], select(go, new_x, x));
-    store(&y_[l], select(go, new_y, y));
-    store(&hx_[l], select(go, new_hx, hx));
-    store(&hy_[l], select(go, new_hy, hy));
+    store(&x_[l], select(moving, new_x, x));
+    store(&y_[l], select(moving, new_y, y));
+    store(&hx_[l], select(moving, new_hx, hx));
+    store(&hy_[l], select(moving, new_hy, hy));
   }
-}
-
-// NavigationWorld::move of Hide: around the fire circle of the nearest enemy it sees, away
-// from them all.
-void PolicyLanes::hide_move(std::size_t l) {
-  Vec2 position{x_[l], y_[l]}, heading{hx_[l], hy_[l]};
-  Vec2 repulsion;
-  double nearest2 = std::numeric_limits<double>::infinity(), fire_range = 0;
-  for (std::size_t i = 0; i < enemies_.size(); ++i) {
-    const double d2 = distance2_[i][l];
-    if (d2 > sensor_range2_) continue;
-    if (d2 > 0) {
-      const double inverse = 1 / d2;
-      repulsion.x += (position.x - enemies_[i].position.x) * inverse;
-      repulsion.y += (position.y - enemies_[i].position.y) * inverse;
-    }
-    if (d2 < nearest2) {
-      nearest2 = d2;
-      fire_range = enemies_[i].fire_range;
-    }
-  }
-  const Vec2 u = hide_direction(heading, repulsion, nearest2, fire_range, beta_);
-  arc_step(position, heading, turn_toward_unit(heading, u, turn_limit_), step_[l]);
-  x_[l] = position.x;
-  y_[l] = position.y;
-  hx_[l] = heading.x;
-  hy_[l] = heading.y;
 }
 
 bool PolicyLanes::settle(std::size_t l) {
@@ -280,9 +305,7 @@ void PolicyLanes::run(std::span<const std::uint64_t> world_seeds, std::span<Lane
     }
   }
   while (active > 0) {
-    go_moves();
-    for (std::size_t l = 0; l < k_lanes; ++l)
-      if (hide_[l] != 0) hide_move(l);
+    moves();
     for (unsigned attention = sense_all(); attention != 0; attention &= attention - 1) {
       const auto l = static_cast<std::size_t>(std::countr_zero(attention));
       if (!lanes_[l].active || !settle(l)) continue;

@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "agent/random.hpp"
@@ -65,9 +66,11 @@ class PolicyLanes {
   void reset(std::size_t l, std::size_t episode, std::uint64_t seed);
   void sense_scalar(std::size_t l);
   void decide(std::size_t l);
-  void hide_move(std::size_t l);
-  // The moves of the GoToTarget lanes, side by side.
-  void go_moves();
+  // Every lane's move, two at a time.
+  void moves();
+  // Hide's direction for lanes l and l + 1, on the pairs of doubles of policy_lanes.cpp.
+  template <class Pair>
+  std::pair<Pair, Pair> hide_direction_pair(std::size_t l, Pair x, Pair y, Pair hx, Pair hy) const;
   // NavigationWorld::sense for every lane; bit l set where lane l needs settle (below).
   unsigned sense_all();
   // The rest of NavigationWorld::tick for lane l, on a tick where something happens (a shot
