@@ -219,8 +219,13 @@ void PolicyLanes::moves() {
     const Pair dx = splat(target_.x) - x, dy = splat(target_.y) - y;
     const Pair length2 = dx * dx + dy * dy;
     const Pair inverse{_mm_div_pd(one.v, _mm_sqrt_pd(length2.v))};
+    Pair ux = dx * inverse, uy = dy * inverse;
+    // The rare cases are selected only where they occur: the selects cost as much as the rest.
     const Mask zero_length{_mm_cmpeq_pd(length2.v, zero.v)};
-    Pair ux = select(zero_length, one, dx * inverse), uy = select(zero_length, zero, dy * inverse);
+    if (_mm_movemask_pd(zero_length.v) != 0) {
+      ux = select(zero_length, one, ux);
+      uy = select(zero_length, zero, uy);
+    }
     if (_mm_movemask_pd(hide.v) != 0) {
       const auto [hide_x, hide_y] = hide_direction_pair(l, x, y, hx, hy);
       ux = select(hide, hide_x, ux);
@@ -229,10 +234,13 @@ void PolicyLanes::moves() {
     // turn_toward_unit: within one tick's reach, or the largest step to the side it lies on.
     const Pair onto_cos = hx * ux + hy * uy, onto_sin = hx * uy - hy * ux;
     const Mask within{_mm_cmpge_pd(onto_cos.v, max_cos.v)};
-    const Mask left{_mm_or_pd(_mm_cmpge_pd(onto_sin.v, zero.v),
-                              _mm_and_pd(_mm_cmplt_pd(onto_cos.v, zero.v), _mm_cmpgt_pd(onto_sin.v, splat(-k_behind).v)))};
-    const Pair turn_cos = select(within, onto_cos, max_cos);
-    const Pair turn_sin = select(within, onto_sin, select(left, max_sin, right_sin));
+    Pair turn_cos = onto_cos, turn_sin = onto_sin;
+    if (_mm_movemask_pd(within.v) != 3) {
+      const Mask left{_mm_or_pd(_mm_cmpge_pd(onto_sin.v, zero.v),
+                                _mm_and_pd(_mm_cmplt_pd(onto_cos.v, zero.v), _mm_cmpgt_pd(onto_sin.v, splat(-k_behind).v)))};
+      turn_cos = select(within, onto_cos, max_cos);
+      turn_sin = select(within, onto_sin, select(left, max_sin, right_sin));
+    }
     // arc_step.
     const Pair q = 0.5 * (1 - turn_cos);
     const Pair along = step * arc_f(q), across = step * turn_sin * arc_g(q);
@@ -241,10 +249,17 @@ void PolicyLanes::moves() {
     const Pair fix = 0.5 * (3 - (new_hx * new_hx + new_hy * new_hy));
     new_hx = new_hx * fix;
     new_hy = new_hy * fix;
-    store(&x_[l], select(moving, new_x, x));
-    store(&y_[l], select(moving, new_y, y));
-    store(&hx_[l], select(moving, new_hx, hx));
-    store(&hy_[l], select(moving, new_hy, hy));
+    if (_mm_movemask_pd(moving.v) == 3) {
+      store(&x_[l], new_x);
+      store(&y_[l], new_y);
+      store(&hx_[l], new_hx);
+      store(&hy_[l], new_hy);
+    } else {
+      store(&x_[l], select(moving, new_x, x));
+      store(&y_[l], select(moving, new_y, y));
+      store(&hx_[l], select(moving, new_hx, hx));
+      store(&hy_[l], select(moving, new_hy, hy));
+    }
   }
 }
 
