@@ -438,4 +438,18 @@ std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const Sp
   return std::make_unique<QLearner>(std::move(network), params, seed);
 }
 
+std::unique_ptr<Learner> clone_values(const Learner& l) {
+  auto c = make_learner(l.kind(), l.spreading_network(), l.params(), 0);
+  if (c->q_tables().size() != l.q_tables().size()) throw std::logic_error("clone_values: value tables differ");
+  for (std::size_t t = 0; t < l.q_tables().size(); ++t) c->q_tables()[t] = l.q_tables()[t];
+  c->visits() = l.visits();
+  if (const auto* from = dynamic_cast<const SanRlConsistentLearner*>(&l)) {
+    auto& to = dynamic_cast<SanRlConsistentLearner&>(*c);
+    if (to.moments().size() != from->moments().size()) throw std::logic_error("clone_values: moments differ");
+    for (std::size_t i = 0; i < from->moments().size(); ++i) to.moments()[i] = from->moments()[i];
+  }
+  if (auto e = c->set_priorities(l.priorities())) throw std::invalid_argument(e->what());
+  return c;
+}
+
 }  // namespace sanrl::agent

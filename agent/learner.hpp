@@ -287,4 +287,11 @@ class QLearner final : public Learner {
 std::unique_ptr<Learner> make_learner(LearnerKind kind, std::shared_ptr<const SpreadingNetwork> network,
                                       LearnerParams params, std::uint64_t seed);
 
+// A learner of the same kind, parameters and network with a copy of l's values (every value
+// table, the visit counts, san-rl-consistent's moments) and its current priorities: what a
+// test episode reads. Deciding mutates a learner (activations, history, held choices, its
+// random stream), so each of the workers that share a test run decides with its own copy;
+// a test episode changes no value, so every copy decides as l itself would.
+std::unique_ptr<Learner> clone_values(const Learner& l);
+
 }  // namespace sanrl::agent

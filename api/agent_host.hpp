@@ -7,6 +7,7 @@
 // - storage::Store: where everything is kept.
 // It knows no HTTP and no socket: the server gives it an Executor for runs and a FrameSink
 // for streams. The run loop is agent_host_run.cpp.
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -83,15 +84,38 @@ class AgentHost {
   using Logger = std::function<void(std::string_view level, const std::string& line)>;
   void set_logger(Logger logger) { logger_ = std::move(logger); }
 
+  // How a test run at pace max in a world that can be built more than once is split over
+  // the workers (docs/runs.md): at most `workers` slices of it at once (each with its own
+  // world and its own copy of the learner's values), each a job of the executor that ends
+  // after `slice` or `slice_episodes` episodes and is posted again, so that other runs get
+  // their turn. workers: 0 for the machine's cores (at most 8); the executor's own threads
+  // bound how many run at once. Set before runs start.
+  struct SplitOptions {
+    unsigned workers = 0;
+    std::chrono::milliseconds slice{20};
+    std::int64_t slice_episodes = 1'000'000;
+  };
+  void set_split_options(SplitOptions options) { split_ = options; }
+
  private:
   struct Hosted;
   class RunObserver;
+  struct SplitRun;
+  struct EpisodeOutcome;
 
   std::shared_ptr<Hosted> find(std::int64_t id);
   json agent_json(const Hosted& h);  // caller holds mutex_
   // agent_json as text, from the agent's cache when nothing it shows has changed; caller holds mutex_.
   std::shared_ptr<const std::string> agent_text(Hosted& h);
   void execute_run(std::shared_ptr<Hosted> hosted, storage::RunRecord run);
+  // A run's end: its final status stored, the agent freed, the run frame sent.
+  void finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus status, const std::string& error);
+  // An ended episode stored, counted and streamed (by whichever thread has the run's turn).
+  void store_episode(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& e,
+                     std::chrono::steady_clock::time_point& last_progress);
+  // A split test run: one job's slice of its episodes, and the storing of those ended, in order.
+  void run_slice(const std::shared_ptr<SplitRun>& split);
+  void commit_ended(SplitRun& split);
   // Stamps the frame with the wall clock and hands it to the sink; a run frame whose status
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);
@@ -123,6 +147,7 @@ class AgentHost {
   std::vector<std::shared_ptr<Hosted>> by_id_;
   int active_runs_ = 0;
   bool stopping_ = false;
+  SplitOptions split_;
 };
 
 }  // namespace sanrl::api

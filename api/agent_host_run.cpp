@@ -1,6 +1,12 @@
-// The run loop: a run's episodes on a worker, each stored as it ends, watched by the stream.
+// The run loop: a run's episodes on a worker, each stored as it ends, watched by the stream;
+// a test run at pace max in a world that can be built more than once split over the workers
+// (docs/runs.md).
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <thread>
 
 #include "agent/episode.hpp"
@@ -111,6 +117,71 @@ class AgentHost::RunObserver final : public agent::EpisodeObserver {
   PendingDecision pending_;
 };
 
+// An ended episode, as the run stores and streams it.
+struct AgentHost::EpisodeOutcome {
+  std::int64_t index = 0;
+  agent::EpisodeResult result;
+  std::vector<double> priorities;              // the ones it ran with
+  std::vector<storage::QValueRecord> changed;  // the values it changed, by name (and goal), with their counts
+  std::string mode_name;
+  std::shared_ptr<const std::vector<std::string>> goal_names;
+};
+
+namespace {
+
+// A split run's lanes watch nothing but the cancel: no tick or decision frames.
+class CancelObserver final : public agent::EpisodeObserver {
+ public:
+  explicit CancelObserver(const std::atomic<bool>& cancel) : cancel_(cancel) {}
+  [[nodiscard]] bool cancelled() const override { return cancel_.load(std::memory_order_relaxed); }
+
+ private:
+  const std::atomic<bool>& cancel_;
+};
+
+std::shared_ptr<const std::vector<std::string>> goal_names_of(const agent::Network& network) {
+  auto names = std::make_shared<std::vector<std::string>>();
+  for (const auto& g : network.goals) names->push_back(g.name);
+  return names;
+}
+
+}  // namespace
+
+// A test run split over the workers. Episodes are dispatched one at a time in index order
+// (each with the priorities in effect then), run by whichever job takes them, each job with a
+// lane of its own (a world and a copy of the learner's values), and stored strictly in index
+// order: an ended episode waits in `ended` until every one before it is stored.
+struct AgentHost::SplitRun {
+  struct Lane {
+    RunWorld world;
+    std::unique_ptr<agent::Learner> learner;
+  };
+
+  std::shared_ptr<Hosted> h;
+  std::unique_ptr<ResolvedWorld> spec;
+  agent::WorldBinding binding;
+  std::uint64_t seed = 0;
+  std::int64_t first = 0;  // the agent's episode count when the run began: the first index
+  std::int64_t episodes = 0;
+  std::string mode_name;
+  std::shared_ptr<const std::vector<std::string>> goal_names;
+  std::chrono::milliseconds slice{20};
+  std::int64_t slice_episodes = 0;
+
+  std::mutex mutex;  // guards the members below
+  std::int64_t next = 0;      // the next episode to dispatch, from 0
+  std::int64_t stored = 0;    // how many are stored (a prefix)
+  bool stop = false;          // nothing more is dispatched (a failure)
+  std::string error;
+  int jobs = 0;               // posted and not ended
+  std::vector<std::unique_ptr<Lane>> lanes;  // free ones
+  std::map<std::int64_t, EpisodeOutcome> ended;  // ended and not yet stored, by index from 0
+
+  std::mutex commit;           // the storing turn: one thread stores and streams at a time
+  storage::RunRecord run;      // guarded by commit (its `completed`)
+  Clock::time_point last_progress = Clock::now() - std::chrono::seconds(1);  // guarded by commit
+};
+
 void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
   using storage::RunStatus;
   const auto id = run.agent_id;
@@ -132,13 +203,39 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     const auto& network = h->net->network();
     auto spec = worlds_.resolve(world_doc, "world", network, store_);
     if (!spec.ok()) throw std::runtime_error(spec.error().message);
+    const auto mode = run.mode == storage::RunMode::train ? agent::EpisodeMode::train : agent::EpisodeMode::test;
+    const std::string mode_name(storage::to_string(run.mode));
+    const auto goal_names = goal_names_of(network);
+
+    if (mode == agent::EpisodeMode::test && run.pace == storage::Pace::max && spec.value()->replicable() &&
+        run.episodes > 0) {
+      // Split over the workers: the jobs posted here take it from now on, the last one ends it.
+      auto split = std::make_shared<SplitRun>();
+      split->h = h;
+      split->binding = agent::WorldBinding::bind(network, *spec.value()->make_run(nullptr, [] { return false; }).world).value();
+      split->spec = std::move(spec).value();
+      split->episodes = run.episodes;
+      split->mode_name = mode_name;
+      split->goal_names = goal_names;
+      split->slice = split_.slice;
+      split->slice_episodes = std::max<std::int64_t>(split_.slice_episodes, 1);
+      split->run = run;
+      {
+        std::lock_guard lock(mutex_);
+        split->seed = h->record.seed;
+        split->first = h->record.episodes;
+      }
+      unsigned workers = split_.workers;
+      if (workers == 0) workers = std::clamp(std::thread::hardware_concurrency(), 1U, 8U);
+      const int jobs = static_cast<int>(std::min<std::int64_t>(workers, run.episodes));
+      split->jobs = jobs;
+      for (int j = 0; j < jobs; ++j) executor_.post([this, split] { run_slice(split); });
+      return;
+    }
+
     RunWorld run_world = spec.value()->make_run(link.get(), [h] { return h->cancel.load(); });
     agent::World& world = *run_world.world;
     const auto binding = agent::WorldBinding::bind(network, world).value();
-    const auto mode = run.mode == storage::RunMode::train ? agent::EpisodeMode::train : agent::EpisodeMode::test;
-    const std::string mode_name(storage::to_string(run.mode));
-    auto goal_names = std::make_shared<std::vector<std::string>>();
-    for (const auto& g : network.goals) goal_names->push_back(g.name);
     auto last_progress = Clock::now() - std::chrono::seconds(1);
     h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
     for (std::int64_t k = 0; k < run.episodes; ++k) {
@@ -149,58 +246,18 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
         index = h->record.episodes;
       }
       RunObserver observer(*this, *h, run_world, run.pace == storage::Pace::realtime, index);
-      const auto result = agent::run_episode(*h->learner, world, binding,
-                                             agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
-                                             &observer);
-      if (result.cancelled) break;  // run_episode had the learner put back what it changed
-      if (k + 1 == run.episodes) observer.publish_final();
-      // The values the episode changed, by name (and goal), with their counts.
-      const auto changed = touched_rows(*h->learner);
-      storage::EpisodeRecord e;
-      e.agent_id = id;
+      EpisodeOutcome e;
       e.index = index;
-      e.run_id = run.id;
-      e.mode = run.mode;
-      e.reward = result.reward;
-      e.components = json::object();
-      for (std::size_t g = 0; g < network.goals.size(); ++g) e.components[network.goals[g].name] = result.components[g];
-      e.outcome = result.outcome;
-      e.duration = result.duration;
-      e.priorities = priorities_json(network, h->learner->priorities());
-      e.decisions = static_cast<std::int64_t>(result.decisions);
-      e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);
-      e.ticks = static_cast<std::int64_t>(result.ticks);
-      const auto t0 = Clock::now();
-      store_.record_episode(e, changed);
-      metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
-      metrics_.episode(id, mode_name);
-      ++run.completed;
-      {
-        std::lock_guard lock(mutex_);
-        h->record.episodes = index + 1;
-        if (h->run) h->run->completed = run.completed;
-      }
-      if (frames_.has_subscribers(id)) {
-        auto summary = std::make_shared<api::EpisodeSummary>();
-        summary->agent_id = id;
-        summary->index = index;
-        summary->run_id = run.id;
-        summary->mode = mode_name;
-        summary->outcome = e.outcome;
-        summary->reward = e.reward;
-        summary->duration = e.duration;
-        summary->decisions = e.decisions;
-        summary->wall_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-        summary->components = result.components;
-        summary->priorities = h->learner->priorities();
-        summary->component_names = goal_names;
-        frames_.publish(id, {FrameKind::episode, nullptr, std::move(summary), false});
-      }
-      // Progress at most 10 times a second; status changes are always sent.
-      if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
-        last_progress = Clock::now();
-        publish(id, FrameKind::run, run_frame(id, run));
-      }
+      e.result = agent::run_episode(*h->learner, world, binding,
+                                    agent::mix_seed(h->record.seed, static_cast<std::uint64_t>(index)), mode,
+                                    &observer);
+      if (e.result.cancelled) break;  // run_episode had the learner put back what it changed
+      if (k + 1 == run.episodes) observer.publish_final();
+      e.changed = touched_rows(*h->learner);
+      e.priorities = h->learner->priorities();
+      e.mode_name = mode_name;
+      e.goal_names = goal_names;
+      store_episode(*h, run, e, last_progress);
     }
     if (h->cancel) {
       std::lock_guard lock(mutex_);
@@ -210,6 +267,175 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     status = RunStatus::failed;
     error = ex.what();
   }
+  finish_run(*h, std::move(run), status, error);
+}
+
+void AgentHost::store_episode(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& o,
+                              Clock::time_point& last_progress) {
+  const auto id = run.agent_id;
+  const auto& network = h.net->network();
+  const auto& result = o.result;
+  storage::EpisodeRecord e;
+  e.agent_id = id;
+  e.index = o.index;
+  e.run_id = run.id;
+  e.mode = run.mode;
+  e.reward = result.reward;
+  e.components = json::object();
+  for (std::size_t g = 0; g < network.goals.size(); ++g) e.components[network.goals[g].name] = result.components[g];
+  e.outcome = result.outcome;
+  e.duration = result.duration;
+  e.priorities = priorities_json(network, o.priorities);
+  e.decisions = static_cast<std::int64_t>(result.decisions);
+  e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);
+  e.ticks = static_cast<std::int64_t>(result.ticks);
+  const auto t0 = Clock::now();
+  store_.record_episode(e, o.changed);
+  metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
+  metrics_.episode(id, o.mode_name);
+  ++run.completed;
+  {
+    std::lock_guard lock(mutex_);
+    h.record.episodes = o.index + 1;
+    if (h.run) h.run->completed = run.completed;
+  }
+  if (frames_.has_subscribers(id)) {
+    auto summary = std::make_shared<api::EpisodeSummary>();
+    summary->agent_id = id;
+    summary->index = o.index;
+    summary->run_id = run.id;
+    summary->mode = o.mode_name;
+    summary->outcome = e.outcome;
+    summary->reward = e.reward;
+    summary->duration = e.duration;
+    summary->decisions = e.decisions;
+    summary->wall_time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    summary->components = result.components;
+    summary->priorities = o.priorities;
+    summary->component_names = o.goal_names;
+    frames_.publish(id, {FrameKind::episode, nullptr, std::move(summary), false});
+  }
+  // Progress at most 10 times a second; status changes are always sent.
+  if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
+    last_progress = Clock::now();
+    publish(id, FrameKind::run, run_frame(id, run));
+  }
+}
+
+void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
+  SplitRun& sr = *split;
+  Hosted& h = *sr.h;
+  std::unique_ptr<SplitRun::Lane> lane;
+  try {
+    {
+      std::lock_guard lock(sr.mutex);
+      if (!sr.lanes.empty()) {
+        lane = std::move(sr.lanes.back());
+        sr.lanes.pop_back();
+      }
+    }
+    if (!lane && !h.cancel) {
+      lane = std::make_unique<SplitRun::Lane>();
+      lane->world = sr.spec->make_run(nullptr, [&h] { return h.cancel.load(); });
+      lane->learner = agent::clone_values(*h.learner);  // a test run changes none of h's values
+    }
+    const auto began = Clock::now();
+    for (std::int64_t n = 0; lane;) {
+      EpisodeOutcome e;
+      std::int64_t k = 0;
+      {
+        // Dispatch in index order, each episode with the priorities in effect now.
+        std::lock_guard lock(sr.mutex);
+        if (sr.stop || h.cancel || sr.next >= sr.episodes) break;
+        k = sr.next++;
+        e.priorities = h.learner->priorities();
+      }
+      e.index = sr.first + k;
+      e.mode_name = sr.mode_name;
+      e.goal_names = sr.goal_names;
+      if (auto err = lane->learner->set_priorities(e.priorities)) throw std::runtime_error(err->what());
+      CancelObserver observer(h.cancel);
+      e.result = agent::run_episode(*lane->learner, *lane->world.world, sr.binding,
+                                    agent::mix_seed(sr.seed, static_cast<std::uint64_t>(e.index)),
+                                    agent::EpisodeMode::test, &observer);
+      if (e.result.cancelled) break;  // never stored: the ones after it are not either
+      {
+        std::lock_guard lock(sr.mutex);
+        sr.ended.emplace(k, std::move(e));
+      }
+      commit_ended(sr);
+      // The worker goes back to the pool now and then: the job is posted again below.
+      if (++n >= sr.slice_episodes || Clock::now() - began >= sr.slice) break;
+    }
+  } catch (const std::exception& ex) {
+    std::lock_guard lock(sr.mutex);
+    sr.stop = true;
+    if (sr.error.empty()) sr.error = ex.what();
+  }
+  commit_ended(sr);
+  bool again = false, last = false;
+  {
+    std::lock_guard lock(sr.mutex);
+    if (lane) sr.lanes.push_back(std::move(lane));
+    again = !sr.stop && !h.cancel && sr.next < sr.episodes;
+    if (!again) last = --sr.jobs == 0;
+  }
+  if (again) {
+    executor_.post([this, split] { run_slice(split); });
+    return;
+  }
+  if (!last) return;
+  // The last job of the run: every other one has ended and stored what it could.
+  using storage::RunStatus;
+  RunStatus status = RunStatus::completed;
+  std::string error;
+  {
+    std::lock_guard lock(sr.mutex);
+    error = sr.error;
+    sr.ended.clear();  // after a gap (a cancelled episode): never stored
+    sr.lanes.clear();
+  }
+  if (!error.empty()) {
+    status = RunStatus::failed;
+  } else if (h.cancel) {
+    std::lock_guard lock(mutex_);
+    status = stopping_ ? RunStatus::interrupted : RunStatus::cancelled;
+  }
+  storage::RunRecord run;
+  {
+    std::lock_guard commit(sr.commit);
+    run = sr.run;
+  }
+  finish_run(h, std::move(run), status, error);
+}
+
+void AgentHost::commit_ended(SplitRun& sr) {
+  std::lock_guard commit(sr.commit);
+  for (;;) {
+    EpisodeOutcome e;
+    {
+      std::lock_guard lock(sr.mutex);
+      if (sr.stop) return;
+      const auto it = sr.ended.find(sr.stored);
+      if (it == sr.ended.end()) return;
+      e = std::move(it->second);
+      sr.ended.erase(it);
+    }
+    try {
+      store_episode(*sr.h, sr.run, e, sr.last_progress);
+    } catch (const std::exception& ex) {
+      std::lock_guard lock(sr.mutex);
+      sr.stop = true;
+      if (sr.error.empty()) sr.error = ex.what();
+      return;
+    }
+    std::lock_guard lock(sr.mutex);
+    ++sr.stored;
+  }
+}
+
+void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus status, const std::string& error) {
+  const auto id = run.agent_id;
   run.status = status;
   run.error = error;
   {
@@ -221,8 +447,8 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       if (auto stored = store_.run(id, run.id)) run = *stored;  // with the finished_at it got
     } catch (...) {  // the database is gone: the run shows as interrupted at the next start
     }
-    h->run.reset();
-    h->cancel = false;
+    h.run.reset();
+    h.cancel = false;
     --active_runs_;
   }
   publish(id, FrameKind::run, run_frame(id, run), /*barrier=*/true);

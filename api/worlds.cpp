@@ -21,6 +21,8 @@ class SimWorld final : public ResolvedWorld {
     return agent::WorldBinding::bind(network, sim::NavigationWorld(map_));
   }
 
+  [[nodiscard]] bool replicable() const override { return true; }
+
   [[nodiscard]] RunWorld make_run(WorldLink*, std::function<bool()>) const override {
     auto owned = std::make_unique<sim::NavigationWorld>(map_);
     const sim::NavigationWorld* w = owned.get();
@@ -77,6 +79,8 @@ class SymbolicWorldSpec final : public ResolvedWorld {
   [[nodiscard]] agent::Result<agent::WorldBinding> bind(const agent::Network& network) const override {
     return agent::WorldBinding::bind(network, sim::SymbolicWorld(domain_));
   }
+
+  [[nodiscard]] bool replicable() const override { return true; }
 
   [[nodiscard]] RunWorld make_run(WorldLink*, std::function<bool()>) const override {
     auto owned = std::make_unique<sim::SymbolicWorld>(domain_);

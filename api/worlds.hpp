@@ -60,6 +60,10 @@ class ResolvedWorld {
   // A world for one run. link: the agent's, for a kind that has one (it outlives the run);
   // cancelled: polled by a world that waits. Throws std::runtime_error when it cannot run.
   [[nodiscard]] virtual RunWorld make_run(WorldLink* link, std::function<bool()> cancelled) const = 0;
+  // Whether make_run may build several worlds at once, each independent of the others and
+  // of any link (the simulator's, a symbolic world's; not a robot's): a test run at pace
+  // max then splits its episodes over the workers, a world each.
+  [[nodiscard]] virtual bool replicable() const { return false; }
 };
 
 class WorldKind {
