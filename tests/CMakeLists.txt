@@ -46,6 +46,11 @@ add_executable(router_tests api/router_test.cpp)
 target_link_libraries(router_tests PRIVATE sanrl::api sanrl::robot_kind sanrl_test_support GTest::gtest_main sanrl_options)
 gtest_discover_tests(router_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS concurrency)
 
+# A test run split over the workers: the same episodes for any split, cancel, priorities.
+add_executable(split_run_tests api/split_run_test.cpp)
+target_link_libraries(split_run_tests PRIVATE sanrl::api sanrl_test_support GTest::gtest_main sanrl_options)
+gtest_discover_tests(split_run_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS concurrency)
+
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
 add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp api/churn_test.cpp support/daemon.cpp)
