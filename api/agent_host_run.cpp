@@ -449,9 +449,12 @@ void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus
     }
     h.run.reset();
     h.cancel = false;
-    --active_runs_;
   }
   publish(id, FrameKind::run, run_frame(id, run), /*barrier=*/true);
+  // Last, and nothing of the host touched after it: a shutdown that sees no active run may
+  // destroy the host (and the sink) at once, while this worker is still returning.
+  std::lock_guard lock(mutex_);
+  --active_runs_;
   runs_done_.notify_all();
 }
 
