@@ -623,6 +623,15 @@ paths:
         `realtime` keeps one second of simulated time to one second of wall-clock time, for
         watching. Each finished episode is stored with its Q-values in one transaction. 409
         when the agent already has an active (queued or running) run.
+
+        A `test` run at pace `max` in a `sim` or `symbolic` world is split over the run
+        pool's workers (docs/runs.md): each worker runs some of its episodes in a world of
+        its own with a copy of the values, and the episodes are the same as when one worker
+        runs them all. They are still stored, counted and streamed in index order (no `tick`
+        or `decision` frames from such a run). Each episode runs with the priorities in
+        effect when it is dispatched, in index order, for the whole episode; a priority change
+        reaches the episodes dispatched after it. Training runs, realtime runs and runs in a
+        robot's world run their episodes one after another on one worker.
       requestBody:
         required: true
         content:
@@ -698,7 +707,9 @@ paths:
         A queued run becomes `cancelled` at once. A running run stops at its current episode,
         which is discarded (not stored, no Q update); the answer may still show `running`,
         and the run becomes `cancelled` moments later (a `run` frame tells when). A run that
-        has already ended is answered as it is, unchanged.
+        has already ended is answered as it is, unchanged. A split test run stops every
+        worker's current episode the same way; what is stored is a prefix of its episodes
+        (each index once, none after a discarded one), and `completed` counts it.
       responses:
         '202':
           description: Cancellation accepted; the run as it is now.
