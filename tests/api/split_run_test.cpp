@@ -405,4 +405,20 @@ TEST(SplitRun, AnEpisodeRunsWithThePrioritiesInEffectWhenItIsDispatched) {
   for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(frames[i]["episode"], static_cast<std::int64_t>(i));
 }
 
+// A split run gives the pool back between its slices: another agent's run queued behind it
+// runs before it ends.
+TEST(SplitRun, AnotherAgentsRunIsNotStarvedByASplitRun) {
+  Host<QueuedExecutor> d({2, std::chrono::milliseconds(600000), 2});
+  const auto long_one = d.create(agent_body("sim")), other = d.create(agent_body("sim"));
+  const auto split = d.start(long_one, "test", 400);
+  ASSERT_TRUE(d.executor().run_one());  // it starts and posts its slices
+  const auto training = d.start(other, "train", 3);
+  while (d.run(other, training)["status"] != "completed") ASSERT_TRUE(d.executor().run_one());
+  EXPECT_EQ(d.run(long_one, split)["status"], "running") << "the other run ended first";
+  EXPECT_LT(d.episode_count(long_one), 400);
+  d.executor().drain();
+  EXPECT_EQ(d.run(long_one, split)["status"], "completed");
+  EXPECT_EQ(d.episode_count(long_one), 400);
+}
+
 }  // namespace
