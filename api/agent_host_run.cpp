@@ -129,7 +129,7 @@ struct AgentHost::EpisodeOutcome {
 
 namespace {
 
-// A split run's lanes watch nothing but the cancel: no tick or decision frames.
+// The lanes of a split run that do not hold its view watch only for a cancel.
 class CancelObserver final : public agent::EpisodeObserver {
  public:
   explicit CancelObserver(const std::atomic<bool>& cancel) : cancel_(cancel) {}
@@ -176,6 +176,11 @@ struct AgentHost::SplitRun {
   int jobs = 0;               // posted and not ended
   std::vector<std::unique_ptr<Lane>> lanes;  // free ones
   std::map<std::int64_t, EpisodeOutcome> ended;  // ended and not yet stored, by index from 0
+
+  // The stream's view of the run: the one lane that has it watches its episodes through a
+  // RunObserver (tick and decision frames), the others only for a cancel. Taken for a slice,
+  // so that the frame state in Hosted is only ever one thread's at a time.
+  std::atomic<bool> watched{false};
 
   std::mutex commit;           // the storing turn: one thread stores and streams at a time
   storage::RunRecord run;      // guarded by commit (its `completed`)
@@ -229,6 +234,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       if (workers == 0) workers = std::clamp(std::thread::hardware_concurrency(), 1U, 8U);
       const int jobs = static_cast<int>(std::min<std::int64_t>(workers, run.episodes));
       split->jobs = jobs;
+      h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
       for (int j = 0; j < jobs; ++j) executor_.post([this, split] { run_slice(split); });
       return;
     }
@@ -326,6 +332,7 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
   SplitRun& sr = *split;
   Hosted& h = *sr.h;
   std::unique_ptr<SplitRun::Lane> lane;
+  bool watching = false;
   try {
     {
       std::lock_guard lock(sr.mutex);
@@ -339,6 +346,8 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
       lane->world = sr.spec->make_run(nullptr, [&h] { return h.cancel.load(); });
       lane->learner = agent::clone_values(*h.learner);  // a test run changes none of h's values
     }
+    // This slice watches its episodes for the stream if no other lane does.
+    watching = lane && !sr.watched.exchange(true, std::memory_order_acq_rel);
     const auto began = Clock::now();
     for (std::int64_t n = 0; lane;) {
       EpisodeOutcome e;
@@ -354,10 +363,17 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
       e.mode_name = sr.mode_name;
       e.goal_names = sr.goal_names;
       if (auto err = lane->learner->set_priorities(e.priorities)) throw std::runtime_error(err->what());
-      CancelObserver observer(h.cancel);
-      e.result = agent::run_episode(*lane->learner, *lane->world.world, sr.binding,
-                                    agent::mix_seed(sr.seed, static_cast<std::uint64_t>(e.index)),
-                                    agent::EpisodeMode::test, &observer);
+      const auto seed = agent::mix_seed(sr.seed, static_cast<std::uint64_t>(e.index));
+      if (watching) {
+        RunObserver observer(*this, h, lane->world, false, e.index);
+        e.result = agent::run_episode(*lane->learner, *lane->world.world, sr.binding, seed, agent::EpisodeMode::test,
+                                      &observer);
+        if (!e.result.cancelled && k + 1 == sr.episodes) observer.publish_final();
+      } else {
+        CancelObserver observer(h.cancel);
+        e.result = agent::run_episode(*lane->learner, *lane->world.world, sr.binding, seed, agent::EpisodeMode::test,
+                                      &observer);
+      }
       if (e.result.cancelled) break;  // never stored: the ones after it are not either
       {
         std::lock_guard lock(sr.mutex);
@@ -372,6 +388,7 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
     sr.stop = true;
     if (sr.error.empty()) sr.error = ex.what();
   }
+  if (watching) sr.watched.store(false, std::memory_order_release);
   commit_ended(sr);
   bool again = false, last = false;
   {

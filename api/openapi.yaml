@@ -627,8 +627,9 @@ paths:
         A `test` run at pace `max` in a `sim` or `symbolic` world is split over the run
         pool's workers (docs/runs.md): each worker runs some of its episodes in a world of
         its own with a copy of the values, and the episodes are the same as when one worker
-        runs them all. They are still stored, counted and streamed in index order (no `tick`
-        or `decision` frames from such a run). Each episode runs with the priorities in
+        runs them all. They are still stored, counted and streamed in index order (its `tick`
+        and `decision` frames come from one worker at a time: whole episodes, not always in
+        index order). Each episode runs with the priorities in
         effect when it is dispatched, in index order, for the whole episode; a priority change
         reaches the episodes dispatched after it. Training runs, realtime runs and runs in a
         robot's world run their episodes one after another on one worker.

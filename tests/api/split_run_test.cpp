@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -97,7 +98,11 @@ class QueuedExecutor final : public api::Executor {
 class RecordingSink final : public api::FrameSink {
  public:
   [[nodiscard]] bool has_subscribers(std::int64_t) const override { return true; }
-  [[nodiscard]] double wanted_rate(std::int64_t, api::FrameKind) const override { return 0; }
+  // Every decision frame for a test that sets it, else no tick or decision frame.
+  [[nodiscard]] double wanted_rate(std::int64_t, api::FrameKind kind) const override {
+    return kind == api::FrameKind::decision ? decision_rate : 0;
+  }
+  double decision_rate = 0;
   void publish(std::int64_t agent, api::Frame frame) override {
     const auto text = frame.episode ? api::episode_frame(*frame.episode) : *frame.text;
     std::lock_guard lock(mutex_);
@@ -419,6 +424,23 @@ TEST(SplitRun, AnotherAgentsRunIsNotStarvedByASplitRun) {
   d.executor().drain();
   EXPECT_EQ(d.run(long_one, split)["status"], "completed");
   EXPECT_EQ(d.episode_count(long_one), 400);
+}
+
+// The stream sees a split run's decisions through one lane at a time: all of them for a
+// client that asks for every one, when one lane runs the run.
+TEST(SplitRun, AClientThatAsksGetsEveryDecisionOfASplitRunOnOneWorker) {
+  Host<QueuedExecutor> d({1, std::chrono::milliseconds(600000), 4});
+  d.sink().decision_rate = std::numeric_limits<double>::infinity();
+  const auto id = d.create(agent_body("sim"));
+  d.start(id, "test", 5);
+  d.executor().drain();
+  std::int64_t decided = 0;
+  for (const auto& e : d.episodes(id, "test")) decided += e["decisions"].get<std::int64_t>();
+  const auto decisions = d.sink().of(id, api::FrameKind::decision);
+  EXPECT_EQ(static_cast<std::int64_t>(decisions.size()), decided);
+  ASSERT_FALSE(decisions.empty());
+  EXPECT_EQ(decisions.front()["episode"], 0);
+  EXPECT_EQ(decisions.back()["episode"], 4);
 }
 
 }  // namespace
