@@ -56,8 +56,15 @@ while True:
         e.pop("run_id", None)
         digest.update(json.dumps(e, sort_keys=True).encode())
     offset += len(items)
+c.request("GET", "/metrics"); metrics = c.getresponse().read().decode()
+def metric(name):
+    for line in metrics.splitlines():
+        if line.startswith(name + " ") or line.startswith(name + "{}"): return float(line.split()[-1])
+    return 0.0
+writes, written = metric("sanrl_db_write_duration_seconds_count"), metric("sanrl_db_write_duration_seconds_sum")
 print(f"--threads {threads}: {episodes} test episodes in {dt:.2f} s = {episodes / dt:.0f} episodes/s; "
-      f"{offset} stored, digest {digest.hexdigest()[:16]}")
+      f"{offset} stored, digest {digest.hexdigest()[:16]}; "
+      f"database {written:.2f} s in {writes:.0f} episode transactions ({1e6 * written / max(writes, 1):.0f} us each)")
 PY
   kill -TERM "$(cat "$dir/pid")"; wait "$(cat "$dir/pid")" || true
 done
