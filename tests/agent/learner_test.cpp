@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -126,6 +128,38 @@ TEST(SanRl, SameSeedSameQTable) {
   };
   EXPECT_EQ(train(9), train(9));
   EXPECT_NE(train(9), train(10));
+}
+
+// A copy of the values decides every test episode as the learner itself does, and a test
+// episode on it changes none of the original's values (the daemon's split test runs).
+TEST(CloneValues, ACopyOfTheValuesRunsTheSameTestEpisodes) {
+  for (auto kind : {LearnerKind::san_rl, LearnerKind::q_learning, LearnerKind::san_rl_vector,
+                    LearnerKind::san_rl_consistent}) {
+    SCOPED_TRACE(std::string(to_string(kind)));
+    const std::vector<ScriptedWorld::Step> script = {{0, false, true}, {3, false, false}, {6, true, false}};
+    Harness h(kind, script, 2, default_params(kind));
+    for (std::uint64_t e = 0; e < 40; ++e) h.run(mix_seed(5, e));
+    ASSERT_TRUE(h.learner->set_priorities({0.3, 1.0}) == std::nullopt);
+    const auto copy = clone_values(*h.learner);
+    EXPECT_EQ(copy->kind(), kind);
+    EXPECT_EQ(copy->priorities(), h.learner->priorities());
+    ASSERT_EQ(copy->q_tables().size(), h.learner->q_tables().size());
+    for (std::size_t t = 0; t < copy->q_tables().size(); ++t) EXPECT_EQ(copy->q_tables()[t], h.learner->q_tables()[t]);
+    EXPECT_EQ(copy->visits(), h.learner->visits());
+    std::vector<QTable> before(h.learner->q_tables().begin(), h.learner->q_tables().end());
+    ScriptedWorld other(script, 2, k_time, k_health);
+    for (std::uint64_t e = 40; e < 50; ++e) {
+      const auto seed = mix_seed(5, e);
+      const auto a = run_episode(*copy, other, h.binding, seed, EpisodeMode::test);
+      const auto b = h.run(seed, EpisodeMode::test);
+      EXPECT_EQ(a.reward, b.reward);
+      EXPECT_EQ(a.components, b.components);
+      EXPECT_EQ(a.decisions, b.decisions);
+      EXPECT_EQ(a.ticks, b.ticks);
+      EXPECT_EQ(a.outcome, b.outcome);
+    }
+    for (std::size_t t = 0; t < before.size(); ++t) EXPECT_EQ(h.learner->q_tables()[t], before[t]);
+  }
 }
 
 // Q({Enemy}, Hide) = 0.5 and Q({}, Go) = 0.2 make greedy choices known: Hide, then Go.
