@@ -94,6 +94,10 @@ class AgentHost {
     unsigned workers = 0;
     std::chrono::milliseconds slice{20};
     std::int64_t slice_episodes = 1'000'000;
+    // At most this many episodes dispatched and not yet stored (the storing is one thread at
+    // a time, and slower than an episode on the paper map): a worker then stores, or waits
+    // off the pool until the first of them has ended.
+    std::int64_t backlog = 1024;
   };
   void set_split_options(SplitOptions options) { split_ = options; }
 
@@ -115,7 +119,10 @@ class AgentHost {
                      std::chrono::steady_clock::time_point& last_progress);
   // A split test run: one job's slice of its episodes, and the storing of those ended, in order.
   void run_slice(const std::shared_ptr<SplitRun>& split);
-  void commit_ended(SplitRun& split);
+  // Stores the ended episodes at the head of a split run in index order, until none is there
+  // or `until` has passed; with another thread storing, goes on at once unless `wait`.
+  void commit_ended(const std::shared_ptr<SplitRun>& split, std::optional<std::chrono::steady_clock::time_point> until,
+                    bool wait = false);
   // Stamps the frame with the wall clock and hands it to the sink; a run frame whose status
   // changed is a barrier (episodes go to the sink as their numbers).
   void publish(std::int64_t agent, FrameKind kind, const json& frame, bool barrier = false);

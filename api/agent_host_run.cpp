@@ -7,6 +7,8 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <utility>
 #include <thread>
 
 #include "agent/episode.hpp"
@@ -167,13 +169,18 @@ struct AgentHost::SplitRun {
   std::shared_ptr<const std::vector<std::string>> goal_names;
   std::chrono::milliseconds slice{20};
   std::int64_t slice_episodes = 0;
+  [[nodiscard]] Clock::time_point slice_end(Clock::time_point began) const { return began + slice; }
 
   std::mutex mutex;  // guards the members below
   std::int64_t next = 0;      // the next episode to dispatch, from 0
   std::int64_t stored = 0;    // how many are stored (a prefix)
   bool stop = false;          // nothing more is dispatched (a failure)
   std::string error;
-  int jobs = 0;               // posted and not ended
+  int jobs = 0;               // posted and not ended (parked ones included)
+  // Jobs that found `backlog` episodes dispatched and not stored, the first of them still
+  // running elsewhere: they wait off the pool until the storing catches up (or the run ends).
+  int parked = 0;
+  std::int64_t backlog = 1024;
   std::vector<std::unique_ptr<Lane>> lanes;  // free ones
   std::map<std::int64_t, EpisodeOutcome> ended;  // ended and not yet stored, by index from 0
 
@@ -224,6 +231,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       split->goal_names = goal_names;
       split->slice = split_.slice;
       split->slice_episodes = std::max<std::int64_t>(split_.slice_episodes, 1);
+      split->backlog = std::max<std::int64_t>(split_.backlog, 2);
       split->run = run;
       {
         std::lock_guard lock(mutex_);
@@ -332,7 +340,8 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
   SplitRun& sr = *split;
   Hosted& h = *sr.h;
   std::unique_ptr<SplitRun::Lane> lane;
-  bool watching = false;
+  bool watching = false, parked = false;
+  const auto began = Clock::now();
   try {
     {
       std::lock_guard lock(sr.mutex);
@@ -348,16 +357,32 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
     }
     // This slice watches its episodes for the stream if no other lane does.
     watching = lane && !sr.watched.exchange(true, std::memory_order_acq_rel);
-    const auto began = Clock::now();
     for (std::int64_t n = 0; lane;) {
       EpisodeOutcome e;
       std::int64_t k = 0;
+      bool behind = false;
       {
         // Dispatch in index order, each episode with the priorities in effect now.
         std::lock_guard lock(sr.mutex);
         if (sr.stop || h.cancel || sr.next >= sr.episodes) break;
-        k = sr.next++;
-        e.priorities = h.learner->priorities();
+        if (sr.next - sr.stored >= sr.backlog) {
+          // The storing is behind: help it, or, when the first unstored episode is still
+          // running elsewhere, park until it is stored.
+          behind = true;
+          if (!sr.ended.contains(sr.stored)) {
+            ++sr.parked;
+            parked = true;
+            break;
+          }
+        } else {
+          k = sr.next++;
+          e.priorities = h.learner->priorities();
+        }
+      }
+      if (behind) {
+        commit_ended(split, sr.slice_end(began), /*wait=*/true);
+        if (Clock::now() - began >= sr.slice) break;
+        continue;
       }
       e.index = sr.first + k;
       e.mode_name = sr.mode_name;
@@ -379,7 +404,7 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
         std::lock_guard lock(sr.mutex);
         sr.ended.emplace(k, std::move(e));
       }
-      commit_ended(sr);
+      commit_ended(split, sr.slice_end(began));
       // The worker goes back to the pool now and then: the job is posted again below.
       if (++n >= sr.slice_episodes || Clock::now() - began >= sr.slice) break;
     }
@@ -389,19 +414,30 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
     if (sr.error.empty()) sr.error = ex.what();
   }
   if (watching) sr.watched.store(false, std::memory_order_release);
-  commit_ended(sr);
   bool again = false, last = false;
+  int unpark = 0;
   {
     std::lock_guard lock(sr.mutex);
     if (lane) sr.lanes.push_back(std::move(lane));
+    if (parked) return;  // posted again by the storing (commit_ended) or by the run's end
+  }
+  // Within the slice while others are storing, and to the end when this job ends.
+  commit_ended(split, sr.slice_end(began));
+  {
+    std::lock_guard lock(sr.mutex);
     again = !sr.stop && !h.cancel && sr.next < sr.episodes;
-    if (!again) last = --sr.jobs == 0;
+    if (!again) {
+      last = --sr.jobs == 0;
+      unpark = std::exchange(sr.parked, 0);  // they see the end and end too
+    }
   }
   if (again) {
     executor_.post([this, split] { run_slice(split); });
     return;
   }
+  for (int i = 0; i < unpark; ++i) executor_.post([this, split] { run_slice(split); });
   if (!last) return;
+  commit_ended(split, std::nullopt, /*wait=*/true);  // every job has ended: what is left, all of it
   // The last job of the run: every other one has ended and stored what it could.
   using storage::RunStatus;
   RunStatus status = RunStatus::completed;
@@ -426,29 +462,51 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
   finish_run(h, std::move(run), status, error);
 }
 
-void AgentHost::commit_ended(SplitRun& sr) {
-  std::lock_guard commit(sr.commit);
-  for (;;) {
-    EpisodeOutcome e;
-    {
-      std::lock_guard lock(sr.mutex);
-      if (sr.stop) return;
-      const auto it = sr.ended.find(sr.stored);
-      if (it == sr.ended.end()) return;
-      e = std::move(it->second);
-      sr.ended.erase(it);
+void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::optional<Clock::time_point> until,
+                             bool wait) {
+  SplitRun& sr = *split;
+  int unpark = 0;
+  for (bool timed_out = false; !timed_out;) {
+    // One thread stores at a time; the others go on running episodes (or wait, at the end).
+    std::unique_lock commit(sr.commit, std::try_to_lock);
+    if (!commit.owns_lock()) {
+      if (!wait) break;
+      commit.lock();
     }
-    try {
-      store_episode(*sr.h, sr.run, e, sr.last_progress);
-    } catch (const std::exception& ex) {
-      std::lock_guard lock(sr.mutex);
-      sr.stop = true;
-      if (sr.error.empty()) sr.error = ex.what();
-      return;
+    for (;;) {
+      EpisodeOutcome e;
+      {
+        std::lock_guard lock(sr.mutex);
+        if (sr.stop) break;
+        const auto it = sr.ended.find(sr.stored);
+        if (it == sr.ended.end()) break;
+        e = std::move(it->second);
+        sr.ended.erase(it);
+      }
+      try {
+        store_episode(*sr.h, sr.run, e, sr.last_progress);
+      } catch (const std::exception& ex) {
+        std::lock_guard lock(sr.mutex);
+        sr.stop = true;
+        if (sr.error.empty()) sr.error = ex.what();
+        break;
+      }
+      {
+        std::lock_guard lock(sr.mutex);
+        ++sr.stored;
+        if (sr.parked > 0 && sr.next - sr.stored < sr.backlog / 2) unpark += std::exchange(sr.parked, 0);
+      }
+      if (until && Clock::now() >= *until) {
+        timed_out = true;  // the worker goes back to its slice; the rest is stored by the next call
+        break;
+      }
     }
+    commit.unlock();
+    // One that ended while this thread stored and found it storing: stored now, not lost.
     std::lock_guard lock(sr.mutex);
-    ++sr.stored;
+    if (sr.stop || !sr.ended.contains(sr.stored)) break;
   }
+  for (int i = 0; i < unpark; ++i) executor_.post([this, split] { run_slice(split); });
 }
 
 void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus status, const std::string& error) {

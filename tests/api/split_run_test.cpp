@@ -246,6 +246,8 @@ class Host {
   api::AgentHost host_;
 };
 
+std::int64_t g_backlog = 1024;  // for the test of a short one
+
 struct Trained {
   json test_episodes;  // the test run's, as GET .../episodes?mode=test answers
   json q_before, q_after;
@@ -256,7 +258,7 @@ struct Trained {
 // An agent trained `train` episodes (sequential), then tested `test` episodes.
 Trained train_then_test(unsigned threads, const json& agent, std::int64_t train, std::int64_t test,
                         std::int64_t slice_episodes = 3) {
-  Host<ThreadPool> d({threads, std::chrono::milliseconds(20), slice_episodes}, threads);
+  Host<ThreadPool> d({threads, std::chrono::milliseconds(20), slice_episodes, g_backlog}, threads);
   const auto id = d.create(agent);
   EXPECT_EQ(d.wait(id, d.start(id, "train", train))["status"], "completed");
   Trained t;
@@ -441,6 +443,20 @@ TEST(SplitRun, AClientThatAsksGetsEveryDecisionOfASplitRunOnOneWorker) {
   ASSERT_FALSE(decisions.empty());
   EXPECT_EQ(decisions.front()["episode"], 0);
   EXPECT_EQ(decisions.back()["episode"], 4);
+}
+
+// A short backlog: the workers wait for the storing (or store) every few episodes, and the
+// episodes are still the sequential loop's.
+TEST(SplitRun, AShortBacklogGivesTheSameEpisodes) {
+  const auto sequential = train_then_test(1, agent_body("sim-once"), 10, 300);
+  g_backlog = 2;
+  const auto four = train_then_test(4, agent_body("sim"), 10, 300, 1);
+  g_backlog = 3;
+  const auto two = train_then_test(2, agent_body("sim"), 10, 300, 2);
+  g_backlog = 1024;
+  expect_in_order(four, 10, 300);
+  EXPECT_EQ(four.test_episodes, sequential.test_episodes);
+  EXPECT_EQ(two.test_episodes, sequential.test_episodes);
 }
 
 }  // namespace
