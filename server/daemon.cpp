@@ -199,6 +199,7 @@ int run_daemon(const std::vector<std::string>& args) {
     api::WorldKinds worlds;
     worlds.add(robot_bridge::robot_world_kind());
     api::AgentHost host(*store, workers, *streams, metrics, worlds);
+    host.set_split_options({.workers = c.threads});  // a test run splits over at most the pool's workers
     host.set_logger([](std::string_view severity, const std::string& line) {
       log(severity == "warn" ? LogLevel::warn : severity == "error" ? LogLevel::error : severity == "debug" ? LogLevel::debug
                                                                                                      : LogLevel::info,
