@@ -22,7 +22,7 @@ RUN --mount=type=cache,target=/root/.cache/ccache \
 FROM debian:12-slim AS runtime
 RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-      libsqlite3-0 libboost-program-options1.81.0 libboost-url1.81.0 libstdc++6 \
+      libsqlite3-0 libpq5 libboost-program-options1.81.0 libboost-url1.81.0 libstdc++6 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --user-group --home-dir /var/lib/sanrl --no-create-home \
       --shell /usr/sbin/nologin sanrl \

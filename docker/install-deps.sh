@@ -8,7 +8,13 @@ packages=(
   libboost1.81-dev libboost-url1.81-dev libboost-program-options1.81-dev
   nlohmann-json3-dev libeigen3-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
+  libpq-dev
 )
+# The PostgreSQL store's tests start a real PostgreSQL 15 server (tests/support/postgres.sh);
+# the image's build stage (SANRL_NO_BROWSER=1, no tests) needs only libpq.
+if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
+  packages+=(postgresql-15)
+fi
 # Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
 # Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
 # (tests/web); SANRL_NO_BROWSER=1 skips it (the Dockerfile's build stage runs no tests).

@@ -23,6 +23,7 @@
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
 #include "server/web_assets.hpp"
+#include "storage/postgres.hpp"
 #include "storage/store.hpp"
 
 namespace sanrl::server {
@@ -41,6 +42,7 @@ struct Config {
   double request_timeout = 10;
   double stream_timeout = 10;
   std::string synchronous = "normal";
+  std::string db_password_file;
 };
 
 // The runs' worker pool, never the network threads.
@@ -57,9 +59,22 @@ class WorkerPool final : public api::Executor {
 // One daemon per database: a second one would mark the first one's runs interrupted and
 // collide with its episodes. An flock on DB.lock, which the kernel releases however the
 // holder ends (even kill -9). Other readers of the database file itself are not affected.
+// On PostgreSQL, a session advisory lock held on a connection of its own, which the server
+// releases when that connection ends (a killed daemon's, too): until replicas share runs
+// through leases, one daemon serves a database there as well.
 class DatabaseLock {
  public:
-  explicit DatabaseLock(const std::string& db) {
+  DatabaseLock(const std::string& db, const std::string& password) {
+    if (storage::is_postgres_uri(db)) {
+      try {
+        pg_ = std::make_unique<storage::PgConnection>(db, password);
+        const auto r = pg_->execute("SELECT pg_try_advisory_lock(7275847501)");
+        if (r.text(0, 0) != "t") throw UsageError("--db: " + storage::redacted_uri(db) + " is in use by another sanrld");
+      } catch (const storage::PostgresError& e) {
+        throw UsageError(std::string("--db: ") + e.what());
+      }
+      return;
+    }
     if (db == ":memory:" || db.empty()) return;
     const std::string path = db + ".lock";
     fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -79,6 +94,7 @@ class DatabaseLock {
 
  private:
   int fd_ = -1;
+  std::unique_ptr<storage::PgConnection> pg_;
 };
 
 tcp::endpoint parse_listen(const std::string& text) {
@@ -102,20 +118,21 @@ tcp::endpoint parse_listen(const std::string& text) {
   return {address, static_cast<unsigned short>(port)};
 }
 
-std::string read_token(const std::string& path) {
+// A secret kept in a file (its surrounding white space dropped), named by a flag.
+std::string read_secret(const std::string& path, const std::string& flag) {
   std::ifstream in(path);
-  if (!in) throw UsageError("--token-file: cannot read \"" + path + "\"");
+  if (!in) throw UsageError(flag + ": cannot read \"" + path + "\"");
   std::stringstream s;
   s << in.rdbuf();
   std::string token = s.str();
   while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
   while (!token.empty() && std::isspace(static_cast<unsigned char>(token.front()))) token.erase(token.begin());
-  if (token.empty()) throw UsageError("--token-file: \"" + path + "\" is empty");
+  if (token.empty()) throw UsageError(flag + ": \"" + path + "\" is empty");
   return token;
 }
 
 constexpr const char* k_usage =
-    "Usage: sanrld [--listen ADDR:PORT] [--db PATH] [--token-file PATH] [--threads N] [--log-level LEVEL] "
+    "Usage: sanrld [--listen ADDR:PORT] [--db PATH|URI] [--token-file PATH] [--threads N] [--log-level LEVEL] "
     "[--config FILE]\n\n"
     "Hosts SAN-RL agents behind a REST and WebSocket API (see api/openapi.yaml). With no flags it serves\n"
     "127.0.0.1:8080 from ./sanrl.db, with the built-in networks `navigation`, `office` and `jobs`, maps\n"
@@ -129,7 +146,10 @@ int run_daemon(const std::vector<std::string>& args) {
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("version", "print the version")(
       "listen", po::value(&c.listen)->default_value(c.listen), "address and port; port 0 picks a free one")(
-      "db", po::value(&c.db)->default_value(c.db), "SQLite database file (created if missing)")(
+      "db", po::value(&c.db)->default_value(c.db),
+      "SQLite database file (created if missing), or a PostgreSQL database: postgresql://USER@HOST:PORT/DBNAME")(
+      "db-password-file", po::value(&c.db_password_file),
+      "file holding the PostgreSQL password (else PGPASSWORD or ~/.pgpass; never in --db, which ps shows)")(
       "token-file", po::value(&c.token_file), "file holding the bearer token that state-changing requests need")(
       "threads", po::value(&c.threads)->default_value(c.threads), "network threads, and worker threads for runs")(
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
@@ -177,7 +197,16 @@ int run_daemon(const std::vector<std::string>& args) {
     if (c.synchronous != "normal" && c.synchronous != "full") throw UsageError("--synchronous: expected normal or full");
     const auto endpoint = parse_listen(c.listen);
     std::optional<std::string> token;
-    if (!c.token_file.empty()) token = read_token(c.token_file);
+    if (!c.token_file.empty()) token = read_secret(c.token_file, "--token-file");
+    std::string db_password;
+    if (storage::is_postgres_uri(c.db)) {
+      if (storage::redacted_uri(c.db) != c.db)
+        throw UsageError("--db: the URI holds a password, which ps shows to every user; use --db-password-file, "
+                         "PGPASSWORD or ~/.pgpass");
+      if (!c.db_password_file.empty()) db_password = read_secret(c.db_password_file, "--db-password-file");
+    } else if (!c.db_password_file.empty()) {
+      throw UsageError("--db-password-file: only for a PostgreSQL --db (postgresql://...)");
+    }
     api::WebFiles web = embedded_web_files();
     if (!c.web_dir.empty()) {
       try {
@@ -187,9 +216,14 @@ int run_daemon(const std::vector<std::string>& args) {
       }
     }
 
-    const DatabaseLock db_lock(c.db);
-    const auto store = storage::open_store(
-        c.db, c.synchronous == "full" ? storage::Durability::full : storage::Durability::normal);
+    const DatabaseLock db_lock(c.db, db_password);
+    std::unique_ptr<storage::Store> store;
+    try {
+      store = storage::open_store(c.db, c.synchronous == "full" ? storage::Durability::full : storage::Durability::normal,
+                                  db_password);
+    } catch (const storage::PostgresError& e) {
+      throw UsageError(std::string("--db: ") + e.what());
+    }
     api::Metrics metrics;
     WorkerPool workers(c.threads);
     StreamLimits stream_limits;

@@ -3,6 +3,8 @@
 #include <array>
 #include <utility>
 
+#include "storage/postgres.hpp"
+#include "storage/postgres_store.hpp"
 #include "storage/sqlite_store.hpp"
 
 namespace sanrl::storage {
@@ -32,7 +34,8 @@ std::optional<RunStatus> run_status_from_string(std::string_view name) { return 
 
 bool is_final(RunStatus status) { return status != RunStatus::queued && status != RunStatus::running; }
 
-std::unique_ptr<Store> open_store(const std::string& location, Durability durability) {
+std::unique_ptr<Store> open_store(const std::string& location, Durability durability, const std::string& password) {
+  if (is_postgres_uri(location)) return std::make_unique<PostgresStore>(location, password);
   return std::make_unique<SqliteStore>(location, durability);
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The daemon's storage: networks, maps, agents, Q-tables, episodes and runs. The host and the
-// tests see only this interface; storage/sqlite_store.hpp is the embedded implementation.
+// tests see only this interface; storage/sqlite_store.hpp is the embedded implementation,
+// storage/postgres_store.hpp the one for several daemons on one PostgreSQL database.
 //
 // What every implementation guarantees:
 // - an episode's row, the Q-values it changed, the agent's episode count and its run's
@@ -124,7 +125,8 @@ class Store {
   // At start-up: runs left queued or running by a crash become interrupted; returns how many.
   virtual int interrupt_unfinished_runs() = 0;
 
-  // PRAGMA integrity_check: "ok" when the file is sound.
+  // "ok" when the store is sound: SQLite's PRAGMA integrity_check; on PostgreSQL, the schema
+  // version and the id counters.
   virtual std::string integrity_check() = 0;
 };
 
@@ -134,8 +136,11 @@ class Store {
 // power cut too, at an fsync per commit.
 enum class Durability { normal, full };
 
-// Opens or creates the store at a location and brings its schema up to date: a SQLite file
+// Opens or creates the store at a location and brings its schema up to date: a PostgreSQL
+// database for a postgresql:// or postgres:// URI (storage/postgres_store.hpp; `password`,
+// when not empty, is its password; durability is then the server's), otherwise a SQLite file
 // path (or ":memory:"). Throws std::runtime_error with the reason when it cannot.
-std::unique_ptr<Store> open_store(const std::string& location, Durability durability = Durability::normal);
+std::unique_ptr<Store> open_store(const std::string& location, Durability durability = Durability::normal,
+                                  const std::string& password = "");
 
 }  // namespace sanrl::storage

@@ -2,8 +2,8 @@ find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 include(GoogleTest)
 
-add_library(sanrl_test_support STATIC support/process.cpp)
-target_link_libraries(sanrl_test_support PUBLIC sanrl_options_public PRIVATE sanrl_options)
+add_library(sanrl_test_support STATIC support/process.cpp support/postgres.cpp)
+target_link_libraries(sanrl_test_support PUBLIC sanrl_options_public PRIVATE sanrl::storage sanrl_options)
 
 # Engine suites against the agent library's public interface.
 add_executable(agent_tests
@@ -29,10 +29,20 @@ add_executable(experiments_tests ${experiments_test_sources})
 target_link_libraries(experiments_tests PRIVATE sanrl::experiments GTest::gtest_main sanrl_options)
 gtest_discover_tests(experiments_tests DISCOVERY_MODE PRE_TEST)
 
-# Storage on real SQLite files.
+# A real PostgreSQL 15 for the tests that need one: started once before them and stopped
+# after (CTest fixtures); its URI is in the file SANRL_TEST_POSTGRES_FILE names. Without
+# PostgreSQL the start fails, and with it every test that needs the server.
+set(SANRL_TEST_POSTGRES_FILE ${CMAKE_CURRENT_BINARY_DIR}/postgres.uri)
+add_test(NAME postgres_start COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/support/postgres.sh start ${SANRL_TEST_POSTGRES_FILE})
+add_test(NAME postgres_stop COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/support/postgres.sh stop ${SANRL_TEST_POSTGRES_FILE})
+set_tests_properties(postgres_start PROPERTIES FIXTURES_SETUP postgres TIMEOUT 120)
+set_tests_properties(postgres_stop PROPERTIES FIXTURES_CLEANUP postgres TIMEOUT 120)
+
+# Storage on both backends: real SQLite files and databases on the real PostgreSQL.
 add_executable(storage_tests storage/store_test.cpp)
 target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)
-gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST)
+gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST PROPERTIES FIXTURES_REQUIRED postgres
+                     ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 
 # The stream's fan-out in one process: the channel with the clock passed in, and the shared
 # state under many threads (labelled, for the sanitizers that look for races and hangs).

@@ -1,18 +1,59 @@
 // The store tells a story: a network and an agent are created, episodes are recorded with
-// the Q-values they changed, the file is reopened and everything is still there.
+// the Q-values they changed, the store is reopened and everything is still there. Every test
+// runs on both backends: a SQLite file, and a database of its own on a real PostgreSQL 15
+// (tests/support/postgres.sh starts the server; CTest passes its URI in a file).
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <thread>
 #include <vector>
 
+#include "storage/postgres.hpp"
 #include "storage/sqlite.hpp"
 #include "storage/store.hpp"
+#include "tests/support/postgres.hpp"
 #include "tests/support/process.hpp"
 
 namespace {
 
 using namespace sanrl::storage;
 using nlohmann::json;
+
+// Where one test's store lives: a SQLite file in a temporary directory, or a fresh database
+// on the test PostgreSQL server.
+class StoreLocation {
+ public:
+  explicit StoreLocation(const std::string& backend) : sqlite_(backend == "sqlite") {
+    if (sqlite_) {
+      location_ = dir_.path() + "/sanrl.db";
+    } else {
+      postgres_.emplace();
+      location_ = postgres_->uri();
+    }
+  }
+  [[nodiscard]] const std::string& location() const { return location_; }
+  [[nodiscard]] bool sqlite() const { return sqlite_; }
+
+ private:
+  bool sqlite_;
+  sanrl::test::TempDir dir_;
+  std::optional<sanrl::test::TempPostgresDatabase> postgres_;
+  std::string location_;
+};
+
+class Stores : public testing::TestWithParam<std::string> {
+ protected:
+  std::unique_ptr<sanrl::storage::Store> open() const { return open_store(where_.location()); }
+  // Runs SQL on the store's database directly, behind the store's back (to roll a migration back).
+  void behind_its_back(const std::string& sqlite_sql, const std::string& postgres_sql) const {
+    if (where_.sqlite()) {
+      Database(where_.location()).execute(sqlite_sql);
+    } else {
+      PgConnection(where_.location()).execute(postgres_sql);
+    }
+  }
+  StoreLocation where_{GetParam()};
+};
 
 AgentRecord new_agent() {
   AgentRecord a;
@@ -42,12 +83,10 @@ EpisodeRecord episode(std::int64_t agent, std::int64_t index, std::optional<std:
   return e;
 }
 
-TEST(Store, KeepsEverythingAcrossReopen) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
-    auto store = open_store(path);
+    auto store = open();
     EXPECT_EQ(store->schema_version(), 4);
     EXPECT_TRUE(store->put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store->put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
@@ -60,7 +99,7 @@ TEST(Store, KeepsEverythingAcrossReopen) {
     store->record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, ""}});
     store->set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
-  auto store = open_store(path);
+  auto store = open();
   EXPECT_EQ(store->schema_version(), 4) << "migrations are applied once";
   const auto agent = store->agent(id);
   ASSERT_TRUE(agent);
@@ -80,8 +119,8 @@ TEST(Store, KeepsEverythingAcrossReopen) {
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
-TEST(Store, UnfinishedRunsBecomeInterrupted) {
-  auto store = open_store(":memory:");
+TEST_P(Stores, UnfinishedRunsBecomeInterrupted) {
+  auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
   const auto running = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
@@ -94,8 +133,8 @@ TEST(Store, UnfinishedRunsBecomeInterrupted) {
   EXPECT_FALSE(store->run(id + 1, running)) << "a run is addressed through its agent";
 }
 
-TEST(Store, DeletingAnAgentDeletesItsEpisodesAndValues) {
-  auto store = open_store(":memory:");
+TEST_P(Stores, DeletingAnAgentDeletesItsEpisodesAndValues) {
+  auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
   store->record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
@@ -108,8 +147,8 @@ TEST(Store, DeletingAnAgentDeletesItsEpisodesAndValues) {
 
 // san-rl-vector keeps one value per goal for the same (state, module): rows apart by goal,
 // beside a learner's single Q (goal "").
-TEST(Store, PerGoalValuesAreKeptApart) {
-  auto store = open_store(":memory:");
+TEST_P(Stores, PerGoalValuesAreKeptApart) {
+  auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
   store->record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target"},
@@ -128,19 +167,17 @@ TEST(Store, PerGoalValuesAreKeptApart) {
 
 // An id a deleted agent had (in a dashboard tab, a script) never addresses a newer agent,
 // not even the last one's after a restart.
-TEST(Store, AgentIdsAreNeverReused) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, AgentIdsAreNeverReused) {
   std::int64_t first = 0, second = 0;
   {
-    auto store = open_store(path);
+    auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     first = store->create_agent(new_agent()).id;
     second = store->create_agent(new_agent()).id;
     EXPECT_GT(second, first);
     EXPECT_TRUE(store->delete_agent(second));
   }
-  auto store = open_store(path);
+  auto store = open();
   const auto third = store->create_agent(new_agent()).id;
   EXPECT_GT(third, second) << "the deleted agent's id is not handed out again";
   EXPECT_TRUE(store->delete_agent(first));
@@ -150,22 +187,18 @@ TEST(Store, AgentIdsAreNeverReused) {
 
 // A file from before migration 3 (user_version 2, no id counter) keeps its agents and their
 // ids, and new agents follow the highest id it had.
-TEST(Store, MigrationThreeKeepsExistingAgents) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, MigrationThreeKeepsExistingAgents) {
   std::int64_t kept = 0;
   {
-    auto store = open_store(path);
+    auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     (void)store->create_agent(new_agent());
     kept = store->create_agent(new_agent()).id;
     store->record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
   }
-  {
-    Database db(path);  // back to version 2, as a daemon before this change left the file
-    db.execute("DROP TABLE counters; PRAGMA user_version = 2");
-  }
-  auto store = open_store(path);
+  // Back to version 2, as a daemon before this change left the database.
+  behind_its_back("DROP TABLE counters; PRAGMA user_version = 2", "DROP TABLE counters; UPDATE schema_version SET version = 2");
+  auto store = open();
   EXPECT_EQ(store->schema_version(), 4);
   ASSERT_TRUE(store->agent(kept));
   EXPECT_EQ(store->episode_count(kept, std::nullopt), 1);
@@ -174,54 +207,49 @@ TEST(Store, MigrationThreeKeepsExistingAgents) {
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
-TEST(Store, AnAgentNeedsAKnownNetwork) {
-  auto store = open_store(":memory:");
+TEST_P(Stores, AnAgentNeedsAKnownNetwork) {
+  auto store = open();
   EXPECT_THROW(store->create_agent(new_agent()), std::runtime_error);
   EXPECT_TRUE(store->agents().empty()) << "the failed insert left nothing behind";
 }
 
 // Nor is a run's id, once its agent (and with it its runs) is deleted and the file reopened.
-TEST(Store, RunIdsAreNeverReused) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, RunIdsAreNeverReused) {
   std::int64_t last = 0;
   {
-    auto store = open_store(path);
+    auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     const auto id = store->create_agent(new_agent()).id;
     (void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""});
     last = store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id;
     EXPECT_TRUE(store->delete_agent(id));
   }
-  auto store = open_store(path);
+  auto store = open();
   const auto id = store->create_agent(new_agent()).id;
   EXPECT_GT(store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last);
 }
 
 // A file from before migration 4 (no run id counter) goes on after the highest run id it has.
-TEST(Store, MigrationFourFollowsTheRunsThere) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, MigrationFourFollowsTheRunsThere) {
   std::int64_t agent = 0, last = 0;
   {
-    auto store = open_store(path);
+    auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     agent = store->create_agent(new_agent()).id;
     for (int i = 0; i < 3; ++i)
       last = store->create_run({0, agent, RunMode::train, Pace::max, 1, 0, RunStatus::completed, "", "", ""}).id;
   }
-  {
-    Database db(path);  // back to version 3, as a daemon before this change left the file
-    db.execute("DELETE FROM counters WHERE name = 'run_id'; PRAGMA user_version = 3");
-  }
-  auto store = open_store(path);
+  // Back to version 3, as a daemon before this change left the database.
+  behind_its_back("DELETE FROM counters WHERE name = 'run_id'; PRAGMA user_version = 3",
+                  "DELETE FROM counters WHERE name = 'run_id'; UPDATE schema_version SET version = 3");
+  auto store = open();
   EXPECT_EQ(store->schema_version(), 4);
   EXPECT_EQ(store->run_count(agent), 3);
   EXPECT_EQ(store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last + 1);
 }
 
 // Each name reads back as what wrote it, and nothing else is one.
-TEST(Store, RunNamesRoundTrip) {
+TEST(StoreNames, RunNamesRoundTrip) {
   for (auto s : {RunStatus::queued, RunStatus::running, RunStatus::completed, RunStatus::cancelled,
                  RunStatus::interrupted, RunStatus::failed})
     EXPECT_EQ(run_status_from_string(to_string(s)), s);
@@ -234,18 +262,14 @@ TEST(Store, RunNamesRoundTrip) {
   EXPECT_FALSE(is_final(RunStatus::queued));
 }
 
-}  // namespace
-
 // Priority changes from many threads at once are committed in groups: every change holds, each
 // agent ends at the last one its thread wrote, and the file is sound across a reopen.
-TEST(Store, ConcurrentPriorityChangesAllHold) {
-  sanrl::test::TempDir dir;
-  const auto path = dir.path() + "/sanrl.db";
+TEST_P(Stores, ConcurrentPriorityChangesAllHold) {
   constexpr std::size_t k_threads = 8;
   constexpr int k_changes = 50;
   std::vector<std::int64_t> ids;
   {
-    auto store = open_store(path);
+    auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     for (std::size_t t = 0; t < k_threads; ++t) ids.push_back(store->create_agent(new_agent()).id);
     std::vector<std::thread> writers;
@@ -257,7 +281,53 @@ TEST(Store, ConcurrentPriorityChangesAllHold) {
     for (std::size_t t = 0; t < k_threads; ++t)
       EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], static_cast<int>(t) * 1000 + k_changes) << "agent " << ids[t];
   }
-  auto store = open_store(path);
+  auto store = open();
   for (std::size_t t = 0; t < k_threads; ++t) EXPECT_EQ(store->agent(ids[t])->priorities["reach_target"], static_cast<int>(t) * 1000 + k_changes);
   EXPECT_EQ(store->integrity_check(), "ok");
 }
+
+// A double goes in and comes back bit for bit (PostgreSQL's text form is the shortest exact one).
+TEST_P(Stores, ValuesComeBackBitForBit) {
+  auto store = open();
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const std::vector<double> values = {0.1 + 0.2, -1.0 / 3, 5e-324, 1e-300, 123456789.123456789, 2.0 / 3 * 1e17};
+  auto e = episode(id, 0, std::nullopt);
+  e.reward = values[0];
+  e.duration = values[1];
+  std::vector<QValueRecord> q;
+  for (std::size_t i = 0; i < values.size(); ++i) q.push_back({"[]", "m" + std::to_string(i), values[i], ""});
+  store->record_episode(e, q);
+  const auto back = store->episodes(id, std::nullopt, 0, 10).at(0);
+  EXPECT_EQ(back.reward, values[0]);
+  EXPECT_EQ(back.duration, values[1]);
+  const auto stored = store->q_values(id);
+  ASSERT_EQ(stored.size(), values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    EXPECT_EQ(stored[i].module, "m" + std::to_string(i));
+    EXPECT_EQ(stored[i].value, values[i]) << stored[i].module;
+  }
+}
+
+// What a user gets when the database is not there: libpq's reason, the URI without its password.
+TEST(PostgresStore, ConnectionProblemsAreNamed) {
+  sanrl::test::TempPostgresDatabase server;
+  try {
+    (void)open_store(server.uri_of("no_such_database"));
+    ADD_FAILURE() << "a missing database opened";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("database \"no_such_database\" does not exist"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)open_store("postgresql://127.0.0.1:1/x?connect_timeout=5"), std::runtime_error);
+  EXPECT_EQ(redacted_uri("postgresql://ann:s3cret@db.example:5432/sanrl"), "postgresql://ann:***@db.example:5432/sanrl");
+  EXPECT_EQ(redacted_uri("postgres://db/sanrl?user=ann&password=s3cret&sslmode=require"),
+            "postgres://db/sanrl?user=ann&password=***&sslmode=require");
+  EXPECT_EQ(redacted_uri("postgresql://ann@db/sanrl"), "postgresql://ann@db/sanrl");
+  EXPECT_TRUE(is_postgres_uri("postgres://db/x"));
+  EXPECT_FALSE(is_postgres_uri("postgresql.db")) << "a file name is a SQLite path";
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, Stores, testing::Values("sqlite", "postgres"),
+                         [](const testing::TestParamInfo<std::string>& p) { return p.param; });
+
+}  // namespace

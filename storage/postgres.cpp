@@ -1,0 +1,131 @@
+#include "storage/postgres.hpp"
+
+#include <libpq-fe.h>
+
+#include <charconv>
+#include <cstdlib>
+#include <system_error>
+
+namespace sanrl::storage {
+namespace {
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+PgParam::PgParam(std::int64_t value) : text_(std::to_string(value)) {}
+
+PgParam::PgParam(double value) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, value);  // shortest exact
+  text_ = std::string(buf, ec == std::errc() ? end : buf);
+}
+
+void PgResult::Clear::operator()(pg_result* r) const { PQclear(r); }
+int PgResult::rows() const { return PQntuples(r_.get()); }
+bool PgResult::is_null(int row, int column) const { return PQgetisnull(r_.get(), row, column) != 0; }
+std::string PgResult::text(int row, int column) const {
+  return {PQgetvalue(r_.get(), row, column), static_cast<std::size_t>(PQgetlength(r_.get(), row, column))};
+}
+std::int64_t PgResult::int64(int row, int column) const {
+  const char* v = PQgetvalue(r_.get(), row, column);
+  std::int64_t out = 0;
+  std::from_chars(v, v + PQgetlength(r_.get(), row, column), out);
+  return out;
+}
+double PgResult::real(int row, int column) const {
+  const char* v = PQgetvalue(r_.get(), row, column);
+  double out = 0;
+  std::from_chars(v, v + PQgetlength(r_.get(), row, column), out);
+  return out;
+}
+std::int64_t PgResult::affected() const {
+  const char* n = PQcmdTuples(r_.get());
+  return *n ? std::strtoll(n, nullptr, 10) : 0;
+}
+
+void PgConnection::Finish::operator()(pg_conn* c) const { PQfinish(c); }
+
+PgConnection::PgConnection(const std::string& uri, const std::string& password) {
+  // expand_dbname: the first "dbname" is the whole URI; a password given here wins over one in it.
+  const char* keys[] = {"dbname", password.empty() ? nullptr : "password", nullptr};
+  const char* values[] = {uri.c_str(), password.empty() ? nullptr : password.c_str(), nullptr};
+  conn_.reset(PQconnectdbParams(keys, values, /*expand_dbname=*/1));
+  if (!conn_) throw PostgresError("", "PostgreSQL at " + redacted_uri(uri) + ": out of memory");
+  if (PQstatus(conn_.get()) != CONNECTION_OK)
+    throw PostgresError("", "PostgreSQL at " + redacted_uri(uri) + ": " + trimmed(PQerrorMessage(conn_.get())));
+  // Notices (an IF NOT EXISTS that found the table) are not the daemon's log.
+  PQsetNoticeProcessor(conn_.get(), [](void*, const char*) {}, nullptr);
+}
+
+PgResult PgConnection::check(pg_result* r, std::string_view sql) const {
+  PgResult result(r);
+  const auto status = PQresultStatus(r);
+  if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) return result;
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  std::string what = r ? PQresultErrorMessage(r) : "";
+  if (what.empty()) what = PQerrorMessage(conn_.get());
+  throw PostgresError(state ? state : "", "PostgreSQL: " + trimmed(what) + " (in: " + std::string(sql.substr(0, 80)) + ")");
+}
+
+PgResult PgConnection::prepared(std::string_view sql, const std::vector<PgParam>& params) {
+  auto it = statements_.find(std::string(sql));
+  if (it == statements_.end()) {
+    const std::string name = "s" + std::to_string(statements_.size() + 1);
+    check(PQprepare(conn_.get(), name.c_str(), std::string(sql).c_str(), 0, nullptr), sql);
+    it = statements_.emplace(std::string(sql), name).first;
+  }
+  std::vector<const char*> values;
+  values.reserve(params.size());
+  for (const auto& p : params) values.push_back(p.c_str());
+  return check(PQexecPrepared(conn_.get(), it->second.c_str(), static_cast<int>(values.size()), values.data(), nullptr,
+                              nullptr, 0),
+               sql);
+}
+
+PgResult PgConnection::execute(std::string_view sql) { return check(PQexec(conn_.get(), std::string(sql).c_str()), sql); }
+
+PgTransaction::PgTransaction(PgConnection& c) : c_(c) { c_.execute("BEGIN"); }
+PgTransaction::~PgTransaction() {
+  if (done_) return;
+  try {
+    c_.execute("ROLLBACK");
+  } catch (...) {  // the connection is gone: the server has rolled it back itself
+  }
+}
+void PgTransaction::commit() {
+  c_.execute("COMMIT");
+  done_ = true;
+}
+
+bool is_postgres_uri(std::string_view location) {
+  return location.starts_with("postgresql://") || location.starts_with("postgres://");
+}
+
+std::string redacted_uri(std::string_view uri) {
+  std::string out(uri);
+  // user:password@ in the authority.
+  const auto scheme = out.find("://");
+  if (scheme != std::string::npos) {
+    const auto start = scheme + 3;
+    const auto end = out.find_first_of("/?", start);
+    const auto at = out.rfind('@', end == std::string::npos ? out.size() : end);
+    if (at != std::string::npos && at >= start) {
+      const auto colon = out.find(':', start);
+      if (colon != std::string::npos && colon < at) out.replace(colon + 1, at - colon - 1, "***");
+    }
+  }
+  // password=... among the query parameters.
+  for (auto p = out.find("password="); p != std::string::npos; p = out.find("password=", p + 1)) {
+    if (p > 0 && out[p - 1] != '?' && out[p - 1] != '&') continue;
+    const auto value = p + 9;
+    const auto end = out.find('&', value);
+    out.replace(value, (end == std::string::npos ? out.size() : end) - value, "***");
+  }
+  return out;
+}
+
+}  // namespace sanrl::storage

@@ -1,0 +1,47 @@
+#include "tests/support/postgres.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <stdexcept>
+
+#include "storage/postgres.hpp"
+
+namespace sanrl::test {
+namespace {
+
+std::string admin_uri() {
+  const char* file = std::getenv("SANRL_TEST_POSTGRES_FILE");
+  if (!file) throw std::runtime_error("SANRL_TEST_POSTGRES_FILE is not set: run the tests through ctest, which starts PostgreSQL");
+  std::ifstream in(file);
+  std::string uri;
+  if (!std::getline(in, uri) || uri.empty())
+    throw std::runtime_error(std::string("no PostgreSQL URI in ") + file + " (did tests/support/postgres.sh start fail?)");
+  return uri;
+}
+
+}  // namespace
+
+TempPostgresDatabase::TempPostgresDatabase() : admin_(admin_uri()) {
+  static std::atomic<int> count{0};
+  name_ = "sanrl_test_" + std::to_string(::getpid()) + "_" + std::to_string(count++);
+  storage::PgConnection(admin_).execute("CREATE DATABASE " + name_);
+  uri_ = uri_of(name_);
+}
+
+TempPostgresDatabase::~TempPostgresDatabase() {
+  try {
+    storage::PgConnection(admin_).execute("DROP DATABASE IF EXISTS " + name_ + " WITH (FORCE)");
+  } catch (...) {  // the server stops with the tests anyway
+  }
+}
+
+std::string TempPostgresDatabase::uri_of(const std::string& database) const {
+  std::string uri = admin_;
+  uri.replace(uri.find("/postgres?"), 10, "/" + database + "?");
+  return uri;
+}
+
+}  // namespace sanrl::test

@@ -1,0 +1,25 @@
+#pragma once
+// A database of its own on the tests' PostgreSQL server (tests/support/postgres.sh, started by
+// CTest before the tests that need it; the file SANRL_TEST_POSTGRES_FILE names holds its URI).
+#include <string>
+
+namespace sanrl::test {
+
+class TempPostgresDatabase {
+ public:
+  // Creates a fresh, empty database; throws with the reason when there is no server.
+  TempPostgresDatabase();
+  ~TempPostgresDatabase();  // drops it
+  TempPostgresDatabase(const TempPostgresDatabase&) = delete;
+  TempPostgresDatabase& operator=(const TempPostgresDatabase&) = delete;
+  // postgresql:///NAME?host=...&user=...: what --db or open_store takes.
+  [[nodiscard]] const std::string& uri() const { return uri_; }
+  [[nodiscard]] const std::string& name() const { return name_; }
+  // The same server's URI for a database that does not exist.
+  [[nodiscard]] std::string uri_of(const std::string& database) const;
+
+ private:
+  std::string admin_, name_, uri_;
+};
+
+}  // namespace sanrl::test
