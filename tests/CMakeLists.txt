@@ -79,6 +79,16 @@ add_dependencies(bridge_tests sanrld sanrl-simbot)
 gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS bridge)
 gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180)
 
+# sanrld on the real PostgreSQL (the fixture above): what it keeps across a kill, the same
+# values as on SQLite, and its start-up errors.
+add_executable(postgres_tests api/postgres_test.cpp support/daemon.cpp)
+target_link_libraries(postgres_tests PRIVATE sanrl_test_support Threads::Threads nlohmann_json::nlohmann_json
+                                             GTest::gtest_main sanrl_options)
+target_compile_definitions(postgres_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
+add_dependencies(postgres_tests sanrld)
+gtest_discover_tests(postgres_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 FIXTURES_REQUIRED postgres
+                     ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
+
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests
   cli/spread_test.cpp

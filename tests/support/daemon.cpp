@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -76,7 +77,9 @@ int poll_exit(int pid, int& exit_code) {
 }  // namespace
 
 Daemon::Daemon(const std::string& db, std::vector<std::string> extra) {
-  log_ = db + ".log." + std::to_string(::getpid()) + "." + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+  // Beside a SQLite file; a PostgreSQL database's daemon logs into the temp directory.
+  const std::string log_base = db.starts_with("postgres") ? (std::filesystem::temp_directory_path() / "sanrld-pg").string() : db;
+  log_ = log_base + ".log." + std::to_string(::getpid()) + "." + std::to_string(reinterpret_cast<std::uintptr_t>(this));
   std::vector<std::string> argv = {SANRLD, "--listen", "127.0.0.1:0", "--db", db, "--log-level", "debug"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   pid_ = spawn_logged(argv, log_);
@@ -87,6 +90,11 @@ Daemon::~Daemon() {
   if (running()) {
     ::kill(pid_, SIGKILL);
     wait(std::chrono::seconds(5));
+  }
+  // A SQLite daemon's log goes with its temporary directory; a PostgreSQL one's is removed here.
+  if (log_.starts_with((std::filesystem::temp_directory_path() / "sanrld-pg.log.").string())) {
+    std::error_code ignored;
+    std::filesystem::remove(log_, ignored);
   }
 }
 
