@@ -108,6 +108,16 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
   EXPECT_EQ(no_file.exit_code, 2);
   EXPECT_NE(no_file.err.find("--db-password-file: cannot read"), std::string::npos) << no_file.err;
 
+  // A password from --db-password-file: a wrong one is named, the right one serves.
+  const auto as_role = pg.own_by_password_role();
+  const auto wrong = start({"--db", as_role, "--db-password-file", dir.write("wrong", "not-it\n")});
+  EXPECT_EQ(wrong.exit_code, 2);
+  EXPECT_NE(wrong.err.find("password authentication failed for user \"sanrl_password\""), std::string::npos) << wrong.err;
+  {
+    Daemon right(as_role, {"--db-password-file", dir.write("right", TempPostgresDatabase::password() + "\n")});
+    EXPECT_EQ(right.post("/v1/agents", k_agent).status, 201);
+  }
+
   // One daemon per database until replicas share runs.
   Daemon first(pg.uri());
   const auto second = start({"--db", pg.uri()});

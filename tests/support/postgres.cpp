@@ -12,15 +12,21 @@
 namespace sanrl::test {
 namespace {
 
-std::string admin_uri() {
+std::string state_file() {
   const char* file = std::getenv("SANRL_TEST_POSTGRES_FILE");
   if (!file) throw std::runtime_error("SANRL_TEST_POSTGRES_FILE is not set: run the tests through ctest, which starts PostgreSQL");
-  std::ifstream in(file);
-  std::string uri;
-  if (!std::getline(in, uri) || uri.empty())
-    throw std::runtime_error(std::string("no PostgreSQL URI in ") + file + " (did tests/support/postgres.sh start fail?)");
-  return uri;
+  return file;
 }
+
+std::string first_line(const std::string& file) {
+  std::ifstream in(file);
+  std::string line;
+  if (!std::getline(in, line) || line.empty())
+    throw std::runtime_error("nothing in " + file + " (did tests/support/postgres.sh start fail?)");
+  return line;
+}
+
+std::string admin_uri() { return first_line(state_file()); }
 
 }  // namespace
 
@@ -43,5 +49,14 @@ std::string TempPostgresDatabase::uri_of(const std::string& database) const {
   uri.replace(uri.find("/postgres?"), 10, "/" + database + "?");
   return uri;
 }
+
+std::string TempPostgresDatabase::own_by_password_role() const {
+  storage::PgConnection(admin_).execute("ALTER DATABASE " + name_ + " OWNER TO sanrl_password");
+  std::string uri = uri_;
+  uri.replace(uri.find("user=sanrl"), 10, "user=sanrl_password");
+  return uri;
+}
+
+std::string TempPostgresDatabase::password() { return first_line(state_file() + ".password"); }
 
 }  // namespace sanrl::test

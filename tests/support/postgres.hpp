@@ -15,8 +15,12 @@ class TempPostgresDatabase {
   // postgresql:///NAME?host=...&user=...: what --db or open_store takes.
   [[nodiscard]] const std::string& uri() const { return uri_; }
   [[nodiscard]] const std::string& name() const { return name_; }
-  // The same server's URI for a database that does not exist.
+  // The same server's URI for another database.
   [[nodiscard]] std::string uri_of(const std::string& database) const;
+  // This database handed to the server's role that logs in with a password (sanrl_password),
+  // and its URI as that role; the password is password().
+  [[nodiscard]] std::string own_by_password_role() const;
+  [[nodiscard]] static std::string password();
 
  private:
   std::string admin_, name_, uri_;

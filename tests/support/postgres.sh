@@ -26,7 +26,7 @@ stop() {  # the server of a state file, if any (a run killed before its cleanup 
   [ -f "$state.dir" ] || return 0
   local dir; dir=$(cat "$state.dir")
   if [ -d "$dir/data" ]; then as_user "$bin/pg_ctl" -D "$dir/data" -m immediate -w stop >/dev/null 2>&1 || true; fi
-  rm -rf "$dir" "$state" "$state.dir"
+  rm -rf "$dir" "$state" "$state.dir" "$state.password"
 }
 
 case "$command" in
@@ -38,10 +38,16 @@ case "$command" in
     [ "$(id -u)" -eq 0 ] && chown "$user" "$dir"
     as_user "$bin/initdb" -D "$dir/data" -U sanrl -A trust -E UTF8 --locale=C.UTF-8 --no-sync >"$dir/initdb.log" 2>&1 ||
       { cat "$dir/initdb.log" >&2; exit 1; }
+    # The tests' own role needs no password; any other role logs in with one (scram), so a
+    # test can give a wrong one: sanrl_password, whose password is in the file STATE.password.
+    printf 'local all sanrl trust\nlocal all all scram-sha-256\n' >"$dir/data/pg_hba.conf"
     as_user "$bin/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
       -o "-c listen_addresses='' -k $dir -c max_connections=300 -c fsync=off" start >/dev/null ||
       { cat "$dir/server.log" >&2; exit 1; }
     echo "postgresql:///postgres?host=$dir&user=sanrl" >"$state"
+    password=$(od -An -N12 -tx1 /dev/urandom | tr -d ' \n')
+    as_user "$bin/psql" -q -h "$dir" -U sanrl -d postgres -c "CREATE ROLE sanrl_password LOGIN PASSWORD '$password'"
+    echo "$password" >"$state.password"
     echo "postgres.sh: PostgreSQL $("$bin/postgres" --version | awk '{print $3}') on $dir (as $user)"
     ;;
   stop)
