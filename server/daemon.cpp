@@ -35,7 +35,7 @@ struct Config {
   std::string listen = "127.0.0.1:8080";
   std::string db = "sanrl.db";
   std::string token_file;
-  unsigned threads = 2;
+  long long threads = 2;  // read signed: program_options reads "-4294967295" into an unsigned as 1
   std::string log_level = "info";
   std::string config_file;
   std::string web_dir;
@@ -225,7 +225,8 @@ int run_daemon(const std::vector<std::string>& args) {
       throw UsageError(std::string("--db: ") + e.what());
     }
     api::Metrics metrics;
-    WorkerPool workers(c.threads);
+    const auto threads_n = static_cast<unsigned>(c.threads);
+    WorkerPool workers(threads_n);
     StreamLimits stream_limits;
     stream_limits.timeout = std::chrono::duration_cast<StreamClock::duration>(std::chrono::duration<double>(c.stream_timeout));
     auto streams = std::make_shared<shared_state>(stream_limits);
@@ -233,7 +234,7 @@ int run_daemon(const std::vector<std::string>& args) {
     api::WorldKinds worlds;
     worlds.add(robot_bridge::robot_world_kind());
     api::AgentHost host(*store, workers, *streams, metrics, worlds);
-    host.set_split_options({.workers = c.threads});  // a test run splits over at most the pool's workers
+    host.set_split_options({.workers = threads_n});  // a test run splits over at most the pool's workers
     host.set_logger([](std::string_view severity, const std::string& line) {
       log(severity == "warn" ? LogLevel::warn : severity == "error" ? LogLevel::error : severity == "debug" ? LogLevel::debug
                                                                                                      : LogLevel::info,
@@ -273,7 +274,7 @@ int run_daemon(const std::vector<std::string>& args) {
     });
 
     std::vector<std::thread> threads;
-    for (unsigned i = 1; i < c.threads; ++i) threads.emplace_back([&] { ioc.run(); });
+    for (unsigned i = 1; i < threads_n; ++i) threads.emplace_back([&] { ioc.run(); });
     ioc.run();
     for (auto& t : threads) t.join();
     if (stopper.joinable()) stopper.join();

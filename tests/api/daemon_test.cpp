@@ -569,6 +569,11 @@ TEST(Daemon, CommandLine) {
   const auto sync = sanrl::test::run_process({SANRLD, "--synchronous", "sometimes"});
   EXPECT_EQ(sync.exit_code, 2);
   EXPECT_NE(sync.err.find("--synchronous: expected normal or full"), std::string::npos) << sync.err;
+  for (const char* n : {"0", "257", "-1", "-4294967295"}) {  // the last wraps to 1 if read unsigned
+    const auto threads = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:0", "--db", ":memory:", "--threads", n});
+    EXPECT_EQ(threads.exit_code, 2) << n;
+    EXPECT_NE(threads.err.find("--threads: must be between 1 and 256"), std::string::npos) << n << ": " << threads.err;
+  }
 }
 
 // With --synchronous full a change is kept as with the default, and many agents are listed a
