@@ -16,6 +16,10 @@ constexpr unsigned k_essential = bit(api::FrameKind::priorities) | bit(api::Fram
 
 bool essential(api::FrameKind kind) { return (bit(kind) & k_essential) != 0; }
 
+void wake_all(const std::vector<std::shared_ptr<StreamSubscriber>>& woken) {
+  if (!woken.empty()) woken.front()->wake_all(woken);
+}
+
 // The first element of a seq-ordered deque at or after seq.
 template <class Deque, class Seq>
 auto from(Deque& d, std::uint64_t seq, Seq seq_of) {
@@ -314,7 +318,7 @@ void StreamChannel::publish(api::Frame frame, StreamClock::time_point now) {
     wake(static_cast<int>(kind), woken);
     trim();
   }
-  for (const auto& s : woken) s->wake();
+  wake_all(woken);
 }
 
 void StreamChannel::trim() {
@@ -561,7 +565,7 @@ StreamChannel::Next StreamChannel::next(Id id, StreamClock::time_point now) {
     if (!out.frame && !out.batch) out.more = false;
     if (!out.more) wait(c, id, now, out);
   }
-  for (const auto& w : woken) w->wake();
+  wake_all(woken);
   return out;
 }
 
@@ -592,7 +596,7 @@ StreamChannel::Next StreamChannel::drain(Id id) {
     c.items.pop_front();
     out.more = !c.items.empty();
   }
-  for (const auto& w : woken) w->wake();
+  wake_all(woken);
   return out;
 }
 
@@ -607,7 +611,7 @@ void StreamChannel::end(const std::string& reason) {
       if (auto sub = c.subscriber.lock()) woken.push_back(std::move(sub));
     }
   }
-  for (const auto& w : woken) w->wake();
+  wake_all(woken);
 }
 
 // The frame to send now, taken from the client's queue or the latest tick and decision.
