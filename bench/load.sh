@@ -5,6 +5,7 @@
 # (frame latency), and client churn with REST load and training (the daemon must keep
 # answering and exit 0 on SIGTERM).
 #   bash bench/load.sh [build dir, default build/release]
+# (bench/stream_latency.sh runs the real-time section alone: the P6 figure, in about 15 s.)
 # The database goes in $BENCH_TMP (default /dev/shm when it exists): on a disk, the run's own
 # writes vary more than what the stream costs.
 set -euo pipefail
@@ -65,9 +66,9 @@ print(f"last phase: {w['frames_per_s']} frames/s to the clients, by type {w['by_
 PY
 echo "stream clients closed so far: $(closed)"
 
-echo "== 500 default-subscription clients of a real-time run (10 s)"
+echo "== 500 default-subscription clients of a real-time run (10 s; latency after the first second)"
 start_run test 100 realtime
-"$ws" --port "$port" --clients 500 --seconds 10 --threads 2 | tee "$dir/ws.json" | json '"frames/s", d["frames_per_s"], "latency ms", d["latency_ms"], "closed", d["closed_count"]'
+"$ws" --port "$port" --clients 500 --seconds 10 --threads 2 --warmup 1 | tee "$dir/ws.json" | json '"frames/s", d["frames_per_s"], "latency ms", d["latency_ms"], "closed", d["closed_count"]'
 stop_run
 
 echo "== churn, 60 s: 100 clients dropping and reconnecting, REST load (wrk, 1,000/s), max-pace training"
