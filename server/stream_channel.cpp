@@ -16,10 +16,6 @@ constexpr unsigned k_essential = bit(api::FrameKind::priorities) | bit(api::Fram
 
 bool essential(api::FrameKind kind) { return (bit(kind) & k_essential) != 0; }
 
-void wake_all(const std::vector<std::shared_ptr<StreamSubscriber>>& woken) {
-  if (!woken.empty()) woken.front()->wake_all(woken);
-}
-
 // The first element of a seq-ordered deque at or after seq.
 template <class Deque, class Seq>
 auto from(Deque& d, std::uint64_t seq, Seq seq_of) {
@@ -318,7 +314,7 @@ void StreamChannel::publish(api::Frame frame, StreamClock::time_point now) {
     wake(static_cast<int>(kind), woken);
     trim();
   }
-  wake_all(woken);
+  for (const auto& s : woken) s->wake();
 }
 
 void StreamChannel::trim() {
@@ -565,7 +561,7 @@ StreamChannel::Next StreamChannel::next(Id id, StreamClock::time_point now) {
     if (!out.frame && !out.batch) out.more = false;
     if (!out.more) wait(c, id, now, out);
   }
-  wake_all(woken);
+  for (const auto& w : woken) w->wake();
   return out;
 }
 
@@ -596,7 +592,7 @@ StreamChannel::Next StreamChannel::drain(Id id) {
     c.items.pop_front();
     out.more = !c.items.empty();
   }
-  wake_all(woken);
+  for (const auto& w : woken) w->wake();
   return out;
 }
 
@@ -611,7 +607,7 @@ void StreamChannel::end(const std::string& reason) {
       if (auto sub = c.subscriber.lock()) woken.push_back(std::move(sub));
     }
   }
-  wake_all(woken);
+  for (const auto& w : woken) w->wake();
 }
 
 // The frame to send now, taken from the client's queue or the latest tick and decision.

@@ -22,7 +22,6 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <span>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -41,12 +40,6 @@ class StreamSubscriber {
   // subscriber calls next(); close() ends it (the daemon is stopping).
   virtual void wake() = 0;
   virtual void close() = 0;
-  // Wakes these subscribers, this one among them: the channel calls it, like wake(), on the
-  // first of those one frame woke (a tick can wake hundreds). One by one unless a subscriber
-  // can do it in fewer hops.
-  virtual void wake_all(std::span<const std::shared_ptr<StreamSubscriber>> woken) {
-    for (const auto& s : woken) s->wake();
-  }
 };
 
 struct StreamLimits {

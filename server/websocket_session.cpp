@@ -80,45 +80,12 @@ void websocket_session::on_read(beast::error_code ec, std::size_t) {
 }
 
 void websocket_session::wake() {
-  net::post(ws_.get_executor(), [self = shared_from_this()] { self->on_wake(); });
-}
-
-// A frame that hundreds of clients wait for (each tick of a watched run): rather than a
-// handler per client posted from the run thread, each through its strand and the scheduler's
-// queue, one handler per k_batch clients, which runs each client's pump at once on its strand
-// when the strand is free (dispatch), and the clients' batches spread over the network threads.
-// About a tenth of the daemon's work per frame per client.
-void websocket_session::wake_all(std::span<const std::shared_ptr<StreamSubscriber>> woken) {
-  constexpr std::size_t k_batch = 32;
-  const auto executor = ws_.get_executor();
-  const auto* strand = executor.target<net::strand<net::io_context::executor_type>>();
-  if (strand == nullptr) {
-    for (const auto& s : woken) s->wake();
-    return;
-  }
-  std::vector<std::shared_ptr<websocket_session>> batch;
-  auto flush = [&] {
-    net::post(strand->get_inner_executor(), [batch = std::move(batch)] {
-      for (const auto& s : batch) net::dispatch(s->ws_.get_executor(), [s] { s->on_wake(); });
-    });
-    batch = {};
-  };
-  for (const auto& s : woken) {
-    if (auto session = std::dynamic_pointer_cast<websocket_session>(s)) {
-      batch.push_back(std::move(session));
-      if (batch.size() == k_batch) flush();
-    } else {
-      s->wake();
-    }
-  }
-  if (!batch.empty()) flush();
-}
-
-void websocket_session::on_wake() {
-  if (writing_)
-    woken_ = true;  // asked again once the write is done
-  else
-    pump();
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->writing_)
+      self->woken_ = true;  // asked again once the write is done
+    else
+      self->pump();
+  });
 }
 
 // Asks the channel for the next frame and writes it; or waits for the time a rate names,

@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <span>
 #include <string>
 
 #include "api/metrics.hpp"
@@ -29,8 +28,6 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   void run(http::request<http::string_body> request);
   // Thread-safe: the channel has a frame this client may send now.
   void wake() override;
-  // Thread-safe: wakes these clients of one frame together (see the definition).
-  void wake_all(std::span<const std::shared_ptr<StreamSubscriber>> woken) override;
   // Thread-safe: the daemon is stopping.
   void close() override;
 
@@ -38,7 +35,6 @@ class websocket_session : public std::enable_shared_from_this<websocket_session>
   void on_accept(beast::error_code ec);
   void do_read();
   void on_read(beast::error_code ec, std::size_t bytes);
-  void on_wake();
   void pump();
   void on_retry(beast::error_code ec);
   void retry_at(StreamClock::time_point at, StreamClock::time_point now);
