@@ -6,7 +6,7 @@
 # Also the CPU the daemon and the load generator spent per frame, steadier than the latency
 # on a shared machine. Latency is of the frames after the first WARMUP s (default 1: the
 # clients connecting). STREAM_LATENCY_RUNS=3 repeats the measure on the same daemon.
-# WS_THREADS (default 2), SANRLD and WS_LOAD (binaries to compare) change what is run.
+# WS_THREADS (default 2), SANRLD and WS_LOAD (binaries to compare), PIN=1 change what is run.
 # PERF=1 records the daemon and the load generator (perf record; PERF_CALLGRAPH, default -g;
 # PERF_SECONDS, default 5) during the first measure, into $PERF_DIR (default /tmp/stream_latency_perf).
 set -euo pipefail
@@ -17,7 +17,10 @@ runs=${STREAM_LATENCY_RUNS:-1}
 tmp=${BENCH_TMP:-$( [ -d /dev/shm ] && echo /dev/shm || echo /tmp )}
 dir=$(mktemp -d -p "$tmp")
 trap 'kill $(cat "$dir/pid") 2>/dev/null || true; rm -rf "$dir"' EXIT
-timeout 120 "${SANRLD:-$build/server/sanrld}" --listen 127.0.0.1:0 --db "$dir/sanrl.db" --threads 2 2>"$dir/log" &
+# PIN=1: the daemon on CPU 0, the load generator on CPU 1 (how much their sharing costs).
+pin_daemon=() pin_load=()
+[ "${PIN:-0}" = 1 ] && pin_daemon=(taskset -c 0) pin_load=(taskset -c 1)
+timeout 120 "${pin_daemon[@]}" "${SANRLD:-$build/server/sanrld}" --listen 127.0.0.1:0 --db "$dir/sanrl.db" --threads 2 2>"$dir/log" &
 echo $! >"$dir/pid"
 for _ in $(seq 100); do grep -q 'listening on' "$dir/log" 2>/dev/null && break; sleep 0.05; done
 port=$(grep -o 'listening on 127.0.0.1:[0-9]*' "$dir/log" | cut -d: -f2)
@@ -32,7 +35,7 @@ cpu() { awk '{print $14 + $15}' "/proc/$1/stat"; }  # user + system, in clock ti
 hz=$(getconf CLK_TCK)
 for i in $(seq "$runs"); do
   c0=$(cpu "$daemon")
-  timeout $(( ${seconds%.*} + 30 )) "${WS_LOAD:-$build/bench/sanrl_ws_load}" --port "$port" --clients "$clients" \
+  timeout $(( ${seconds%.*} + 30 )) "${pin_load[@]}" "${WS_LOAD:-$build/bench/sanrl_ws_load}" --port "$port" --clients "$clients" \
     --seconds "$seconds" --threads "${WS_THREADS:-2}" --warmup "${WARMUP:-1}" >"$dir/ws.json" &
   w=$!
   if [ "${PERF:-0}" = 1 ] && [ "$i" = 1 ]; then
