@@ -19,8 +19,7 @@
 // socket itself (the opening handshake, then the server's frames, which are never masked),
 // one read per arrival, where a websocket::stream read twice per frame (the second finding
 // nothing). The threads share one io_context, so that a thread the machine preempts holds
-// back no client (an io_context per thread, tried, made the tail ten times worse on a loaded
-// machine). A frame's arrival is when the read that completed it returned.
+// back none of its clients. A frame's arrival is when the read that completed it returned.
 #include <algorithm>
 #include <charconv>
 #include <limits>
