@@ -117,6 +117,10 @@ class AgentHost {
   // An ended episode stored, counted and streamed (by whichever thread has the run's turn).
   void store_episode(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& e,
                      std::chrono::steady_clock::time_point& last_progress);
+  // Its row as stored; and, once stored, its counting and streaming.
+  storage::EpisodeRecord episode_record(const Hosted& h, const storage::RunRecord& run, const EpisodeOutcome& e) const;
+  void episode_stored(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& o, const storage::EpisodeRecord& e,
+                      std::chrono::steady_clock::time_point& last_progress);
   // A split test run: one job's slice of its episodes, and the storing of those ended, in order.
   void run_slice(const std::shared_ptr<SplitRun>& split);
   // Stores the ended episodes at the head of a split run in index order, until none is there

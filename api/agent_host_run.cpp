@@ -21,6 +21,8 @@
 namespace sanrl::api {
 namespace {
 using Clock = std::chrono::steady_clock;
+// At most this many ended episodes of a split run stored in one transaction.
+constexpr std::size_t k_store_batch = 256;
 }  // namespace
 
 // Watches a running episode: stream frames, real-time pacing, cancellation.
@@ -286,6 +288,15 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
 
 void AgentHost::store_episode(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& o,
                               Clock::time_point& last_progress) {
+  const auto e = episode_record(h, run, o);
+  const auto t0 = Clock::now();
+  store_.record_episode(e, o.changed);
+  metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
+  episode_stored(h, run, o, e, last_progress);
+}
+
+storage::EpisodeRecord AgentHost::episode_record(const Hosted& h, const storage::RunRecord& run,
+                                                 const EpisodeOutcome& o) const {
   const auto id = run.agent_id;
   const auto& network = h.net->network();
   const auto& result = o.result;
@@ -303,9 +314,13 @@ void AgentHost::store_episode(Hosted& h, storage::RunRecord& run, const EpisodeO
   e.decisions = static_cast<std::int64_t>(result.decisions);
   e.wasted_decisions = static_cast<std::int64_t>(result.wasted_decisions);
   e.ticks = static_cast<std::int64_t>(result.ticks);
-  const auto t0 = Clock::now();
-  store_.record_episode(e, o.changed);
-  metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
+  return e;
+}
+
+void AgentHost::episode_stored(Hosted& h, storage::RunRecord& run, const EpisodeOutcome& o,
+                               const storage::EpisodeRecord& e, Clock::time_point& last_progress) {
+  const auto id = run.agent_id;
+  const auto& result = o.result;
   metrics_.episode(id, o.mode_name);
   ++run.completed;
   {
@@ -474,26 +489,37 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
       commit.lock();
     }
     for (;;) {
-      EpisodeOutcome e;
+      // The ended episodes at the head, in index order, stored in one transaction: an episode
+      // of the paper map takes less time than a commit of its own.
+      std::vector<EpisodeOutcome> batch;
       {
         std::lock_guard lock(sr.mutex);
         if (sr.stop) break;
-        const auto it = sr.ended.find(sr.stored);
-        if (it == sr.ended.end()) break;
-        e = std::move(it->second);
-        sr.ended.erase(it);
+        for (auto it = sr.ended.find(sr.stored + static_cast<std::int64_t>(batch.size()));
+             it != sr.ended.end() && batch.size() < k_store_batch;
+             it = sr.ended.find(sr.stored + static_cast<std::int64_t>(batch.size()))) {
+          batch.push_back(std::move(it->second));
+          sr.ended.erase(it);
+        }
       }
+      if (batch.empty()) break;
+      std::vector<storage::Store::EpisodeWrite> writes;
+      writes.reserve(batch.size());
+      for (const auto& o : batch) writes.push_back({episode_record(*sr.h, sr.run, o), o.changed});
       try {
-        store_episode(*sr.h, sr.run, e, sr.last_progress);
+        const auto t0 = Clock::now();
+        store_.record_episodes(writes);
+        metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
       } catch (const std::exception& ex) {
         std::lock_guard lock(sr.mutex);
         sr.stop = true;
         if (sr.error.empty()) sr.error = ex.what();
         break;
       }
+      for (std::size_t i = 0; i < batch.size(); ++i) episode_stored(*sr.h, sr.run, batch[i], writes[i].episode, sr.last_progress);
       {
         std::lock_guard lock(sr.mutex);
-        ++sr.stored;
+        sr.stored += static_cast<std::int64_t>(batch.size());
         if (sr.parked > 0 && sr.next - sr.stored < sr.backlog / 2) unpark += std::exchange(sr.parked, 0);
       }
       if (until && Clock::now() >= *until) {

@@ -335,6 +335,18 @@ std::vector<QValueRecord> PostgresStore::q_values(std::int64_t agent_id) {
 void PostgresStore::record_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   std::lock_guard lock(mutex_);
   PgTransaction tx(db_);
+  write_episode(e, changed);
+  tx.commit();
+}
+
+void PostgresStore::record_episodes(std::span<const EpisodeWrite> episodes) {
+  std::lock_guard lock(mutex_);
+  PgTransaction tx(db_);
+  for (const auto& w : episodes) write_episode(w.episode, w.changed);
+  tx.commit();
+}
+
+void PostgresStore::write_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   db_.prepared(
       "INSERT INTO episodes (agent_id, idx, run_id, mode, reward, components, outcome, duration, priorities, "
       "decisions, wasted_decisions, ticks) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12)",
@@ -347,7 +359,6 @@ void PostgresStore::record_episode(const EpisodeRecord& e, const std::vector<QVa
         {e.agent_id, q.state, q.module, q.goal, q.value});
   db_.prepared("UPDATE agents SET episodes = $1 WHERE id = $2", {e.index + 1, e.agent_id});
   if (e.run_id) db_.prepared("UPDATE runs SET completed = completed + 1 WHERE id = $1", {*e.run_id});
-  tx.commit();
 }
 
 std::vector<EpisodeRecord> PostgresStore::episodes(std::int64_t agent_id, std::optional<RunMode> mode,

@@ -43,6 +43,7 @@ class PostgresStore final : public Store {
   std::vector<QValueRecord> q_values(std::int64_t agent_id) override;
 
   void record_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed) override;
+  void record_episodes(std::span<const EpisodeWrite> episodes) override;
   std::vector<EpisodeRecord> episodes(std::int64_t agent_id, std::optional<RunMode> mode, std::int64_t offset,
                                       std::int64_t limit) override;
   std::int64_t episode_count(std::int64_t agent_id, std::optional<RunMode> mode) override;
@@ -58,6 +59,8 @@ class PostgresStore final : public Store {
 
  private:
   void migrate();
+  // One episode's writes, inside the caller's transaction and under its lock.
+  void write_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed);
 
   std::mutex mutex_;
   PgConnection db_;

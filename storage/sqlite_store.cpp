@@ -341,6 +341,18 @@ std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {
 void SqliteStore::record_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
+  write_episode(e, changed);
+  tx.commit();
+}
+
+void SqliteStore::record_episodes(std::span<const EpisodeWrite> episodes) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  for (const auto& w : episodes) write_episode(w.episode, w.changed);
+  tx.commit();
+}
+
+void SqliteStore::write_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   auto insert_use = db_.prepared(
                    "INSERT INTO episodes (agent_id, idx, run_id, mode, reward, components, outcome, duration, "
                    "priorities, decisions, wasted_decisions, ticks) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -379,7 +391,6 @@ void SqliteStore::record_episode(const EpisodeRecord& e, const std::vector<QValu
     progress.bind(1, *e.run_id);
     progress.run();
   }
-  tx.commit();
 }
 
 namespace {

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -111,6 +112,13 @@ class Store {
   // One transaction: the episode row, the changed Q-values, the agent's episode count and
   // its run's progress.
   virtual void record_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed) = 0;
+  // Episodes one after another, as record_episode each, in one transaction: a split test
+  // run's finished episodes, stored in index order at one commit, not one each.
+  struct EpisodeWrite {
+    EpisodeRecord episode;
+    std::vector<QValueRecord> changed;
+  };
+  virtual void record_episodes(std::span<const EpisodeWrite> episodes) = 0;
   virtual std::vector<EpisodeRecord> episodes(std::int64_t agent_id, std::optional<RunMode> mode, std::int64_t offset,
                                               std::int64_t limit) = 0;
   virtual std::int64_t episode_count(std::int64_t agent_id, std::optional<RunMode> mode) = 0;

@@ -720,6 +720,7 @@ class SlowPriorityStore final : public storage::Store {
   void record_episode(const storage::EpisodeRecord& e, const std::vector<storage::QValueRecord>& q) override {
     inner_->record_episode(e, q);
   }
+  void record_episodes(std::span<const EpisodeWrite> episodes) override { inner_->record_episodes(episodes); }
   std::vector<storage::EpisodeRecord> episodes(std::int64_t id, std::optional<storage::RunMode> m, std::int64_t o,
                                                std::int64_t l) override {
     return inner_->episodes(id, m, o, l);

@@ -286,6 +286,29 @@ TEST_P(Stores, ConcurrentPriorityChangesAllHold) {
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
+// Several episodes in one transaction: all of them, in order, or none when one fails.
+TEST_P(Stores, EpisodesStoredTogetherAreAllOrNothing) {
+  auto store = open();
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const auto run = store->create_run({0, id, RunMode::test, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
+  std::vector<sanrl::storage::Store::EpisodeWrite> writes;
+  for (int i = 0; i < 3; ++i) writes.push_back({episode(id, i, run), {{"[]", "GoToTarget", -0.1 * i, ""}}});
+  store->record_episodes(writes);
+  EXPECT_EQ(store->episode_count(id, std::nullopt), 3);
+  EXPECT_EQ(store->agent(id)->episodes, 3);
+  EXPECT_EQ(store->run(id, run)->completed, 3);
+  EXPECT_DOUBLE_EQ(store->q_values(id).at(0).value, -0.2) << "the last episode's value";
+
+  std::vector<sanrl::storage::Store::EpisodeWrite> clash;
+  clash.push_back({episode(id, 3, run), {}});
+  clash.push_back({episode(id, 1, run), {}});  // index 1 is stored: the batch fails
+  EXPECT_THROW(store->record_episodes(clash), std::runtime_error);
+  EXPECT_EQ(store->episode_count(id, std::nullopt), 3) << "episode 3 went back with the batch";
+  EXPECT_EQ(store->agent(id)->episodes, 3);
+  EXPECT_EQ(store->run(id, run)->completed, 3);
+}
+
 // A double goes in and comes back bit for bit (PostgreSQL's text form is the shortest exact one).
 TEST_P(Stores, ValuesComeBackBitForBit) {
   auto store = open();
