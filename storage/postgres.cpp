@@ -2,6 +2,7 @@
 
 #include <libpq-fe.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdlib>
 #include <system_error>
@@ -74,7 +75,7 @@ PgResult PgConnection::check(pg_result* r, std::string_view sql) const {
 PgResult PgConnection::prepared(std::string_view sql, const std::vector<PgParam>& params) {
   auto it = statements_.find(std::string(sql));
   if (it == statements_.end()) {
-    const std::string name = "s" + std::to_string(statements_.size() + 1);
+    const std::string name = std::string("s").append(std::to_string(statements_.size() + 1));  // GCC 12: no "s" + s
     check(PQprepare(conn_.get(), name.c_str(), std::string(sql).c_str(), 0, nullptr), sql);
     it = statements_.emplace(std::string(sql), name).first;
   }
@@ -106,25 +107,32 @@ bool is_postgres_uri(std::string_view location) {
 }
 
 std::string redacted_uri(std::string_view uri) {
-  std::string out(uri);
+  // Built by appending (GCC 12 warns falsely of std::string::replace here).
+  std::string out;
+  out.reserve(uri.size());
+  std::size_t from = 0;
+  const auto mask = [&](std::size_t begin, std::size_t end) {  // uri[begin, end) becomes ***
+    out.append(uri.substr(from, begin - from)).append("***");
+    from = end;
+  };
   // user:password@ in the authority.
-  const auto scheme = out.find("://");
-  if (scheme != std::string::npos) {
+  const auto scheme = uri.find("://");
+  if (scheme != std::string_view::npos) {
     const auto start = scheme + 3;
-    const auto end = out.find_first_of("/?", start);
-    const auto at = out.rfind('@', end == std::string::npos ? out.size() : end);
-    if (at != std::string::npos && at >= start) {
-      const auto colon = out.find(':', start);
-      if (colon != std::string::npos && colon < at) out.replace(colon + 1, at - colon - 1, "***");
+    const auto end = std::min(uri.find_first_of("/?", start), uri.size());
+    const auto at = uri.substr(start, end - start).rfind('@');
+    if (at != std::string_view::npos) {
+      const auto colon = uri.substr(start, at).find(':');
+      if (colon != std::string_view::npos) mask(start + colon + 1, start + at);
     }
   }
   // password=... among the query parameters.
-  for (auto p = out.find("password="); p != std::string::npos; p = out.find("password=", p + 1)) {
-    if (p > 0 && out[p - 1] != '?' && out[p - 1] != '&') continue;
+  for (auto p = uri.find("password=", from); p != std::string_view::npos; p = uri.find("password=", p + 1)) {
+    if (p == 0 || (uri[p - 1] != '?' && uri[p - 1] != '&')) continue;
     const auto value = p + 9;
-    const auto end = out.find('&', value);
-    out.replace(value, (end == std::string::npos ? out.size() : end) - value, "***");
+    mask(value, std::min(uri.find('&', value), uri.size()));
   }
+  out.append(uri.substr(from));
   return out;
 }
 

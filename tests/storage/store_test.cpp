@@ -319,7 +319,8 @@ TEST_P(Stores, ValuesComeBackBitForBit) {
   e.reward = values[0];
   e.duration = values[1];
   std::vector<QValueRecord> q;
-  for (std::size_t i = 0; i < values.size(); ++i) q.push_back({"[]", "m" + std::to_string(i), values[i], ""});
+  const auto module = [](std::size_t i) { return std::string("m").append(std::to_string(i)); };  // GCC 12: no "m" + s
+  for (std::size_t i = 0; i < values.size(); ++i) q.push_back({"[]", module(i), values[i], ""});
   store->record_episode(e, q);
   const auto back = store->episodes(id, std::nullopt, 0, 10).at(0);
   EXPECT_EQ(back.reward, values[0]);
@@ -327,7 +328,7 @@ TEST_P(Stores, ValuesComeBackBitForBit) {
   const auto stored = store->q_values(id);
   ASSERT_EQ(stored.size(), values.size());
   for (std::size_t i = 0; i < values.size(); ++i) {
-    EXPECT_EQ(stored[i].module, "m" + std::to_string(i));
+    EXPECT_EQ(stored[i].module, module(i));
     EXPECT_EQ(stored[i].value, values[i]) << stored[i].module;
   }
 }
