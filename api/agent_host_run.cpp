@@ -21,7 +21,9 @@
 namespace sanrl::api {
 namespace {
 using Clock = std::chrono::steady_clock;
-// At most this many ended episodes of a split run stored in one transaction.
+// A split run's worker stores once this many episodes have ended unstored; at most
+// k_store_batch of them go in one transaction.
+constexpr std::size_t k_store_every = 32;
 constexpr std::size_t k_store_batch = 256;
 }  // namespace
 
@@ -185,6 +187,12 @@ struct AgentHost::SplitRun {
   std::int64_t backlog = 1024;
   std::vector<std::unique_ptr<Lane>> lanes;  // free ones
   std::map<std::int64_t, EpisodeOutcome> ended;  // ended and not yet stored, by index from 0
+  // Whether the first k_store_every unstored indices have all ended (the keys are unique and
+  // from `stored` on); caller holds mutex.
+  [[nodiscard]] bool head_ready() const {
+    constexpr auto n = static_cast<std::int64_t>(k_store_every);
+    return std::ssize(ended) >= n && std::next(ended.begin(), n - 1)->first == stored + n - 1;
+  }
 
   // The stream's view of the run: the one lane that has it watches its episodes through a
   // RunObserver (tick and decision frames), the others only for a cancel. Taken for a slice,
@@ -415,11 +423,14 @@ void AgentHost::run_slice(const std::shared_ptr<SplitRun>& split) {
                                       &observer);
       }
       if (e.result.cancelled) break;  // never stored: the ones after it are not either
+      bool store_now = false;
       {
         std::lock_guard lock(sr.mutex);
         sr.ended.emplace(k, std::move(e));
+        // A few at a time, in one commit (the rest when the slice ends).
+        store_now = sr.head_ready();
       }
-      commit_ended(split, sr.slice_end(began));
+      if (store_now) commit_ended(split, sr.slice_end(began));
       // The worker goes back to the pool now and then: the job is posted again below.
       if (++n >= sr.slice_episodes || Clock::now() - began >= sr.slice) break;
     }
@@ -481,6 +492,7 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
                              bool wait) {
   SplitRun& sr = *split;
   int unpark = 0;
+  bool stored_once = false;
   for (bool timed_out = false; !timed_out;) {
     // One thread stores at a time; the others go on running episodes (or wait, at the end).
     std::unique_lock commit(sr.commit, std::try_to_lock);
@@ -495,6 +507,9 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
       {
         std::lock_guard lock(sr.mutex);
         if (sr.stop) break;
+        // After the first batch of this call, only full ones: a worker that keeps storing what
+        // the others end one by one would commit each alone.
+        if (stored_once && !wait && !sr.head_ready()) break;
         for (auto it = sr.ended.find(sr.stored + static_cast<std::int64_t>(batch.size()));
              it != sr.ended.end() && batch.size() < k_store_batch;
              it = sr.ended.find(sr.stored + static_cast<std::int64_t>(batch.size()))) {
@@ -517,6 +532,7 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
         break;
       }
       for (std::size_t i = 0; i < batch.size(); ++i) episode_stored(*sr.h, sr.run, batch[i], writes[i].episode, sr.last_progress);
+      stored_once = true;
       {
         std::lock_guard lock(sr.mutex);
         sr.stored += static_cast<std::int64_t>(batch.size());
@@ -530,7 +546,7 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
     commit.unlock();
     // One that ended while this thread stored and found it storing: stored now, not lost.
     std::lock_guard lock(sr.mutex);
-    if (sr.stop || !sr.ended.contains(sr.stored)) break;
+    if (sr.stop || !sr.ended.contains(sr.stored) || (stored_once && !wait && !sr.head_ready())) break;
   }
   for (int i = 0; i < unpark; ++i) executor_.post([this, split] { run_slice(split); });
 }
