@@ -435,6 +435,9 @@ Expected<AgentHost::json> AgentHost::start_run(std::int64_t id, const json& body
   run.status = storage::RunStatus::queued;
   storage::RunRecord stored;
   {
+    // After a world change in progress, not inside it: put_world opens the new link outside
+    // the host's lock, and a run started then would find none.
+    std::lock_guard change(h->changes);
     std::lock_guard lock(mutex_);
     if (stopping_) return unavailable("the daemon is shutting down");
     if (auto it = agents_.find(id); it == agents_.end() || it->second != h) return not_found(no_agent(id));

@@ -555,6 +555,9 @@ void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus
   const auto id = run.agent_id;
   run.status = status;
   run.error = error;
+  // A failure is the operator's to see too, not only the run's `error` (a full disk, a lost database).
+  if (status == storage::RunStatus::failed && logger_)
+    logger_("error", "agent " + std::to_string(id) + ": run " + std::to_string(run.id) + " failed: " + error);
   {
     // The final status is stored and the agent freed under one lock, as a run is created:
     // a client that reads the run as finished may start the next one at once.

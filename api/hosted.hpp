@@ -24,7 +24,8 @@ struct AgentHost::Hosted {
   std::shared_ptr<WorldLink> link;          // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
   // One change at a time of the agent's priorities, world or existence, each whole: read,
-  // store, swap in and publish. Taken before AgentHost::mutex_, never after it.
+  // store, swap in and publish; a run starts between two changes. Taken before
+  // AgentHost::mutex_, never after it.
   std::mutex changes;
   bool deleted = false;  // guarded by changes: a change that waited for a delete finds it gone
   // The agent as served (GET, the list), kept until what it shows changes; guarded by

@@ -15,7 +15,8 @@ info:
       `code` by status: 400 `invalid_json` (the body does not parse) or `bad_request`
       (anything else), 401 `unauthorized`, 404 `not_found`, 405 `method_not_allowed` (with an
       `Allow` header), 409 `conflict`, 413 `payload_too_large`, 415 `unsupported_media_type`,
-      422 `invalid_document`, 426 `upgrade_required`, 500 `internal`, 503 `unavailable`
+      422 `invalid_document`, 426 `upgrade_required`, 431 `header_too_large` (the request line
+      and headers over 8 KiB), 500 `internal`, 503 `unavailable`
       (shutting down). `message` is for people; `path`, when present, is a JSON path such as
       `modules[1].pre[0]` or `params.gamma` that names the offending value (`(document)`
       for the whole body).
@@ -27,7 +28,9 @@ info:
       further. A request with a body whose `Content-Type` is not `application/json`
       (parameters such as `; charset=utf-8` are allowed) is answered 415.
     - **Validation.** Malformed JSON, a value of the wrong type, an unknown field or a value
-      out of range (body or query) is 400 (with `path` where one value is at fault). A network or map *document* that is valid JSON but breaks the document rules
+      out of range (body or query) is 400 (with `path` where one value is at fault). So is a
+      query parameter that a `/v1` route does not take, or one given twice, on every `/v1`
+      route (`path`: the parameter). A network or map *document* that is valid JSON but breaks the document rules
       (docs/algorithm.md §1, docs/navigation-world.md; including its unknown keys and wrong types) is 422 with
       `path`. An unknown agent, network, map or run is 404, as is any unknown route. A
       request that is valid but conflicts with the current state (a name that exists, an
@@ -1083,6 +1086,7 @@ components:
       schema:
         type: integer
         minimum: 0
+        maximum: 1099511627776
         default: 0
     Limit:
       name: limit
@@ -1261,7 +1265,7 @@ components:
           properties:
             code:
               type: string
-              enum: [invalid_json, bad_request, unauthorized, not_found, method_not_allowed, conflict, payload_too_large, unsupported_media_type, invalid_document, upgrade_required, internal, unavailable]
+              enum: [invalid_json, bad_request, unauthorized, not_found, method_not_allowed, conflict, payload_too_large, unsupported_media_type, invalid_document, upgrade_required, header_too_large, internal, unavailable]
             message:
               type: string
             path:

@@ -216,6 +216,14 @@ int run_daemon(const std::vector<std::string>& args) {
       }
     }
 
+    // "stopped" is logged last, once the database and its lock are let go: a script that
+    // starts the next daemon on that line finds the database free.
+    struct StoppedLog {
+      bool clean = false;
+      ~StoppedLog() {
+        if (clean) log_info("stopped");
+      }
+    } stopped_log;
     const DatabaseLock db_lock(c.db, db_password);
     std::unique_ptr<storage::Store> store;
     try {
@@ -279,7 +287,7 @@ int run_daemon(const std::vector<std::string>& args) {
     for (auto& t : threads) t.join();
     if (stopper.joinable()) stopper.join();
     workers.join();
-    log_info("stopped");
+    stopped_log.clean = true;
     return 0;
   } catch (const UsageError& e) {
     std::cerr << "sanrld: " << e.what() << "\n";

@@ -645,6 +645,11 @@ TEST(Daemon, ASecondDaemonOnTheSameDatabaseIsRefused) {
   EXPECT_NE(second.err.find("--db: " + db + " is in use by another sanrld"), std::string::npos) << second.err;
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
   EXPECT_EQ(d.get(base).json()["episodes"], 5);
+  // Once it logs "stopped", the database is free: the next daemon may start on that line.
+  d.signal(SIGTERM);
+  ASSERT_TRUE(eventually([&] { return d.log().find("stopped") != std::string::npos; }, 10s)) << d.log();
+  Daemon next(db);
+  EXPECT_EQ(next.get(base).json()["episodes"], 5);
 }
 
 TEST(Daemon, ConfigFileSetsTheSameKeys) {
