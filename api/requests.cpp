@@ -77,6 +77,8 @@ Expected<CreateAgentRequest> parse_create_agent(const json& body) {
     };
     if (!name.is_string() || name.get<std::string>().empty() || characters(name.get<std::string>()) > 128)
       return bad_request("name", "expected a string of 1 to 128 characters");
+    // PostgreSQL's text holds no U+0000, and a name is shown in logs and terminals.
+    if (name.get<std::string>().find('\0') != std::string::npos) return bad_request("name", "must not contain U+0000");
     r.name = name.get<std::string>();
   }
   if (!body.contains("world")) return bad_request("world", "missing required key");

@@ -302,13 +302,24 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     return k_exit_usage;
   }
   const std::string& command = args.front();
-  if (command == "-h" || command == "--help" || command == "help") {
-    out << k_overview;
-    return k_exit_ok;
-  }
-  if (command == "--version") {
-    out << "sanrl " << k_version << "\n";
-    return k_exit_ok;
+  // What was printed must have arrived: a full disk or a closed pipe is a failure, not a 0.
+  const auto written = [&](int code) {
+    out.flush();
+    if (out) return code;
+    err << "sanrl " << command << ": error: cannot write the output (a full disk, or the reader closed it)\n";
+    return k_exit_failure;
+  };
+  if (command == "-h" || command == "--help" || command == "help" || command == "--version") {
+    if (args.size() > 1) {
+      err << "sanrl " << command << ": unexpected argument \"" << args[1] << "\"\n";
+      return k_exit_usage;
+    }
+    if (command == "--version") {
+      out << "sanrl " << k_version << "\n";
+    } else {
+      out << k_overview;
+    }
+    return written(k_exit_ok);
   }
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
@@ -323,13 +334,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       err << "sanrl: unknown command \"" << command << "\"\n\n" << k_overview;
       return k_exit_usage;
     }
-    // What was printed must have arrived: a full disk or a closed pipe is a failure, not a 0.
-    out.flush();
-    if (!out) {
-      err << "sanrl " << command << ": error: cannot write the output (a full disk, or the reader closed it)\n";
-      return k_exit_failure;
-    }
-    return code;
+    return written(code);
   } catch (const UsageError& e) {
     err << "sanrl " << command << ": " << e.what() << "\n";
     return k_exit_usage;

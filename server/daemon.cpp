@@ -59,22 +59,12 @@ class WorkerPool final : public api::Executor {
 // One daemon per database: a second one would mark the first one's runs interrupted and
 // collide with its episodes. An flock on DB.lock, which the kernel releases however the
 // holder ends (even kill -9). Other readers of the database file itself are not affected.
-// On PostgreSQL, a session advisory lock held on a connection of its own, which the server
-// releases when that connection ends (a killed daemon's, too): until replicas share runs
-// through leases, one daemon serves a database there as well.
+// On PostgreSQL the store holds the database itself (a session advisory lock on its
+// connection, storage/postgres_store.cpp).
 class DatabaseLock {
  public:
-  DatabaseLock(const std::string& db, const std::string& password) {
-    if (storage::is_postgres_uri(db)) {
-      try {
-        pg_ = std::make_unique<storage::PgConnection>(db, password);
-        const auto r = pg_->execute("SELECT pg_try_advisory_lock(7275847501)");
-        if (r.text(0, 0) != "t") throw UsageError("--db: " + storage::redacted_uri(db) + " is in use by another sanrld");
-      } catch (const storage::PostgresError& e) {
-        throw UsageError(std::string("--db: ") + e.what());
-      }
-      return;
-    }
+  explicit DatabaseLock(const std::string& db) {
+    if (storage::is_postgres_uri(db)) return;  // the PostgreSQL store holds its database itself
     if (db == ":memory:" || db.empty()) return;
     const std::string path = db + ".lock";
     fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -94,7 +84,6 @@ class DatabaseLock {
 
  private:
   int fd_ = -1;
-  std::unique_ptr<storage::PgConnection> pg_;
 };
 
 tcp::endpoint parse_listen(const std::string& text) {
@@ -200,7 +189,7 @@ int run_daemon(const std::vector<std::string>& args) {
     if (!c.token_file.empty()) token = read_secret(c.token_file, "--token-file");
     std::string db_password;
     if (storage::is_postgres_uri(c.db)) {
-      if (storage::redacted_uri(c.db) != c.db)
+      if (storage::redacted_uri(c.db) != c.db || storage::uri_has_password(c.db))
         throw UsageError("--db: the URI holds a password, which ps shows to every user; use --db-password-file, "
                          "PGPASSWORD or ~/.pgpass");
       if (!c.db_password_file.empty()) db_password = read_secret(c.db_password_file, "--db-password-file");
@@ -224,7 +213,7 @@ int run_daemon(const std::vector<std::string>& args) {
         if (clean) log_info("stopped");
       }
     } stopped_log;
-    const DatabaseLock db_lock(c.db, db_password);
+    const DatabaseLock db_lock(c.db);
     std::unique_ptr<storage::Store> store;
     try {
       store = storage::open_store(c.db, c.synchronous == "full" ? storage::Durability::full : storage::Durability::normal,

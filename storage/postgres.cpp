@@ -54,6 +54,7 @@ PgConnection::PgConnection(const std::string& uri, const std::string& password) 
   // expand_dbname: the first "dbname" is the whole URI; a password given here wins over one in it.
   const char* keys[] = {"dbname", password.empty() ? nullptr : "password", nullptr};
   const char* values[] = {uri.c_str(), password.empty() ? nullptr : password.c_str(), nullptr};
+  uri_ = redacted_uri(uri);
   conn_.reset(PQconnectdbParams(keys, values, /*expand_dbname=*/1));
   if (!conn_) throw PostgresError("", "PostgreSQL at " + redacted_uri(uri) + ": out of memory");
   if (PQstatus(conn_.get()) != CONNECTION_OK)
@@ -89,6 +90,16 @@ PgResult PgConnection::prepared(std::string_view sql, const std::vector<PgParam>
 
 PgResult PgConnection::execute(std::string_view sql) { return check(PQexec(conn_.get(), std::string(sql).c_str()), sql); }
 
+bool PgConnection::reconnect_if_broken() {
+  if (PQstatus(conn_.get()) == CONNECTION_OK) return false;
+  PQreset(conn_.get());  // the same parameters, password included
+  if (PQstatus(conn_.get()) != CONNECTION_OK)
+    throw PostgresError("", "PostgreSQL at " + uri_ + ": the connection was lost and reconnecting failed: " +
+                                trimmed(PQerrorMessage(conn_.get())));
+  statements_.clear();  // the new session has none of them
+  return true;
+}
+
 PgTransaction::PgTransaction(PgConnection& c) : c_(c) { c_.execute("BEGIN"); }
 PgTransaction::~PgTransaction() {
   if (done_) return;
@@ -100,6 +111,18 @@ PgTransaction::~PgTransaction() {
 void PgTransaction::commit() {
   c_.execute("COMMIT");
   done_ = true;
+}
+
+bool uri_has_password(const std::string& uri) {
+  char* error = nullptr;
+  PQconninfoOption* options = PQconninfoParse(uri.c_str(), &error);
+  if (error) PQfreemem(error);
+  if (!options) return false;  // not parsable: the connection will say why
+  bool found = false;
+  for (auto* o = options; o->keyword; ++o)
+    if (std::string_view(o->keyword) == "password" && o->val && *o->val) found = true;
+  PQconninfoFree(options);
+  return found;
 }
 
 bool is_postgres_uri(std::string_view location) {

@@ -80,12 +80,18 @@ class PgConnection {
   // One or more statements with no parameters (migrations, BEGIN, COMMIT).
   PgResult execute(std::string_view sql);
 
+  // A connection the server dropped (a restart, pg_terminate_backend) is connected again
+  // here, its statements to be prepared afresh: true when it was reconnected. Throws
+  // PostgresError when it cannot be.
+  bool reconnect_if_broken();
+
  private:
   PgResult check(pg_result* r, std::string_view sql) const;
   struct Finish {
     void operator()(pg_conn* c) const;
   };
   std::unique_ptr<pg_conn, Finish> conn_;
+  std::string uri_;
   std::unordered_map<std::string, std::string> statements_;  // SQL text -> its prepared name
 };
 
@@ -107,5 +113,7 @@ class PgTransaction {
 [[nodiscard]] bool is_postgres_uri(std::string_view location);
 // The URI with any password in it replaced by "***", for messages and logs.
 [[nodiscard]] std::string redacted_uri(std::string_view uri);
+// Whether the URI gives a password, however it is spelt (libpq's own parse: %-encoded keys too).
+[[nodiscard]] bool uri_has_password(const std::string& uri);
 
 }  // namespace sanrl::storage

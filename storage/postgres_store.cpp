@@ -108,14 +108,42 @@ INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FR
 };
 
 // Held for the length of a migration's transaction: replicas starting together take turns.
-constexpr const char* k_migration_lock = "SELECT pg_advisory_xact_lock(7275847502)";  // "sanrl" in digits, roughly
+constexpr const char* k_migration_lock = "SELECT pg_advisory_xact_lock(7275847502)";
+// Held by the daemon's store for as long as its session lasts.
+constexpr const char* k_database_lock = "SELECT pg_try_advisory_lock(7275847501)";
 
 }  // namespace
 
-PostgresStore::PostgresStore(const std::string& uri, const std::string& password) : db_(uri, password) { migrate(); }
+PostgresStore::PostgresStore(const std::string& uri, const std::string& password)
+    : db_(uri, password), uri_(redacted_uri(uri)) {
+  take_database();
+  migrate();
+}
+
+// One daemon per database until replicas share runs through leases: a session advisory lock
+// on the store's own connection, which the server drops with the session (a killed daemon's
+// too). So a connection lost is the lock lost: ready() takes it again after reconnecting.
+void PostgresStore::take_database() {
+  if (db_.execute(k_database_lock).text(0, 0) != "t")
+    throw PostgresError("55P03", "PostgreSQL at " + uri_ + ": the database is in use by another sanrld");
+}
+
+void PostgresStore::ready() {
+  if (!lost_.empty()) throw PostgresError("55P03", lost_);
+  if (!db_.reconnect_if_broken()) return;
+  // Another daemon may have taken the database while this one was away: then this one must
+  // not write to it again, ever.
+  try {
+    take_database();
+  } catch (const PostgresError& e) {
+    lost_ = std::string(e.what()) + " (it took the database while this one's connection was down; restart this one)";
+    throw PostgresError("55P03", lost_);
+  }
+}
 
 int PostgresStore::schema_version() {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = db_.prepared("SELECT version FROM schema_version");
   return r.rows() ? static_cast<int>(r.int64(0, 0)) : 0;
 }
@@ -212,35 +240,42 @@ RunRecord read_run(const PgResult& r, int i) {
 
 bool PostgresStore::put_network(const NamedDocument& doc) {
   std::lock_guard lock(mutex_);
+  ready();
   return put_document(db_, "networks", doc);
 }
 std::optional<NamedDocument> PostgresStore::network(const std::string& name) {
   std::lock_guard lock(mutex_);
+  ready();
   auto d = documents(db_, "networks", &name);
   if (d.empty()) return std::nullopt;
   return d.front();
 }
 std::vector<NamedDocument> PostgresStore::networks() {
   std::lock_guard lock(mutex_);
+  ready();
   return documents(db_, "networks", nullptr);
 }
 bool PostgresStore::put_map(const NamedDocument& doc) {
   std::lock_guard lock(mutex_);
+  ready();
   return put_document(db_, "maps", doc);
 }
 std::optional<NamedDocument> PostgresStore::map(const std::string& name) {
   std::lock_guard lock(mutex_);
+  ready();
   auto d = documents(db_, "maps", &name);
   if (d.empty()) return std::nullopt;
   return d.front();
 }
 std::vector<NamedDocument> PostgresStore::maps() {
   std::lock_guard lock(mutex_);
+  ready();
   return documents(db_, "maps", nullptr);
 }
 
 AgentRecord PostgresStore::create_agent(AgentRecord a) {
   std::lock_guard lock(mutex_);
+  ready();
   PgTransaction tx(db_);
   const auto next = db_.prepared("UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
   if (next.rows() != 1) throw PostgresError("", "storage: the agent id counter is missing");
@@ -258,6 +293,7 @@ AgentRecord PostgresStore::create_agent(AgentRecord a) {
 
 std::optional<AgentRecord> PostgresStore::agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = db_.prepared(std::string(k_agent_columns) + " WHERE id = $1", {id});
   if (r.rows() == 0) return std::nullopt;
   return read_agent(r, 0);
@@ -265,6 +301,7 @@ std::optional<AgentRecord> PostgresStore::agent(std::int64_t id) {
 
 std::vector<AgentRecord> PostgresStore::agents() {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = db_.prepared(std::string(k_agent_columns) + " ORDER BY id");
   std::vector<AgentRecord> out;
   out.reserve(static_cast<std::size_t>(r.rows()));
@@ -274,6 +311,7 @@ std::vector<AgentRecord> PostgresStore::agents() {
 
 bool PostgresStore::delete_agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
+  ready();
   return db_.prepared("DELETE FROM agents WHERE id = $1", {id}).affected() > 0;
 }
 
@@ -297,6 +335,7 @@ void PostgresStore::set_priorities(std::int64_t agent_id, const json& priorities
     std::exception_ptr error;
     try {
       std::lock_guard lock(mutex_);
+      ready();
       PgTransaction tx(db_);
       for (const auto* p : batch) db_.prepared("UPDATE agents SET priorities = $1 WHERE id = $2", {p->text, p->agent});
       tx.commit();
@@ -316,11 +355,13 @@ void PostgresStore::set_priorities(std::int64_t agent_id, const json& priorities
 
 void PostgresStore::set_world(std::int64_t agent_id, const json& world) {
   std::lock_guard lock(mutex_);
+  ready();
   db_.prepared("UPDATE agents SET world = $1 WHERE id = $2", {world.dump(), agent_id});
 }
 
 std::vector<QValueRecord> PostgresStore::q_values(std::int64_t agent_id) {
   std::lock_guard lock(mutex_);
+  ready();
   // COLLATE "C": the order SQLite's byte comparison gives, whatever the database's locale.
   const auto r = db_.prepared(
       "SELECT state, module, value, goal FROM q_values WHERE agent_id = $1 "
@@ -334,6 +375,7 @@ std::vector<QValueRecord> PostgresStore::q_values(std::int64_t agent_id) {
 
 void PostgresStore::record_episode(const EpisodeRecord& e, const std::vector<QValueRecord>& changed) {
   std::lock_guard lock(mutex_);
+  ready();
   PgTransaction tx(db_);
   write_episode(e, changed);
   tx.commit();
@@ -341,6 +383,7 @@ void PostgresStore::record_episode(const EpisodeRecord& e, const std::vector<QVa
 
 void PostgresStore::record_episodes(std::span<const EpisodeWrite> episodes) {
   std::lock_guard lock(mutex_);
+  ready();
   PgTransaction tx(db_);
   for (const auto& w : episodes) write_episode(w.episode, w.changed);
   tx.commit();
@@ -364,6 +407,7 @@ void PostgresStore::write_episode(const EpisodeRecord& e, const std::vector<QVal
 std::vector<EpisodeRecord> PostgresStore::episodes(std::int64_t agent_id, std::optional<RunMode> mode,
                                                    std::int64_t offset, std::int64_t limit) {
   std::lock_guard lock(mutex_);
+  ready();
   const std::string columns =
       "SELECT agent_id, idx, run_id, mode, reward, components, outcome, duration, priorities, decisions, "
       "wasted_decisions, ticks FROM episodes WHERE agent_id = $1";
@@ -380,6 +424,7 @@ std::vector<EpisodeRecord> PostgresStore::episodes(std::int64_t agent_id, std::o
 
 std::int64_t PostgresStore::episode_count(std::int64_t agent_id, std::optional<RunMode> mode) {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = mode ? db_.prepared("SELECT COUNT(*) FROM episodes WHERE agent_id = $1 AND mode = $2",
                                      {agent_id, to_string(*mode)})
                       : db_.prepared("SELECT COUNT(*) FROM episodes WHERE agent_id = $1", {agent_id});
@@ -388,6 +433,7 @@ std::int64_t PostgresStore::episode_count(std::int64_t agent_id, std::optional<R
 
 RunRecord PostgresStore::create_run(RunRecord run) {
   std::lock_guard lock(mutex_);
+  ready();
   PgTransaction tx(db_);
   const auto next = db_.prepared("UPDATE counters SET value = value + 1 WHERE name = 'run_id' RETURNING value");
   if (next.rows() != 1) throw PostgresError("", "storage: the run id counter is missing");
@@ -403,6 +449,7 @@ RunRecord PostgresStore::create_run(RunRecord run) {
 
 std::optional<RunRecord> PostgresStore::run(std::int64_t agent_id, std::int64_t run_id) {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = db_.prepared(std::string(k_run_columns) + " WHERE id = $1 AND agent_id = $2", {run_id, agent_id});
   if (r.rows() == 0) return std::nullopt;
   return read_run(r, 0);
@@ -410,6 +457,7 @@ std::optional<RunRecord> PostgresStore::run(std::int64_t agent_id, std::int64_t 
 
 std::vector<RunRecord> PostgresStore::runs(std::int64_t agent_id, std::int64_t offset, std::int64_t limit) {
   std::lock_guard lock(mutex_);
+  ready();
   const PgParam lim = limit < 0 ? PgParam(std::nullopt) : PgParam(limit);
   const auto r = db_.prepared(std::string(k_run_columns) + " WHERE agent_id = $1 ORDER BY id DESC LIMIT $2 OFFSET $3",
                               {agent_id, lim, offset});
@@ -420,11 +468,13 @@ std::vector<RunRecord> PostgresStore::runs(std::int64_t agent_id, std::int64_t o
 
 std::int64_t PostgresStore::run_count(std::int64_t agent_id) {
   std::lock_guard lock(mutex_);
+  ready();
   return db_.prepared("SELECT COUNT(*) FROM runs WHERE agent_id = $1", {agent_id}).int64(0, 0);
 }
 
 void PostgresStore::set_run_status(std::int64_t run_id, RunStatus status, const std::string& error) {
   std::lock_guard lock(mutex_);
+  ready();
   if (is_final(status)) {
     db_.prepared("UPDATE runs SET status = $1, error = $2, finished_at = " SANRL_PG_NOW " WHERE id = $3",
                  {to_string(status), error, run_id});
@@ -435,6 +485,7 @@ void PostgresStore::set_run_status(std::int64_t run_id, RunStatus status, const 
 
 int PostgresStore::interrupt_unfinished_runs() {
   std::lock_guard lock(mutex_);
+  ready();
   const auto r = db_.prepared("UPDATE runs SET status = 'interrupted', finished_at = " SANRL_PG_NOW
                               " WHERE status IN ('queued', 'running')");
   return static_cast<int>(r.affected());
@@ -445,6 +496,7 @@ std::string PostgresStore::integrity_check() {
   // is what the store relies on: the schema at the version this build knows, and the counters
   // ahead of every id handed out.
   std::lock_guard lock(mutex_);
+  ready();
   const auto v = db_.prepared("SELECT version FROM schema_version");
   if (v.rows() != 1 || v.int64(0, 0) != static_cast<std::int64_t>(k_migrations.size()))
     return "schema version is not " + std::to_string(k_migrations.size());

@@ -59,11 +59,17 @@ class PostgresStore final : public Store {
 
  private:
   void migrate();
+  void take_database();
+  // Before each use of the connection, under mutex_: reconnected (and the database taken
+  // again) if the server dropped it.
+  void ready();
   // One episode's writes, inside the caller's transaction and under its lock.
   void write_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed);
 
   std::mutex mutex_;
   PgConnection db_;
+  std::string uri_;   // redacted, for messages
+  std::string lost_;  // why this store may no longer write, once another daemon took the database
 
   // Group commit of priority changes: a writer queues its change; the first one finding no
   // leader becomes it, writes every change queued so far in one transaction, and wakes the

@@ -126,4 +126,30 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
   EXPECT_EQ(first.get("/v1/health").status, 200);
 }
 
+// The server drops the daemon's connection (a restart, pg_terminate_backend): the daemon
+// connects again and serves; but if another daemon took the database meanwhile, the first
+// one never writes to it again.
+TEST(PostgresDaemon, ALostConnectionIsRemadeUnlessTheDatabaseWasTaken) {
+  TempPostgresDatabase pg;
+  const auto drop_connections = [&] { pg.drop_connections(); };
+  Daemon first(pg.uri());
+  ASSERT_EQ(first.post("/v1/agents", k_agent).status, 201);
+  drop_connections();
+  // The request that finds the connection gone fails; the next ones are served again.
+  EXPECT_TRUE(eventually([&] { return first.post("/v1/agents", k_agent).status == 201; }, 10s));
+  EXPECT_EQ(first.get("/v1/agents").json()["total"], 2);
+
+  drop_connections();
+  Daemon second(pg.uri());  // the database is free while the first is away: the second takes it
+  ASSERT_EQ(second.post("/v1/agents", k_agent).status, 201);
+  for (int i = 0; i < 3; ++i) {
+    const auto r = first.post("/v1/agents", k_agent);
+    EXPECT_EQ(r.status, 500) << r.body;
+    if (i > 0) {
+      EXPECT_NE(r.body.find("in use by another sanrld"), std::string::npos) << r.body;
+    }
+  }
+  EXPECT_EQ(second.get("/v1/agents").json()["total"], 3) << "the first daemon wrote nothing more";
+}
+
 }  // namespace

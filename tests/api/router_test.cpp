@@ -347,6 +347,7 @@ TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
       {"invalid UTF-8 in a body", "PUT", base + "/priorities", "{\"stay_safe\xff\":1}", true, 400, "invalid_json", nullptr},
       {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", true, 400, "bad_request", "speed"},
       {"empty goal name", "PUT", base + "/priorities", R"({"":2})", true, 400, "bad_request", R"("")"},
+      {"a NUL in a name", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"name":"a\u0000b"})", true, 400, "bad_request", "name"},
       {"name of 129 characters", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"name":")" + std::string(129, 'a') + "\"}",
        true, 400, "bad_request", "name"},
       {"invalid UTF-8 in a path", "GET", "/v1/networks/%ff", "", false, 404, "not_found", nullptr},

@@ -207,7 +207,8 @@ TEST(Cli, OutputThatCannotBeWrittenIsAFailure) {
        {"'" + sanrl + "' spread --network '" + net + "' --state Enemy --cycles 3 >/dev/full",
         "'" + sanrl + "' evaluate --map paper --policy always-go --episodes 10 >/dev/full",
         "trap '' PIPE; '" + sanrl + "' spread --network '" + net + "' --state Enemy --cycles 100000 | head -c 1 >/dev/null; "
-        "exit ${PIPESTATUS[0]}"}) {
+        "exit ${PIPESTATUS[0]}",
+        "'" + sanrl + "' --help >/dev/full", "'" + sanrl + "' --version >/dev/full"}) {
     const auto r = run_process({"/bin/bash", "-c", command});
     EXPECT_EQ(r.exit_code, 1) << command << "\nstderr: " << r.err;
     EXPECT_NE(r.err.find("cannot write the output"), std::string::npos) << command << "\nstderr: " << r.err;
@@ -225,6 +226,14 @@ TEST(Cli, NegativeCountsAreRefused) {
   const auto study = run_process({SANRL_CLI, "reproduce", "--study-episodes", "-1", "--out", dir.path() + "/out"});
   EXPECT_EQ(study.exit_code, 2) << study.err;
   EXPECT_NE(study.err.find("--study-episodes: must be between 1 and 100000"), std::string::npos) << study.err;
+}
+
+TEST(Cli, HelpAndVersionTakeNoArgument) {
+  for (const char* flag : {"--help", "--version"}) {
+    const auto r = run_process({SANRL_CLI, flag, "extra"});
+    EXPECT_EQ(r.exit_code, 2) << flag;
+    EXPECT_NE(r.err.find(R"(unexpected argument "extra")"), std::string::npos) << r.err;
+  }
 }
 
 TEST(Cli, UnknownCommandIsRejected) {

@@ -57,6 +57,11 @@ std::string TempPostgresDatabase::own_by_password_role() const {
   return uri;
 }
 
+void TempPostgresDatabase::drop_connections() const {
+  storage::PgConnection(admin_).execute("SELECT pg_terminate_backend(pid, 10000) FROM pg_stat_activity WHERE datname = '" +
+                                        name_ + "' AND pid <> pg_backend_pid()");
+}
+
 std::string TempPostgresDatabase::password() { return first_line(state_file() + ".password"); }
 
 }  // namespace sanrl::test

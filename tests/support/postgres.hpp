@@ -21,6 +21,9 @@ class TempPostgresDatabase {
   // and its URI as that role; the password is password().
   [[nodiscard]] std::string own_by_password_role() const;
   [[nodiscard]] static std::string password();
+  // Ends every session on this database but the caller's, as a server restart would, and waits
+  // (up to 10 s each) until they have ended.
+  void drop_connections() const;
 
  private:
   std::string admin_, name_, uri_;
