@@ -98,6 +98,9 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
   EXPECT_EQ(password.exit_code, 2);
   EXPECT_NE(password.err.find("--db: the URI holds a password"), std::string::npos) << password.err;
   EXPECT_EQ(password.err.find("s3cret"), std::string::npos) << "the password is not repeated";
+  const auto encoded = start({"--db", pg.uri() + "&pass%77ord=s3cret"});  // libpq decodes the key
+  EXPECT_EQ(encoded.exit_code, 2);
+  EXPECT_NE(encoded.err.find("--db: the URI holds a password"), std::string::npos) << encoded.err;
 
   TempDir dir;
   const auto lite = start({"--db", dir.path() + "/sanrl.db", "--db-password-file", dir.write("pw", "x")});
