@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <csignal>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -109,6 +110,8 @@ tcp::endpoint parse_listen(const std::string& text) {
 
 // A secret kept in a file (its surrounding white space dropped), named by a flag.
 std::string read_secret(const std::string& path, const std::string& flag) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw UsageError(flag + ": \"" + path + "\" is a directory, not a file");
   std::ifstream in(path);
   if (!in) throw UsageError(flag + ": cannot read \"" + path + "\"");
   std::stringstream s;

@@ -107,6 +107,9 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
   EXPECT_EQ(lite.exit_code, 2);
   EXPECT_NE(lite.err.find("--db-password-file: only for a PostgreSQL --db"), std::string::npos) << lite.err;
 
+  const auto a_dir = start({"--db", pg.uri(), "--db-password-file", dir.path()});
+  EXPECT_EQ(a_dir.exit_code, 2);
+  EXPECT_NE(a_dir.err.find("is a directory, not a file"), std::string::npos) << a_dir.err;
   const auto no_file = start({"--db", pg.uri(), "--db-password-file", dir.path() + "/none"});
   EXPECT_EQ(no_file.exit_code, 2);
   EXPECT_NE(no_file.err.find("--db-password-file: cannot read"), std::string::npos) << no_file.err;
