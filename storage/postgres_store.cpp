@@ -316,41 +316,13 @@ bool PostgresStore::delete_agent(std::int64_t id) {
 }
 
 void PostgresStore::set_priorities(std::int64_t agent_id, const json& priorities) {
-  // Group commit, as the SQLite store does: the first writer finding no leader writes every
-  // change queued so far in one transaction.
-  PendingPriorities mine;
-  mine.agent = agent_id;
-  mine.text = priorities.dump();
-  std::unique_lock queue(queue_mutex_);
-  queue_.push_back(&mine);
-  while (!mine.done) {
-    if (leader_) {
-      queue_done_.wait(queue);
-      continue;
-    }
-    leader_ = true;
-    const auto batch = std::move(queue_);
-    queue_.clear();
-    queue.unlock();
-    std::exception_ptr error;
-    try {
-      std::lock_guard lock(mutex_);
-      ready();
-      PgTransaction tx(db_);
-      for (const auto* p : batch) db_.prepared("UPDATE agents SET priorities = $1 WHERE id = $2", {p->text, p->agent});
-      tx.commit();
-    } catch (...) {
-      error = std::current_exception();  // every change of the batch fails with it
-    }
-    queue.lock();
-    for (auto* p : batch) {
-      p->error = error;
-      p->done = true;
-    }
-    leader_ = false;
-    queue_done_.notify_all();
-  }
-  if (mine.error) std::rethrow_exception(mine.error);
+  priority_commits_.commit({agent_id, priorities.dump()}, [&](const std::vector<const PriorityChange*>& batch) {
+    std::lock_guard lock(mutex_);
+    ready();
+    PgTransaction tx(db_);
+    for (const auto* p : batch) db_.prepared("UPDATE agents SET priorities = $1 WHERE id = $2", {p->text, p->agent});
+    tx.commit();
+  });
 }
 
 void PostgresStore::set_world(std::int64_t agent_id, const json& world) {

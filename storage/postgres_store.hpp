@@ -7,12 +7,11 @@
 //
 // Thread safety: every method takes the store's mutex; one connection; its statements are
 // prepared once and reused under that mutex.
-#include <condition_variable>
-#include <exception>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "storage/group_commit.hpp"
 #include "storage/postgres.hpp"
 #include "storage/store.hpp"
 
@@ -71,19 +70,12 @@ class PostgresStore final : public Store {
   std::string uri_;   // redacted, for messages
   std::string lost_;  // why this store may no longer write, once another daemon took the database
 
-  // Group commit of priority changes: a writer queues its change; the first one finding no
-  // leader becomes it, writes every change queued so far in one transaction, and wakes the
-  // others. Concurrent changes then cost one commit, not one each.
-  struct PendingPriorities {
+  // Concurrent priority changes, committed in groups (storage/group_commit.hpp).
+  struct PriorityChange {
     std::int64_t agent = 0;
     std::string text;
-    bool done = false;
-    std::exception_ptr error;
   };
-  std::mutex queue_mutex_;  // taken before mutex_, never after it
-  std::condition_variable queue_done_;
-  std::vector<PendingPriorities*> queue_;
-  bool leader_ = false;
+  GroupCommit<PriorityChange> priority_commits_;
 };
 
 }  // namespace sanrl::storage

@@ -279,43 +279,17 @@ bool SqliteStore::delete_agent(std::int64_t id) {
 }
 
 void SqliteStore::set_priorities(std::int64_t agent_id, const json& priorities) {
-  PendingPriorities mine;
-  mine.agent = agent_id;
-  mine.text = priorities.dump();
-  std::unique_lock queue(queue_mutex_);
-  queue_.push_back(&mine);
-  while (!mine.done) {
-    if (leader_) {
-      queue_done_.wait(queue);
-      continue;
+  priority_commits_.commit({agent_id, priorities.dump()}, [&](const std::vector<const PriorityChange*>& batch) {
+    std::lock_guard lock(mutex_);
+    Transaction tx(db_);
+    auto s_use = db_.prepared("UPDATE agents SET priorities = ? WHERE id = ?");
+    auto& s = *s_use;
+    for (const auto* p : batch) {
+      s.bind(1, p->text).bind(2, p->agent);
+      s.run();
     }
-    leader_ = true;
-    const auto batch = std::move(queue_);
-    queue_.clear();
-    queue.unlock();
-    std::exception_ptr error;
-    try {
-      std::lock_guard lock(mutex_);
-      Transaction tx(db_);
-      auto s_use = db_.prepared("UPDATE agents SET priorities = ? WHERE id = ?");
-      auto& s = *s_use;
-      for (const auto* p : batch) {
-        s.bind(1, p->text).bind(2, p->agent);
-        s.run();
-      }
-      tx.commit();
-    } catch (...) {
-      error = std::current_exception();  // every change of the batch fails with it
-    }
-    queue.lock();
-    for (auto* p : batch) {
-      p->error = error;
-      p->done = true;
-    }
-    leader_ = false;
-    queue_done_.notify_all();
-  }
-  if (mine.error) std::rethrow_exception(mine.error);
+    tx.commit();
+  });
 }
 
 void SqliteStore::set_world(std::int64_t agent_id, const json& world) {

@@ -5,12 +5,11 @@
 //
 // Thread safety: every method takes the store's mutex; one connection, one writer; its
 // statements are prepared once and reused under that mutex.
-#include <condition_variable>
-#include <exception>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "storage/group_commit.hpp"
 #include "storage/sqlite.hpp"
 #include "storage/store.hpp"
 
@@ -63,19 +62,12 @@ class SqliteStore final : public Store {
   std::mutex mutex_;
   Database db_;
 
-  // Group commit of priority changes: a writer queues its change; the first one finding no
-  // leader becomes it, writes every change queued so far in one transaction, and wakes the
-  // others. Concurrent changes then cost one commit, not one each.
-  struct PendingPriorities {
+  // Concurrent priority changes, committed in groups (storage/group_commit.hpp).
+  struct PriorityChange {
     std::int64_t agent = 0;
     std::string text;
-    bool done = false;
-    std::exception_ptr error;
   };
-  std::mutex queue_mutex_;  // taken before mutex_, never after it
-  std::condition_variable queue_done_;
-  std::vector<PendingPriorities*> queue_;
-  bool leader_ = false;
+  GroupCommit<PriorityChange> priority_commits_;
 };
 
 }  // namespace sanrl::storage
