@@ -81,6 +81,20 @@ class FrameSink {
   virtual void end(std::int64_t /*agent*/, const std::string& /*reason*/) {}
 };
 
+// The stream of an agent whose run executes on another daemon of the same database (a replica,
+// docs/cluster.md): that daemon's own stream of it, relayed into this daemon's sink for this
+// daemon's clients. The host says which agents to follow and where; the server connects.
+class StreamRelay {
+ public:
+  virtual ~StreamRelay() = default;
+  // From now until stop(agent): the agent's tick, decision, episode and run frames (and link
+  // frames) from the stream of the daemon serving at base_url ("http://host:port"), published
+  // into this daemon's sink as they arrive, at the rates this daemon's clients of the agent
+  // want. Following another base_url replaces the former; a lost connection is made again.
+  virtual void follow(std::int64_t agent, const std::string& base_url) = 0;
+  virtual void stop(std::int64_t agent) = 0;
+};
+
 // Where runs execute (never on the network threads).
 class Executor {
  public:
