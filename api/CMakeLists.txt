@@ -6,6 +6,7 @@ find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS url)
 add_library(sanrl_api
   agent_host.cpp
   agent_host_run.cpp
+  agent_host_cluster.cpp
   requests.cpp
   worlds.cpp
   frames.cpp

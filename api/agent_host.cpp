@@ -51,6 +51,7 @@ AgentHost::AgentHost(storage::Store& store, Executor& executor, FrameSink& frame
 AgentHost::~AgentHost() { shutdown(); }
 
 void AgentHost::start() {
+  cluster_ = store_.cluster();
   for (const auto& name : sim::builtin_network_names()) {
     if (!store_.network(name)) {
       auto net = agent::parse_network(sim::builtin_network_json(name));
@@ -60,14 +61,29 @@ void AgentHost::start() {
   for (const auto& name : sim::builtin_map_names()) {
     if (!store_.map(name)) store_.put_map({name, sim::to_json(*sim::builtin_map(name)), true});
   }
-  store_.interrupt_unfinished_runs();
+  if (cluster_) {
+    // Listening first, so that no change another replica makes from now on is missed; then
+    // the runs a former process of this replica's name held are handed back, to be claimed
+    // (and resumed) like any other whose lease ended. A runs of the others is not touched.
+    cluster_->listen([this](const std::string& m) { on_cluster_message(m); }, [this] { resync(); });
+    cluster_->release_own_runs();
+  } else {
+    store_.interrupt_unfinished_runs();
+  }
   for (auto& record : store_.agents()) {
     const auto id = record.id;
     auto hosted = build(std::move(record));
     if (!hosted.ok()) continue;
-    hosted.value()->link = connect(id, hosted.value()->record.world);
-    by_id_.push_back(hosted.value());  // the store lists them by id
+    // Among replicas a robot's link is opened by the one running it, for the run.
+    if (!cluster_) hosted.value()->link = connect(id, hosted.value()->record.world);
+    std::lock_guard lock(mutex_);
+    if (agents_.contains(id)) continue;  // a message of another replica hosted it already
+    insert_by_id(by_id_, hosted.value());
     agents_[id] = std::move(hosted.value());
+  }
+  if (cluster_) {
+    resync();  // the other replicas' runs
+    cluster_thread_ = std::thread([this] { cluster_loop(); });
   }
 }
 
@@ -95,10 +111,17 @@ void AgentHost::shutdown() {
       h->cancel = true;
       if (h->link) h->link->interrupt();
     }
+    cluster_wake_.notify_all();
     runs_done_.wait_for(lock, std::chrono::seconds(4), [&] { return active_runs_ == 0; });
     if (active_runs_ > 0) return;  // a run still holds its link; the destructor's call closes them
     for (auto& [id, h] : agents_) links.push_back(std::move(h->link));
   }
+  // The runs are handed back (finish_run); the heartbeat and the listening end.
+  if (cluster_thread_.joinable()) cluster_thread_.join();
+  if (cluster_) cluster_->stop_listening();
+  if (relay_)
+    for (const auto& [agent, r] : relayed_) relay_->stop(agent);
+  relayed_.clear();
   links.clear();  // each robot gets a zero Twist and its link closes
 }
 
@@ -183,8 +206,13 @@ void AgentHost::publish(std::int64_t agent, FrameKind kind, const json& frame, b
 }
 
 AgentHost::json AgentHost::health() {
+  // Asked of the database outside the host's lock (it may take a connect timeout).
+  const bool reachable = !cluster_ || cluster_->reachable();
   std::lock_guard lock(mutex_);
-  return {{"status", stopping_ ? "stopping" : "ok"}, {"agents", agents_.size()}, {"active_runs", active_runs_}};
+  json h = {{"status", stopping_ ? "stopping" : "ok"}, {"agents", agents_.size()}, {"active_runs", active_runs_},
+            {"database", reachable ? "ok" : "unreachable"}};
+  if (cluster_) h["replica"] = cluster_->replica();
+  return h;
 }
 
 // ---- networks and maps ----
@@ -326,8 +354,9 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   auto stored = store_.create_agent(r);
   auto hosted = build(stored);
   if (!hosted.ok()) return hosted.error();
-  hosted.value()->link = connect(stored.id, stored.world);
+  if (!cluster_) hosted.value()->link = connect(stored.id, stored.world);
   std::lock_guard lock(mutex_);
+  if (auto it = agents_.find(stored.id); it != agents_.end()) return agent_json(*it->second);  // heard of already
   agents_[stored.id] = hosted.value();
   insert_by_id(by_id_, hosted.value());
   return agent_json(*hosted.value());
@@ -413,7 +442,7 @@ Expected<AgentHost::json> AgentHost::put_world(std::int64_t id, const json& body
     old_link = std::move(h->link);
   }
   old_link.reset();  // the old robot stops and its link closes before the new one opens
-  auto link = connect(id, document);
+  auto link = cluster_ ? nullptr : connect(id, document);
   std::lock_guard lock(mutex_);
   h->link = std::move(link);
   ++h->revision;
@@ -442,7 +471,11 @@ Expected<AgentHost::json> AgentHost::start_run(std::int64_t id, const json& body
     if (stopping_) return unavailable("the daemon is shutting down");
     if (auto it = agents_.find(id); it == agents_.end() || it->second != h) return not_found(no_agent(id));
     if (h->run) return conflict("agent " + std::to_string(id) + " already has run " + std::to_string(h->run->id));
-    stored = store_.create_run(run);
+    try {
+      stored = store_.create_run(run);
+    } catch (const storage::RunConflict&) {  // started a moment ago through another replica
+      return conflict("agent " + std::to_string(id) + " already has an unfinished run");
+    }
     h->run = stored;
     h->cancel = false;
     ++active_runs_;
@@ -472,8 +505,15 @@ Expected<AgentHost::json> AgentHost::cancel_run(std::int64_t id, std::int64_t ru
   auto r = store_.run(id, run);
   if (!r) return not_found("no run " + std::to_string(run) + " of agent " + std::to_string(id));
   {
-    std::lock_guard lock(mutex_);
-    if (!h->run || h->run->id != run) return run_json(*r);  // finished already: nothing to do
+    std::unique_lock lock(mutex_);
+    if (!h->run || h->run->id != run || h->remote) {
+      // Another replica's run: it is asked to cancel it (or whichever claims it next).
+      if (cluster_ && !storage::is_final(r->status)) {
+        lock.unlock();
+        store_.request_cancel(run);
+      }
+      return run_json(*r);  // finished already: nothing to do
+    }
     if (h->run->status != storage::RunStatus::queued) {
       h->cancel = true;
       if (h->link) h->link->interrupt();  // a robot run waiting on odometry notices at once

@@ -17,6 +17,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -101,6 +102,12 @@ class AgentHost {
   };
   void set_split_options(SplitOptions options) { split_ = options; }
 
+  // On a database several daemons share (docs/cluster.md): the URL the other replicas reach
+  // this one at (they relay its streams from there), and the relay that brings theirs here.
+  // Set before start().
+  void set_cluster_url(std::string url) { cluster_url_ = std::move(url); }
+  void set_stream_relay(StreamRelay* relay) { relay_ = relay; }
+
  private:
   struct Hosted;
   class RunObserver;
@@ -140,7 +147,43 @@ class AgentHost {
   // The link an agent's world keeps open (a robot's), or nullptr.
   std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 
+  // ---- replicas (agent_host_cluster.cpp) ----
+  // The heartbeat, the claiming of runs whose lease expired, and the streams to relay.
+  void cluster_loop();
+  // A message of another replica (storage::Cluster::listen), and everything read again after
+  // the listener was away.
+  void on_cluster_message(const std::string& payload);
+  void resync();
+  // The agent as stored, hosted (or dropped when it is gone).
+  void reconcile_agent(const storage::AgentRecord& record);
+  void drop_agent(std::int64_t id);
+  // Priorities another replica stored, swapped in (the next decision of a run here uses them).
+  void apply_priorities_from(std::int64_t id, const json& priorities);
+  // A run as another replica reports it.
+  void mirror_run(const storage::RunRecord& run, const std::string& owner, std::int64_t agent_episodes);
+  // A run this replica claimed: resumed from its last committed episode (or, asked to be
+  // cancelled, finished as cancelled).
+  void adopt(storage::Cluster::Claimed claimed);
+  // Local runs the heartbeat found held by another replica now: stopped, writing nothing.
+  void lease_lost(std::int64_t agent, std::int64_t run);
+  // The stream of each agent that has clients here and a run elsewhere, relayed.
+  void follow_streams();
+  // A write of a run's episodes while the database is away: tried again, with backoff, until it
+  // is committed (or seen to have been), the run is cancelled, or its lease is lost.
+  void write_retrying(Hosted& h, std::int64_t first_index, const std::function<void()>& write);
+
   storage::Store& store_;
+  storage::Cluster* cluster_ = nullptr;
+  std::string cluster_url_;
+  StreamRelay* relay_ = nullptr;
+  std::thread cluster_thread_;
+  std::condition_variable cluster_wake_;  // with mutex_
+  bool claim_now_ = false;                // guarded by mutex_
+  struct Relayed {
+    std::string url;
+    std::chrono::steady_clock::time_point idle_since{};  // no run elsewhere or no client since
+  };
+  std::map<std::int64_t, Relayed> relayed_;  // the cluster thread's
   Executor& executor_;
   FrameSink& frames_;
   Metrics& metrics_;

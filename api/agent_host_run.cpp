@@ -214,9 +214,24 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     std::shared_ptr<WorldLink> link;
     {
       std::lock_guard lock(mutex_);
-      if (!h->run || h->run->id != run.id) return;  // cancelled while queued
+      if (!h->run || h->run->id != run.id || h->remote) return;  // cancelled while queued
       world_doc = h->record.world;
       link = h->link;
+    }
+    if (cluster_) {
+      // The run may have been another replica's, or the agent trained by one since this one
+      // last ran it: its episode count and values as committed are where the run goes on.
+      auto fresh = store_.agent(id);
+      if (!fresh) throw std::runtime_error("agent " + std::to_string(id) + " is gone");
+      load_values(*h->learner, store_.q_values(id));
+      // A robot's link belongs to the replica running it, for the length of the run.
+      if (!link) link = connect(id, world_doc);
+      std::lock_guard lock(mutex_);
+      h->record.episodes = fresh->episodes;
+      h->link = link;
+    }
+    {
+      std::lock_guard lock(mutex_);
       h->run->status = RunStatus::running;
     }
     store_.set_run_status(run.id, RunStatus::running);
@@ -229,14 +244,16 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     const std::string mode_name(storage::to_string(run.mode));
     const auto goal_names = goal_names_of(network);
 
+    // A run resumed after another replica's: the episodes it has left.
+    const std::int64_t remaining = run.episodes - run.completed;
     if (mode == agent::EpisodeMode::test && run.pace == storage::Pace::max && spec.value()->replicable() &&
-        run.episodes > 0) {
+        remaining > 0) {
       // Split over the workers: the jobs posted here take it from now on, the last one ends it.
       auto split = std::make_shared<SplitRun>();
       split->h = h;
       split->binding = agent::WorldBinding::bind(network, *spec.value()->make_run(nullptr, [] { return false; }).world).value();
       split->spec = std::move(spec).value();
-      split->episodes = run.episodes;
+      split->episodes = remaining;
       split->mode_name = mode_name;
       split->goal_names = goal_names;
       split->slice = split_.slice;
@@ -250,7 +267,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       }
       unsigned workers = split_.workers;
       if (workers == 0) workers = std::clamp(std::thread::hardware_concurrency(), 1U, 8U);
-      const int jobs = static_cast<int>(std::min<std::int64_t>(workers, run.episodes));
+      const int jobs = static_cast<int>(std::min<std::int64_t>(workers, remaining));
       split->jobs = jobs;
       h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
       for (int j = 0; j < jobs; ++j) executor_.post([this, split] { run_slice(split); });
@@ -262,7 +279,7 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
     const auto binding = agent::WorldBinding::bind(network, world).value();
     auto last_progress = Clock::now() - std::chrono::seconds(1);
     h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
-    for (std::int64_t k = 0; k < run.episodes; ++k) {
+    for (std::int64_t k = run.completed; k < run.episodes; ++k) {
       if (h->cancel) break;
       std::int64_t index = 0;
       {
@@ -287,6 +304,9 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
       std::lock_guard lock(mutex_);
       status = stopping_ ? RunStatus::interrupted : RunStatus::cancelled;  // a shutdown interrupts; a user cancels
     }
+  } catch (const storage::LeaseLost& ex) {
+    h->lease_lost = true;
+    error = ex.what();
   } catch (const std::exception& ex) {
     status = RunStatus::failed;
     error = ex.what();
@@ -298,7 +318,7 @@ void AgentHost::store_episode(Hosted& h, storage::RunRecord& run, const EpisodeO
                               Clock::time_point& last_progress) {
   const auto e = episode_record(h, run, o);
   const auto t0 = Clock::now();
-  store_.record_episode(e, o.changed);
+  write_retrying(h, e.index, [&] { store_.record_episode(e, o.changed); });
   metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
   episode_stored(h, run, o, e, last_progress);
 }
@@ -356,6 +376,20 @@ void AgentHost::episode_stored(Hosted& h, storage::RunRecord& run, const Episode
   if (Clock::now() - last_progress >= std::chrono::milliseconds(100) && frames_.has_subscribers(id)) {
     last_progress = Clock::now();
     publish(id, FrameKind::run, run_frame(id, run));
+  }
+  // And to the other replicas 20 times a second, for what they show of the agent and its run.
+  if (cluster_ && Clock::now() - h.last_progress_message >= std::chrono::milliseconds(50)) {
+    h.last_progress_message = Clock::now();
+    try {
+      cluster_->notify(json{{"kind", "progress"},
+                            {"from", cluster_->replica()},
+                            {"agent", id},
+                            {"run", run.id},
+                            {"completed", run.completed},
+                            {"agent_episodes", o.index + 1}}
+                           .dump());
+    } catch (const std::exception&) {  // the database is away: the next one tells
+    }
   }
 }
 
@@ -523,9 +557,10 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
       for (const auto& o : batch) writes.push_back({episode_record(*sr.h, sr.run, o), o.changed});
       try {
         const auto t0 = Clock::now();
-        store_.record_episodes(writes);
+        write_retrying(*sr.h, writes.front().episode.index, [&] { store_.record_episodes(writes); });
         metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
       } catch (const std::exception& ex) {
+        if (dynamic_cast<const storage::LeaseLost*>(&ex)) sr.h->lease_lost = true;
         std::lock_guard lock(sr.mutex);
         sr.stop = true;
         if (sr.error.empty()) sr.error = ex.what();
@@ -553,6 +588,49 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
 
 void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus status, const std::string& error) {
   const auto id = run.agent_id;
+  std::shared_ptr<WorldLink> link;  // a robot's link opened for this run (among replicas)
+  bool stopping = false;
+  {
+    std::lock_guard lock(mutex_);
+    stopping = stopping_;
+    if (cluster_) link = std::move(h.link);
+  }
+  if (h.lease_lost || (cluster_ && status == storage::RunStatus::interrupted && stopping)) {
+    // Another replica has it now, or will at once: this one writes nothing of it but, on a
+    // graceful stop, the handing back (queued, no owner: claimed now, not when the lease ends).
+    const bool lost = h.lease_lost;
+    if (!lost) {
+      try {
+        cluster_->release_runs({run.id});
+      } catch (const std::exception&) {  // the database is away: the lease ends by itself
+      }
+    }
+    if (logger_)
+      logger_(lost ? "warn" : "info", "agent " + std::to_string(id) + ": run " + std::to_string(run.id) +
+                                          (lost ? " was taken over by another replica" : " handed back to the other replicas") +
+                                          " at " + std::to_string(run.completed) + " episodes");
+    link.reset();
+    {
+      std::lock_guard lock(mutex_);
+      h.run.reset();
+      h.cancel = false;
+      h.lease_lost = false;
+    }
+    if (lost) {  // shown as the replica that has it now reports it
+      try {
+        if (auto now = store_.run(id, run.id)) {
+          const auto owner = cluster_->owner_of(run.id);
+          mirror_run(*now, owner ? owner->replica : "", -1);
+        }
+      } catch (const std::exception&) {
+      }
+    }
+    std::lock_guard lock(mutex_);
+    --active_runs_;
+    runs_done_.notify_all();
+    return;
+  }
+  link.reset();
   run.status = status;
   run.error = error;
   // A failure is the operator's to see too, not only the run's `error` (a full disk, a lost database).

@@ -23,6 +23,15 @@ struct AgentHost::Hosted {
   std::optional<storage::RunRecord> run;    // the active run, guarded by mutex_
   std::shared_ptr<WorldLink> link;          // a robot world's, guarded by mutex_
   std::atomic<bool> cancel{false};
+  // On a database shared by replicas (docs/cluster.md), guarded by mutex_: `run` may be a run
+  // another replica executes (remote), mirrored from its messages; `owner` is that replica.
+  // lease_lost: this replica's run was taken over by another one (it writes nothing more).
+  // finished_remote: the newest remote run seen finished (a late message of it is stale).
+  bool remote = false;
+  std::string owner;
+  std::atomic<bool> lease_lost{false};
+  std::int64_t finished_remote = 0;
+  std::chrono::steady_clock::time_point last_progress_message;  // the run thread's
   // One change at a time of the agent's priorities, world or existence, each whole: read,
   // store, swap in and publish; a run starts between two changes. Taken before
   // AgentHost::mutex_, never after it.

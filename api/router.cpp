@@ -218,6 +218,21 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     h["version"] = opts.version;
     return json_response(200, h);
   }
+  // Liveness: the process serves HTTP, whatever the database does (an outage must not have
+  // every replica restarted). Readiness: it can serve requests that need the database.
+  if (is("/v1/health/live")) {
+    if (auto bad = bad_query({})) return *bad;
+    if (req.method != "GET") return method_not_allowed("GET");
+    return json_response(200, json{{"status", "ok"}});
+  }
+  if (is("/v1/health/ready")) {
+    if (auto bad = bad_query({})) return *bad;
+    if (req.method != "GET") return method_not_allowed("GET");
+    auto h = host.health();
+    if (h["status"] == "stopping") return error_response(unavailable("the daemon is shutting down"));
+    if (h["database"] != "ok") return error_response(unavailable("the database is unreachable"));
+    return json_response(200, json{{"status", "ready"}, {"database", "ok"}});
+  }
   for (const char* kind : {"networks", "maps"}) {
     const bool networks = std::string(kind) == "networks";
     if (is(networks ? "/v1/networks" : "/v1/maps")) {
@@ -368,6 +383,12 @@ Response handle_request(const Request& req, AgentHost& host, Metrics& metrics, c
   Response resp;
   try {
     resp = route(req, host, metrics, options, route_name);
+  } catch (const storage::StoreUnavailable& e) {
+    // The database is away (the store reconnects by itself): try again later.
+    resp = error_response(unavailable(std::string("the database is unreachable: ") + e.what()));
+    resp.headers["Retry-After"] = "1";
+  } catch (const storage::LeaseLost& e) {
+    resp = error_response(unavailable(e.what()));
   } catch (const std::exception& e) {
     resp = error_response(error(500, "internal", std::string("internal error: ") + e.what()));
   }

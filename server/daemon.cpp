@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -44,6 +45,8 @@ struct Config {
   double stream_timeout = 10;
   std::string synchronous = "normal";
   std::string db_password_file;
+  std::string replica, advertise;
+  double lease = 10;
 };
 
 // The runs' worker pool, never the network threads.
@@ -60,12 +63,12 @@ class WorkerPool final : public api::Executor {
 // One daemon per database: a second one would mark the first one's runs interrupted and
 // collide with its episodes. An flock on DB.lock, which the kernel releases however the
 // holder ends (even kill -9). Other readers of the database file itself are not affected.
-// On PostgreSQL the store holds the database itself (a session advisory lock on its
-// connection, storage/postgres_store.cpp).
+// On PostgreSQL several daemons (replicas) share the database: runs are leased
+// (storage/postgres_store.cpp, docs/cluster.md).
 class DatabaseLock {
  public:
   explicit DatabaseLock(const std::string& db) {
-    if (storage::is_postgres_uri(db)) return;  // the PostgreSQL store holds its database itself
+    if (storage::is_postgres_uri(db)) return;  // replicas share it
     if (db == ":memory:" || db.empty()) return;
     const std::string path = db + ".lock";
     fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -142,6 +145,15 @@ int run_daemon(const std::vector<std::string>& args) {
       "SQLite database file (created if missing), or a PostgreSQL database: postgresql://USER@HOST:PORT/DBNAME")(
       "db-password-file", po::value(&c.db_password_file),
       "file holding the PostgreSQL password (else PGPASSWORD or ~/.pgpass; never in --db, which ps shows)")(
+      "replica", po::value(&c.replica),
+      "PostgreSQL only: this daemon's name among the replicas sharing the database, in run leases (default "
+      "HOSTNAME-PID)")(
+      "advertise", po::value(&c.advertise),
+      "PostgreSQL only: the URL the other replicas reach this one at, http://HOST:PORT (default from --listen; "
+      "the host name when listening on every address)")(
+      "lease", po::value(&c.lease)->default_value(c.lease),
+      "PostgreSQL only: seconds a run's lease lasts without a heartbeat; a killed replica's runs resume elsewhere "
+      "after it")(
       "token-file", po::value(&c.token_file), "file holding the bearer token that state-changing requests need")(
       "threads", po::value(&c.threads)->default_value(c.threads), "network threads, and worker threads for runs")(
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
@@ -196,8 +208,22 @@ int run_daemon(const std::vector<std::string>& args) {
         throw UsageError("--db: the URI holds a password, which ps shows to every user; use --db-password-file, "
                          "PGPASSWORD or ~/.pgpass");
       if (!c.db_password_file.empty()) db_password = read_secret(c.db_password_file, "--db-password-file");
-    } else if (!c.db_password_file.empty()) {
-      throw UsageError("--db-password-file: only for a PostgreSQL --db (postgresql://...)");
+    } else {
+      for (const auto& [flag, given] : {std::pair{"--db-password-file", !c.db_password_file.empty()},
+                                        std::pair{"--replica", !c.replica.empty()},
+                                        std::pair{"--advertise", !c.advertise.empty()},
+                                        std::pair{"--lease", !vm["lease"].defaulted()}})
+        if (given) throw UsageError(std::string(flag) + ": only for a PostgreSQL --db (postgresql://...)");
+    }
+    if (!(c.lease >= 0.5 && c.lease <= 3600)) throw UsageError("--lease: must be between 0.5 and 3600 seconds");
+    if (c.replica.size() > 200 ||
+        std::any_of(c.replica.begin(), c.replica.end(), [](unsigned char ch) { return ch < 0x20 || ch == 0x7F; }))
+      throw UsageError("--replica: at most 200 characters, none of them control characters");
+    if (!c.advertise.empty()) {
+      while (c.advertise.size() > 1 && c.advertise.back() == '/') c.advertise.pop_back();
+      const auto rest = std::string_view(c.advertise).substr(std::min<std::size_t>(7, c.advertise.size()));
+      if (!c.advertise.starts_with("http://") || rest.empty() || rest.find_first_of("/?# ") != std::string_view::npos)
+        throw UsageError("--advertise: expected http://HOST:PORT, got \"" + c.advertise + "\"");
     }
     api::WebFiles web = embedded_web_files();
     if (!c.web_dir.empty()) {
@@ -220,8 +246,10 @@ int run_daemon(const std::vector<std::string>& args) {
     std::unique_ptr<storage::Store> store;
     try {
       store = storage::open_store(c.db, c.synchronous == "full" ? storage::Durability::full : storage::Durability::normal,
-                                  db_password);
+                                  db_password, storage::ClusterOptions{c.replica, c.lease});
     } catch (const storage::PostgresError& e) {
+      throw UsageError(std::string("--db: ") + e.what());
+    } catch (const storage::StoreUnavailable& e) {
       throw UsageError(std::string("--db: ") + e.what());
     }
     api::Metrics metrics;
@@ -240,16 +268,34 @@ int run_daemon(const std::vector<std::string>& args) {
                                                                                                      : LogLevel::info,
           line);
     });
-    host.start();
-
     net::io_context ioc{static_cast<int>(c.threads)};
     ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
+    // Bound before the agents are loaded (it accepts once they are): the port is known, and
+    // among replicas the URL the others reach this one at.
     auto server = std::make_shared<listener>(ioc, endpoint, context);
     const auto bound = server->local_endpoint();
+    if (auto* cluster = store->cluster()) {
+      if (c.advertise.empty()) {
+        std::string host_name = bound.address().to_string();
+        if (bound.address().is_unspecified()) {
+          char name[256] = {};
+          host_name = ::gethostname(name, sizeof name - 1) == 0 ? std::string(name) : "localhost";
+        } else if (bound.address().is_v6()) {
+          host_name = "[" + host_name + "]";
+        }
+        c.advertise = std::string("http://").append(host_name).append(":").append(std::to_string(bound.port()));
+      }
+      host.set_cluster_url(c.advertise);
+      std::ostringstream lease;
+      lease << cluster->lease_seconds();
+      log_info("replica " + cluster->replica() + " of the database, reached at " + c.advertise + " (lease " +
+               lease.str() + " s)");
+    }
+    host.start();
     log_info("sanrld " + std::string(k_version) + " listening on " + bound.address().to_string() + ":" +
-             std::to_string(bound.port()) + " (database " + c.db + (token ? ", token required for changes" : "") +
-             ")");
+             std::to_string(bound.port()) + " (database " + storage::redacted_uri(c.db) +
+             (token ? ", token required for changes" : "") + ")");
     log_info("dashboard at http://" + (bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
                                                                  : bound.address().to_string()) +
              ":" + std::to_string(bound.port()) + "/" + (c.web_dir.empty() ? "" : " (from " + c.web_dir + ")"));

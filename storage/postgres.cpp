@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <system_error>
 
+#include "storage/store.hpp"
+
 namespace sanrl::storage {
 namespace {
 
@@ -52,8 +54,10 @@ void PgConnection::Finish::operator()(pg_conn* c) const { PQfinish(c); }
 
 PgConnection::PgConnection(const std::string& uri, const std::string& password) {
   // expand_dbname: the first "dbname" is the whole URI; a password given here wins over one in it.
-  const char* keys[] = {"dbname", password.empty() ? nullptr : "password", nullptr};
-  const char* values[] = {uri.c_str(), password.empty() ? nullptr : password.c_str(), nullptr};
+  // connect_timeout before the URI, so that one given in it wins: a server that does not answer
+  // is given up on, not waited for as long as TCP would.
+  const char* keys[] = {"connect_timeout", "dbname", password.empty() ? nullptr : "password", nullptr};
+  const char* values[] = {"10", uri.c_str(), password.empty() ? nullptr : password.c_str(), nullptr};
   uri_ = redacted_uri(uri);
   conn_.reset(PQconnectdbParams(keys, values, /*expand_dbname=*/1));
   if (!conn_) throw PostgresError("", "PostgreSQL at " + redacted_uri(uri) + ": out of memory");
@@ -70,7 +74,13 @@ PgResult PgConnection::check(pg_result* r, std::string_view sql) const {
   const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
   std::string what = r ? PQresultErrorMessage(r) : "";
   if (what.empty()) what = PQerrorMessage(conn_.get());
-  throw PostgresError(state ? state : "", "PostgreSQL: " + trimmed(what) + " (in: " + std::string(sql.substr(0, 80)) + ")");
+  const std::string code = state ? state : "";
+  // The server gone (a restart, a shutdown, the network): 08 connection exceptions, 57P01-03
+  // (shut down by an administrator or a crash, or starting up).
+  if (PQstatus(conn_.get()) != CONNECTION_OK || code.starts_with("08") || code == "57P01" || code == "57P02" ||
+      code == "57P03")
+    throw StoreUnavailable("PostgreSQL at " + uri_ + " is unreachable: " + trimmed(what));
+  throw PostgresError(code, "PostgreSQL: " + trimmed(what) + " (in: " + std::string(sql.substr(0, 80)) + ")");
 }
 
 PgResult PgConnection::prepared(std::string_view sql, const std::vector<PgParam>& params) {
@@ -94,10 +104,23 @@ bool PgConnection::reconnect_if_broken() {
   if (PQstatus(conn_.get()) == CONNECTION_OK) return false;
   PQreset(conn_.get());  // the same parameters, password included
   if (PQstatus(conn_.get()) != CONNECTION_OK)
-    throw PostgresError("", "PostgreSQL at " + uri_ + ": the connection was lost and reconnecting failed: " +
-                                trimmed(PQerrorMessage(conn_.get())));
+    throw StoreUnavailable("PostgreSQL at " + uri_ + " is unreachable (the connection was lost and reconnecting failed: " +
+                           trimmed(PQerrorMessage(conn_.get())) + ")");
   statements_.clear();  // the new session has none of them
   return true;
+}
+
+bool PgConnection::broken() const { return PQstatus(conn_.get()) != CONNECTION_OK; }
+int PgConnection::socket() const { return PQsocket(conn_.get()); }
+bool PgConnection::consume_input() { return PQconsumeInput(conn_.get()) == 1 && !broken(); }
+
+std::vector<std::string> PgConnection::notifications() {
+  std::vector<std::string> out;
+  while (PGnotify* n = PQnotifies(conn_.get())) {
+    out.emplace_back(n->extra);
+    PQfreemem(n);
+  }
+  return out;
 }
 
 PgTransaction::PgTransaction(PgConnection& c) : c_(c) { c_.execute("BEGIN"); }

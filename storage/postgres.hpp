@@ -70,6 +70,8 @@ class PgConnection {
   // password, when one is needed, comes from where libpq looks (PGPASSWORD, ~/.pgpass) or
   // from `password`. Throws PostgresError with libpq's reason (a wrong password and a
   // missing database each say so), the URI shown without any password in it.
+  // A statement that fails because the server went away (the connection broke, the server
+  // shutting down or starting up) throws StoreUnavailable (storage/store.hpp) instead.
   explicit PgConnection(const std::string& uri, const std::string& password = "");
   PgConnection(const PgConnection&) = delete;
   PgConnection& operator=(const PgConnection&) = delete;
@@ -84,6 +86,13 @@ class PgConnection {
   // here, its statements to be prepared afresh: true when it was reconnected. Throws
   // PostgresError when it cannot be.
   bool reconnect_if_broken();
+  [[nodiscard]] bool broken() const;
+
+  // For a connection that LISTENs: its socket (to wait on), reading what has arrived (false
+  // when the connection broke), and the payloads of the notifications read, in order.
+  [[nodiscard]] int socket() const;
+  bool consume_input();
+  std::vector<std::string> notifications();
 
  private:
   PgResult check(pg_result* r, std::string_view sql) const;

@@ -5,10 +5,20 @@
 // lock, so replicas starting together apply each once. Commits are PostgreSQL's own
 // (synchronous_commit as the server sets it; it fsyncs by default).
 //
-// Thread safety: every method takes the store's mutex; one connection; its statements are
-// prepared once and reused under that mutex.
+// Several daemons (replicas) share one database: the store is also the Cluster (storage/
+// store.hpp): runs leased by the replica executing them, and LISTEN/NOTIFY on channel
+// `sanrl` for what the others must hear. Every change of an agent or a run notifies, inside
+// the transaction that makes it, so the messages arrive in the order of the commits.
+//
+// Thread safety: three connections, each used under its own mutex: the store's (every
+// Store method), the lease one (heartbeat, claims, messages, readiness) and the listener's
+// (its own thread). Statements are prepared once per connection and reused.
+#include <atomic>
+#include <chrono>
+#include <functional>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "storage/group_commit.hpp"
@@ -17,11 +27,13 @@
 
 namespace sanrl::storage {
 
-class PostgresStore final : public Store {
+class PostgresStore final : public Store, public Cluster {
  public:
   // Connects to the database of this URI (postgresql://...) and brings its schema up to date.
   // The password, if any, from `password` or where libpq looks (PGPASSWORD, ~/.pgpass).
-  explicit PostgresStore(const std::string& uri, const std::string& password = "");
+  // cluster: this daemon's replica name (default <hostname>-<pid>) and lease time.
+  PostgresStore(const std::string& uri, const std::string& password = "", ClusterOptions cluster = {});
+  ~PostgresStore() override;
 
   [[nodiscard]] int schema_version() override;
 
@@ -53,22 +65,56 @@ class PostgresStore final : public Store {
   std::int64_t run_count(std::int64_t agent_id) override;
   void set_run_status(std::int64_t run_id, RunStatus status, const std::string& error = "") override;
   int interrupt_unfinished_runs() override;
+  void request_cancel(std::int64_t run_id) override;
 
   std::string integrity_check() override;
+  Cluster* cluster() override { return this; }
+
+  // Cluster
+  [[nodiscard]] const std::string& replica() const override { return options_.replica; }
+  [[nodiscard]] double lease_seconds() const override { return options_.lease_seconds; }
+  std::vector<std::int64_t> renew(const std::string& url) override;
+  std::vector<Claimed> claim_runs(int limit) override;
+  void release_runs(const std::vector<std::int64_t>& run_ids) override;
+  void release_own_runs() override;
+  std::optional<Owner> owner_of(std::int64_t run_id) override;
+  std::vector<std::pair<RunRecord, std::string>> unfinished_runs() override;
+  void notify(const std::string& payload) override;
+  void listen(std::function<void(const std::string&)> on_message, std::function<void()> on_resync) override;
+  void stop_listening() override;
+  bool reachable() override;
 
  private:
+  // A connection with its lock and its reconnecting: before each use, one the server dropped
+  // is connected again, trying no more often than a backoff that doubles from 50 ms to 2 s
+  // while the server stays away (the callers meanwhile get StoreUnavailable at once).
+  struct Link {
+    Link(const std::string& uri, const std::string& password) : db(uri, password) {}
+    std::mutex mutex;
+    PgConnection db;
+    std::chrono::steady_clock::time_point next_try{};
+    std::chrono::milliseconds backoff{50};
+    std::string last_error;
+    void ready();  // caller holds mutex
+  };
+  // f(db) under the main connection's lock. A read that finds the connection broken is tried
+  // once more on a new one; a write is not (whether its commit landed is for the caller to see).
+  template <class F>
+  auto read(F&& f);
+  template <class F>
+  auto write(F&& f);
+
   void migrate();
-  void take_database();
-  // Before each use of the connection, under mutex_: reconnected (and the database taken
-  // again) if the server dropped it.
-  void ready();
   // One episode's writes, inside the caller's transaction and under its lock.
   void write_episode(const EpisodeRecord& episode, const std::vector<QValueRecord>& changed);
+  // The message of a run's change, sent inside the transaction that makes it.
+  void notify_run(PgConnection& db, std::int64_t run_id);
 
-  std::mutex mutex_;
-  PgConnection db_;
-  std::string uri_;   // redacted, for messages
-  std::string lost_;  // why this store may no longer write, once another daemon took the database
+  std::string conninfo_, password_;  // to open the listener's connection
+  std::string uri_;                  // redacted, for messages
+  ClusterOptions options_;
+  Link main_;
+  Link lease_;  // the heartbeat, claims and messages: never behind an episode's commit
 
   // Concurrent priority changes, committed in groups (storage/group_commit.hpp).
   struct PriorityChange {
@@ -76,6 +122,9 @@ class PostgresStore final : public Store {
     std::string text;
   };
   GroupCommit<PriorityChange> priority_commits_;
+
+  std::atomic<bool> stop_listening_{false};
+  std::thread listener_;
 };
 
 }  // namespace sanrl::storage

@@ -17,7 +17,7 @@ T parse_stored(std::optional<T> value, const char* column) {
 }
 
 // Migration k brings user_version from k to k + 1.
-constexpr std::array<std::string_view, 4> k_migrations = {
+constexpr std::array<std::string_view, 5> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -107,6 +107,24 @@ INSERT INTO counters (name, value) VALUES ('agent_id', COALESCE((SELECT max(id) 
     // ids out again to a newer run (an old stream's or script's run id then names another).
     R"sql(
 INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FROM runs), 0));
+)sql",
+    // Runs are leased by the daemon executing them (used where several share a PostgreSQL
+    // database; here they stay at their defaults), and an agent has at most one unfinished run,
+    // which the database itself now holds to (an older unfinished one, which no daemon could
+    // have left, is interrupted first). replicas: the daemons sharing the database.
+    R"sql(
+ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+ALTER TABLE runs ADD COLUMN lease_expires REAL NOT NULL DEFAULT 0;
+ALTER TABLE runs ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+UPDATE runs SET status = 'interrupted', finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+  WHERE status IN ('queued', 'running')
+    AND id NOT IN (SELECT max(id) FROM runs WHERE status IN ('queued', 'running') GROUP BY agent_id);
+CREATE UNIQUE INDEX runs_one_unfinished ON runs(agent_id) WHERE status IN ('queued', 'running');
+CREATE TABLE replicas (
+  name TEXT PRIMARY KEY,
+  url TEXT NOT NULL,
+  seen_at REAL NOT NULL
+);
 )sql",
 };
 
@@ -448,7 +466,12 @@ RunRecord SqliteStore::create_run(RunRecord r) {
       .bind(4, to_string(r.pace))
       .bind(5, r.episodes)
       .bind(6, to_string(r.status));
-  s.run();
+  try {
+    s.run();
+  } catch (const SqliteError& e) {
+    if ((e.code() & 0xFF) == 19 /* SQLITE_CONSTRAINT */) throw RunConflict("agent " + std::to_string(r.agent_id) + " has an unfinished run");
+    throw;
+  }
   auto read_use = db_.prepared(std::string(k_run_columns) + " WHERE id = ?");
   auto& read = *read_use;
   read.bind(1, id);
@@ -508,6 +531,14 @@ int SqliteStore::interrupt_unfinished_runs() {
   const int n = db_.changes();
   tx.commit();
   return n;
+}
+
+void SqliteStore::request_cancel(std::int64_t run_id) {
+  std::lock_guard lock(mutex_);
+  auto s_use = db_.prepared("UPDATE runs SET cancel_requested = 1 WHERE id = ?");
+  auto& s = *s_use;
+  s.bind(1, run_id);
+  s.run();
 }
 
 std::string SqliteStore::integrity_check() {

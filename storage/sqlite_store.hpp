@@ -50,6 +50,7 @@ class SqliteStore final : public Store {
   std::int64_t run_count(std::int64_t agent_id) override;
   void set_run_status(std::int64_t run_id, RunStatus status, const std::string& error = "") override;
   int interrupt_unfinished_runs() override;
+  void request_cancel(std::int64_t run_id) override;
 
   std::string integrity_check() override;
 

@@ -34,8 +34,9 @@ std::optional<RunStatus> run_status_from_string(std::string_view name) { return 
 
 bool is_final(RunStatus status) { return status != RunStatus::queued && status != RunStatus::running; }
 
-std::unique_ptr<Store> open_store(const std::string& location, Durability durability, const std::string& password) {
-  if (is_postgres_uri(location)) return std::make_unique<PostgresStore>(location, password);
+std::unique_ptr<Store> open_store(const std::string& location, Durability durability, const std::string& password,
+                                  const ClusterOptions& cluster) {
+  if (is_postgres_uri(location)) return std::make_unique<PostgresStore>(location, password, cluster);
   return std::make_unique<SqliteStore>(location, durability);
 }
 

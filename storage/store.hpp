@@ -9,11 +9,14 @@
 //   the stored episodes, and a killed process loses no acknowledged episode;
 // - every method may be called from any thread.
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <stdexcept>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -86,6 +89,27 @@ struct RunRecord {
   std::string created_at, finished_at;
 };
 
+// create_run's refusal: the agent has an unfinished run already (perhaps started a moment ago
+// through another daemon of the same database).
+class RunConflict : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+// The database cannot be reached now (PostgreSQL restarting, the network down): the request
+// may be tried again later. The store reconnects by itself, with backoff.
+class StoreUnavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+// A run's write refused because this daemon no longer holds the run's lease (another replica
+// took it over while this one could not reach the database): nothing was written.
+class LeaseLost : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Cluster;
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -131,11 +155,73 @@ class Store {
   // finished_at is set when the status is a final one.
   virtual void set_run_status(std::int64_t run_id, RunStatus status, const std::string& error = "") = 0;
   // At start-up: runs left queued or running by a crash become interrupted; returns how many.
+  // On a database shared by replicas, only the runs whose lease this store holds or whose
+  // lease has expired.
   virtual int interrupt_unfinished_runs() = 0;
+  // Marks the run to be cancelled (by whichever replica executes it, or claims it next).
+  virtual void request_cancel(std::int64_t run_id) = 0;
 
   // "ok" when the store is sound: SQLite's PRAGMA integrity_check; on PostgreSQL, the schema
   // version and the id counters.
   virtual std::string integrity_check() = 0;
+
+  // The replicas' side of the store when several daemons share the database (PostgreSQL);
+  // nullptr for a store only one daemon uses (SQLite).
+  virtual Cluster* cluster() { return nullptr; }
+};
+
+// Several daemons ("replicas") on one database. A run is executed by the one replica that
+// holds its lease: create_run gives the creating replica the lease; the replica renews it
+// (a heartbeat) while the run goes on, and every episode write checks it still holds it (or
+// throws LeaseLost). A lease not renewed expires, and any replica may then claim the run
+// (FOR UPDATE SKIP LOCKED: each run by exactly one) and resume it from its last committed
+// episode. Replicas hear of each other's changes through notify/listen (PostgreSQL's
+// LISTEN/NOTIFY), so what each keeps in memory stays true.
+class Cluster {
+ public:
+  virtual ~Cluster() = default;
+  [[nodiscard]] virtual const std::string& replica() const = 0;
+  [[nodiscard]] virtual double lease_seconds() const = 0;
+  // The heartbeat: renews the leases this replica holds and its entry among the replicas
+  // (with the URL the others reach it at). Returns the ids of the runs whose lease it holds.
+  virtual std::vector<std::int64_t> renew(const std::string& url) = 0;
+  // Claims up to `limit` unfinished runs whose lease has expired or was handed back; each is
+  // this replica's from now on. A claimed run asked to be cancelled comes back as one, to be
+  // finished, not resumed.
+  struct Claimed {
+    RunRecord run;
+    bool cancel_requested = false;
+  };
+  virtual std::vector<Claimed> claim_runs(int limit) = 0;
+  // Hands runs back at once (a graceful stop): queued, with no owner, for another replica to
+  // claim now rather than when the lease would have expired. At start-up, the runs a former
+  // process of this replica's name held are handed back the same way.
+  virtual void release_runs(const std::vector<std::int64_t>& run_ids) = 0;
+  virtual void release_own_runs() = 0;
+  // The replica holding the run's lease, and the URL it serves at, if it is another one and
+  // its lease is live.
+  struct Owner {
+    std::string replica, url;
+  };
+  virtual std::optional<Owner> owner_of(std::int64_t run_id) = 0;
+  // Every unfinished run, with the replica holding it ("" when none does).
+  virtual std::vector<std::pair<RunRecord, std::string>> unfinished_runs() = 0;
+  // A message to every other replica (delivered after the change it reports is committed),
+  // and this replica's listening for them: on_message on the listener's thread, in the order
+  // sent; on_resync after the listener's connection was made again (messages may have been
+  // missed while it was down: whatever is cached must be read again).
+  virtual void notify(const std::string& payload) = 0;
+  virtual void listen(std::function<void(const std::string&)> on_message, std::function<void()> on_resync) = 0;
+  virtual void stop_listening() = 0;
+  // Whether the database answers now (for readiness).
+  virtual bool reachable() = 0;
+};
+
+// How a daemon takes part in a cluster (PostgreSQL only): its name in leases and how long a
+// lease lasts without a heartbeat.
+struct ClusterOptions {
+  std::string replica;
+  double lease_seconds = 10;
 };
 
 // How a commit is made durable. `normal` (SQLite's synchronous=NORMAL in WAL mode): a commit
@@ -149,6 +235,6 @@ enum class Durability { normal, full };
 // when not empty, is its password; durability is then the server's), otherwise a SQLite file
 // path (or ":memory:"). Throws std::runtime_error with the reason when it cannot.
 std::unique_ptr<Store> open_store(const std::string& location, Durability durability = Durability::normal,
-                                  const std::string& password = "");
+                                  const std::string& password = "", const ClusterOptions& cluster = {});
 
 }  // namespace sanrl::storage

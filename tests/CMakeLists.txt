@@ -94,6 +94,16 @@ add_dependencies(postgres_tests sanrld)
 gtest_discover_tests(postgres_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 FIXTURES_REQUIRED postgres
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 
+# Several sanrld replicas on the real PostgreSQL: leases, messages between replicas, a killed
+# replica's run moving, a stopping one's handed over (docs/cluster.md).
+add_executable(cluster_tests api/cluster_test.cpp support/daemon.cpp)
+target_link_libraries(cluster_tests PRIVATE sanrl_test_support Threads::Threads nlohmann_json::nlohmann_json
+                                            GTest::gtest_main sanrl_options)
+target_compile_definitions(cluster_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
+add_dependencies(cluster_tests sanrld)
+gtest_discover_tests(cluster_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED postgres
+                     LABELS concurrency ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
+
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests
   cli/spread_test.cpp

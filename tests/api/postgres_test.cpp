@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <map>
+#include <tuple>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -37,45 +38,52 @@ std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
 }
 
 TEST(PostgresDaemon, KillMidRunLosesNothingAndLearnsAsOnSqlite) {
+  constexpr std::int64_t k_episodes = 1200;
   TempPostgresDatabase pg;
-  std::int64_t id = 0, run = 0;
+  std::int64_t id = 0, run = 0, at_kill = 0;
   {
-    Daemon d(pg.uri());
+    Daemon d(pg.uri(), {"--lease", "1"});
     id = d.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
     const auto base = "/v1/agents/" + std::to_string(id);
-    run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 100000}}).json()["id"].get<std::int64_t>();
+    run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", k_episodes}}).json()["id"].get<std::int64_t>();
     ASSERT_TRUE(eventually([&] { return d.get(base + "/episodes?limit=1").json()["total"].get<int>() >= 300; }));
     d.signal(SIGKILL);
     EXPECT_EQ(d.wait(5s), 128 + SIGKILL);
   }
-  Daemon d(pg.uri());
+  // The next daemon on the database (another process: another replica name) finds the run's
+  // lease ended, claims the run and resumes it from its last committed episode.
+  Daemon d(pg.uri(), {"--lease", "1"});
   const auto base = "/v1/agents/" + std::to_string(id);
-  EXPECT_EQ(d.get(base + "/runs/" + std::to_string(run)).json()["status"], "interrupted");
-  const auto stored = d.get(base + "/episodes?limit=1").json()["total"].get<std::int64_t>();
-  EXPECT_EQ(d.get(base).json()["episodes"], stored);
+  at_kill = d.get(base + "/episodes?limit=1").json()["total"].get<std::int64_t>();
+  EXPECT_EQ(d.get(base).json()["episodes"], at_kill);
+  EXPECT_EQ(d.wait_run(id, run)["status"], "completed");
+  EXPECT_NE(d.log().find("resuming at " + std::to_string(at_kill)), std::string::npos) << d.log();
+  EXPECT_EQ(d.get(base).json()["episodes"], k_episodes);
 
-  // The same seed on SQLite, trained to the same count: the same values and the same episodes.
+  // The same seed on SQLite, trained in one go: the same values and the same episodes.
   TempDir dir;
   Daemon lite(dir.path() + "/sanrl.db");
   const auto lite_id = lite.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
-  const auto lite_run = lite.post("/v1/agents/" + std::to_string(lite_id) + "/runs", {{"mode", "train"}, {"episodes", stored}});
+  const auto lite_run = lite.post("/v1/agents/" + std::to_string(lite_id) + "/runs", {{"mode", "train"}, {"episodes", k_episodes}});
   ASSERT_EQ(lite_run.status, 202) << lite_run.body;
   EXPECT_EQ(lite.wait_run(lite_id, lite_run.json()["id"].get<std::int64_t>())["status"], "completed");
   const auto expected = q_values(lite, lite_id);
   EXPECT_FALSE(expected.empty()) << lite.get("/v1/agents/" + std::to_string(lite_id) + "/qtable").body;
   EXPECT_EQ(q_values(d, id), expected);
-  auto page = [](const Daemon& daemon, std::int64_t agent) {
-    auto items = daemon.get("/v1/agents/" + std::to_string(agent) + "/episodes?offset=100&limit=50").json()["items"];
+  auto page = [](const Daemon& daemon, std::int64_t agent, std::int64_t offset) {
+    auto items = daemon.get("/v1/agents/" + std::to_string(agent) + "/episodes?offset=" + std::to_string(offset) +
+                            "&limit=50")
+                     .json()["items"];
     for (auto& e : items) e.erase("run_id");
     return items;
   };
-  EXPECT_EQ(page(d, id), page(lite, lite_id));
+  EXPECT_EQ(page(d, id, at_kill - 25), page(lite, lite_id, at_kill - 25)) << "across the kill";
 
   // And the agent goes on learning from where it was.
   const auto again = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 5}});
   ASSERT_EQ(again.status, 202) << again.body;
   EXPECT_EQ(d.wait_run(id, again.json()["id"].get<std::int64_t>())["status"], "completed");
-  EXPECT_EQ(d.get(base).json()["episodes"], stored + 5);
+  EXPECT_EQ(d.get(base).json()["episodes"], k_episodes + 5);
 }
 
 // Each start-up problem is named, with exit 2, and nothing is served.
@@ -124,38 +132,48 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
     EXPECT_EQ(right.post("/v1/agents", k_agent).status, 201);
   }
 
-  // One daemon per database until replicas share runs.
+  // Flags of replicas are for PostgreSQL only, and checked.
+  for (const auto& [flag, value] : {std::pair{"--replica", "a"}, std::pair{"--advertise", "http://a:1"},
+                                    std::pair{"--lease", "5"}}) {
+    const auto r = start({"--db", dir.path() + "/sanrl.db", flag, value});
+    EXPECT_EQ(r.exit_code, 2) << flag;
+    EXPECT_NE(r.err.find(std::string(flag) + ": only for a PostgreSQL --db"), std::string::npos) << r.err;
+  }
+  for (const auto& [flag, value, message] :
+       {std::tuple{"--lease", "0", "--lease: must be between 0.5 and 3600 seconds"},
+        std::tuple{"--lease", "nan", "--lease: must be between"},
+        std::tuple{"--advertise", "ftp://a:1", "--advertise: expected http://HOST:PORT"},
+        std::tuple{"--advertise", "http://a:1/path", "--advertise: expected http://HOST:PORT"},
+        std::tuple{"--replica", "a\x01b", "--replica: at most 200 characters"}}) {
+    const auto r = start({"--db", pg.uri(), flag, value});
+    EXPECT_EQ(r.exit_code, 2) << flag << " " << value;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+  }
+
+  // Replicas: a second daemon on the same database serves it too.
   Daemon first(pg.uri());
-  const auto second = start({"--db", pg.uri()});
-  EXPECT_EQ(second.exit_code, 2);
-  EXPECT_NE(second.err.find("is in use by another sanrld"), std::string::npos) << second.err;
+  Daemon second(pg.uri());
+  EXPECT_EQ(second.get("/v1/health").json()["database"], "ok");
   EXPECT_EQ(first.get("/v1/health").status, 200);
 }
 
-// The server drops the daemon's connection (a restart, pg_terminate_backend): the daemon
-// connects again and serves; but if another daemon took the database meanwhile, the first
-// one never writes to it again.
-TEST(PostgresDaemon, ALostConnectionIsRemadeUnlessTheDatabaseWasTaken) {
+// The server drops the daemon's connections (pg_terminate_backend, as a restart does): the
+// daemon connects again by itself and serves; a request meanwhile is 503, never a 500.
+TEST(PostgresDaemon, ALostConnectionIsRemade) {
   TempPostgresDatabase pg;
-  const auto drop_connections = [&] { pg.drop_connections(); };
-  Daemon first(pg.uri());
-  ASSERT_EQ(first.post("/v1/agents", k_agent).status, 201);
-  drop_connections();
-  // The request that finds the connection gone fails; the next ones are served again.
-  EXPECT_TRUE(eventually([&] { return first.post("/v1/agents", k_agent).status == 201; }, 10s));
-  EXPECT_EQ(first.get("/v1/agents").json()["total"], 2);
-
-  drop_connections();
-  Daemon second(pg.uri());  // the database is free while the first is away: the second takes it
-  ASSERT_EQ(second.post("/v1/agents", k_agent).status, 201);
+  Daemon d(pg.uri());
+  ASSERT_EQ(d.post("/v1/agents", k_agent).status, 201);
   for (int i = 0; i < 3; ++i) {
-    const auto r = first.post("/v1/agents", k_agent);
-    EXPECT_EQ(r.status, 500) << r.body;
-    if (i > 0) {
-      EXPECT_NE(r.body.find("in use by another sanrld"), std::string::npos) << r.body;
+    pg.drop_connections();
+    const auto r = d.post("/v1/agents", k_agent);
+    EXPECT_TRUE(r.status == 201 || r.status == 503) << r.body;
+    if (r.status == 503) {
+      EXPECT_EQ(r.json()["error"]["code"], "unavailable") << r.body;
     }
+    EXPECT_TRUE(eventually([&] { return d.get("/v1/agents").status == 200; }, 10s));
   }
-  EXPECT_EQ(second.get("/v1/agents").json()["total"], 3) << "the first daemon wrote nothing more";
+  EXPECT_TRUE(eventually([&] { return d.post("/v1/agents", k_agent).status == 201; }, 10s));
+  EXPECT_EQ(d.get("/v1/health/ready").status, 200);
 }
 
 }  // namespace

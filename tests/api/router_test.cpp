@@ -739,6 +739,7 @@ class SlowPriorityStore final : public storage::Store {
     inner_->set_run_status(r, s, e);
   }
   int interrupt_unfinished_runs() override { return inner_->interrupt_unfinished_runs(); }
+  void request_cancel(std::int64_t run_id) override { inner_->request_cancel(run_id); }
   std::string integrity_check() override { return inner_->integrity_check(); }
 
  private:

@@ -4,6 +4,9 @@
 // (tests/support/postgres.sh starts the server; CTest passes its URI in a file).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
+#include <mutex>
 #include <optional>
 #include <thread>
 #include <vector>
@@ -11,6 +14,7 @@
 #include "storage/postgres.hpp"
 #include "storage/sqlite.hpp"
 #include "storage/store.hpp"
+#include "tests/support/daemon.hpp"
 #include "tests/support/postgres.hpp"
 #include "tests/support/process.hpp"
 
@@ -67,6 +71,14 @@ AgentRecord new_agent() {
   return a;
 }
 
+// Migration 5 undone, to roll a database back further than it.
+constexpr const char* k_undo_five_sqlite =
+    "DROP INDEX runs_one_unfinished; DROP TABLE replicas; ALTER TABLE runs DROP COLUMN owner; "
+    "ALTER TABLE runs DROP COLUMN lease_expires; ALTER TABLE runs DROP COLUMN cancel_requested; ";
+constexpr const char* k_undo_five_postgres =
+    "DROP INDEX runs_one_unfinished; DROP TABLE replicas; "
+    "ALTER TABLE runs DROP COLUMN owner, DROP COLUMN lease_expires, DROP COLUMN cancel_requested; ";
+
 EpisodeRecord episode(std::int64_t agent, std::int64_t index, std::optional<std::int64_t> run) {
   EpisodeRecord e;
   e.agent_id = agent;
@@ -87,7 +99,7 @@ TEST_P(Stores, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
     auto store = open();
-    EXPECT_EQ(store->schema_version(), 4);
+    EXPECT_EQ(store->schema_version(), 5);
     EXPECT_TRUE(store->put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store->put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
     const auto agent = store->create_agent(new_agent());
@@ -100,7 +112,7 @@ TEST_P(Stores, KeepsEverythingAcrossReopen) {
     store->set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 4) << "migrations are applied once";
+  EXPECT_EQ(store->schema_version(), 5) << "migrations are applied once";
   const auto agent = store->agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
@@ -123,9 +135,9 @@ TEST_P(Stores, UnfinishedRunsBecomeInterrupted) {
   auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
-  const auto running = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
   const auto done = store->create_run({0, id, RunMode::test, Pace::max, 5, 0, RunStatus::running, "", "", ""}).id;
   store->set_run_status(done, RunStatus::completed);
+  const auto running = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
   EXPECT_EQ(store->interrupt_unfinished_runs(), 1);
   EXPECT_EQ(store->run(id, running)->status, RunStatus::interrupted);
   EXPECT_FALSE(store->run(id, running)->finished_at.empty());
@@ -197,14 +209,39 @@ TEST_P(Stores, MigrationThreeKeepsExistingAgents) {
     store->record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
   }
   // Back to version 2, as a daemon before this change left the database.
-  behind_its_back("DROP TABLE counters; PRAGMA user_version = 2", "DROP TABLE counters; UPDATE schema_version SET version = 2");
+  behind_its_back(std::string(k_undo_five_sqlite) + "DROP TABLE counters; PRAGMA user_version = 2",
+                  std::string(k_undo_five_postgres) + "DROP TABLE counters; UPDATE schema_version SET version = 2");
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 4);
+  EXPECT_EQ(store->schema_version(), 5);
   ASSERT_TRUE(store->agent(kept));
   EXPECT_EQ(store->episode_count(kept, std::nullopt), 1);
   EXPECT_EQ(store->q_values(kept).size(), 1U);
   EXPECT_EQ(store->create_agent(new_agent()).id, kept + 1);
   EXPECT_EQ(store->integrity_check(), "ok");
+}
+
+// A database from before migration 5 with two unfinished runs of one agent (no daemon leaves
+// that, but the database did not forbid it): the newest is kept, the older interrupted.
+TEST_P(Stores, MigrationFiveKeepsTheNewestUnfinishedRun) {
+  std::int64_t agent = 0, older = 0, newer = 0;
+  {
+    auto store = open();
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    agent = store->create_agent(new_agent()).id;
+    older = store->create_run({0, agent, RunMode::train, Pace::max, 1, 0, RunStatus::running, "", "", ""}).id;
+  }
+  newer = older + 1;
+  const std::string insert = "INSERT INTO runs (id, agent_id, mode, pace, episodes, status) VALUES (" +
+                             std::to_string(newer) + ", " + std::to_string(agent) +
+                             ", 'test', 'max', 1, 'queued'); UPDATE counters SET value = value + 1 WHERE name = 'run_id'; ";
+  behind_its_back(std::string(k_undo_five_sqlite) + insert + "PRAGMA user_version = 4",
+                  std::string(k_undo_five_postgres) + insert + "UPDATE schema_version SET version = 4");
+  auto store = open();
+  EXPECT_EQ(store->schema_version(), 5);
+  EXPECT_EQ(store->run(agent, older)->status, RunStatus::interrupted);
+  EXPECT_EQ(store->run(agent, newer)->status, RunStatus::queued);
+  EXPECT_THROW((void)store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}),
+               RunConflict);
 }
 
 TEST_P(Stores, AnAgentNeedsAKnownNetwork) {
@@ -220,7 +257,7 @@ TEST_P(Stores, RunIdsAreNeverReused) {
     auto store = open();
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     const auto id = store->create_agent(new_agent()).id;
-    (void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""});
+    (void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::completed, "", "", ""});
     last = store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id;
     EXPECT_TRUE(store->delete_agent(id));
   }
@@ -240,10 +277,11 @@ TEST_P(Stores, MigrationFourFollowsTheRunsThere) {
       last = store->create_run({0, agent, RunMode::train, Pace::max, 1, 0, RunStatus::completed, "", "", ""}).id;
   }
   // Back to version 3, as a daemon before this change left the database.
-  behind_its_back("DELETE FROM counters WHERE name = 'run_id'; PRAGMA user_version = 3",
-                  "DELETE FROM counters WHERE name = 'run_id'; UPDATE schema_version SET version = 3");
+  behind_its_back(std::string(k_undo_five_sqlite) + "DELETE FROM counters WHERE name = 'run_id'; PRAGMA user_version = 3",
+                  std::string(k_undo_five_postgres) +
+                      "DELETE FROM counters WHERE name = 'run_id'; UPDATE schema_version SET version = 3");
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 4);
+  EXPECT_EQ(store->schema_version(), 5);
   EXPECT_EQ(store->run_count(agent), 3);
   EXPECT_EQ(store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last + 1);
 }
@@ -309,6 +347,24 @@ TEST_P(Stores, EpisodesStoredTogetherAreAllOrNothing) {
   EXPECT_EQ(store->run(id, run)->completed, 3);
 }
 
+// An agent has at most one unfinished run, whichever daemon starts it: the database refuses a
+// second one (two replicas starting runs of one agent at once cannot both succeed).
+TEST_P(Stores, AnAgentHasOneUnfinishedRun) {
+  auto store = open();
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const auto other = store->create_agent(new_agent()).id;
+  const auto first = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::queued, "", "", ""}).id;
+  EXPECT_THROW((void)store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}), RunConflict);
+  EXPECT_EQ(store->run_count(id), 1) << "the refused run left nothing";
+  EXPECT_NO_THROW((void)store->create_run({0, other, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}));
+  store->set_run_status(first, RunStatus::running);
+  EXPECT_THROW((void)store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}), RunConflict);
+  store->set_run_status(first, RunStatus::completed);
+  EXPECT_NO_THROW((void)store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}));
+  EXPECT_EQ(store->integrity_check(), "ok");
+}
+
 // A double goes in and comes back bit for bit (PostgreSQL's text form is the shortest exact one).
 TEST_P(Stores, ValuesComeBackBitForBit) {
   auto store = open();
@@ -349,6 +405,153 @@ TEST(PostgresStore, ConnectionProblemsAreNamed) {
   EXPECT_EQ(redacted_uri("postgresql://ann@db/sanrl"), "postgresql://ann@db/sanrl");
   EXPECT_TRUE(is_postgres_uri("postgres://db/x"));
   EXPECT_FALSE(is_postgres_uri("postgresql.db")) << "a file name is a SQLite path";
+}
+
+// ---- replicas: several daemons' stores on one PostgreSQL database ----
+
+std::unique_ptr<Store> replica(const std::string& uri, const std::string& name, double lease) {
+  return open_store(uri, Durability::normal, "", ClusterOptions{name, lease});
+}
+
+TEST(PostgresCluster, ARunIsClaimedByOneReplicaOnceItsLeaseEnds) {
+  sanrl::test::TempPostgresDatabase pg;
+  auto a = replica(pg.uri(), "a", 0.5), b = replica(pg.uri(), "b", 0.5), c = replica(pg.uri(), "c", 0.5);
+  ASSERT_TRUE(a->cluster() && b->cluster() && c->cluster());
+  ASSERT_TRUE(a->put_network({"navigation", json::object(), true}));
+  const auto id = a->create_agent(new_agent()).id;
+  const auto run = a->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
+  a->record_episode(episode(id, 0, run), {{"[]", "GoToTarget", -0.1, ""}});
+  EXPECT_EQ(a->cluster()->renew("http://a:8080"), std::vector<std::int64_t>{run});
+  EXPECT_TRUE(b->cluster()->claim_runs(10).empty()) << "a's lease is live";
+  const auto owner = b->cluster()->owner_of(run);
+  ASSERT_TRUE(owner);
+  EXPECT_EQ(owner->replica, "a");
+  EXPECT_EQ(owner->url, "http://a:8080");
+  EXPECT_FALSE(a->cluster()->owner_of(run)) << "a's own run has no other owner";
+
+  // a stops renewing (it was killed); b and c look for runs at the same moment: one gets it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  std::vector<Cluster::Claimed> by_b, by_c;
+  std::thread tb([&] { by_b = b->cluster()->claim_runs(10); });
+  std::thread tc([&] { by_c = c->cluster()->claim_runs(10); });
+  tb.join();
+  tc.join();
+  ASSERT_EQ(by_b.size() + by_c.size(), 1U);
+  auto& winner = by_b.empty() ? c : b;
+  auto& loser = by_b.empty() ? b : c;
+  const auto claimed = by_b.empty() ? by_c.front() : by_b.front();
+  EXPECT_EQ(claimed.run.id, run);
+  EXPECT_EQ(claimed.run.completed, 1) << "from its last committed episode";
+  EXPECT_FALSE(claimed.cancel_requested);
+
+  // a comes back: its writes are refused and leave nothing.
+  EXPECT_THROW(a->record_episode(episode(id, 1, run), {{"[]", "GoToTarget", -9.0, ""}}), LeaseLost);
+  EXPECT_EQ(a->episode_count(id, std::nullopt), 1);
+  EXPECT_DOUBLE_EQ(a->q_values(id).at(0).value, -0.1);
+  EXPECT_THROW(a->set_run_status(run, RunStatus::completed), LeaseLost);
+  EXPECT_TRUE(a->cluster()->renew("http://a:8080").empty()) << "a holds no lease any more";
+  winner->record_episode(episode(id, 1, run), {});
+  EXPECT_EQ(a->run(id, run)->completed, 2);
+
+  // Handed back (a graceful stop): queued, and claimable at once, lease or not.
+  winner->cluster()->release_runs({run});
+  EXPECT_EQ(a->run(id, run)->status, RunStatus::queued);
+  const auto again = loser->cluster()->claim_runs(10);
+  ASSERT_EQ(again.size(), 1U);
+  EXPECT_EQ(again.front().run.completed, 2);
+  EXPECT_THROW(winner->record_episode(episode(id, 2, run), {}), LeaseLost);
+
+  // A cancel asked for while no replica holds it comes with the claim.
+  loser->request_cancel(run);
+  loser->cluster()->release_runs({run});
+  const auto cancelled = a->cluster()->claim_runs(10);
+  ASSERT_EQ(cancelled.size(), 1U);
+  EXPECT_TRUE(cancelled.front().cancel_requested);
+  // A start-up under a name that held runs before hands them back.
+  a->cluster()->release_own_runs();
+  EXPECT_EQ(b->cluster()->claim_runs(10).size(), 1U);
+  const auto unfinished = c->cluster()->unfinished_runs();
+  ASSERT_EQ(unfinished.size(), 1U);
+  EXPECT_EQ(unfinished.front().second, "b");
+  // Only the runs a replica holds or whose lease ended are interrupted by it.
+  EXPECT_EQ(c->interrupt_unfinished_runs(), 0);
+  EXPECT_EQ(b->interrupt_unfinished_runs(), 1);
+}
+
+TEST(PostgresCluster, MessagesReachTheOtherReplicasInCommitOrder) {
+  sanrl::test::TempPostgresDatabase pg;
+  auto a = replica(pg.uri(), "a", 10), b = replica(pg.uri(), "b", 10);
+  std::mutex m;
+  std::vector<json> heard;
+  std::atomic<int> resyncs{0};
+  b->cluster()->listen(
+      [&](const std::string& payload) {
+        std::lock_guard lock(m);
+        heard.push_back(json::parse(payload));
+      },
+      [&] { ++resyncs; });
+  const auto heard_kind = [&](const std::string& kind) {
+    std::lock_guard lock(m);
+    return std::any_of(heard.begin(), heard.end(), [&](const json& j) { return j.value("kind", "") == kind; });
+  };
+  // The listener is up once it hears a ping.
+  ASSERT_TRUE(sanrl::test::eventually([&] {
+    a->cluster()->notify(R"({"kind":"ping","from":"a"})");
+    return heard_kind("ping");
+  }));
+  const auto changes = [&] {  // what was heard, but the pings (more may come after the first)
+    std::lock_guard lock(m);
+    std::vector<json> out;
+    for (const auto& j : heard)
+      if (j.value("kind", "") != "ping") out.push_back(j);
+    return out;
+  };
+  ASSERT_TRUE(a->put_network({"navigation", json::object(), true}));
+  const auto id = a->create_agent(new_agent()).id;
+  a->set_priorities(id, {{"reach_target", 0.25}, {"stay_safe", 1.0}});
+  const auto run = a->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::queued, "", "", ""}).id;
+  a->set_run_status(run, RunStatus::running);
+  b->request_cancel(run);
+  a->set_run_status(run, RunStatus::cancelled);
+  ASSERT_TRUE(sanrl::test::eventually([&] { return changes().size() >= 6; }));
+  const auto got = changes();
+  ASSERT_EQ(got.size(), 6U);
+  EXPECT_EQ(got[0], (json{{"kind", "agent"}, {"from", "a"}, {"id", id}}));
+  EXPECT_EQ(got[1]["priorities"], (json{{"reach_target", 0.25}, {"stay_safe", 1.0}})) << got[1];
+  EXPECT_EQ(got[2]["kind"], "run");
+  EXPECT_EQ(got[2]["owner"], "a");
+  EXPECT_EQ(got[2]["run"]["status"], "queued");
+  EXPECT_EQ(got[3]["run"]["status"], "running");
+  EXPECT_EQ(got[4], (json{{"kind", "cancel"}, {"from", "b"}, {"agent", id}, {"run", run}})) << "its own, too";
+  EXPECT_EQ(got[5]["run"]["status"], "cancelled");
+  EXPECT_FALSE(got[5]["run"]["finished_at"].get<std::string>().empty());
+  EXPECT_EQ(resyncs, 0);
+}
+
+// The listener's connection dropped (a server restart): made again, and the host told to read
+// again what it keeps.
+TEST(PostgresCluster, TheListenerComesBackAndAsksForAResync) {
+  sanrl::test::TempPostgresDatabase pg;
+  auto a = replica(pg.uri(), "a", 10), b = replica(pg.uri(), "b", 10);
+  std::atomic<int> pings{0}, resyncs{0};
+  b->cluster()->listen([&](const std::string&) { ++pings; }, [&] { ++resyncs; });
+  ASSERT_TRUE(sanrl::test::eventually([&] {
+    a->cluster()->notify("{}");
+    return pings > 0;
+  }));
+  pg.drop_connections();
+  ASSERT_TRUE(sanrl::test::eventually([&] { return resyncs > 0; }));
+  // And the stores' own connections come back by themselves: a read is tried again once.
+  EXPECT_EQ(a->schema_version(), 5);
+  const int before = pings;
+  ASSERT_TRUE(sanrl::test::eventually([&] {
+    try {
+      a->cluster()->notify("{}");
+    } catch (const StoreUnavailable&) {
+    }
+    return pings > before;
+  }));
+  b->cluster()->stop_listening();
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, Stores, testing::Values("sqlite", "postgres"),

@@ -5,6 +5,8 @@
 #                             (postgres, or nobody) when run as root; start the server on a
 #                             Unix socket there, no TCP; write its URI to the file STATE
 #   postgres.sh stop STATE    stop it and remove the directory
+#   postgres.sh down STATE    stop the server of STATE (fast shutdown: sessions are ended), keep its data
+#   postgres.sh up STATE      start it again (a restart is down, then up)
 # A machine without PostgreSQL 15 fails here, loudly: the tests that need it then fail too.
 set -euo pipefail
 command=${1:?usage: postgres.sh start|stop STATE}
@@ -29,6 +31,12 @@ stop() {  # the server of a state file, if any (a run killed before its cleanup 
   rm -rf "$dir" "$state" "$state.dir" "$state.password"
 }
 
+up() {
+  as_user "$bin/pg_ctl" -D "$1/data" -l "$1/server.log" -w -t 60 \
+    -o "-c listen_addresses='' -k $1 -c max_connections=300 -c fsync=off" start >/dev/null ||
+    { cat "$1/server.log" >&2; exit 1; }
+}
+
 case "$command" in
   start)
     stop
@@ -41,9 +49,7 @@ case "$command" in
     # The tests' own role needs no password; any other role logs in with one (scram), so a
     # test can give a wrong one: sanrl_password, whose password is in the file STATE.password.
     printf 'local all sanrl trust\nlocal all all scram-sha-256\n' >"$dir/data/pg_hba.conf"
-    as_user "$bin/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-      -o "-c listen_addresses='' -k $dir -c max_connections=300 -c fsync=off" start >/dev/null ||
-      { cat "$dir/server.log" >&2; exit 1; }
+    up "$dir"
     echo "postgresql:///postgres?host=$dir&user=sanrl" >"$state"
     password=$(od -An -N12 -tx1 /dev/urandom | tr -d ' \n')
     as_user "$bin/psql" -q -h "$dir" -U sanrl -d postgres -c "CREATE ROLE sanrl_password LOGIN PASSWORD '$password'"
@@ -53,8 +59,14 @@ case "$command" in
   stop)
     stop
     ;;
+  down)
+    as_user "$bin/pg_ctl" -D "$(cat "$state.dir")/data" -m fast -w -t 60 stop >/dev/null
+    ;;
+  up)
+    up "$(cat "$state.dir")"
+    ;;
   *)
-    echo "postgres.sh: unknown command $command (start or stop)" >&2
+    echo "postgres.sh: unknown command $command (start, stop, down or up)" >&2
     exit 2
     ;;
 esac
