@@ -82,6 +82,55 @@ paths:
                 version: 0.1.0
                 agents: 2
                 active_runs: 1
+                database: ok
+  /v1/health/live:
+    get:
+      tags: [daemon]
+      operationId: getLiveness
+      summary: Liveness (for a Kubernetes livenessProbe)
+      description: |
+        200 whenever the process serves HTTP, also while its database is unreachable and while
+        it is stopping: an outage of the database must not have every replica restarted.
+      security: []
+      responses:
+        '200':
+          description: The process serves.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status:
+                    type: string
+                    enum: [ok]
+  /v1/health/ready:
+    get:
+      tags: [daemon]
+      operationId: getReadiness
+      summary: Readiness (for a Kubernetes readinessProbe, or a load balancer)
+      description: |
+        200 when the daemon can serve requests that need its database; 503 while the database
+        is unreachable (the daemon reconnects by itself, with backoff) or once a shutdown has
+        begun, so that a load balancer sends requests to another replica meanwhile.
+      security: []
+      responses:
+        '200':
+          description: Ready.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, database]
+                properties:
+                  status:
+                    type: string
+                    enum: [ready]
+                  database:
+                    type: string
+                    enum: [ok]
+        '503':
+          $ref: '#/components/responses/Unavailable'
   /v1/networks:
     get:
       tags: [networks]
@@ -1190,6 +1239,24 @@ components:
             error:
               code: unauthorized
               message: missing or wrong bearer token
+    Unavailable:
+      description: |
+        The database is unreachable for now (PostgreSQL restarting, the network down; the
+        daemon reconnects by itself), or the daemon is shutting down. Try again later, or
+        another replica. Every route that needs the database may answer this.
+      headers:
+        Retry-After:
+          schema:
+            type: integer
+          description: Seconds to wait before trying again (while the database is away).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unavailable
+              message: 'the database is unreachable: PostgreSQL at postgresql://db/sanrl is unreachable: ...'
     NotFound:
       description: The agent, network, map or run is unknown.
       content:
@@ -1323,12 +1390,22 @@ components:
         type: number
     Health:
       type: object
-      required: [status, version, agents, active_runs]
+      additionalProperties: false
+      required: [status, version, agents, active_runs, database]
       properties:
         status:
           type: string
           enum: [ok, stopping]
-          description: '`stopping` once a shutdown has begun (runs are being interrupted).'
+          description: |
+            `stopping` once a shutdown has begun (runs are being interrupted; among replicas,
+            handed back to the others).
+        database:
+          type: string
+          enum: [ok, unreachable]
+          description: Whether the daemon reaches its database now (a SQLite file always does).
+        replica:
+          type: string
+          description: On a PostgreSQL database shared by replicas, this daemon's name (`--replica`).
         version:
           type: string
           description: The daemon's version (the project version).

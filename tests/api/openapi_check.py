@@ -372,6 +372,8 @@ def load_yaml(text: str):
 # path -> method -> the exact status codes it documents.
 EXPECTED = {
     "/v1/health": {"get": {"200"}},
+    "/v1/health/live": {"get": {"200"}},
+    "/v1/health/ready": {"get": {"200", "503"}},
     "/v1/networks": {"get": {"200"}, "post": {"201", "400", "401", "409", "413", "415", "422"}},
     "/v1/networks/{name}": {"get": {"200", "404"}},
     "/v1/maps": {"get": {"200"}, "post": {"201", "400", "401", "409", "413", "415", "422"}},
@@ -426,7 +428,7 @@ REQUEST_SCHEMA = {
 
 # schema -> the exact properties it has (required ones marked by the REQUIRED set below).
 PROPERTIES = {
-    "Health": ["status", "version", "agents", "active_runs"],
+    "Health": ["status", "database", "replica", "version", "agents", "active_runs"],
     "NetworkEntry": ["name", "builtin", "network"],
     "MapEntry": ["name", "builtin", "map"],
     "NetworkDocument": ["name", "conditions", "modules", "goals", "params"],
@@ -479,6 +481,7 @@ PROPERTIES = {
 }
 # Input schemas whose listed required keys are exactly these (the rest optional).
 REQUIRED = {
+    "Health": {"status", "database", "version", "agents", "active_runs"},
     "NetworkDocument": {"name", "conditions", "modules", "goals"},
     "ModuleDocument": {"name", "pre", "add"},
     "GoalDocument": {"name", "literal"},
