@@ -8,7 +8,7 @@ packages=(
   libboost1.81-dev libboost-url1.81-dev libboost-program-options1.81-dev
   nlohmann-json3-dev libeigen3-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
-  libpq-dev
+  libpq-dev python3-yaml
 )
 # The PostgreSQL store's tests start a real PostgreSQL 15 server (tests/support/postgres.sh);
 # the image's build stage (SANRL_NO_BROWSER=1, no tests) needs only libpq.

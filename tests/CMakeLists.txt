@@ -130,3 +130,12 @@ add_subdirectory(roslib)
 
 # The dashboard in a real browser: Debian's Chromium driven by playwright-core.
 add_subdirectory(web)
+
+# The cluster's deployment files (docker/compose.cluster.yaml, docker/nginx.cluster.conf,
+# deploy/kubernetes/) against the real `sanrld --help` and api/openapi.yaml: YAML, flags, ports,
+# health paths, Secret keys, and `nginx -t` when nginx is installed. Needs PyYAML (python3-yaml).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME deploy.manifests
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_manifests.py
+                 $<TARGET_FILE:sanrld> ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy.manifests PROPERTIES TIMEOUT 60 LABELS deploy)
