@@ -118,7 +118,13 @@ void AgentHost::shutdown() {
   }
   // The runs are handed back (finish_run); the heartbeat and the listening end.
   if (cluster_thread_.joinable()) cluster_thread_.join();
-  if (cluster_) cluster_->stop_listening();
+  if (cluster_) {
+    cluster_->stop_listening();
+    try {
+      cluster_->leave();
+    } catch (const std::exception&) {  // the database is away: the entry ages out
+    }
+  }
   if (relay_)
     for (const auto& [agent, r] : relayed_) relay_->stop(agent);
   relayed_.clear();

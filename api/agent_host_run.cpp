@@ -616,11 +616,13 @@ void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus
       h.cancel = false;
       h.lease_lost = false;
     }
-    if (lost) {  // shown as the replica that has it now reports it
+    if (lost) {  // shown as the replica that has it now reports it (or gone, with its agent)
       try {
         if (auto now = store_.run(id, run.id)) {
           const auto owner = cluster_->owner_of(run.id);
           mirror_run(*now, owner ? owner->replica : "", -1);
+        } else if (!store_.agent(id)) {
+          drop_agent(id);
         }
       } catch (const std::exception&) {
       }

@@ -261,6 +261,7 @@ int run_daemon(const std::vector<std::string>& args) {
     // The kinds of world agents may name: the built-in ones and a robot over rosbridge.
     api::WorldKinds worlds;
     worlds.add(robot_bridge::robot_world_kind());
+    net::io_context ioc{static_cast<int>(c.threads)};
     api::AgentHost host(*store, workers, *streams, metrics, worlds);
     host.set_split_options({.workers = threads_n});  // a test run splits over at most the pool's workers
     host.set_logger([](std::string_view severity, const std::string& line) {
@@ -268,7 +269,6 @@ int run_daemon(const std::vector<std::string>& args) {
                                                                                                      : LogLevel::info,
           line);
     });
-    net::io_context ioc{static_cast<int>(c.threads)};
     ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
     // Bound before the agents are loaded (it accepts once they are): the port is known, and
@@ -292,7 +292,13 @@ int run_daemon(const std::vector<std::string>& args) {
       log_info("replica " + cluster->replica() + " of the database, reached at " + c.advertise + " (lease " +
                lease.str() + " s)");
     }
-    host.start();
+    try {
+      host.start();
+    } catch (const storage::PostgresError& e) {
+      throw UsageError(e.what());
+    } catch (const storage::StoreUnavailable& e) {
+      throw UsageError(std::string("--db: ") + e.what());
+    }
     log_info("sanrld " + std::string(k_version) + " listening on " + bound.address().to_string() + ":" +
              std::to_string(bound.port()) + " (database " + storage::redacted_uri(c.db) +
              (token ? ", token required for changes" : "") + ")");

@@ -653,6 +653,24 @@ void PostgresStore::release_runs(const std::vector<std::int64_t>& run_ids) {
 }
 
 void PostgresStore::release_own_runs() {
+  const auto started = std::chrono::steady_clock::now();
+  const auto lease = std::chrono::duration<double>(options_.lease_seconds);
+  for (;;) {
+    std::optional<double> age;
+    {
+      std::lock_guard lock(lease_.mutex);
+      lease_.ready();
+      const auto r = lease_.db.prepared("SELECT " SANRL_PG_EPOCH " - seen_at FROM replicas WHERE name = $1",
+                                        {options_.replica});
+      if (r.rows() == 1) age = r.real(0, 0);
+    }
+    if (!age || *age > options_.lease_seconds) break;
+    if (std::chrono::steady_clock::now() - started > 2 * lease)
+      throw PostgresError("55P03", "--replica " + options_.replica +
+                                       ": a live replica has this name (its last heartbeat was " + std::to_string(*age) +
+                                       " s ago); give each replica its own");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
   std::lock_guard lock(lease_.mutex);
   lease_.ready();
   auto& db = lease_.db;
@@ -662,6 +680,12 @@ void PostgresStore::release_own_runs() {
                              {options_.replica});
   for (int i = 0; i < r.rows(); ++i) notify_run(db, r.int64(i, 0));
   tx.commit();
+}
+
+void PostgresStore::leave() {
+  std::lock_guard lock(lease_.mutex);
+  lease_.ready();
+  lease_.db.prepared("DELETE FROM replicas WHERE name = $1", {options_.replica});
 }
 
 std::optional<Cluster::Owner> PostgresStore::owner_of(std::int64_t run_id) {

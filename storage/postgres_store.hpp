@@ -77,6 +77,7 @@ class PostgresStore final : public Store, public Cluster {
   std::vector<Claimed> claim_runs(int limit) override;
   void release_runs(const std::vector<std::int64_t>& run_ids) override;
   void release_own_runs() override;
+  void leave() override;
   std::optional<Owner> owner_of(std::int64_t run_id) override;
   std::vector<std::pair<RunRecord, std::string>> unfinished_runs() override;
   void notify(const std::string& payload) override;

@@ -197,7 +197,12 @@ class Cluster {
   // claim now rather than when the lease would have expired. At start-up, the runs a former
   // process of this replica's name held are handed back the same way.
   virtual void release_runs(const std::vector<std::int64_t>& run_ids) = 0;
+  // At start-up. A replica of this name whose heartbeat is live is waited for (a restart of
+  // the same name comes within a lease of the crash), for up to two leases; if it beats on,
+  // this throws: two live replicas must not share a name.
   virtual void release_own_runs() = 0;
+  // A replica stopping: its entry among the replicas removed (a restart of its name waits for nothing).
+  virtual void leave() = 0;
   // The replica holding the run's lease, and the URL it serves at, if it is another one and
   // its lease is live.
   struct Owner {

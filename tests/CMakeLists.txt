@@ -104,6 +104,19 @@ add_dependencies(cluster_tests sanrld)
 gtest_discover_tests(cluster_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED postgres
                      LABELS concurrency ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 
+# PostgreSQL restarted under two replicas in the middle of a run, on a server of its own: a
+# long check, in the release preset only (SANRL_LONG_TESTS).
+option(SANRL_LONG_TESTS "build and run the long checks (a PostgreSQL restart mid-run)" OFF)
+if(SANRL_LONG_TESTS)
+  add_executable(cluster_fault_tests api/cluster_fault_test.cpp support/daemon.cpp)
+  target_link_libraries(cluster_fault_tests PRIVATE sanrl_test_support Threads::Threads nlohmann_json::nlohmann_json
+                                                    GTest::gtest_main sanrl_options)
+  target_compile_definitions(cluster_fault_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
+                                                         SANRL_POSTGRES_SH="${CMAKE_CURRENT_SOURCE_DIR}/support/postgres.sh")
+  add_dependencies(cluster_fault_tests sanrld)
+  gtest_discover_tests(cluster_fault_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 400 LABELS long)
+endif()
+
 # The command line as a user meets it: the real `sanrl` binary, its output and exit code.
 add_executable(cli_tests
   cli/spread_test.cpp
