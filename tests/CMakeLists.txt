@@ -81,7 +81,8 @@ target_link_libraries(bridge_tests PRIVATE sanrl::robot_bridge sanrl_test_suppor
 target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
                                                 SANRL_SIMBOT="$<TARGET_FILE:sanrl-simbot>")
 add_dependencies(bridge_tests sanrld sanrl-simbot)
-gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS bridge)
+gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS bridge FIXTURES_REQUIRED postgres
+                     ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180)
 
 # sanrld on the real PostgreSQL (the fixture above): what it keeps across a kill, the same

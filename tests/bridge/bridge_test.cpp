@@ -4,7 +4,9 @@
 #include <signal.h>
 
 #include <atomic>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -16,6 +18,7 @@
 #include "robot_bridge/rosbridge.hpp"
 #include "robot_bridge/rosbridge_server.hpp"
 #include "tests/support/daemon.hpp"
+#include "tests/support/postgres.hpp"
 #include "tests/support/process.hpp"
 
 namespace sanrl::test {
@@ -378,6 +381,51 @@ TEST(Bridge, DaemonShutdownStopsTheRobot) {
   ASSERT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s));
   d.signal(SIGTERM);
   EXPECT_EQ(d.wait(10s), 0) << d.log();
+  const auto last = robot.commands().back();
+  EXPECT_EQ(last.linear, 0);
+  EXPECT_EQ(last.angular, 0);
+}
+
+// Among replicas (docs/cluster.md) a robot's link belongs to the replica running its run: it
+// moves with the run's lease. Killed, the first replica sends nothing more (the robot's own
+// command timeout stops it); the one resuming the run opens the link, and its first command
+// is a zero Twist; a cancel there ends with one too, and closes the link.
+TEST(Bridge, AmongReplicasTheRobotLinkMovesWithTheRun) {
+  sanrl::test::TempPostgresDatabase pg;
+  auto a = std::make_unique<Daemon>(pg.uri(), std::vector<std::string>{"--replica", "a", "--lease", "1"});
+  Daemon b(pg.uri(), {"--replica", "b", "--lease", "1"});
+  FakeRobot robot;
+  const auto id = create_agent(*a, {{"kind", "robot"}, {"url", robot.url()}});
+  const auto path = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return b.get(path).status == 200; }, 5s));
+  EXPECT_EQ(link_state(*a, id), "none") << "no run, no link";
+  const auto started = Clock::now();
+  const auto run = a->post(path + "/runs", {{"mode", "test"}, {"episodes", 50}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  const auto run_id = run.json()["id"].get<std::int64_t>();
+  ASSERT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s)) << a->log();
+  EXPECT_EQ(link_state(*a, id), "connected");
+  EXPECT_EQ(link_state(b, id), "none") << "only the replica running it holds the link";
+
+  a->signal(SIGKILL);
+  ASSERT_EQ(a->wait(5s), 128 + SIGKILL);
+  const auto killed = Clock::now();
+  ASSERT_TRUE(eventually([&] { return link_state(b, id) == "connected"; }, 15s)) << b.log();
+  ASSERT_TRUE(eventually([&] { return robot.moving_since(killed); }, 15s)) << "b drives the robot now: " << b.log();
+  std::optional<FakeRobot::Command> first;
+  for (const auto& c : robot.commands())
+    if (c.at >= killed) {
+      first = c;
+      break;
+    }
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->linear, 0) << "b's first command stops the robot";
+  EXPECT_EQ(first->angular, 0);
+
+  const auto cancel = b.request("DELETE", path + "/runs/" + std::to_string(run_id));
+  EXPECT_EQ(cancel.status, 202);
+  EXPECT_EQ(b.wait_run(id, run_id, 20s)["status"], "cancelled");
+  EXPECT_TRUE(eventually([&] { return link_state(b, id) == "none"; }, 10s)) << "closed with the run";
   const auto last = robot.commands().back();
   EXPECT_EQ(last.linear, 0);
   EXPECT_EQ(last.angular, 0);
