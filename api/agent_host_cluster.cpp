@@ -310,6 +310,7 @@ void AgentHost::adopt(storage::Cluster::Claimed claimed) {
     }
     return;
   }
+  metrics_.run_moved(Metrics::RunMove::claimed);
   if (logger_)
     logger_("info", "agent " + std::to_string(run.agent_id) + ": run " + std::to_string(run.id) + " claimed, resuming at " +
                         std::to_string(run.completed) + " of " + std::to_string(run.episodes) + " episodes");

@@ -599,6 +599,7 @@ void AgentHost::finish_run(Hosted& h, storage::RunRecord run, storage::RunStatus
     // Another replica has it now, or will at once: this one writes nothing of it but, on a
     // graceful stop, the handing back (queued, no owner: claimed now, not when the lease ends).
     const bool lost = h.lease_lost;
+    metrics_.run_moved(lost ? Metrics::RunMove::lease_lost : Metrics::RunMove::handed_back);
     if (!lost) {
       try {
         cluster_->release_runs({run.id});

@@ -114,6 +114,12 @@ std::string Metrics::render() const {
   out += "# HELP sanrl_bridge_command_latency_seconds From an odometry message arriving to the command it led to leaving.\n";
   out += "# TYPE sanrl_bridge_command_latency_seconds histogram\n";
   bridge_latency_.render(out, "sanrl_bridge_command_latency_seconds", "");
+  out += "# HELP sanrl_cluster_runs_moved_total Runs this replica claimed, handed back or lost, by event.\n";
+  out += "# TYPE sanrl_cluster_runs_moved_total counter\n";
+  constexpr std::array<std::string_view, 3> k_moves = {"claimed", "handed_back", "lease_lost"};
+  for (std::size_t i = 0; i < k_moves.size(); ++i)
+    out += std::string("sanrl_cluster_runs_moved_total{event=\"").append(k_moves[i]).append("\"} ") +
+           std::to_string(run_moves_[i].load()) + "\n";
   return out;
 }
 

@@ -41,6 +41,10 @@ class Metrics {
   // From an odometry message arriving to the command it led to leaving the bridge.
   void bridge_latency(double seconds);
   void bridge_connect(std::int64_t agent);
+  // Among replicas: a run this replica claimed (its lease had ended), handed back (a graceful
+  // stop), or lost (another replica took it over while this one could not renew its lease).
+  enum class RunMove { claimed, handed_back, lease_lost };
+  void run_moved(RunMove move) { ++run_moves_.at(static_cast<std::size_t>(move)); }
 
   [[nodiscard]] std::string render() const;
 
@@ -58,6 +62,7 @@ class Metrics {
                                                                      "priorities", "run",    "link"};
   std::array<std::atomic<std::uint64_t>, k_stream_types.size()> stream_frames_{};
   std::atomic<std::uint64_t> closed_slow_{0}, closed_stalled_{0};
+  std::array<std::atomic<std::uint64_t>, 3> run_moves_{};
 };
 
 }  // namespace sanrl::api

@@ -146,6 +146,7 @@ TEST(Cluster, AKilledReplicasRunMovesAndLearnsAsOneProcess) {
             std::string::npos)
       << "from the last committed episode: " << b.log();
   EXPECT_EQ(stored(b, id), k_episodes);
+  EXPECT_NE(b.get("/metrics").body.find("sanrl_cluster_runs_moved_total{event=\"claimed\"} 1\n"), std::string::npos);
   EXPECT_EQ(b.get(agent_path(id)).json()["episodes"], k_episodes);
   EXPECT_EQ(b.get(agent_path(id) + "/runs/" + std::to_string(run_id)).json()["completed"], k_episodes);
   const auto expected = single_process(k_episodes);
