@@ -523,6 +523,10 @@ Expected<AgentHost::json> AgentHost::cancel_run(std::int64_t id, std::int64_t ru
     if (h->run->status != storage::RunStatus::queued) {
       h->cancel = true;
       if (h->link) h->link->interrupt();  // a robot run waiting on odometry notices at once
+      lock.unlock();
+      // Among replicas, kept in the database too: if this replica stops before the run ends,
+      // the one claiming it finishes it as cancelled rather than resuming it.
+      if (cluster_) store_.request_cancel(run);
       return run_json(*r);
     }
     // Still waiting for a worker: cancelled at once, so the agent is free again now, not
