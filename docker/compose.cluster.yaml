@@ -1,8 +1,7 @@
 # A sanrld cluster: three replicas on one PostgreSQL 15 database, behind nginx, reachable
 # from this machine only (docs/cluster.md explains the model). From the repository root:
 #
-#   # the secrets, files beside this one (.gitignore has docker/sanrl_token, not the password:
-#   # keep docker/sanrl_db_password out of commits)
+#   # the secrets, files beside this one (.gitignore keeps both out of commits)
 #   printf '%s' "$(openssl rand -hex 32)" > docker/sanrl_token       && chmod 0644 docker/sanrl_token
 #   printf '%s' "$(openssl rand -hex 32)" > docker/sanrl_db_password && chmod 0644 docker/sanrl_db_password
 #   cp docker/sanrld.env.example docker/sanrld.env                    # optional
