@@ -2309,8 +2309,11 @@ components:
       type: string
       description: |
         `queued` and `running` are active. `interrupted`: the daemon stopped (or crashed)
-        while the run was active; found at the next start-up. `failed`: the run stopped on an
-        error, given in `error`.
+        while the run was active; found at the next start-up. On a PostgreSQL database shared
+        by replicas (docs/cluster.md) a run is not interrupted: a replica that stops hands it
+        back (`queued`, its `completed` kept) and one that dies lets its lease end; another
+        replica then claims it and resumes it from its last committed episode. `failed`: the
+        run stopped on an error, given in `error`.
       enum: [queued, running, completed, cancelled, interrupted, failed]
     Run:
       type: object
