@@ -48,7 +48,11 @@ AgentHost::AgentHost(storage::Store& store, Executor& executor, FrameSink& frame
                      const WorldKinds& worlds)
     : store_(store), executor_(executor), frames_(frames), metrics_(metrics), worlds_(worlds) {}
 
-AgentHost::~AgentHost() { shutdown(); }
+AgentHost::~AgentHost() {
+  shutdown();
+  // Even when a run outlived the shutdown's wait: the heartbeat and the listening end here.
+  stop_cluster();
+}
 
 void AgentHost::start() {
   cluster_ = store_.cluster();
@@ -116,19 +120,22 @@ void AgentHost::shutdown() {
     if (active_runs_ > 0) return;  // a run still holds its link; the destructor's call closes them
     for (auto& [id, h] : agents_) links.push_back(std::move(h->link));
   }
-  // The runs are handed back (finish_run); the heartbeat and the listening end.
-  if (cluster_thread_.joinable()) cluster_thread_.join();
-  if (cluster_) {
-    cluster_->stop_listening();
-    try {
-      cluster_->leave();
-    } catch (const std::exception&) {  // the database is away: the entry ages out
-    }
-  }
+  stop_cluster();  // the runs are handed back (finish_run) by now
+  links.clear();  // each robot gets a zero Twist and its link closes
+}
+
+void AgentHost::stop_cluster() {
+  if (cluster_thread_.joinable()) cluster_thread_.join();  // it sees stopping_
+  if (!cluster_) return;
+  cluster_->stop_listening();
   if (relay_)
     for (const auto& [agent, r] : relayed_) relay_->stop(agent);
   relayed_.clear();
-  links.clear();  // each robot gets a zero Twist and its link closes
+  if (std::exchange(left_, true)) return;
+  try {
+    cluster_->leave();
+  } catch (const std::exception&) {  // the database is away: the entry ages out
+  }
 }
 
 // Builds the in-memory agent from its record: network with its parameters, learner, Q.

@@ -168,6 +168,8 @@ class AgentHost {
   void lease_lost(std::int64_t agent, std::int64_t run);
   // The stream of each agent that has clients here and a run elsewhere, relayed.
   void follow_streams();
+  // The heartbeat, the listening and the relays ended, and this replica's entry removed.
+  void stop_cluster();
   // A write of a run's episodes while the database is away: tried again, with backoff, until it
   // is committed (or seen to have been), the run is cancelled, or its lease is lost.
   void write_retrying(Hosted& h, std::int64_t first_index, const std::function<void()>& write);
@@ -184,6 +186,7 @@ class AgentHost {
     std::chrono::steady_clock::time_point idle_since{};  // no run elsewhere or no client since
   };
   std::map<std::int64_t, Relayed> relayed_;  // the cluster thread's
+  bool left_ = false;                        // stop_cluster has removed this replica's entry
   Executor& executor_;
   FrameSink& frames_;
   Metrics& metrics_;
