@@ -141,6 +141,54 @@ std::string EpisodeBatch::render(std::int64_t agent) const {
   return out;
 }
 
+std::optional<RenderedBatch> parse_episodes_frame(std::string_view text) {
+  // Components are read in the order of their names (as an `episode` frame's are, its object
+  // being written sorted), so that batches and episodes of one relay add up goal by goal.
+  const auto j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.value("type", std::string()) != "episodes") return std::nullopt;
+  auto number = [](const nlohmann::json& v) {
+    return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();  // null: not finite
+  };
+  auto integer = [](const nlohmann::json& o, const char* key) -> std::optional<std::int64_t> {
+    auto it = o.find(key);
+    if (it == o.end() || !it->is_number_integer()) return std::nullopt;
+    return it->get<std::int64_t>();
+  };
+  const auto first = integer(j, "first"), last = integer(j, "last"), count = integer(j, "count"),
+             run = integer(j, "run_id");
+  const auto reward = j.find("reward");
+  if (!first || !last || !count || !run || *count <= 0 || reward == j.end() || !reward->is_object())
+    return std::nullopt;
+  RenderedBatch r;
+  EpisodeBatch& b = r.batch;
+  b.first = *first;
+  b.last = *last;
+  b.count = *count;
+  b.run_id = *run;
+  const double n = static_cast<double>(*count);
+  b.reward_sum = number(reward->value("mean", nlohmann::json())) * n;
+  b.reward_min = number(reward->value("min", nlohmann::json()));
+  b.reward_max = number(reward->value("max", nlohmann::json()));
+  if (auto w = j.find("wall_time"); w != j.end()) b.wall_time = number(*w);
+  if (auto c = j.find("components"); c != j.end() && c->is_object()) {
+    auto names = std::make_shared<std::vector<std::string>>();
+    for (auto it = c->begin(); it != c->end(); ++it) {
+      names->push_back(it.key());
+      b.component_sums.push_back(number(it.value()) * n);
+    }
+    b.component_names = std::move(names);
+  }
+  for (auto [key, out] : {std::pair{"outcomes", &r.outcomes}, std::pair{"modes", &r.modes}}) {
+    auto o = j.find(key);
+    if (o == j.end() || !o->is_object()) continue;
+    for (auto it = o->begin(); it != o->end(); ++it)
+      if (it->is_number_integer()) out->emplace_back(it.key(), it->get<std::int64_t>());
+  }
+  if (auto e = j.find("last_episode"); e != j.end() && e->is_object())
+    b.last_episode = std::make_shared<const std::string>(e->dump());
+  return r;
+}
+
 StreamChannel::StreamChannel(std::int64_t agent, StreamLimits limits) : agent_(agent), limits_(limits) {}
 
 StreamClock::duration StreamChannel::period(double hz) {
@@ -223,7 +271,8 @@ void StreamChannel::recompute_rates() {
     };
     raise(api::FrameKind::tick, s.tick_hz);
     raise(api::FrameKind::decision, c.every_decision ? std::numeric_limits<double>::infinity() : s.decision_hz);
-    for (auto k : {api::FrameKind::episode, api::FrameKind::priorities, api::FrameKind::run, api::FrameKind::link})
+    raise(api::FrameKind::episode, c.single_episodes ? std::numeric_limits<double>::infinity() : s.episode_hz);
+    for (auto k : {api::FrameKind::priorities, api::FrameKind::run, api::FrameKind::link})
       raise(k, 1.0);  // wanted at every occurrence
   }
 }
@@ -266,6 +315,12 @@ void StreamChannel::close_bucket(Woken& woken) {
 
 void StreamChannel::publish(api::Frame frame, StreamClock::time_point now) {
   Woken woken;  // declared before the lock: they may be the last owners
+  // A relayed `episodes` batch, read before the lock.
+  std::optional<RenderedBatch> relayed;
+  if (frame.kind == api::FrameKind::episode && !frame.episode) {
+    if (frame.text) relayed = parse_episodes_frame(*frame.text);
+    if (!relayed || relayed->batch.count <= 0) return;
+  }
   {
     std::lock_guard lock(mutex_);
     const auto kind = frame.kind;
@@ -288,6 +343,26 @@ void StreamChannel::publish(api::Frame frame, StreamClock::time_point now) {
         singles_.push_back({next_seq_++, now, std::move(frame), bytes});
         bytes_ += bytes;
       }
+    } else if (relayed) {
+      EpisodeBatch& b = relayed->batch;
+      for (auto [counts, named] : {std::pair{&b.outcomes, &relayed->outcomes}, std::pair{&b.modes, &relayed->modes}}) {
+        for (const auto& [name, n] : *named) {
+          const std::size_t k = label(name);
+          if (counts->size() <= k) counts->resize(k + 1, 0);
+          (*counts)[k] += n;
+        }
+      }
+      const auto seq = next_seq_++;
+      close_bucket(woken);  // the episodes before it come before it
+      if (single_episode_clients_ > 0) {
+        Entry e{seq, now, frame, frame.text->size() + sizeof(Entry)};
+        e.batch = std::make_shared<const EpisodeBatch>(b);
+        bytes_ += e.bytes;
+        singles_.push_back(std::move(e));
+      }
+      bytes_ += sizeof(Bucket);
+      buckets_.push_back(Bucket{seq, seq, now, std::move(b), {}});
+      wake(k_bucket, woken);
     } else if (kind == api::FrameKind::episode && frame.episode) {
       const auto& e = *frame.episode;
       const auto outcome = label(e.outcome), mode = label(e.mode);
@@ -408,7 +483,24 @@ void StreamChannel::add_single(Client& c, const Entry& e) {
     if (c.decisions.size() > limits_.individual_decisions) c.decisions.pop_front();
     return;
   }
-  if (!c.single_episodes || !e.frame.episode) return;
+  if (!c.single_episodes) return;
+  if (e.batch) {
+    // A relayed batch: merged into the batch at the queue's tail if it still gathers this
+    // run's episodes, else a batch of its own.
+    if (!items.empty() && items.back().batch && !items.back().sealed && items.back().batch->run_id == e.batch->run_id) {
+      items.back().batch->merge(*e.batch);
+      return;
+    }
+    if (!items.empty() && items.back().batch) items.back().sealed = true;
+    Item item;
+    item.kind = api::FrameKind::episode;
+    item.at = e.at;
+    item.batch = *e.batch;
+    item.seq = e.seq;
+    items.push_back(std::move(item));
+    return;
+  }
+  if (!e.frame.episode) return;
   const auto& summary = e.frame.episode;
   if (!items.empty() && items.back().batch && items.back().batch->run_id != summary->run_id) items.back().sealed = true;
   // Every episode, one by one, unless the client has fallen behind: then its unsent ones

@@ -23,6 +23,8 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <unordered_map>
 #include <vector>
 
@@ -73,6 +75,14 @@ struct EpisodeBatch {
   [[nodiscard]] std::string render(std::int64_t agent) const;
 };
 
+// An `episodes` frame another daemon rendered (a relayed stream, server/stream_relay.hpp), read
+// back into its numbers: sums are mean times count, outcomes and modes by name.
+struct RenderedBatch {
+  EpisodeBatch batch;  // outcomes, modes and labels empty
+  std::vector<std::pair<std::string, std::int64_t>> outcomes, modes;
+};
+[[nodiscard]] std::optional<RenderedBatch> parse_episodes_frame(std::string_view text);
+
 class StreamChannel {
  public:
   using Id = std::uint64_t;
@@ -101,8 +111,16 @@ class StreamChannel {
   [[nodiscard]] bool empty() const;
   [[nodiscard]] std::int64_t agent() const { return agent_; }
   [[nodiscard]] std::size_t size() const;
+  // Episodes: infinity when a client wants every one, else the highest episode_hz (0 for none).
   [[nodiscard]] double wanted_rate(api::FrameKind kind) const;
 
+  // An episode frame with no summary but a text is an `episodes` batch relayed from another
+  // daemon (parse_episodes_frame): it becomes a closed bucket of its own, merged into the
+  // batches of clients of batches at their own rates like any bucket, and, for a client of every
+  // episode, a batch in its queue, as when it falls behind. Its episodes cannot be told apart
+  // again, so this is the only faithful place for it (as a frame queued like run frames it
+  // would ignore the clients' batch rates and the runs' barriers). A text that is no such
+  // frame is dropped.
   void publish(api::Frame frame, StreamClock::time_point now);
   Next next(Id id, StreamClock::time_point now);
   // The daemon is stopping: what is still queued for the client (run, priorities and link
@@ -125,6 +143,7 @@ class StreamChannel {
     api::Frame frame;
     std::size_t bytes = 0;
     std::uint16_t outcome = 0, mode = 0;  // an episode's label numbers
+    std::shared_ptr<const EpisodeBatch> batch = nullptr;  // a relayed batch, for clients of every episode
   };
   struct Bucket {
     std::uint64_t first_seq = 0, last_seq = 0;
