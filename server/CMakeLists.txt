@@ -8,6 +8,7 @@ add_library(sanrl_server
   websocket_session.cpp
   stream_channel.cpp
   shared_state.cpp
+  stream_relay.cpp
   web_assets.cpp
   daemon.cpp)
 add_library(sanrl::server ALIAS sanrl_server)
