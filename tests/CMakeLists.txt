@@ -130,3 +130,9 @@ add_subdirectory(roslib)
 
 # The dashboard in a real browser: Debian's Chromium driven by playwright-core.
 add_subdirectory(web)
+
+# The stream relay between two stream endpoints in one process (an owner and a follower, each
+# a sink and a WebSocket server), with real clients of the follower's stream.
+add_executable(stream_relay_tests server/stream_relay_test.cpp)
+target_link_libraries(stream_relay_tests PRIVATE sanrl::server nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
+gtest_discover_tests(stream_relay_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 120 LABELS concurrency)
