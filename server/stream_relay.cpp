@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <deque>
+#include <map>
+#include <unordered_set>
 #include <charconv>
 #include <cmath>
 #include <functional>
@@ -134,7 +137,17 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
     net::steady_timer timer;  // the connect deadline; then, retiring, the end of the overlap
     beast::flat_buffer buffer;
     std::string target;
+    double episode_hz = 0;  // what it asked for: 0 every episode, else batches at most this often
     bool open = false;
+  };
+  // A frame read, and what it says of episodes.
+  struct Parsed {
+    api::FrameKind kind = api::FrameKind::tick;
+    std::shared_ptr<const std::string> text;               // a tick, decision, run, link or `episodes`
+    std::shared_ptr<const api::EpisodeSummary> episode;    // an `episode` frame's numbers
+    bool batch = false;                                     // text is an `episodes` frame
+    std::int64_t first = 0, last = -1;                      // the episodes it holds
+    [[nodiscard]] bool episodes() const { return kind == api::FrameKind::episode; }
   };
   using ConnPtr = std::shared_ptr<Conn>;
 
@@ -143,6 +156,7 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
   void connect(bool replacement) {
     auto c = std::make_shared<Conn>(strand_);
     c->target = relay_target(agent_, *sink_, options_);
+    if (auto at = c->target.find("episode_hz="); at != std::string::npos) c->episode_hz = std::stod(c->target.substr(at + 11));
     (replacement ? pending_ : current_) = c;
     c->timer.expires_after(options_.connect_timeout);
     c->timer.async_wait([c](beast::error_code ec) {
@@ -189,17 +203,22 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
     ++connections_;
     backoff_ = options_.backoff_min;
     if (c == pending_) {
-      // The new rates are in force: the old connection is read a moment more, then closed.
+      // The new rates: the old connection stays what is published until a cut (cut_soon).
       retiring_ = std::move(current_);
       current_ = std::move(pending_);
       pending_.reset();
+      held_.clear();
+      held_bytes_ = 0;
       if (retiring_) {
-        retiring_->timer.expires_after(options_.overlap);
-        retiring_->timer.async_wait([self = shared_from_this(), old = retiring_](beast::error_code e) {
-          if (e) return;
-          close(old);
-          if (self->retiring_ == old) self->retiring_.reset();
-        });
+        // Its batch gathering is sent within its period: it is read at least that long.
+        const auto period = retiring_->episode_hz > 0
+                                ? std::chrono::duration_cast<std::chrono::milliseconds>(
+                                      std::chrono::duration<double>(1.5 / retiring_->episode_hz))
+                                : std::chrono::milliseconds(0);
+        const auto wait = std::min<std::chrono::milliseconds>(std::max(options_.overlap, period), k_max_overlap);
+        cut_from_ = Clock::now() + wait;
+        cut_by_ = cut_from_ + k_cut_grace;
+        arm_cut();
       }
     }
     log_debug(std::string("relaying agent ").append(std::to_string(agent_)).append(" from ").append(url_).append(c->target));
@@ -215,7 +234,7 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
   void on_read(const ConnPtr& c, beast::error_code ec) {
     if (ec) return fail(c, ec);
     if (stopped_) return;
-    if (c->ws.got_text()) relay(beast::buffers_to_string(c->buffer.data()));
+    if (c->ws.got_text()) relay(c, beast::buffers_to_string(c->buffer.data()));
     c->buffer.consume(c->buffer.size());
     read(c);
   }
@@ -227,14 +246,22 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
       log_debug(std::string("relay of agent ").append(std::to_string(agent_)).append(" from ").append(url_)
                     .append(": ").append(ec.message()));
       current_.reset();
-      if (pending_) {
+      if (retiring_) {
+        // The new one is lost while the old still goes on: the old one stays.
+        current_ = std::move(retiring_);
+        retiring_.reset();
+        held_.clear();
+        held_bytes_ = 0;
+      } else if (pending_) {
         current_ = std::move(pending_);  // being made: it will do
         pending_.reset();
       } else if (!stopped_) {
         schedule_retry();
       }
+      close(c);
+      return;
     } else if (c == retiring_) {
-      retiring_.reset();
+      cut();  // the old one is gone: the new one takes over now
     }
     close(c);
   }
@@ -274,44 +301,211 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
     }
   }
 
-  // One frame of the owner's stream, into the local sink.
-  void relay(std::string text) {
-    auto j = nlohmann::json::parse(text, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return;
-    auto type_it = j.find("type");
-    if (type_it == j.end() || !type_it->is_string()) return;
-    const auto& type = type_it->get_ref<const std::string&>();
-    if (type == "episode") {
-      auto e = summary(j);
-      if (!e || e->index <= last_episode_) return;  // brought already by the other connection
-      last_episode_ = e->index;
-      sink_->publish(agent_, api::Frame{api::FrameKind::episode, nullptr, std::move(e), false});
+  // The switch to a new connection (new rates). Until the cut, what the old one brings is
+  // published and what the new one brings is held (bounded); the cut comes at an episode where
+  // the new one's frames begin (the episode after the last one published; with no episode
+  // yet, once the old one has been read for its batch period, so that the batch it gathers
+  // has come out), so that nothing is lost or doubled; the held
+  // frames are then published (what the old one brought already dropped). A batch of the
+  // new one that began before (the old one sent every episode, the new one batches) has the
+  // episodes already published taken out of its numbers (episodes_after); when no such cut
+  // comes within the grace (batch rates changed: neither stream's batches begin where the
+  // other's end), the cut is made anyway, and the one batch across it counts its earlier
+  // episodes twice in this daemon's batches (logged).
+  static constexpr std::chrono::milliseconds k_max_overlap{10000}, k_cut_grace{2000};
+  static constexpr std::size_t k_held_frames = 4096, k_held_bytes = std::size_t{8} << 20, k_singles = 4096;
+
+  void arm_cut() {
+    retiring_->timer.expires_at(std::max(cut_from_, Clock::now() + std::chrono::milliseconds(20)));
+    retiring_->timer.async_wait([self = shared_from_this(), old = retiring_](beast::error_code e) {
+      if (e || self->retiring_ != old) return;
+      if (Clock::now() >= self->cut_by_) {
+        log_debug(std::string("relay of agent ").append(std::to_string(self->agent_))
+                      .append(": no clean cut between the old rates and the new; cut anyway"));
+        self->cut();
+      } else if (!self->cut_soon()) {
+        self->arm_cut();
+      }
+    });
+  }
+
+  // Whether the held frames begin right after what is published (or there is no episode to
+  // miss); if so, the cut is made.
+  bool cut_soon() {
+    if (!retiring_) return false;
+    const Parsed* next = nullptr;
+    bool any = false;
+    for (const auto& h : held_) {
+      if (!h.episodes()) continue;
+      any = true;
+      if (h.last > last_episode_) {
+        next = &h;
+        break;
+      }
+    }
+    // A cut where the held frames begin right after what is published is exact at once;
+    // with no episode held beyond it, only once the old one's batch gathering has come out.
+    const bool clean = next ? next->first == last_episode_ + 1 || (next->batch && next->first <= last_episode_ && covered(next->first))
+                            : Clock::now() >= cut_from_ &&
+                                  (!any || current_->episode_hz <= 0 || retiring_->episode_hz <= 0);
+    if (clean) cut();
+    return clean;
+  }
+
+  void cut() {
+    auto old = std::move(retiring_);
+    retiring_.reset();
+    auto held = std::move(held_);
+    held_.clear();
+    held_bytes_ = 0;
+    const bool singles = current_ && current_->episode_hz <= 0;
+    for (auto& h : held) publish(h, singles);
+    close(old);
+  }
+
+  // One frame of the owner's stream: published, or held while the rates change.
+  void relay(const ConnPtr& c, std::string text) {
+    auto p = parse(std::move(text));
+    if (!p) return;
+    if (retiring_ && c == current_) {
+      held_bytes_ += p->text ? p->text->size() : 256;
+      held_.push_back(std::move(*p));
+      if (held_.size() > k_held_frames || held_bytes_ > k_held_bytes) return cut();
+      cut_soon();
       return;
+    }
+    if (c != current_ && c != retiring_) return;  // closing
+    if (c == retiring_ && p->episodes()) {
+      // The new one's frames begin at this very episode: the cut is here.
+      for (const auto& h : held_) {
+        if (!h.episodes() || h.last <= last_episode_) continue;
+        if (h.first == p->first && p->first == last_episode_ + 1) return cut();
+        break;
+      }
+    }
+    publish(*p, c == current_ ? c->episode_hz <= 0 : retiring_->episode_hz <= 0);
+    if (retiring_) cut_soon();
+  }
+
+  std::optional<Parsed> parse(std::string text) {
+    auto j = nlohmann::json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return std::nullopt;
+    auto type_it = j.find("type");
+    if (type_it == j.end() || !type_it->is_string()) return std::nullopt;
+    const auto& type = type_it->get_ref<const std::string&>();
+    Parsed p;
+    if (type == "episode") {
+      p.kind = api::FrameKind::episode;
+      p.episode = summary(j);
+      if (!p.episode) return std::nullopt;
+      p.first = p.last = p.episode->index;
+      return p;
     }
     if (type == "episodes") {
-      auto last = j.find("last");
-      if (last == j.end() || !last->is_number_integer() || last->get<std::int64_t>() <= last_episode_) return;
-      last_episode_ = last->get<std::int64_t>();
-      // Read back into its numbers by the channel (StreamChannel::publish, parse_episodes_frame).
-      sink_->publish(agent_, api::Frame{api::FrameKind::episode, std::make_shared<const std::string>(std::move(text)),
-                                        nullptr, false});
-      return;
+      auto first = j.find("first"), last = j.find("last");
+      if (first == j.end() || last == j.end() || !first->is_number_integer() || !last->is_number_integer())
+        return std::nullopt;
+      p.kind = api::FrameKind::episode;
+      p.batch = true;
+      p.first = first->get<std::int64_t>();
+      p.last = last->get<std::int64_t>();
+      p.text = std::make_shared<const std::string>(std::move(text));
+      return p;
     }
     const auto kind = api::frame_kind_from_string(type);
-    if (!kind || *kind == api::FrameKind::priorities || *kind == api::FrameKind::episode) return;
-    if (seen(text)) return;
-    // A run frame is a barrier: the owner's stream sends one only after the episodes before it.
-    const bool barrier = *kind == api::FrameKind::run;
-    sink_->publish(agent_, api::Frame{*kind, std::make_shared<const std::string>(std::move(text)), nullptr, barrier});
+    // Priorities are not asked for (every daemon publishes its own); ignored if they come.
+    if (!kind || *kind == api::FrameKind::priorities || *kind == api::FrameKind::episode) return std::nullopt;
+    p.kind = *kind;
+    p.text = std::make_shared<const std::string>(std::move(text));
+    return p;
+  }
+
+  // Into the local sink, unless it was published already (by the other connection, while the
+  // rates change). `singles`: its connection sends every episode (kept, for episodes_after).
+  void publish(const Parsed& p, bool singles) {
+    if (!p.episodes()) {
+      if (seen(*p.text)) return;
+      // A run frame is a barrier: the owner's stream sends one only after the episodes before it.
+      sink_->publish(agent_, api::Frame{p.kind, p.text, nullptr, p.kind == api::FrameKind::run});
+      return;
+    }
+    if (p.last <= last_episode_) return;
+    if (p.episode) {
+      last_episode_ = p.last;
+      if (singles) {
+        singles_.push_back(p.episode);
+        if (singles_.size() > k_singles) singles_.pop_front();
+      }
+      sink_->publish(agent_, api::Frame{api::FrameKind::episode, nullptr, p.episode, false});
+      return;
+    }
+    // An `episodes` batch: read back into its numbers by the channel (StreamChannel::publish).
+    auto text = p.text;
+    if (p.first <= last_episode_) {
+      if (auto rest = episodes_after(*p.text, last_episode_))
+        text = std::make_shared<const std::string>(std::move(*rest));
+      else
+        log_debug(std::string("relay of agent ").append(std::to_string(agent_)).append(": a batch from episode ")
+                      .append(std::to_string(p.first)).append(" counts episodes up to ")
+                      .append(std::to_string(last_episode_)).append(" again"));
+    }
+    last_episode_ = p.last;
+    sink_->publish(agent_, api::Frame{api::FrameKind::episode, std::move(text), nullptr, false});
+  }
+
+  // Whether the episodes from `first` to the last published are all among those kept one by one.
+  [[nodiscard]] bool covered(std::int64_t first) const {
+    if (first > last_episode_) return true;
+    if (singles_.empty() || singles_.back()->index != last_episode_) return false;
+    const auto n = static_cast<std::size_t>(last_episode_ - first + 1);
+    return n <= singles_.size() && singles_[singles_.size() - n]->index == first;
+  }
+
+  // An `episodes` frame without its episodes up to `published` (kept one by one): its counts
+  // and sums less theirs; its min and max stay (they bound the rest).
+  std::optional<std::string> episodes_after(const std::string& text, std::int64_t published) const {
+    auto j = nlohmann::json::parse(text, nullptr, false);
+    const auto first = j.value("first", std::int64_t{0}), count = j.value("count", std::int64_t{0});
+    if (!covered(first)) return std::nullopt;
+    const auto n = static_cast<std::size_t>(published - first + 1);
+    if (static_cast<std::int64_t>(n) >= count) return std::nullopt;
+    const double total = static_cast<double>(count), rest = static_cast<double>(count) - static_cast<double>(n);
+    double reward = number(j["reward"]["mean"]) * total;
+    std::map<std::string, double> components;
+    for (auto it = j["components"].begin(); it != j["components"].end(); ++it)
+      components[it.key()] = number(it.value()) * total;
+    for (std::size_t i = singles_.size() - n; i < singles_.size(); ++i) {
+      const auto& e = *singles_[i];
+      reward -= e.reward;
+      for (std::size_t g = 0; e.component_names && g < e.components.size() && g < e.component_names->size(); ++g)
+        components[(*e.component_names)[g]] -= e.components[g];
+      for (auto [key, label] : {std::pair{"outcomes", &e.outcome}, std::pair{"modes", &e.mode}}) {
+        auto& counts = j[key];
+        if (!counts.contains(*label)) continue;
+        const auto left = counts[*label].get<std::int64_t>() - 1;
+        if (left > 0)
+          counts[*label] = left;
+        else
+          counts.erase(*label);
+      }
+    }
+    j["first"] = published + 1;
+    j["count"] = count - static_cast<std::int64_t>(n);
+    j["reward"]["mean"] = reward / rest;
+    for (auto& [name, sum] : components) j["components"][name] = sum / rest;
+    return j.dump();
   }
 
   // Whether this text was relayed lately (by the other connection, while rates change); a
   // frame's text holds its wall_time, so two frames are never the same text.
   bool seen(const std::string& text) {
-    const std::pair key{std::hash<std::string>{}(text), text.size()};
-    if (std::find(recent_.begin(), recent_.end(), key) != recent_.end()) return true;
-    recent_[recent_next_] = key;
-    recent_next_ = (recent_next_ + 1) % recent_.size();
+    const std::uint64_t key = std::hash<std::string>{}(text) ^ (static_cast<std::uint64_t>(text.size()) << 48);
+    if (!recent_set_.insert(key).second) return true;
+    recent_.push_back(key);
+    if (recent_.size() > k_recent) {
+      recent_set_.erase(recent_.front());
+      recent_.pop_front();
+    }
     return false;
   }
 
@@ -378,8 +572,14 @@ class WebSocketRelay::Follower : public std::enable_shared_from_this<Follower> {
   std::atomic<std::size_t> connections_{0};
   // What was relayed already: the latest episode index, and the last frames' texts.
   std::int64_t last_episode_ = std::numeric_limits<std::int64_t>::min();
-  std::array<std::pair<std::size_t, std::size_t>, 128> recent_{};
-  std::size_t recent_next_ = 0;
+  static constexpr std::size_t k_recent = 4096;
+  std::deque<std::uint64_t> recent_;
+  std::unordered_set<std::uint64_t> recent_set_;
+  // The switch to new rates (cut_soon): what the new connection brought, held; when the cut may come.
+  std::deque<Parsed> held_;
+  std::size_t held_bytes_ = 0;
+  Clock::time_point cut_from_{}, cut_by_{};
+  std::deque<std::shared_ptr<const api::EpisodeSummary>> singles_;  // the last published one by one
   std::shared_ptr<const std::vector<std::string>> names_;  // the goals, shared by the episodes
 };
 

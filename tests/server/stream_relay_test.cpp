@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <condition_variable>
 #include <functional>
 #include <future>
@@ -475,6 +476,133 @@ TEST_F(StreamRelayTest, ARateChangeLosesAndDoublesNothing) {
   for (int i = 0; i < 300; ++i) EXPECT_EQ(got[static_cast<std::size_t>(i)], run_frame(i).dump()) << i;
   EXPECT_TRUE(eventually([&] { return owner_->state->clients() == 1; })) << "the former connection closed";
   EXPECT_EQ(r.connections(k_agent), 2U);
+}
+
+// What a client of batches got: each episode once, in order, summed.
+struct Batches {
+  std::int64_t count = 0, frames = 0, next = 0;
+  double reward = 0;
+  bool contiguous = true;
+};
+Batches sum_batches(const Client& c) {
+  Batches b;
+  for (auto& f : c.of("episodes")) {
+    if (f["first"].get<std::int64_t>() != b.next) b.contiguous = false;
+    b.next = f["last"].get<std::int64_t>() + 1;
+    b.count += f["count"].get<std::int64_t>();
+    b.reward += f["reward"]["mean"].get<double>() * f["count"].get<double>();
+    ++b.frames;
+  }
+  return b;
+}
+
+// Episodes published at a steady pace on the owner, then the run's end.
+std::thread episodes_on(Endpoint& owner, int n, std::chrono::milliseconds gap, double& reward_sum) {
+  reward_sum = 0;
+  for (int i = 0; i < n; ++i) reward_sum += episode(i)->reward;
+  return std::thread([&owner, n, gap] {
+    for (int i = 0; i < n; ++i) {
+      owner.state->publish(k_agent, api::Frame{api::FrameKind::episode, nullptr, episode(i), false});
+      std::this_thread::sleep_for(gap);
+    }
+    owner.publish(api::FrameKind::run, run_frame(n, "completed"), true);
+  });
+}
+
+bool asked(const Endpoint& owner, const std::string& what, std::size_t connection) {
+  auto t = owner.targets();
+  return t.size() > connection && t[connection].find(what) != std::string::npos;
+}
+
+TEST_F(StreamRelayTest, AClientOfEveryEpisodeJoiningMidRunSwitchesTheUpstreamLosingAndDoublingNothing) {
+  auto batches = client("types=episode,run&episode_hz=2");
+  auto& r = relay(fast());
+  r.follow(k_agent, owner_->url());
+  ASSERT_TRUE(relayed(*owner_));
+  constexpr int n = 400;
+  double reward_sum = 0;
+  auto publisher = episodes_on(*owner_, n, 3ms, reward_sum);
+  std::this_thread::sleep_for(300ms);
+  auto every = client("types=episode,run&episode_hz=0");
+  const bool switched = eventually([&] { return asked(*owner_, "episode_hz=0", 1); });
+  publisher.join();
+  ASSERT_TRUE(switched) << "the upstream is asked for every episode";
+  ASSERT_TRUE(eventually([&] { return !batches->of("run").empty() && !every->of("run").empty(); }, 8000ms));
+  const auto b = sum_batches(*batches);
+  EXPECT_EQ(b.count, n) << "each episode counted once across the switch";
+  EXPECT_TRUE(b.contiguous);
+  EXPECT_EQ(b.next, n);
+  EXPECT_NEAR(b.reward, reward_sum, 1e-6);
+  // The late client: batches of what came before the switch, then every episode, as on the owner.
+  std::int64_t next = -1;
+  int singles = 0;
+  for (auto& t : every->texts()) {
+    const auto f = json::parse(t);
+    if (f["type"] == "episodes") {
+      EXPECT_EQ(singles, 0) << "no batch once episodes come one by one";
+      if (next >= 0) {
+        EXPECT_EQ(f["first"].get<std::int64_t>(), next);
+      }
+      next = f["last"].get<std::int64_t>() + 1;
+    } else if (f["type"] == "episode") {
+      const auto index = f["episode"].get<std::int64_t>();
+      if (next >= 0) {
+        EXPECT_EQ(index, next);
+      }
+      next = index + 1;
+      EXPECT_EQ(t, api::episode_frame(*episode(index)));
+      ++singles;
+    }
+  }
+  EXPECT_EQ(next, n);
+  EXPECT_GT(singles, n / 3) << "one by one after the switch";
+  EXPECT_TRUE(eventually([&] { return owner_->state->clients() == 1; })) << "the former connection closed";
+}
+
+TEST_F(StreamRelayTest, TheLastClientOfEveryEpisodeLeavingMidRunLosesAndDoublesNothing) {
+  auto batches = client("types=episode,run&episode_hz=2");
+  auto every = client("types=episode&episode_hz=0");
+  auto& r = relay(fast());
+  r.follow(k_agent, owner_->url());
+  ASSERT_TRUE(relayed(*owner_));
+  ASSERT_TRUE(asked(*owner_, "episode_hz=0", 0));
+  constexpr int n = 400;
+  double reward_sum = 0;
+  auto publisher = episodes_on(*owner_, n, 3ms, reward_sum);
+  std::this_thread::sleep_for(300ms);
+  every->close();
+  const bool switched = eventually([&] { return asked(*owner_, "episode_hz=2", 1); });
+  publisher.join();
+  ASSERT_TRUE(switched) << "batches at the rate still wanted";
+  ASSERT_TRUE(eventually([&] { return !batches->of("run").empty(); }, 8000ms));
+  const auto b = sum_batches(*batches);
+  EXPECT_EQ(b.count, n) << "each episode counted once across the switch";
+  EXPECT_TRUE(b.contiguous);
+  EXPECT_EQ(b.next, n);
+  EXPECT_NEAR(b.reward, reward_sum, 1e-6);
+}
+
+TEST_F(StreamRelayTest, ABatchRateChangeMidRunKeepsEveryEpisode) {
+  auto slow = client("types=episode,run&episode_hz=2");
+  auto& r = relay(fast());
+  r.follow(k_agent, owner_->url());
+  ASSERT_TRUE(relayed(*owner_));
+  constexpr int n = 400;
+  double reward_sum = 0;
+  auto publisher = episodes_on(*owner_, n, 3ms, reward_sum);
+  std::this_thread::sleep_for(300ms);
+  auto fast_client = client("types=episode,run&episode_hz=20");
+  const bool switched = eventually([&] { return asked(*owner_, "episode_hz=20", 1); });
+  publisher.join();
+  ASSERT_TRUE(switched);
+  ASSERT_TRUE(eventually([&] { return !slow->of("run").empty(); }, 8000ms));
+  const auto b = sum_batches(*slow);
+  EXPECT_TRUE(b.contiguous);
+  EXPECT_EQ(b.next, n);
+  // The one place a switch may count episodes twice (no common batch boundary within the grace).
+  EXPECT_GE(b.count, n);
+  EXPECT_LE(b.count, n + 64) << "at most a batch of the old rate twice";
+  std::printf("batch rate change: %lld episodes counted for %d\n", static_cast<long long>(b.count), n);
 }
 
 TEST_F(StreamRelayTest, TheRelayConnectsAgainWhenTheOwnerComesBack) {
