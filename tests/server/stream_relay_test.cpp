@@ -447,6 +447,54 @@ TEST_F(StreamRelayTest, AnEpisodesFrameReadsBackIntoItsNumbers) {
   EXPECT_FALSE(parse_episodes_frame("not json"));
 }
 
+// The channel on its own: a relayed `episodes` frame (an episode frame with text and no
+// summary) is a bucket for clients of batches and a batch for a client of every episode.
+TEST(StreamRelayChannel, ARelayedBatchIsABucketAndABatchForAClientOfEveryEpisode) {
+  struct Quiet final : StreamSubscriber {
+    void wake() override {}
+    void close() override {}
+  };
+  auto sub = std::make_shared<Quiet>();
+  StreamChannel c(k_agent, StreamLimits{});
+  api::Subscription every, batches;
+  every.episode_hz = 0;
+  batches.episode_hz = 1;
+  const auto e_id = c.join(every, sub), b_id = c.join(batches, sub);
+  EXPECT_TRUE(std::isinf(c.wanted_rate(api::FrameKind::episode))) << "a client of every episode";
+  auto t = StreamClock::now();
+  c.publish({api::FrameKind::episode, nullptr, episode(0), false}, t);
+  EpisodeBatch upstream;
+  for (int i = 1; i <= 5; ++i) upstream.add(*episode(i), static_cast<std::size_t>(i % 2), 0);
+  upstream.labels = std::make_shared<const std::vector<std::string>>(std::vector<std::string>{"reached", "collided"});
+  upstream.last_episode = std::make_shared<const std::string>(api::episode_frame(*episode(5)));
+  c.publish({api::FrameKind::episode, std::make_shared<const std::string>(upstream.render(k_agent)), nullptr, false}, t);
+  c.publish({api::FrameKind::episode, nullptr, episode(6), false}, t);
+  c.publish({api::FrameKind::episode, std::make_shared<const std::string>("{\"type\":\"episodes\"}"), nullptr, false}, t);
+  std::vector<json> got;
+  for (int i = 0; i < 10; ++i) {
+    auto n = c.next(e_id, t);
+    if (n.batch) n.frame = std::make_shared<const std::string>(n.batch->render(k_agent));
+    if (!n.frame) break;
+    got.push_back(json::parse(*n.frame));
+  }
+  ASSERT_EQ(got.size(), 3U);
+  EXPECT_EQ(got[0]["episode"], 0);
+  EXPECT_EQ(got[1]["type"], "episodes");
+  EXPECT_EQ(got[1]["first"], 1);
+  EXPECT_EQ(got[1]["count"], 5);
+  EXPECT_EQ(got[1]["outcomes"], json::parse(R"({"collided":3,"reached":2})"));
+  EXPECT_EQ(got[2]["episode"], 6);
+  t += 2s;
+  auto n = c.next(b_id, t);
+  ASSERT_TRUE(n.batch);
+  EXPECT_EQ(n.batch->first, 0);
+  EXPECT_EQ(n.batch->last, 6);
+  EXPECT_EQ(n.batch->count, 7);
+  EXPECT_NEAR(n.batch->reward_sum, episode(0)->reward + upstream.reward_sum + episode(6)->reward, 1e-9);
+  c.leave(e_id);
+  EXPECT_EQ(c.wanted_rate(api::FrameKind::episode), 1.0) << "the highest episode_hz";
+}
+
 TEST_F(StreamRelayTest, ARateChangeLosesAndDoublesNothing) {
   auto runs = client("types=run");
   auto& r = relay(fast());
