@@ -13,9 +13,13 @@
 // wants it; every episode if one wants it, else batches at the highest episode_hz), or
 // 30/10/10 Hz with no client. The stream protocol has no message to change rates (a client's
 // messages are ignored), so when the wanted rates change (checked each second) a second
-// connection is made with the new query and the first closed a moment after it is open; in
-// that overlap both are read, and what one already brought is dropped from the other (the
-// same frame text, or an episode index already published), so nothing is lost or doubled.
+// connection is made with the new query, and the first stays the one published until a cut:
+// the second one's frames are held (bounded) until they begin right after the last episode
+// published, then published without what the first already brought (the same frame text, an
+// episode index already published; a batch across the cut without the episodes the first sent
+// one by one), and the first is closed. Nothing is lost or doubled, but for a change of batch
+// rates whose batches never meet within 2 s: then the one batch across the cut counts its
+// earlier episodes twice in this daemon's batches (logged; their min and max stay exact).
 //
 // A lost connection (the owner died, the network) is made again, 100 ms after, doubling to
 // 2 s, until stop(). Everything is bounded: the connect (resolve, TCP and handshake) by a
