@@ -163,3 +163,9 @@ add_test(NAME deploy.manifests
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_manifests.py
                  $<TARGET_FILE:sanrld> ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy.manifests PROPERTIES TIMEOUT 60 LABELS deploy)
+
+# The stream relay between two stream endpoints in one process (an owner and a follower, each
+# a sink and a WebSocket server), with real clients of the follower's stream.
+add_executable(stream_relay_tests server/stream_relay_test.cpp)
+target_link_libraries(stream_relay_tests PRIVATE sanrl::server nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
+gtest_discover_tests(stream_relay_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 120 LABELS concurrency)
