@@ -24,6 +24,7 @@
 #include "server/listener.hpp"
 #include "server/log.hpp"
 #include "server/shared_state.hpp"
+#include "server/stream_relay.hpp"
 #include "server/web_assets.hpp"
 #include "storage/postgres.hpp"
 #include "storage/store.hpp"
@@ -262,6 +263,9 @@ int run_daemon(const std::vector<std::string>& args) {
     api::WorldKinds worlds;
     worlds.add(robot_bridge::robot_world_kind());
     net::io_context ioc{static_cast<int>(c.threads)};
+    // Among replicas, the streams of runs on other replicas come through this (before the
+    // host: the host's heartbeat uses it until the host ends).
+    WebSocketRelay relay(ioc, streams);
     api::AgentHost host(*store, workers, *streams, metrics, worlds);
     host.set_split_options({.workers = threads_n});  // a test run splits over at most the pool's workers
     host.set_logger([](std::string_view severity, const std::string& line) {
@@ -287,6 +291,7 @@ int run_daemon(const std::vector<std::string>& args) {
         c.advertise = std::string("http://").append(host_name).append(":").append(std::to_string(bound.port()));
       }
       host.set_cluster_url(c.advertise);
+      host.set_stream_relay(&relay);
       std::ostringstream lease;
       lease << cluster->lease_seconds();
       log_info("replica " + cluster->replica() + " of the database, reached at " + c.advertise + " (lease " +
@@ -317,6 +322,7 @@ int run_daemon(const std::vector<std::string>& args) {
       // then the network threads end.
       stopper = std::thread([&] {
         host.shutdown();
+        relay.close_all();
         // Each stream client gets what it is owed (its run's last frame) and a close frame,
         // for at most 3 s; then the network threads end.
         streams->close_all();

@@ -213,13 +213,26 @@ TEST(Cluster, AStreamIsServedByEveryReplica) {
         if (f["type"] == "tick") ++ticks;
         if (f["type"] == "episode") {
           ++episodes;
-          EXPECT_GT(f["index"].get<std::int64_t>(), last) << "in order";
-          last = f["index"].get<std::int64_t>();
+          EXPECT_GT(f["episode"].get<std::int64_t>(), last) << "in order";
+          last = f["episode"].get<std::int64_t>();
         }
         return ticks > 5 && episodes > 20;
       },
       20s));
-  EXPECT_TRUE(stream.until([&](const json& f) { return f["type"] == "run" && f["run"]["status"] == "completed"; }, 60s));
+  // Priorities changed through the run's replica reach this replica's client too (once each:
+  // they are this replica's own frame, not relayed).
+  ASSERT_EQ(a.put(agent_path(id) + "/priorities", {{"stay_safe", 0.5}}).status, 200);
+  int priorities = 0;
+  EXPECT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "priorities") {
+          ++priorities;
+          EXPECT_EQ(f["priorities"]["stay_safe"], 0.5);
+        }
+        return f["type"] == "run" && f["run"]["status"] == "completed";
+      },
+      60s));
+  EXPECT_EQ(priorities, 1);
 }
 
 }  // namespace
