@@ -391,8 +391,12 @@ Expected<AgentHost::json> AgentHost::delete_agent(std::int64_t id) {
     std::lock_guard lock(mutex_);
     auto it = agents_.find(id);
     if (h->deleted || it == agents_.end() || it->second != h) return not_found(no_agent(id));
-    if (h->run) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
-    store_.delete_agent(id);
+    if (h->run && !h->remote) return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
+    try {
+      store_.delete_agent(id);  // refused while a run is unfinished, wherever it executes
+    } catch (const storage::RunConflict&) {
+      return conflict("agent " + std::to_string(id) + " has an active run; cancel it first");
+    }
     h->deleted = true;
     link = std::move(h->link);
     agents_.erase(it);
@@ -420,14 +424,21 @@ Expected<AgentHost::json> AgentHost::put_priorities(std::int64_t id, const json&
   const auto& network = h->net->network();
   auto w = h->learner->priorities();
   if (auto e = apply_priorities(network, body, "", w)) return *e;
-  const auto priorities = priorities_json(network, w);
+  // Only the goals this change names are merged into the stored ones: another replica may
+  // have changed the others a moment ago, and both changes hold.
+  json changed = json::object();
+  for (std::size_t g = 0; g < network.goals.size(); ++g)
+    if (body.contains(network.goals[g].name)) changed[network.goals[g].name] = w[g];
   // Store, then swap in. The commit runs under the change lock only (it orders this agent's
   // changes): the host's lock, which every read takes, is not held through a commit.
-  store_.set_priorities(id, priorities);
+  const auto stored = store_.set_priorities(id, changed);
+  (void)apply_priorities(network, stored.priorities, "", w);
+  const auto priorities = priorities_json(network, w);
   {
     std::lock_guard lock(mutex_);
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities;
+    h->record.revision = std::max(h->record.revision, stored.revision);
     ++h->revision;
   }
   publish(id, FrameKind::priorities, priorities_frame(id, priorities));
@@ -449,7 +460,7 @@ Expected<AgentHost::json> AgentHost::put_world(std::int64_t id, const json& body
   {
     std::lock_guard lock(mutex_);
     if (h->run) return conflict("agent " + std::to_string(id) + " has an active run");
-    store_.set_world(id, document);
+    h->record.revision = std::max(h->record.revision, store_.set_world(id, document));
     h->record.world = document;
     ++h->revision;
     old_link = std::move(h->link);
@@ -483,12 +494,19 @@ Expected<AgentHost::json> AgentHost::start_run(std::int64_t id, const json& body
     std::lock_guard lock(mutex_);
     if (stopping_) return unavailable("the daemon is shutting down");
     if (auto it = agents_.find(id); it == agents_.end() || it->second != h) return not_found(no_agent(id));
-    if (h->run) return conflict("agent " + std::to_string(id) + " already has run " + std::to_string(h->run->id));
+    // A run of another replica may have ended a moment ago (its message not here yet): the
+    // database, which holds one unfinished run per agent, decides.
+    if (h->run && !h->remote)
+      return conflict("agent " + std::to_string(id) + " already has run " + std::to_string(h->run->id));
     try {
       stored = store_.create_run(run);
     } catch (const storage::RunConflict&) {  // started a moment ago through another replica
-      return conflict("agent " + std::to_string(id) + " already has an unfinished run");
+      return conflict("agent " + std::to_string(id) + " already has an unfinished run" +
+                      (h->run ? " (run " + std::to_string(h->run->id) + ")" : std::string()));
+    } catch (const storage::NoSuchAgent&) {  // deleted a moment ago through another replica
+      return not_found(no_agent(id));
     }
+    h->remote = false;
     h->run = stored;
     h->cancel = false;
     ++active_runs_;

@@ -158,7 +158,7 @@ class AgentHost {
   void reconcile_agent(const storage::AgentRecord& record);
   void drop_agent(std::int64_t id);
   // Priorities another replica stored, swapped in (the next decision of a run here uses them).
-  void apply_priorities_from(std::int64_t id, const json& priorities);
+  void apply_priorities_from(std::int64_t id, const json& priorities, std::int64_t revision);
   // A run as another replica reports it.
   void mirror_run(const storage::RunRecord& run, const std::string& owner, std::int64_t agent_episodes);
   // A run this replica claimed: resumed from its last committed episode (or, asked to be
@@ -172,7 +172,7 @@ class AgentHost {
   void stop_cluster();
   // A write of a run's episodes while the database is away: tried again, with backoff, until it
   // is committed (or seen to have been), the run is cancelled, or its lease is lost.
-  void write_retrying(Hosted& h, std::int64_t first_index, const std::function<void()>& write);
+  void write_retrying(Hosted& h, std::int64_t run_id, std::int64_t first_index, const std::function<void()>& write);
 
   storage::Store& store_;
   storage::Cluster* cluster_ = nullptr;

@@ -76,12 +76,14 @@ void AgentHost::cluster_loop() {
       {
         std::lock_guard l(mutex_);
         const int workers = static_cast<int>(split_.workers ? split_.workers : std::max(1U, std::thread::hardware_concurrency()));
-        free = stopping_ ? 0 : std::max(0, workers - active_runs_);
+        // As many as it has free workers for, and one a look even when it has none, so that a
+        // dead replica's runs never wait for a free worker somewhere (they queue as a started
+        // run does); the others, looking as often, take the rest.
+        free = stopping_ ? 0 : std::clamp(workers - active_runs_, 1, 4);
       }
-      // No more than this replica has workers for: the others take the rest.
       if (free > 0) {
         try {
-          for (auto& c : cluster_->claim_runs(std::min(free, 4))) adopt(std::move(c));
+          for (auto& c : cluster_->claim_runs(free)) adopt(std::move(c));
         } catch (const std::exception&) {
         }
       }
@@ -100,7 +102,7 @@ void AgentHost::on_cluster_message(const std::string& payload) {
   if (kind == "agent") {
     const auto id = m.at("id").get<std::int64_t>();
     if (m.contains("priorities")) {
-      apply_priorities_from(id, m["priorities"]);
+      apply_priorities_from(id, m["priorities"], m.value("revision", std::int64_t{0}));
       return;
     }
     if (auto record = store_.agent(id)) reconcile_agent(*record);
@@ -174,15 +176,20 @@ void AgentHost::reconcile_agent(const storage::AgentRecord& record) {
     std::lock_guard change(h->changes);
     if (h->deleted) return;
     std::lock_guard lock(mutex_);
-    if (record.priorities != h->record.priorities) {
-      auto w = h->learner->priorities();
-      if (!apply_priorities(h->net->network(), record.priorities, "", w)) {
-        (void)h->learner->set_priorities(w);
-        h->record.priorities = record.priorities;
-        priorities_changed = true;
+    // Only a newer state of its priorities and world than the one here (a message of an older
+    // change may arrive after a newer one was applied).
+    if (record.revision > h->record.revision) {
+      if (record.priorities != h->record.priorities) {
+        auto w = h->learner->priorities();
+        if (!apply_priorities(h->net->network(), record.priorities, "", w)) {
+          (void)h->learner->set_priorities(w);
+          h->record.priorities = record.priorities;
+          priorities_changed = true;
+        }
       }
+      h->record.world = record.world;
+      h->record.revision = record.revision;
     }
-    if (record.world != h->record.world) h->record.world = record.world;
     // A run here is the truth of its agent's episode count; otherwise the database is.
     if (!h->run || h->remote) h->record.episodes = std::max(h->record.episodes, record.episodes);
     ++h->revision;
@@ -190,7 +197,7 @@ void AgentHost::reconcile_agent(const storage::AgentRecord& record) {
   if (priorities_changed) publish(record.id, FrameKind::priorities, priorities_frame(record.id, record.priorities));
 }
 
-void AgentHost::apply_priorities_from(std::int64_t id, const json& priorities) {
+void AgentHost::apply_priorities_from(std::int64_t id, const json& priorities, std::int64_t revision) {
   auto h = find(id);
   if (!h) {
     if (auto record = store_.agent(id)) reconcile_agent(*record);
@@ -202,8 +209,10 @@ void AgentHost::apply_priorities_from(std::int64_t id, const json& priorities) {
     auto w = h->learner->priorities();
     if (apply_priorities(h->net->network(), priorities, "", w)) return;  // not this network's: ignored
     std::lock_guard lock(mutex_);
+    if (revision <= h->record.revision) return;  // this replica has a newer change already
     (void)h->learner->set_priorities(w);
     h->record.priorities = priorities_json(h->net->network(), w);
+    h->record.revision = revision;
     ++h->revision;
   }
   publish(id, FrameKind::priorities, priorities_frame(id, priorities_json(h->net->network(), h->learner->priorities())));
@@ -366,7 +375,8 @@ void AgentHost::follow_streams() {
   }
 }
 
-void AgentHost::write_retrying(Hosted& h, std::int64_t first_index, const std::function<void()>& write) {
+void AgentHost::write_retrying(Hosted& h, std::int64_t run_id, std::int64_t first_index,
+                               const std::function<void()>& write) {
   auto backoff = std::chrono::milliseconds(50);
   for (bool logged = false;;) {
     try {
@@ -381,7 +391,10 @@ void AgentHost::write_retrying(Hosted& h, std::int64_t first_index, const std::f
     std::this_thread::sleep_for(backoff);
     backoff = std::min(backoff * 2, std::chrono::milliseconds(2000));
     // The connection may have broken after the commit landed: then it is not written again.
+    // Only while this replica holds the run is an episode of that index its own (after a
+    // takeover it may be the other replica's).
     try {
+      if (!cluster_->holds(run_id)) throw storage::LeaseLost("run " + std::to_string(run_id) + " is another replica's now");
       const auto got = store_.episodes(h.record.id, std::nullopt, first_index, 1);
       if (!got.empty() && got.front().index == first_index) return;
     } catch (const storage::StoreUnavailable&) {

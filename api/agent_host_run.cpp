@@ -318,7 +318,7 @@ void AgentHost::store_episode(Hosted& h, storage::RunRecord& run, const EpisodeO
                               Clock::time_point& last_progress) {
   const auto e = episode_record(h, run, o);
   const auto t0 = Clock::now();
-  write_retrying(h, e.index, [&] { store_.record_episode(e, o.changed); });
+  write_retrying(h, run.id, e.index, [&] { store_.record_episode(e, o.changed); });
   metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
   episode_stored(h, run, o, e, last_progress);
 }
@@ -557,7 +557,7 @@ void AgentHost::commit_ended(const std::shared_ptr<SplitRun>& split, std::option
       for (const auto& o : batch) writes.push_back({episode_record(*sr.h, sr.run, o), o.changed});
       try {
         const auto t0 = Clock::now();
-        write_retrying(*sr.h, writes.front().episode.index, [&] { store_.record_episodes(writes); });
+        write_retrying(*sr.h, sr.run.id, writes.front().episode.index, [&] { store_.record_episodes(writes); });
         metrics_.db_write(std::chrono::duration<double>(Clock::now() - t0).count());
       } catch (const std::exception& ex) {
         if (dynamic_cast<const storage::LeaseLost*>(&ex)) sr.h->lease_lost = true;

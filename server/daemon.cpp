@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -221,10 +222,24 @@ int run_daemon(const std::vector<std::string>& args) {
         std::any_of(c.replica.begin(), c.replica.end(), [](unsigned char ch) { return ch < 0x20 || ch == 0x7F; }))
       throw UsageError("--replica: at most 200 characters, none of them control characters");
     if (!c.advertise.empty()) {
-      while (c.advertise.size() > 1 && c.advertise.back() == '/') c.advertise.pop_back();
-      const auto rest = std::string_view(c.advertise).substr(std::min<std::size_t>(7, c.advertise.size()));
-      if (!c.advertise.starts_with("http://") || rest.empty() || rest.find_first_of("/?# ") != std::string_view::npos)
-        throw UsageError("--advertise: expected http://HOST:PORT, got \"" + c.advertise + "\"");
+      const std::string given = c.advertise;
+      const auto bad = [&] { return UsageError("--advertise: expected http://HOST:PORT, got \"" + given + "\""); };
+      if (!c.advertise.starts_with("http://")) throw bad();
+      while (c.advertise.size() > 7 && c.advertise.back() == '/') c.advertise.pop_back();
+      const std::string_view rest = std::string_view(c.advertise).substr(7);
+      // HOST is a name, an IPv4 address or a bracketed IPv6 one; PORT, if given, 1 to 65535.
+      std::size_t host_end = rest.starts_with('[') ? rest.find(']') : rest.find(':');
+      if (rest.starts_with('[')) host_end = host_end == std::string_view::npos ? host_end : host_end + 1;
+      const auto host = rest.substr(0, std::min(host_end, rest.size()));
+      if (host.empty() || host == "[]" || host.find_first_of("/?#@ ") != std::string_view::npos) throw bad();
+      if (host_end != std::string_view::npos && host_end < rest.size()) {
+        if (rest[host_end] != ':') throw bad();
+        const auto port = rest.substr(host_end + 1);
+        unsigned long value = 0;
+        const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
+        if (port.empty() || ec != std::errc() || end != port.data() + port.size() || value < 1 || value > 65535)
+          throw bad();
+      }
     }
     api::WebFiles web = embedded_web_files();
     if (!c.web_dir.empty()) {

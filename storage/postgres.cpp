@@ -70,7 +70,10 @@ PgConnection::PgConnection(const std::string& uri, const std::string& password) 
 PgResult PgConnection::check(pg_result* r, std::string_view sql) const {
   PgResult result(r);
   const auto status = PQresultStatus(r);
-  if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) return result;
+  if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) {
+    ++succeeded_;
+    return result;
+  }
   const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
   std::string what = r ? PQresultErrorMessage(r) : "";
   if (what.empty()) what = PQerrorMessage(conn_.get());

@@ -87,6 +87,9 @@ class PgConnection {
   // PostgresError when it cannot be.
   bool reconnect_if_broken();
   [[nodiscard]] bool broken() const;
+  // How many statements have succeeded on this connection (a write compares it before and
+  // after: none, and nothing of the write reached the server).
+  [[nodiscard]] std::uint64_t succeeded() const { return succeeded_; }
 
   // For a connection that LISTENs: its socket (to wait on), reading what has arrived (false
   // when the connection broke), and the payloads of the notifications read, in order.
@@ -102,6 +105,7 @@ class PgConnection {
   std::unique_ptr<pg_conn, Finish> conn_;
   std::string uri_;
   std::unordered_map<std::string, std::string> statements_;  // SQL text -> its prepared name
+  mutable std::uint64_t succeeded_ = 0;
 };
 
 // BEGIN ... COMMIT; rolls back unless committed.

@@ -120,6 +120,7 @@ INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FR
 ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
 ALTER TABLE runs ADD COLUMN lease_expires DOUBLE PRECISION NOT NULL DEFAULT 0;
 ALTER TABLE runs ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE agents ADD COLUMN revision BIGINT NOT NULL DEFAULT 0;
 UPDATE runs SET status = 'interrupted', finished_at = )sql" SANRL_PG_NOW R"sql(
   WHERE status IN ('queued', 'running')
     AND id NOT IN (SELECT max(id) FROM runs WHERE status IN ('queued', 'running') GROUP BY agent_id);
@@ -127,7 +128,8 @@ CREATE UNIQUE INDEX runs_one_unfinished ON runs(agent_id) WHERE status IN ('queu
 CREATE TABLE replicas (
   name TEXT PRIMARY KEY,
   url TEXT NOT NULL,
-  seen_at DOUBLE PRECISION NOT NULL
+  seen_at DOUBLE PRECISION NOT NULL,
+  lease DOUBLE PRECISION NOT NULL DEFAULT 10
 );
 )sql",
 };
@@ -187,8 +189,18 @@ auto PostgresStore::read(F&& f) {
 template <class F>
 auto PostgresStore::write(F&& f) {
   std::lock_guard lock(main_.mutex);
-  main_.ready();
-  return f(main_.db);
+  for (int attempt = 0;; ++attempt) {
+    main_.ready();
+    const auto before = main_.db.succeeded();
+    try {
+      return f(main_.db);
+    } catch (const StoreUnavailable&) {
+      // Its first statement found the connection gone (the server dropped this session while
+      // it was idle): nothing of the write reached the server, so it is tried once more on a
+      // new connection. Once a statement has succeeded, whether the commit landed is unknown.
+      if (attempt > 0 || !main_.db.broken() || main_.db.succeeded() != before) throw;
+    }
+  }
 }
 
 int PostgresStore::schema_version() {
@@ -236,7 +248,7 @@ std::vector<NamedDocument> documents(PgConnection& db, const char* table, const 
 }
 
 constexpr const char* k_agent_columns =
-    "SELECT id, name, network, learner, world, params, seed, priorities, episodes, created_at FROM agents";
+    "SELECT id, name, network, learner, world, params, seed, priorities, episodes, created_at, revision FROM agents";
 
 AgentRecord read_agent(const PgResult& r, int i) {
   AgentRecord a;
@@ -250,6 +262,7 @@ AgentRecord read_agent(const PgResult& r, int i) {
   a.priorities = json::parse(r.text(i, 7));
   a.episodes = r.int64(i, 8);
   a.created_at = r.text(i, 9);
+  a.revision = r.int64(i, 10);
   return a;
 }
 
@@ -333,7 +346,7 @@ AgentRecord PostgresStore::create_agent(AgentRecord a) {
     const auto r = db.prepared(
         "INSERT INTO agents (id, name, network, learner, world, params, seed, priorities) "
         "VALUES ($1, $2, $3, $4, $5, $6, $7, $8) RETURNING id, name, network, learner, world, params, seed, "
-        "priorities, episodes, created_at",
+        "priorities, episodes, created_at, revision",
         {id, a.name, a.network, a.learner, a.world.dump(), a.params.dump(), static_cast<std::int64_t>(a.seed),
          a.priorities.dump()});
     auto stored = read_agent(r, 0);
@@ -364,6 +377,11 @@ std::vector<AgentRecord> PostgresStore::agents() {
 bool PostgresStore::delete_agent(std::int64_t id) {
   return write([&](PgConnection& db) {
     PgTransaction tx(db);
+    // The agent's row locked first: a run another replica is creating for it (whose foreign
+    // key holds a share lock on the row) is committed, and seen below, before this goes on.
+    if (db.prepared("SELECT 1 FROM agents WHERE id = $1 FOR UPDATE", {id}).rows() == 0) return false;
+    if (db.prepared("SELECT 1 FROM runs WHERE agent_id = $1 AND " SANRL_PG_UNFINISHED, {id}).rows() > 0)
+      throw RunConflict("agent " + std::to_string(id) + " has an unfinished run");
     const bool deleted = db.prepared("DELETE FROM agents WHERE id = $1", {id}).affected() > 0;
     if (deleted) db.prepared(k_notify, {agent_message(options_.replica, id)});
     tx.commit();
@@ -371,16 +389,22 @@ bool PostgresStore::delete_agent(std::int64_t id) {
   });
 }
 
-void PostgresStore::set_priorities(std::int64_t agent_id, const json& priorities) {
-  priority_commits_.commit({agent_id, priorities.dump()}, [&](const std::vector<const PriorityChange*>& batch) {
+Store::StoredPriorities PostgresStore::set_priorities(std::int64_t agent_id, const json& changed) {
+  StoredPriorities merged;
+  priority_commits_.commit({agent_id, changed.dump(), &merged}, [&](const std::vector<const PriorityChange*>& batch) {
     write([&](PgConnection& db) {
       PgTransaction tx(db);
       for (const auto* p : batch) {
-        db.prepared("UPDATE agents SET priorities = $1 WHERE id = $2", {p->text, p->agent});
+        // Merged by the database: two replicas changing different goals at once both hold.
+        const auto r = db.prepared(
+            "UPDATE agents SET priorities = (priorities::jsonb || $1::jsonb)::text, revision = revision + 1 "
+            "WHERE id = $2 RETURNING priorities, revision",
+            {p->text, p->agent});
+        *p->merged = r.rows() ? StoredPriorities{json::parse(r.text(0, 0)), r.int64(0, 1)} : StoredPriorities{};
         // The priorities themselves travel with the message, so the replica running the agent
         // needs no read before its next decision uses them.
-        json message = {{"kind", "agent"}, {"from", options_.replica}, {"id", p->agent}};
-        message["priorities"] = json::parse(p->text);
+        json message = {{"kind", "agent"}, {"from", options_.replica}, {"id", p->agent}, {"revision", p->merged->revision}};
+        message["priorities"] = p->merged->priorities;
         auto text = message.dump();
         if (text.size() > k_max_payload) text = agent_message(options_.replica, p->agent);
         db.prepared(k_notify, {text});
@@ -388,14 +412,17 @@ void PostgresStore::set_priorities(std::int64_t agent_id, const json& priorities
       tx.commit();
     });
   });
+  return merged;
 }
 
-void PostgresStore::set_world(std::int64_t agent_id, const json& world) {
-  write([&](PgConnection& db) {
+std::int64_t PostgresStore::set_world(std::int64_t agent_id, const json& world) {
+  return write([&](PgConnection& db) {
     PgTransaction tx(db);
-    db.prepared("UPDATE agents SET world = $1 WHERE id = $2", {world.dump(), agent_id});
+    const auto r = db.prepared("UPDATE agents SET world = $1, revision = revision + 1 WHERE id = $2 RETURNING revision",
+                               {world.dump(), agent_id});
     db.prepared(k_notify, {agent_message(options_.replica, agent_id)});
     tx.commit();
+    return r.rows() ? r.int64(0, 0) : std::int64_t{0};
   });
 }
 
@@ -509,6 +536,7 @@ RunRecord PostgresStore::create_run(RunRecord run) {
     } catch (const PostgresError& e) {
       if (e.sqlstate() == "23505")
         throw RunConflict("agent " + std::to_string(run.agent_id) + " has an unfinished run");
+      if (e.sqlstate() == "23503") throw NoSuchAgent("no agent " + std::to_string(run.agent_id));
       throw;
     }
   });
@@ -604,9 +632,9 @@ std::vector<std::int64_t> PostgresStore::renew(const std::string& url) {
   std::lock_guard lock(lease_.mutex);
   lease_.ready();
   auto& db = lease_.db;
-  db.prepared("INSERT INTO replicas (name, url, seen_at) VALUES ($1, $2, " SANRL_PG_EPOCH
-              ") ON CONFLICT (name) DO UPDATE SET url = excluded.url, seen_at = excluded.seen_at",
-              {options_.replica, url});
+  db.prepared("INSERT INTO replicas (name, url, seen_at, lease) VALUES ($1, $2, " SANRL_PG_EPOCH
+              ", $3) ON CONFLICT (name) DO UPDATE SET url = excluded.url, seen_at = excluded.seen_at, lease = excluded.lease",
+              {options_.replica, url, options_.lease_seconds});
   const auto r = db.prepared("UPDATE runs SET lease_expires = " SANRL_PG_EPOCH " + $2 WHERE owner = $1 AND "
                              SANRL_PG_UNFINISHED " RETURNING id",
                              {options_.replica, options_.lease_seconds});
@@ -623,7 +651,7 @@ std::vector<Cluster::Claimed> PostgresStore::claim_runs(int limit) {
   // SKIP LOCKED: replicas claiming at once each get other runs, none waits for another.
   const auto r = db.prepared(
       "UPDATE runs SET owner = $1, lease_expires = " SANRL_PG_EPOCH " + $2 WHERE id IN (SELECT id FROM runs WHERE "
-      SANRL_PG_UNFINISHED " AND lease_expires < " SANRL_PG_EPOCH " ORDER BY id LIMIT $3 FOR UPDATE SKIP LOCKED) "
+      SANRL_PG_UNFINISHED " AND lease_expires < " SANRL_PG_EPOCH " AND owner <> $1 ORDER BY id LIMIT $3 FOR UPDATE SKIP LOCKED) "
       "RETURNING id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at, "
       "cancel_requested",
       {options_.replica, options_.lease_seconds, std::int64_t{limit}});
@@ -657,15 +685,19 @@ void PostgresStore::release_own_runs() {
   const auto lease = std::chrono::duration<double>(options_.lease_seconds);
   for (;;) {
     std::optional<double> age;
+    double its_lease = 0;  // the live one's own: it renews three times in it
     {
       std::lock_guard lock(lease_.mutex);
       lease_.ready();
-      const auto r = lease_.db.prepared("SELECT " SANRL_PG_EPOCH " - seen_at FROM replicas WHERE name = $1",
+      const auto r = lease_.db.prepared("SELECT " SANRL_PG_EPOCH " - seen_at, lease FROM replicas WHERE name = $1",
                                         {options_.replica});
-      if (r.rows() == 1) age = r.real(0, 0);
+      if (r.rows() == 1) {
+        age = r.real(0, 0);
+        its_lease = r.real(0, 1);
+      }
     }
-    if (!age || *age > options_.lease_seconds) break;
-    if (std::chrono::steady_clock::now() - started > 2 * lease)
+    if (!age || *age > its_lease) break;
+    if (std::chrono::steady_clock::now() - started > 2 * std::max(lease, std::chrono::duration<double>(its_lease)))
       throw PostgresError("55P03", "--replica " + options_.replica +
                                        ": a live replica has this name (its last heartbeat was " + std::to_string(*age) +
                                        " s ago); give each replica its own");
@@ -714,6 +746,12 @@ void PostgresStore::notify(const std::string& payload) {
   std::lock_guard lock(lease_.mutex);
   lease_.ready();
   lease_.db.prepared(k_notify, {payload});
+}
+
+bool PostgresStore::holds(std::int64_t run_id) {
+  std::lock_guard lock(lease_.mutex);
+  lease_.ready();
+  return lease_.db.prepared("SELECT 1 FROM runs WHERE id = $1 AND owner = $2", {run_id, options_.replica}).rows() == 1;
 }
 
 bool PostgresStore::reachable() {

@@ -48,8 +48,8 @@ class PostgresStore final : public Store, public Cluster {
   std::optional<AgentRecord> agent(std::int64_t id) override;
   std::vector<AgentRecord> agents() override;
   bool delete_agent(std::int64_t id) override;
-  void set_priorities(std::int64_t agent_id, const nlohmann::json& priorities) override;
-  void set_world(std::int64_t agent_id, const nlohmann::json& world) override;
+  StoredPriorities set_priorities(std::int64_t agent_id, const nlohmann::json& changed) override;
+  std::int64_t set_world(std::int64_t agent_id, const nlohmann::json& world) override;
 
   std::vector<QValueRecord> q_values(std::int64_t agent_id) override;
 
@@ -83,6 +83,7 @@ class PostgresStore final : public Store, public Cluster {
   void notify(const std::string& payload) override;
   void listen(std::function<void(const std::string&)> on_message, std::function<void()> on_resync) override;
   void stop_listening() override;
+  bool holds(std::int64_t run_id) override;
   bool reachable() override;
 
  private:
@@ -120,7 +121,8 @@ class PostgresStore final : public Store, public Cluster {
   // Concurrent priority changes, committed in groups (storage/group_commit.hpp).
   struct PriorityChange {
     std::int64_t agent = 0;
-    std::string text;
+    std::string text;                  // the goals changed
+    StoredPriorities* merged = nullptr;  // where the batch puts the stored result
   };
   GroupCommit<PriorityChange> priority_commits_;
 

@@ -116,6 +116,7 @@ INSERT INTO counters (name, value) VALUES ('run_id', COALESCE((SELECT max(id) FR
 ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
 ALTER TABLE runs ADD COLUMN lease_expires REAL NOT NULL DEFAULT 0;
 ALTER TABLE runs ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE agents ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
 UPDATE runs SET status = 'interrupted', finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
   WHERE status IN ('queued', 'running')
     AND id NOT IN (SELECT max(id) FROM runs WHERE status IN ('queued', 'running') GROUP BY agent_id);
@@ -123,7 +124,8 @@ CREATE UNIQUE INDEX runs_one_unfinished ON runs(agent_id) WHERE status IN ('queu
 CREATE TABLE replicas (
   name TEXT PRIMARY KEY,
   url TEXT NOT NULL,
-  seen_at REAL NOT NULL
+  seen_at REAL NOT NULL,
+  lease REAL NOT NULL DEFAULT 10
 );
 )sql",
 };
@@ -229,11 +231,12 @@ AgentRecord SqliteStore::read_agent(Statement& s) {
   a.priorities = json::parse(s.column_text(7));
   a.episodes = s.column_int(8);
   a.created_at = s.column_text(9);
+  a.revision = s.column_int(10);
   return a;
 }
 
 constexpr const char* k_agent_columns =
-    "SELECT id, name, network, learner, world, params, seed, priorities, episodes, created_at FROM agents";
+    "SELECT id, name, network, learner, world, params, seed, priorities, episodes, created_at, revision FROM agents";
 
 AgentRecord SqliteStore::create_agent(AgentRecord a) {
   std::lock_guard lock(mutex_);
@@ -287,6 +290,12 @@ std::vector<AgentRecord> SqliteStore::agents() {
 bool SqliteStore::delete_agent(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
+  auto active_use = db_.prepared("SELECT 1 FROM runs WHERE agent_id = ? AND status IN ('queued', 'running')");
+  auto& active = *active_use;
+  active.bind(1, id);
+  const bool has_run = active.step();
+  active.reset();
+  if (has_run) throw RunConflict("agent " + std::to_string(id) + " has an unfinished run");
   auto s_use = db_.prepared("DELETE FROM agents WHERE id = ?");
   auto& s = *s_use;
   s.bind(1, id);
@@ -296,28 +305,42 @@ bool SqliteStore::delete_agent(std::int64_t id) {
   return deleted;
 }
 
-void SqliteStore::set_priorities(std::int64_t agent_id, const json& priorities) {
-  priority_commits_.commit({agent_id, priorities.dump()}, [&](const std::vector<const PriorityChange*>& batch) {
+Store::StoredPriorities SqliteStore::set_priorities(std::int64_t agent_id, const json& changed) {
+  StoredPriorities merged;
+  priority_commits_.commit({agent_id, changed.dump(), &merged}, [&](const std::vector<const PriorityChange*>& batch) {
     std::lock_guard lock(mutex_);
     Transaction tx(db_);
-    auto s_use = db_.prepared("UPDATE agents SET priorities = ? WHERE id = ?");
+    auto read_use = db_.prepared("SELECT priorities, revision FROM agents WHERE id = ?");
+    auto s_use = db_.prepared("UPDATE agents SET priorities = ?, revision = revision + 1 WHERE id = ?");
+    auto& read = *read_use;
     auto& s = *s_use;
     for (const auto* p : batch) {
-      s.bind(1, p->text).bind(2, p->agent);
+      // Merged in the transaction that writes it (this store's one writer at a time).
+      read.bind(1, p->agent);
+      const bool found = read.step();
+      json stored = found ? json::parse(read.column_text(0)) : json::object();
+      const std::int64_t revision = found ? read.column_int(1) + 1 : 0;
+      read.reset();
+      stored.update(json::parse(p->text));
+      s.bind(1, stored.dump()).bind(2, p->agent);
       s.run();
+      *p->merged = {std::move(stored), revision};
     }
     tx.commit();
   });
+  return merged;
 }
 
-void SqliteStore::set_world(std::int64_t agent_id, const json& world) {
+std::int64_t SqliteStore::set_world(std::int64_t agent_id, const json& world) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  auto s_use = db_.prepared("UPDATE agents SET world = ? WHERE id = ?");
+  auto s_use = db_.prepared("UPDATE agents SET world = ?, revision = revision + 1 WHERE id = ? RETURNING revision");
   auto& s = *s_use;
   s.bind(1, world.dump()).bind(2, agent_id);
-  s.run();
+  const std::int64_t revision = s.step() ? s.column_int(0) : 0;
+  s.reset();
   tx.commit();
+  return revision;
 }
 
 std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {

@@ -55,6 +55,9 @@ struct AgentRecord {
   nlohmann::json priorities;  // {"goal": value}
   std::int64_t episodes = 0;  // episodes stored (the next episode's index)
   std::string created_at;
+  // Counts the changes of its priorities and world: replicas apply another's change only when
+  // it is newer than the one they have (messages of two changes may cross).
+  std::int64_t revision = 0;
 };
 
 struct QValueRecord {
@@ -107,6 +110,11 @@ class LeaseLost : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+// A write about an agent that is gone (deleted a moment ago, perhaps through another daemon).
+class NoSuchAgent : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 class Cluster;
 
@@ -127,9 +135,17 @@ class Store {
   virtual AgentRecord create_agent(AgentRecord agent) = 0;  // assigns id and created_at
   virtual std::optional<AgentRecord> agent(std::int64_t id) = 0;
   virtual std::vector<AgentRecord> agents() = 0;
-  virtual bool delete_agent(std::int64_t id) = 0;  // with its episodes, Q-values and runs
-  virtual void set_priorities(std::int64_t agent_id, const nlohmann::json& priorities) = 0;
-  virtual void set_world(std::int64_t agent_id, const nlohmann::json& world) = 0;
+  // With its episodes, Q-values and runs; RunConflict while it has an unfinished run (which
+  // another daemon may have started a moment ago).
+  virtual bool delete_agent(std::int64_t id) = 0;
+  // Merges these goals' priorities into the agent's stored ones, in one step of the database
+  // (two daemons changing different goals at once both hold), and returns them all as stored.
+  struct StoredPriorities {
+    nlohmann::json priorities;
+    std::int64_t revision = 0;  // the agent's, after this change
+  };
+  virtual StoredPriorities set_priorities(std::int64_t agent_id, const nlohmann::json& changed) = 0;
+  virtual std::int64_t set_world(std::int64_t agent_id, const nlohmann::json& world) = 0;  // the revision after it
 
   virtual std::vector<QValueRecord> q_values(std::int64_t agent_id) = 0;
 
@@ -218,6 +234,8 @@ class Cluster {
   virtual void notify(const std::string& payload) = 0;
   virtual void listen(std::function<void(const std::string&)> on_message, std::function<void()> on_resync) = 0;
   virtual void stop_listening() = 0;
+  // Whether this replica holds the run's lease now.
+  virtual bool holds(std::int64_t run_id) = 0;
   // Whether the database answers now (for readiness).
   virtual bool reachable() = 0;
 };

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <map>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -97,6 +98,56 @@ TEST(Cluster, AnyReplicaAnswersForAnyAgent) {
   // Deleted through one, gone from all.
   EXPECT_EQ(c.request("DELETE", agent_path(id)).status, 204);
   for (const Daemon* d : {&a, &b}) EXPECT_TRUE(eventually([&] { return d->get(agent_path(id)).status == 404; }, 5s));
+}
+
+// Two replicas changing different goals of one agent at the same moment: both changes hold,
+// on every replica and in the database.
+TEST(Cluster, ChangesOfTwoGoalsThroughTwoReplicasAtOnceBothHold) {
+  TempPostgresDatabase pg;
+  Daemon a(pg.uri(), replica("a")), b(pg.uri(), replica("b"));
+  const auto id = a.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
+  ASSERT_TRUE(eventually([&] { return b.get(agent_path(id)).status == 200; }, 5s));
+  for (int k = 1; k <= 8; ++k) {
+    const double target = k + 0.5, safe = k + 0.25;
+    int status_a = 0, status_b = 0;
+    std::thread ta([&] { status_a = a.put(agent_path(id) + "/priorities", {{"reach_target", target}}).status; });
+    std::thread tb([&] { status_b = b.put(agent_path(id) + "/priorities", {{"stay_safe", safe}}).status; });
+    ta.join();
+    tb.join();
+    ASSERT_EQ(status_a, 200);
+    ASSERT_EQ(status_b, 200);
+    const json both = {{"reach_target", target}, {"stay_safe", safe}};
+    for (const Daemon* d : {&a, &b})
+      EXPECT_TRUE(eventually([&] { return d->get(agent_path(id) + "/priorities").json() == both; }, 5s))
+          << "round " << k << ": " << d->get(agent_path(id) + "/priorities").body;
+  }
+}
+
+// A run started through one replica and the agent deleted through another at the same moment:
+// one of them wins, never both, never a 500, and no replica keeps a deleted agent.
+TEST(Cluster, ARunAndADeleteAtOnceThroughTwoReplicas) {
+  TempPostgresDatabase pg;
+  Daemon a(pg.uri(), replica("a")), b(pg.uri(), replica("b"));
+  for (int k = 0; k < 8; ++k) {
+    const auto id = a.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
+    ASSERT_TRUE(eventually([&] { return b.get(agent_path(id)).status == 200; }, 5s));
+    sanrl::test::HttpResult run, del;
+    std::thread ta([&] { run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 50}}); });
+    std::thread tb([&] { del = b.request("DELETE", agent_path(id)); });
+    ta.join();
+    tb.join();
+    if (del.status == 204) {
+      EXPECT_EQ(run.status, 404) << run.body;
+      for (const Daemon* d : {&a, &b}) EXPECT_TRUE(eventually([&] { return d->get(agent_path(id)).status == 404; }, 5s));
+    } else {
+      EXPECT_EQ(del.status, 409) << del.body;
+      ASSERT_EQ(run.status, 202) << run.body;
+      EXPECT_EQ(a.wait_run(id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+      EXPECT_EQ(b.request("DELETE", agent_path(id)).status, 204);
+    }
+  }
+  EXPECT_EQ(a.get("/v1/agents").json()["total"], 0);
+  EXPECT_TRUE(eventually([&] { return b.get("/v1/agents").json()["total"] == 0; }, 5s));
 }
 
 // Priorities changed through one replica reach a run executing on another: the run's next

@@ -144,15 +144,23 @@ TEST(PostgresDaemon, StartUpProblemsAreNamed) {
         std::tuple{"--lease", "nan", "--lease: must be between"},
         std::tuple{"--advertise", "ftp://a:1", "--advertise: expected http://HOST:PORT"},
         std::tuple{"--advertise", "http://a:1/path", "--advertise: expected http://HOST:PORT"},
+        std::tuple{"--advertise", "http://h:notaport", "--advertise: expected http://HOST:PORT, got \"http://h:notaport\""},
+        std::tuple{"--advertise", "http://h:99999", "--advertise: expected http://HOST:PORT"},
+        std::tuple{"--advertise", "http://:8080", "--advertise: expected http://HOST:PORT"},
+        std::tuple{"--advertise", "http://", "--advertise: expected http://HOST:PORT, got \"http://\""},
         std::tuple{"--replica", "a\x01b", "--replica: at most 200 characters"}}) {
     const auto r = start({"--db", pg.uri(), flag, value});
     EXPECT_EQ(r.exit_code, 2) << flag << " " << value;
     EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
   }
 
-  // Replicas: a second daemon on the same database serves it too.
-  Daemon first(pg.uri());
-  Daemon second(pg.uri());
+  // Replicas: a second daemon on the same database serves it too; one with the name of a live
+  // one (whatever its lease) is refused.
+  Daemon first(pg.uri(), {"--replica", "one", "--lease", "2"});
+  const auto twin = start({"--db", pg.uri(), "--replica", "one", "--lease", "0.5"});
+  EXPECT_EQ(twin.exit_code, 2);
+  EXPECT_NE(twin.err.find("--replica one: a live replica has this name"), std::string::npos) << twin.err;
+  Daemon second(pg.uri(), {"--advertise", "http://[::1]:9"});
   EXPECT_EQ(second.get("/v1/health").json()["database"], "ok");
   EXPECT_EQ(first.get("/v1/health").status, 200);
 }

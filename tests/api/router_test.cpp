@@ -701,9 +701,9 @@ TEST(WorldKinds, AHostKnowsOnlyTheKindsItIsGiven) {
 class SlowPriorityStore final : public storage::Store {
  public:
   explicit SlowPriorityStore(std::unique_ptr<storage::Store> inner) : inner_(std::move(inner)) {}
-  void set_priorities(std::int64_t agent_id, const json& priorities) override {
+  StoredPriorities set_priorities(std::int64_t agent_id, const json& changed) override {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    inner_->set_priorities(agent_id, priorities);
+    return inner_->set_priorities(agent_id, changed);
   }
   int schema_version() override { return inner_->schema_version(); }
   bool put_network(const storage::NamedDocument& d) override { return inner_->put_network(d); }
@@ -716,7 +716,7 @@ class SlowPriorityStore final : public storage::Store {
   std::optional<storage::AgentRecord> agent(std::int64_t id) override { return inner_->agent(id); }
   std::vector<storage::AgentRecord> agents() override { return inner_->agents(); }
   bool delete_agent(std::int64_t id) override { return inner_->delete_agent(id); }
-  void set_world(std::int64_t id, const json& w) override { inner_->set_world(id, w); }
+  std::int64_t set_world(std::int64_t id, const json& w) override { return inner_->set_world(id, w); }
   std::vector<storage::QValueRecord> q_values(std::int64_t id) override { return inner_->q_values(id); }
   void record_episode(const storage::EpisodeRecord& e, const std::vector<storage::QValueRecord>& q) override {
     inner_->record_episode(e, q);

@@ -74,10 +74,12 @@ AgentRecord new_agent() {
 // Migration 5 undone, to roll a database back further than it.
 constexpr const char* k_undo_five_sqlite =
     "DROP INDEX runs_one_unfinished; DROP TABLE replicas; ALTER TABLE runs DROP COLUMN owner; "
-    "ALTER TABLE runs DROP COLUMN lease_expires; ALTER TABLE runs DROP COLUMN cancel_requested; ";
+    "ALTER TABLE runs DROP COLUMN lease_expires; ALTER TABLE runs DROP COLUMN cancel_requested; "
+    "ALTER TABLE agents DROP COLUMN revision; ";
 constexpr const char* k_undo_five_postgres =
     "DROP INDEX runs_one_unfinished; DROP TABLE replicas; "
-    "ALTER TABLE runs DROP COLUMN owner, DROP COLUMN lease_expires, DROP COLUMN cancel_requested; ";
+    "ALTER TABLE runs DROP COLUMN owner, DROP COLUMN lease_expires, DROP COLUMN cancel_requested; "
+    "ALTER TABLE agents DROP COLUMN revision; ";
 
 EpisodeRecord episode(std::int64_t agent, std::int64_t index, std::optional<std::int64_t> run) {
   EpisodeRecord e;
@@ -259,6 +261,7 @@ TEST_P(Stores, RunIdsAreNeverReused) {
     const auto id = store->create_agent(new_agent()).id;
     (void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::completed, "", "", ""});
     last = store->create_run({0, id, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id;
+    store->set_run_status(last, RunStatus::cancelled);
     EXPECT_TRUE(store->delete_agent(id));
   }
   auto store = open();
@@ -365,6 +368,42 @@ TEST_P(Stores, AnAgentHasOneUnfinishedRun) {
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
+// A priority change names some goals; the others stay as stored (another daemon may have just
+// changed them), and the stored whole comes back.
+TEST_P(Stores, PriorityChangesMergeIntoTheStoredOnes) {
+  auto store = open();
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const auto first = store->set_priorities(id, {{"reach_target", 0.5}});
+  EXPECT_EQ(first.priorities, (json{{"reach_target", 0.5}, {"stay_safe", 1.0}}));
+  const auto second = store->set_priorities(id, {{"stay_safe", 0.25}});
+  EXPECT_EQ(second.priorities, (json{{"reach_target", 0.5}, {"stay_safe", 0.25}}));
+  EXPECT_EQ(second.revision, first.revision + 1) << "each change counted";
+  EXPECT_EQ(store->agent(id)->priorities, (json{{"reach_target", 0.5}, {"stay_safe", 0.25}}));
+  EXPECT_EQ(store->agent(id)->revision, second.revision);
+  EXPECT_EQ(store->set_world(id, {{"kind", "sim"}, {"map", "fig6"}}), second.revision + 1);
+  const double awkward = 0.1 + 0.2;
+  EXPECT_EQ(store->set_priorities(id, {{"reach_target", awkward}}).priorities["reach_target"].get<double>(), awkward)
+      << "bit for bit";
+}
+
+// An agent with an unfinished run is not deleted (the run may be another daemon's).
+TEST_P(Stores, AnAgentWithAnUnfinishedRunIsNotDeleted) {
+  auto store = open();
+  ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+  const auto id = store->create_agent(new_agent()).id;
+  const auto run = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
+  EXPECT_THROW((void)store->delete_agent(id), RunConflict);
+  EXPECT_TRUE(store->agent(id));
+  store->set_run_status(run, RunStatus::completed);
+  EXPECT_TRUE(store->delete_agent(id));
+  EXPECT_FALSE(store->delete_agent(id));
+  if (!where_.sqlite()) {
+    EXPECT_THROW((void)store->create_run({0, id, RunMode::train, Pace::max, 1, 0, RunStatus::queued, "", "", ""}),
+                 NoSuchAgent);
+  }
+}
+
 // A double goes in and comes back bit for bit (PostgreSQL's text form is the shortest exact one).
 TEST_P(Stores, ValuesComeBackBitForBit) {
   auto store = open();
@@ -460,6 +499,12 @@ TEST(PostgresCluster, ARunIsClaimedByOneReplicaOnceItsLeaseEnds) {
   ASSERT_EQ(again.size(), 1U);
   EXPECT_EQ(again.front().run.completed, 2);
   EXPECT_THROW(winner->record_episode(episode(id, 2, run), {}), LeaseLost);
+  EXPECT_TRUE(loser->cluster()->holds(run));
+  EXPECT_FALSE(winner->cluster()->holds(run));
+  // A replica never claims its own run, even with its lease ended (its heartbeat renews it).
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  EXPECT_TRUE(loser->cluster()->claim_runs(10).empty());
+  EXPECT_EQ(loser->cluster()->renew("http://x:1"), std::vector<std::int64_t>{run});
 
   // A cancel asked for while no replica holds it comes with the claim.
   loser->request_cancel(run);
