@@ -214,6 +214,30 @@ def streams(a_path, b_path):
           f"(relayed/own p50 {b['latency_ms']['p50'] / max(a['latency_ms']['p50'], 1e-9):.2f}x)")
 
 
+def propagate(port_from, port_to, agent, n):
+    # A priority change through one replica, until another serves it: the agent (its cached
+    # text) and its priorities, polled as fast as one connection goes.
+    to = http.client.HTTPConnection("127.0.0.1", port_to, timeout=5)
+    seen = []
+    for i in range(n):
+        value = 1 + (i + 1) / 64
+        t0 = time.monotonic()
+        request(port_from, "PUT", f"/v1/agents/{agent}/priorities", {"stay_safe": value})
+        while time.monotonic() - t0 < 5:
+            to.request("GET", f"/v1/agents/{agent}")
+            doc = json.loads(to.getresponse().read())
+            if doc["priorities"].get("stay_safe") == value:
+                seen.append((time.monotonic() - t0) * 1000)
+                break
+        time.sleep(0.05)
+    if len(seen) < n:
+        print(f"priorities through b, seen on a: only {len(seen)} of {n} within 5 s")
+    seen.sort()
+    if seen:
+        print(f"priorities PUT through b until a serves them (the agent's cached text): {len(seen)} changes, "
+              f"p50 {seen[len(seen) // 2]:.1f} ms, max {seen[-1]:.1f} ms (the bound: 100 ms)")
+
+
 def failover(pid, port_b, agent, lease):
     conn = http.client.HTTPConnection("127.0.0.1", port_b, timeout=5)
     os.kill(pid, signal.SIGKILL)
@@ -259,6 +283,8 @@ def main():
         window(float(args[0]), args[1], args[2])
     elif cmd == "streams":
         streams(args[0], args[1])
+    elif cmd == "propagate":
+        propagate(int(args[0]), int(args[1]), args[2], int(args[3]))
     elif cmd == "failover":
         failover(int(args[0]), int(args[1]), args[2], int(args[3]))
     else:
@@ -465,7 +491,8 @@ rm -f "$dir/nginx.pid"
 
 # ---------------------------------------------------------------------------------------------
 echo
-echo "== 4. stream latency (receive - wall_time): a real-time run on replica a; 5 clients of a vs 5 of b (relayed), at once, ${win} s"
+echo "== 4. stream latency (receive - wall_time): a real-time run on replica a; 5 clients of a vs 5 of b (relayed), at once, ${win} s;"
+echo "   then priorities changed through b until a serves them"
 run=$(py run "${port[a]}" "$agent" '{"mode":"test","episodes":100,"pace":"realtime"}')
 sleep 0.5
 timeout $((win + 30)) "$ws_load" --port "${port[a]}" --agent "$agent" --clients 5 --seconds "$win" --warmup 1 >"$dir/ws_a.json" 2>"$dir/ws_a.err" &
@@ -477,6 +504,8 @@ echo "$wb" >>"$dir/pids"
 wait "$wa" || true
 wait "$wb" || true
 py streams "$dir/ws_a.json" "$dir/ws_b.json"
+# The same run on a: its priorities changed through b (the PUT returns once b stored them).
+py propagate "${port[b]}" "${port[a]}" "$agent" 20
 grep -h 'claimed' "$dir/b.log" "$dir/c.log" | grep -q "run $run " &&
   echo "  (warning: run $run was claimed by another replica than a)"
 curl -s -m 5 -XDELETE "http://127.0.0.1:${port[a]}/v1/agents/$agent/runs/$run" >/dev/null || true
