@@ -149,8 +149,8 @@ constexpr std::size_t k_max_payload = 7900;
 }  // namespace
 
 PostgresStore::PostgresStore(const std::string& uri, const std::string& password, ClusterOptions cluster)
-    : conninfo_(uri), password_(password), uri_(redacted_uri(uri)), options_(std::move(cluster)), main_(uri, password),
-      lease_(uri, password) {
+    : conninfo_(uri), password_(password), uri_(redacted_uri(uri)), options_(std::move(cluster)),
+      main_(uri, password, reconnected_at_), lease_(uri, password, reconnected_at_) {
   if (options_.replica.empty()) options_.replica = default_replica_name();
   if (!(options_.lease_seconds > 0)) options_.lease_seconds = 10;
   migrate();
@@ -161,11 +161,14 @@ PostgresStore::~PostgresStore() { stop_listening(); }
 void PostgresStore::Link::ready() {
   if (!db.broken()) return;
   const auto now = std::chrono::steady_clock::now();
-  if (now < next_try) throw StoreUnavailable(last_error);
+  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
+  if (now < next_try && reconnected_at.load() <= failed_at) throw StoreUnavailable(last_error);
   try {
     db.reconnect_if_broken();
     backoff = std::chrono::milliseconds(50);
+    reconnected_at.store(now_ns);
   } catch (const StoreUnavailable& e) {
+    failed_at = now_ns;
     last_error = e.what();
     next_try = now + backoff;
     backoff = std::min(backoff * 2, std::chrono::milliseconds(2000));

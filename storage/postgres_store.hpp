@@ -90,11 +90,17 @@ class PostgresStore final : public Store, public Cluster {
   // A connection with its lock and its reconnecting: before each use, one the server dropped
   // is connected again, trying no more often than a backoff that doubles from 50 ms to 2 s
   // while the server stays away (the callers meanwhile get StoreUnavailable at once).
+  // When another of the store's connections got through since this one last failed, the
+  // server is back: it tries at once, whatever the backoff (so a replica that says it is
+  // ready serves at once).
   struct Link {
-    Link(const std::string& uri, const std::string& password) : db(uri, password) {}
+    Link(const std::string& uri, const std::string& password, std::atomic<std::int64_t>& reconnected)
+        : db(uri, password), reconnected_at(reconnected) {}
     std::mutex mutex;
     PgConnection db;
+    std::atomic<std::int64_t>& reconnected_at;  // the store's, steady clock ns
     std::chrono::steady_clock::time_point next_try{};
+    std::int64_t failed_at = 0;  // steady clock ns
     std::chrono::milliseconds backoff{50};
     std::string last_error;
     void ready();  // caller holds mutex
@@ -115,6 +121,7 @@ class PostgresStore final : public Store, public Cluster {
   std::string conninfo_, password_;  // to open the listener's connection
   std::string uri_;                  // redacted, for messages
   ClusterOptions options_;
+  std::atomic<std::int64_t> reconnected_at_{0};
   Link main_;
   Link lease_;  // the heartbeat, claims and messages: never behind an episode's commit
 
