@@ -14,6 +14,7 @@ packages=(
 # the image's build stage (SANRL_NO_BROWSER=1, no tests) needs only libpq.
 if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
   packages+=(postgresql-15)
+  packages+=(prometheus)  # its promtool lints /metrics (tests/api/metrics_test.cpp)
 fi
 # Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
 # Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
