@@ -759,13 +759,18 @@ bool PostgresStore::holds(std::int64_t run_id) {
 
 bool PostgresStore::reachable() {
   std::lock_guard lock(lease_.mutex);
-  try {
-    lease_.ready();
-    lease_.db.prepared("SELECT 1");
-    return true;
-  } catch (const std::exception&) {
-    return false;
+  // Twice: a session the server ended while it was idle is found broken by the first try, and
+  // a new one made by the second.
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    try {
+      lease_.ready();
+      lease_.db.prepared("SELECT 1");
+      return true;
+    } catch (const std::exception&) {
+      if (!lease_.db.broken()) return false;
+    }
   }
+  return false;
 }
 
 void PostgresStore::listen(std::function<void(const std::string&)> on_message, std::function<void()> on_resync) {

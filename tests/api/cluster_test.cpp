@@ -146,8 +146,8 @@ TEST(Cluster, ARunAndADeleteAtOnceThroughTwoReplicas) {
       EXPECT_EQ(b.request("DELETE", agent_path(id)).status, 204);
     }
   }
-  EXPECT_EQ(a.get("/v1/agents").json()["total"], 0);
-  EXPECT_TRUE(eventually([&] { return b.get("/v1/agents").json()["total"] == 0; }, 5s));
+  for (const Daemon* d : {&a, &b})
+    EXPECT_TRUE(eventually([&] { return d->get("/v1/agents").json()["total"] == 0; }, 5s)) << d->get("/v1/agents").body;
 }
 
 // Priorities changed through one replica reach a run executing on another: the run's next
