@@ -45,8 +45,11 @@ std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
   return out;
 }
 
+// The episodes stored for the agent, as the replica serves them; -1 while the replica has not
+// yet heard of the agent (a NOTIFY away), so that an `eventually` keeps asking.
 std::int64_t stored(const Daemon& d, std::int64_t id) {
-  return d.get(agent_path(id) + "/episodes?limit=1").json()["total"].get<std::int64_t>();
+  const auto page = d.get(agent_path(id) + "/episodes?limit=1");
+  return page.status == 200 ? page.json()["total"].get<std::int64_t>() : -1;
 }
 
 // The Q-table one process learns with the same seed in the same number of episodes.
