@@ -32,14 +32,6 @@ json entry(const storage::NamedDocument& d, const char* field) {
 
 std::string no_agent(std::int64_t id) { return "no agent " + std::to_string(id); }
 
-// Two creates may store their agents in one order and host them in the other.
-template <class Hosted>
-void insert_by_id(std::vector<std::shared_ptr<Hosted>>& by_id, std::shared_ptr<Hosted> h) {
-  auto at = std::upper_bound(by_id.begin(), by_id.end(), h->record.id,
-                             [](std::int64_t v, const auto& a) { return v < a->record.id; });
-  by_id.insert(at, std::move(h));
-}
-
 }  // namespace
 
 // ---- start-up and shutdown ----

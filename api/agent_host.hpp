@@ -115,6 +115,7 @@ class AgentHost {
   struct EpisodeOutcome;
 
   std::shared_ptr<Hosted> find(std::int64_t id);
+  static void insert_by_id(std::vector<std::shared_ptr<Hosted>>& by_id, std::shared_ptr<Hosted> h);
   json agent_json(const Hosted& h);  // caller holds mutex_
   // agent_json as text, from the agent's cache when nothing it shows has changed; caller holds mutex_.
   std::shared_ptr<const std::string> agent_text(Hosted& h);

@@ -166,9 +166,7 @@ void AgentHost::reconcile_agent(const storage::AgentRecord& record) {
     std::lock_guard lock(mutex_);
     if (agents_.contains(record.id)) return;  // hosted meanwhile (start-up, another message)
     agents_[record.id] = built.value();
-    auto at = std::upper_bound(by_id_.begin(), by_id_.end(), record.id,
-                               [](std::int64_t v, const auto& a) { return v < a->record.id; });
-    by_id_.insert(at, built.value());
+    insert_by_id(by_id_, built.value());
     return;
   }
   bool priorities_changed = false;

@@ -1,5 +1,6 @@
 #pragma once
 // The host's own record of an agent (private to agent_host*.cpp).
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -7,6 +8,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "agent/learner.hpp"
 #include "agent/spreading.hpp"
@@ -55,5 +57,13 @@ struct AgentHost::Hosted {
   std::chrono::steady_clock::time_point last_tick_frame, last_decision_frame, rates_at;
   double tick_rate = 0, decision_rate = 0;
 };
+
+// Keeps the hosted agents in id order, as the list serves them: two creates (or a create and
+// another replica's message) may store their agents in one order and host them in the other.
+inline void AgentHost::insert_by_id(std::vector<std::shared_ptr<Hosted>>& by_id, std::shared_ptr<Hosted> h) {
+  auto at = std::upper_bound(by_id.begin(), by_id.end(), h->record.id,
+                             [](std::int64_t v, const auto& a) { return v < a->record.id; });
+  by_id.insert(at, std::move(h));
+}
 
 }  // namespace sanrl::api

@@ -632,55 +632,52 @@ std::string PostgresStore::integrity_check() {
 // ---- the cluster: on the lease connection ----
 
 std::vector<std::int64_t> PostgresStore::renew(const std::string& url) {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  auto& db = lease_.db;
-  db.prepared("INSERT INTO replicas (name, url, seen_at, lease) VALUES ($1, $2, " SANRL_PG_EPOCH
-              ", $3) ON CONFLICT (name) DO UPDATE SET url = excluded.url, seen_at = excluded.seen_at, lease = excluded.lease",
-              {options_.replica, url, options_.lease_seconds});
-  const auto r = db.prepared("UPDATE runs SET lease_expires = " SANRL_PG_EPOCH " + $2 WHERE owner = $1 AND "
-                             SANRL_PG_UNFINISHED " RETURNING id",
-                             {options_.replica, options_.lease_seconds});
-  std::vector<std::int64_t> held;
-  for (int i = 0; i < r.rows(); ++i) held.push_back(r.int64(i, 0));
-  return held;
+  return on_lease([&](PgConnection& db) {
+    db.prepared("INSERT INTO replicas (name, url, seen_at, lease) VALUES ($1, $2, " SANRL_PG_EPOCH
+                ", $3) ON CONFLICT (name) DO UPDATE SET url = excluded.url, seen_at = excluded.seen_at, lease = excluded.lease",
+                {options_.replica, url, options_.lease_seconds});
+    const auto r = db.prepared("UPDATE runs SET lease_expires = " SANRL_PG_EPOCH " + $2 WHERE owner = $1 AND "
+                               SANRL_PG_UNFINISHED " RETURNING id",
+                               {options_.replica, options_.lease_seconds});
+    std::vector<std::int64_t> held;
+    for (int i = 0; i < r.rows(); ++i) held.push_back(r.int64(i, 0));
+    return held;
+  });
 }
 
 std::vector<Cluster::Claimed> PostgresStore::claim_runs(int limit) {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  auto& db = lease_.db;
-  PgTransaction tx(db);
-  // SKIP LOCKED: replicas claiming at once each get other runs, none waits for another.
-  const auto r = db.prepared(
-      "UPDATE runs SET owner = $1, lease_expires = " SANRL_PG_EPOCH " + $2 WHERE id IN (SELECT id FROM runs WHERE "
-      SANRL_PG_UNFINISHED " AND lease_expires < " SANRL_PG_EPOCH " AND owner <> $1 ORDER BY id LIMIT $3 FOR UPDATE SKIP LOCKED) "
-      "RETURNING id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at, "
-      "cancel_requested",
-      {options_.replica, options_.lease_seconds, std::int64_t{limit}});
-  std::vector<Claimed> out;
-  for (int i = 0; i < r.rows(); ++i) {
-    out.push_back({read_run(r, i), r.int64(i, 10) != 0});
-    notify_run(db, out.back().run.id);
-  }
-  tx.commit();
-  return out;
+  return on_lease([&](PgConnection& db) {
+    PgTransaction tx(db);
+    // SKIP LOCKED: replicas claiming at once each get other runs, none waits for another.
+    const auto r = db.prepared(
+        "UPDATE runs SET owner = $1, lease_expires = " SANRL_PG_EPOCH " + $2 WHERE id IN (SELECT id FROM runs WHERE "
+        SANRL_PG_UNFINISHED " AND lease_expires < " SANRL_PG_EPOCH " AND owner <> $1 ORDER BY id LIMIT $3 FOR UPDATE SKIP LOCKED) "
+        "RETURNING id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at, "
+        "cancel_requested",
+        {options_.replica, options_.lease_seconds, std::int64_t{limit}});
+    std::vector<Claimed> out;
+    for (int i = 0; i < r.rows(); ++i) {
+      out.push_back({read_run(r, i), r.int64(i, 10) != 0});
+      notify_run(db, out.back().run.id);
+    }
+    tx.commit();
+    return out;
+  });
 }
 
 void PostgresStore::release_runs(const std::vector<std::int64_t>& run_ids) {
   if (run_ids.empty()) return;
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  auto& db = lease_.db;
-  PgTransaction tx(db);
-  for (const auto id : run_ids) {
-    if (db.prepared("UPDATE runs SET status = 'queued', owner = '', lease_expires = 0 WHERE id = $1 AND owner = $2 "
-                    "AND " SANRL_PG_UNFINISHED,
-                    {id, options_.replica})
-            .affected() == 1)
-      notify_run(db, id);
-  }
-  tx.commit();
+  on_lease([&](PgConnection& db) {
+    PgTransaction tx(db);
+    for (const auto id : run_ids) {
+      if (db.prepared("UPDATE runs SET status = 'queued', owner = '', lease_expires = 0 WHERE id = $1 AND owner = $2 "
+                      "AND " SANRL_PG_UNFINISHED,
+                      {id, options_.replica})
+              .affected() == 1)
+        notify_run(db, id);
+    }
+    tx.commit();
+  });
 }
 
 void PostgresStore::release_own_runs() {
@@ -689,16 +686,14 @@ void PostgresStore::release_own_runs() {
   for (;;) {
     std::optional<double> age;
     double its_lease = 0;  // the live one's own: it renews three times in it
-    {
-      std::lock_guard lock(lease_.mutex);
-      lease_.ready();
-      const auto r = lease_.db.prepared("SELECT " SANRL_PG_EPOCH " - seen_at, lease FROM replicas WHERE name = $1",
-                                        {options_.replica});
+    on_lease([&](PgConnection& db) {
+      const auto r = db.prepared("SELECT " SANRL_PG_EPOCH " - seen_at, lease FROM replicas WHERE name = $1",
+                                 {options_.replica});
       if (r.rows() == 1) {
         age = r.real(0, 0);
         its_lease = r.real(0, 1);
       }
-    }
+    });
     if (!age || *age > its_lease) break;
     if (std::chrono::steady_clock::now() - started > 2 * std::max(lease, std::chrono::duration<double>(its_lease)))
       throw PostgresError("55P03", "--replica " + options_.replica +
@@ -706,55 +701,50 @@ void PostgresStore::release_own_runs() {
                                        " s ago); give each replica its own");
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  auto& db = lease_.db;
-  PgTransaction tx(db);
-  const auto r = db.prepared("UPDATE runs SET status = 'queued', owner = '', lease_expires = 0 WHERE owner = $1 AND "
-                             SANRL_PG_UNFINISHED " RETURNING id",
-                             {options_.replica});
-  for (int i = 0; i < r.rows(); ++i) notify_run(db, r.int64(i, 0));
-  tx.commit();
+  on_lease([&](PgConnection& db) {
+    PgTransaction tx(db);
+    const auto r = db.prepared("UPDATE runs SET status = 'queued', owner = '', lease_expires = 0 WHERE owner = $1 AND "
+                               SANRL_PG_UNFINISHED " RETURNING id",
+                               {options_.replica});
+    for (int i = 0; i < r.rows(); ++i) notify_run(db, r.int64(i, 0));
+    tx.commit();
+  });
 }
 
 void PostgresStore::leave() {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  lease_.db.prepared("DELETE FROM replicas WHERE name = $1", {options_.replica});
+  on_lease([&](PgConnection& db) { db.prepared("DELETE FROM replicas WHERE name = $1", {options_.replica}); });
 }
 
 std::optional<Cluster::Owner> PostgresStore::owner_of(std::int64_t run_id) {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  const auto r = lease_.db.prepared(
-      "SELECT r.owner, p.url FROM runs r JOIN replicas p ON p.name = r.owner WHERE r.id = $1 AND r.owner <> $2 AND "
-      "r.lease_expires > " SANRL_PG_EPOCH " AND r." SANRL_PG_UNFINISHED,
-      {run_id, options_.replica});
-  if (r.rows() == 0) return std::nullopt;
-  return Owner{r.text(0, 0), r.text(0, 1)};
+  return on_lease([&](PgConnection& db) -> std::optional<Owner> {
+    const auto r = db.prepared(
+        "SELECT r.owner, p.url FROM runs r JOIN replicas p ON p.name = r.owner WHERE r.id = $1 AND r.owner <> $2 AND "
+        "r.lease_expires > " SANRL_PG_EPOCH " AND r." SANRL_PG_UNFINISHED,
+        {run_id, options_.replica});
+    if (r.rows() == 0) return std::nullopt;
+    return Owner{r.text(0, 0), r.text(0, 1)};
+  });
 }
 
 std::vector<std::pair<RunRecord, std::string>> PostgresStore::unfinished_runs() {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  const auto r = lease_.db.prepared(
-      "SELECT id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at, owner FROM runs "
-      "WHERE " SANRL_PG_UNFINISHED " ORDER BY id");
-  std::vector<std::pair<RunRecord, std::string>> out;
-  for (int i = 0; i < r.rows(); ++i) out.emplace_back(read_run(r, i), r.text(i, 10));
-  return out;
+  return on_lease([&](PgConnection& db) {
+    const auto r = db.prepared(
+        "SELECT id, agent_id, mode, pace, episodes, completed, status, error, created_at, finished_at, owner FROM runs "
+        "WHERE " SANRL_PG_UNFINISHED " ORDER BY id");
+    std::vector<std::pair<RunRecord, std::string>> out;
+    for (int i = 0; i < r.rows(); ++i) out.emplace_back(read_run(r, i), r.text(i, 10));
+    return out;
+  });
 }
 
 void PostgresStore::notify(const std::string& payload) {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  lease_.db.prepared(k_notify, {payload});
+  on_lease([&](PgConnection& db) { db.prepared(k_notify, {payload}); });
 }
 
 bool PostgresStore::holds(std::int64_t run_id) {
-  std::lock_guard lock(lease_.mutex);
-  lease_.ready();
-  return lease_.db.prepared("SELECT 1 FROM runs WHERE id = $1 AND owner = $2", {run_id, options_.replica}).rows() == 1;
+  return on_lease([&](PgConnection& db) {
+    return db.prepared("SELECT 1 FROM runs WHERE id = $1 AND owner = $2", {run_id, options_.replica}).rows() == 1;
+  });
 }
 
 bool PostgresStore::reachable() {

@@ -111,6 +111,13 @@ class PostgresStore final : public Store, public Cluster {
   auto read(F&& f);
   template <class F>
   auto write(F&& f);
+  // f(db) on the lease connection, under its lock (one try: the cluster loop tries again).
+  template <class F>
+  auto on_lease(F&& f) {
+    std::lock_guard lock(lease_.mutex);
+    lease_.ready();
+    return f(lease_.db);
+  }
 
   void migrate();
   // One episode's writes, inside the caller's transaction and under its lock.

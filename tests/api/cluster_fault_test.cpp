@@ -12,6 +12,7 @@
 
 #include "storage/postgres.hpp"
 #include "tests/support/daemon.hpp"
+#include "tests/support/postgres.hpp"
 #include "tests/support/process.hpp"
 
 namespace {
@@ -20,6 +21,9 @@ using nlohmann::json;
 using sanrl::test::Daemon;
 using sanrl::test::eventually;
 using sanrl::test::TempDir;
+using sanrl::test::agent_path;
+using sanrl::test::q_values;
+using sanrl::test::stored_episodes;
 using namespace std::chrono_literals;
 
 const json k_agent = {{"network", "navigation"},
@@ -40,9 +44,7 @@ class PrivateServer {
   void up() { script("up"); }
   [[nodiscard]] std::string database(const std::string& name) const {
     sanrl::storage::PgConnection(admin_).execute("CREATE DATABASE " + name);
-    std::string uri = admin_;
-    uri.replace(uri.find("/postgres?"), 10, "/" + name + "?");
-    return uri;
+    return sanrl::test::database_uri(admin_, name);
   }
 
  private:
@@ -54,15 +56,6 @@ class PrivateServer {
   std::string state_, admin_;
 };
 
-std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
-
-std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
-  std::map<std::string, double> out;
-  const auto table = d.get(agent_path(id) + "/qtable").json();
-  for (const auto& e : table["entries"]) out[e["state"].dump() + " " + e["module"].get<std::string>()] = e["value"].get<double>();
-  return out;
-}
-
 TEST(ClusterFaults, PostgresRestartsInTheMiddleOfARun) {
   constexpr std::int64_t k_episodes = 2500;
   PrivateServer server;
@@ -72,7 +65,7 @@ TEST(ClusterFaults, PostgresRestartsInTheMiddleOfARun) {
   const auto run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", k_episodes}});
   ASSERT_EQ(run.status, 202) << run.body;
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  ASSERT_TRUE(eventually([&] { return a.get(agent_path(id) + "/episodes?limit=1").json()["total"].get<int>() >= 300; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(a, id) >= 300; }));
 
   server.down();
   for (const Daemon* d : {&a, &b}) {

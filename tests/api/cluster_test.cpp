@@ -23,6 +23,9 @@ using sanrl::test::eventually;
 using sanrl::test::StreamClient;
 using sanrl::test::TempDir;
 using sanrl::test::TempPostgresDatabase;
+using sanrl::test::agent_path;
+using sanrl::test::stored_episodes;
+using sanrl::test::q_values;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
@@ -33,23 +36,6 @@ const json k_agent = {{"network", "navigation"},
 
 std::vector<std::string> replica(const std::string& name, const std::string& lease = "1") {
   return {"--replica", name, "--lease", lease};
-}
-
-std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
-
-std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
-  std::map<std::string, double> out;
-  const auto table = d.get(agent_path(id) + "/qtable").json();
-  for (const auto& e : table["entries"])
-    out[e["state"].dump() + " " + e["module"].get<std::string>() + " " + e.value("goal", "")] = e["value"].get<double>();
-  return out;
-}
-
-// The episodes stored for the agent, as the replica serves them; -1 while the replica has not
-// yet heard of the agent (a NOTIFY away), so that an `eventually` keeps asking.
-std::int64_t stored(const Daemon& d, std::int64_t id) {
-  const auto page = d.get(agent_path(id) + "/episodes?limit=1");
-  return page.status == 200 ? page.json()["total"].get<std::int64_t>() : -1;
 }
 
 // The Q-table one process learns with the same seed in the same number of episodes.
@@ -94,7 +80,7 @@ TEST(Cluster, AnyReplicaAnswersForAnyAgent) {
   const auto long_run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(long_run.status, 202);
   const auto long_id = long_run.json()["id"].get<std::int64_t>();
-  ASSERT_TRUE(eventually([&] { return stored(b, id) > 450; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(b, id) > 450; }));
   EXPECT_EQ(b.request("DELETE", agent_path(id) + "/runs/" + std::to_string(long_id)).status, 202);
   EXPECT_EQ(b.wait_run(id, long_id, 10s)["status"], "cancelled");
 
@@ -162,14 +148,14 @@ TEST(Cluster, PrioritiesReachARunOnAnotherReplica) {
   ASSERT_TRUE(eventually([&] { return b.get(agent_path(id)).status == 200; }, 5s));
   const auto run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
-  ASSERT_TRUE(eventually([&] { return stored(a, id) > 100; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(a, id) > 100; }));
   const auto t0 = Clock::now();
   ASSERT_EQ(b.put(agent_path(id) + "/priorities", {{"stay_safe", 0.125}}).status, 200);
   ASSERT_TRUE(eventually([&] { return a.get(agent_path(id) + "/priorities").json()["stay_safe"] == 0.125; }, 5s));
   const auto seen = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-  const auto from = stored(a, id) + 1;  // an episode that ended after the run's replica had them
+  const auto from = stored_episodes(a, id) + 1;  // an episode that ended after the run's replica had them
   std::cout << "priorities reached the run's replica within " << seen << " ms (polled)\n";
-  ASSERT_TRUE(eventually([&] { return stored(a, id) > from + 20; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(a, id) > from + 20; }));
   const auto page = a.get(agent_path(id) + "/episodes?offset=" + std::to_string(from) + "&limit=20").json()["items"];
   ASSERT_EQ(page.size(), 20U);
   for (const auto& e : page) EXPECT_EQ(e["priorities"]["stay_safe"], 0.125) << e.dump();
@@ -187,19 +173,19 @@ TEST(Cluster, AKilledReplicasRunMovesAndLearnsAsOneProcess) {
   const auto run = a->post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", k_episodes}});
   ASSERT_EQ(run.status, 202);
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  ASSERT_TRUE(eventually([&] { return stored(b, id) >= 300; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(b, id) >= 300; }));
   a->signal(SIGKILL);
   ASSERT_EQ(a->wait(5s), 128 + SIGKILL);
   const auto killed_at = Clock::now();
-  const auto at_kill = stored(b, id);
-  ASSERT_TRUE(eventually([&] { return stored(b, id) > at_kill; }, 20s)) << b.log();
+  const auto at_kill = stored_episodes(b, id);
+  ASSERT_TRUE(eventually([&] { return stored_episodes(b, id) > at_kill; }, 20s)) << b.log();
   std::cout << "resumed on b " << std::chrono::duration<double>(Clock::now() - killed_at).count()
             << " s after the kill (lease 1 s)\n";
   EXPECT_EQ(b.wait_run(id, run_id)["status"], "completed");
   EXPECT_NE(b.log().find("run " + std::to_string(run_id) + " claimed, resuming at " + std::to_string(at_kill)),
             std::string::npos)
       << "from the last committed episode: " << b.log();
-  EXPECT_EQ(stored(b, id), k_episodes);
+  EXPECT_EQ(stored_episodes(b, id), k_episodes);
   EXPECT_NE(b.get("/metrics").body.find("sanrl_cluster_runs_moved_total{event=\"claimed\"} 1\n"), std::string::npos);
   EXPECT_EQ(b.get(agent_path(id)).json()["episodes"], k_episodes);
   EXPECT_EQ(b.get(agent_path(id) + "/runs/" + std::to_string(run_id)).json()["completed"], k_episodes);
@@ -217,13 +203,13 @@ TEST(Cluster, AStoppingReplicaHandsItsRunsOver) {
   const auto run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   ASSERT_EQ(run.status, 202);
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  ASSERT_TRUE(eventually([&] { return stored(b, id) >= 100; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(b, id) >= 100; }));
   a.signal(SIGTERM);
   ASSERT_EQ(a.wait(10s), 0) << a.log();
   const auto stopped = Clock::now();
   EXPECT_NE(a.log().find("handed back to the other replicas"), std::string::npos) << a.log();
-  const auto at_stop = stored(b, id);
-  ASSERT_TRUE(eventually([&] { return stored(b, id) > at_stop; }, 10s)) << "claimed before the 30 s lease: " << b.log();
+  const auto at_stop = stored_episodes(b, id);
+  ASSERT_TRUE(eventually([&] { return stored_episodes(b, id) > at_stop; }, 10s)) << "claimed before the 30 s lease: " << b.log();
   std::cout << "running on b " << std::chrono::duration<double>(Clock::now() - stopped).count()
             << " s after a stopped\n";
   EXPECT_EQ(b.get(agent_path(id) + "/runs/" + std::to_string(run_id)).json()["status"], "running");
@@ -238,15 +224,15 @@ TEST(Cluster, StartUpAndShutdownTouchOnlyTheirOwnRuns) {
   const auto id = a.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
   const auto run = a.post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 100000}});
   const auto run_id = run.json()["id"].get<std::int64_t>();
-  ASSERT_TRUE(eventually([&] { return stored(a, id) >= 50; }));
+  ASSERT_TRUE(eventually([&] { return stored_episodes(a, id) >= 50; }));
   {
     Daemon b(pg.uri(), replica("b", "30"));
     EXPECT_EQ(b.get(agent_path(id)).json()["run"]["status"], "running") << "b hosts a's run as a's";
     b.signal(SIGTERM);
     EXPECT_EQ(b.wait(10s), 0);
   }
-  const auto now = stored(a, id);
-  EXPECT_TRUE(eventually([&] { return stored(a, id) > now + 50; })) << "still a's, still running";
+  const auto now = stored_episodes(a, id);
+  EXPECT_TRUE(eventually([&] { return stored_episodes(a, id) > now + 50; })) << "still a's, still running";
   EXPECT_EQ(a.get(agent_path(id) + "/runs/" + std::to_string(run_id)).json()["status"], "running");
   EXPECT_EQ(a.log().find("claimed"), std::string::npos);
 }

@@ -21,21 +21,14 @@ using sanrl::test::Daemon;
 using sanrl::test::eventually;
 using sanrl::test::TempDir;
 using sanrl::test::TempPostgresDatabase;
+using sanrl::test::q_values;
+using sanrl::test::stored_episodes;
 using namespace std::chrono_literals;
 
 const json k_agent = {{"network", "navigation"},
                       {"learner", "san-rl"},
                       {"world", {{"kind", "sim"}, {"map", "paper"}}},
                       {"seed", 2002}};
-
-// state/module -> value of an agent's Q-table as served.
-std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
-  std::map<std::string, double> out;
-  const auto table = d.get("/v1/agents/" + std::to_string(id) + "/qtable").json();
-  for (const auto& e : table["entries"])
-    out[e["state"].dump() + " " + e["module"].get<std::string>()] = e["value"].get<double>();
-  return out;
-}
 
 TEST(PostgresDaemon, KillMidRunLosesNothingAndLearnsAsOnSqlite) {
   constexpr std::int64_t k_episodes = 1200;
@@ -46,7 +39,7 @@ TEST(PostgresDaemon, KillMidRunLosesNothingAndLearnsAsOnSqlite) {
     id = d.post("/v1/agents", k_agent).json()["id"].get<std::int64_t>();
     const auto base = "/v1/agents/" + std::to_string(id);
     run = d.post(base + "/runs", {{"mode", "train"}, {"episodes", k_episodes}}).json()["id"].get<std::int64_t>();
-    ASSERT_TRUE(eventually([&] { return d.get(base + "/episodes?limit=1").json()["total"].get<int>() >= 300; }));
+    ASSERT_TRUE(eventually([&] { return stored_episodes(d, id) >= 300; }));
     d.signal(SIGKILL);
     EXPECT_EQ(d.wait(5s), 128 + SIGKILL);
   }
@@ -54,7 +47,7 @@ TEST(PostgresDaemon, KillMidRunLosesNothingAndLearnsAsOnSqlite) {
   // lease ended, claims the run and resumes it from its last committed episode.
   Daemon d(pg.uri(), {"--lease", "1"});
   const auto base = "/v1/agents/" + std::to_string(id);
-  at_kill = d.get(base + "/episodes?limit=1").json()["total"].get<std::int64_t>();
+  at_kill = stored_episodes(d, id);
   EXPECT_EQ(d.get(base).json()["episodes"], at_kill);
   EXPECT_EQ(d.wait_run(id, run)["status"], "completed");
   EXPECT_NE(d.log().find("resuming at " + std::to_string(at_kill)), std::string::npos) << d.log();

@@ -67,6 +67,20 @@ unsigned short wait_for_port(const std::string& log, const std::string& marker, 
   throw std::runtime_error(std::string(what) + " did not start listening: " + read_text(log));
 }
 
+// A sanitizer's report in a child's log fails the test that ran it: a daemon or simbot built
+// with ASan, UBSan or TSan reports on its stderr, which no assertion of the test reads.
+void expect_no_sanitizer_report(const std::string& log, const char* what) {
+  const auto text = read_text(log);
+  for (const char* marker : {"WARNING: ThreadSanitizer:", "ERROR: AddressSanitizer:", "ERROR: LeakSanitizer:",
+                             "runtime error: "}) {
+    if (const auto at = text.find(marker); at != std::string::npos) {
+      ADD_FAILURE() << what << " reported a sanitizer finding in " << log << ":\n"
+                    << text.substr(at > 200 ? at - 200 : 0, 6000);
+      return;
+    }
+  }
+}
+
 int poll_exit(int pid, int& exit_code) {
   if (exit_code >= 0) return exit_code;
   int status = 0;
@@ -91,6 +105,7 @@ Daemon::~Daemon() {
     ::kill(pid_, SIGKILL);
     wait(std::chrono::seconds(5));
   }
+  expect_no_sanitizer_report(log_, "sanrld");
   // A SQLite daemon's log goes with its temporary directory; a PostgreSQL one's is removed here.
   if (log_.starts_with((std::filesystem::temp_directory_path() / "sanrld-pg.log.").string())) {
     std::error_code ignored;
@@ -118,7 +133,10 @@ Simbot::Simbot(const std::string& log, std::vector<std::string> extra, unsigned 
   port_ = wait_for_port(log_, "robot on ws://127.0.0.1:", [this] { return running(); }, "sanrl-simbot");
 }
 
-Simbot::~Simbot() { kill(); }
+Simbot::~Simbot() {
+  kill();
+  expect_no_sanitizer_report(log_, "sanrl-simbot");
+}
 
 void Simbot::kill() {
   if (!running()) return;
@@ -160,6 +178,21 @@ HttpResult Daemon::request(const std::string& method, const std::string& target,
   beast::error_code ec;
   stream.socket().shutdown(tcp::socket::shutdown_both, ec);
   return out;
+}
+
+std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
+
+std::map<std::string, double> q_values(const Daemon& d, std::int64_t id) {
+  std::map<std::string, double> out;
+  const auto table = d.get(agent_path(id) + "/qtable").json();
+  for (const auto& e : table["entries"])
+    out[e["state"].dump() + " " + e["module"].get<std::string>() + " " + e.value("goal", "")] = e["value"].get<double>();
+  return out;
+}
+
+std::int64_t stored_episodes(const Daemon& d, std::int64_t id) {
+  const auto page = d.get(agent_path(id) + "/episodes?limit=1");
+  return page.status == 200 ? page.json()["total"].get<std::int64_t>() : -1;
 }
 
 nlohmann::json Daemon::wait_run(std::int64_t agent, std::int64_t run, std::chrono::milliseconds timeout) const {

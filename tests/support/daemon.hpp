@@ -62,6 +62,15 @@ class Daemon {
   mutable int exit_code_ = -1;
 };
 
+// /v1/agents/{id}
+std::string agent_path(std::int64_t id);
+// An agent's Q-table as a daemon serves it: "state module goal" -> value.
+std::map<std::string, double> q_values(const Daemon& d, std::int64_t id);
+// The episodes the daemon serves as stored for the agent; -1 while it answers anything but
+// 200 (a replica that has not yet heard of the agent, a NOTIFY away), so that an
+// `eventually` keeps asking.
+std::int64_t stored_episodes(const Daemon& d, std::int64_t id);
+
 // One keep-alive HTTP connection to a daemon, reopened when the daemon closes it: a client
 // that sends many requests, as a dashboard or a script does.
 class HttpClient {

@@ -44,11 +44,15 @@ TempPostgresDatabase::~TempPostgresDatabase() {
   }
 }
 
-std::string TempPostgresDatabase::uri_of(const std::string& database) const {
-  std::string uri = admin_;
-  uri.replace(uri.find("/postgres?"), 10, "/" + database + "?");
+std::string database_uri(const std::string& server_uri, const std::string& database) {
+  std::string uri = server_uri;
+  const auto at = uri.find("/postgres?");
+  if (at == std::string::npos) throw std::runtime_error("not a postgres.sh server URI: " + server_uri);
+  uri.replace(at, 10, "/" + database + "?");
   return uri;
 }
+
+std::string TempPostgresDatabase::uri_of(const std::string& database) const { return database_uri(admin_, database); }
 
 std::string TempPostgresDatabase::own_by_password_role() const {
   storage::PgConnection(admin_).execute("ALTER DATABASE " + name_ + " OWNER TO sanrl_password");

@@ -5,6 +5,10 @@
 
 namespace sanrl::test {
 
+// A server's URI (postgresql:///postgres?host=...&user=..., as postgres.sh writes it) for
+// another database on it.
+std::string database_uri(const std::string& server_uri, const std::string& database);
+
 class TempPostgresDatabase {
  public:
   // Creates a fresh, empty database; throws with the reason when there is no server.
