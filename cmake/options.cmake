@@ -15,6 +15,21 @@ if(SANRL_SANITIZE)
   target_link_options(sanrl_sanitizers INTERFACE -fsanitize=address,undefined)
 endif()
 
+# ThreadSanitizer (the tsan preset): the tests where threads meet, labelled concurrency. It
+# cannot be combined with ASan, hence its own option and preset.
+option(SANRL_TSAN "Build with ThreadSanitizer" OFF)
+if(SANRL_TSAN)
+  if(SANRL_SANITIZE)
+    message(FATAL_ERROR "SANRL_TSAN and SANRL_SANITIZE cannot be combined")
+  endif()
+  # -Wno-tsan: GCC warns that TSan does not model atomic_thread_fence, which Boost.Asio's
+  # std_fenced_block uses around handlers it runs inline. A fence TSan cannot see can only
+  # make it report a race that is not one (it never hides one), and every such report would
+  # still be read and explained here, so the warning is not an error of ours to fix.
+  target_compile_options(sanrl_sanitizers INTERFACE -fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
+  target_link_options(sanrl_sanitizers INTERFACE -fsanitize=thread)
+endif()
+
 add_library(sanrl_options INTERFACE)
 target_link_libraries(sanrl_options INTERFACE sanrl_warnings sanrl_sanitizers)
 # Includes start at the project root: #include "agent/network.hpp".

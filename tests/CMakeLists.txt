@@ -41,7 +41,7 @@ set_tests_properties(postgres_stop PROPERTIES FIXTURES_CLEANUP postgres TIMEOUT 
 # Storage on both backends: real SQLite files and databases on the real PostgreSQL.
 add_executable(storage_tests storage/store_test.cpp)
 target_link_libraries(storage_tests PRIVATE sanrl::storage sanrl_test_support GTest::gtest_main sanrl_options)
-gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST PROPERTIES FIXTURES_REQUIRED postgres
+gtest_discover_tests(storage_tests DISCOVERY_MODE PRE_TEST PROPERTIES FIXTURES_REQUIRED postgres LABELS concurrency
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 
 # The stream's fan-out in one process: the channel with the clock passed in, and the shared
@@ -87,9 +87,9 @@ target_link_libraries(bridge_tests PRIVATE sanrl::robot_bridge sanrl_test_suppor
 target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
                                                 SANRL_SIMBOT="$<TARGET_FILE:sanrl-simbot>")
 add_dependencies(bridge_tests sanrld sanrl-simbot)
-gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS bridge FIXTURES_REQUIRED postgres
+gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS "bridge;concurrency" FIXTURES_REQUIRED postgres
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
-gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180)
+gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
 
 # sanrld on the real PostgreSQL (the fixture above): what it keeps across a kill, the same
 # values as on SQLite, and its start-up errors.
@@ -98,7 +98,7 @@ target_link_libraries(postgres_tests PRIVATE sanrl_test_support Threads::Threads
                                              GTest::gtest_main sanrl_options)
 target_compile_definitions(postgres_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>")
 add_dependencies(postgres_tests sanrld)
-gtest_discover_tests(postgres_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 FIXTURES_REQUIRED postgres
+gtest_discover_tests(postgres_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 FIXTURES_REQUIRED postgres LABELS concurrency
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 
 # Several sanrld replicas on the real PostgreSQL: leases, messages between replicas, a killed
