@@ -41,10 +41,15 @@ endif()
 add_subdirectory(server)
 add_subdirectory(cli)
 
-if(SANRL_BUILD_TESTS)
+# A fuzz build (SANRL_FUZZ) builds and runs the harnesses only; the other presets build
+# the normal suite, which replays the harnesses' corpora (fuzz/CMakeLists.txt).
+if(SANRL_BUILD_TESTS OR SANRL_FUZZ)
   enable_testing()
+endif()
+if(SANRL_BUILD_TESTS AND NOT SANRL_FUZZ)
   add_subdirectory(tests)
 endif()
+add_subdirectory(fuzz)
 if(SANRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

@@ -24,3 +24,13 @@ target_include_directories(sanrl_options INTERFACE ${PROJECT_SOURCE_DIR})
 add_library(sanrl_options_public INTERFACE)
 target_include_directories(sanrl_options_public INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(sanrl_options_public INTERFACE sanrl_sanitizers)
+
+# libFuzzer (fuzz/, the `fuzz` preset; clang only): the project's code is instrumented for
+# coverage and checked by ASan and UBSan; only the harnesses link libFuzzer's main
+# (-fsanitize=fuzzer, fuzz/CMakeLists.txt).
+option(SANRL_FUZZ "Build the libFuzzer harnesses (fuzz/; clang)" OFF)
+if(SANRL_FUZZ)
+  target_compile_options(sanrl_sanitizers INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(sanrl_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()

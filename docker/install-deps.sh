@@ -15,6 +15,9 @@ packages=(
 if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
   packages+=(postgresql-15)
   packages+=(prometheus)  # its promtool lints /metrics (tests/api/metrics_test.cpp)
+  # The fuzz preset's libFuzzer harnesses (fuzz/): Debian's clang 16, libFuzzer, and the
+  # sanitizers' runtimes (compiler-rt, which clang-16 alone does not install).
+  packages+=(clang-16 libfuzzer-16-dev libclang-rt-16-dev)
 fi
 # Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
 # Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
