@@ -17,7 +17,12 @@ namespace {
 
 using nlohmann::json;
 
-std::string quote(std::string_view s) { return json(std::string(s)).dump(); }
+// A name as a JSON string in a message. Names from a command line (--state, --priorities)
+// need not be UTF-8, and dump() would throw on them: invalid bytes are shown as U+FFFD
+// (found by fuzz/spread_fuzz.cpp).
+std::string quote(std::string_view s) {
+  return json(std::string(s)).dump(-1, ' ', false, json::error_handler_t::replace);
+}
 
 // The shared checker, plus what only networks have: user-facing names.
 class Checker : public JsonChecker {
