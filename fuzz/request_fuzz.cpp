@@ -118,6 +118,12 @@ void check_response(const api::Response& r) {
 
 }  // namespace
 
+// Each input opens a store and seeds it: with ASan's defaults, filling each allocation and
+// recycling a 256 MiB quarantine took half of the time of an input (and hung a loaded
+// machine's input past -timeout=1). A 16 MiB quarantine still catches a use after free
+// within an input.
+extern "C" const char* __asan_default_options() { return "max_malloc_fill_size=0:quarantine_size_mb=16"; }
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   auto text = fuzz::as_text(data, size);
   api::RouterOptions options;
