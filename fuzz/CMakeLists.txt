@@ -28,16 +28,15 @@ foreach(h IN LISTS sanrl_fuzz_harnesses)
     add_executable(fuzz_${h} ${h}_fuzz.cpp ${sanrl_fuzz_sources_${h}})
     target_link_libraries(fuzz_${h} PRIVATE ${sanrl_fuzz_libs_${h}} sanrl_options)
     target_link_options(fuzz_${h} PRIVATE -fsanitize=fuzzer)
-    # libFuzzer writes new inputs into the first directory only: the sources stay as they are.
-    # It starts empty on every run, so that a run takes its 10 s whatever ran before
-    # (fuzz/run.sh keeps its own working corpus, work/<h>).
+    # libFuzzer writes new inputs into the working corpus only (fuzz_one.sh): the sources stay
+    # as they are. It starts empty on every run, so that a run takes its 10 s whatever ran
+    # before (fuzz/run.sh keeps its own, work/<h>).
     set(work ${CMAKE_CURRENT_BINARY_DIR}/ctest-work/${h})
     set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts/${h})
     file(MAKE_DIRECTORY ${artifacts})
     add_test(NAME fuzz.${h}
-             COMMAND sh -c "rm -rf \"$1\" && mkdir -p \"$1\" && exec \"$0\" \"$@\"" $<TARGET_FILE:fuzz_${h}> ${work}
-                     -max_total_time=${sanrl_fuzz_time} -timeout=1 -rss_limit_mb=2048
-                     -dict=${dict} -artifact_prefix=${artifacts}/ -print_final_stats=1 ${corpus} ${regressions}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_one.sh --fresh $<TARGET_FILE:fuzz_${h}> ${work} ${artifacts}
+                     ${sanrl_fuzz_time} ${dict} ${corpus} ${regressions}
              WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(fuzz.${h} PROPERTIES LABELS fuzz TIMEOUT 120)
   elseif(SANRL_BUILD_TESTS)

@@ -12,10 +12,13 @@
 // an error is JSON {"error": {"code", "message", ...}}; no request is a 500, which would be
 // a bug of the daemon's, not of the request.
 //
-// Runs are capped: a POST to a runs path whose body asks for more than 4 episodes, or for a
-// pace other than "max" (which sleeps in real time), is not run (the input is rejected), so
-// that an input takes milliseconds; what such runs do beyond their size is not the parser's
-// business and the daemon tests run them.
+// Runs are capped, so that an input takes milliseconds (a run of the size a user may ask for,
+// 100,000 episodes of up to 10,000,000 ticks, would be a "hang"; the daemon tests run long
+// ones): an input is rejected (not run, not kept) when it starts a run of more than 4
+// episodes, or at a pace other than "max" (which sleeps in real time), or when it starts any
+// run and one of its bodies has, anywhere, a "tick" under 0.05 s or a "time_limit" or
+// "horizon" over 120 s (the built-in worlds' bounds: an episode stays within 2,400 ticks).
+#include <algorithm>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -90,13 +93,32 @@ api::Request split_request(std::string_view text) {
   return r;
 }
 
+bool starts_run(const api::Request& r) { return r.method == "POST" && r.target.find("runs") != std::string::npos; }
+
 // A run the harness will not wait for (see the top of the file).
 bool long_run(const api::Request& r) {
-  if (r.method != "POST" || r.target.find("runs") == std::string::npos) return false;
+  if (!starts_run(r)) return false;
   const auto body = json::parse(r.body, nullptr, false);
   if (!body.is_object()) return false;
   if (auto e = body.find("episodes"); e != body.end() && e->is_number() && e->get<double>() > 4) return true;
   if (auto p = body.find("pace"); p != body.end() && *p != "max") return true;
+  return false;
+}
+
+// A world whose episodes may be long, anywhere in a document (see the top of the file).
+bool long_episodes(const json& j) {
+  if (j.is_object()) {
+    auto number = [&](const char* key, auto out_of_bounds) {
+      auto it = j.find(key);
+      return it != j.end() && it->is_number() && out_of_bounds(it->template get<double>());
+    };
+    if (number("tick", [](double t) { return t < 0.05; }) || number("time_limit", [](double t) { return t > 120; }) ||
+        number("horizon", [](double t) { return t > 120; }))
+      return true;
+  }
+  if (j.is_structured())
+    for (const auto& item : j)
+      if (long_episodes(item)) return true;
   return false;
 }
 
@@ -140,6 +162,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (end == text.npos) break;
     text.remove_prefix(end + 5);
   }
+  if (std::any_of(requests.begin(), requests.end(), starts_run) &&
+      std::any_of(requests.begin(), requests.end(),
+                  [](const api::Request& r) { return long_episodes(json::parse(r.body, nullptr, false)); }))
+    return -1;
 
   auto store = storage::open_store(":memory:");
   QueuedExecutor executor;
