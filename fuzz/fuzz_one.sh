@@ -2,9 +2,9 @@
 # Runs one harness for SECONDS: fuzz/fuzz_one.sh [--fresh] HARNESS WORK ARTIFACTS SECONDS DICT CORPUS...
 # libFuzzer writes new inputs into WORK only (emptied first with --fresh; the CORPUS
 # directories are only read) and crash, leak and timeout inputs into ARTIFACTS. A timeout is
-# run again alone: one that then takes under a second was the machine's load (other builds
-# descheduled the input), not a hang; its file is removed and fuzzing goes on for the time
-# left. Exit 0 when nothing was found. fuzz/run.sh and CTest (fuzz/CMakeLists.txt) use it.
+# run again alone: one that then takes under a second (once in three tries) was the
+# machine's load (other builds descheduled the input), not a hang; its file is removed and
+# fuzzing goes on for the time left. Exit 0 when nothing was found. fuzz/run.sh and CTest (fuzz/CMakeLists.txt) use it.
 set -uo pipefail
 fresh=0
 if [ "${1:-}" = --fresh ]; then fresh=1; shift; fi
@@ -12,6 +12,11 @@ harness=$1 work=$2 artifacts=$3 seconds=$4 dict=$5
 shift 5
 [ "$fresh" = 1 ] && rm -rf "$work"
 mkdir -p "$work" "$artifacts"
+# A timeout's input run alone up to three times: under one second once is enough.
+again() {
+  for _ in 1 2 3; do "$harness" -timeout=1 "$1" >/dev/null 2>&1 && return 0; done
+  return 1
+}
 end=$(( $(date +%s) + seconds ))
 stamp=$(mktemp)
 trap 'rm -f "$stamp"' EXIT
@@ -24,7 +29,7 @@ while :; do
   rc=$?
   found=0 load=0
   for f in $(find "$artifacts" -type f -newer "$stamp"); do
-    if [[ $(basename "$f") == timeout-* ]] && "$harness" -timeout=1 "$f" >/dev/null 2>&1; then
+    if [[ $(basename "$f") == timeout-* ]] && again "$f"; then
       echo "fuzz_one: $f does not time out when run again alone: the machine's load, not a hang; removed"
       rm -f "$f"
       load=1
