@@ -6,7 +6,7 @@
 
 For SECONDS: wrk at about --rate requests/s (a third each GET /v1/agents/1, GET .../policy,
 PUT .../priorities: WRK_LUA), --clients stream clients of agent 1 (sanrl_ws_load, default
-subscription), a max-pace train run of agent 1 restarted when it ends, and sanrld's RSS every
+subscription), a max-pace train run of agent 1 (created first) restarted when it ends, and sanrld's RSS every
 10 s. At WARMUP s (the RSS baseline), one client completes the WebSocket handshake and never
 reads: its connection is watched with `ss` (when its socket stopped taking data, when sanrld
 closed it) and sanrld's RSS every second while it is open. At the end: the train run is
@@ -150,6 +150,9 @@ class Monitor:
     def run(self):
         a = self.a
         self.start = time.monotonic()
+        if self.rest("POST", "/v1/agents", {"network": "navigation", "learner": "san-rl",
+                                            "world": {"kind": "sim", "map": "paper"}, "seed": 1}) is None:
+            raise SystemExit("soak.py: could not create the agent")
         self.keep_training()
         self.children.append(subprocess.Popen(
             [a.ws_load, "--port", str(a.port), "--clients", str(a.clients), "--seconds", str(a.seconds)],

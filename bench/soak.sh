@@ -2,7 +2,8 @@
 # A soak: a real sanrld over loopback under steady mixed load for MINUTES, bounded in time, then
 # checked (issue 17).
 #   bash bench/soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE]
-#                              [--rate N] [--clients N]
+#                              [--rate N] [--clients N] [--sanrld PATH] [--ws-load PATH]
+# (--build DIR: build/release by default; --sanrld and --ws-load name the binaries instead.)
 # The load, all of it on agent 1 and for the whole MINUTES:
 #   - about --rate (1,000) requests/s from wrk (bench/soak.lua): GET /v1/agents/1,
 #     GET /v1/agents/1/policy and PUT /v1/agents/1/priorities in turn, paced by a clock;
@@ -31,15 +32,15 @@
 # SQLite: the database in $BENCH_TMP (default /dev/shm when it exists). PostgreSQL: a database
 # created for the soak (and dropped after) on the server whose URI is in --pg-uri-file (the
 # test suite's fixture), or on a throwaway server of tests/support/postgres.sh.
-# Needs wrk, python3, ss (iproute2), and sqlite3 or psql. A watchdog ends everything at
+# Needs wrk, python3, ss (iproute2), and sqlite3 or psql (docker/install-deps.sh installs them). A watchdog ends everything at
 # MINUTES + 3 min; every process the soak starts is killed on exit.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-usage() { echo "usage: soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE] [--rate N] [--clients N]" >&2; exit 2; }
+usage() { echo "usage: soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE] [--rate N] [--clients N] [--sanrld PATH] [--ws-load PATH]" >&2; exit 2; }
 [ $# -ge 1 ] || usage
 minutes=$1; shift
 [[ $minutes =~ ^[0-9]+([.][0-9]+)?$ ]] || usage
-backend=sqlite build=$here/build/release pg_file='' rate=1000 clients=100
+backend=sqlite build=$here/build/release pg_file='' rate=1000 clients=100 sanrld='' ws_load=''
 while [ $# -gt 0 ]; do
   case $1 in
     --db) backend=${2:?}; shift 2 ;;
@@ -47,13 +48,15 @@ while [ $# -gt 0 ]; do
     --pg-uri-file) pg_file=${2:?}; shift 2 ;;
     --rate) rate=${2:?}; shift 2 ;;
     --clients) clients=${2:?}; shift 2 ;;
+    --sanrld) sanrld=${2:?}; shift 2 ;;
+    --ws-load) ws_load=${2:?}; shift 2 ;;
     *) usage ;;
   esac
 done
 [ "$backend" = sqlite ] || [ "$backend" = postgres ] || usage
-sanrld=$build/server/sanrld ws_load=$build/bench/sanrl_ws_load
-[ -x "$sanrld" ] && [ -x "$ws_load" ] || { echo "soak.sh: build sanrld and sanrl_ws_load in $build first" >&2; exit 2; }
-need=(wrk python3 ss curl)
+sanrld=${sanrld:-$build/server/sanrld} ws_load=${ws_load:-$build/bench/sanrl_ws_load}
+[ -x "$sanrld" ] && [ -x "$ws_load" ] || { echo "soak.sh: build sanrld and sanrl_ws_load first ($sanrld, $ws_load)" >&2; exit 2; }
+need=(wrk python3 ss)
 if [ "$backend" = sqlite ]; then need+=(sqlite3); else need+=(psql); fi
 for c in "${need[@]}"; do command -v "$c" >/dev/null || { echo "soak.sh: $c is not installed (docker/install-deps.sh)" >&2; exit 2; }; done
 
@@ -101,8 +104,6 @@ pid=$!
 for _ in $(seq 200); do grep -q 'listening on' "$dir/log" 2>/dev/null && break; sleep 0.05; done
 port=$(grep -o 'listening on 127.0.0.1:[0-9]*' "$dir/log" | cut -d: -f2 || true)
 [ -n "$port" ] || { echo "soak.sh: sanrld did not start:" >&2; cat "$dir/log" >&2; exit 1; }
-curl -sf -XPOST "http://127.0.0.1:$port/v1/agents" -H 'Content-Type: application/json' \
-  -d '{"network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":1}' >/dev/null
 
 echo "sanrld $pid on 127.0.0.1:$port; ${seconds} s of load, warm-up ${warmup} s, stream timeout ${stream_timeout} s"
 python3 "$here/bench/soak.py" "$port" "$pid" "$seconds" "$warmup" "$ws_load" "$here/bench/soak.lua" "$dir/fig.json" \

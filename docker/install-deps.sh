@@ -15,6 +15,7 @@ packages=(
 if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
   packages+=(postgresql-15)
   packages+=(prometheus)  # its promtool lints /metrics (tests/api/metrics_test.cpp)
+  packages+=(wrk iproute2)  # the soak's REST load and its `ss` on the stalled client (bench/soak.sh, soak.* tests)
 fi
 # Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
 # Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
