@@ -1,6 +1,6 @@
 -- bench/soak.sh's REST load for wrk: GET /v1/agents/A, GET /v1/agents/A/policy and
 -- PUT /v1/agents/A/priorities in turn, paced at RATE requests/s per wrk thread.
---   wrk -t2 -c8 -d60s --timeout 10s -s bench/soak.lua http://127.0.0.1:PORT -- RATE A
+--   wrk -t2 -c32 -d60s --timeout 10s -s bench/soak.lua http://127.0.0.1:PORT -- RATE A
 -- wrk has no rate flag: delay() hands each request of a thread the next slot of a clock
 -- (every 1/RATE s; a thread more than 100 ms behind drops the slots it missed rather than
 -- bursting), so the rate holds whatever the latency while the connections outnumber what it

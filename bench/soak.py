@@ -78,9 +78,20 @@ class Monitor:
     def t(self):
         return time.monotonic() - self.start
 
+    def rss_parts(self):
+        """RssAnon, RssFile, RssShmem (KiB): what a step in RSS is made of."""
+        parts = {}
+        try:
+            for line in open(f"/proc/{self.a.pid}/status"):
+                if line.startswith(("RssAnon:", "RssFile:", "RssShmem:")):
+                    parts[line.split(":")[0][3:].lower()] = int(line.split()[1])
+        except OSError:
+            pass
+        return parts
+
     def sample(self):
         r = self.rss_kib()
-        self.fig["rss_samples"].append([round(self.t(), 1), r])
+        self.fig["rss_samples"].append([round(self.t(), 1), r, self.rss_parts()])
         return r
 
     # --- the train run, restarted when it ends ---------------------------------------------
@@ -158,10 +169,11 @@ class Monitor:
             [a.ws_load, "--port", str(a.port), "--clients", str(a.clients), "--seconds", str(a.seconds)],
             stdout=subprocess.PIPE, text=True))
         threads = 2
-        self.children.append(subprocess.Popen(
-            ["wrk", f"-t{threads}", "-c8", f"-d{int(a.seconds)}s", "--timeout", "10s", "-s", a.wrk_lua,
-             f"http://127.0.0.1:{a.port}", "--", str(a.rate / threads), "1"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        if a.rate > 0:  # --rate 0: no REST load (bench/stalled_client.sh)
+            self.children.append(subprocess.Popen(
+                ["wrk", f"-t{threads}", "-c32", f"-d{int(a.seconds)}s", "--timeout", "10s", "-s", a.wrk_lua,
+                 f"http://127.0.0.1:{a.port}", "--", str(a.rate / threads), "1"],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
         self.stall = None
         self.stalls = []
         next_rss = 0.0
@@ -171,20 +183,22 @@ class Monitor:
             if now >= next_rss:
                 r = self.sample()
                 next_rss += RSS_EVERY
-                print(f"{now:6.0f} s  RSS {(r or 0) / 1024:7.1f} MiB  runs started {self.fig['runs_started']}"
+                parts = self.fig["rss_samples"][-1][2]
+                print(f"{now:6.0f} s  RSS {(r or 0) / 1024:7.1f} MiB (anon {parts.get('anon', 0) / 1024:.1f}, "
+                      f"file {parts.get('file', 0) / 1024:.1f})  runs started {self.fig['runs_started']}"
                       + (f"  stalled clients {len(self.stalls)}" if self.stalls else ""), flush=True)
             if now >= next_run:
                 self.keep_training()
                 next_run = now + 1.0
             if "rss_baseline" not in self.fig and now >= a.warmup:
-                self.fig["rss_baseline"] = [round(now, 1), self.rss_kib()]
+                self.fig["rss_baseline"] = [round(now, 1), self.rss_kib(), self.rss_parts()]
             # One stalled client at a time, for the whole soak: when sanrld closes one, the
             # next connects (a leak per stalled client would show as RSS growing stall by stall).
             if self.stall is None or self.stall["closed_at_s"] is not None:
                 self.open_stalled()
             self.watch_stalled()
             time.sleep(0.25)
-        self.fig["rss_end"] = [round(self.t(), 1), self.rss_kib()]
+        self.fig["rss_end"] = [round(self.t(), 1), self.rss_kib(), self.rss_parts()]
         self.fig["rss_samples"].append(self.fig["rss_end"])
         if self.stall["closed_at_s"] is None:  # still open at the end: not judged
             self.stall["open_at_end"] = True
@@ -193,10 +207,13 @@ class Monitor:
         self.fig["metrics_closed"] = self.metrics_closed()
 
         # The clients end by themselves at SECONDS.
-        ws, wrk = self.children
+        ws, wrk = (self.children + [None])[:2]
         try:
-            self.fig["wrk_output"] = wrk.communicate(timeout=60)[0]
-            self.fig["wrk_exit"] = wrk.returncode
+            if wrk is not None:
+                self.fig["wrk_output"] = wrk.communicate(timeout=60)[0]
+                self.fig["wrk_exit"] = wrk.returncode
+            else:
+                self.fig["wrk"] = {"requests": 0, "duration_s": a.seconds, "non2xx": 0}
             self.fig["ws"] = json.loads(ws.communicate(timeout=60)[0])
         except (subprocess.TimeoutExpired, ValueError) as e:
             self.fig["monitor_errors"].append(f"the load clients did not end: {e}")

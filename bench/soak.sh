@@ -27,7 +27,8 @@
 #                 run's `completed`, the last run cancelled and waited for first), none stored
 #                 twice (count of distinct (agent_id, idx));
 #   integrity     SQLite only: `PRAGMA integrity_check` answers ok.
-# The req/s reached is reported, never checked: a loaded machine may not give 1,000.
+# The req/s reached is reported, never checked: a loaded machine may not give 1,000. --rate 0:
+# no REST load (bench/stalled_client.sh is the soak with --rate 0 --clients 1).
 # The last line is every figure as one JSON object.
 # SQLite: the database in $BENCH_TMP (default /dev/shm when it exists). PostgreSQL: a database
 # created for the soak (and dropped after) on the server whose URI is in --pg-uri-file (the
@@ -145,7 +146,7 @@ for x in stalls:
     x["growth"] = 100 * (x["rss_max_kib"] - x["rss_at_open_kib"]) / x["rss_at_open_kib"]
 judged = [x for x in stalls if x["opened_at_s"] >= f["rss_baseline"][0]]  # after the warm-up
 mib = lambda k: None if k is None else round(k / 1024, 1)
-base, end = f.get("rss_baseline", [None, None]), f.get("rss_end", [None, None])
+base, end = f.get("rss_baseline", [None, None, {}]), f.get("rss_end", [None, None, {}])
 growth = None if not base[1] or not end[1] else 100 * (end[1] - base[1]) / base[1]
 req_errors = sum(w.get(k, 0) for k in ("non2xx", "connect", "read", "write", "timeout")) if w else None
 closed_after = max((x["after"] for x in stalls), default=None)
@@ -175,7 +176,9 @@ figures = {
     "stream_frames_per_s": ws.get("frames_per_s"), "stream_closed_by_server": ws.get("closed_count"),
     "stream_connect_failures": ws.get("connect_failures"),
     "rss_baseline_mib": mib(base[1]), "rss_baseline_at_s": base[0], "rss_end_mib": mib(end[1]),
-    "rss_max_mib": mib(max((r for _, r in f["rss_samples"] if r), default=None)),
+    "rss_max_mib": mib(max((x[1] for x in f["rss_samples"] if x[1]), default=None)),
+    "rss_anon_baseline_mib": mib(base[2].get("anon")), "rss_anon_end_mib": mib(end[2].get("anon")),
+    "rss_file_baseline_mib": mib(base[2].get("file")), "rss_file_end_mib": mib(end[2].get("file")),
     "rss_growth_pct": None if growth is None else round(growth, 2),
     "stalled_clients": len(f.get("stalls", [])), "stalled_closed": len(stalls),
     "stalled_closed_after_s": [round(x["after"], 2) for x in stalls],
@@ -197,7 +200,8 @@ print(f"requests    {figures['requests']} in {w.get('duration_s')} s: {figures['
 print(f"streams     {figures['stream_frames']} frames ({figures['stream_frames_per_s']}/s), closed by the server "
       f"{figures['stream_closed_by_server']}, connect failures {figures['stream_connect_failures']}")
 print(f"RSS         {figures['rss_baseline_mib']} MiB at {base[0]} s, {figures['rss_end_mib']} MiB at the end "
-      f"({figures['rss_growth_pct']:+} %), max {figures['rss_max_mib']} MiB" if growth is not None else "RSS         no samples")
+      f"({figures['rss_growth_pct']:+} %), max {figures['rss_max_mib']} MiB; anon {figures['rss_anon_baseline_mib']} -> "
+      f"{figures['rss_anon_end_mib']}, file {figures['rss_file_baseline_mib']} -> {figures['rss_file_end_mib']}" if growth is not None else "RSS         no samples")
 print(f"stalled     {len(f.get('stalls', []))} clients one after another, {len(stalls)} closed by sanrld, each "
       f"{figures['stalled_closed_after_s']} s after its socket stopped taking data (bound {bound} s; "
       f"at most {figures['stall_queued_max_bytes']} bytes in the socket buffers; closed by reason {f.get('metrics_closed')})")
