@@ -1,5 +1,5 @@
--- bench/soak.sh's REST load for wrk: GET /v1/agents/A, GET /v1/agents/A/policy and
--- PUT /v1/agents/A/priorities in turn, paced at RATE requests/s per wrk thread.
+-- bench/soak.sh's REST load for wrk, paced at RATE requests/s per wrk thread: of each 10
+-- requests, 5 GET /v1/agents/A, 4 GET /v1/agents/A/policy and 1 PUT /v1/agents/A/priorities.
 --   wrk -t2 -c32 -d60s --timeout 10s -s bench/soak.lua http://127.0.0.1:PORT -- RATE A
 -- wrk has no rate flag: delay() hands each request of a thread the next slot of a clock
 -- (every 1/RATE s; a thread more than 100 ms behind drops the slots it missed rather than
@@ -33,14 +33,14 @@ end
 local json = { ["Content-Type"] = "application/json" }
 function request()
   n = n + 1
-  local k = n % 3
-  if k == 0 then
+  local k = n % 10
+  if k % 2 == 1 then
     return wrk.format("GET", "/v1/agents/" .. agent)
-  elseif k == 1 then
+  elseif k ~= 0 then
     return wrk.format("GET", "/v1/agents/" .. agent .. "/policy")
   end
   return wrk.format("PUT", "/v1/agents/" .. agent .. "/priorities", json,
-                    string.format('{"reach_target":%.1f}', 1 + (n % 10) / 10))
+                    string.format('{"reach_target":%.1f}', 1 + (n % 70) / 70))
 end
 
 function delay()

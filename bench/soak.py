@@ -166,7 +166,7 @@ class Monitor:
             raise SystemExit("soak.py: could not create the agent")
         self.keep_training()
         self.children.append(subprocess.Popen(
-            [a.ws_load, "--port", str(a.port), "--clients", str(a.clients), "--seconds", str(a.seconds)],
+            [a.ws_load, "--port", str(a.port), "--clients", str(a.clients), "--seconds", str(a.seconds), "--threads", "2"],
             stdout=subprocess.PIPE, text=True))
         threads = 2
         if a.rate > 0:  # --rate 0: no REST load (bench/stalled_client.sh)

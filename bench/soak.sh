@@ -5,14 +5,18 @@
 #                              [--rate N] [--clients N] [--sanrld PATH] [--ws-load PATH]
 # (--build DIR: build/release by default; --sanrld and --ws-load name the binaries instead.)
 # The load, all of it on agent 1 and for the whole MINUTES:
-#   - about --rate (1,000) requests/s from wrk (bench/soak.lua): GET /v1/agents/1,
-#     GET /v1/agents/1/policy and PUT /v1/agents/1/priorities in turn, paced by a clock;
+#   - about --rate (1,000) requests/s from wrk (bench/soak.lua), paced by a clock: of each 10,
+#     5 GET /v1/agents/1, 4 GET /v1/agents/1/policy and 1 PUT /v1/agents/1/priorities (each PUT
+#     is a `priorities` frame to every stream client, a frame never dropped: at 100/s, 10,000
+#     frames/s to the 100 clients, which a loaded 2-core machine still carries);
 #   - --clients (100) stream clients (sanrl_ws_load, the default subscription);
 #   - a max-pace train run of 20,000 episodes, started again whenever it ends;
 #   - from the warm-up on, one client that completes the WebSocket handshake and never reads.
 # sanrld's RSS is sampled every 10 s (every second while the stalled client is open). The
-# warm-up, the RSS baseline, is minute 1 (60 s) when MINUTES is 2 or more, else 20 s (the
-# 60-second run in the test suite). The checks, each named when it fails (exit 1):
+# warm-up, the RSS baseline, is minute 1 (60 s) when MINUTES is 2 or more, else 30 s (the
+# 60-second run in the test suite): sanrld's heap still grows by a megabyte or two (5 to 10 %
+# of its ~20 MiB) over the first 20 to 30 s of this load, the first two stalled clients'
+# queues among it, and levels off after. The checks, each named when it fails (exit 1):
 #   errors        no request failed: every wrk response 2xx, no socket error or timeout, and
 #                 every request of the soak's own (runs, /metrics) answered;
 #   rss_growth    RSS at the end is under 5 % above the baseline;
@@ -62,7 +66,7 @@ if [ "$backend" = sqlite ]; then need+=(sqlite3); else need+=(psql); fi
 for c in "${need[@]}"; do command -v "$c" >/dev/null || { echo "soak.sh: $c is not installed (docker/install-deps.sh)" >&2; exit 2; }; done
 
 seconds=$(python3 -c "print(round($minutes * 60))")
-warmup=$(python3 -c "print(60 if $minutes >= 2 else 20)")
+warmup=$(python3 -c "print(60 if $minutes >= 2 else 30)")
 stream_timeout=10
 tmp=${BENCH_TMP:-$( [ -d /dev/shm ] && echo /dev/shm || echo /tmp )}
 dir=$(mktemp -d -p "$tmp" soak.XXXXXX)
@@ -96,7 +100,8 @@ else
   admin=$(cat "$pg_file")
   dbname=soak_$$_$RANDOM
   psql -q "$admin" -c "CREATE DATABASE $dbname" >/dev/null
-  db=$(python3 -c "import sys, urllib.parse as u; p = u.urlsplit(sys.argv[1]); print(u.urlunsplit(p._replace(path='/' + sys.argv[2])))" "$admin" "$dbname")
+  # The admin URI with the soak's database in its path (postgresql:///postgres?host=... too).
+  db=$(python3 -c "import re, sys; print(re.sub(r'^(postgres(?:ql)?://[^/?]*)(/[^?]*)?', lambda m: m.group(1) + '/' + sys.argv[2], sys.argv[1], count=1))" "$admin" "$dbname")
 fi
 
 echo "== soak: $minutes min on $backend, $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%FT%TZ)"

@@ -179,7 +179,7 @@ gtest_discover_tests(stream_relay_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEO
 # The soak (bench/soak.sh, issue 17): 60 s of mixed REST load at about 1,000/s, 100 stream
 # clients, stalled clients and a max-pace training run on a real sanrld, once on SQLite and once
 # on the PostgreSQL fixture's server (a database of its own). It asserts the bounds (RSS growth
-# from 20 s to the end under 5 %, no request error, each stalled client closed within 1.25
+# from 30 s to the end under 5 %, no request error, each stalled client closed within 1.25
 # times the stream timeout, /v1/health, SIGTERM exits 0, the stored episodes those
 # acknowledged, integrity_check), never the req/s. Long: the release preset only; serial, so
 # that it has the machine's cores to itself.
