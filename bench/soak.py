@@ -15,6 +15,7 @@ cancelled and waited for, the acknowledged episodes summed (each run's `complete
 """
 import argparse
 import json
+import signal
 import socket
 import subprocess
 import sys
@@ -39,6 +40,8 @@ def main():
     ap.add_argument("--stream-timeout", type=float, default=10.0)
     ap.add_argument("--episodes", type=int, default=20000)
     a = ap.parse_args()
+    # soak.sh interrupted: end wrk and the stream clients too (the finally below).
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     m = Monitor(a)
     try:
         m.run()

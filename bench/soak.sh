@@ -142,7 +142,7 @@ import json, sys
 f = json.load(open(sys.argv[1]))
 backend, minutes, code, stored, integrity, timeout, rate, warnings = sys.argv[2:]
 code, timeout, rate = int(code), float(timeout), int(rate)
-stored_count, stored_distinct = (int(x) for x in stored.split())
+stored_count, stored_distinct = (int(x) for x in stored.split()) if len(stored.split()) == 2 else (None, None)
 w = f.get("wrk", {})
 ws = f.get("ws", {})
 stalls = [x for x in f.get("stalls", []) if x.get("closed_at_s") is not None]
