@@ -58,13 +58,12 @@ function response(status, headers, body)
 end
 
 function done(summary, latency, requests)
-  local non2xx, statuses = 0, {}
+  local non2xx, counts, statuses = 0, {}, {}
   for _, t in ipairs(threads) do
     non2xx = non2xx + t:get("bad")
-    for s, c in pairs(t:get("by_status")) do
-      statuses[#statuses + 1] = string.format('"%d":%d', s, c)
-    end
+    for s, c in pairs(t:get("by_status")) do counts[s] = (counts[s] or 0) + c end
   end
+  for s, c in pairs(counts) do statuses[#statuses + 1] = string.format('"%d":%d', s, c) end
   local e = summary.errors
   io.write(string.format(
     'SOAK {"requests":%d,"duration_s":%.3f,"non2xx":%d,"non2xx_by_status":{%s},' ..
