@@ -118,6 +118,17 @@ mon=$!
 wait "$mon" || { echo "soak.sh: the monitor failed" >&2; exit 1; }
 mon=''
 
+# SOAK_MALLOC=1 (needs gdb and ptrace): with the load over, what glibc's malloc holds (in use,
+# and taken from the system) and RSS after malloc_trim(0): RSS that malloc_trim gives back was
+# freed memory kept by the allocator, not memory still held.
+if [ "${SOAK_MALLOC:-0}" = 1 ] && command -v gdb >/dev/null; then
+  grep VmRSS "/proc/$pid/status"
+  timeout 60 gdb -p "$pid" -batch -ex 'call (void)malloc_stats()' -ex 'call (int)malloc_trim(0)' >/dev/null 2>&1 || true
+  sleep 0.5
+  grep -A2 -E '^(Arena|Total)' "$dir/log" | grep -v '^--' | tr '\n' ' ' | sed 's/Arena/\nArena/g; s/Total/\nTotal/'; echo
+  echo "after malloc_trim(0): $(grep VmRSS "/proc/$pid/status")"
+fi
+
 # SIGTERM, bounded: a daemon that does not exit within 30 s is killed (and the check fails).
 kill -TERM "$pid"
 after 30 kill -KILL "$pid"
@@ -135,7 +146,7 @@ else
   stored=$(psql -Atq "$db" -c "$count_sql" | tr '|' ' ')
   integrity=''
 fi
-warnings=$(grep -c -i 'error\|warn' "$dir/log" || true)
+warnings=$(grep -v -E '^(Arena|Total|system bytes|in use bytes|max mmap)' "$dir/log" | grep -c -i 'error\|warn' || true)
 
 python3 - "$dir/fig.json" "$backend" "$minutes" "$code" "$stored" "$integrity" "$stream_timeout" "$rate" "$warnings" <<'PY'
 import json, sys
