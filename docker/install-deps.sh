@@ -18,6 +18,7 @@ if [ "${SANRL_NO_BROWSER:-0}" != 1 ]; then
   # The fuzz preset's libFuzzer harnesses (fuzz/): Debian's clang 16, libFuzzer, and the
   # sanitizers' runtimes (compiler-rt, which clang-16 alone does not install).
   packages+=(clang-16 libfuzzer-16-dev libclang-rt-16-dev)
+  packages+=(wrk iproute2)  # the soak's REST load and its `ss` on the stalled client (bench/soak.sh, soak.* tests)
 fi
 # Node.js and npm build the dashboard (web/) and run the roslibjs test (tests/roslib), from
 # Debian unless some node/npm is already here. Chromium runs the dashboard's browser tests
