@@ -116,7 +116,7 @@ class Monitor:
         self.stalled = s
         self.stalled_port = s.getsockname()[1]
         self.stall = {"n": len(self.stalls) + 1, "opened_at_s": round(self.t(), 2), "rss_at_open_kib": self.rss_kib(),
-                      "rss_max_kib": 0, "full_at_s": None, "closed_at_s": None, "queued_max_bytes": 0}
+                      "rss_max_kib": 0, "rss_sum_kib": 0, "rss_samples": 0, "full_at_s": None, "closed_at_s": None, "queued_max_bytes": 0}
         self.stalls.append(self.stall)
         self.last_queued = -1
         self.last_rss_at = -1.0
@@ -143,7 +143,10 @@ class Monitor:
         now = self.t()
         if now - self.last_rss_at >= 1.0:
             self.last_rss_at = now
-            st["rss_max_kib"] = max(st["rss_max_kib"], self.rss_kib() or 0)
+            rss = self.rss_kib() or 0
+            st["rss_max_kib"] = max(st["rss_max_kib"], rss)
+            st["rss_sum_kib"] += rss
+            st["rss_samples"] += 1
         server = self.server_side()
         if server is None or server[0] != "ESTAB":
             st["closed_at_s"] = round(now, 2)

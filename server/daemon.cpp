@@ -1,6 +1,9 @@
 #include "server/daemon.hpp"
 
 #include <fcntl.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <sys/file.h>
 #include <unistd.h>
 
@@ -11,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <sstream>
 #include <thread>
@@ -326,6 +330,23 @@ int run_daemon(const std::vector<std::string>& args) {
                                                                  : bound.address().to_string()) +
              ":" + std::to_string(bound.port()) + "/" + (c.web_dir.empty() ? "" : " (from " + c.web_dir + ")"));
     server->run();
+
+    // glibc keeps in its arenas what is freed after a burst (frames queued for slow stream
+    // clients, a large page of episodes) and gives it back to the system only when asked. Asked
+    // every 10 s, the daemon's RSS follows what it uses, which is what a memory limit and a
+    // soak watch; a trim of a heap this size takes well under a millisecond.
+    net::steady_timer trim(ioc);
+    std::function<void()> schedule_trim = [&] {
+      trim.expires_after(std::chrono::seconds(10));
+      trim.async_wait([&](beast::error_code ec) {
+        if (ec) return;
+#if defined(__GLIBC__)
+        ::malloc_trim(0);
+#endif
+        schedule_trim();
+      });
+    };
+    schedule_trim();
 
     net::signal_set signals(ioc, SIGINT, SIGTERM);
     std::thread stopper;
