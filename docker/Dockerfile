@@ -11,8 +11,16 @@ WORKDIR /src
 COPY docker/install-deps.sh docker/install-deps.sh
 RUN SANRL_NO_BROWSER=1 bash docker/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
+# The optional build secret host_ca: a CA bundle for `npm ci` (run by the build) behind a
+# TLS-inspecting proxy, e.g. --secret id=host_ca,src=/etc/ssl/certs/ca-certificates.crt
+# (docker/verify.sh passes it). Mounted for this step only, so it is in no layer; without it
+# npm uses the image's own CAs.
 RUN --mount=type=cache,target=/root/.cache/ccache \
-    cmake --preset release -DSANRL_BUILD_TESTS=OFF -DSANRL_BUILD_BENCHMARKS=OFF \
+    --mount=type=secret,id=host_ca,required=false \
+    if [ -s /run/secrets/host_ca ]; then \
+      export NODE_EXTRA_CA_CERTS=/run/secrets/host_ca npm_config_cafile=/run/secrets/host_ca; \
+    fi \
+ && cmake --preset release -DSANRL_BUILD_TESTS=OFF -DSANRL_BUILD_BENCHMARKS=OFF \
  && cmake --build --preset release --target sanrld sanrl sanrl-simbot \
  && install -D -m 0755 -s build/release/server/sanrld /out/sanrld \
  && install -D -m 0755 -s build/release/cli/sanrl /out/sanrl \
