@@ -255,37 +255,28 @@ echo "verify: sanrld (pid $pid on the host) runs as uid $uid"
 pm top "$ctr" user pid comm 2>/dev/null || true
 
 # ---- the compose files' services, built the same way ----
-# Debian 12's podman-compose (1.0.3) runs `podman build` without --secret, --isolation or
-# --format, and does not read compose's `env_file: [{path, required}]` form, so each service
-# that has a `build:` is built here with the command above (same Dockerfile and context:
-# the layers are the cache's), and tagged with its `image:` name. Services with only an
-# image (postgres:15, nginx:1.27) need a registry, which this machine has not.
+# With Debian 12's podman-compose (1.0.3), given the same build options: it runs `podman build`
+# for each service that has a `build:` (the layers are the cache's, so this rebuilds nothing)
+# and tags it with the service's `image:`. It cannot start them: 1.0.3 does not read compose's
+# `env_file: [{path, required}]` form ("TypeError: join() argument must be str, bytes or
+# os.PathLike object, not 'dict'"). The services with only an image (postgres:15, nginx:1.27)
+# need a registry, which this machine has not.
 if [ "$compose" = 1 ]; then
   step "compose: build the services"
-  python3 -c 'import yaml' 2>/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends python3-yaml
-  for f in "$repo/docker/compose.yaml" "$repo/docker/compose.cluster.yaml"; do
-    python3 - "$f" <<'PY' | while read -r svc img ctx df; do
-import sys, os, yaml
-f = sys.argv[1]
-d = yaml.safe_load(open(f))
-for name, s in d["services"].items():
-    b = s.get("build")
-    if b:
-        ctx = os.path.normpath(os.path.join(os.path.dirname(f), b.get("context", ".")))
-        print(name, s.get("image", name), ctx, b.get("dockerfile", "Dockerfile"))
-    else:
-        print(name, s["image"], "-", "-")
-PY
-      if [ "$ctx" = - ]; then
-        echo "verify: $(basename "$f") $svc: image $img only (a registry's): not built"
-        continue
-      fi
-      [ "$ctx" = "$repo" ] && [ "$df" = docker/Dockerfile ] || fail "$svc: unexpected build $ctx $df"
-      echo "verify: $(basename "$f") $svc: building $img"
-      build "$img" >/dev/null </dev/null
-      pm image inspect --format "{{json .Config.Healthcheck}}" "$img" </dev/null | grep -q /v1/health || fail "$img: no HEALTHCHECK"
-    done
+  command -v podman-compose >/dev/null 2>&1 \
+    || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends podman-compose
+  cbuild="${build_args[*]}"
+  [ "$SANRL_VERIFY_STORAGE" = overlay ] || cbuild+=" --storage-driver $SANRL_VERIFY_STORAGE"
+  for f in compose.yaml compose.cluster.yaml; do
+    echo "verify: podman-compose -f docker/$f build"
+    (cd "$repo/docker" && timeout 3600 podman-compose --podman-build-args "$cbuild" -f "$f" build) \
+      || fail "podman-compose -f docker/$f build"
   done
+  pm image inspect --format '{{json .Config.Healthcheck}}' localhost/sanrl:latest | grep -q /v1/health \
+    || fail "sanrl:latest has no HEALTHCHECK"
+  [ "$(pm image inspect --format '{{.Id}}' localhost/sanrl:latest)" = "$(pm image inspect --format '{{.Id}}' "$image")" ] \
+    && echo "verify: sanrl:latest (compose) is the image verified above" \
+    || echo "verify: sanrl:latest (compose) differs from $image (a layer was not taken from the cache)"
 fi
 
 step ""
