@@ -18,7 +18,10 @@
 #   --rm-images     also remove sanrl:verify, the build's cached layers and the base images
 #   --no-cache      rebuild every layer (base images are kept)
 #   --compose       also build the images of docker/compose.yaml and docker/compose.cluster.yaml
-#                   (podman-compose, or one build per service) and start compose.yaml with it
+#                   with podman-compose (it cannot start them: see below)
+#   --cluster       also start compose.cluster.yaml's shape in a podman pod: PostgreSQL 15 (a
+#                   local stand-in image from Debian's postgresql-15, as postgres:15 needs a
+#                   registry) and two replicas; a run trained on one is read on the other
 # Environment:
 #   SANRL_VERIFY_PORT      loopback port for the container (default 18080)
 #   SANRL_VERIFY_STORAGE   containers-storage driver, overlay or vfs (default: overlay if it
@@ -36,12 +39,13 @@ ca=${SANRL_VERIFY_CA-/etc/ssl/certs/ca-certificates.crt}
 image=localhost/sanrl:verify
 ctr=sanrl-verify
 vol=sanrl-verify
-rm_images=0 no_cache=0 compose=0
+rm_images=0 no_cache=0 compose=0 cluster=0
 for a in "$@"; do
   case $a in
     --rm-images) rm_images=1 ;;
     --no-cache) no_cache=1 ;;
     --compose) compose=1 ;;
+    --cluster) cluster=1 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d'; exit 0 ;;
     *) echo "verify: unknown option $a" >&2; exit 2 ;;
   esac
@@ -92,6 +96,9 @@ pm() { podman "${sd[@]}" "${pmx[@]}" "$@"; }
 ba() { buildah "${sd[@]}" "$@"; }
 
 cleanup() {
+  pm pod rm -f -t 5 sanrl-verify-cluster >/dev/null 2>&1 || true
+  pm volume rm -f sanrl-verify-pg >/dev/null 2>&1 || true
+  pm secret rm sanrl_db_password >/dev/null 2>&1 || true
   pm rm -f -t 5 "$ctr" >/dev/null 2>&1 || true
   pm volume rm -f "$vol" >/dev/null 2>&1 || true
   pm secret rm sanrl_token >/dev/null 2>&1 || true
@@ -253,6 +260,64 @@ uid=$(awk '/^Uid:/{print $2}' "/proc/$pid/status")
 [ "$(pm exec "$ctr" id -u)" = "$uid" ] || fail "podman exec id -u is not $uid"
 echo "verify: sanrld (pid $pid on the host) runs as uid $uid"
 pm top "$ctr" user pid comm 2>/dev/null || true
+
+# ---- the cluster: PostgreSQL and two replicas in a pod ----
+if [ "$cluster" = 1 ]; then
+  step "cluster: postgres + 2 replicas in a pod"
+  pgimg=localhost/sanrl-verify-postgres:15
+  if ! pm image exists "$pgimg"; then
+    pgdir=$(mktemp -d)
+    cat > "$pgdir/Containerfile" <<'PG'
+FROM debian:12-slim
+RUN apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends postgresql-15 \
+ && rm -rf /var/lib/apt/lists/* && install -d -o postgres -g postgres /var/lib/postgresql/data
+USER postgres
+ENV PGDATA=/var/lib/postgresql/data
+# What postgres:15 does with POSTGRES_USER/DB/PASSWORD_FILE: a first start makes the cluster.
+ENTRYPOINT ["/bin/sh", "-c", "b=/usr/lib/postgresql/15/bin; if [ ! -s \"$PGDATA/PG_VERSION\" ]; then $b/initdb -D \"$PGDATA\" -U sanrl --pwfile=/run/secrets/sanrl_db_password -A scram-sha-256 >/dev/null && echo 'CREATE DATABASE sanrl' | $b/postgres --single -D \"$PGDATA\" postgres >/dev/null; fi; exec $b/postgres -D \"$PGDATA\" -c listen_addresses=127.0.0.1 -c unix_socket_directories=/tmp"]
+PG
+    ba bud --isolation chroot --network host --format docker --layers -t "$pgimg" "$pgdir" >/dev/null
+    rm -rf "$pgdir"
+  fi
+  # The pod shares one network namespace, so each replica has its own loopback port.
+  head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' | pm secret create sanrl_db_password - >/dev/null
+  pm pod create --name sanrl-verify-cluster -p "127.0.0.1:$((port + 1)):8081" -p "127.0.0.1:$((port + 2)):8082" >/dev/null
+  pm run -d --pod sanrl-verify-cluster --name sanrl-verify-pg "${run_opts[@]}" -v sanrl-verify-pg:/var/lib/postgresql/data \
+    --secret sanrl_db_password,mode=0444 "$pgimg" >/dev/null
+  for i in $(seq 60); do
+    pm exec sanrl-verify-pg /usr/lib/postgresql/15/bin/pg_isready -q -h 127.0.0.1 -U sanrl -d sanrl && break
+    [ "$i" -lt 60 ] || fail "postgres not ready after 60 s"
+    sleep 1
+  done
+  for r in 1 2; do
+    pm run -d --pod sanrl-verify-cluster --name "sanrl-verify-r$r" "${run_opts[@]}" \
+      --secret sanrl_token,mode=0444 --secret sanrl_db_password,mode=0444 "$image" \
+      --db postgresql://sanrl@127.0.0.1:5432/sanrl --db-password-file /run/secrets/sanrl_db_password \
+      --listen "127.0.0.1:808$r" --replica "r$r" --advertise "http://127.0.0.1:808$r" >/dev/null
+  done
+  for r in 1 2; do
+    for i in $(seq 60); do
+      curl -fsS --max-time 2 "http://127.0.0.1:$((port + r))/v1/health/ready" >/dev/null 2>&1 && break
+      [ "$i" -lt 60 ] || fail "replica r$r not ready after 60 s"
+      sleep 1
+    done
+  done
+  url=http://127.0.0.1:$((port + 1))
+  agent=$(api POST /v1/agents '{"name":"verify-cluster","network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"},"seed":7}' | jq -r .id)
+  run=$(api POST "/v1/agents/$agent/runs" '{"mode":"train","episodes":50,"pace":"max"}' | jq -r .id)
+  url=http://127.0.0.1:$((port + 2))
+  status=
+  for _ in $(seq 120); do
+    status=$(api GET "/v1/agents/$agent/runs/$run" | jq -r .status) || true
+    [ "$status" = completed ] && break
+    sleep 0.5
+  done
+  [ "$status" = completed ] || fail "cluster: run $run not completed after 60 s ($status)"
+  got=$(episodes)
+  [ "$got" = "50	50" ] || fail "cluster: episodes on r2 (total, items): $got, not 50 50"
+  echo "verify: cluster: agent $agent trained through r1, its 50 episodes read on r2"
+  pm pod rm -f -t 10 sanrl-verify-cluster >/dev/null
+fi
 
 # ---- the compose files' services, built the same way ----
 # With Debian 12's podman-compose (1.0.3), given the same build options: it runs `podman build`
