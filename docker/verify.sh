@@ -91,8 +91,7 @@ fi
 sd=()
 [ "$SANRL_VERIFY_STORAGE" = overlay ] || sd=(--storage-driver "$SANRL_VERIFY_STORAGE")
 echo "verify: storage driver $SANRL_VERIFY_STORAGE"
-pmx=()  # podman-only global options (below)
-pm() { podman "${sd[@]}" "${pmx[@]}" "$@"; }
+pm() { podman "${sd[@]}" "$@"; }
 ba() { buildah "${sd[@]}" "$@"; }
 
 cleanup() {
@@ -103,7 +102,7 @@ cleanup() {
   pm volume rm -f "$vol" >/dev/null 2>&1 || true
   pm secret rm sanrl_token >/dev/null 2>&1 || true
 }
-trap 'rc=$?; [ $rc -eq 0 ] || { echo "verify: container log (last 40 lines):" >&2; pm logs --tail 40 "$ctr" >&2 2>/dev/null || true; }; cleanup; exit $rc' EXIT
+trap 'rc=$?; rm -f "${conf:-}"; [ $rc -eq 0 ] || { echo "verify: container log (last 40 lines):" >&2; pm logs --tail 40 "$ctr" >&2 2>/dev/null || true; }; cleanup; exit $rc' EXIT
 
 # ---- base images: debian:12 and debian:12-slim from Debian's archive ----
 # As the official images: variant minbase, bookworm + bookworm-updates + bookworm-security,
@@ -191,14 +190,19 @@ pm volume create "$vol" >/dev/null
 #   all controllers from cgroupv2"), runc does not;
 # - no systemd: podman logs that it cannot make the health check's timer, and the health check
 #   is run by `podman healthcheck run` below.
-run_opts=(--ulimit "nofile=$(ulimit -Hn):$(ulimit -Hn)")
+# The pod's infra container takes no --ulimit, so these go in a containers.conf of podman's
+# own (CONTAINERS_CONF), for every container it starts here.
 nproc=$(ulimit -Hu)
-[ "$nproc" = unlimited ] || run_opts+=(--ulimit "nproc=$((nproc < 4096 ? nproc : 4096)):$((nproc < 4096 ? nproc : 4096))")
+[ "$nproc" = unlimited ] || [ "$nproc" -gt 4096 ] && nproc=4096
+conf=$(mktemp --suffix=.conf)
+printf '[containers]\ndefault_ulimits = ["nofile=%s:%s", "nproc=%s:%s"]\n' \
+  "$(ulimit -Hn)" "$(ulimit -Hn)" "$nproc" "$nproc" > "$conf"
 if grep -q ' /sys/fs/cgroup/unified cgroup2 ' /proc/mounts; then
   command -v runc >/dev/null 2>&1 || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends runc
-  pmx+=(--runtime runc)
+  printf '[engine]\nruntime = "runc"\n' >> "$conf"
 fi
-pm run -d --name "$ctr" "${run_opts[@]}" -v "$vol:/var/lib/sanrl" -p "127.0.0.1:$port:8080" \
+export CONTAINERS_CONF=$conf
+pm run -d --name "$ctr" -v "$vol:/var/lib/sanrl" -p "127.0.0.1:$port:8080" \
   --secret sanrl_token,mode=0444 "$image" >/dev/null
 url=http://127.0.0.1:$port
 auth=(-H "Authorization: Bearer $token")
@@ -282,7 +286,7 @@ PG
   # The pod shares one network namespace, so each replica has its own loopback port.
   head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' | pm secret create sanrl_db_password - >/dev/null
   pm pod create --name sanrl-verify-cluster -p "127.0.0.1:$((port + 1)):8081" -p "127.0.0.1:$((port + 2)):8082" >/dev/null
-  pm run -d --pod sanrl-verify-cluster --name sanrl-verify-pg "${run_opts[@]}" -v sanrl-verify-pg:/var/lib/postgresql/data \
+  pm run -d --pod sanrl-verify-cluster --name sanrl-verify-pg -v sanrl-verify-pg:/var/lib/postgresql/data \
     --secret sanrl_db_password,mode=0444 "$pgimg" >/dev/null
   for i in $(seq 60); do
     pm exec sanrl-verify-pg /usr/lib/postgresql/15/bin/pg_isready -q -h 127.0.0.1 -U sanrl -d sanrl && break
@@ -290,7 +294,7 @@ PG
     sleep 1
   done
   for r in 1 2; do
-    pm run -d --pod sanrl-verify-cluster --name "sanrl-verify-r$r" "${run_opts[@]}" \
+    pm run -d --pod sanrl-verify-cluster --name "sanrl-verify-r$r" \
       --secret sanrl_token,mode=0444 --secret sanrl_db_password,mode=0444 "$image" \
       --db postgresql://sanrl@127.0.0.1:5432/sanrl --db-password-file /run/secrets/sanrl_db_password \
       --listen "127.0.0.1:808$r" --replica "r$r" --advertise "http://127.0.0.1:808$r" >/dev/null
