@@ -102,7 +102,7 @@ cleanup() {
   pm volume rm -f "$vol" >/dev/null 2>&1 || true
   pm secret rm sanrl_token >/dev/null 2>&1 || true
 }
-trap 'rc=$?; rm -f "${conf:-}"; [ $rc -eq 0 ] || { echo "verify: container log (last 40 lines):" >&2; pm logs --tail 40 "$ctr" >&2 2>/dev/null || true; }; cleanup; exit $rc' EXIT
+trap 'rc=$?; [ $rc -eq 0 ] || { echo "verify: container log (last 40 lines):" >&2; pm logs --tail 40 "$ctr" >&2 2>/dev/null || true; }; cleanup; rm -f "${conf:-}"; exit $rc' EXIT
 
 # ---- base images: debian:12 and debian:12-slim from Debian's archive ----
 # As the official images: variant minbase, bookworm + bookworm-updates + bookworm-security,
@@ -283,7 +283,9 @@ PG
     ba bud --isolation chroot --network host --format docker --layers -t "$pgimg" "$pgdir" >/dev/null
     rm -rf "$pgdir"
   fi
-  # The pod shares one network namespace, so each replica has its own loopback port.
+  # The pod shares one network namespace, so each replica has its own port; they listen on
+  # every address of the pod (its published ports reach its address, not its loopback), and
+  # are published on the host's loopback only. PostgreSQL listens on the pod's loopback.
   head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' | pm secret create sanrl_db_password - >/dev/null
   pm pod create --name sanrl-verify-cluster -p "127.0.0.1:$((port + 1)):8081" -p "127.0.0.1:$((port + 2)):8082" >/dev/null
   pm run -d --pod sanrl-verify-cluster --name sanrl-verify-pg -v sanrl-verify-pg:/var/lib/postgresql/data \
@@ -297,7 +299,7 @@ PG
     pm run -d --pod sanrl-verify-cluster --name "sanrl-verify-r$r" \
       --secret sanrl_token,mode=0444 --secret sanrl_db_password,mode=0444 "$image" \
       --db postgresql://sanrl@127.0.0.1:5432/sanrl --db-password-file /run/secrets/sanrl_db_password \
-      --listen "127.0.0.1:808$r" --replica "r$r" --advertise "http://127.0.0.1:808$r" >/dev/null
+      --listen "0.0.0.0:808$r" --replica "r$r" --advertise "http://127.0.0.1:808$r" >/dev/null
   done
   for r in 1 2; do
     for i in $(seq 60); do
