@@ -1,7 +1,9 @@
 # syntax=docker/dockerfile:1
 # sanrld in a container. Build from the repository root:
 #   docker build -f docker/Dockerfile -t sanrl .
-# or use docker/compose.yaml (docker compose -f docker/compose.yaml up -d).
+# or use docker/compose.yaml (docker compose -f docker/compose.yaml up -d). Behind a
+# TLS-inspecting proxy add --secret id=host_ca,src=/etc/ssl/certs/ca-certificates.crt (below).
+# Without Docker: bash docker/verify.sh (buildah and podman; it also runs and checks the image).
 
 # ---- build: the same dependency script as CI and the README, then a Release build ----
 # (the dashboard's bundle is built with npm here and embedded in sanrld)

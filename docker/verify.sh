@@ -11,7 +11,8 @@
 #   6. check that sanrld inside runs as a non-root uid
 #
 # Idempotent: tools are installed if missing, base images made only if absent, the image's
-# layers are cached (a second run rebuilds nothing). Containers and the volume it makes are
+# layers are cached (a second run with the same sources rebuilds nothing; after a change, the
+# compile step runs again with its ccache mount, about 20 s). Containers and the volume it makes are
 # removed at the end; images are kept unless --rm-images.
 #
 # Options:
@@ -185,7 +186,8 @@ pm volume create "$vol" >/dev/null
 # What podman needs when it is itself in a container (as these machines are):
 # - podman's default RLIMIT_NOFILE (1048576) is above the hard limit here, and raising it needs
 #   CAP_SYS_RESOURCE ("crun: setrlimit `RLIMIT_NOFILE`: Operation not permitted"): the
-#   container gets the limits it can have;
+#   container gets the limits it can have (RLIMIT_NPROC at its hard limit was refused too,
+#   "setrlimit `RLIMIT_NPROC`: Operation not permitted": 4096);
 # - crun refuses a hybrid cgroup v1/v2 host ("crun: cgroups in hybrid mode not supported, drop
 #   all controllers from cgroupv2"), runc does not;
 # - no systemd: podman logs that it cannot make the health check's timer, and the health check
@@ -358,7 +360,7 @@ if [ "$rm_images" = 1 ]; then
   cleanup
   pm secret rm sanrl_token >/dev/null 2>&1 || true
   pm rmi -f "$image" >/dev/null 2>&1 || true
-  pm rmi -f localhost/sanrl:latest >/dev/null 2>&1 || true
+  pm rmi -f localhost/sanrl:latest localhost/sanrl-verify-postgres:15 >/dev/null 2>&1 || true
   pm rmi -f docker.io/library/debian:12 docker.io/library/debian:12-slim >/dev/null 2>&1 || true
   pm image prune -f >/dev/null 2>&1 || true
   ba rm --all >/dev/null 2>&1 || true
