@@ -184,8 +184,13 @@ class Monitor:
         self.stalls = []
         next_rss = 0.0
         next_run = 0.0
+        next_second = 0.0
+        second_samples = []  # (t, RSS kiB) once a second: the baseline and the end are floors of 10 s
         while self.t() < a.seconds:
             now = self.t()
+            if now >= next_second:
+                next_second = now + 1.0
+                second_samples.append((now, self.rss_kib() or 0))
             if now >= next_rss:
                 r = self.sample()
                 next_rss += RSS_EVERY
@@ -196,16 +201,21 @@ class Monitor:
             if now >= next_run:
                 self.keep_training()
                 next_run = now + 1.0
-            if "rss_baseline" not in self.fig and now >= a.warmup:
-                self.fig["rss_baseline"] = [round(now, 1), self.rss_kib(), self.rss_parts()]
+            # The baseline: the lowest RSS of the 10 s after the warm-up, one sample a second.
+            # sanrld gives freed memory back every 10 s, so a single sample lands anywhere on that
+            # sawtooth (a megabyte, 5 %, under this load); its floor is what sanrld keeps.
+            if "rss_baseline" not in self.fig and now >= a.warmup + 10:
+                window = [r for t, r in second_samples if a.warmup <= t < a.warmup + 10]
+                self.fig["rss_baseline"] = [round(a.warmup, 1), min(window), self.rss_parts()]
             # One stalled client at a time, for the whole soak: when sanrld closes one, the
             # next connects (a leak per stalled client would show as RSS growing stall by stall).
             if self.stall is None or self.stall["closed_at_s"] is not None:
                 self.open_stalled()
             self.watch_stalled()
             time.sleep(0.25)
-        self.fig["rss_end"] = [round(self.t(), 1), self.rss_kib(), self.rss_parts()]
-        self.fig["rss_samples"].append(self.fig["rss_end"])
+        end_window = [r for t, r in second_samples if t >= self.t() - 10]
+        self.fig["rss_end"] = [round(self.t(), 1), min(end_window), self.rss_parts()]
+        self.fig["rss_samples"].append([round(self.t(), 1), self.rss_kib(), self.rss_parts()])
         if self.stall["closed_at_s"] is None:  # still open at the end: not judged
             self.stall["open_at_end"] = True
             self.stalled.close()

@@ -13,19 +13,23 @@
 #   - a max-pace train run of 20,000 episodes, started again whenever it ends;
 #   - from the warm-up on, one client that completes the WebSocket handshake and never reads.
 # sanrld's RSS is sampled every 10 s (every second while the stalled client is open). The
-# warm-up, the RSS baseline, is minute 1 (60 s) when MINUTES is 2 or more, else 30 s (the
-# 60-second run in the test suite): sanrld's heap still grows by a megabyte or two (5 to 10 %
-# of its ~20 MiB) over the first 20 to 30 s of this load, the first two stalled clients'
-# queues among it, and levels off after. The checks, each named when it fails (exit 1):
+# warm-up, where the RSS baseline starts, is minute 1 (60 s) when MINUTES is 2 or more, else
+# 40 s (the 60-second run in the test suite): sanrld's heap still grows by a megabyte or two
+# (5 to 10 % of its ~20 MiB) over the first 30 to 40 s of this load, as its caches fill (the
+# stream's kept frames, SQLite's page cache, the first stalled clients' queues), and levels
+# off after. The checks, each named when it fails (exit 1):
 #   errors        no request failed: every wrk response 2xx, no socket error or timeout, and
 #                 every request of the soak's own (runs, /metrics) answered;
-#   rss_growth    RSS at the end is under 5 % above the baseline;
+#   rss_growth    RSS at the end is under 5 % above the baseline, each the lowest of the samples,
+#                 one a second, of 10 s (after the warm-up; the last 10 s): sanrld gives freed
+#                 memory back to the system every 10 s, so a single sample lands anywhere on that
+#                 sawtooth, and its floor is what sanrld keeps (a leak raises it);
 #   stall_bound   sanrld closed the stalled client within the documented bound: 1.25 times
 #                 --stream-timeout (10 s; README "Watching: the stream") after its socket stopped
 #                 taking data (neither socket buffer changed for a second; `ss` on both ends),
 #                 plus 1 s for the 0.25 s polling;
 #   stall_rss     RSS while a client was stalled stayed under 5 % above RSS when it connected,
-#                 in the median of the stalled clients after the warm-up (each one's growth is
+#                 in the median of the stalled clients after the first 20 s (each one's growth is
 #                 the mean of its RSS samples, one a second while it is open: one sample of a
 #                 ~20 MiB daemon under this load moves by a megabyte either way, 5 %, while a
 #                 stalled client that cost memory would raise every one of them; the highest
@@ -71,7 +75,7 @@ if [ "$backend" = sqlite ]; then need+=(sqlite3); else need+=(psql); fi
 for c in "${need[@]}"; do command -v "$c" >/dev/null || { echo "soak.sh: $c is not installed (docker/install-deps.sh)" >&2; exit 2; }; done
 
 seconds=$(python3 -c "print(round($minutes * 60))")
-warmup=$(python3 -c "print(60 if $minutes >= 2 else 30)")
+warmup=$(python3 -c "print(60 if $minutes >= 2 else 40)")
 stream_timeout=10
 tmp=${BENCH_TMP:-$( [ -d /dev/shm ] && echo /dev/shm || echo /tmp )}
 dir=$(mktemp -d -p "$tmp" soak.XXXXXX)
@@ -167,7 +171,10 @@ for x in stalls:
     mean = x["rss_sum_kib"] / x["rss_samples"] if x.get("rss_samples") else x["rss_max_kib"]
     x["growth"] = 100 * (mean - x["rss_at_open_kib"]) / x["rss_at_open_kib"]
     x["growth_max"] = 100 * (x["rss_max_kib"] - x["rss_at_open_kib"]) / x["rss_at_open_kib"]
-judged = [x for x in stalls if x["opened_at_s"] >= f["rss_baseline"][0]]  # after the warm-up
+# Judged: the stalled clients that connected after the first 20 s (the first ones meet the
+# stream's queues and buffers still being made; 20 s, not the warm-up, so that the 60 s run
+# judges two or three).
+judged = [x for x in stalls if x["opened_at_s"] >= 20]
 mib = lambda k: None if k is None else round(k / 1024, 1)
 base, end = f.get("rss_baseline", [None, None, {}]), f.get("rss_end", [None, None, {}])
 growth = None if not base[1] or not end[1] else 100 * (end[1] - base[1]) / base[1]
@@ -230,7 +237,7 @@ print(f"RSS         {figures['rss_baseline_mib']} MiB at {base[0]} s, {figures['
 print(f"stalled     {len(f.get('stalls', []))} clients one after another, {len(stalls)} closed by sanrld, each "
       f"{figures['stalled_closed_after_s']} s after its socket stopped taking data (bound {bound} s; "
       f"at most {figures['stall_queued_max_bytes']} bytes in the socket buffers; closed by reason {f.get('metrics_closed')})")
-print(f"            RSS growth while stalled (the {len(judged)} after the warm-up): {figures['stall_rss_growth_pct']} %"
+print(f"            RSS growth while stalled (the {len(judged)} after the first 20 s): {figures['stall_rss_growth_pct']} %"
       + "".join(f"\n            #{x['n']}: at {x['opened_at_s']} s RSS {mib(x['rss_at_open_kib'])} MiB, max {mib(x['rss_max_kib'])} MiB"
                 for x in stalls[:3]))
 print(f"episodes    acknowledged {ack}, stored {stored_count}, distinct {stored_distinct} "
