@@ -87,7 +87,7 @@ target_link_libraries(bridge_tests PRIVATE sanrl::robot_bridge sanrl_test_suppor
 target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
                                                 SANRL_SIMBOT="$<TARGET_FILE:sanrl-simbot>")
 add_dependencies(bridge_tests sanrld sanrl-simbot)
-gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS "bridge;concurrency" FIXTURES_REQUIRED postgres
+gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS concurrency FIXTURES_REQUIRED postgres
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
 gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
 
