@@ -11,16 +11,15 @@
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
 #include "fuzz/fuzz.hpp"
-#include "sim/map.hpp"
+#include "fuzz/networks.hpp"
 
 namespace {
 
 const std::vector<std::shared_ptr<const sanrl::agent::SpreadingNetwork>>& networks() {
   static const auto all = [] {
     std::vector<std::shared_ptr<const sanrl::agent::SpreadingNetwork>> out;
-    for (const auto& name : sanrl::sim::builtin_network_names())
-      out.push_back(std::make_shared<const sanrl::agent::SpreadingNetwork>(
-          sanrl::agent::parse_network(sanrl::sim::builtin_network_json(name)).value()));
+    for (const auto& network : sanrl::fuzz::builtin_networks())
+      out.push_back(std::make_shared<const sanrl::agent::SpreadingNetwork>(network));
     return out;
   }();
   return all;

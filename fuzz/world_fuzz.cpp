@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fuzz/fuzz.hpp"
+#include "fuzz/networks.hpp"
 #include "sim/map.hpp"
 #include "sim/symbolic_world.hpp"
 
@@ -25,9 +26,7 @@ constexpr const char* k_door = R"({
 
 const std::vector<sanrl::agent::Network>& networks() {
   static const auto all = [] {
-    std::vector<sanrl::agent::Network> out;
-    for (const auto& name : sanrl::sim::builtin_network_names())
-      out.push_back(sanrl::agent::parse_network(sanrl::sim::builtin_network_json(name)).value());
+    auto out = sanrl::fuzz::builtin_networks();
     out.push_back(sanrl::agent::parse_network(k_door).value());
     return out;
   }();
