@@ -185,7 +185,14 @@ class Monitor:
         next_rss = 0.0
         next_run = 0.0
         next_second = 0.0
-        second_samples = []  # (t, RSS kiB) once a second: the baseline and the end are floors of 10 s
+        second_samples = []  # (t, RSS kiB) once a second: the baseline and the end are floors of a window
+        # The window: a minute when the soak is 3 minutes or longer, else 10 s. One trim's floor
+        # still moves by a megabyte with what the 100 clients' queues hold at that moment: over
+        # 30 minutes the floor of each minute stayed between 19.9 and 21.0 MiB with no trend,
+        # while one of 10 s ranged wider; six trims in a minute take the noise out, not a leak,
+        # which raises every sample.
+        window_s = 60.0 if a.seconds >= a.warmup + 120 else 10.0
+        self.fig["rss_window_s"] = window_s
         while self.t() < a.seconds:
             now = self.t()
             if now >= next_second:
@@ -201,11 +208,11 @@ class Monitor:
             if now >= next_run:
                 self.keep_training()
                 next_run = now + 1.0
-            # The baseline: the lowest RSS of the 10 s after the warm-up, one sample a second.
+            # The baseline: the lowest RSS of the window after the warm-up, one sample a second.
             # sanrld gives freed memory back every 10 s, so a single sample lands anywhere on that
             # sawtooth (a megabyte, 5 %, under this load); its floor is what sanrld keeps.
-            if "rss_baseline" not in self.fig and now >= a.warmup + 10:
-                window = [r for t, r in second_samples if a.warmup <= t < a.warmup + 10]
+            if "rss_baseline" not in self.fig and now >= a.warmup + window_s:
+                window = [r for t, r in second_samples if a.warmup <= t < a.warmup + window_s]
                 self.fig["rss_baseline"] = [round(a.warmup, 1), min(window), self.rss_parts()]
             # One stalled client at a time, for the whole soak: when sanrld closes one, the
             # next connects (a leak per stalled client would show as RSS growing stall by stall).
@@ -213,7 +220,12 @@ class Monitor:
                 self.open_stalled()
             self.watch_stalled()
             time.sleep(0.25)
-        end_window = [r for t, r in second_samples if t >= self.t() - 10]
+        end_window = [r for t, r in second_samples if t >= self.t() - window_s]
+        # Reported, not checked: the floor of each minute's samples, to tell a trend from the noise.
+        floors = {}
+        for t, r in second_samples:
+            floors[int(t // 60)] = min(r, floors.get(int(t // 60), r))
+        self.fig["rss_floor_by_minute_mib"] = [round(floors[m] / 1024, 2) for m in sorted(floors)]
         self.fig["rss_end"] = [round(self.t(), 1), min(end_window), self.rss_parts()]
         self.fig["rss_samples"].append([round(self.t(), 1), self.rss_kib(), self.rss_parts()])
         if self.stall["closed_at_s"] is None:  # still open at the end: not judged

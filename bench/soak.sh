@@ -21,9 +21,12 @@
 #   errors        no request failed: every wrk response 2xx, no socket error or timeout, and
 #                 every request of the soak's own (runs, /metrics) answered;
 #   rss_growth    RSS at the end is under 5 % above the baseline, each the lowest of the samples,
-#                 one a second, of 10 s (after the warm-up; the last 10 s): sanrld gives freed
-#                 memory back to the system every 10 s, so a single sample lands anywhere on that
-#                 sawtooth, and its floor is what sanrld keeps (a leak raises it);
+#                 one a second, of a window: the minute after the warm-up and the last minute
+#                 when MINUTES is 3 or more, else 10 s each. sanrld gives freed memory back to
+#                 the system every 10 s, so a single sample lands anywhere on that sawtooth, and
+#                 its floor is what sanrld keeps (a leak raises it); the floor of one trim still
+#                 moves by ~1 MiB with what the clients' queues hold then, six do not (30 min:
+#                 each minute's floor 19.9 to 21.0 MiB, no trend; rss_floor_by_minute_mib);
 #   stall_bound   sanrld closed the stalled client within the documented bound: 1.25 times
 #                 --stream-timeout (10 s; README "Watching: the stream") after its socket stopped
 #                 taking data (neither socket buffer changed for a second; `ss` on both ends),
@@ -207,10 +210,12 @@ figures = {
     "stream_frames_per_s": ws.get("frames_per_s"), "stream_closed_by_server": ws.get("closed_count"),
     "stream_connect_failures": ws.get("connect_failures"),
     "rss_baseline_mib": mib(base[1]), "rss_baseline_at_s": base[0], "rss_end_mib": mib(end[1]),
+    "rss_window_s": f.get("rss_window_s"),
     "rss_max_mib": mib(max((x[1] for x in f["rss_samples"] if x[1]), default=None)),
     "rss_anon_baseline_mib": mib(base[2].get("anon")), "rss_anon_end_mib": mib(end[2].get("anon")),
     "rss_file_baseline_mib": mib(base[2].get("file")), "rss_file_end_mib": mib(end[2].get("file")),
     "rss_growth_pct": None if growth is None else round(growth, 2),
+    "rss_floor_by_minute_mib": f.get("rss_floor_by_minute_mib"),
     "stalled_clients": len(f.get("stalls", [])), "stalled_closed": len(stalls),
     "stalled_closed_after_s": [round(x["after"], 2) for x in stalls],
     "stall_closed_after_max_s": None if closed_after is None else round(closed_after, 2), "stall_bound_s": bound,
@@ -234,6 +239,7 @@ print(f"streams     {figures['stream_frames']} frames ({figures['stream_frames_p
 print(f"RSS         {figures['rss_baseline_mib']} MiB at {base[0]} s, {figures['rss_end_mib']} MiB at the end "
       f"({figures['rss_growth_pct']:+} %), max {figures['rss_max_mib']} MiB; anon {figures['rss_anon_baseline_mib']} -> "
       f"{figures['rss_anon_end_mib']}, file {figures['rss_file_baseline_mib']} -> {figures['rss_file_end_mib']}" if growth is not None else "RSS         no samples")
+print(f"            floor of each minute (MiB): {figures['rss_floor_by_minute_mib']}")
 print(f"stalled     {len(f.get('stalls', []))} clients one after another, {len(stalls)} closed by sanrld, each "
       f"{figures['stalled_closed_after_s']} s after its socket stopped taking data (bound {bound} s; "
       f"at most {figures['stall_queued_max_bytes']} bytes in the socket buffers; closed by reason {f.get('metrics_closed')})")

@@ -148,7 +148,8 @@ int run_daemon(const std::vector<std::string>& args) {
   desc.add_options()("help,h", "print this help")("version", "print the version")(
       "listen", po::value(&c.listen)->default_value(c.listen), "address and port; port 0 picks a free one")(
       "db", po::value(&c.db)->default_value(c.db),
-      "SQLite database file (created if missing), or a PostgreSQL database: postgresql://USER@HOST:PORT/DBNAME")(
+      "SQLite database file (created if missing; :memory: keeps nothing), or a PostgreSQL database: "
+      "postgresql://USER@HOST:PORT/DBNAME")(
       "db-password-file", po::value(&c.db_password_file),
       "file holding the PostgreSQL password (else PGPASSWORD or ~/.pgpass; never in --db, which ps shows)")(
       "replica", po::value(&c.replica),
@@ -176,10 +177,15 @@ int run_daemon(const std::vector<std::string>& args) {
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
   try {
     po::variables_map vm;
-    po::store(po::command_line_parser(args).options(desc).style(po::command_line_style::unix_style ^
-                                                                po::command_line_style::allow_guessing)
-                  .run(),
-              vm);
+    const auto parsed = po::command_line_parser(args)
+                            .options(desc)
+                            .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
+                            .run();
+    // A bare word is a typo (`sanrld my.db` for `--db my.db`): refused, not dropped, or the
+    // daemon would start on the defaults.
+    for (const auto& word : po::collect_unrecognized(parsed.options, po::include_positional))
+      throw UsageError("unexpected argument \"" + word + "\" (flags are --name VALUE; see 'sanrld --help')");
+    po::store(parsed, vm);
     if (vm.count("help")) {
       std::cout << k_usage << "\n" << desc;
       return 0;
@@ -206,6 +212,8 @@ int run_daemon(const std::vector<std::string>& args) {
     if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
     if (c.synchronous != "normal" && c.synchronous != "full") throw UsageError("--synchronous: expected normal or full");
     const auto endpoint = parse_listen(c.listen);
+    // An empty --db (an unset variable) would be SQLite's throw-away database: refused.
+    if (c.db.empty()) throw UsageError("--db: empty path (a file, :memory:, or postgresql://...)");
     std::optional<std::string> token;
     if (!c.token_file.empty()) token = read_secret(c.token_file, "--token-file");
     std::string db_password;
@@ -271,7 +279,10 @@ int run_daemon(const std::vector<std::string>& args) {
       throw UsageError(std::string("--db: ") + e.what());
     } catch (const storage::StoreUnavailable& e) {
       throw UsageError(std::string("--db: ") + e.what());
+    } catch (const std::runtime_error& e) {  // SQLite: not a database, a directory, no permission
+      throw UsageError(std::string("--db: ") + e.what());
     }
+    if (c.db == ":memory:") log_warn("--db :memory: keeps nothing: every agent and episode is gone when sanrld stops");
     api::Metrics metrics;
     const auto threads_n = static_cast<unsigned>(c.threads);
     WorkerPool workers(threads_n);
@@ -296,7 +307,12 @@ int run_daemon(const std::vector<std::string>& args) {
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
     // Bound before the agents are loaded (it accepts once they are): the port is known, and
     // among replicas the URL the others reach this one at.
-    auto server = std::make_shared<listener>(ioc, endpoint, context);
+    std::shared_ptr<listener> server;
+    try {
+      server = std::make_shared<listener>(ioc, endpoint, context);
+    } catch (const boost::system::system_error& e) {  // in use, or an address not on this host
+      throw UsageError("--listen: cannot listen on " + c.listen + ": " + e.code().message());
+    }
     const auto bound = server->local_endpoint();
     if (auto* cluster = store->cluster()) {
       if (c.advertise.empty()) {

@@ -248,8 +248,12 @@ std::vector<std::string> SymbolicWorld::reward_literals() const {
 }
 
 std::size_t SymbolicWorld::ticks_for(double seconds) const {
-  // A duration is whole ticks, at least one; the 1e-9 keeps 2.0 / 0.5 at 4, not 5.
-  return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(seconds / domain_.tick - 1e-9)));
+  // A duration is whole ticks, at least one; the 1e-9 keeps 2.0 / 0.5 at 4, not 5. One longer
+  // than any horizon (at most 10,000,000 ticks) is held at 1e15 ticks, a module that never
+  // completes: past 2^64 the conversion would be undefined (x86 gives 0, one tick).
+  const double ticks = std::ceil(seconds / domain_.tick - 1e-9);
+  if (!(ticks < 1e15)) return static_cast<std::size_t>(1e15);
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::max(ticks, 0.0)));
 }
 
 double SymbolicWorld::time() const { return static_cast<double>(ticks_) * domain_.tick; }

@@ -569,6 +569,27 @@ TEST(Daemon, CommandLine) {
   const auto sync = sanrl::test::run_process({SANRLD, "--synchronous", "sometimes"});
   EXPECT_EQ(sync.exit_code, 2);
   EXPECT_NE(sync.err.find("--synchronous: expected normal or full"), std::string::npos) << sync.err;
+  // An empty --db (an unset variable) and a bare word (`sanrld my.db`) would start on a database
+  // nobody meant; a port in use and a database that cannot be opened name their flag.
+  const auto empty_db = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:0", "--db", ""});
+  EXPECT_EQ(empty_db.exit_code, 2);
+  EXPECT_NE(empty_db.err.find("--db: empty path"), std::string::npos) << empty_db.err;
+  const auto word = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:0", "--db", ":memory:", "my.db"});
+  EXPECT_EQ(word.exit_code, 2);
+  EXPECT_NE(word.err.find("unexpected argument \"my.db\""), std::string::npos) << word.err;
+  {
+    TempDir dir;
+    const auto directory = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:0", "--db", dir.path()});
+    EXPECT_EQ(directory.exit_code, 2);
+    EXPECT_NE(directory.err.find("--db: cannot open database"), std::string::npos) << directory.err;
+    Daemon holder(dir.path() + "/sanrl.db");
+    const auto in_use = sanrl::test::run_process(
+        {SANRLD, "--listen", "127.0.0.1:" + std::to_string(holder.port()), "--db", dir.path() + "/other.db"});
+    EXPECT_EQ(in_use.exit_code, 2);
+    EXPECT_NE(in_use.err.find("--listen: cannot listen on 127.0.0.1:" + std::to_string(holder.port()) + ": "),
+              std::string::npos)
+        << in_use.err;
+  }
   for (const char* n : {"0", "257", "-1", "-4294967295"}) {  // the last wraps to 1 if read unsigned
     const auto threads = sanrl::test::run_process({SANRLD, "--listen", "127.0.0.1:0", "--db", ":memory:", "--threads", n});
     EXPECT_EQ(threads.exit_code, 2) << n;

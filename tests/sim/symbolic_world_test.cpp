@@ -79,6 +79,21 @@ TEST(SymbolicWorld, AModuleTakesItsDurationThenItsAddListHolds) {
   EXPECT_EQ(w.outcome(), "horizon");
 }
 
+// A duration past any horizon never completes, however large: not one tick (a double past 2^64
+// converted to a tick count was undefined, and gave 0 on x86).
+TEST(SymbolicWorld, AModuleLongerThanTheHorizonNeverCompletes) {
+  for (const double duration : {100.0, 4.7e18, 9.3e18, 1e300}) {
+    auto doc = door_world();
+    doc["modules"][0]["duration"] = duration;
+    auto w = world_of(doc);
+    w.reset(1);
+    w.start(k_walk);
+    EXPECT_EQ(run_until_halted(w), 20) << duration << ": the 10 s horizon at 0.5 s a tick";
+    EXPECT_FALSE(w.condition(k_at_door)) << duration;
+    EXPECT_EQ(w.outcome(), "horizon") << duration;
+  }
+}
+
 TEST(SymbolicWorld, StartingTheRunningModuleAgainContinuesIt) {
   auto w = world_of(door_world());
   w.reset(1);
