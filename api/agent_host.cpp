@@ -596,7 +596,13 @@ Expected<AgentHost::json> AgentHost::policy(std::int64_t id) {
   auto probe = agent::make_learner(h->kind, h->net, h->params, 0);
   load_values(*probe, store_.q_values(id));
   (void)probe->set_priorities(h->learner->priorities());
-  return policy_json(*probe);
+  // Asked between states: a shutdown does not wait for a large network's every state.
+  auto policy = policy_json(*probe, [this] {
+    std::lock_guard lock(mutex_);
+    return stopping_;
+  });
+  if (!policy) return unavailable("the daemon is shutting down");
+  return std::move(*policy);
 }
 
 }  // namespace sanrl::api

@@ -868,6 +868,10 @@ paths:
         stored Q-table. `module` is null when the SAN agent has no executable module in that
         state (the Q-learning baseline always names one). Exact ties are broken by an RNG of
         fixed seed, so the answer is reproducible.
+
+        Its work is a decision in every state, so it grows with the network (seconds for
+        thousands of modules): the daemon works it out off its network threads, which go on
+        answering every other request meanwhile, at most 16 at a time (then 503, busy).
       security: []
       responses:
         '200':
@@ -891,6 +895,23 @@ paths:
                     module: Hide
         '404':
           $ref: '#/components/responses/NotFound'
+        '503':
+          description: |
+            16 policies are being worked out already (busy, with Retry-After), or the daemon is
+            shutting down (it stops working out a policy between two states).
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before trying again (when busy).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: unavailable
+                  message: "busy: 16 policies are being worked out; try again shortly"
   /v1/agents/{id}/stream:
     parameters:
       - $ref: '#/components/parameters/AgentId'

@@ -396,6 +396,16 @@ Response handle_request(const Request& req, AgentHost& host, Metrics& metrics, c
   return resp;
 }
 
+bool is_computed(const Request& req) {
+  if (req.method != "GET") return false;
+  std::string_view path(req.target);
+  path = path.substr(0, path.find('?'));
+  constexpr std::string_view prefix = "/v1/agents/", suffix = "/policy";
+  if (!path.starts_with(prefix) || !path.ends_with(suffix) || path.size() <= prefix.size() + suffix.size()) return false;
+  const auto id = path.substr(prefix.size(), path.size() - prefix.size() - suffix.size());
+  return id.find('/') == std::string_view::npos;
+}
+
 std::variant<StreamTarget, Response> stream_target(const std::string& target, AgentHost& host) {
   auto parsed = boost::urls::parse_origin_form(target);
   if (!parsed) return error_response(error(400, "bad_request", "the request target is not a valid path"));

@@ -52,6 +52,12 @@ inline constexpr std::size_t k_max_body = 1 << 20;  // 1 MiB
 
 Response handle_request(const Request& request, AgentHost& host, Metrics& metrics, const RouterOptions& options);
 
+// Whether a request's work grows with its agent's network rather than with the request: GET
+// /v1/agents/{id}/policy makes a decision in every state, up to 1,000 spreading cycles each. The
+// server runs these off its network threads, so that a large network cannot hold up health
+// probes, streams and every other request.
+[[nodiscard]] bool is_computed(const Request& request);
+
 // The agent a WebSocket upgrade to /v1/agents/{id}/stream is for, and what the client asked
 // for in its query (types, tick_hz, decision_hz, episode_hz); an error response naming the
 // parameter when the target is not such a stream.

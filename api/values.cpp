@@ -140,7 +140,7 @@ json q_table_json(std::string_view learner_name, const agent::Learner& learner,
               {"priorities", priorities_json(network, w)}, {"entries", entries}};
 }
 
-json policy_json(const agent::Learner& learner) {
+std::optional<json> policy_json(const agent::Learner& learner, const std::function<bool()>& stop) {
   const auto& network = learner.network();
   std::vector<agent::State> states;
   const auto n = network.conditions.size();
@@ -157,6 +157,7 @@ json policy_json(const agent::Learner& learner) {
   }
   json items = json::array();
   for (const auto& s : states) {
+    if (stop && stop()) return std::nullopt;
     const auto choice = learner.greedy_choice(s);
     items.push_back({{"state", state_json(network, s)}, {"module", choice ? json(network.modules[*choice].name) : json(nullptr)}});
   }

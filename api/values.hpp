@@ -3,6 +3,8 @@
 // (state, module, goal, value), where goal is "" for Q itself, a goal's name for a per-goal
 // value Q_g, "@visits" for the pair's update count and "@moment:<g>:<h>" for
 // san-rl-consistent's second moments ('@' is in no goal's name).
+#include <functional>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -27,6 +29,9 @@ void load_values(agent::Learner& learner, const std::vector<storage::QValueRecor
 
 // GET /v1/agents/{id}/policy: the greedy choice in every state (or, with more than ten
 // conditions, in every state the values know), of a learner loaded from the store.
-[[nodiscard]] nlohmann::json policy_json(const agent::Learner& learner);
+// `stop` is asked between states (each state is a whole decision, up to 1,000 spreading
+// cycles): nullopt when it said stop.
+[[nodiscard]] std::optional<nlohmann::json> policy_json(const agent::Learner& learner,
+                                                        const std::function<bool()>& stop = {});
 
 }  // namespace sanrl::api

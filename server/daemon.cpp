@@ -303,8 +303,9 @@ int run_daemon(const std::vector<std::string>& args) {
                                                                                                      : LogLevel::info,
           line);
     });
+    ComputePool compute(threads_n);
     ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
-                          std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000))};
+                          std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000)), &compute};
     // Bound before the agents are loaded (it accepts once they are): the port is known, and
     // among replicas the URL the others reach this one at.
     std::shared_ptr<listener> server;
@@ -378,7 +379,9 @@ int run_daemon(const std::vector<std::string>& args) {
         // Each stream client gets what it is owed (its run's last frame) and a close frame,
         // for at most 3 s; then the network threads end.
         streams->close_all();
-        for (int i = 0; i < 300 && streams->clients() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        // So do the requests being worked out on the compute pool: a 503 each.
+        for (int i = 0; i < 300 && (streams->clients() > 0 || compute.taken() > 0); ++i)
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
         ioc.stop();
       });
     });
@@ -389,6 +392,7 @@ int run_daemon(const std::vector<std::string>& args) {
     for (auto& t : threads) t.join();
     if (stopper.joinable()) stopper.join();
     workers.join();
+    compute.join();  // each one taken sees the host stopping and answers 503 between two states
     stopped_log.clean = true;
     return 0;
   } catch (const UsageError& e) {

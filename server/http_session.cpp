@@ -76,6 +76,25 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
   request.authorization = std::string(req[http::field::authorization]);
   request.if_none_match = std::string(req[http::field::if_none_match]);
   request.body = std::move(req.body());
+  if (context_.compute != nullptr && api::is_computed(request)) {
+    // Worked out on the compute pool; the answer is sent from this session's strand. No read is
+    // pending meanwhile, so the next request on the connection waits for this answer.
+    const bool keep_alive = req.keep_alive();
+    if (auto ticket = context_.compute->take()) {
+      context_.compute->post([self = shared_from_this(), request = std::move(request), keep_alive, ticket] {
+        auto response = api::handle_request(request, self->context_.host, self->context_.metrics, self->context_.options);
+        net::post(self->stream_.get_executor(), [self, keep_alive, ticket, response = std::move(response)]() mutable {
+          self->computing_ = ticket;  // let go once written (on_write)
+          self->send(std::move(response), keep_alive);
+        });
+      });
+    } else {
+      auto busy = error(503, "unavailable", "busy: 16 policies are being worked out; try again shortly");
+      busy.headers["Retry-After"] = "1";
+      send(std::move(busy), keep_alive);
+    }
+    return;
+  }
   send(api::handle_request(request, context_.host, context_.metrics, context_.options), req.keep_alive(),
        req.method() == http::verb::head);
 }
@@ -101,6 +120,7 @@ void http_session::send(api::Response r, bool keep_alive, bool head) {
 }
 
 void http_session::on_write(bool keep_alive, beast::error_code ec, std::size_t) {
+  computing_.reset();
   if (ec) return;
   if (!keep_alive) return do_close();
   do_read();

@@ -8,6 +8,7 @@
 
 #include "api/metrics.hpp"
 #include "api/router.hpp"
+#include "server/compute_pool.hpp"
 #include "server/net.hpp"
 
 namespace sanrl::server {
@@ -20,6 +21,7 @@ struct ServerContext {
   api::RouterOptions options;
   std::shared_ptr<shared_state> streams;
   std::chrono::milliseconds request_timeout{10000};  // the whole request must arrive within it
+  ComputePool* compute = nullptr;  // where api::is_computed requests run (none: on the network thread)
 };
 
 class http_session : public std::enable_shared_from_this<http_session> {
@@ -45,6 +47,7 @@ class http_session : public std::enable_shared_from_this<http_session> {
   ServerContext& context_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> response_;
+  std::shared_ptr<ComputePool::Ticket> computing_;  // the computed answer being written
 };
 
 }  // namespace sanrl::server

@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -553,6 +554,79 @@ TEST(Daemon, RunAtPaceMaxEndsWithItsLastTick) {
   ASSERT_GE(end.duration, 0) << "the last episode was never seen\n" << end.short_of;
   EXPECT_NEAR(end.last_tick, end.duration, 1e-9) << "the run's last tick was never sent\n" << end.short_of;
   EXPECT_EQ(wait_run(d, id, run.json()["id"].get<std::int64_t>())["status"], "completed");
+}
+
+// A valid network of many modules over ten conditions (1,024 states), each needing two of them
+// and adding or taking away others: its policy takes a decision of many cycles in every state,
+// tens of seconds in all.
+json large_network(int modules) {
+  std::uint64_t x = 88172645463325252ULL;  // xorshift64, so the network is the same everywhere
+  const auto next = [&](std::uint64_t n) {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    return x % n;
+  };
+  const auto literal = [](bool negated, std::uint64_t c) {
+    std::string text = negated ? "!" : "";
+    return text.append("C").append(std::to_string(c));
+  };
+  json conditions = json::array(), goals = json::array(), list = json::array();
+  for (std::uint64_t c = 0; c < 10; ++c) {
+    conditions.push_back(literal(false, c));
+    goals.push_back({{"name", std::string("g").append(std::to_string(c))}, {"literal", literal(false, c)}});
+  }
+  for (int m = 0; m < modules; ++m) {
+    const auto a = next(10), b = (a + 1 + next(9)) % 10;
+    auto c = next(10);
+    while (c == a) c = next(10);
+    const bool neg_a = next(2) != 0, neg_b = next(2) != 0;
+    list.push_back({{"name", std::string("M").append(std::to_string(m))},
+                    {"pre", {literal(neg_a, a), literal(neg_b, b)}},
+                    {"add", {literal(false, c), literal(!neg_a, a)}}});  // achieves one, undoes the other
+  }
+  return {{"name", "large"}, {"conditions", conditions}, {"modules", list}, {"goals", goals}};
+}
+
+// GET /policy's work grows with the network, not the request: it is worked out off the network
+// threads, so that health probes and every other request are answered meanwhile (before, two
+// such requests held both network threads and /v1/health timed out), and a shutdown asks it to
+// stop between two states instead of waiting for it.
+TEST(Daemon, ALargeNetworksPolicyHoldsUpNoOtherRequestAndNoShutdown) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--threads", "2"});
+  const auto made = d.post("/v1/networks", large_network(2000));
+  ASSERT_EQ(made.status, 201) << made.body;
+  const auto id = create_agent(d, {{"name", "large"}, {"network", "large"}, {"learner", "san-rl"},
+                                   {"world", {{"kind", "symbolic"}, {"name", "large"}, {"horizon", 60}}}});
+  const auto policy = "/v1/agents/" + std::to_string(id) + "/policy";
+  // 17 at once: 16 are taken (two worked out, the rest waiting), the 17th is answered busy.
+  std::vector<std::future<sanrl::test::HttpResult>> asked;
+  for (int i = 0; i < 17; ++i) asked.push_back(std::async(std::launch::async, [&] { return d.get(policy); }));
+  std::optional<sanrl::test::HttpResult> busy;
+  ASSERT_TRUE(eventually([&] {
+    for (auto& f : asked)
+      if (f.valid() && f.wait_for(0s) == std::future_status::ready) busy = f.get();
+    return busy.has_value();
+  }, 60s)) << "no answer came back";
+  EXPECT_EQ(busy->status, 503) << busy->body.substr(0, 200);
+  EXPECT_NE(busy->body.find("busy"), std::string::npos) << busy->body.substr(0, 200);
+  EXPECT_EQ(busy->headers["Retry-After"], "1");
+  // Meanwhile the network threads answer everything else.
+  for (const auto* target : {"/v1/health/live", "/v1/health", "/v1/agents"}) {
+    EXPECT_EQ(d.get(target).status, 200) << target;
+  }
+  int waiting = 0;
+  for (auto& f : asked) waiting += f.valid() && f.wait_for(0s) == std::future_status::timeout;
+  EXPECT_EQ(waiting, 16) << "a policy was done before the other requests";
+  d.signal(SIGTERM);
+  for (auto& f : asked) {
+    if (!f.valid()) continue;
+    const auto r = f.get();
+    EXPECT_EQ(r.status, 503) << r.body.substr(0, 200);
+    EXPECT_NE(r.body.find("shutting down"), std::string::npos) << r.body.substr(0, 200);
+  }
+  EXPECT_EQ(d.wait(30s), 0) << d.log();
 }
 
 TEST(Daemon, CommandLine) {

@@ -389,7 +389,7 @@ EXPECTED = {
     "/v1/agents/{id}/runs/{run}": {"get": {"200", "404"}, "delete": {"202", "401", "404"}},
     "/v1/agents/{id}/episodes": {"get": {"200", "400", "404"}},
     "/v1/agents/{id}/qtable": {"get": {"200", "404"}},
-    "/v1/agents/{id}/policy": {"get": {"200", "404"}},
+    "/v1/agents/{id}/policy": {"get": {"200", "404", "503"}},
     "/v1/agents/{id}/stream": {"get": {"101", "400", "404", "426"}},
     "/metrics": {"get": {"200"}},
 }

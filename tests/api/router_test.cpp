@@ -161,6 +161,24 @@ json body(const api::Response& r) { return json::parse(r.body); }
 
 std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
 
+// The requests the server works out off its network threads: a policy, and nothing else.
+TEST(RouterComputed, OnlyGetOfAnAgentsPolicyIsComputed) {
+  const auto computed = [](const char* method, const char* target) {
+    sanrl::api::Request r;
+    r.method = method;
+    r.target = target;
+    return sanrl::api::is_computed(r);
+  };
+  EXPECT_TRUE(computed("GET", "/v1/agents/3/policy"));
+  EXPECT_TRUE(computed("GET", "/v1/agents/x/policy?a=1"));  // the router answers it (404, 400) there
+  EXPECT_FALSE(computed("PUT", "/v1/agents/3/policy"));
+  EXPECT_FALSE(computed("GET", "/v1/agents//policy"));
+  EXPECT_FALSE(computed("GET", "/v1/agents/3/policyx"));
+  EXPECT_FALSE(computed("GET", "/v1/agents/3/x/policy"));
+  EXPECT_FALSE(computed("GET", "/v1/agents/3/qtable"));
+  EXPECT_FALSE(computed("GET", "/v1/health"));
+}
+
 TEST_F(Router, HealthSaysOkWithTheVersionAndOnlyAnswersGet) {
   const auto r = get("/v1/health");
   ASSERT_EQ(r.status, 200) << r.body;
