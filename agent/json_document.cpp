@@ -24,7 +24,14 @@ class PathTrackingBuilder final : public nlohmann::json_sax<json> {
 
   bool start_object(std::size_t) override { return open(json::object()); }
   bool key(string_t& k) override {
-    frames_.back().key = k;
+    auto& f = frames_.back();
+    f.key = k;
+    // JSON allows a key twice and nlohmann keeps the last: refused, since the writer meant one
+    // of them and a later check would name the wrong place.
+    if (f.container->contains(k)) {
+      error = Error{path(), "duplicate key " + json(k).dump(-1, ' ', false, json::error_handler_t::replace)};
+      return false;
+    }
     return true;
   }
   bool end_object() override { return close(); }
@@ -83,8 +90,14 @@ class PathTrackingBuilder final : public nlohmann::json_sax<json> {
       }
     }
     frames_.push_back({slot, {}});
+    // Deeper than any document of ours: refused before its path (every level in it) grows large.
+    if (frames_.size() > k_max_depth) {
+      error = Error{"", "nested deeper than " + std::to_string(k_max_depth) + " levels"};
+      return false;
+    }
     return true;
   }
+  static constexpr std::size_t k_max_depth = 256;
   bool close() {
     frames_.pop_back();
     return true;

@@ -31,7 +31,7 @@ class Checker : public JsonChecker {
     if (!string(j, path)) return false;
     if (!is_valid_name(j.get_ref<const std::string&>()))
       return fail(path, "invalid " + std::string(what) + " name " + quote(j.get_ref<const std::string&>()) +
-                            " (use letters, digits, '_', '-' or '.')");
+                            " (use letters, digits, '_', '-' or '.', not only dots)");
     return true;
   }
 };
@@ -102,6 +102,8 @@ bool read_params(Checker& check, const json& j, SpreadingParams& p) {
 
 bool is_valid_name(std::string_view name) {
   if (name.empty() || name.size() > 128) return false;
+  // "." and ".." would be dot segments in a URL (/v1/networks/..), which clients remove.
+  if (name.find_first_not_of('.') == std::string_view::npos) return false;
   return std::all_of(name.begin(), name.end(), [](char c) {
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
            c == '.';
@@ -332,6 +334,7 @@ Result<State> parse_state(const Network& net, std::string_view literals) {
 Result<std::vector<double>> parse_priorities(const Network& net, std::string_view text) {
   auto w = net.default_priorities();
   if (trim(text).empty()) return w;
+  std::vector<bool> given(w.size(), false);
   for (auto raw : split(text, ',')) {
     const auto item = trim(raw);
     const auto eq = item.find('=');
@@ -340,6 +343,8 @@ Result<std::vector<double>> parse_priorities(const Network& net, std::string_vie
     const auto value_text = trim(item.substr(eq + 1));
     auto g = net.find_goal(name);
     if (!g) return Error{"", "unknown goal " + quote(name)};
+    if (given[*g]) return Error{std::string(name), "given twice"};  // which one was meant?
+    given[*g] = true;
     double value = 0;
     const auto* first = value_text.data();
     const auto* last = first + value_text.size();

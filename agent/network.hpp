@@ -71,7 +71,8 @@ Result<Network> network_from_json(const nlohmann::json& document);
 // The network in its file format (completed lists written out, all params explicit).
 nlohmann::json to_json(const Network& network);
 
-// A name a user can type on the command line: non-empty, no separators, no leading '!'.
+// A name a user can type on the command line: non-empty, no separators, no leading '!', not
+// only dots (a URL path segment).
 bool is_valid_name(std::string_view name);
 
 // Parses "Enemy,!AtTarget": the listed conditions are true, negated or unlisted ones

@@ -28,7 +28,9 @@ info:
       further. A request with a body whose `Content-Type` is not `application/json`
       (parameters such as `; charset=utf-8` are allowed) is answered 415.
     - **Validation.** Malformed JSON, a value of the wrong type, an unknown field or a value
-      out of range (body or query) is 400 (with `path` where one value is at fault). So is a
+      out of range (body or query) is 400 (with `path` where one value is at fault). A key
+      given twice in one object, and nesting deeper than 256 levels, are malformed JSON here
+      (400 `invalid_json`, `path` the key): JSON lets a parser keep either value. So is a
       query parameter that a `/v1` route does not take, or one given twice, on every `/v1`
       route (`path`: the parameter). A network or map *document* that is valid JSON but breaks the document rules
       (docs/algorithm.md §1, docs/navigation-world.md; including its unknown keys and wrong types) is 422 with
@@ -41,7 +43,7 @@ info:
       and maps, conflicts). A request that is answered with an error never changes state.
     - Timestamps are RFC 3339 UTC strings with milliseconds, e.g. `2024-05-01T12:00:00.000Z`.
     - Names of networks, maps, conditions, modules and goals are 1 to 128 characters of
-      letters, digits, `_`, `-` and `.`.
+      letters, digits, `_`, `-` and `.`, not only dots (`.` and `..` are not names).
 servers:
   - url: http://127.0.0.1:8080
     description: The default listen address binds to loopback only.
@@ -871,7 +873,8 @@ paths:
 
         Its work is a decision in every state, so it grows with the network (seconds for
         thousands of modules): the daemon works it out off its network threads, which go on
-        answering every other request meanwhile, at most 16 at a time (then 503, busy).
+        answering every other request meanwhile, at most `--max-policies` (256) taken at a time,
+        worked out or waiting (then 503, busy).
       security: []
       responses:
         '200':
@@ -897,7 +900,7 @@ paths:
           $ref: '#/components/responses/NotFound'
         '503':
           description: |
-            16 policies are being worked out already (busy, with Retry-After), or the daemon is
+            `--max-policies` are being worked out or waiting already (busy, with Retry-After), or the daemon is
             shutting down (it stops working out a policy between two states).
           headers:
             Retry-After:
@@ -911,7 +914,7 @@ paths:
               example:
                 error:
                   code: unavailable
-                  message: "busy: 16 policies are being worked out; try again shortly"
+                  message: "busy: 256 policies (--max-policies) are being worked out or waiting; try again shortly"
   /v1/agents/{id}/stream:
     parameters:
       - $ref: '#/components/parameters/AgentId'

@@ -10,6 +10,7 @@
 #include <boost/url/parse.hpp>
 #include <boost/url/url_view.hpp>
 
+#include "agent/json_document.hpp"
 #include "api/agent_host.hpp"
 
 namespace sanrl::api {
@@ -82,19 +83,14 @@ bool is_json_content(const std::string& content_type) {
   return mime == "application/json";
 }
 
-// Parses a request body; rejects NaN and infinities JSON cannot hold.
+// Parses a request body as the document loaders do (agent/json_document): NaN, numbers JSON
+// cannot hold, a key given twice and nesting past 256 levels are refused, with where.
 Expected<json> parse_body(const Request& req) {
   if (!is_json_content(req.content_type))
     return error(415, "unsupported_media_type", "send the body as application/json");
-  try {
-    return json::parse(req.body);
-  } catch (const json::parse_error& e) {
-    std::string what = e.what();
-    if (auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
-    return error(400, "invalid_json", "the body is not valid JSON: " + what);
-  } catch (const json::out_of_range& e) {
-    return error(400, "invalid_json", "a number in the body is out of range (numbers must be finite)");
-  }
+  auto body = agent::parse_json_document(req.body);
+  if (!body) return ApiError{400, "invalid_json", "the body: " + body.error().message, body.error().path};
+  return std::move(body).value();
 }
 
 struct Route {

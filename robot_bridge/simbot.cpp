@@ -170,11 +170,13 @@ int run_simbot(int argc, char** argv) {
       "verbose", po::bool_switch(&o.verbose), "log every connection and subscription");
   try {
     po::variables_map vm;
-    po::store(po::command_line_parser(argc, argv)
-                  .options(desc)
-                  .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
-                  .run(),
-              vm);
+    const auto parsed = po::command_line_parser(argc, argv)
+                            .options(desc)
+                            .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
+                            .run();
+    for (const auto& word : po::collect_unrecognized(parsed.options, po::include_positional))
+      throw UsageError("unexpected argument \"" + word + "\" (flags are --name VALUE; see 'sanrl-simbot --help')");
+    po::store(parsed, vm);
     if (vm.count("help")) {
       std::cout << desc << "\n";
       return 0;
@@ -184,8 +186,9 @@ int run_simbot(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
-    if (o.rate < 0 || o.rate > 1000) throw UsageError("--rate: must be between 0 and 1000");
-    if (o.cmd_timeout < 0) throw UsageError("--cmd-timeout: must be >= 0");
+    // Written so that NaN fails them too.
+    if (!(o.rate >= 0 && o.rate <= 1000)) throw UsageError("--rate: must be between 0 and 1000");
+    if (!(o.cmd_timeout >= 0 && o.cmd_timeout <= 3600)) throw UsageError("--cmd-timeout: must be between 0 and 3600");
     if (o.stamps != "ros1" && o.stamps != "ros2") throw UsageError("--stamps: expected ros1 or ros2");
     boost::system::error_code bad_address;
     (void)net::ip::make_address(o.address, bad_address);

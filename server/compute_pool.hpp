@@ -2,7 +2,7 @@
 // The threads that answer the requests whose work grows with an agent's network
 // (api::is_computed: GET /policy makes a decision in every state), off the network threads:
 // those keep serving health probes, streams and every other request meanwhile. Bounded: with
-// k_max_taken requests taken and not yet answered, the next is answered 503 at once, so that
+// --max-policies requests taken and not yet answered, the next is answered 503 at once, so that
 // clients that give up and ask again cannot pile work up without end.
 #include <atomic>
 #include <functional>
@@ -14,8 +14,6 @@ namespace sanrl::server {
 
 class ComputePool {
  public:
-  static constexpr int k_max_taken = 16;
-
   // A request taken, held until its answer is written or its connection is gone (which may be
   // after the pool, when the network threads' queue is destroyed: it shares the count).
   class Ticket {
@@ -29,11 +27,11 @@ class ComputePool {
     std::shared_ptr<std::atomic<int>> taken_;
   };
 
-  explicit ComputePool(unsigned threads) : pool_(threads) {}
+  ComputePool(unsigned threads, int max_taken) : pool_(threads), max_taken_(max_taken) {}
 
-  // Null when k_max_taken are taken already.
+  // Null when max_taken are taken already.
   std::shared_ptr<Ticket> take() {
-    if (taken_->fetch_add(1) >= k_max_taken) {
+    if (taken_->fetch_add(1) >= max_taken_) {
       taken_->fetch_sub(1);
       return nullptr;
     }
@@ -43,10 +41,12 @@ class ComputePool {
   // Requests taken and not yet answered: a shutdown waits for them (each sees the host stopping
   // and answers 503 between two states).
   [[nodiscard]] int taken() const { return taken_->load(); }
+  [[nodiscard]] int max_taken() const { return max_taken_; }
   void join() { pool_.join(); }
 
  private:
   net::thread_pool pool_;
+  int max_taken_;
   std::shared_ptr<std::atomic<int>> taken_ = std::make_shared<std::atomic<int>>(0);
 };
 

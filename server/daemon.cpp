@@ -44,6 +44,7 @@ struct Config {
   std::string db = "sanrl.db";
   std::string token_file;
   long long threads = 2;  // read signed: program_options reads "-4294967295" into an unsigned as 1
+  long long max_policies = 256;
   std::string log_level = "info";
   std::string config_file;
   std::string web_dir;
@@ -162,7 +163,10 @@ int run_daemon(const std::vector<std::string>& args) {
       "PostgreSQL only: seconds a run's lease lasts without a heartbeat; a killed replica's runs resume elsewhere "
       "after it")(
       "token-file", po::value(&c.token_file), "file holding the bearer token that state-changing requests need")(
-      "threads", po::value(&c.threads)->default_value(c.threads), "network threads, and worker threads for runs")(
+      "threads", po::value(&c.threads)->default_value(c.threads),
+      "network threads, worker threads for runs, and threads that work out policies")(
+      "max-policies", po::value(&c.max_policies)->default_value(c.max_policies),
+      "GET /policy requests taken at once (worked out or waiting); beyond, 503 with Retry-After")(
       "log-level", po::value(&c.log_level)->default_value(c.log_level), "debug | info | warn | error")(
       "request-timeout", po::value(&c.request_timeout)->default_value(c.request_timeout),
       "seconds a request may take to arrive before the connection is closed")(
@@ -210,6 +214,7 @@ int run_daemon(const std::vector<std::string>& args) {
     if (!(c.stream_timeout >= 0.1 && c.stream_timeout <= 3600))
       throw UsageError("--stream-timeout: must be between 0.1 and 3600 seconds");
     if (c.threads < 1 || c.threads > 256) throw UsageError("--threads: must be between 1 and 256");
+    if (c.max_policies < 1 || c.max_policies > 65536) throw UsageError("--max-policies: must be between 1 and 65536");
     if (c.synchronous != "normal" && c.synchronous != "full") throw UsageError("--synchronous: expected normal or full");
     const auto endpoint = parse_listen(c.listen);
     // An empty --db (an unset variable) would be SQLite's throw-away database: refused.
@@ -303,7 +308,7 @@ int run_daemon(const std::vector<std::string>& args) {
                                                                                                      : LogLevel::info,
           line);
     });
-    ComputePool compute(threads_n);
+    ComputePool compute(threads_n, static_cast<int>(c.max_policies));
     ServerContext context{host, metrics, api::RouterOptions{token, k_version, std::move(web)}, streams,
                           std::chrono::milliseconds(static_cast<long>(c.request_timeout * 1000)), &compute};
     // Bound before the agents are loaded (it accepts once they are): the port is known, and

@@ -89,7 +89,9 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
         });
       });
     } else {
-      auto busy = error(503, "unavailable", "busy: 16 policies are being worked out; try again shortly");
+      auto busy = error(503, "unavailable",
+                        "busy: " + std::to_string(context_.compute->max_taken()) +
+                            " policies (--max-policies) are being worked out or waiting; try again shortly");
       busy.headers["Retry-After"] = "1";
       send(std::move(busy), keep_alive);
     }

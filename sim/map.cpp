@@ -90,7 +90,7 @@ agent::Result<Map> map_from_json(const json& doc) {
   const auto& name = doc["name"];
   if (!name.is_string()) return Error{"name", "expected a string, got " + agent::JsonChecker::describe(name)};
   if (!agent::is_valid_name(name.get_ref<const std::string&>()))
-    return Error{"name", "invalid map name " + name.dump() + " (use letters, digits, '_', '-' or '.')"};
+    return Error{"name", "invalid map name " + name.dump() + " (use letters, digits, '_', '-' or '.', not only dots)"};
   map.name = name.get<std::string>();
 
   if (!check.point(doc["start"], "start", map.start) || !check.number(doc, "", "heading", map.heading, Range::any) ||

@@ -158,7 +158,7 @@ agent::Result<SymbolicDomain> symbolic_domain_from_json(const json& doc, const a
   if (!check.string(doc["name"], "name")) return failed();
   d.name = doc["name"].get<std::string>();
   if (!agent::is_valid_name(d.name))
-    return Error{"name", "invalid world name " + quote(d.name) + " (use letters, digits, '_', '-' or '.')"};
+    return Error{"name", "invalid world name " + quote(d.name) + " (use letters, digits, '_', '-' or '.', not only dots)"};
   if (!check.number(doc, "", "tick", d.tick, Range::positive) ||
       !check.number(doc, "", "horizon", d.horizon, Range::positive) ||
       !check.number(doc, "", "idle_time", d.idle_time, Range::non_negative))

@@ -154,6 +154,13 @@ add_test(NAME simbot.bad_map COMMAND sanrl-simbot --map nowhere)
 set_tests_properties(simbot.bad_map PROPERTIES WILL_FAIL TRUE)
 add_test(NAME simbot.bad_address COMMAND sanrl-simbot --address 1.2.3.4.5 --port 0)
 set_tests_properties(simbot.bad_address PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: --address: invalid address")
+# NaN passed a range check written `x < 0 || x > max`; a bare word was dropped.
+add_test(NAME simbot.nan_rate COMMAND sanrl-simbot --port 0 --rate nan)
+set_tests_properties(simbot.nan_rate PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: --rate: must be between 0 and 1000")
+add_test(NAME simbot.nan_cmd_timeout COMMAND sanrl-simbot --port 0 --cmd-timeout nan)
+set_tests_properties(simbot.nan_cmd_timeout PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: --cmd-timeout: must be between 0 and 3600")
+add_test(NAME simbot.bare_word COMMAND sanrl-simbot --port 0 paper)
+set_tests_properties(simbot.bare_word PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: unexpected argument \"paper\"")
 
 # Protocol fidelity: roslibjs (a rosbridge client nobody here wrote) against sanrl-simbot.
 add_subdirectory(roslib)

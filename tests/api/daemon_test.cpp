@@ -202,6 +202,7 @@ TEST(Daemon, BadInputIsRejectedAndChangesNothing) {
       {"wrong type", "PUT", base + "/priorities", R"({"stay_safe":"high"})", json_type, 400, "bad_request"},
       {"not an object", "PUT", base + "/priorities", "[1,2]", json_type, 400, "bad_request"},
       {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", json_type, 400, "invalid_json"},
+      {"a key twice", "POST", "/v1/agents", R"({"name":"x","name":"y","network":"navigation","learner":"san-rl","world":{"kind":"sim","map":"paper"}})", json_type, 400, "invalid_json"},
       {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", json_type, 400, "invalid_json"},
       {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", json_type, 400, "bad_request"},
       {"huge", "PUT", base + "/priorities", R"({"stay_safe":1e307,"reach_target":1e307})", json_type, 400, "bad_request"},
@@ -594,15 +595,15 @@ json large_network(int modules) {
 // stop between two states instead of waiting for it.
 TEST(Daemon, ALargeNetworksPolicyHoldsUpNoOtherRequestAndNoShutdown) {
   TempDir dir;
-  Daemon d(dir.path() + "/sanrl.db", {"--threads", "2"});
+  Daemon d(dir.path() + "/sanrl.db", {"--threads", "2", "--max-policies", "5"});
   const auto made = d.post("/v1/networks", large_network(2000));
   ASSERT_EQ(made.status, 201) << made.body;
   const auto id = create_agent(d, {{"name", "large"}, {"network", "large"}, {"learner", "san-rl"},
                                    {"world", {{"kind", "symbolic"}, {"name", "large"}, {"horizon", 60}}}});
   const auto policy = "/v1/agents/" + std::to_string(id) + "/policy";
-  // 17 at once: 16 are taken (two worked out, the rest waiting), the 17th is answered busy.
+  // 6 at once: 5 are taken (two worked out, the rest waiting), the 6th is answered busy.
   std::vector<std::future<sanrl::test::HttpResult>> asked;
-  for (int i = 0; i < 17; ++i) asked.push_back(std::async(std::launch::async, [&] { return d.get(policy); }));
+  for (int i = 0; i < 6; ++i) asked.push_back(std::async(std::launch::async, [&] { return d.get(policy); }));
   std::optional<sanrl::test::HttpResult> busy;
   ASSERT_TRUE(eventually([&] {
     for (auto& f : asked)
@@ -618,7 +619,7 @@ TEST(Daemon, ALargeNetworksPolicyHoldsUpNoOtherRequestAndNoShutdown) {
   }
   int waiting = 0;
   for (auto& f : asked) waiting += f.valid() && f.wait_for(0s) == std::future_status::timeout;
-  EXPECT_EQ(waiting, 16) << "a policy was done before the other requests";
+  EXPECT_EQ(waiting, 5) << "a policy was done before the other requests";
   d.signal(SIGTERM);
   for (auto& f : asked) {
     if (!f.valid()) continue;

@@ -356,11 +356,16 @@ TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
     const char* path;  // nullptr: the error names none
   };
   const Case cases[] = {
-      {"malformed JSON", "PUT", base + "/priorities", "{\"stay_safe\": ", true, 400, "invalid_json", nullptr},
+      {"malformed JSON", "PUT", base + "/priorities", "{\"stay_safe\": ", true, 400, "invalid_json", "stay_safe"},
+      {"a key twice", "PUT", base + "/priorities", R"({"stay_safe":1,"stay_safe":2})", true, 400, "invalid_json", "stay_safe"},
+      {"a nested key twice", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"alpha":0.1,"alpha":0.2}})", true,
+       400, "invalid_json", "params.alpha"},
+      {"nested 300 deep", "PUT", base + "/priorities", std::string(300, '[') + std::string(300, ']'), true, 400,
+       "invalid_json", nullptr},
       {"wrong type", "PUT", base + "/priorities", R"({"stay_safe":"high"})", true, 400, "bad_request", "stay_safe"},
       {"not an object", "PUT", base + "/priorities", "[1,2]", true, 400, "bad_request", nullptr},
-      {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", true, 400, "invalid_json", nullptr},
-      {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", true, 400, "invalid_json", nullptr},
+      {"NaN", "PUT", base + "/priorities", R"({"stay_safe":NaN})", true, 400, "invalid_json", "stay_safe"},
+      {"infinite", "PUT", base + "/priorities", R"({"stay_safe":1e999})", true, 400, "invalid_json", "stay_safe"},
       {"negative", "PUT", base + "/priorities", R"({"stay_safe":-1})", true, 400, "bad_request", "stay_safe"},
       {"invalid UTF-8 in a body", "PUT", base + "/priorities", "{\"stay_safe\xff\":1}", true, 400, "invalid_json", nullptr},
       {"unknown goal", "PUT", base + "/priorities", R"({"speed":2})", true, 400, "bad_request", "speed"},

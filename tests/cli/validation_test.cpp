@@ -76,6 +76,7 @@ const Rejection k_rejections[] = {
      "goals[0].priority: expected a number, got a string"},
     {"module_without_name", [](json& d) { d["modules"][0].erase("name"); }, "modules[0].name: missing required key"},
     {"module_with_empty_name", [](json& d) { d["modules"][0]["name"] = ""; }, "modules[0].name: invalid module name"},
+    {"network_named_dot", [](json& d) { d["name"] = "."; }, "name: invalid network name \".\""},
     {"pre_not_a_list", [](json& d) { d["modules"][0]["pre"] = "!AtTarget"; },
      "modules[0].pre: expected an array, got a string"},
     {"literal_not_a_string", [](json& d) { d["modules"][0]["pre"][0] = 3; },
@@ -130,6 +131,11 @@ const RawRejection k_raw[] = {
      R"({"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"]}],
          "goals":[],"params":{"phi":-1e999}})",
      "params.phi: not valid JSON (line 2"},
+    // Kept the last, the second list would make the first module's Enemy "unknown".
+    {"key_twice",
+     R"({"name":"n","conditions":["Enemy"],"modules":[{"name":"M","pre":["Enemy"],"add":["!Enemy"]}],
+         "goals":[{"name":"g","literal":"!Enemy"}],"conditions":["X"]})",
+     "conditions: duplicate key \"conditions\""},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, RawNetworkRejection, ::testing::ValuesIn(k_raw),
@@ -171,6 +177,8 @@ const ArgumentRejection k_arguments[] = {
      "--priorities: reach_target: must be at most 1000000"},
     {"priority_not_a_number", {"--state", "Enemy", "--priorities", "stay_safe=high"},
      R"(--priorities: stay_safe: not a number: "high")"},
+    {"priority_twice", {"--state", "Enemy", "--priorities", "reach_target=1,reach_target=2"},
+     "--priorities: reach_target: given twice"},
     {"priority_without_value", {"--state", "Enemy", "--priorities", "stay_safe"},
      R"(--priorities: expected NAME=VALUE, got "stay_safe")"},
     {"zero_cycles", {"--state", "Enemy", "--cycles", "0"}, "--cycles: must be between 1 and 100000"},

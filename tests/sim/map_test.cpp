@@ -91,6 +91,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadMap{R"({"target": null})", "target", "missing required key"},
         BadMap{R"({"colour": "red"})", "colour", "unknown key"},
         BadMap{R"({"name": "my map"})", "name", "invalid map name"},
+        BadMap{R"({"name": ".."})", "name", "not only dots"},  // /v1/maps/.. is /v1/ to a client
         BadMap{R"({"name": 3})", "name", "expected a string, got a number"},
         BadMap{R"({"start": {"z": 1}})", "start.z", "unknown key"},
         BadMap{R"({"start": {"y": null}})", "start.y", "missing required key"},
