@@ -20,6 +20,7 @@
 #include "agent/network.hpp"
 #include "agent/random.hpp"
 #include "agent/spreading.hpp"
+#include "common/flags.hpp"
 #include "common/version.hpp"
 #include "experiments/evaluate.hpp"
 #include "experiments/parallel.hpp"
@@ -97,14 +98,7 @@ using sim::load_map;  // --map, shared with sanrl-simbot
 // Parses a subcommand's options; returns false when --help was printed.
 bool parse_options(const std::vector<std::string>& args, const po::options_description& desc,
                    po::variables_map& vm, std::ostream& out, const char* usage) {
-  const auto parsed = po::command_line_parser(args)
-                          .options(desc)
-                          .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
-                          .run();
-  // No subcommand takes a bare argument: one is a typo or a missing --flag, not to be ignored.
-  for (const auto& o : parsed.options)
-    if (o.position_key >= 0) throw UsageError("unexpected argument \"" + o.value.front() + "\" (options are --name VALUE)");
-  po::store(parsed, vm);
+  po::store(parse_flags(args, desc), vm);  // no subcommand takes a bare argument
   if (vm.count("help")) {
     out << usage << "\n" << desc;
     return false;

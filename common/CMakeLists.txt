@@ -1,5 +1,6 @@
-# sanrl::common — the little every program shares, with no dependencies: the version
-# (common/version.hpp, from version.hpp.in), UsageError and the exit codes (common/usage_error.hpp).
+# sanrl::common — the little every program shares: the version (common/version.hpp, from
+# version.hpp.in), UsageError and the exit codes (common/usage_error.hpp), and parse_flags
+# (common/flags.hpp, header-only over Boost.ProgramOptions, which its users link).
 configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/common/version.hpp @ONLY)
 
 add_library(sanrl_common INTERFACE)

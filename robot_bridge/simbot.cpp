@@ -11,6 +11,7 @@
 #include <boost/program_options.hpp>
 
 #include "common/usage_error.hpp"
+#include "common/flags.hpp"
 #include "common/version.hpp"
 #include "robot_bridge/rosbridge.hpp"
 #include "robot_bridge/rosbridge_server.hpp"
@@ -170,13 +171,7 @@ int run_simbot(int argc, char** argv) {
       "verbose", po::bool_switch(&o.verbose), "log every connection and subscription");
   try {
     po::variables_map vm;
-    const auto parsed = po::command_line_parser(argc, argv)
-                            .options(desc)
-                            .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
-                            .run();
-    for (const auto& word : po::collect_unrecognized(parsed.options, po::include_positional))
-      throw UsageError("unexpected argument \"" + word + "\" (flags are --name VALUE; see 'sanrl-simbot --help')");
-    po::store(parsed, vm);
+    po::store(parse_flags(std::vector<std::string>(argv + 1, argv + argc), desc), vm);
     if (vm.count("help")) {
       std::cout << desc << "\n";
       return 0;

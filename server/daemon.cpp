@@ -24,6 +24,7 @@
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
 #include "common/usage_error.hpp"
+#include "common/flags.hpp"
 #include "common/version.hpp"
 #include "robot_bridge/robot_kind.hpp"
 #include "server/listener.hpp"
@@ -181,15 +182,7 @@ int run_daemon(const std::vector<std::string>& args) {
       "config", po::value(&c.config_file), "a config file of `key = value` lines with the same keys");
   try {
     po::variables_map vm;
-    const auto parsed = po::command_line_parser(args)
-                            .options(desc)
-                            .style(po::command_line_style::unix_style ^ po::command_line_style::allow_guessing)
-                            .run();
-    // A bare word is a typo (`sanrld my.db` for `--db my.db`): refused, not dropped, or the
-    // daemon would start on the defaults.
-    for (const auto& word : po::collect_unrecognized(parsed.options, po::include_positional))
-      throw UsageError("unexpected argument \"" + word + "\" (flags are --name VALUE; see 'sanrld --help')");
-    po::store(parsed, vm);
+    po::store(parse_flags(args, desc), vm);
     if (vm.count("help")) {
       std::cout << k_usage << "\n" << desc;
       return 0;
