@@ -186,12 +186,14 @@ class Monitor:
         next_run = 0.0
         next_second = 0.0
         second_samples = []  # (t, RSS kiB) once a second: the baseline and the end are floors of a window
-        # The window: a minute when the soak is 3 minutes or longer, else 10 s. One trim's floor
+        # The window: a minute when the soak is 3 minutes or longer. One trim's floor
         # still moves by a megabyte with what the 100 clients' queues hold at that moment: over
         # 30 minutes the floor of each minute stayed between 19.9 and 21.0 MiB with no trend,
         # while one of 10 s ranged wider; six trims in a minute take the noise out, not a leak,
         # which raises every sample.
-        window_s = 60.0 if a.seconds >= a.warmup + 120 else 10.0
+        # Shorter soaks (the suite's 90 s) split what follows the warm-up in two: 25 s, 2 or 3 trims
+        # each (with one trim each, a 60 s soak's floors were ±5 % apart on a loaded machine).
+        window_s = 60.0 if a.seconds >= a.warmup + 120 else max(10.0, (a.seconds - a.warmup) / 2)
         self.fig["rss_window_s"] = window_s
         while self.t() < a.seconds:
             now = self.t()

@@ -22,7 +22,8 @@
 #                 every request of the soak's own (runs, /metrics) answered;
 #   rss_growth    RSS at the end is under 5 % above the baseline, each the lowest of the samples,
 #                 one a second, of a window: the minute after the warm-up and the last minute
-#                 when MINUTES is 3 or more, else 10 s each. sanrld gives freed memory back to
+#                 when MINUTES is 3 or more, else each half of what follows the warm-up (25 s
+#                 in the suite's 1.5-minute run). sanrld gives freed memory back to
 #                 the system every 10 s, so a single sample lands anywhere on that sawtooth, and
 #                 its floor is what sanrld keeps (a leak raises it); the floor of one trim still
 #                 moves by ~1 MiB with what the clients' queues hold then, six do not (30 min:
