@@ -14,7 +14,7 @@
 #   - from the warm-up on, one client that completes the WebSocket handshake and never reads.
 # sanrld's RSS is sampled every 10 s (every second while the stalled client is open). The
 # warm-up, where the RSS baseline starts, is minute 1 (60 s) when MINUTES is 2 or more, else
-# 40 s (the 60-second run in the test suite): sanrld's heap still grows by a megabyte or two
+# 40 s (the 90-second run in the test suite): sanrld's heap still grows by a megabyte or two
 # (5 to 10 % of its ~20 MiB) over the first 30 to 40 s of this load, as its caches fill (the
 # stream's kept frames, SQLite's page cache, the first stalled clients' queues), and levels
 # off after. The checks, each named when it fails (exit 1):
