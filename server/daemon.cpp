@@ -23,8 +23,8 @@
 
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
-#include "common/usage_error.hpp"
 #include "common/flags.hpp"
+#include "common/usage_error.hpp"
 #include "common/version.hpp"
 #include "robot_bridge/robot_kind.hpp"
 #include "server/listener.hpp"
