@@ -186,14 +186,18 @@ class Monitor:
         next_run = 0.0
         next_second = 0.0
         second_samples = []  # (t, RSS kiB) once a second: the baseline and the end are floors of a window
-        # The window: a minute when the soak is 3 minutes or longer. One trim's floor
-        # still moves by a megabyte with what the 100 clients' queues hold at that moment: over
-        # 30 minutes the floor of each minute stayed between 19.9 and 21.0 MiB with no trend,
-        # while one of 10 s ranged wider; six trims in a minute take the noise out, not a leak,
-        # which raises every sample.
-        # Shorter soaks (the suite's 90 s) split what follows the warm-up in two: 25 s, 2 or 3 trims
-        # each (with one trim each, a 60 s soak's floors were ±5 % apart on a loaded machine).
+        # The window: a minute when the soak is 3 minutes or longer (the suite's run is 3 minutes),
+        # else half of what follows the warm-up. Under this load RSS is a sawtooth: it climbs by 1
+        # to 1.5 MiB over 10 to 20 s and drops back, at moments that match neither the stalled
+        # clients' closes nor the runs' ends, and trimming every second instead of every 10 s left
+        # it as it was (so it is not memory glibc keeps). A leak raises every sample; the floor of a
+        # minute does not move with the sawtooth (30 minutes: each minute's floor 19.9 to 21.0 MiB,
+        # no trend), while the 25 s windows of the 90 s soak the suite ran before met the heap
+        # still filling after a 40 s warm-up and failed at +5 to +6 % (2 runs in 5).
         window_s = 60.0 if a.seconds >= a.warmup + 120 else max(10.0, (a.seconds - a.warmup) / 2)
+        # A window's floor is its low decile, not its minimum: a single low sample would set a
+        # minimum alone.
+        low = lambda samples: sorted(samples)[len(samples) // 10]
         self.fig["rss_window_s"] = window_s
         while self.t() < a.seconds:
             now = self.t()
@@ -215,7 +219,7 @@ class Monitor:
             # sawtooth (a megabyte, 5 %, under this load); its floor is what sanrld keeps.
             if "rss_baseline" not in self.fig and now >= a.warmup + window_s:
                 window = [r for t, r in second_samples if a.warmup <= t < a.warmup + window_s]
-                self.fig["rss_baseline"] = [round(a.warmup, 1), min(window), self.rss_parts()]
+                self.fig["rss_baseline"] = [round(a.warmup, 1), low(window), self.rss_parts()]
             # One stalled client at a time, for the whole soak: when sanrld closes one, the
             # next connects (a leak per stalled client would show as RSS growing stall by stall).
             if self.stall is None or self.stall["closed_at_s"] is not None:
@@ -228,7 +232,8 @@ class Monitor:
         for t, r in second_samples:
             floors[int(t // 60)] = min(r, floors.get(int(t // 60), r))
         self.fig["rss_floor_by_minute_mib"] = [round(floors[m] / 1024, 2) for m in sorted(floors)]
-        self.fig["rss_end"] = [round(self.t(), 1), min(end_window), self.rss_parts()]
+        self.fig["rss_per_second"] = [[round(t, 1), r] for t, r in second_samples]
+        self.fig["rss_end"] = [round(self.t(), 1), low(end_window), self.rss_parts()]
         self.fig["rss_samples"].append([round(self.t(), 1), self.rss_kib(), self.rss_parts()])
         if self.stall["closed_at_s"] is None:  # still open at the end: not judged
             self.stall["open_at_end"] = True

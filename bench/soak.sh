@@ -12,22 +12,21 @@
 #   - --clients (100) stream clients (sanrl_ws_load, the default subscription);
 #   - a max-pace train run of 20,000 episodes, started again whenever it ends;
 #   - from the warm-up on, one client that completes the WebSocket handshake and never reads.
-# sanrld's RSS is sampled every 10 s (every second while the stalled client is open). The
-# warm-up, where the RSS baseline starts, is minute 1 (60 s) when MINUTES is 2 or more, else
-# 40 s (the 90-second run in the test suite): sanrld's heap still grows by a megabyte or two
-# (5 to 10 % of its ~20 MiB) over the first 30 to 40 s of this load, as its caches fill (the
-# stream's kept frames, SQLite's page cache, the first stalled clients' queues), and levels
-# off after. The checks, each named when it fails (exit 1):
+# sanrld's RSS is sampled every 10 s (and once a second for the floors below). The warm-up,
+# where the RSS baseline starts, is minute 1 (60 s) when MINUTES is 2 or more, else 40 s:
+# sanrld's heap still grows by a megabyte or two (5 to 10 % of its ~20 MiB) over the first
+# minute of this load, as its caches fill, and levels off after. The checks, each named when it
+# fails (exit 1):
 #   errors        no request failed: every wrk response 2xx, no socket error or timeout, and
 #                 every request of the soak's own (runs, /metrics) answered;
-#   rss_growth    RSS at the end is under 5 % above the baseline, each the lowest of the samples,
-#                 one a second, of a window: the minute after the warm-up and the last minute
-#                 when MINUTES is 3 or more, else each half of what follows the warm-up (25 s
-#                 in the suite's 1.5-minute run). sanrld gives freed memory back to
-#                 the system every 10 s, so a single sample lands anywhere on that sawtooth, and
-#                 its floor is what sanrld keeps (a leak raises it); the floor of one trim still
-#                 moves by ~1 MiB with what the clients' queues hold then, six do not (30 min:
-#                 each minute's floor 19.9 to 21.0 MiB, no trend; rss_floor_by_minute_mib);
+#   rss_growth    RSS at the end is under 5 % above the baseline, each the floor (the low decile)
+#                 of the samples, one a second, of a window: the minute after the warm-up and the
+#                 last minute when MINUTES is 3 or more (the suite's run is 3 minutes), else each
+#                 half of what follows the warm-up. Under this load RSS is a sawtooth of 1 to
+#                 1.5 MiB (5 to 7 %), so a single sample lands anywhere on it; a leak raises the
+#                 floor (30 min: each minute's floor 19.9 to 21.0 MiB, no trend;
+#                 rss_floor_by_minute_mib). SOAK_KEEP_FIG=FILE keeps the raw samples
+#                 (rss_per_second) as JSON;
 #   stall_bound   sanrld closed the stalled client within the documented bound: 1.25 times
 #                 --stream-timeout (10 s; README "Watching: the stream") after its socket stopped
 #                 taking data (neither socket buffer changed for a second; `ss` on both ends),
@@ -91,6 +90,7 @@ cleanup() {
   [ -n "$pid" ] && kill -KILL "$pid" 2>/dev/null && wait "$pid" 2>/dev/null
   [ -n "$dbname" ] && psql -q "$admin" -c "DROP DATABASE IF EXISTS $dbname" >/dev/null 2>&1
   [ -f "$dir/pg" ] && bash "$here/tests/support/postgres.sh" stop "$dir/pg" >/dev/null 2>&1
+  [ -n "${SOAK_KEEP_FIG:-}" ] && cp "$dir/fig.json" "$SOAK_KEEP_FIG"
   rm -rf "$dir"
 }
 trap cleanup EXIT
