@@ -1,11 +1,13 @@
 #pragma once
 // One episode of an agent in a world: decisions at the start, whenever the discrete state
 // changes, and when the running behaviour halts; the behaviour runs tick by tick between.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "agent/learner.hpp"
@@ -66,9 +68,95 @@ State sense_state(const WorldBinding& binding, const W& world) {
   return s;
 }
 
+// One decision of the loop: the learner is told what has accrued and decides in s; the world
+// starts the chosen behaviour, or stops when nothing is chosen (counted as undecided when a
+// module was executable).
+template <class P, class W>
+void decide_in(P& learner, W& world, const WorldBinding& binding, const State& s, std::vector<double>& accrued,
+               EpisodeResult& result, EpisodeObserver* observer) {
+  for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
+  learner.note_accrued(accrued);
+  if (auto d = learner.decide(s)) {
+    ++result.decisions;
+    if (!d->executable) ++result.wasted_decisions;
+    if (d->explored) ++result.explored_decisions;
+    if (d->fallback) ++result.fallbacks;
+    if (d->overruled) ++result.overruled;
+    if (observer) observer->on_decision(s, *d, learner.activation());
+    world.start(binding.behaviour[d->module]);
+    return;
+  }
+  // Nothing chosen: wait for the state to change. Counted when something could have run.
+  const auto& net = learner.network();
+  for (std::size_t x = 0; x < net.modules.size(); ++x)
+    if (net.executable(x, s)) {
+      ++result.undecided;
+      break;
+    }
+  world.stop();
+}
+
+// The loop of a network with continuous conditions (docs/algorithm.md §6), tick by tick: a
+// decision is due at the start, when the behaviour halts, when the discretised state changes,
+// when a truth has moved by more than truth_step since the last decision, and decision_period s
+// after it. The learner is told the truths before each decision.
+template <class P, class W>
+EpisodeResult run_continuous_episode_on(P& learner, W& world, const WorldBinding& binding, std::uint64_t episode_seed,
+                                        EpisodeMode mode, EpisodeObserver* observer, EpisodeLimits limits) {
+  EpisodeResult result;
+  world.reset(mix_seed(episode_seed, 0));
+  learner.begin_episode(mix_seed(episode_seed, 1), mode);
+  const auto& p = learner.network().params;
+
+  std::vector<double> truths, decided;
+  sense_truths(binding, world, truths);
+  State state(truths.size()), sensed(truths.size());
+  discretise(truths, state);
+  std::vector<double> accrued(binding.component.size(), 0.0);
+  double decided_at = 0;
+  bool must_decide = true;
+  bool over = world.episode_over();
+  while (!over) {
+    if (must_decide) {
+      learner.note_truths(truths);
+      decide_in(learner, world, binding, state, accrued, result, observer);
+      decided = truths;
+      decided_at = world.time();
+      must_decide = false;
+    }
+    world.tick();
+    if (++result.ticks > limits.max_ticks) throw std::runtime_error("episode exceeded its tick limit");
+    if (observer) {
+      observer->on_tick(world);
+      if (observer->cancelled()) {
+        result.cancelled = true;
+        learner.discard_episode();
+        return result;
+      }
+    }
+    over = world.episode_over();
+    if (over) break;
+    sense_truths(binding, world, truths);
+    discretise(truths, sensed);
+    must_decide = world.halted() || sensed != state ||
+                  (p.decision_period > 0 && world.time() - decided_at >= p.decision_period - 1e-9);
+    for (std::size_t c = 0; c < truths.size() && !must_decide; ++c)
+      must_decide = std::abs(truths[c] - decided[c]) > p.truth_step;
+    if (must_decide) std::swap(state, sensed);
+  }
+
+  for (auto c : binding.component) result.components.push_back(world.reward_component(c));
+  result.reward = combine_reward(result.components, learner.priorities());
+  result.outcome = world.outcome_name();
+  result.duration = world.time();
+  learner.end_episode(result.reward, result.components);
+  return result;
+}
+
 template <class P, class W>
 EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, std::uint64_t episode_seed,
                              EpisodeMode mode, EpisodeObserver* observer, EpisodeLimits limits) {
+  if (binding.continuous()) return run_continuous_episode_on(learner, world, binding, episode_seed, mode, observer, limits);
   EpisodeResult result;
   world.reset(mix_seed(episode_seed, 0));
   learner.begin_episode(mix_seed(episode_seed, 1), mode);
@@ -81,26 +169,7 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
   bool over = world.episode_over();
   while (!over) {
     if (must_decide) {
-      for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
-      learner.note_accrued(accrued);
-      if (auto d = learner.decide(state)) {
-        ++result.decisions;
-        if (!d->executable) ++result.wasted_decisions;
-        if (d->explored) ++result.explored_decisions;
-        if (d->fallback) ++result.fallbacks;
-        if (d->overruled) ++result.overruled;
-        if (observer) observer->on_decision(state, *d, learner.activation());
-        world.start(binding.behaviour[d->module]);
-      } else {
-        // Nothing chosen: wait for the state to change. Counted when something could have run.
-        const auto& net = learner.network();
-        for (std::size_t x = 0; x < net.modules.size(); ++x)
-          if (net.executable(x, state)) {
-            ++result.undecided;
-            break;
-          }
-        world.stop();
-      }
+      decide_in(learner, world, binding, state, accrued, result, observer);
       must_decide = false;
     }
     if (!observer) {

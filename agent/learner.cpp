@@ -149,10 +149,14 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
 
 std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
                                              std::vector<double>& values_scratch, std::vector<double>& input_scratch,
-                                             std::optional<std::size_t> held) const {
+                                             std::optional<std::size_t> held, std::span<const double> truths) const {
   const auto w = priorities();
   const auto values = value_row(s, w, values_scratch);
-  selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
+  if (truths.empty()) {
+    selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
+  } else {
+    selector.situate_truths(truths, goal_priorities(w), value_input(s, values, input_scratch));
+  }
   auto selection = selector.decide(epsilon, rng, params_.fallback);
   if (!selection) {
     if (held) return Decision{*held, false, true, 0, std::nullopt, false, false};
@@ -192,7 +196,9 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
     if (it != held_.end()) held = it->second;  // executable: executability is the state's
   }
   const double epsilon = mode_ == EpisodeMode::train && !held ? params_.epsilon : 0.0;
-  auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_, held);
+  // Truths of another network's size are not this episode's: the state alone decides.
+  const auto truths = truths_.size() == s.size() ? std::span<const double>(truths_) : std::span<const double>{};
+  auto d = choose(selector_, s, epsilon, rng_, value_scratch_, input_scratch_, held, truths);
   if (!d) return std::nullopt;
   if (params_.hold_choice && !held) held_.emplace_back(s, d->module);
   history_.emplace_back(s, d->module);

@@ -173,10 +173,12 @@ class SanRlLearner : public Learner {
                       const std::vector<std::uint32_t>& /*executable*/, Decision& /*d*/) const {}
   // The decision from a selector situated in s (shared by decide and greedy_choice).
   // held: the module this state's earlier decision chose (hold_choice); the network spreads as
-  // ever, and that module runs.
+  // ever, and that module runs. truths: the conditions' truths, whose discretised state is s,
+  // to spread with instead of s (a continuous network's decision; greedy_choice spreads from s).
   std::optional<Decision> choose(ActionSelector& selector, const State& s, double epsilon, Rng& rng,
                                  std::vector<double>& values_scratch, std::vector<double>& input_scratch,
-                                 std::optional<std::size_t> held = std::nullopt) const;
+                                 std::optional<std::size_t> held = std::nullopt,
+                                 std::span<const double> truths = {}) const;
   // The update at the end of a training episode.
   virtual void learn(double reward, std::span<const double> components);
   // After each pair's update, with its step and its targets (one per table).

@@ -74,7 +74,11 @@ void add_unique(std::vector<LiteralIndex>& list, LiteralIndex l) {
 
 bool read_params(Checker& check, const json& j, SpreadingParams& p) {
   const std::string path = "params";
-  if (!check.object(j, path, {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"}, {})) return false;
+  if (!check.object(j, path,
+                    {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay", "executability", "truth_step",
+                     "decision_period"},
+                    {}))
+    return false;
   struct Field {
     const char* key;
     double* value;
@@ -95,6 +99,67 @@ bool read_params(Checker& check, const json& j, SpreadingParams& p) {
     *f.value = v;
   }
   if (p.theta_decay >= 1) return check.fail("params.theta_decay", "must be < 1 (the threshold must fall)");
+  if (j.contains("executability")) {
+    double v = 0;
+    if (!check.number(j["executability"], "params.executability", v)) return false;
+    if (v <= 0 || v > 1) return check.fail("params.executability", "must be in (0, 1]: a product of truths");
+    p.executability = v;
+  }
+  if (j.contains("truth_step")) {
+    double v = 0;
+    if (!check.number(j["truth_step"], "params.truth_step", v)) return false;
+    if (v <= 0 || v > 1) return check.fail("params.truth_step", "must be in (0, 1]: a change of a truth");
+    p.truth_step = v;
+  }
+  if (j.contains("decision_period")) {
+    double v = 0;
+    if (!check.number(j["decision_period"], "params.decision_period", v)) return false;
+    if (v < 0) return check.fail("params.decision_period", "must be >= 0 (0: no periodic decision)");
+    if (v > k_max_weight) return check.fail("params.decision_period", "must be at most 1000000");
+    p.decision_period = v;
+  }
+  return true;
+}
+
+// A condition that names a sensor: {"name", "sensor", "activator": {"kind", ...}}.
+bool read_sensing(Checker& check, const json& j, const std::string& path, Sensing& out) {
+  if (!check.name(j["sensor"], path + ".sensor", "sensor")) return false;
+  out.sensor = j["sensor"].get<std::string>();
+  if (!j.contains("activator")) return true;  // boolean: the reading is 0 or not
+  const auto apath = path + ".activator";
+  const auto& a = j["activator"];
+  if (!check.object(a, apath, {"kind", "at", "from", "to", "inverse"}, {"kind"})) return false;
+  if (!check.string(a["kind"], apath + ".kind")) return false;
+  const auto& kind = a["kind"].get_ref<const std::string&>();
+  auto& act = out.activator;
+  auto only = [&](std::initializer_list<std::string_view> keys) {
+    for (const auto& [key, value] : a.items())
+      if (key != "kind" && key != "inverse" && std::find(keys.begin(), keys.end(), key) == keys.end())
+        return check.fail(Checker::child(apath, key), "not a field of a " + kind + " activator");
+    for (auto key : keys)
+      if (!a.contains(key)) return check.fail(Checker::child(apath, key), "missing required key");
+    return true;
+  };
+  if (kind == "boolean") {
+    act.kind = Activator::Kind::boolean;
+    if (!only({})) return false;
+  } else if (kind == "threshold") {
+    act.kind = Activator::Kind::threshold;
+    if (!only({"at"}) || !check.number(a["at"], apath + ".at", act.from)) return false;
+    act.to = act.from;
+  } else if (kind == "ramp") {
+    act.kind = Activator::Kind::ramp;
+    if (!only({"from", "to"}) || !check.number(a["from"], apath + ".from", act.from) ||
+        !check.number(a["to"], apath + ".to", act.to))
+      return false;
+    if (!(act.to > act.from))
+      return check.fail(apath + ".to", "must be above from (a ramp rises from `from` to `to`; set inverse for one "
+                                       "that falls)");
+    if (!std::isfinite(act.to - act.from)) return check.fail(apath + ".to", "too far from from");
+  } else {
+    return check.fail(apath + ".kind", "unknown activator " + quote(kind) + " (expected boolean, threshold or ramp)");
+  }
+  if (a.contains("inverse") && !check.boolean(a["inverse"], apath + ".inverse", act.inverse)) return false;
   return true;
 }
 
@@ -159,6 +224,22 @@ std::vector<std::string> Network::true_conditions(const State& s) const {
   return out;
 }
 
+double Activator::truth(double reading) const {
+  double t = 0;  // a reading that is not a number is false
+  switch (kind) {
+    case Kind::boolean: t = reading != 0 && !std::isnan(reading) ? 1 : 0; break;
+    case Kind::threshold: t = reading >= from ? 1 : 0; break;
+    case Kind::ramp:
+      t = reading >= to ? 1 : reading > from ? (reading - from) / (to - from) : 0;
+      break;
+  }
+  return inverse && !std::isnan(reading) ? 1 - t : t;
+}
+
+bool Network::continuous() const {
+  return std::any_of(sensing.begin(), sensing.end(), [](const auto& s) { return s.has_value(); });
+}
+
 std::vector<double> Network::default_priorities() const {
   std::vector<double> w;
   w.reserve(goals.size());
@@ -188,15 +269,26 @@ Result<Network> network_from_json(const json& doc) {
   if (conds.empty()) return Error{"conditions", "a network needs at least one condition"};
   for (std::size_t i = 0; i < conds.size(); ++i) {
     const auto path = Checker::index("conditions", i);
+    if (conds[i].is_object()) {  // a continuous condition
+      if (!check.object(conds[i], path, {"name", "sensor", "activator"}, {"name", "sensor"})) return failed();
+      if (!check.name(conds[i]["name"], path + ".name", "condition")) return failed();
+      Sensing sensing;
+      if (!read_sensing(check, conds[i], path, sensing)) return failed();
+      net.sensing.resize(i + 1);
+      net.sensing[i] = std::move(sensing);
+      net.conditions.push_back(conds[i]["name"].get<std::string>());
+      continue;
+    }
     if (!check.name(conds[i], path, "condition")) return failed();
-    const auto& n = conds[i].get_ref<const std::string&>();
-    net.conditions.push_back(n);
+    net.conditions.push_back(conds[i].get<std::string>());
   }
+  if (!net.sensing.empty()) net.sensing.resize(net.conditions.size());
   // Indexed after the vector is complete, so the views stay valid.
   ConditionIndex condition_index;
   for (std::size_t i = 0; i < net.conditions.size(); ++i) {
     if (!condition_index.emplace(net.conditions[i], i).second)
-      return Error{Checker::index("conditions", i), "duplicate condition " + quote(net.conditions[i])};
+      return Error{Checker::index("conditions", i) + (net.sensed(i) ? ".name" : ""),
+                   "duplicate condition " + quote(net.conditions[i])};
   }
   std::unordered_set<std::string> module_names;
 
@@ -278,14 +370,32 @@ json to_json(const Network& net) {
   json goals = json::array();
   for (const auto& g : net.goals)
     goals.push_back({{"name", g.name}, {"literal", net.literal_name(g.literal)}, {"priority", g.priority}});
+  json conditions = json::array();
+  for (std::size_t c = 0; c < net.conditions.size(); ++c) {
+    const auto* sensed = net.sensed(c);
+    if (!sensed) {
+      conditions.push_back(net.conditions[c]);
+      continue;
+    }
+    const auto& a = sensed->activator;
+    json activator;
+    switch (a.kind) {
+      case Activator::Kind::boolean: activator = {{"kind", "boolean"}}; break;
+      case Activator::Kind::threshold: activator = {{"kind", "threshold"}, {"at", a.from}}; break;
+      case Activator::Kind::ramp: activator = {{"kind", "ramp"}, {"from", a.from}, {"to", a.to}}; break;
+    }
+    activator["inverse"] = a.inverse;
+    conditions.push_back({{"name", net.conditions[c]}, {"sensor", sensed->sensor}, {"activator", activator}});
+  }
   const auto& p = net.params;
   return {{"name", net.name},
-          {"conditions", net.conditions},
+          {"conditions", conditions},
           {"modules", modules},
           {"goals", goals},
           {"params",
            {{"pi", p.pi}, {"theta", p.theta}, {"phi", p.phi}, {"zeta", p.zeta}, {"delta", p.delta},
-            {"omega", p.omega}, {"theta_decay", p.theta_decay}}}};
+            {"omega", p.omega}, {"theta_decay", p.theta_decay}, {"executability", p.executability},
+            {"truth_step", p.truth_step}, {"decision_period", p.decision_period}}}};
 }
 
 namespace {
@@ -329,6 +439,65 @@ Result<State> parse_state(const Network& net, std::string_view literals) {
     s.set(c, value == 1);
   }
   return s;
+}
+
+Result<std::vector<double>> parse_truths(const Network& net, std::string_view literals) {
+  std::vector<double> truth(net.conditions.size(), 0.0);
+  std::vector<bool> seen(net.conditions.size(), false);
+  if (trim(literals).empty()) return truth;
+  const auto items = split(literals, ',');
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const auto item = trim(items[i]);
+    if (item.empty()) return Error{"", "empty literal at position " + std::to_string(i + 1)};
+    const auto eq = item.find('=');
+    const auto name = trim(item.substr(0, eq));
+    auto l = net.parse_literal(name);
+    if (!l) {
+      const auto cond = !name.empty() && name.front() == '!' ? name.substr(1) : name;
+      return Error{"", "unknown condition " + quote(cond)};
+    }
+    double value = is_negated(*l) ? 0.0 : 1.0;
+    if (eq != std::string_view::npos) {
+      if (is_negated(*l)) return Error{"", quote(item) + ": a truth is given to a condition, not to its negation"};
+      const auto text = trim(item.substr(eq + 1));
+      auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+      if (text.empty() || ec != std::errc() || ptr != text.data() + text.size())
+        return Error{"", quote(item) + ": not a number: " + quote(text)};
+      if (!(value >= 0 && value <= 1)) return Error{"", quote(item) + ": a truth must be in [0, 1]"};
+      value += 0.0;  // -0 is 0
+    }
+    const auto c = condition_of(*l);
+    if (seen[c] && truth[c] != value)
+      return Error{"", quote(item) + " contradicts what is given before for " + quote(net.conditions[c])};
+    seen[c] = true;
+    truth[c] = value;
+  }
+  return truth;
+}
+
+std::optional<Error> apply_readings(const Network& net, std::string_view readings, std::vector<double>& truths) {
+  if (truths.size() != net.conditions.size()) return Error{"", "one truth per condition is needed"};
+  if (trim(readings).empty()) return std::nullopt;
+  for (auto raw : split(readings, ',')) {
+    const auto item = trim(raw);
+    const auto eq = item.find('=');
+    if (eq == std::string_view::npos) return Error{"", "expected SENSOR=READING, got " + quote(item)};
+    const auto sensor = trim(item.substr(0, eq));
+    const auto text = trim(item.substr(eq + 1));
+    double reading = 0;
+    auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), reading);
+    if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(reading))
+      return Error{std::string(sensor), "not a finite number: " + quote(text)};
+    bool read = false;
+    for (std::size_t c = 0; c < net.conditions.size(); ++c) {
+      if (const auto* sensed = net.sensed(c); sensed && sensed->sensor == sensor) {
+        truths[c] = sensed->activator.truth(reading);
+        read = true;
+      }
+    }
+    if (!read) return Error{"", "no condition of the network reads the sensor " + quote(sensor)};
+  }
+  return std::nullopt;
 }
 
 Result<std::vector<double>> parse_priorities(const Network& net, std::string_view text) {

@@ -22,6 +22,27 @@ struct CompetenceModule {
   std::vector<LiteralIndex> del;  // d_x
 };
 
+// A continuous condition (docs/algorithm.md §6): a sensor's reading turned into a truth value
+// in [0, 1], as RHBP's activators and Dorer's Extended Behaviour Networks do.
+struct Activator {
+  enum class Kind {
+    boolean,    // 1 when the reading is not 0 (a Bool topic, a flag)
+    threshold,  // 1 at or above `from`, else 0
+    ramp,       // 0 at or below `from`, 1 at or above `to`, linear between
+  };
+  Kind kind = Kind::boolean;
+  double from = 0, to = 0;
+  bool inverse = false;  // 1 − that: "near" from a distance, "low" from a level
+
+  [[nodiscard]] double truth(double reading) const;
+};
+
+// Where a condition's truth comes from when it is not the world's own boolean.
+struct Sensing {
+  std::string sensor;  // a name the world provides ("enemy_distance", "health")
+  Activator activator;
+};
+
 struct Goal {
   std::string name;       // what users address priorities by
   LiteralIndex literal;   // the literal to make (or keep) true
@@ -37,12 +58,24 @@ struct SpreadingParams {
   double delta = 50;         // activation taken per protected goal
   double omega = 20;         // weight of the learned value function
   double theta_decay = 0.9;  // θ ← decay·θ when nothing can be selected
+  // A module is executable when the product of its preconditions' truths reaches this (Dorer's
+  // executability threshold). With boolean conditions every product is 0 or 1, so any value
+  // in (0, 1] gives Maes' rule.
+  double executability = 0.5;
+  // With continuous conditions a decision is also due when any truth has moved by more than
+  // truth_step since the last one, or decision_period s after it (0: never so), whichever
+  // comes first; besides a change of the discretised state and a halted behaviour.
+  double truth_step = 0.25;
+  double decision_period = 2.0;
 };
 
 class Network {
  public:
   std::string name;
   std::vector<std::string> conditions;
+  // Per condition: how it is sensed; nullopt for a boolean condition the world names itself.
+  // Empty when every condition is boolean.
+  std::vector<std::optional<Sensing>> sensing;
   std::vector<CompetenceModule> modules;
   std::vector<Goal> goals;
   SpreadingParams params;
@@ -62,6 +95,12 @@ class Network {
   [[nodiscard]] std::vector<std::string> true_conditions(const State& s) const;
 
   [[nodiscard]] std::vector<double> default_priorities() const;
+
+  // Whether condition c comes from a sensor through an activator.
+  [[nodiscard]] const Sensing* sensed(std::size_t c) const {
+    return c < sensing.size() && sensing[c] ? &*sensing[c] : nullptr;
+  }
+  [[nodiscard]] bool continuous() const;
 };
 
 // Parses and validates a network file. Every rejection names the offending path.
@@ -78,6 +117,15 @@ bool is_valid_name(std::string_view name);
 // Parses "Enemy,!AtTarget": the listed conditions are true, negated or unlisted ones
 // false. Errors name the item.
 Result<State> parse_state(const Network& network, std::string_view literals);
+
+// Parses "EnemyNear=0.7,HealthLow,!AtTarget": a truth in [0, 1] per condition, a bare name 1, a
+// negated one 0, unlisted ones 0. With only bare and negated names it is parse_state.
+Result<std::vector<double>> parse_truths(const Network& network, std::string_view literals);
+
+// Parses "enemy_distance=3.5,health=40": each sensor's reading, through the activator of every
+// condition that reads it, sets that condition's truth in truths (one per condition). Errors
+// name the item; a sensor no condition reads is one.
+std::optional<Error> apply_readings(const Network& network, std::string_view readings, std::vector<double>& truths);
 
 // Parses "reach_target=1.1,stay_safe=1.0" over the network's default priorities.
 Result<std::vector<double>> parse_priorities(const Network& network, std::string_view text);

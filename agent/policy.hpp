@@ -48,6 +48,10 @@ class Policy {
   virtual void begin_episode(std::uint64_t /*episode_seed*/, EpisodeMode /*mode*/) {}
   // The reward components accrued so far (by goal index), told before each decision.
   virtual void note_accrued(std::span<const double> /*accrued*/) {}
+  // A network with continuous conditions: the truths of its conditions at this decision, told
+  // before it; decide's state is their discretised state (docs/algorithm.md §6). The network
+  // learners spread with them; the value tables and scripted policies use the state.
+  void note_truths(std::span<const double> truths) { truths_.assign(truths.begin(), truths.end()); }
   // A decision in state s; nullopt when nothing can be chosen.
   virtual std::optional<Decision> decide(const State& s) = 0;
   // The episode's reward, combined under the current priorities, and its components by goal
@@ -63,6 +67,7 @@ class Policy {
 
  protected:
   std::shared_ptr<const SpreadingNetwork> net_;
+  std::vector<double> truths_;  // note_truths's; empty for a boolean network
 
  private:
   mutable std::mutex priorities_mutex_;

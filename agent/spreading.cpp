@@ -108,6 +108,7 @@ ActionSelector::ActionSelector(std::shared_ptr<const SpreadingNetwork> network) 
   alpha_ = Eigen::VectorXd::Zero(n);
   next_ = Eigen::VectorXd::Zero(n);
   executable_mask_ = Eigen::VectorXd::Zero(n);
+  executability_ = Eigen::VectorXd::Zero(n);
   external_input_ = Eigen::VectorXd::Zero(n);
   self_backward_ = Eigen::VectorXd::Zero(n);
   backward_.assign(literals, 0.0);
@@ -122,45 +123,76 @@ void ActionSelector::reset() {
 }
 
 void ActionSelector::situate(const State& s, std::span<const double> priorities, std::span<const double> q_row) {
+  if (s.size() != net_->network().conditions.size()) throw std::invalid_argument("state does not match the network");
+  truth_.resize(s.size());
+  for (std::size_t c = 0; c < s.size(); ++c) truth_[c] = s.condition(c) ? 1.0 : 0.0;
+  situate_truths(truth_, priorities, q_row);
+}
+
+// Every step weighs a literal by its truth τ(j) (τ(!c) = 1 − τ(c)) or by how false it is,
+// 1 − τ(j). Terms whose weight is 0 are skipped and weights of 1 multiply exactly, so with
+// truths of 0 and 1 the sums below are the boolean ones, term for term and in the same order.
+void ActionSelector::situate_truths(std::span<const double> truth, std::span<const double> priorities,
+                                    std::span<const double> q_row) {
   const auto& links = *net_;
   const auto& net = links.network();
   const auto& p = net.params;
   const std::size_t n = net.modules.size();
   const std::size_t literals = links.literal_count();
-  if (s.size() != net.conditions.size()) throw std::invalid_argument("state does not match the network");
+  if (truth.size() != net.conditions.size()) throw std::invalid_argument("state does not match the network");
   if (priorities.size() != net.goals.size()) throw std::invalid_argument("priorities do not match the goals");
   if (!q_row.empty() && q_row.size() != n) throw std::invalid_argument("Q row does not match the modules");
+  for (double t : truth)
+    if (!(t >= 0 && t <= 1)) throw std::invalid_argument("a truth value is outside [0, 1]");
+  auto tau = [&](LiteralIndex j) {
+    const double t = truth[condition_of(j)];
+    return is_negated(j) ? 1.0 - t : t;
+  };
 
-  // Of each condition's two literals exactly one is false: c when c is false, !c when true.
+  // The literals false to some degree: c by 1 − τ(c), !c by τ(c). With booleans exactly one
+  // of each condition's two.
   false_literals_.clear();
-  for (std::size_t c = 0; c < net.conditions.size(); ++c) false_literals_.push_back(literal_of(c, s.condition(c)));
+  falsity_.clear();
+  for (std::size_t c = 0; c < net.conditions.size(); ++c) {
+    for (const bool negated : {false, true}) {
+      const auto j = literal_of(c, negated);
+      const double f = 1.0 - tau(j);
+      if (f > 0) {
+        false_literals_.push_back(j);
+        falsity_.push_back(f);
+      }
+    }
+  }
 
-  // Step 1, from the state: φ Σ_{j ∈ S ∩ c_x} 1/|M(j)|/|c_x|; and which modules are executable.
+  // Step 1, from the state: φ Σ_{j ∈ c_x} τ(j)/|M(j)|/|c_x|; and executability, e_x = Π τ(j).
   executable_.clear();
   for (std::size_t x = 0; x < n; ++x) {
     double true_pre = 0;
-    bool executable = true;
+    double e = 1;
     for (auto j : links.pre_.row(x)) {
-      if (s.holds(j)) {
-        true_pre += links.inv_m_[j];
-      } else {
-        executable = false;
-      }
+      const double t = tau(j);
+      if (t > 0) true_pre += t * links.inv_m_[j];
+      e *= t;
     }
     external_input_[eix(x)] = p.phi * true_pre * links.inv_pre_[x];
+    executability_[eix(x)] = e;
+    const bool executable = e >= p.executability;
     executable_mask_[eix(x)] = executable ? 1.0 : 0.0;
     if (executable) executable_.push_back(u32(x));
   }
 
-  // Steps 2 and 3, from the goals and taken by the protected goals, scaled by priority:
-  // only the modules that achieve or undo a goal's literal are visited.
+  // Steps 2 and 3, from the goals by how far they are from met, and taken by the protected
+  // goals by how far they are met, scaled by priority: only the modules that achieve or undo
+  // a goal's literal are visited.
   for (std::size_t g = 0; g < net.goals.size(); ++g) {
     const auto j = net.goals[g].literal;
-    if (s.holds(j)) {
-      const double taken = priorities[g] * p.delta * links.inv_u_[j];
+    const double t = tau(j);
+    if (t > 0) {
+      const double taken = priorities[g] * p.delta * links.inv_u_[j] * t;
       for (auto y : links.u_.row(j)) external_input_[y] -= taken * links.inv_del_[y];
-    } else {
-      const double given = priorities[g] * p.zeta * links.inv_a_[j];
+    }
+    if (t < 1) {
+      const double given = priorities[g] * p.zeta * links.inv_a_[j] * (1.0 - t);
       for (auto y : links.a_.row(j)) external_input_[y] += given * links.inv_add_[y];
     }
   }
@@ -170,23 +202,39 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     external_input_ += p.omega * Eigen::Map<const Eigen::VectorXd>(q_row.data(), eix(n));
 
   // Steps 4 and 5 only spread through false literals; the cycles write those and leave the
-  // true ones at 0. Of the achievers A(j) of a false literal only the executable ones spread
-  // forward: listed once here, so that a cycle reads neither the others nor a mask.
+  // true ones at 0. Of the achievers A(j) of a false literal only those with e_x > 0 spread
+  // forward, by e_x (with booleans: the executable ones, by 1): listed once here, so that a
+  // cycle reads neither the others nor a mask.
   backward_.assign(literals, 0.0);
   forward_.assign(literals, 0.0);
   offering_.offset.assign(1, 0);
   offering_.index.clear();
+  offering_weight_.clear();
   for (auto j : false_literals_) {
-    for (auto x : links.a_.row(j))
-      if (executable_mask_[x] != 0) offering_.index.push_back(x);
+    for (auto x : links.a_.row(j)) {
+      if (executability_[x] > 0) {
+        offering_.index.push_back(x);
+        offering_weight_.push_back(executability_[x]);
+      }
+    }
     offering_.offset.push_back(u32(offering_.index.size()));
   }
 
-  // A module never spreads backward to itself. (A false precondition makes it
-  // non-executable; an executable one has none, so step 5 never reaches itself.)
+  // A module never spreads to itself. Backward: through a false literal of c_x ∩ a_x. Forward:
+  // only with truths between 0 and 1, where a module with e_x > 0 can have a precondition that
+  // is partly false and that it achieves (with booleans e_x > 0 means every precondition true).
   self_backward_.setZero();
-  for (const auto& link : links.self_achieving_)
-    if (!s.holds(link.j)) self_backward_[link.x] += link.weight;
+  for (const auto& link : links.self_achieving_) {
+    const double f = 1.0 - tau(link.j);
+    if (f > 0) self_backward_[link.x] += link.weight * f;
+  }
+  const double forward_gain = p.phi / p.zeta;
+  for (const auto& link : links.self_achieving_) {
+    const double f = 1.0 - tau(link.j);
+    const double e = executability_[link.x];
+    if (f > 0 && e > 0)
+      self_backward_[link.x] += e * forward_gain * links.inv_m_[link.j] * f * links.inv_pre_[link.x];
+  }
 
   // Step 6: the conflictor links whose literal holds now, and which of them go both ways.
   auto& weight = conflict_weight_;
@@ -196,7 +244,8 @@ void ActionSelector::situate(const State& s, std::span<const double> priorities,
     double w = 0;
     for (auto i = link.begin; i < link.end; ++i) {
       const auto& cl = links.conflict_literals_[i];
-      if (s.holds(cl.j)) w += cl.weight;
+      const double t = tau(cl.j);
+      if (t > 0) w += cl.weight * t;  // scaled by the truth of the threatened precondition
     }
     weight[k] = w;
   }
@@ -216,19 +265,22 @@ void ActionSelector::spread_cycle() {
   const double* alpha = alpha_.data();  // the previous cycle's, read by every step
   const double forward_gain = p.phi / p.zeta;
 
-  // Literal pass, over the false literals only.
-  // Step 4, backward: every x ∈ M(j) has j false, so is not executable; it wants j made true
+  // Literal pass, over the false literals only, each weighed by how false it is (1 with
+  // booleans).
+  // Step 4, backward: every x ∈ M(j) wants j made true (with booleans it is not executable)
   // and gives α_x/|A(j)| to be shared by the modules that achieve j.
-  // Step 5, forward: every executable x ∈ A(j) gives α_x(φ/ζ)/|M(j)| to the modules that
-  // need j.
+  // Step 5, forward: every x ∈ A(j) that is executable to a degree e_x gives α_x e_x(φ/ζ)/|M(j)|
+  // to the modules that need j.
+  const auto* offer = offering_.index.data();
+  const auto* offer_weight = offering_weight_.data();
   for (std::size_t c = 0; c < false_literals_.size(); ++c) {
     const auto j = false_literals_[c];
     double wanting = 0;
     for (auto x : links.m_.row(j)) wanting += alpha[x];
     double achieving = 0;
-    for (auto x : offering_.row(c)) achieving += alpha[x];
-    backward_[j] = wanting * links.inv_a_[j];
-    forward_[j] = achieving * forward_gain * links.inv_m_[j];
+    for (auto k = offering_.offset[c]; k < offering_.offset[c + 1]; ++k) achieving += alpha[offer[k]] * offer_weight[k];
+    backward_[j] = wanting * links.inv_a_[j] * falsity_[c];
+    forward_[j] = achieving * forward_gain * links.inv_m_[j] * falsity_[c];
   }
 
   // Step 6, inhibition, over the active links in one flat loop: a module has 0, 1 or a few,

@@ -107,6 +107,10 @@ class ActionSelector {
 
   // Fixes the inputs of the cycles that follow; q_row is Q(s,·) (empty: no value function).
   void situate(const State& s, std::span<const double> priorities, std::span<const double> q_row = {});
+  // The same with a truth value in [0, 1] per condition (Dorer's reading, docs/algorithm.md §6).
+  // With every truth 0 or 1 it is situate(State) bit for bit.
+  void situate_truths(std::span<const double> truth, std::span<const double> priorities,
+                      std::span<const double> q_row = {});
 
   // Steps 1-8 once.
   void spread_cycle();
@@ -131,6 +135,8 @@ class ActionSelector {
   [[nodiscard]] const Eigen::VectorXd& activation() const { return alpha_; }
   [[nodiscard]] double theta() const { return theta_; }
   [[nodiscard]] bool executable(std::size_t x) const { return executable_mask_[static_cast<Eigen::Index>(x)] != 0; }
+  // e_x: the product of x's preconditions' truths (1 or 0 with boolean conditions).
+  [[nodiscard]] double executability(std::size_t x) const { return executability_[static_cast<Eigen::Index>(x)]; }
   [[nodiscard]] const std::vector<std::uint32_t>& executable_modules() const { return executable_; }
   [[nodiscard]] const SpreadingNetwork& network() const { return *net_; }
 
@@ -147,11 +153,16 @@ class ActionSelector {
   double chosen_activation_ = 0;
 
   // The situation.
-  Eigen::VectorXd executable_mask_;  // 1 or 0 per module
+  Eigen::VectorXd executable_mask_;  // 1 or 0 per module: e_x reaches the executability threshold
+  Eigen::VectorXd executability_;    // e_x per module
   Eigen::VectorXd external_input_;   // steps 1 + 2 − 3 + 7
   Eigen::VectorXd self_backward_;    // per module: what step 4 would give itself, per unit α
-  std::vector<LiteralIndex> false_literals_;  // one per condition: the only ones that spread
-  CompressedRows offering_;  // per false literal j (in that order): the executable x ∈ A(j)
+  // The literals that are false to some degree, the only ones that spread, with how false
+  // (1 − τ(j)): one per condition when conditions are boolean, and then each weight is 1.
+  std::vector<LiteralIndex> false_literals_;
+  std::vector<double> falsity_;
+  CompressedRows offering_;  // per false literal j (in that order): the x ∈ A(j) with e_x > 0
+  std::vector<double> offering_weight_;  // their e_x, beside offering_.index
   std::vector<ActiveConflict> conflicts_;     // the links active in S, in order of y
   std::vector<std::uint32_t> executable_;
 
@@ -160,6 +171,7 @@ class ActionSelector {
   std::vector<double> backward_, forward_;
 
   // Scratch, kept to avoid allocating per cycle or per situation.
+  std::vector<double> truth_;  // situate(State)'s truths
   Eigen::VectorXd next_;
   std::vector<double> conflict_weight_, inhibition_;
 };

@@ -16,10 +16,32 @@ std::optional<std::size_t> find(const std::vector<std::string>& names, const std
 Result<WorldBinding> WorldBinding::bind(const Network& net, const World& world) {
   WorldBinding b;
   const auto conditions = world.condition_names();
+  const auto sensors = net.continuous() ? world.sensor_names() : std::vector<std::string>{};
   for (std::size_t c = 0; c < net.conditions.size(); ++c) {
+    // A continuous condition reads a sensor of the world's (docs/algorithm.md §6).
+    if (const auto* sensed = net.sensed(c)) {
+      auto i = find(sensors, sensed->sensor);
+      if (!i) {
+        std::string provided;
+        for (const auto& name : sensors) provided += (provided.empty() ? "" : ", ") + name;
+        return Error{"conditions[" + std::to_string(c) + "].sensor",
+                     "the world provides no sensor \"" + sensed->sensor + "\" (" +
+                         (provided.empty() ? std::string("it provides none") : "it provides " + provided) + ")"};
+      }
+      b.condition.push_back(WorldBinding::k_sensed);
+      b.sensor.resize(c + 1, WorldBinding::k_sensed);
+      b.activator.resize(c + 1);
+      b.sensor[c] = *i;
+      b.activator[c] = sensed->activator;
+      continue;
+    }
     auto i = find(conditions, net.conditions[c]);
     if (!i) return Error{"conditions[" + std::to_string(c) + "]", "the world has no condition \"" + net.conditions[c] + "\""};
     b.condition.push_back(*i);
+  }
+  if (b.continuous()) {
+    b.sensor.resize(net.conditions.size(), WorldBinding::k_sensed);
+    b.activator.resize(net.conditions.size());
   }
   const auto behaviours = world.behaviour_names();
   for (std::size_t x = 0; x < net.modules.size(); ++x) {
@@ -41,6 +63,11 @@ State WorldBinding::sense(const World& world) const {
   State s(condition.size());
   for (std::size_t c = 0; c < condition.size(); ++c) s.set(c, world.condition(condition[c]));
   return s;
+}
+
+void discretise(std::span<const double> truths, State& s) {
+  if (s.size() != truths.size()) s = State(truths.size());
+  for (std::size_t c = 0; c < truths.size(); ++c) s.set(c, truths[c] >= 0.5);
 }
 
 bool World::run_ticks(const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks) {

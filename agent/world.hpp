@@ -25,10 +25,16 @@ class World {
   [[nodiscard]] virtual std::vector<std::string> behaviour_names() const = 0;
   [[nodiscard]] virtual std::vector<std::string> reward_literals() const = 0;
 
+  // Sensors: readings a continuous condition turns into its truth through its activator
+  // (docs/algorithm.md §6). A world without any provides none.
+  [[nodiscard]] virtual std::vector<std::string> sensor_names() const { return {}; }
+
   // A new episode, its randomness drawn from the seed.
   virtual void reset(std::uint64_t episode_seed) = 0;
   // Conditions, sensed at the current tick.
   [[nodiscard]] virtual bool condition(std::size_t i) const = 0;
+  // Sensor i's reading at the current tick.
+  [[nodiscard]] virtual double sensor(std::size_t /*i*/) const { return 0; }
   // Starts a behaviour; one that is not executable idles (1 s in the navigation world) and halts.
   virtual void start(std::size_t behaviour) = 0;
   // No behaviour runs (no module was executable).
@@ -59,17 +65,41 @@ class World {
 
 // How a network's conditions, modules and goals map onto a world's names.
 struct WorldBinding {
-  std::vector<std::size_t> condition;  // network condition -> world condition
+  static constexpr std::size_t k_sensed = static_cast<std::size_t>(-1);
+
+  std::vector<std::size_t> condition;  // network condition -> world condition (k_sensed: read from a sensor)
   std::vector<std::size_t> behaviour;  // module -> world behaviour
   std::vector<std::size_t> component;  // goal -> world reward component
+  // A network with continuous conditions (docs/algorithm.md §6), per condition: the world
+  // sensor it reads and its activator (k_sensed for a boolean one). Empty for a boolean network.
+  std::vector<std::size_t> sensor;
+  std::vector<Activator> activator;
 
   static Result<WorldBinding> bind(const Network& network, const World& world);
 
+  [[nodiscard]] bool continuous() const { return !sensor.empty(); }
+  // A boolean network's state.
   [[nodiscard]] State sense(const World& world) const;
 };
 
+// A continuous network's truths, one per condition: a boolean condition's 0 or 1, a sensed
+// one's reading through its activator.
+template <class W>
+void sense_truths(const WorldBinding& binding, const W& world, std::vector<double>& truths) {
+  truths.resize(binding.condition.size());
+  for (std::size_t c = 0; c < binding.condition.size(); ++c)
+    truths[c] = binding.sensor[c] != WorldBinding::k_sensed
+                    ? binding.activator[c].truth(world.sensor(binding.sensor[c]))
+                    : (world.condition(binding.condition[c]) ? 1.0 : 0.0);
+}
+
+// The discretised state of truths: a condition holds when its truth is at least 1/2. The value
+// tables are over it, and a change of it is a decision, as a change of state is.
+void discretise(std::span<const double> truths, State& s);
+
 // WorldBinding::sense over the concrete world, into a state of the binding's size: every
-// condition is written, so the episode loop senses each tick into the same State.
+// condition is written, so the episode loop senses each tick into the same State. Boolean
+// networks only (sense_truths for a continuous one).
 template <class W>
 void sense_into(const WorldBinding& binding, const W& world, State& s) {
   for (std::size_t c = 0; c < binding.condition.size(); ++c) s.set(c, world.condition(binding.condition[c]));

@@ -276,6 +276,9 @@ AgentHost::json AgentHost::agent_json(const Hosted& h) {
   params["delta"] = p.delta;
   params["omega"] = p.omega;
   params["theta_decay"] = p.theta_decay;
+  params["executability"] = p.executability;
+  params["truth_step"] = p.truth_step;
+  params["decision_period"] = p.decision_period;
   const json run = h.run ? run_json(*h.run) : json(nullptr);
   const json link = h.link ? h.link->status() : json(nullptr);
   return {{"id", r.id},         {"name", r.name},         {"network", r.network},       {"learner", r.learner},

@@ -251,6 +251,9 @@ paths:
                     delta: 50
                     omega: 20
                     theta_decay: 0.9
+                    executability: 0.5
+                    truth_step: 0.25
+                    decision_period: 2.0
         '404':
           $ref: '#/components/responses/NotFound'
   /v1/maps:
@@ -474,6 +477,9 @@ paths:
                   delta: 50
                   omega: 20
                   theta_decay: 0.9
+                  executability: 0.5
+                  truth_step: 0.25
+                  decision_period: 2.0
                 seed: 7
                 priorities:
                   reach_target: 1.0
@@ -1473,9 +1479,23 @@ components:
           minimum: 0
           exclusiveMaximum: true
           maximum: 1
+        executability:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          maximum: 1
+        truth_step:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          maximum: 1
+        decision_period:
+          type: number
+          minimum: 0
+          maximum: 1000000
     SpreadingParams:
       type: object
-      required: [pi, theta, phi, zeta, delta, omega, theta_decay]
+      required: [pi, theta, phi, zeta, delta, omega, theta_decay, executability, truth_step, decision_period]
       properties:
         pi:
           type: number
@@ -1505,6 +1525,54 @@ components:
           type: number
           default: 0.9
           description: θ ← decay·θ when nothing can be selected
+        executability:
+          type: number
+          default: 0.5
+          description: a module is executable when the product of its preconditions' truths reaches this (docs/algorithm.md §6)
+        truth_step:
+          type: number
+          default: 0.25
+          description: with continuous conditions, a decision is due when a truth has moved this much since the last
+        decision_period:
+          type: number
+          default: 2.0
+          description: with continuous conditions, a decision is due this many s after the last (0 never)
+    ConditionDocument:
+      description: |
+        A boolean condition by its name, or a continuous one (docs/algorithm.md §6): a sensor of
+        the world's whose reading an activator turns into a truth in [0, 1]. Also rejected (422):
+        a ramp whose `to` is not above its `from`, a field of another kind of activator, and, when
+        an agent is created, a sensor its world does not provide.
+      oneOf:
+        - $ref: '#/components/schemas/Name'
+        - type: object
+          additionalProperties: false
+          required: [name, sensor]
+          properties:
+            name:
+              $ref: '#/components/schemas/Name'
+            sensor:
+              $ref: '#/components/schemas/Name'
+            activator:
+              type: object
+              additionalProperties: false
+              required: [kind]
+              description: |
+                `boolean` (the default): 1 when the reading is not 0; `threshold`: 1 at or above
+                `at`; `ramp`: 0 at or below `from`, 1 at or above `to`, linear between.
+                `inverse` gives 1 − that.
+              properties:
+                kind:
+                  type: string
+                  enum: [boolean, threshold, ramp]
+                at:
+                  type: number
+                from:
+                  type: number
+                to:
+                  type: number
+                inverse:
+                  type: boolean
     ModuleDocument:
       type: object
       additionalProperties: false
@@ -1552,7 +1620,7 @@ components:
           type: array
           minItems: 1
           items:
-            $ref: '#/components/schemas/Name'
+            $ref: '#/components/schemas/ConditionDocument'
         modules:
           type: array
           minItems: 1
@@ -1603,7 +1671,7 @@ components:
         conditions:
           type: array
           items:
-            $ref: '#/components/schemas/Name'
+            $ref: '#/components/schemas/ConditionDocument'
         modules:
           type: array
           items:
@@ -2189,10 +2257,24 @@ components:
           minimum: 0
           exclusiveMaximum: true
           maximum: 1
+        executability:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          maximum: 1
+        truth_step:
+          type: number
+          exclusiveMinimum: true
+          minimum: 0
+          maximum: 1
+        decision_period:
+          type: number
+          minimum: 0
+          maximum: 1000000
     AgentParams:
       type: object
       description: Every effective parameter, the learner's (those of `LearnerParamsInput` that apply to it; the Q-learning baseline has gamma, alpha, epsilon, alpha_min, executable_max and reward_to_go) then the network's.
-      required: [gamma, alpha, epsilon, pi, theta, phi, zeta, delta, omega, theta_decay]
+      required: [gamma, alpha, epsilon, pi, theta, phi, zeta, delta, omega, theta_decay, executability, truth_step, decision_period]
       properties:
         gamma:
           type: number
@@ -2219,6 +2301,12 @@ components:
         omega:
           type: number
         theta_decay:
+          type: number
+        executability:
+          type: number
+        truth_step:
+          type: number
+        decision_period:
           type: number
     CreateAgentRequest:
       type: object
@@ -2634,6 +2722,14 @@ components:
           description: Condition name to its truth value.
           additionalProperties:
             type: boolean
+        readings:
+          type: object
+          description: |
+            Sensor name to its reading, every sensor the world provides (the simulator's:
+            enemy_distance m, in_fire_range 0 or 1, health, target_distance m, time_left s);
+            a continuous condition's truth is its reading through its activator (docs/algorithm.md §6).
+          additionalProperties:
+            type: number
         behaviour:
           type: string
           nullable: true
@@ -2667,6 +2763,7 @@ components:
         conditions:
           AtTarget: false
           Enemy: true
+        readings: {enemy_distance: 1.4, in_fire_range: 1, health: 1.0, target_distance: 11.4, time_left: 56.55}
         behaviour: GoToTarget
         shots: 1
         hits: 0

@@ -49,6 +49,8 @@ inline constexpr std::int64_t k_max_run_episodes = 100000;
 [[nodiscard]] const agent::LearnerParamField* learner_param_field(std::string_view name);
 
 // The spreading parameters an agent's params may override (the network's "params").
-inline constexpr const char* k_spreading_params[] = {"pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay"};
+inline constexpr const char* k_spreading_params[] = {"pi",          "theta",         "phi",        "zeta",
+                                                     "delta",       "omega",         "theta_decay", "executability",
+                                                     "truth_step", "decision_period"};
 
 }  // namespace sanrl::api

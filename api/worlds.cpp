@@ -36,10 +36,15 @@ class SimWorld final : public ResolvedWorld {
       }
       const auto& pose = w->pose();
       const auto behaviour = w->behaviour();
+      // What a continuous condition reads (docs/algorithm.md §6), every sensor of the world.
+      json readings = json::object();
+      const auto sensors = w->sensor_names();
+      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "sim"},
                   {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
                   {"health", w->health()}, {"speed_factor", w->speed_factor()}, {"enemies", enemies},
                   {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
+                  {"readings", std::move(readings)},
                   {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
                   {"shots", w->shots().size()}, {"hits", w->hits()}};
     };

@@ -2,7 +2,9 @@
 // episodes/s on the built-in maps, training and greedy test episodes. The BM_*Paper runs go
 // through agent::Agent, over the virtual World as the daemon and `reproduce` run; the
 // *Direct variant runs the same episodes through run_episode_on over the concrete world (the
-// loop `evaluate` uses), to show what the virtual calls per tick cost.
+// loop `evaluate` uses), to show what the virtual calls per tick cost. The *Continuous runs are
+// the same on navigation-continuous (docs/algorithm.md §6): truths sensed every tick and
+// decisions also on their moves, beside the boolean network's figures.
 #include <memory>
 
 #include <benchmark/benchmark.h>
@@ -19,9 +21,9 @@ namespace {
 using namespace sanrl;
 
 void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerKind kind, agent::EpisodeMode mode,
-                  bool direct = false) {
+                  bool direct = false, const char* network = "navigation") {
   auto net = std::make_shared<const agent::SpreadingNetwork>(
-      agent::parse_network(sim::builtin_network_json("navigation")).value());
+      agent::parse_network(sim::builtin_network_json(network)).value());
   sim::NavigationWorld world(*sim::builtin_map(map_name));
   const auto binding = agent::WorldBinding::bind(net->network(), world).value();
   agent::Agent a(agent::make_learner(kind, net, {}, 7), 7);
@@ -52,7 +54,19 @@ void BM_SanRlTestFig6(benchmark::State& s) { run_episodes(s, "fig6", agent::Lear
 void BM_QLearningTrainPaper(benchmark::State& s) {
   run_episodes(s, "paper", agent::LearnerKind::q_learning, agent::EpisodeMode::train);
 }
+void BM_SanRlTrainPaperContinuous(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::train, false, "navigation-continuous");
+}
+void BM_SanRlTestPaperContinuous(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::test, false, "navigation-continuous");
+}
+void BM_SanRlTestFig6Continuous(benchmark::State& s) {
+  run_episodes(s, "fig6", agent::LearnerKind::san_rl, agent::EpisodeMode::test, false, "navigation-continuous");
+}
 BENCHMARK(BM_SanRlTrainPaper);
+BENCHMARK(BM_SanRlTrainPaperContinuous);
+BENCHMARK(BM_SanRlTestPaperContinuous);
+BENCHMARK(BM_SanRlTestFig6Continuous);
 BENCHMARK(BM_SanRlTrainPaperDirect);
 BENCHMARK(BM_SanRlTestPaper);
 BENCHMARK(BM_SanRlTestFig6);

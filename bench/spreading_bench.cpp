@@ -167,6 +167,50 @@ void BM_SpreadCycle(benchmark::State& st) {
   add_link_counters(st, c);
 }
 
+// Each condition's truth drawn in (0, 1), so that both of its literals spread.
+std::vector<double> fractional_truths(const BenchCase& c) {
+  agent::Rng rng(agent::mix_seed(k_seed, 5));
+  std::vector<double> truths(c.network->network().conditions.size());
+  for (auto& t : truths) t = 0.05 + 0.9 * rng.uniform();
+  return truths;
+}
+
+// The same cycle situated with truths (docs/algorithm.md §6): every weight is a
+// multiplication; beside BM_SpreadCycle, what continuous conditions cost a cycle.
+void BM_SpreadCycleTruths(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  agent::ActionSelector selector(c.network);
+  selector.situate_truths(fractional_truths(c), c.priorities);
+  for (auto _ : st) {
+    selector.spread_cycle();
+    benchmark::DoNotOptimize(selector.activation().data());
+    benchmark::ClobberMemory();
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(c.links));
+  add_link_counters(st, c);
+}
+
+// What fixing a decision's inputs costs, boolean and with truths (every decision pays it once).
+void BM_Situate(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  agent::ActionSelector selector(c.network);
+  for (auto _ : st) {
+    selector.situate(c.state, c.priorities);
+    benchmark::ClobberMemory();
+  }
+  add_link_counters(st, c);
+}
+void BM_SituateTruths(benchmark::State& st) {
+  const auto& c = bench_case(modules_of(st));
+  agent::ActionSelector selector(c.network);
+  const auto truths = fractional_truths(c);
+  for (auto _ : st) {
+    selector.situate_truths(truths, c.priorities);
+    benchmark::ClobberMemory();
+  }
+  add_link_counters(st, c);
+}
+
 // One decision from the activations the previous one left, as an agent runs.
 void BM_Decision(benchmark::State& st) {
   const auto& c = bench_case(modules_of(st));
@@ -258,6 +302,9 @@ class RatioReporter : public benchmark::ConsoleReporter {
 
 BENCHMARK(BM_SpreadCycle)->Apply(module_counts);
 BENCHMARK(BM_Decision)->Apply(module_counts);
+BENCHMARK(BM_SpreadCycleTruths)->Apply(module_counts);
+BENCHMARK(BM_Situate)->Apply(module_counts);
+BENCHMARK(BM_SituateTruths)->Apply(module_counts);
 BENCHMARK(BM_SparseMatVecFloor)->Apply(module_counts);
 BENCHMARK(BM_SparseMatVecRandom)->Apply(module_counts);
 

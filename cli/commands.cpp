@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
@@ -108,36 +109,57 @@ bool parse_options(const std::vector<std::string>& args, const po::options_descr
 }
 
 int spread(const std::vector<std::string>& args, std::ostream& out) {
-  std::string network_path, state_text, priorities_text;
+  std::string network_path, state_text, priorities_text, readings_text;
   long long cycles = 10;
   std::string seed_text = "0";
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")(
       "network", po::value(&network_path)->required(), "network file (JSON, docs/algorithm.md §1)")(
       "state", po::value(&state_text)->required(),
-      "the state: true conditions, comma-separated ('Enemy' or 'Enemy,!AtTarget'); the others are false")(
+      "the state: true conditions, comma-separated ('Enemy' or 'Enemy,!AtTarget'); the others are false. "
+      "Truths in [0, 1] are given as 'EnemyNear=0.7,HealthLow=0.2' (docs/algorithm.md §6)")(
+      "readings", po::value(&readings_text),
+      "sensor readings SENSOR=VALUE,...: each sets the truths of the conditions that read it, through "
+      "their activators")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default: the network's)")(
       "cycles", po::value(&cycles)->default_value(10), "spreading cycles to run, 1 to 100000")(
       "seed", po::value(&seed_text)->default_value(seed_text), "seed of the tie-breaking RNG");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
-                     "Usage: sanrl spread --network FILE --state LITERALS [--priorities NAME=VALUE,...] "
-                     "[--cycles K]\n\nRuns K spreading cycles from rest (no value function, epsilon 0) and prints "
+                     "Usage: sanrl spread --network FILE --state LITERALS [--readings SENSOR=VALUE,...] "
+                     "[--priorities NAME=VALUE,...] [--cycles K]\n\nRuns K spreading cycles from rest (no value function, epsilon 0) and prints "
                      "each cycle's activations (after step 8), threshold and selected module as JSON.\n"))
     return k_exit_ok;
   if (cycles < 1 || cycles > 100000) throw UsageError("--cycles: must be between 1 and 100000");
   const auto seed = parse_seed("--seed", seed_text);
 
   auto network = load_network(network_path);
-  auto state = agent::parse_state(network, state_text);
-  if (!state) throw UsageError("--state: " + state.error().what());
+  // Truths or readings take the truth-valued spreading; a list of literals alone, the boolean
+  // one (the two agree bit for bit on 0 and 1).
+  const bool truths = state_text.find('=') != std::string::npos || vm.count("readings");
+  std::optional<agent::State> state;
+  std::vector<double> truth;
+  if (truths) {
+    auto parsed = agent::parse_truths(network, state_text);
+    if (!parsed) throw UsageError("--state: " + parsed.error().what());
+    truth = std::move(parsed).value();
+    if (auto e = agent::apply_readings(network, readings_text, truth)) throw UsageError("--readings: " + e->what());
+  } else {
+    auto parsed = agent::parse_state(network, state_text);
+    if (!parsed) throw UsageError("--state: " + parsed.error().what());
+    state = std::move(parsed).value();
+  }
   auto priorities = agent::parse_priorities(network, priorities_text);
   if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
 
   auto shared = std::make_shared<const agent::SpreadingNetwork>(std::move(network));
   const auto& net = shared->network();
   agent::ActionSelector selector(shared);
-  selector.situate(state.value(), priorities.value());
+  if (state) {
+    selector.situate(*state, priorities.value());
+  } else {
+    selector.situate_truths(truth, priorities.value());
+  }
   agent::Rng rng(seed);
 
   // {"cycles": [...]}, written one cycle at a time: memory stays O(modules), not

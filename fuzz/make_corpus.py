@@ -77,6 +77,17 @@ nets += [
             '"goals":[{"name":"g","literal":"A","priority":1e999}]}'),
     ("minimal", '{"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"],"del":[]}],'
                 '"goals":[{"name":"g","literal":"A"}]}'),
+    # Continuous conditions (docs/algorithm.md §6), valid and not.
+    ("sensed_threshold", nav_with(lambda d: d["conditions"].__setitem__(
+        1, {"name": "Enemy", "sensor": "enemy_distance", "activator": {"kind": "threshold", "at": 5, "inverse": True}}))),
+    ("sensed_boolean", nav_with(lambda d: d["conditions"].__setitem__(1, {"name": "Enemy", "sensor": "in_fire_range"}))),
+    ("ramp_reversed", nav_with(lambda d: d["conditions"].__setitem__(
+        1, {"name": "Enemy", "sensor": "s", "activator": {"kind": "ramp", "from": 8, "to": 3}}))),
+    ("ramp_wide", nav_with(lambda d: d["conditions"].__setitem__(
+        1, {"name": "Enemy", "sensor": "s", "activator": {"kind": "ramp", "from": -1e308, "to": 1e308}}))),
+    ("unknown_activator", nav_with(lambda d: d["conditions"].__setitem__(
+        1, {"name": "Enemy", "sensor": "s", "activator": {"kind": "sigmoid"}}))),
+    ("executability", nav_with(lambda d: d.setdefault("params", {}).update(executability=0.05))),
 ]
 write("network", nets)
 
@@ -202,7 +213,7 @@ raw = [("not_json", "publish /odom"), ("array", "[1]"), ("empty", ""), ("nan", '
        ("huge", '{"op":"publish","topic":"/health","msg":{"data":1e999}}')]
 write("rosbridge", [(n, dumps(f)) for n, f in frames] + raw)
 
-# ---- sanrl spread --state and --priorities: "STATE\nPRIORITIES" ----
+# ---- sanrl spread --state, --priorities and --readings: "STATE\nPRIORITIES\nREADINGS" ----
 spread = [
     ("enemy", "Enemy\n"), ("none", "\n"), ("enemy_priority", "Enemy\nreach_target=1.1"),
     ("safe", "Enemy\nstay_safe=1.1"), ("negated", "Enemy,!AtTarget\n"), ("four", "A\n"), ("four_ab", "A,B\n"),
@@ -212,6 +223,10 @@ spread = [
     ("word", "Enemy\nstay_safe=high"), ("no_value", "Enemy\nstay_safe"), ("office", "AtOffice,HandsFree\n"),
     ("office_priorities", "AtOffice\ndeliver_mail=2,empty_trash=0.5"), ("spaces", " Enemy , AtTarget \n stay_safe = 1 "),
     ("empty_item", "Enemy,,\nstay_safe=1,,"), ("c0", "c0\n"),
+    ("truths", "Enemy=0.6,AtTarget=0\nreach_target=1.1"), ("truth_negated", "!Enemy=0.3\n"),
+    ("truth_range", "Enemy=1.5\n"), ("truth_twice", "Enemy=0.5,Enemy\n"),
+    ("readings", "\n\nenemy_distance=5.5,health=0.2,in_fire_range=1"), ("reading_word", "\n\nhealth=low"),
+    ("reading_unknown", "Enemy\n\nbattery=0.5"),
 ]
 write("spread", spread)
 for h in sorted(p.name for p in out.iterdir()):

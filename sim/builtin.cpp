@@ -55,6 +55,16 @@ constexpr std::string_view k_ambush_map_file = "maps/ambush.json";
 // examples/networks/navigation.json: the paper's network (Figure 3).
 constexpr std::string_view k_navigation_network_file = "networks/navigation.json";
 
+// examples/networks/navigation-continuous.json: the paper's network with two continuous
+// conditions beside its booleans (docs/algorithm.md §6), read from the simulator's sensors:
+// EnemyNear, the nearest enemy's distance on an inverse ramp from 8 m (0) to 3 m (1), inside
+// the 6 m fire range by 0.4; and HealthLow, health on an inverse ramp from 0.9 (0) to 0.3 (1),
+// so that one hit (health 0.4) makes it 5/6 true and the full health of the start 0. Neither is
+// a precondition or a goal: the spreading is the paper's, and what the robot makes of being
+// near an enemy with its health low is for the learned values to say. Hide also makes
+// !EnemyNear, which is what hiding does.
+constexpr std::string_view k_navigation_continuous_network_file = "networks/navigation-continuous.json";
+
 // examples/networks/office.json:
 // The office robot of the paper's introduction: it delivers mail and collects trash. Mail
 // comes in a basket (carrying it leaves the hands free), trash needs the hands. The robot
@@ -118,12 +128,13 @@ std::vector<std::string> builtin_map_names() { return {"paper", "fig6", "ambush"
 
 std::string_view builtin_network_json(std::string_view name) {
   if (name == "navigation") return example(k_navigation_network_file);
+  if (name == "navigation-continuous") return example(k_navigation_continuous_network_file);
   if (name == "office") return example(k_office_network_file);
   if (name == "jobs") return example(k_jobs_network_file);
   return {};
 }
 
-std::vector<std::string> builtin_network_names() { return {"navigation", "office", "jobs"}; }
+std::vector<std::string> builtin_network_names() { return {"navigation", "navigation-continuous", "office", "jobs"}; }
 
 std::string_view builtin_symbolic_json(std::string_view name) {
   if (name == "office") return example(k_office_world_file);

@@ -112,6 +112,27 @@ void NavigationWorld::sense() {
   }
 }
 
+double NavigationWorld::sensor(std::size_t i) const {
+  switch (i) {
+    case k_enemy_distance: {
+      double nearest2 = -1;
+      for (double d2 : enemy_distance2_) nearest2 = nearest2 < 0 ? d2 : std::min(nearest2, d2);
+      return nearest2 < 0 ? k_no_enemy_distance : std::sqrt(nearest2);
+    }
+    case k_in_fire_range:
+      for (std::size_t e = 0; e < enemy_distance2_.size(); ++e)
+        if (enemy_distance2_[e] <= fire_range2_[e]) return 1;
+      return 0;
+    case k_health: return health_;
+    case k_target_distance: {
+      const double dx = map_.target.x - pose_.position.x, dy = map_.target.y - pose_.position.y;
+      return std::sqrt(dx * dx + dy * dy);
+    }
+    case k_time_left: return std::max(0.0, map_.time_limit - time_);
+    default: throw std::out_of_range("NavigationWorld: no sensor " + std::to_string(i));
+  }
+}
+
 bool NavigationWorld::executable(std::size_t behaviour) const {
   return behaviour == k_go_to_target ? !at_target_ : enemy_visible_;
 }

@@ -24,6 +24,13 @@ inline constexpr std::size_t k_hide = 1;
 // Condition indices (condition_names order) and reward components (reward_literals order).
 inline constexpr std::size_t k_at_target = 0;
 inline constexpr std::size_t k_enemy = 1;
+// Sensor indices (sensor_names order), for continuous conditions (docs/algorithm.md §6).
+inline constexpr std::size_t k_enemy_distance = 0;   // m to the nearest enemy, seen or not (1e6 with none)
+inline constexpr std::size_t k_in_fire_range = 1;    // 1 inside some enemy's fire range, else 0
+inline constexpr std::size_t k_health = 2;           // health, 1 at the start, below 0 dead
+inline constexpr std::size_t k_target_distance = 3;  // m to the target
+inline constexpr std::size_t k_time_left = 4;        // s to the time limit
+inline constexpr double k_no_enemy_distance = 1e6;
 inline constexpr std::size_t k_time_component = 0;    // goal literal AtTarget
 inline constexpr std::size_t k_health_component = 1;  // goal literal !Enemy
 
@@ -54,6 +61,10 @@ class NavigationWorld final : public agent::World {
   std::vector<std::string> condition_names() const override { return {"AtTarget", "Enemy"}; }
   std::vector<std::string> behaviour_names() const override { return {"GoToTarget", "Hide"}; }
   std::vector<std::string> reward_literals() const override { return {"AtTarget", "!Enemy"}; }
+  std::vector<std::string> sensor_names() const override {
+    return {"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"};
+  }
+  double sensor(std::size_t i) const override;
   void reset(std::uint64_t episode_seed) override;
   bool condition(std::size_t i) const override { return i == k_at_target ? at_target_ : enemy_visible_; }
   void start(std::size_t behaviour) override;

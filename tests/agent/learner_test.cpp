@@ -586,3 +586,71 @@ TEST(SanRlVector, AtEqualPrioritiesItLearnsWhatSanRlLearns) {
 }
 
 }  // namespace
+
+// ---- continuous conditions (docs/algorithm.md §6) ----
+
+namespace {
+
+// navigation() with a third condition, Level, read from the scripted world's "level" sensor
+// through the ramp 0..1 (its truth is the reading), and the two decision parameters.
+std::shared_ptr<const SpreadingNetwork> sensed_navigation(double truth_step, double decision_period) {
+  auto doc = to_json(navigation()->network());
+  doc["conditions"].push_back({{"name", "Level"}, {"sensor", "level"}, {"activator", {{"kind", "ramp"}, {"from", 0}, {"to", 1}}}});
+  doc["params"]["truth_step"] = truth_step;
+  doc["params"]["decision_period"] = decision_period;
+  auto net = network_from_json(doc);
+  EXPECT_TRUE(net.ok()) << (net.ok() ? "" : net.error().what());
+  return std::make_shared<const SpreadingNetwork>(std::move(net).value());
+}
+
+// The ticks at which an episode decided: the scripted world starts a behaviour at each.
+std::vector<std::size_t> decision_ticks(double truth_step, double decision_period) {
+  auto net = sensed_navigation(truth_step, decision_period);
+  // No enemy; the target at tick 100; no behaviour halts before it; the level rises by 0.01 a tick.
+  ScriptedWorld world({{0, false, false}, {100, true, false}}, 1000, k_time, k_health);
+  std::vector<std::size_t> ticks;
+  struct Recorder : EpisodeObserver {
+    const ScriptedWorld* world;
+    std::vector<std::size_t>* ticks;
+    void on_decision(const State&, const Decision&, std::span<const double>) override {
+      ticks->push_back(static_cast<std::size_t>(world->time()));
+    }
+  } recorder;
+  recorder.world = &world;
+  recorder.ticks = &ticks;
+  world.set_level([](std::size_t tick) { return static_cast<double>(tick) / 100; });
+  const auto binding = WorldBinding::bind(net->network(), world).value();
+  EXPECT_TRUE(binding.continuous());
+  auto learner = make_learner(LearnerKind::san_rl, net, {0.9, 0.1, 0.0}, 42);
+  const auto r = run_episode(*learner, world, binding, 7, EpisodeMode::train, &recorder);
+  EXPECT_EQ(r.decisions, ticks.size());
+  EXPECT_EQ(r.outcome, "reached");
+  return ticks;
+}
+
+}  // namespace
+
+// A decision at the start; then when Level's truth has moved by more than truth_step since the
+// last decision (0 -> 0.26 at tick 26), when the discretised state changes (Level holds from
+// 0.5, tick 50), and again 0.26 later (tick 76). With a period instead, every 10 ticks.
+TEST(ContinuousEpisode, DecidesWhenATruthMovesTheStateChangesOrThePeriodPasses) {
+  EXPECT_EQ(decision_ticks(0.25, 0), (std::vector<std::size_t>{0, 26, 50, 76}));
+  EXPECT_EQ(decision_ticks(1.0, 10), (std::vector<std::size_t>{0, 10, 20, 30, 40, 50, 60, 70, 80, 90}));
+  EXPECT_EQ(decision_ticks(1.0, 0), (std::vector<std::size_t>{0, 50})) << "only the state's change";
+  // Whichever comes first: the period of 30 restarts at every decision.
+  EXPECT_EQ(decision_ticks(0.25, 30), (std::vector<std::size_t>{0, 26, 50, 76}));
+  EXPECT_EQ(decision_ticks(0.45, 20), (std::vector<std::size_t>{0, 20, 40, 50, 70, 90}));
+}
+
+// A world without the sensor a condition reads cannot run the network: the binding says which.
+TEST(ContinuousEpisode, ABindingNeedsEverySensor) {
+  auto doc = to_json(navigation()->network());
+  doc["conditions"].push_back({{"name", "Low"}, {"sensor", "battery"}});
+  auto net = network_from_json(doc).value();
+  ScriptedWorld world({{0, false, false}}, 1, k_time, k_health);
+  const auto binding = WorldBinding::bind(net, world);
+  ASSERT_FALSE(binding.ok());
+  EXPECT_EQ(binding.error().path, "conditions[2].sensor");
+  EXPECT_EQ(binding.error().message, R"(the world provides no sensor "battery" (it provides level))");
+  EXPECT_FALSE(WorldBinding::bind(navigation()->network(), world).value().continuous());
+}

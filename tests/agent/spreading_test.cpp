@@ -36,11 +36,22 @@ bool contains(const std::vector<LiteralIndex>& list, LiteralIndex j) {
 
 double inverse(std::size_t count) { return count == 0 ? 0.0 : 1.0 / static_cast<double>(count); }
 
-// docs/algorithm.md §2 term by term: O(n² · literals), no shared structure with the engine.
+// The truths of a boolean state: 1 for a true condition, 0 for a false one.
+std::vector<double> truths_of(const State& s) {
+  std::vector<double> t(s.size());
+  for (std::size_t c = 0; c < s.size(); ++c) t[c] = s.condition(c) ? 1.0 : 0.0;
+  return t;
+}
+
+// docs/algorithm.md §2 term by term, in the truth-valued form of §5 (with truths of 0 and 1 it is
+// §2 exactly): O(n² · literals), no shared structure with the engine.
 class PairwiseOracle {
  public:
   PairwiseOracle(const Network& net, const State& s, const std::vector<double>& w, const std::vector<double>& q)
-      : net_(net), s_(s), alpha_(net.modules.size(), 0.0) {
+      : PairwiseOracle(net, truths_of(s), w, q) {}
+  PairwiseOracle(const Network& net, std::vector<double> truth, const std::vector<double>& w,
+                 const std::vector<double>& q)
+      : net_(net), truth_(std::move(truth)), alpha_(net.modules.size(), 0.0) {
     const auto& p = net.params;
     const std::size_t n = net.modules.size();
     const std::size_t literals = 2 * net.conditions.size();
@@ -53,29 +64,36 @@ class PairwiseOracle {
       for (auto j : x.del) ++u_[j];
     }
     external_.assign(n, 0.0);
-    executable_.assign(n, false);
+    executability_.assign(n, 1.0);
     for (std::size_t x = 0; x < n; ++x) {
       const auto& mx = net.modules[x];
-      executable_[x] = net.executable(x, s);
-      for (auto j : mx.pre)
-        if (s.holds(j)) external_[x] += p.phi * inverse(m_[j]) * inverse(mx.pre.size());
+      for (auto j : mx.pre) {
+        executability_[x] *= tau(j);
+        external_[x] += p.phi * tau(j) * inverse(m_[j]) * inverse(mx.pre.size());
+      }
       for (std::size_t g = 0; g < net.goals.size(); ++g) {
         const auto j = net.goals[g].literal;
-        if (!s.holds(j) && contains(mx.add, j)) external_[x] += w[g] * p.zeta * inverse(a_[j]) * inverse(mx.add.size());
-        if (s.holds(j) && contains(mx.del, j)) external_[x] -= w[g] * p.delta * inverse(u_[j]) * inverse(mx.del.size());
+        if (contains(mx.add, j)) external_[x] += w[g] * p.zeta * (1 - tau(j)) * inverse(a_[j]) * inverse(mx.add.size());
+        if (contains(mx.del, j)) external_[x] -= w[g] * p.delta * tau(j) * inverse(u_[j]) * inverse(mx.del.size());
       }
       if (!q.empty()) external_[x] += p.omega * q[x];
     }
   }
 
-  // W_xy: the conflictor link x -> y in S.
+  // τ(j): a condition's truth, or 1 − it for a negated literal.
+  [[nodiscard]] double tau(LiteralIndex j) const {
+    const double t = truth_[condition_of(j)];
+    return is_negated(j) ? 1 - t : t;
+  }
+  [[nodiscard]] bool executable(std::size_t x) const { return executability_[x] >= net_.params.executability; }
+
+  // W_xy: the conflictor link x -> y in S, each literal by its truth.
   [[nodiscard]] double conflict(std::size_t x, std::size_t y) const {
     if (x == y) return 0;
     const auto& p = net_.params;
     double w = 0;
     for (auto j : net_.modules[x].pre)
-      if (s_.holds(j) && contains(net_.modules[y].del, j))
-        w += inverse(u_[j]) * inverse(net_.modules[y].del.size());
+      if (contains(net_.modules[y].del, j)) w += tau(j) * inverse(u_[j]) * inverse(net_.modules[y].del.size());
     return (p.delta / p.zeta) * w;
   }
 
@@ -87,14 +105,17 @@ class PairwiseOracle {
       const auto& my = net_.modules[y];
       double back = 0, fwd = 0, inh = 0;
       for (std::size_t x = 0; x < n; ++x) {
+        if (x == y) continue;
         const auto& mx = net_.modules[x];
-        if (!executable_[x] && x != y)
-          for (auto j : mx.pre)
-            if (!s_.holds(j) && contains(my.add, j)) back += alpha_[x] * inverse(a_[j]) * inverse(my.add.size());
-        if (executable_[x])
-          for (auto j : mx.add)
-            if (!s_.holds(j) && contains(my.pre, j))
-              fwd += alpha_[x] * (p.phi / p.zeta) * inverse(m_[j]) * inverse(my.pre.size());
+        // Backward through what x needs and y achieves, by how false it is (a true one
+        // carries nothing: with booleans, x is then not executable).
+        for (auto j : mx.pre)
+          if (contains(my.add, j)) back += alpha_[x] * (1 - tau(j)) * inverse(a_[j]) * inverse(my.add.size());
+        // Forward from x as far as it is executable, through what it achieves and y needs.
+        for (auto j : mx.add)
+          if (contains(my.pre, j))
+            fwd += alpha_[x] * executability_[x] * (p.phi / p.zeta) * (1 - tau(j)) * inverse(m_[j]) *
+                   inverse(my.pre.size());
         const double wxy = conflict(x, y);
         if (wxy > 0) {
           const bool mutual = conflict(y, x) > 0;
@@ -116,10 +137,10 @@ class PairwiseOracle {
 
  private:
   const Network& net_;
-  const State& s_;
+  std::vector<double> truth_;
   std::vector<std::size_t> m_, a_, u_;
   std::vector<double> external_;
-  std::vector<bool> executable_;
+  std::vector<double> executability_;
   std::vector<double> alpha_;
 };
 
@@ -133,7 +154,19 @@ struct Case {
 // cycles amplify rounding on some networks (by about 2× a cycle after a dozen cycles on the
 // 150-module ones: two summation orders part), so a situation runs 15 cycles, where the two
 // still agree to about 1e-12.
-void expect_engine_matches_oracle(const Network& net, std::uint64_t seed, bool with_values, std::size_t cycles) {
+// A truth per condition: a third of them 0 or 1, the rest anywhere in between.
+std::vector<double> random_truths(const Network& net, std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<double> t(net.conditions.size());
+  for (auto& v : t) {
+    const double u = rng.uniform();
+    v = u < 1.0 / 6 ? 0.0 : u < 1.0 / 3 ? 1.0 : rng.uniform();
+  }
+  return t;
+}
+
+void expect_engine_matches_oracle(const Network& net, std::uint64_t seed, bool with_values, std::size_t cycles,
+                                  bool fractional = false) {
   auto shared = std::make_shared<const SpreadingNetwork>(net);
   ActionSelector selector(shared);
   Rng rng(mix_seed(seed, 7));
@@ -146,9 +179,16 @@ void expect_engine_matches_oracle(const Network& net, std::uint64_t seed, bool w
     if (with_values)
       for (std::size_t x = 0; x < net.modules.size(); ++x) q.push_back(rng.uniform() - 0.5);
 
+    const auto truths = random_truths(net, mix_seed(seed, 200 + static_cast<std::uint64_t>(situation)));
     selector.reset();
-    selector.situate(s, w, q);
-    PairwiseOracle oracle(net, s, w, q);
+    if (fractional) {
+      selector.situate_truths(truths, w, q);
+    } else {
+      selector.situate(s, w, q);
+    }
+    PairwiseOracle oracle = fractional ? PairwiseOracle(net, truths, w, q) : PairwiseOracle(net, s, w, q);
+    for (std::size_t x = 0; x < net.modules.size(); ++x)
+      ASSERT_EQ(selector.executable(x), oracle.executable(x)) << net.modules[x].name;
     for (std::size_t k = 0; k < cycles; ++k) {
       selector.spread_cycle();
       oracle.cycle();
@@ -173,6 +213,73 @@ TEST(Spreading, GeneratedNetworksMatchThePairwiseFormulas) {
     expect_engine_matches_oracle(net, c.seed, /*with_values=*/false, 15);
     expect_engine_matches_oracle(net, c.seed, /*with_values=*/true, 15);
   }
+}
+
+Network chain(std::size_t n);
+
+// Truths between 0 and 1 (docs/algorithm.md §6) against the same formulas weighed by truth.
+TEST(Spreading, TruthValuesMatchThePairwiseFormulas) {
+  for (const auto& c : {Case{12, 4, 1}, Case{60, 10, 2}, Case{150, 10, 3}, Case{300, 6, 5}}) {
+    SCOPED_TRACE(numbered("modules ", c.modules) + ", links/module " + std::to_string(c.links_per_module));
+    sanrl::bench::GeneratorParams params;
+    params.modules = c.modules;
+    params.links_per_module = c.links_per_module;
+    params.seed = c.seed;
+    params.goals = 4;
+    auto doc = sanrl::bench::random_network_json(params);
+    for (double executability : {0.5, 0.05, 1.0}) {
+      doc["params"]["executability"] = executability;
+      auto net = network_from_json(doc);
+      ASSERT_TRUE(net.ok()) << net.error().what();
+      expect_engine_matches_oracle(net.value(), c.seed, /*with_values=*/false, 15, /*fractional=*/true);
+      expect_engine_matches_oracle(net.value(), c.seed, /*with_values=*/true, 15, /*fractional=*/true);
+    }
+  }
+  // Modules that keep a precondition they achieve, partly false: neither spreads to itself.
+  expect_engine_matches_oracle(chain(40), 14, /*with_values=*/true, 40, /*fractional=*/true);
+}
+
+// With every truth 0 or 1, situate_truths is situate(State) bit for bit: the same activations
+// (==, not near) in every cycle, the same thresholds and the same choices, ties included.
+void expect_truths_are_the_boolean_spreading(const Network& net, std::uint64_t seed) {
+  auto shared = std::make_shared<const SpreadingNetwork>(net);
+  ActionSelector boolean(shared), truths(shared);
+  Rng rng_b(seed), rng_t(seed), draw(mix_seed(seed, 3));
+  for (int situation = 0; situation < 4; ++situation) {
+    const auto s = sanrl::bench::random_state(net, mix_seed(seed, 300 + static_cast<std::uint64_t>(situation)));
+    std::vector<double> w = net.default_priorities();
+    for (auto& v : w) v = 2 * draw.uniform();
+    std::vector<double> q;
+    if (situation % 2 == 1)
+      for (std::size_t x = 0; x < net.modules.size(); ++x) q.push_back(draw.uniform() - 0.5);
+    boolean.situate(s, w, q);
+    truths.situate_truths(truths_of(s), w, q);
+    for (std::size_t k = 0; k < 30; ++k) {
+      boolean.spread_cycle();
+      truths.spread_cycle();
+      for (std::size_t x = 0; x < net.modules.size(); ++x)
+        ASSERT_EQ(boolean.activation()[static_cast<Eigen::Index>(x)], truths.activation()[static_cast<Eigen::Index>(x)])
+            << "situation " << situation << ", cycle " << k + 1 << ", module " << net.modules[x].name;
+      const auto a = boolean.check_candidates(0.1, rng_b);
+      const auto b = truths.check_candidates(0.1, rng_t);
+      ASSERT_EQ(a.theta, b.theta);
+      ASSERT_EQ(a.selected, b.selected);
+      ASSERT_EQ(a.explored, b.explored);
+    }
+  }
+}
+
+TEST(Spreading, BooleanTruthsAreTheBooleanSpreadingBitForBit) {
+  for (const auto& c : {Case{12, 4, 1}, Case{60, 10, 2}, Case{150, 30, 4}, Case{300, 6, 5}}) {
+    SCOPED_TRACE(numbered("modules ", c.modules));
+    sanrl::bench::GeneratorParams params;
+    params.modules = c.modules;
+    params.links_per_module = c.links_per_module;
+    params.seed = c.seed;
+    params.goals = 4;
+    expect_truths_are_the_boolean_spreading(sanrl::bench::random_network(params), c.seed);
+  }
+  expect_truths_are_the_boolean_spreading(chain(40), 13);
 }
 
 // A chain c0 -> c1 -> ... -> cN in which most modules delete the precondition of the one

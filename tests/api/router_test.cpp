@@ -258,6 +258,96 @@ TEST_F(Router, AgentsAreCreatedListedReadAndDeleted) {
   EXPECT_GT(create_agent(), id) << "a deleted agent's id is not handed out again";
 }
 
+// A network with continuous conditions (docs/algorithm.md §6) is stored and read back as
+// written; an agent on it needs a world with its sensors: the simulator has them, a symbolic
+// world does not, and the refusal names the condition. Agents show and take the new
+// parameters with the others.
+TEST_F(Router, ContinuousConditionsAreStoredAndNeedAWorldWithTheSensor) {
+  json doc = body(get("/v1/networks/navigation"))["network"];
+  doc["name"] = "sensed";
+  doc["conditions"].push_back({{"name", "EnemyNear"},
+                               {"sensor", "enemy_distance"},
+                               {"activator", {{"kind", "ramp"}, {"from", 3.0}, {"to", 8.0}, {"inverse", true}}}});
+  doc["params"]["executability"] = 0.25;
+  const auto stored = post("/v1/networks", doc);
+  ASSERT_EQ(stored.status, 201) << stored.body;
+  EXPECT_EQ(body(get("/v1/networks/sensed"))["network"], doc) << "read back as written";
+
+  doc["name"] = "battery";
+  doc["conditions"][2] = {{"name", "Low"}, {"sensor", "battery"}};
+  ASSERT_EQ(post("/v1/networks", doc).status, 201);
+  const auto refused = post("/v1/agents", {{"network", "battery"}, {"learner", "san-rl"},
+                                           {"world", {{"kind", "sim"}, {"map", "paper"}}}});
+  EXPECT_EQ(refused.status, 422) << refused.body;
+  EXPECT_EQ(body(refused)["error"]["path"], "world");
+  EXPECT_NE(body(refused)["error"]["message"].get<std::string>().find(
+                R"(conditions[2].sensor: the world provides no sensor "battery" (it provides enemy_distance, )"
+                R"(in_fire_range, health, target_distance, time_left))"),
+            std::string::npos)
+      << refused.body;
+  EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
+
+  const auto created = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"},
+                                           {"world", {{"kind", "sim"}, {"map", "paper"}}}, {"seed", 3}});
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(body(created)["params"]["executability"], 0.25);
+  EXPECT_EQ(body(created)["params"]["truth_step"], 0.25);
+  EXPECT_EQ(body(created)["params"]["decision_period"], 2.0);
+
+  auto with_threshold = k_agent;
+  with_threshold["params"] = {{"executability", 0.75}, {"decision_period", 0.5}};
+  const auto overridden = post("/v1/agents", with_threshold);
+  ASSERT_EQ(overridden.status, 201) << overridden.body;
+  EXPECT_EQ(body(overridden)["params"]["executability"], 0.75);
+  EXPECT_EQ(body(overridden)["params"]["decision_period"], 0.5);
+  for (const auto& [key, value] : {std::pair{"executability", 0.0}, std::pair{"truth_step", 1.5},
+                                   std::pair{"decision_period", -1.0}}) {
+    with_threshold["params"] = {{key, value}};
+    const auto bad = post("/v1/agents", with_threshold);
+    EXPECT_EQ(bad.status, 400) << bad.body;
+    EXPECT_EQ(body(bad)["error"]["path"], std::string("params.") + key);
+  }
+}
+
+// The built-in navigation-continuous in the simulator: a run trains, its ticks carry every
+// sensor's reading, and it decides more often than the boolean network, on the truths' moves
+// and every decision_period, but a bounded number of times an episode.
+TEST_F(Router, AContinuousAgentTrainsAndItsTicksCarryTheReadings) {
+  auto agent = k_agent;
+  agent["network"] = "navigation-continuous";
+  const auto created = post("/v1/agents", agent);
+  ASSERT_EQ(created.status, 201) << created.body;
+  const auto id = body(created)["id"].get<std::int64_t>();
+  const auto base = agent_path(id);
+  ASSERT_EQ(post(base + "/runs", {{"mode", "train"}, {"episodes", 6}}).status, 202);
+  EXPECT_EQ(executor_.drain(), 1);
+  const auto episodes = body(get(base + "/episodes"));
+  ASSERT_EQ(episodes["total"], 6);
+  const auto ticks = sink_.of(id, api::FrameKind::tick);
+  ASSERT_FALSE(ticks.empty());
+  const auto& first = ticks.front().frame;
+  for (const char* sensor : {"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"})
+    EXPECT_TRUE(first["readings"][sensor].is_number()) << sensor << ": " << first;
+  EXPECT_NEAR(first["readings"]["enemy_distance"].get<double>(), 10, 0.2) << "the paper's enemy, 10 m ahead";
+  EXPECT_NEAR(first["readings"]["time_left"].get<double>(), 60 - first["time"].get<double>(), 1e-9);
+
+  const auto boolean = create_agent();
+  ASSERT_EQ(post(agent_path(boolean) + "/runs", {{"mode", "train"}, {"episodes", 6}}).status, 202);
+  EXPECT_EQ(executor_.drain(), 1);
+  std::int64_t continuous_decisions = 0, boolean_decisions = 0;
+  double continuous_time = 0;
+  for (const auto& e : episodes["items"]) {
+    continuous_decisions += e["decisions"].get<std::int64_t>();
+    continuous_time += e["duration"].get<double>();
+  }
+  const auto boolean_episodes = body(get(agent_path(boolean) + "/episodes"));
+  for (const auto& e : boolean_episodes["items"]) boolean_decisions += e["decisions"].get<std::int64_t>();
+  EXPECT_GT(continuous_decisions, boolean_decisions);
+  // At most one a tick, and with decision_period 2 s at least one per 2 s of episode.
+  EXPECT_GE(static_cast<double>(continuous_decisions), continuous_time / 2.0);
+  EXPECT_LT(static_cast<double>(continuous_decisions), continuous_time / 0.05);
+}
+
 // The list is paged as runs and episodes are: offset, limit, total; ids in order, whatever
 // was deleted between them; bad pages are 400 naming the parameter and change nothing.
 TEST_F(Router, AgentsAreListedAPageAtATime) {

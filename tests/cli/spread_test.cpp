@@ -1,9 +1,11 @@
 // `sanrl spread` against activations computed by hand from docs/algorithm.md §2.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -20,6 +22,7 @@ using sanrl::test::run_process;
 constexpr double k_tolerance = 1e-9;
 const std::string k_navigation = SANRL_SOURCE_DIR "/examples/networks/navigation.json";
 const std::string k_four_modules = SANRL_SOURCE_DIR "/tests/data/four_modules.json";
+const std::string k_continuous = SANRL_SOURCE_DIR "/examples/networks/navigation-continuous.json";
 
 // "c" + std::to_string(i), appended: GCC 12 warns falsely (-Wrestrict) on the operator+.
 std::string numbered(const char* prefix, std::size_t i) {
@@ -28,11 +31,42 @@ std::string numbered(const char* prefix, std::size_t i) {
   return name;
 }
 
+// "A,!B" over the network file's conditions as truths: "A=1,B=0,C=0", every condition named.
+std::string as_truths(const std::string& network_file, const std::string& literals) {
+  std::ifstream in(network_file);
+  const auto doc = json::parse(in);
+  std::set<std::string> listed;
+  std::string item;
+  for (std::istringstream items(literals); std::getline(items, item, ',');)
+    if (!item.empty() && item[0] != '!') listed.insert(item);
+  std::string out;
+  for (const auto& c : doc.at("conditions")) {
+    const auto name = c.is_string() ? c.get<std::string>() : c.at("name").get<std::string>();
+    if (!out.empty()) out += ',';
+    out += name;
+    out += listed.count(name) ? "=1" : "=0";
+  }
+  return out;
+}
+
+// Runs `sanrl spread`; a --state of literals is run both ways, as literals (the boolean
+// spreading) and as truths of 0 and 1 (the truth-valued one, docs/algorithm.md §6), and the two
+// reports must be the same bytes.
 json spread(std::vector<std::string> args) {
   args.insert(args.begin(), {SANRL_CLI, "spread"});
   const auto r = run_process(args);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err, "");
+  auto state = std::find(args.begin(), args.end(), "--state");
+  auto network = std::find(args.begin(), args.end(), "--network");
+  if (state + 1 < args.end() && network + 1 < args.end() && state[1].find('=') == std::string::npos) {
+    auto truths = args;
+    truths[static_cast<std::size_t>(state - args.begin()) + 1] = as_truths(network[1], state[1]);
+    const auto t = run_process(truths);
+    EXPECT_EQ(t.exit_code, 0) << t.err;
+    EXPECT_EQ(t.out, r.out) << "--state " << state[1] << " and --state " << truths[static_cast<std::size_t>(state - args.begin()) + 1]
+                            << " differ";
+  }
   return json::parse(r.out);
 }
 
@@ -263,6 +297,76 @@ TEST(Spread, LargeChainListsEveryModuleInNetworkOrder) {
       sum += value.get<double>();
     }
     EXPECT_NEAR(sum, 20.0 * n, 1e-6);
+  }
+  std::filesystem::remove(path);
+}
+
+// Truth values (docs/algorithm.md §6), by hand. Navigation with Enemy 0.6 (so !Enemy 0.4):
+// GoToTarget gets φ·1 = 20 from !AtTarget and ζ·(1 − 0) = 70 from reach_target, 90; Hide gets
+// φ·0.6 = 12 from Enemy and ζ·(1 − 0.4) = 42 from stay_safe, 54; nothing deletes !Enemy, so
+// nothing is taken. Scaled to mean 20: 90/144·40 = 25 and 54/144·40 = 15, and no link is active
+// (neither module touches the other's preconditions), so every cycle repeats them while θ falls;
+// at cycle 7 θ = 45·0.9⁶ = 23.9 < 25 and GoToTarget is chosen.
+TEST(Spread, TruthValuesWeighTheStateAndTheGoals) {
+  const auto report = spread({"--network", k_navigation, "--state", "Enemy=0.6", "--cycles", "7"});
+  const auto& c = report.at("cycles");
+  for (std::size_t k = 0; k < 7; ++k) {
+    EXPECT_NEAR(c[k]["activation"]["GoToTarget"].get<double>(), 25, k_tolerance);
+    EXPECT_NEAR(c[k]["activation"]["Hide"].get<double>(), 15, k_tolerance);
+  }
+  EXPECT_TRUE(c[5]["selected"].is_null());
+  EXPECT_EQ(c[6]["selected"], "GoToTarget");
+}
+
+// Executability is the product of the preconditions' truths, against params.executability
+// (0.5): at Enemy 0.4, Hide is below it and never chosen, whatever its activation; at 0.5 it
+// reaches it. With stay_safe at 3, Hide is the stronger: 20·0.4 + 3·70·0.6 = 134 against 90.
+TEST(Spread, AModuleRunsOnlyAboveTheExecutabilityThreshold) {
+  for (const auto& [truth, executable] : {std::pair{"0.4", false}, std::pair{"0.5", true}}) {
+    SCOPED_TRACE(std::string("Enemy=") + truth);
+    const auto report = spread({"--network", k_navigation, "--state", std::string("Enemy=") + truth, "--priorities",
+                                "stay_safe=3", "--cycles", "30"});
+    std::set<std::string> chosen;
+    for (const auto& c : report.at("cycles"))
+      if (!c["selected"].is_null()) chosen.insert(c["selected"].get<std::string>());
+    EXPECT_EQ(chosen.count("Hide") == 1, executable);
+    EXPECT_NE(report["cycles"][0]["activation"]["Hide"].get<double>(),
+              report["cycles"][0]["activation"]["GoToTarget"].get<double>());
+  }
+}
+
+// Readings go through each condition's activator: enemy_distance 5.5 on the ramp 3..8,
+// inverted, is EnemyNear 0.5; health 0.75 on 0.3..0.9, inverted, is HealthLow 0.25. The same
+// truths given directly give the same report, byte for byte.
+TEST(Spread, ReadingsAreTruthsThroughTheActivators) {
+  const auto by_readings = run_process({SANRL_CLI, "spread", "--network", k_continuous, "--state", "Enemy",
+                                        "--readings", "enemy_distance=5.5,health=0.75", "--cycles", "5"});
+  ASSERT_EQ(by_readings.exit_code, 0) << by_readings.err;
+  const auto by_truths = run_process({SANRL_CLI, "spread", "--network", k_continuous, "--state",
+                                      "Enemy,EnemyNear=0.5,HealthLow=0.25", "--cycles", "5"});
+  ASSERT_EQ(by_truths.exit_code, 0) << by_truths.err;
+  EXPECT_EQ(by_readings.out, by_truths.out);
+}
+
+// The paper's network with Enemy sensed from enemy_distance (the inverse ramp 3..8): a reading
+// is the truth its activator gives, so 2 m is --state Enemy, 5.5 m is Enemy=0.5 and 20 m is no
+// enemy, each the same bytes as the plain network given that state.
+TEST(Spread, ASensedConditionSpreadsAsItsTruth) {
+  std::ifstream in(k_navigation);
+  auto doc = json::parse(in);
+  doc["conditions"][1] = {{"name", "Enemy"},
+                          {"sensor", "enemy_distance"},
+                          {"activator", {{"kind", "ramp"}, {"from", 3}, {"to", 8}, {"inverse", true}}}};
+  const auto path = std::filesystem::path(testing::TempDir()) / "spread_sensed.json";
+  std::ofstream(path) << doc.dump();
+  for (const auto& [reading, state] : {std::pair{"2", "Enemy"}, std::pair{"5.5", "Enemy=0.5"}, std::pair{"20", ""}}) {
+    SCOPED_TRACE(std::string("enemy_distance=") + reading);
+    const auto sensed = run_process({SANRL_CLI, "spread", "--network", path.string(), "--state", "", "--readings",
+                                     std::string("enemy_distance=") + reading, "--cycles", "12"});
+    ASSERT_EQ(sensed.exit_code, 0) << sensed.err;
+    const auto plain = run_process({SANRL_CLI, "spread", "--network", k_navigation, "--state", state, "--cycles", "12"});
+    ASSERT_EQ(plain.exit_code, 0) << plain.err;
+    EXPECT_EQ(sensed.out, plain.out);
   }
   std::filesystem::remove(path);
 }

@@ -89,6 +89,60 @@ const Rejection k_rejections[] = {
     {"huge_zeta", [](json& d) { d["params"]["zeta"] = 1e300; }, "params.zeta: must be at most 1000000"},
     {"theta_decay_one", [](json& d) { d["params"]["theta_decay"] = 1.0; }, "params.theta_decay: must be < 1"},
     {"param_not_a_number", [](json& d) { d["params"]["pi"] = true; }, "params.pi: expected a number, got a boolean"},
+    {"executability_zero", [](json& d) { d["params"]["executability"] = 0; }, "params.executability: must be in (0, 1]"},
+    {"executability_above_one", [](json& d) { d["params"]["executability"] = 1.5; },
+     "params.executability: must be in (0, 1]"},
+    // Continuous conditions (docs/algorithm.md §6).
+    {"sensed_without_sensor", [](json& d) { d["conditions"][1] = {{"name", "Enemy"}}; },
+     "conditions[1].sensor: missing required key"},
+    {"sensed_without_name", [](json& d) { d["conditions"][1] = {{"sensor", "enemy_distance"}}; },
+     "conditions[1].name: missing required key"},
+    {"sensed_unknown_key", [](json& d) { d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"topic", "/x"}}; },
+     "conditions[1].topic: unknown key"},
+    {"sensor_name_invalid", [](json& d) { d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "enemy distance"}}; },
+     R"(conditions[1].sensor: invalid sensor name "enemy distance")"},
+    {"sensed_duplicate", [](json& d) { d["conditions"][1] = {{"name", "AtTarget"}, {"sensor", "s"}}; },
+     R"(conditions[1].name: duplicate condition "AtTarget")"},
+    {"activator_unknown_kind",
+     [](json& d) { d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "sigmoid"}}}}; },
+     R"(conditions[1].activator.kind: unknown activator "sigmoid" (expected boolean, threshold or ramp))"},
+    {"activator_without_kind",
+     [](json& d) { d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"at", 1}}}}; },
+     "conditions[1].activator.kind: missing required key"},
+    {"ramp_reversed",
+     [](json& d) {
+       d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "ramp"}, {"from", 8}, {"to", 3}}}};
+     },
+     "conditions[1].activator.to: must be above from"},
+    {"ramp_empty",
+     [](json& d) {
+       d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "ramp"}, {"from", 3}, {"to", 3}}}};
+     },
+     "conditions[1].activator.to: must be above from"},
+    {"ramp_too_wide",
+     [](json& d) {
+       d["conditions"][1] = {
+           {"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "ramp"}, {"from", -1e308}, {"to", 1e308}}}};
+     },
+     "conditions[1].activator.to: too far from from"},
+    {"ramp_without_to",
+     [](json& d) { d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "ramp"}, {"from", 3}}}}; },
+     "conditions[1].activator.to: missing required key"},
+    {"ramp_bound_not_a_number",
+     [](json& d) {
+       d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "ramp"}, {"from", "3"}, {"to", 8}}}};
+     },
+     "conditions[1].activator.from: expected a number, got a string"},
+    {"threshold_with_ramp_field",
+     [](json& d) {
+       d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "threshold"}, {"at", 1}, {"to", 2}}}};
+     },
+     "conditions[1].activator.to: not a field of a threshold activator"},
+    {"inverse_not_a_boolean",
+     [](json& d) {
+       d["conditions"][1] = {{"name", "Enemy"}, {"sensor", "s"}, {"activator", {{"kind", "boolean"}, {"inverse", 1}}}};
+     },
+     "conditions[1].activator.inverse: expected true or false, got a number"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, NetworkRejection, ::testing::ValuesIn(k_rejections),
@@ -131,6 +185,10 @@ const RawRejection k_raw[] = {
      R"({"name":"n","conditions":["A"],"modules":[{"name":"M","pre":[],"add":["A"]}],
          "goals":[],"params":{"phi":-1e999}})",
      "params.phi: not valid JSON (line 2"},
+    {"infinite_activator_bound",
+     R"({"name":"n","conditions":[{"name":"A","sensor":"s","activator":{"kind":"threshold","at":1e999}}],
+         "modules":[{"name":"M","pre":[],"add":["A"]}],"goals":[]})",
+     "conditions[0].activator.at: not valid JSON (line 1"},
     // Kept the last, the second list would make the first module's Enemy "unknown".
     {"key_twice",
      R"({"name":"n","conditions":["Enemy"],"modules":[{"name":"M","pre":["Enemy"],"add":["!Enemy"]}],
@@ -188,6 +246,15 @@ const ArgumentRejection k_arguments[] = {
      R"(--seed: expected an integer from 0 to 18446744073709551615, got "-5")"},
     {"seed_too_large", {"--state", "Enemy", "--seed", "18446744073709551616"}, "--seed: expected an integer"},
     {"stray_argument", {"--state", "Enemy", "extra"}, R"(unexpected argument "extra")"},
+    {"truth_above_one", {"--state", "Enemy=1.5"}, R"(--state: "Enemy=1.5": a truth must be in [0, 1])"},
+    {"truth_negative", {"--state", "Enemy=-0.1"}, R"(--state: "Enemy=-0.1": a truth must be in [0, 1])"},
+    {"truth_nan", {"--state", "Enemy=nan"}, R"(--state: "Enemy=nan": a truth must be in [0, 1])"},
+    {"truth_not_a_number", {"--state", "Enemy=near"}, R"(--state: "Enemy=near": not a number: "near")"},
+    {"truth_of_a_negation", {"--state", "!Enemy=0.5"}, "a truth is given to a condition, not to its negation"},
+    {"truth_contradicts", {"--state", "Enemy=0.5,Enemy"}, R"(--state: "Enemy" contradicts what is given before)"},
+    {"truth_unknown_condition", {"--state", "Enemi=0.5"}, R"(--state: unknown condition "Enemi")"},
+    {"reading_of_no_sensor", {"--state", "Enemy", "--readings", "health=0.5"},
+     R"(--readings: no condition of the network reads the sensor "health")"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, ArgumentRejectionTest, ::testing::ValuesIn(k_arguments),

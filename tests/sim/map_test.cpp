@@ -185,7 +185,7 @@ TEST(BuiltinMaps, AreTheExampleFiles) {
 }
 
 TEST(BuiltinNetwork, AreTheExampleFilesExactly) {
-  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "office", "jobs"}));  // office, jobs: symbolic_world_test
+  EXPECT_EQ(builtin_network_names(), (std::vector<std::string>{"navigation", "navigation-continuous", "office", "jobs"}));  // office, jobs: symbolic_world_test
   for (const auto& name : builtin_network_names())
     EXPECT_EQ(std::string(builtin_network_json(name)), read_file(source_root() / "examples" / "networks" / (name + ".json")))
         << name;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -216,6 +218,36 @@ TEST(Conditions, AreSensedEveryTick) {
   EXPECT_TRUE(w.condition(k_enemy));
   EXPECT_EQ(w.percept().enemies.size(), 1U);
   EXPECT_FALSE(w.condition(k_at_target));
+}
+
+// The sensors continuous conditions read (docs/algorithm.md §6), on the paper's map: the enemy
+// 10 m ahead, the target 20 m, a 60 s limit; GoToTarget at 2.5 m/s is 0.125 m a tick.
+TEST(Sensors, ReadTheDistancesHealthAndTimeLeft) {
+  NavigationWorld w(*builtin_map("paper"));
+  EXPECT_EQ(w.sensor_names(),
+            (std::vector<std::string>{"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"}));
+  w.reset(0);
+  EXPECT_NEAR(w.sensor(k_enemy_distance), 10, k_eps);
+  EXPECT_EQ(w.sensor(k_in_fire_range), 0);
+  EXPECT_EQ(w.sensor(k_health), 1);
+  EXPECT_NEAR(w.sensor(k_target_distance), 20, k_eps);
+  EXPECT_NEAR(w.sensor(k_time_left), 60, k_eps);
+  w.start(k_go_to_target);
+  for (int i = 0; i < 40; ++i) w.tick();  // x near 5 along y = 0: inside the 6 m fire range
+  const double x = w.pose().position.x;
+  EXPECT_GT(x, 4.5);
+  EXPECT_NEAR(w.pose().position.y, 0, 1e-9);
+  EXPECT_NEAR(w.sensor(k_enemy_distance), 10 - x, 1e-9);
+  EXPECT_EQ(w.sensor(k_in_fire_range), 1);
+  EXPECT_NEAR(w.sensor(k_target_distance), 20 - x, 1e-9);
+  EXPECT_NEAR(w.sensor(k_time_left), 58, 1e-6);
+  EXPECT_EQ(w.sensor(k_health), w.health());
+  EXPECT_THROW((void)w.sensor(5), std::out_of_range);
+  // No enemy on the map: a distance no ramp reaches.
+  NavigationWorld empty(open_map());
+  empty.reset(0);
+  EXPECT_EQ(empty.sensor(k_enemy_distance), k_no_enemy_distance);
+  EXPECT_EQ(empty.sensor(k_in_fire_range), 0);
 }
 
 TEST(Idle, ABehaviourStartedWhileNotExecutableStandsStillForIdleTimeThenHalts) {

@@ -3,6 +3,7 @@
 // script of ticks, so an episode's decisions are known in advance.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -30,6 +31,10 @@ class ScriptedWorld final : public agent::World {
   std::vector<std::string> condition_names() const override { return {"Enemy", "AtTarget"}; }
   std::vector<std::string> behaviour_names() const override { return {"Hide", "GoToTarget"}; }
   std::vector<std::string> reward_literals() const override { return {"!Enemy", "AtTarget"}; }
+  // One sensor, "level", whose reading is a function of the tick (0 until one is given).
+  std::vector<std::string> sensor_names() const override { return {"level"}; }
+  double sensor(std::size_t) const override { return level_ ? level_(tick_) : 0.0; }
+  void set_level(std::function<double(std::size_t)> level) { level_ = std::move(level); }
 
   void reset(std::uint64_t) override {
     tick_ = 0;
@@ -90,6 +95,7 @@ class ScriptedWorld final : public agent::World {
   std::size_t tick_ = 0, run_ticks_ = 0;
   bool running_ = false, halted_ = false;
   std::vector<std::size_t> started_;
+  std::function<double(std::size_t)> level_;
 };
 
 }  // namespace sanrl::test

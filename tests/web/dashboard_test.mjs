@@ -374,7 +374,10 @@ async function mainStory(binary, dist) {
   check(afterCancel === 200 + restRun.completed, `${afterCancel} episodes stored after the cancelled run completed ${restRun.completed}: the cancelled episode was stored`);
   log(`real-time episode: ${live.size} distinct canvas images, time ${times[0]} → ${times[times.length - 1]} s, running module ${running}; cancelled`);
 
-  // Priorities: reach_target 1.1 over stay_safe 1.0 makes the agent run past the enemy...
+  // Priorities: reach_target 1.5 over stay_safe 1.0 makes the agent run past the enemy... (1.5,
+  // not the paper's 1.1: the agent's seed is random, and in {Enemy} the goal terms differ by
+  // 70·0.5 = 35 against at most ω·|ΔQ| = 20 from what it learnt, where at 1.1 the 7 could be
+  // outweighed by values 0.35 apart: the test failed so once.)
   const flip = async (reach, safe, expected) => {
     await setSlider(page, 'stay_safe', safe);
     await setSlider(page, 'reach_target', reach);
@@ -398,10 +401,10 @@ async function mainStory(binary, dist) {
     check((await value('reach_target')) === reach.toFixed(2) && (await value('stay_safe')) === safe.toFixed(2), 'the sliders do not show their numbers');
     log(`reach_target ${reach}, stay_safe ${safe}: state Enemy -> ${shown} (page and REST agree)`);
   };
-  await flip(1.1, 1.0, 'GoToTarget');
+  await flip(1.5, 1.0, 'GoToTarget');
   await shot(page, '04-policy-gototarget', '#right');
-  // ... and stay_safe 1.1 over reach_target 1.0 makes it hide.
-  await flip(1.0, 1.1, 'Hide');
+  // ... and stay_safe 1.5 over reach_target 1.0 makes it hide.
+  await flip(1.0, 1.5, 'Hide');
   await shot(page, '05-policy-hide', '#right');
 
   // Reload: the same agent, sliders, curve, episodes and policy.
@@ -410,7 +413,7 @@ async function mainStory(binary, dist) {
   await waitFor('the agent to be selected again after a reload', async () => (await page.locator(`${tid('agent-item')}.selected`).getAttribute('data-agent-id')) === String(agentId), 10000);
   await waitFor(`the curve and episodes table (${afterCancel} episodes) after a reload`, async () => (await curvePoints(page)) === afterCancel && (await episodeRows(page)) === afterCancel, 10000);
   await waitFor('the policy table after a reload', async () => (await page.locator(tid('policy-table')).getAttribute('data-loaded')) === 'true', 10000);
-  check((await page.locator('input[data-goal="reach_target"]').inputValue()) === '1' && (await page.locator('input[data-goal="stay_safe"]').inputValue()) === '1.1',
+  check((await page.locator('input[data-goal="reach_target"]').inputValue()) === '1' && (await page.locator('input[data-goal="stay_safe"]').inputValue()) === '1.5',
     'the sliders do not show the stored priorities after a reload');
   check((await policyModule(page, 'Enemy')) === 'Hide', 'after a reload the policy for state Enemy is not Hide');
   check((await page.locator(tid('world-canvas')).isVisible()), 'no world canvas after a reload');
@@ -588,6 +591,45 @@ async function symbolicStory(binary) {
   await daemon.stop();
 }
 
+// ---- continuous conditions: shaded tiles ----------------------------------------------------
+//
+// An agent on navigation-continuous in the simulator, made through the API and watched at
+// real-time pace: its sensed conditions are tiles marked as sensed whose truth is the tick's
+// reading through the condition's activator, shown as a number and a shade, and the booleans
+// stay true/false (docs/algorithm.md §6).
+async function continuousStory(binary) {
+  const daemon = await new Daemon(binary, '', 'continuous').ready();
+  const made = await daemon.rest('POST', '/v1/agents', { name: 'wary', network: 'navigation-continuous', learner: 'san-rl', world: { kind: 'sim', map: 'paper' }, seed: 3 });
+  check(made.status === 201, `the continuous agent was not created: ${JSON.stringify(made.body)}`);
+  const id = made.body.id;
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/#agent=${id}`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await waitFor('the continuous network graph', async () => (await page.locator(tid('network-graph')).getAttribute('data-modules')) === '2');
+  const started = await daemon.rest('POST', `/v1/agents/${id}/runs`, { mode: 'test', episodes: 2, pace: 'realtime' });
+  check(started.status === 202, `the real-time run was not started: ${JSON.stringify(started.body)}`);
+  // Half-way to the enemy (10 m ahead) EnemyNear is between 0 and 1: wait for a shade in between.
+  let seen = null;
+  await waitFor('a sensed tile shaded between 0 and 1', async () => {
+    const nodes = (await page.evaluate(() => window.sanrlDashboard.graph())).nodes;
+    const near = nodes.find((n) => n.id === 'c:EnemyNear');
+    const low = nodes.find((n) => n.id === 'c:HealthLow');
+    const enemy = nodes.find((n) => n.id === 'c:Enemy');
+    if (!near || !low || !enemy || !near.classes.includes('sensed') || !near.classes.includes('shaded')) return false;
+    const t = Number(near.label.split('\n')[1]);
+    if (!(t > 0 && t < 1)) return false;
+    seen = { near: t, low: low.label.split('\n')[1], enemy: enemy.label.split('\n')[1] };
+    return true;
+  }, 20000, 50);
+  check(seen.low === '0.00', `HealthLow at full health shows ${seen.low}, not 0.00`);
+  check(seen.enemy === 'true' || seen.enemy === 'false', `the boolean Enemy shows ${seen.enemy}`);
+  await shot(page, '12b-continuous-network', '.panel-network');
+  await daemon.rest('DELETE', `/v1/agents/${id}/runs/${started.body.id}`);
+  log(`continuous agent: EnemyNear shaded at ${seen.near}, HealthLow ${seen.low}, Enemy ${seen.enemy}`);
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
 // ---- many agents: the list pages ------------------------------------------------------------
 //
 // 150 agents made through the API: the list shows the first 100 and the total, the pager
@@ -726,6 +768,7 @@ async function main() {
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
   await symbolicStory(path.resolve(binary));
+  await continuousStory(path.resolve(binary));
   await pagingStory(path.resolve(binary));
 }
 

@@ -6,7 +6,7 @@ import './style.css';
 import { api, allEpisodes, ApiError } from './api.js';
 import { AgentStream } from './stream.js';
 import { WorldView } from './world.js';
-import { NetworkView } from './network.js';
+import { NetworkView, normaliseNetwork, tickConditions } from './network.js';
 import { PrioritiesView } from './priorities.js';
 import { CurveView } from './curve.js';
 import { $, el, showError, showInfo } from './ui.js';
@@ -26,7 +26,8 @@ const state = {
   stream: null,
   loadSeq: 0,
   pendingDecision: null,
-  pendingConditions: null,
+  pendingConditions: null,  // {conditions, truths} of the latest tick
+  selectedNetwork: null,    // the selected agent's network (normaliseNetwork)
 };
 
 const world = new WorldView();
@@ -228,6 +229,7 @@ function deselect() {
   setHash(null);
   world.reset(null);
   network.clear();
+  state.selectedNetwork = null;
   priorities.clear();
   curve.clear();
   $('agent-title').textContent = '';
@@ -236,7 +238,7 @@ function deselect() {
 }
 
 async function cachedNetwork(name) {
-  if (!state.networks.has(name)) state.networks.set(name, (await api.network(name)).network);
+  if (!state.networks.has(name)) state.networks.set(name, normaliseNetwork((await api.network(name)).network));
   return state.networks.get(name);
 }
 
@@ -277,6 +279,7 @@ async function selectAgent(id) {
     showError(err, 'loading the agent\u2019s network or map');
   }
   if (seq !== state.loadSeq) return;
+  state.selectedNetwork = net;
   if (net) {
     network.show(agent, net);
     priorities.show(agent, net);
@@ -365,7 +368,7 @@ function onFrame(f) {
   switch (f.type) {
     case 'tick':
       world.onTick(f);
-      state.pendingConditions = f.conditions;
+      state.pendingConditions = state.selectedNetwork ? tickConditions(state.selectedNetwork, f) : { conditions: f.conditions, truths: {} };
       break;
     case 'decision':
       state.pendingDecision = f;
@@ -411,8 +414,8 @@ function onFrame(f) {
 // Decisions can come thousands a second at pace max: the graph shows the latest per frame.
 function graphLoop() {
   if (state.pendingConditions) {
-    network.updateConditions(state.pendingConditions);
-    priorities.markState(state.pendingConditions);
+    network.updateConditions(state.pendingConditions.conditions, state.pendingConditions.truths);
+    priorities.markState(state.pendingConditions.conditions);
     state.pendingConditions = null;
   }
   if (state.pendingDecision) {
@@ -524,7 +527,7 @@ async function loadChoices() {
     const [nets, maps] = await Promise.all([api.networks(), api.maps()]);
     const netSel = $('new-network');
     netSel.replaceChildren(...nets.items.map((n) => el('option', { value: n.name }, n.name)));
-    for (const n of nets.items) state.networks.set(n.name, n.network);
+    for (const n of nets.items) state.networks.set(n.name, normaliseNetwork(n.network));
     const mapSel = $('new-map');
     mapSel.replaceChildren(...maps.items.map((m) => el('option', { value: m.name }, m.name)));
     for (const m of maps.items) state.maps.set(m.name, m.map);

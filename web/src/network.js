@@ -12,6 +12,43 @@ const ROW_H = 70;
 
 const conditionOf = (literal) => (literal.startsWith('!') ? literal.slice(1) : literal);
 
+// A continuous condition's truth from its sensor's reading (docs/algorithm.md §6), as
+// Activator::truth in agent/network.cpp computes it.
+export function activatorTruth(activator, reading) {
+  if (typeof reading !== 'number' || Number.isNaN(reading)) return 0;
+  const a = activator || { kind: 'boolean' };
+  let t = 0;
+  if (a.kind === 'threshold') t = reading >= a.at ? 1 : 0;
+  else if (a.kind === 'ramp') t = reading >= a.to ? 1 : reading > a.from ? (reading - a.from) / (a.to - a.from) : 0;
+  else t = reading !== 0 ? 1 : 0;
+  return a.inverse ? 1 - t : t;
+}
+
+// A network as the dashboard uses it: conditions by name, and, for the continuous ones, how
+// they are sensed (sensing[name] = {sensor, activator}).
+export function normaliseNetwork(network) {
+  const sensing = {};
+  const conditions = network.conditions.map((c) => {
+    if (typeof c === 'string') return c;
+    sensing[c.name] = { sensor: c.sensor, activator: c.activator };
+    return c.name;
+  });
+  return { ...network, conditions, sensing };
+}
+
+// A tick's conditions: the world's booleans, and each sensed condition's truth in [0, 1] from
+// the tick's readings; a sensed condition counts as true at 1/2 or more, as the value tables do.
+export function tickConditions(network, tick) {
+  const out = { ...(tick.conditions || {}) };
+  const truths = {};
+  for (const [name, s] of Object.entries(network.sensing || {})) {
+    if (!tick.readings || !(s.sensor in tick.readings)) continue;
+    truths[name] = activatorTruth(s.activator, tick.readings[s.sensor]);
+    out[name] = truths[name] >= 0.5;
+  }
+  return { conditions: out, truths };
+}
+
 // The links of a completed network, derived from the modules' lists.
 export function networkLinks(network) {
   const links = [];
@@ -82,7 +119,10 @@ export class NetworkView {
         elements.push({ group: 'nodes', position: { x: COL_X[col], y }, ...make(item) });
       });
     };
-    column(network.conditions, 0, (c) => ({ data: { id: `c:${c}`, label: `${c}\n–`, kind: 'condition' }, classes: 'condition' }));
+    column(network.conditions, 0, (c) => ({
+      data: { id: `c:${c}`, label: `${c}\n–`, kind: 'condition', truth: 0 },
+      classes: network.sensing && network.sensing[c] ? 'condition sensed' : 'condition',
+    }));
     column(network.modules, 1, (m) => ({ data: { id: `m:${m.name}`, label: m.name, kind: 'module', level: 0 }, classes: 'module' }));
     column(network.goals, 2, (g) => ({ data: { id: `g:${g.name}`, label: '', kind: 'goal' }, classes: 'goal' }));
     for (const m of network.modules) {
@@ -127,6 +167,10 @@ export class NetworkView {
         { selector: 'node.condition', style: { shape: 'round-rectangle', width: 86, height: 36 } },
         { selector: 'node.condition.true', style: { 'background-color': col('--ok-bg'), 'border-color': col('--ok') } },
         { selector: 'node.condition.false', style: { 'background-color': col('--panel-2'), 'border-color': col('--text-dim') } },
+        // A continuous condition's tile is shaded by its truth, from the panel's colour at 0 to
+        // the true colour at 1.
+        { selector: 'node.condition.sensed', style: { 'border-style': 'double', 'border-width': 3 } },
+        { selector: 'node.condition.sensed.shaded', style: { 'background-color': `mapData(truth, 0, 1, ${col('--panel-2')}, ${col('--ok-bg')})` } },
         { selector: 'node.module', style: {
           shape: 'round-rectangle', width: 104, height: 44, 'border-width': 2,
           'background-color': `mapData(level, 0, 1, ${col('--panel-2')}, ${col('--accent-strong')})`,
@@ -165,7 +209,8 @@ export class NetworkView {
     };
   }
 
-  updateConditions(conditions) {
+  // conditions: name -> true/false; truths: name -> [0, 1] for the continuous ones.
+  updateConditions(conditions, truths = {}) {
     if (!this.cy) return;
     this.conditions = conditions || {};
     const known = Object.keys(this.conditions).length > 0;
@@ -173,7 +218,14 @@ export class NetworkView {
       for (const c of this.network.conditions) {
         const n = this.cy.getElementById(`c:${c}`);
         const v = this.conditions[c];
-        n.removeClass('true false');
+        const t = truths[c];
+        n.removeClass('true false shaded');
+        if (typeof t === 'number') {
+          n.addClass('shaded');
+          n.data('truth', t);
+          n.data('label', `${c}\n${fmt(t, 2)}`);
+          continue;
+        }
         if (typeof v === 'boolean') n.addClass(v ? 'true' : 'false');
         n.data('label', `${c}\n${typeof v === 'boolean' ? String(v) : 'unknown'}`);
       }
