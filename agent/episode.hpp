@@ -70,10 +70,10 @@ State sense_state(const WorldBinding& binding, const W& world) {
 
 // One decision of the loop: the learner is told what has accrued and decides in s; the world
 // starts the chosen behaviour, or stops when nothing is chosen (counted as undecided when a
-// module was executable).
+// module was executable: in s, or with truths, by the executability gate at them).
 template <class P, class W>
 void decide_in(P& learner, W& world, const WorldBinding& binding, const State& s, std::vector<double>& accrued,
-               EpisodeResult& result, EpisodeObserver* observer) {
+               EpisodeResult& result, EpisodeObserver* observer, std::span<const double> truths = {}) {
   for (std::size_t g = 0; g < accrued.size(); ++g) accrued[g] = world.reward_accrued(binding.component[g]);
   learner.note_accrued(accrued);
   if (auto d = learner.decide(s)) {
@@ -88,11 +88,20 @@ void decide_in(P& learner, W& world, const WorldBinding& binding, const State& s
   }
   // Nothing chosen: wait for the state to change. Counted when something could have run.
   const auto& net = learner.network();
-  for (std::size_t x = 0; x < net.modules.size(); ++x)
-    if (net.executable(x, s)) {
+  for (std::size_t x = 0; x < net.modules.size(); ++x) {
+    bool executable = true;
+    if (truths.empty()) {
+      executable = net.executable(x, s);
+    } else {
+      double e = 1;
+      for (auto j : net.modules[x].pre) e *= is_negated(j) ? 1.0 - truths[condition_of(j)] : truths[condition_of(j)];
+      executable = e >= net.params.executability;
+    }
+    if (executable) {
       ++result.undecided;
       break;
     }
+  }
   world.stop();
 }
 
@@ -119,7 +128,7 @@ EpisodeResult run_continuous_episode_on(P& learner, W& world, const WorldBinding
   while (!over) {
     if (must_decide) {
       learner.note_truths(truths);
-      decide_in(learner, world, binding, state, accrued, result, observer);
+      decide_in(learner, world, binding, state, accrued, result, observer, truths);
       decided = truths;
       decided_at = world.time();
       must_decide = false;

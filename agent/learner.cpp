@@ -156,6 +156,9 @@ std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const Sta
     selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
   } else {
     selector.situate_truths(truths, goal_priorities(w), value_input(s, values, input_scratch));
+    // The discretised state's executability is not the gate's (two preconditions at 0.6 hold
+    // in it, and their product 0.36 is below 0.5): a held module the gate refuses is not run.
+    if (held && !selector.executable(*held)) held.reset();
   }
   auto selection = selector.decide(epsilon, rng, params_.fallback);
   if (!selection) {

@@ -279,6 +279,8 @@ Result<Network> network_from_json(const json& doc) {
       net.conditions.push_back(conds[i]["name"].get<std::string>());
       continue;
     }
+    if (!conds[i].is_string())
+      return Error{path, "expected a condition name or an object with a sensor, got " + Checker::describe(conds[i])};
     if (!check.name(conds[i], path, "condition")) return failed();
     net.conditions.push_back(conds[i].get<std::string>());
   }
@@ -441,9 +443,10 @@ Result<State> parse_state(const Network& net, std::string_view literals) {
   return s;
 }
 
-Result<std::vector<double>> parse_truths(const Network& net, std::string_view literals) {
+Result<std::vector<double>> parse_truths(const Network& net, std::string_view literals, std::vector<bool>* given) {
   std::vector<double> truth(net.conditions.size(), 0.0);
   std::vector<bool> seen(net.conditions.size(), false);
+  if (given) *given = seen;
   if (trim(literals).empty()) return truth;
   const auto items = split(literals, ',');
   for (std::size_t i = 0; i < items.size(); ++i) {
@@ -472,10 +475,12 @@ Result<std::vector<double>> parse_truths(const Network& net, std::string_view li
     seen[c] = true;
     truth[c] = value;
   }
+  if (given) *given = std::move(seen);
   return truth;
 }
 
-std::optional<Error> apply_readings(const Network& net, std::string_view readings, std::vector<double>& truths) {
+std::optional<Error> apply_readings(const Network& net, std::string_view readings, std::vector<double>& truths,
+                                    const std::vector<bool>* given) {
   if (truths.size() != net.conditions.size()) return Error{"", "one truth per condition is needed"};
   if (trim(readings).empty()) return std::nullopt;
   for (auto raw : split(readings, ',')) {
@@ -484,6 +489,7 @@ std::optional<Error> apply_readings(const Network& net, std::string_view reading
     if (eq == std::string_view::npos) return Error{"", "expected SENSOR=READING, got " + quote(item)};
     const auto sensor = trim(item.substr(0, eq));
     const auto text = trim(item.substr(eq + 1));
+    if (sensor.empty()) return Error{"", "a reading without a sensor name: " + quote(item)};
     double reading = 0;
     auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), reading);
     if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(reading))
@@ -491,6 +497,9 @@ std::optional<Error> apply_readings(const Network& net, std::string_view reading
     bool read = false;
     for (std::size_t c = 0; c < net.conditions.size(); ++c) {
       if (const auto* sensed = net.sensed(c); sensed && sensed->sensor == sensor) {
+        if (given && c < given->size() && (*given)[c])  // which of the two truths was meant?
+          return Error{"", "the condition " + quote(net.conditions[c]) + " reads " + quote(sensor) +
+                               " and is given a truth too"};
         truths[c] = sensed->activator.truth(reading);
         read = true;
       }

@@ -119,13 +119,17 @@ bool is_valid_name(std::string_view name);
 Result<State> parse_state(const Network& network, std::string_view literals);
 
 // Parses "EnemyNear=0.7,HealthLow,!AtTarget": a truth in [0, 1] per condition, a bare name 1, a
-// negated one 0, unlisted ones 0. With only bare and negated names it is parse_state.
-Result<std::vector<double>> parse_truths(const Network& network, std::string_view literals);
+// negated one 0, unlisted ones 0. With only bare and negated names it is parse_state. given, if
+// asked for, says which conditions the text named.
+Result<std::vector<double>> parse_truths(const Network& network, std::string_view literals,
+                                         std::vector<bool>* given = nullptr);
 
 // Parses "enemy_distance=3.5,health=40": each sensor's reading, through the activator of every
 // condition that reads it, sets that condition's truth in truths (one per condition). Errors
-// name the item; a sensor no condition reads is one.
-std::optional<Error> apply_readings(const Network& network, std::string_view readings, std::vector<double>& truths);
+// name the item; a sensor no condition reads is one, and so is a condition that given (from
+// parse_truths) says was named already.
+std::optional<Error> apply_readings(const Network& network, std::string_view readings, std::vector<double>& truths,
+                                    const std::vector<bool>* given = nullptr);
 
 // Parses "reach_target=1.1,stay_safe=1.0" over the network's default priorities.
 Result<std::vector<double>> parse_priorities(const Network& network, std::string_view text);

@@ -276,7 +276,11 @@ void AgentHost::execute_run(std::shared_ptr<Hosted> h, storage::RunRecord run) {
 
     RunWorld run_world = spec.value()->make_run(link.get(), [h] { return h->cancel.load(); });
     agent::World& world = *run_world.world;
-    const auto binding = agent::WorldBinding::bind(network, world).value();
+    // Checked when the agent was made (ResolvedWorld::bind); should the world that runs disagree,
+    // the run fails saying so rather than with a bad variant access.
+    auto bound = agent::WorldBinding::bind(network, world);
+    if (!bound.ok()) throw std::runtime_error("the network cannot run in this world: " + bound.error().what());
+    const auto binding = std::move(bound).value();
     auto last_progress = Clock::now() - std::chrono::seconds(1);
     h->rates_at = {};  // ask the stream afresh: a client may have joined just before this run
     for (std::int64_t k = run.completed; k < run.episodes; ++k) {

@@ -1558,9 +1558,10 @@ components:
               additionalProperties: false
               required: [kind]
               description: |
-                `boolean` (the default): 1 when the reading is not 0; `threshold`: 1 at or above
-                `at`; `ramp`: 0 at or below `from`, 1 at or above `to`, linear between.
-                `inverse` gives 1 − that.
+                `boolean` (the default): 1 when the reading is not 0, no other field;
+                `threshold`: 1 at or above `at`, which it needs; `ramp`: 0 at or below `from`,
+                1 at or above `to`, linear between, both needed and `to` above `from`. Any kind
+                takes `inverse` (1 − that). A field of another kind is rejected (422).
               properties:
                 kind:
                   type: string

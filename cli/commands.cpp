@@ -120,7 +120,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
       "Truths in [0, 1] are given as 'EnemyNear=0.7,HealthLow=0.2' (docs/algorithm.md §6)")(
       "readings", po::value(&readings_text),
       "sensor readings SENSOR=VALUE,...: each sets the truths of the conditions that read it, through "
-      "their activators")(
+      "their activators (a condition given in --state too is an error)")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default: the network's)")(
       "cycles", po::value(&cycles)->default_value(10), "spreading cycles to run, 1 to 100000")(
       "seed", po::value(&seed_text)->default_value(seed_text), "seed of the tie-breaking RNG");
@@ -140,10 +140,11 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   std::optional<agent::State> state;
   std::vector<double> truth;
   if (truths) {
-    auto parsed = agent::parse_truths(network, state_text);
+    std::vector<bool> given;
+    auto parsed = agent::parse_truths(network, state_text, &given);
     if (!parsed) throw UsageError("--state: " + parsed.error().what());
     truth = std::move(parsed).value();
-    if (auto e = agent::apply_readings(network, readings_text, truth)) throw UsageError("--readings: " + e->what());
+    if (auto e = agent::apply_readings(network, readings_text, truth, &given)) throw UsageError("--readings: " + e->what());
   } else {
     auto parsed = agent::parse_state(network, state_text);
     if (!parsed) throw UsageError("--state: " + parsed.error().what());

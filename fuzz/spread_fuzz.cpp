@@ -56,13 +56,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::optional<agent::State> state;
     std::vector<double> truth;
     if (truths) {
-      auto parsed = agent::parse_truths(network, state_text);
+      std::vector<bool> given;
+      auto parsed = agent::parse_truths(network, state_text, &given);
       if (!parsed) {
         fuzz::check(!parsed.error().what().empty(), "a rejected --state says why");
         continue;
       }
       truth = std::move(parsed).value();
-      if (auto e = agent::apply_readings(network, readings_text, truth)) {
+      if (auto e = agent::apply_readings(network, readings_text, truth, &given)) {
         fuzz::check(!e->what().empty(), "rejected --readings say why");
         continue;
       }

@@ -1,6 +1,7 @@
 #include "robot_bridge/robot_kind.hpp"
 
 #include <stdexcept>
+#include <string>
 
 #include "robot_bridge/robot_link.hpp"
 #include "robot_bridge/robot_world.hpp"
@@ -31,8 +32,13 @@ class RobotSpec final : public api::ResolvedWorld {
       : settings_(std::move(settings)), task_(std::move(task)), document_(to_json(settings_)) {}
 
   [[nodiscard]] const json& document() const override { return document_; }
-  // The robot's task is the navigation task: the network binds as to the simulator's world.
+  // The robot's task is the navigation task: the network binds as to the simulator's world,
+  // except that a robot provides no sensors yet (docs/algorithm.md §6), as RobotWorld has none.
   [[nodiscard]] agent::Result<agent::WorldBinding> bind(const agent::Network& network) const override {
+    for (std::size_t c = 0; c < network.conditions.size(); ++c)
+      if (const auto* sensed = network.sensed(c))
+        return agent::Error{"conditions[" + std::to_string(c) + "].sensor",
+                            "the world provides no sensor \"" + sensed->sensor + "\" (a robot provides none yet)"};
     return agent::WorldBinding::bind(network, sim::NavigationWorld(task_));
   }
 

@@ -60,9 +60,10 @@ constexpr std::string_view k_navigation_network_file = "networks/navigation.json
 // EnemyNear, the nearest enemy's distance on an inverse ramp from 8 m (0) to 3 m (1), inside
 // the 6 m fire range by 0.4; and HealthLow, health on an inverse ramp from 0.9 (0) to 0.3 (1),
 // so that one hit (health 0.4) makes it 5/6 true and the full health of the start 0. Neither is
-// a precondition or a goal: the spreading is the paper's, and what the robot makes of being
-// near an enemy with its health low is for the learned values to say. Hide also makes
-// !EnemyNear, which is what hiding does.
+// a precondition, an effect or a goal: the spreading is the paper's (in {Enemy} at 1:1 the
+// same tie, whatever the two truths), and what the robot makes of being near an enemy with
+// its health low is for the learned values to say. (An effect would change it: Hide adding
+// !EnemyNear would halve its share of stay_safe.)
 constexpr std::string_view k_navigation_continuous_network_file = "networks/navigation-continuous.json";
 
 // examples/networks/office.json:

@@ -286,6 +286,15 @@ TEST_F(Router, ContinuousConditionsAreStoredAndNeedAWorldWithTheSensor) {
             std::string::npos)
       << refused.body;
   EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
+  // A robot has no sensors yet: refused when the agent is made, not when its run starts.
+  const auto robot = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"},
+                                         {"world", {{"kind", "robot"}, {"url", "ws://127.0.0.1:9"}, {"map", "paper"}}}});
+  EXPECT_EQ(robot.status, 422) << robot.body;
+  EXPECT_NE(body(robot)["error"]["message"].get<std::string>().find(
+                R"(conditions[2].sensor: the world provides no sensor "enemy_distance" (a robot provides none yet))"),
+            std::string::npos)
+      << robot.body;
+  EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
 
   const auto created = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"},
                                            {"world", {{"kind", "sim"}, {"map", "paper"}}}, {"seed", 3}});

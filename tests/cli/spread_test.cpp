@@ -346,6 +346,28 @@ TEST(Spread, ReadingsAreTruthsThroughTheActivators) {
                                       "Enemy,EnemyNear=0.5,HealthLow=0.25", "--cycles", "5"});
   ASSERT_EQ(by_truths.exit_code, 0) << by_truths.err;
   EXPECT_EQ(by_readings.out, by_truths.out);
+  // A condition given a truth and a reading both: which was meant?
+  const auto both = run_process({SANRL_CLI, "spread", "--network", k_continuous, "--state", "Enemy,EnemyNear=0.2",
+                                 "--readings", "enemy_distance=5.5"});
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_EQ(both.out, "");
+  EXPECT_NE(both.err.find(R"(--readings: the condition "EnemyNear" reads "enemy_distance" and is given a truth too)"),
+            std::string::npos)
+      << both.err;
+}
+
+// navigation-continuous spreads as the paper's network whatever its sensed truths: neither is a
+// precondition, an effect or a goal, so {Enemy} at 1:1 is the same tie, byte for byte.
+TEST(Spread, TheContinuousNavigationNetworkSpreadsAsThePapers) {
+  const auto paper = run_process({SANRL_CLI, "spread", "--network", k_navigation, "--state", "Enemy", "--cycles", "12"});
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  for (const char* readings : {"enemy_distance=20,health=1", "enemy_distance=5,health=0.4", "enemy_distance=1,health=0"}) {
+    SCOPED_TRACE(readings);
+    const auto continuous = run_process(
+        {SANRL_CLI, "spread", "--network", k_continuous, "--state", "Enemy", "--readings", readings, "--cycles", "12"});
+    ASSERT_EQ(continuous.exit_code, 0) << continuous.err;
+    EXPECT_EQ(continuous.out, paper.out);
+  }
 }
 
 // The paper's network with Enemy sensed from enemy_distance (the inverse ramp 3..8): a reading

@@ -93,6 +93,8 @@ const Rejection k_rejections[] = {
     {"executability_above_one", [](json& d) { d["params"]["executability"] = 1.5; },
      "params.executability: must be in (0, 1]"},
     // Continuous conditions (docs/algorithm.md §6).
+    {"condition_a_number", [](json& d) { d["conditions"][1] = 3; },
+     "conditions[1]: expected a condition name or an object with a sensor, got a number"},
     {"sensed_without_sensor", [](json& d) { d["conditions"][1] = {{"name", "Enemy"}}; },
      "conditions[1].sensor: missing required key"},
     {"sensed_without_name", [](json& d) { d["conditions"][1] = {{"sensor", "enemy_distance"}}; },
@@ -255,6 +257,7 @@ const ArgumentRejection k_arguments[] = {
     {"truth_unknown_condition", {"--state", "Enemi=0.5"}, R"(--state: unknown condition "Enemi")"},
     {"reading_of_no_sensor", {"--state", "Enemy", "--readings", "health=0.5"},
      R"(--readings: no condition of the network reads the sensor "health")"},
+    {"reading_without_sensor", {"--state", "Enemy", "--readings", "=3"}, R"(--readings: a reading without a sensor name: "=3")"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cli, ArgumentRejectionTest, ::testing::ValuesIn(k_arguments),
