@@ -105,6 +105,17 @@ void decide_in(P& learner, W& world, const WorldBinding& binding, const State& s
   world.stop();
 }
 
+// The end of the loop: the components read, combined under the priorities of the moment, and
+// handed to the learner (which updates, in training).
+template <class P, class W>
+void end_episode_in(P& learner, const W& world, const WorldBinding& binding, EpisodeResult& result) {
+  for (auto c : binding.component) result.components.push_back(world.reward_component(c));
+  result.reward = combine_reward(result.components, learner.priorities());
+  result.outcome = world.outcome_name();
+  result.duration = world.time();
+  learner.end_episode(result.reward, result.components);
+}
+
 // The loop of a network with continuous conditions (docs/algorithm.md §6), tick by tick: a
 // decision is due at the start, when the behaviour halts, when the discretised state changes,
 // when a truth has moved by more than truth_step since the last decision, and decision_period s
@@ -154,11 +165,7 @@ EpisodeResult run_continuous_episode_on(P& learner, W& world, const WorldBinding
     if (must_decide) std::swap(state, sensed);
   }
 
-  for (auto c : binding.component) result.components.push_back(world.reward_component(c));
-  result.reward = combine_reward(result.components, learner.priorities());
-  result.outcome = world.outcome_name();
-  result.duration = world.time();
-  learner.end_episode(result.reward, result.components);
+  end_episode_in(learner, world, binding, result);
   return result;
 }
 
@@ -201,11 +208,7 @@ EpisodeResult run_episode_on(P& learner, W& world, const WorldBinding& binding, 
     if (must_decide) sense_into(binding, world, state);
   }
 
-  for (auto c : binding.component) result.components.push_back(world.reward_component(c));
-  result.reward = combine_reward(result.components, learner.priorities());
-  result.outcome = world.outcome_name();
-  result.duration = world.time();
-  learner.end_episode(result.reward, result.components);
+  end_episode_in(learner, world, binding, result);
   return result;
 }
 
