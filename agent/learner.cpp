@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "agent/world.hpp"
@@ -160,14 +161,17 @@ std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const Sta
     // in it, and their product 0.36 is below 0.5): a held module the gate refuses is not run.
     if (held && !selector.executable(*held)) held.reset();
   }
+  // A plain index from here: GCC 12 at -O1 takes the optional's payload for uninitialised.
+  constexpr auto none = std::numeric_limits<std::size_t>::max();
+  const std::size_t kept = held.value_or(none);
   auto selection = selector.decide(epsilon, rng, params_.fallback);
   if (!selection) {
-    if (held) return Decision{*held, false, true, 0, std::nullopt, false, false};
+    if (kept != none) return Decision{kept, false, true, 0, std::nullopt, false, false};
     return std::nullopt;
   }
   Decision d{selection->module, selection->explored, true, selection->cycles, selection->theta, selection->fallback, false};
-  if (held) {
-    d.module = *held;
+  if (kept != none) {
+    d.module = kept;
     d.explored = false;
     d.fallback = false;
   } else if (!d.explored) {
