@@ -6,6 +6,7 @@ add_library(sanrl_agent
   spreading.cpp
   policy.cpp
   learner.cpp
+  linear_values.cpp
   world.cpp
   episode.cpp)
 add_library(sanrl::agent ALIAS sanrl_agent)

@@ -27,6 +27,14 @@ std::optional<LearnerKind> learner_kind_from_string(std::string_view name) {
   return std::nullopt;
 }
 
+std::string_view to_string(ValueKind kind) { return kind == ValueKind::linear ? "linear" : "table"; }
+
+std::optional<ValueKind> value_kind_from_string(std::string_view name) {
+  if (name == "table") return ValueKind::table;
+  if (name == "linear") return ValueKind::linear;
+  return std::nullopt;
+}
+
 std::span<const LearnerParamField> learner_param_fields() {
   using P = LearnerParams;
   constexpr auto bit = [](LearnerKind k) { return 1U << static_cast<unsigned>(k); };
@@ -47,7 +55,15 @@ std::span<const LearnerParamField> learner_param_fields() {
       {"hold_goals", nullptr, &P::hold_goals, consistent},
       {"reward_to_go", nullptr, &P::reward_to_go, all},
       {"hold_choice", nullptr, &P::hold_choice, san},
-      {"balanced_exploration", nullptr, &P::balanced_exploration, san}};
+      {"balanced_exploration", nullptr, &P::balanced_exploration, san},
+      {"values", nullptr, nullptr, bit(LearnerKind::san_rl) | bit(LearnerKind::san_rl_vector),
+       [](const P& p) { return to_string(p.values); },
+       [](P& p, std::string_view name) {
+         const auto kind = value_kind_from_string(name);
+         if (kind) p.values = *kind;
+         return kind.has_value();
+       },
+       "\"table\" or \"linear\""}};
   return fields;
 }
 
@@ -92,6 +108,44 @@ Learner::Learner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams 
       visits_(net_->module_count()),
       rng_(seed) {
   if (auto e = validate(params_)) throw std::invalid_argument(e->what());
+  if (linear()) linear_.assign(q_.size(), LinearValues(net_->module_count(), net_->network().conditions.size()));
+}
+
+void Learner::features_of(const State& s, std::span<const double> truths, Eigen::VectorXd& phi) const {
+  if (truths.size() == s.size()) {
+    linear_.front().features_of(truths, phi);
+    return;
+  }
+  std::vector<double> bits(s.size());
+  for (std::size_t c = 0; c < s.size(); ++c) bits[c] = s.condition(c) ? 1.0 : 0.0;
+  linear_.front().features_of(bits, phi);
+}
+
+std::span<const double> Learner::linear_row(const State& s, std::span<const double> truths,
+                                            std::span<const double> weights, std::vector<double>& scratch) const {
+  Eigen::VectorXd phi;
+  features_of(s, truths, phi);
+  scratch.assign(net_->module_count(), 0.0);
+  for (std::size_t t = 0; t < linear_.size() && t < weights.size(); ++t) linear_[t].add_row(phi, weights[t], scratch);
+  return scratch;
+}
+
+std::vector<double> Learner::values_at(std::span<const double> truths) const {
+  State s(network().conditions.size());
+  discretise(truths, s);
+  // One table's weight 1, or each goal's p_g / Σp.
+  std::vector<double> weights(q_.size(), 1.0);
+  if (per_goal_values() && !network().goals.empty()) reward_weights(priorities(), weights);
+  std::vector<double> out(net_->module_count(), 0.0);
+  if (linear()) {
+    linear_row(s, truths, weights, out);
+    return out;
+  }
+  for (std::size_t t = 0; t < q_.size(); ++t) {
+    const auto row = q_[t].row(s);
+    for (std::size_t x = 0; x < out.size(); ++x) out[x] += weights[t] * row[x];
+  }
+  return out;
 }
 
 void Learner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
@@ -116,7 +170,12 @@ SanRlLearner::SanRlLearner(std::shared_ptr<const SpreadingNetwork> network, Lear
                            std::size_t value_tables)
     : Learner(std::move(network), params, seed, value_tables), selector_(net_) {}
 
-std::span<const double> SanRlLearner::value_row(const State& s, std::span<const double>, std::vector<double>&) const {
+std::span<const double> SanRlLearner::value_row(const State& s, std::span<const double> truths,
+                                                std::span<const double>, std::vector<double>& scratch) const {
+  if (linear()) {
+    const double one = 1.0;
+    return linear_row(s, truths, std::span<const double>(&one, 1), scratch);
+  }
   return q_.front().row(s);
 }
 
@@ -144,6 +203,7 @@ void SanRlLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   selector_.reset();
   history_.clear();
   history_accrued_.clear();
+  history_truths_.clear();
   held_.clear();
   held_priorities_.clear();
 }
@@ -152,7 +212,7 @@ std::optional<Decision> SanRlLearner::choose(ActionSelector& selector, const Sta
                                              std::vector<double>& values_scratch, std::vector<double>& input_scratch,
                                              std::optional<std::size_t> held, std::span<const double> truths) const {
   const auto w = priorities();
-  const auto values = value_row(s, w, values_scratch);
+  const auto values = value_row(s, truths, w, values_scratch);
   if (truths.empty()) {
     selector.situate(s, goal_priorities(w), value_input(s, values, input_scratch));
   } else {
@@ -210,6 +270,7 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
   if (params_.hold_choice && !held) held_.emplace_back(s, d->module);
   history_.emplace_back(s, d->module);
   if (params_.reward_to_go) history_accrued_.push_back(accrued_);
+  if (linear()) history_truths_.emplace_back(truths.begin(), truths.end());
   // As the selecting cycle left them, the chosen module's before its reset.
   const auto& alpha = selector_.activation();
   decision_activation_.assign(alpha.data(), alpha.data() + alpha.size());
@@ -220,6 +281,7 @@ std::optional<Decision> SanRlLearner::decide(const State& s) {
 void SanRlLearner::update_from_history(std::span<const double> rewards,
                                        const std::function<double(std::size_t, std::size_t)>& accrued) {
   const std::size_t n = history_.size();
+  Eigen::VectorXd phi;
   for (std::size_t k = 0; k < n; ++k) {
     const auto& [s, x] = history_[k];
     if (params_.first_visit) {
@@ -229,12 +291,17 @@ void SanRlLearner::update_from_history(std::span<const double> rewards,
     }
     const double discount = std::pow(params_.gamma, static_cast<double>(n - 1 - k));  // i: position from the end
     const double a = step(s, x);
+    if (linear()) features_of(s, k < history_truths_.size() ? std::span<const double>(history_truths_[k]) : std::span<const double>{}, phi);
     targets_.assign(std::min(rewards.size(), q_.size()), 0.0);
     for (std::size_t t = 0; t < targets_.size(); ++t) {
       const double target = rewards[t] - (params_.reward_to_go && k < history_accrued_.size() ? accrued(k, t) : 0.0);
       targets_[t] = discount * target;
-      double& q = q_[t].at(s, x);
-      q += a * (targets_[t] - q);
+      if (linear()) {
+        linear_[t].update(x, phi, targets_[t], a);
+      } else {
+        double& q = q_[t].at(s, x);
+        q += a * (targets_[t] - q);
+      }
     }
     on_update(s, x, a, targets_);
   }
@@ -251,6 +318,7 @@ void SanRlLearner::end_episode(double reward, std::span<const double> components
   if (mode_ == EpisodeMode::train) learn(reward, components);
   history_.clear();
   history_accrued_.clear();
+  history_truths_.clear();
 }
 
 std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
@@ -258,6 +326,18 @@ std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
   Rng tie_breaker(0);
   std::vector<double> values, input;
   auto d = choose(from_rest, s, 0.0, tie_breaker, values, input);
+  if (!d) return std::nullopt;
+  return d->module;
+}
+
+std::optional<std::size_t> SanRlLearner::greedy_choice_at(std::span<const double> truths) const {
+  State s(network().conditions.size());
+  discretise(truths, s);
+  if (!network().continuous() || truths.size() != s.size()) return greedy_choice(s);
+  ActionSelector from_rest(net_);
+  Rng tie_breaker(0);
+  std::vector<double> values, input;
+  auto d = choose(from_rest, s, 0.0, tie_breaker, values, input, std::nullopt, truths);
   if (!d) return std::nullopt;
   return d->module;
 }
@@ -282,6 +362,8 @@ void SanRlVectorLearner::learn(double, std::span<const double> components) {
 SanRlConsistentLearner::SanRlConsistentLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params,
                                                std::uint64_t seed)
     : SanRlVectorLearner(std::move(network), params, seed) {
+  // Its trust and confidence count each state's returns: its values are a table.
+  if (linear()) throw std::invalid_argument("values: san-rl-consistent's values are a table");
   const std::size_t goals = q_.size();
   moments_.assign(goals * (goals + 1) / 2, QTable(net_->module_count()));
 }
@@ -341,8 +423,14 @@ double SanRlConsistentLearner::standard_error(const State& s, std::size_t x, std
   return std::sqrt(std::max(variance, 0.0) * factor);
 }
 
-std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<const double> priorities,
+std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<const double> truths,
+                                                      std::span<const double> priorities,
                                                       std::vector<double>& scratch) const {
+  if (linear()) {
+    std::vector<double> weight(q_.size());
+    reward_weights(priorities, weight);
+    return linear_row(s, truths, weight, scratch);
+  }
   // scratch: the modules' combined values, then the goals' weights (no allocation once sized).
   const std::size_t n = net_->module_count();
   scratch.assign(n + q_.size(), 0.0);
@@ -358,7 +446,9 @@ std::span<const double> SanRlVectorLearner::value_row(const State& s, std::span<
 // ---- Q-learning ----
 
 QLearner::QLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed)
-    : Learner(std::move(network), params, seed), last_row_(net_->module_count(), 0.0) {}
+    : Learner(std::move(network), params, seed), last_row_(net_->module_count(), 0.0) {
+  if (linear()) throw std::invalid_argument("values: q-learning's values are a table");
+}
 
 void QLearner::begin_episode(std::uint64_t episode_seed, EpisodeMode mode) {
   Learner::begin_episode(episode_seed, mode);
@@ -456,6 +546,8 @@ std::unique_ptr<Learner> clone_values(const Learner& l) {
   if (c->q_tables().size() != l.q_tables().size()) throw std::logic_error("clone_values: value tables differ");
   for (std::size_t t = 0; t < l.q_tables().size(); ++t) c->q_tables()[t] = l.q_tables()[t];
   c->visits() = l.visits();
+  if (c->linear_values().size() != l.linear_values().size()) throw std::logic_error("clone_values: linear values differ");
+  for (std::size_t t = 0; t < l.linear_values().size(); ++t) c->linear_values()[t] = l.linear_values()[t];
   if (const auto* from = dynamic_cast<const SanRlConsistentLearner*>(&l)) {
     auto& to = dynamic_cast<SanRlConsistentLearner&>(*c);
     if (to.moments().size() != from->moments().size()) throw std::logic_error("clone_values: moments differ");

@@ -15,6 +15,7 @@
 #include <tuple>
 #include <vector>
 
+#include "agent/linear_values.hpp"
 #include "agent/policy.hpp"
 #include "agent/q_table.hpp"
 #include "agent/random.hpp"
@@ -26,6 +27,12 @@ namespace sanrl::agent {
 enum class LearnerKind { san_rl, q_learning, san_rl_vector, san_rl_consistent };
 std::string_view to_string(LearnerKind kind);
 std::optional<LearnerKind> learner_kind_from_string(std::string_view name);
+
+// What a learner's values are: the paper's table Q(s, x) over the discretised state, or a
+// linear function of the conditions' truths (agent/linear_values.hpp).
+enum class ValueKind { table, linear };
+std::string_view to_string(ValueKind kind);
+std::optional<ValueKind> value_kind_from_string(std::string_view name);
 
 // The paper's settings (§4.2), overridable per agent, and the sound estimates, off in the
 // paper's learners and on in san-rl-consistent (docs/algorithm.md §4.7).
@@ -71,6 +78,9 @@ struct LearnerParams {
   // An exploration takes the executable module tried least in the state (ties at random)
   // rather than any: every module in play gets known, not only the network's favourite.
   bool balanced_exploration = false;
+  // san-rl and san-rl-vector: the values as a table (the paper's) or linear over the truths'
+  // features, one weight vector per module (and goal), learnt from the same returns.
+  ValueKind values = ValueKind::table;
 };
 // The parameters by their documented names (the API's params, the CLI): a number or a flag.
 struct LearnerParamField {
@@ -78,6 +88,11 @@ struct LearnerParamField {
   double LearnerParams::*number = nullptr;  // else a flag
   bool LearnerParams::*flag = nullptr;
   unsigned learners = ~0U;  // the learners it applies to, a bit per LearnerKind
+  // Neither a number nor a flag: one of named choices (values), read and set by name; set
+  // says false for a name that is none of them, which `choices` lists ("\"table\" or ...").
+  std::string_view (*choice)(const LearnerParams&) = nullptr;
+  bool (*set_choice)(LearnerParams&, std::string_view) = nullptr;
+  const char* choices = nullptr;
 
   [[nodiscard]] bool applies_to(LearnerKind kind) const { return (learners >> static_cast<unsigned>(kind)) & 1U; }
 };
@@ -115,6 +130,14 @@ class Learner : public Policy {
   [[nodiscard]] std::span<QTable> q_tables() { return q_; }
   [[nodiscard]] const QTable& q_table() const { return q_.front(); }
   QTable& q_table() { return q_.front(); }
+  // With values: linear, the values are these instead, one per table (the tables stay empty;
+  // visits() still counts each (discretised state, module) pair's updates).
+  [[nodiscard]] bool linear() const { return params_.values == ValueKind::linear; }
+  [[nodiscard]] std::span<const LinearValues> linear_values() const { return linear_; }
+  [[nodiscard]] std::span<LinearValues> linear_values() { return linear_; }
+  // Each module's value at these truths (a condition's truth per condition) under the current
+  // priorities: the linear values' or, for a table, the row of their discretised state.
+  [[nodiscard]] std::vector<double> values_at(std::span<const double> truths) const;
   // How many updates each pair has had (for the visit-aware step and the trust in a value).
   [[nodiscard]] const QTable& visits() const { return visits_; }
   QTable& visits() { return visits_; }
@@ -133,7 +156,15 @@ class Learner : public Policy {
   // else alpha; records the pair as touched.
   double step(const State& s, std::size_t x);
 
+  // The features of the truths, or of s's conditions as 0 and 1 when truths is not one per
+  // condition (a boolean network's decision), into phi.
+  void features_of(const State& s, std::span<const double> truths, Eigen::VectorXd& phi) const;
+  // Σ_t weight_t Q_t(τ, ·) over the linear values, into scratch (sized to the modules).
+  std::span<const double> linear_row(const State& s, std::span<const double> truths, std::span<const double> weights,
+                                     std::vector<double>& scratch) const;
+
   std::vector<QTable> q_;
+  std::vector<LinearValues> linear_;  // values: linear
   QTable visits_;
   std::vector<double> accrued_;  // as last told
   std::vector<Touched> touched_;
@@ -154,13 +185,18 @@ class SanRlLearner : public Learner {
   // As the selecting cycle left them, the chosen module's before its reset.
   [[nodiscard]] std::span<const double> activation() const override { return decision_activation_; }
   [[nodiscard]] const std::vector<std::pair<State, std::size_t>>& history() const { return history_; }
+  // The greedy choice from rest at these truths (a continuous network's; their discretised
+  // state is the table's), under the current priorities.
+  [[nodiscard]] std::optional<std::size_t> greedy_choice_at(std::span<const double> truths) const;
 
  protected:
   // For a learner with more value tables than one.
   SanRlLearner(std::shared_ptr<const SpreadingNetwork> network, LearnerParams params, std::uint64_t seed,
                std::size_t value_tables);
-  // The value Q(s,·) that enters the activation as ω Q(s, x) (§3.2), under the priorities.
-  [[nodiscard]] virtual std::span<const double> value_row(const State& s, std::span<const double> priorities,
+  // The value Q(s,·) that enters the activation as ω Q(s, x) (§3.2), under the priorities;
+  // truths: the decision's, for linear values (empty: s's).
+  [[nodiscard]] virtual std::span<const double> value_row(const State& s, std::span<const double> truths,
+                                                          std::span<const double> priorities,
                                                           std::vector<double>& scratch) const;
   // What enters the activation: the value row, centred when params say so.
   [[nodiscard]] std::span<const double> value_input(const State& s, std::span<const double> values,
@@ -190,6 +226,7 @@ class SanRlLearner : public Learner {
                            const std::function<double(std::size_t k, std::size_t t)>& accrued);
 
   std::vector<std::vector<double>> history_accrued_;  // beside each pair of the history (reward_to_go)
+  std::vector<std::vector<double>> history_truths_;   // beside each pair of the history (linear values)
 
  private:
   ActionSelector selector_;
@@ -215,7 +252,8 @@ class SanRlVectorLearner : public SanRlLearner {
   // Q_g(s,x) ← Q_g(s,x) + α(γ^i r_g − Q_g(s,x)) for every goal g.
   void learn(double reward, std::span<const double> components) override;
   // Σ_g (p_g / Σp) Q_g(s, ·) (equal weights when Σp = 0).
-  [[nodiscard]] std::span<const double> value_row(const State& s, std::span<const double> priorities,
+  [[nodiscard]] std::span<const double> value_row(const State& s, std::span<const double> truths,
+                                                  std::span<const double> priorities,
                                                   std::vector<double>& scratch) const override;
 };
 

@@ -22,7 +22,8 @@ void put_learner_params(agent::LearnerKind kind, const agent::LearnerParams& par
   for (const auto& f : agent::learner_param_fields()) {
     if (!f.applies_to(kind)) continue;
     if (f.number) out[f.name] = params.*(f.number);
-    else out[f.name] = params.*(f.flag);
+    else if (f.flag) out[f.name] = params.*(f.flag);
+    else out[f.name] = std::string(f.choice(params));
   }
 }
 
@@ -141,7 +142,9 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   for (const auto& [key, value] : record.params.items()) {
     if (const auto* f = learner_param_field(key)) {
       if (f->number) params.*(f->number) = value.get<double>();
-      else params.*(f->flag) = value.get<bool>();
+      else if (f->flag) params.*(f->flag) = value.get<bool>();
+      else if (!value.is_string() || !f->set_choice(params, value.get<std::string>()))
+        return bad_request("params." + std::string(f->name), std::string("expected ") + f->choices);
     } else {
       spreading[key] = value;
     }

@@ -2170,7 +2170,7 @@ components:
         as in `SpreadingParamsInput`); each key optional. A parameter of another learner is
         refused (400, path `params.<name>`): trust, margin, confidence and hold_goals are
         san-rl-consistent's; first_visit, centre, fallback, hold_choice and
-        balanced_exploration the SAN-RL learners'; executable_max Q-learning's. The paper's learners default to γ 0.9,
+        balanced_exploration the SAN-RL learners'; values san-rl's and san-rl-vector's; executable_max Q-learning's. The paper's learners default to γ 0.9,
         α 0.1, ε 0.1 and every flag off; san-rl-consistent to γ 1, α_min 0.05, ε 0.2, trust 3,
         confidence 2 and first_visit, centre, fallback, reward_to_go, hold_choice and
         balanced_exploration on.
@@ -2231,6 +2231,13 @@ components:
         balanced_exploration:
           type: boolean
           description: an exploration takes the executable module tried least in the state
+        values:
+          type: string
+          enum: [table, linear]
+          description: |
+            san-rl and san-rl-vector: the values as a table over the discretised state (the
+            default, the paper's), or linear over the truths' features, a bias, each truth and
+            each pair's product, one weight vector per module (and goal); docs/algorithm.md §6.
         pi:
           type: number
           exclusiveMinimum: true
@@ -2599,10 +2606,64 @@ components:
           description: The priorities `value` is combined under (san-rl-vector only).
           allOf:
             - $ref: '#/components/schemas/Priorities'
+        values:
+          type: string
+          enum: [linear]
+          description: Present for an agent with `values` linear, whose entries are its weights' values at each tried pair's state.
+        weights:
+          $ref: '#/components/schemas/LinearWeights'
         entries:
           type: array
           items:
             $ref: '#/components/schemas/QEntry'
+    LinearWeights:
+      type: object
+      additionalProperties: false
+      required: [features, modules]
+      description: A linear value's weights, Q(τ, x) = w_x · φ(τ).
+      properties:
+        features:
+          type: array
+          description: The features in order, "bias", each condition, then "A*B" for each pair.
+          items:
+            type: string
+        modules:
+          type: object
+          description: Per module its weight vector (one number per feature); for san-rl-vector an object of one vector per goal.
+          additionalProperties:
+            oneOf:
+              - type: array
+                items:
+                  type: number
+              - type: object
+                additionalProperties:
+                  type: array
+                  items:
+                    type: number
+    PolicySample:
+      type: object
+      additionalProperties: false
+      required: [readings, truths, values, module]
+      properties:
+        readings:
+          type: object
+          description: The sensors' readings at this point, for the ramp-sensed conditions.
+          additionalProperties:
+            type: number
+        truths:
+          type: object
+          description: Every condition's truth at this point.
+          additionalProperties:
+            type: number
+        values:
+          type: object
+          description: Each module's value there, combined under the current priorities.
+          additionalProperties:
+            type: number
+        module:
+          type: string
+          nullable: true
+          description: The greedy choice from rest at these truths.
     PolicyEntry:
       type: object
       required: [state, module]
@@ -2614,6 +2675,7 @@ components:
           nullable: true
     Policy:
       type: object
+      additionalProperties: false
       required: [priorities, policy]
       properties:
         priorities:
@@ -2622,6 +2684,14 @@ components:
           type: array
           items:
             $ref: '#/components/schemas/PolicyEntry'
+        samples:
+          type: array
+          description: |
+            A continuous network's or a linear agent's: the values and the choice over a grid of
+            readings, each ramp at 5 readings from its from to its to (3 when that passes 1,024
+            points), every other condition false and true; the first 1,024 points.
+          items:
+            $ref: '#/components/schemas/PolicySample'
     StreamFrame:
       description: One WebSocket text frame of `/v1/agents/{id}/stream`.
       oneOf:

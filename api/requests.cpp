@@ -38,6 +38,11 @@ bool check_params(JsonChecker& check, const json& p, agent::LearnerKind kind, js
       bool flag = false;
       if (!check.boolean(value, path, flag)) return false;
       out[key] = flag;
+    } else if (field && field->set_choice) {
+      agent::LearnerParams probe;
+      if (!value.is_string() || !field->set_choice(probe, value.get<std::string>()))
+        return check.fail(path, std::string("expected ") + field->choices + ", got " + JsonChecker::describe(value));
+      out[key] = value;
     } else {
       double number = 0;
       if (!check.number(value, path, number)) return false;

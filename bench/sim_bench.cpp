@@ -4,7 +4,8 @@
 // *Direct variant runs the same episodes through run_episode_on over the concrete world (the
 // loop `evaluate` uses), to show what the virtual calls per tick cost. The *Continuous runs are
 // the same on navigation-continuous (docs/algorithm.md §6): truths sensed every tick and
-// decisions also on their moves, beside the boolean network's figures.
+// decisions also on their moves, beside the boolean network's figures; *ContinuousLinear with
+// values: linear (a weight vector per module over the truths' features).
 #include <memory>
 
 #include <benchmark/benchmark.h>
@@ -21,12 +22,15 @@ namespace {
 using namespace sanrl;
 
 void run_episodes(benchmark::State& state, const char* map_name, agent::LearnerKind kind, agent::EpisodeMode mode,
-                  bool direct = false, const char* network = "navigation") {
+                  bool direct = false, const char* network = "navigation",
+                  agent::ValueKind values = agent::ValueKind::table) {
   auto net = std::make_shared<const agent::SpreadingNetwork>(
       agent::parse_network(sim::builtin_network_json(network)).value());
   sim::NavigationWorld world(*sim::builtin_map(map_name));
   const auto binding = agent::WorldBinding::bind(net->network(), world).value();
-  agent::Agent a(agent::make_learner(kind, net, {}, 7), 7);
+  agent::LearnerParams params;
+  params.values = values;
+  agent::Agent a(agent::make_learner(kind, net, params, 7), 7);
   // Learn a little first, so test episodes run a learned policy.
   for (int e = 0; e < 50; ++e) a.run_episode(world, binding, agent::EpisodeMode::train);
   std::size_t ticks = 0, episodes = 0, decisions = 0;
@@ -63,10 +67,20 @@ void BM_SanRlTestPaperContinuous(benchmark::State& s) {
 void BM_SanRlTestFig6Continuous(benchmark::State& s) {
   run_episodes(s, "fig6", agent::LearnerKind::san_rl, agent::EpisodeMode::test, false, "navigation-continuous");
 }
+void BM_SanRlTrainPaperContinuousLinear(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::train, false, "navigation-continuous",
+               agent::ValueKind::linear);
+}
+void BM_SanRlTestPaperContinuousLinear(benchmark::State& s) {
+  run_episodes(s, "paper", agent::LearnerKind::san_rl, agent::EpisodeMode::test, false, "navigation-continuous",
+               agent::ValueKind::linear);
+}
 BENCHMARK(BM_SanRlTrainPaper);
 BENCHMARK(BM_SanRlTrainPaperContinuous);
 BENCHMARK(BM_SanRlTestPaperContinuous);
 BENCHMARK(BM_SanRlTestFig6Continuous);
+BENCHMARK(BM_SanRlTrainPaperContinuousLinear);
+BENCHMARK(BM_SanRlTestPaperContinuousLinear);
 BENCHMARK(BM_SanRlTrainPaperDirect);
 BENCHMARK(BM_SanRlTestPaper);
 BENCHMARK(BM_SanRlTestFig6);

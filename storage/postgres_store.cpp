@@ -27,7 +27,7 @@ T parse_stored(std::optional<T> value, const char* column) {
 // Migration k brings the schema from version k to k + 1: the SQLite store's migrations in
 // PostgreSQL's words (BIGINT for INTEGER, DOUBLE PRECISION for REAL, an identity column
 // for the order SQLite keeps in rowid).
-constexpr std::array<std::string_view, 5> k_migrations = {
+constexpr std::array<std::string_view, 6> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -130,6 +130,18 @@ CREATE TABLE replicas (
   url TEXT NOT NULL,
   seen_at DOUBLE PRECISION NOT NULL,
   lease DOUBLE PRECISION NOT NULL DEFAULT 10
+);
+)sql",
+    // Linear values' weights, as in the SQLite store; seq keeps the features' order.
+    R"sql(
+CREATE TABLE value_weights (
+  agent_id BIGINT NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  module TEXT NOT NULL,
+  goal TEXT NOT NULL DEFAULT '',
+  feature TEXT NOT NULL,
+  weight DOUBLE PRECISION NOT NULL,
+  seq BIGSERIAL,
+  PRIMARY KEY (agent_id, module, goal, feature)
 );
 )sql",
 };
@@ -438,7 +450,12 @@ std::vector<QValueRecord> PostgresStore::q_values(std::int64_t agent_id) {
         {agent_id});
     std::vector<QValueRecord> out;
     out.reserve(static_cast<std::size_t>(r.rows()));
-    for (int i = 0; i < r.rows(); ++i) out.push_back({r.text(i, 0), r.text(i, 1), r.real(i, 2), r.text(i, 3)});
+    for (int i = 0; i < r.rows(); ++i) out.push_back({r.text(i, 0), r.text(i, 1), r.real(i, 2), r.text(i, 3), {}});
+    const auto w = db.prepared(
+        "SELECT module, weight, goal, feature FROM value_weights WHERE agent_id = $1 "
+        "ORDER BY module COLLATE \"C\", goal COLLATE \"C\", seq",
+        {agent_id});
+    for (int i = 0; i < w.rows(); ++i) out.push_back({"", w.text(i, 0), w.real(i, 1), w.text(i, 2), w.text(i, 3)});
     return out;
   });
 }
@@ -473,11 +490,18 @@ void PostgresStore::write_episode(const EpisodeRecord& e, const std::vector<QVal
       "decisions, wasted_decisions, ticks) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12)",
       {e.agent_id, e.index, e.run_id ? PgParam(*e.run_id) : PgParam(std::nullopt), to_string(e.mode), e.reward,
        e.components.dump(), e.outcome, e.duration, e.priorities.dump(), e.decisions, e.wasted_decisions, e.ticks});
-  for (const auto& q : changed)
-    db.prepared(
-        "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES ($1, $2, $3, $4, $5) "
-        "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value",
-        {e.agent_id, q.state, q.module, q.goal, q.value});
+  for (const auto& q : changed) {
+    if (q.feature.empty())
+      db.prepared(
+          "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES ($1, $2, $3, $4, $5) "
+          "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value",
+          {e.agent_id, q.state, q.module, q.goal, q.value});
+    else
+      db.prepared(
+          "INSERT INTO value_weights (agent_id, module, goal, feature, weight) VALUES ($1, $2, $3, $4, $5) "
+          "ON CONFLICT (agent_id, module, goal, feature) DO UPDATE SET weight = excluded.weight",
+          {e.agent_id, q.module, q.goal, q.feature, q.value});
+  }
   db.prepared("UPDATE agents SET episodes = $1 WHERE id = $2", {e.index + 1, e.agent_id});
 }
 

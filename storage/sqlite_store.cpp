@@ -17,7 +17,7 @@ T parse_stored(std::optional<T> value, const char* column) {
 }
 
 // Migration k brings user_version from k to k + 1.
-constexpr std::array<std::string_view, 5> k_migrations = {
+constexpr std::array<std::string_view, 6> k_migrations = {
     R"sql(
 CREATE TABLE networks (
   name TEXT PRIMARY KEY,
@@ -126,6 +126,18 @@ CREATE TABLE replicas (
   url TEXT NOT NULL,
   seen_at REAL NOT NULL,
   lease REAL NOT NULL DEFAULT 10
+);
+)sql",
+    // Linear values (values: linear): a weight per (module, goal, feature), goal as in
+    // q_values ('' for a learner's single value).
+    R"sql(
+CREATE TABLE value_weights (
+  agent_id INTEGER NOT NULL REFERENCES agents(id) ON DELETE CASCADE,
+  module TEXT NOT NULL,
+  goal TEXT NOT NULL DEFAULT '',
+  feature TEXT NOT NULL,
+  weight REAL NOT NULL,
+  PRIMARY KEY (agent_id, module, goal, feature)
 );
 )sql",
 };
@@ -349,7 +361,13 @@ std::vector<QValueRecord> SqliteStore::q_values(std::int64_t agent_id) {
   auto& s = *s_use;
   s.bind(1, agent_id);
   std::vector<QValueRecord> out;
-  while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2), s.column_text(3)});
+  while (s.step()) out.push_back({s.column_text(0), s.column_text(1), s.column_double(2), s.column_text(3), {}});
+  // Then the weights, state "" (rowid order within a module and goal: the features' order).
+  auto w_use = db_.prepared("SELECT module, weight, goal, feature FROM value_weights WHERE agent_id = ? "
+                            "ORDER BY module, goal, rowid");
+  auto& w = *w_use;
+  w.bind(1, agent_id);
+  while (w.step()) out.push_back({"", w.column_text(0), w.column_double(1), w.column_text(2), w.column_text(3)});
   return out;
 }
 
@@ -392,9 +410,18 @@ void SqliteStore::write_episode(const EpisodeRecord& e, const std::vector<QValue
                    "INSERT INTO q_values (agent_id, state, module, goal, value) VALUES (?, ?, ?, ?, ?) "
                    "ON CONFLICT (agent_id, state, module, goal) DO UPDATE SET value = excluded.value");
   auto& upsert = *upsert_use;
+  auto weight_use = db_.prepared(
+      "INSERT INTO value_weights (agent_id, module, goal, feature, weight) VALUES (?, ?, ?, ?, ?) "
+      "ON CONFLICT (agent_id, module, goal, feature) DO UPDATE SET weight = excluded.weight");
+  auto& weight = *weight_use;
   for (const auto& q : changed) {
-    upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.goal).bind(5, q.value);
-    upsert.run();
+    if (q.feature.empty()) {
+      upsert.bind(1, e.agent_id).bind(2, q.state).bind(3, q.module).bind(4, q.goal).bind(5, q.value);
+      upsert.run();
+    } else {
+      weight.bind(1, e.agent_id).bind(2, q.module).bind(3, q.goal).bind(4, q.feature).bind(5, q.value);
+      weight.run();
+    }
   }
   auto count_use = db_.prepared("UPDATE agents SET episodes = ? WHERE id = ?");
   auto& count = *count_use;

@@ -65,6 +65,10 @@ struct QValueRecord {
   std::string module;
   double value = 0;
   std::string goal;    // the goal of a per-goal value Q_g (san-rl-vector); "" for Q itself
+  // A linear value's weight (values: linear): the feature's name ("bias", "Enemy",
+  // "Enemy*HealthLow"), with state "" and value the weight of module's w_x (goal's w_{g,x}).
+  // "": a table row.
+  std::string feature;
 };
 
 struct EpisodeRecord {

@@ -447,8 +447,8 @@ PROPERTIES = {
     "CreateAgentRequest": ["name", "network", "learner", "world", "params", "seed", "priorities"],
     "LearnerParamsInput": ["gamma", "alpha", "epsilon", "alpha_min", "trust", "margin", "confidence", "first_visit",
                            "centre", "fallback", "executable_max", "hold_goals", "reward_to_go", "hold_choice",
-                           "balanced_exploration", "pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay",
-                           "executability", "truth_step", "decision_period"],
+                           "balanced_exploration", "values", "pi", "theta", "phi", "zeta", "delta", "omega",
+                           "theta_decay", "executability", "truth_step", "decision_period"],
     "AgentParams": ["gamma", "alpha", "epsilon", "pi", "theta", "phi", "zeta", "delta", "omega", "theta_decay",
                     "executability", "truth_step", "decision_period"],
     "Agent": ["id", "name", "network", "learner", "world", "params", "seed", "priorities", "episodes", "run",
@@ -461,9 +461,11 @@ PROPERTIES = {
     "EpisodeList": ["total", "offset", "limit", "items"],
     "RunList": ["total", "offset", "limit", "items"],
     "AgentList": ["total", "offset", "limit", "items"],
-    "QTable": ["learner", "modules", "goals", "priorities", "entries"],
+    "QTable": ["learner", "modules", "goals", "priorities", "values", "weights", "entries"],
+    "LinearWeights": ["features", "modules"],
+    "PolicySample": ["readings", "truths", "values", "module"],
     "QEntry": ["state", "module", "value", "visits", "values"],
-    "Policy": ["priorities", "policy"],
+    "Policy": ["priorities", "policy", "samples"],
     "PolicyEntry": ["state", "module"],
     "TickFrame": ["type", "agent_id", "wall_time", "episode", "time", "world", "domain", "achieved", "pose", "health",
                   "speed_factor", "enemies", "conditions", "readings", "behaviour", "shots", "hits", "paused"],
@@ -507,6 +509,8 @@ REQUIRED = {
     # Per-goal values (goals, priorities, values) only for san-rl-vector and san-rl-consistent agents.
     "QTable": {"learner", "modules", "entries"},
     "QEntry": {"state", "module", "value", "visits"},
+    # samples only for a continuous network or a linear agent.
+    "Policy": {"priorities", "policy"},
 }
 ENUMS = {
     "Learner": ["san-rl-consistent", "san-rl", "q-learning", "san-rl-vector"],

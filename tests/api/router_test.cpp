@@ -17,15 +17,20 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "agent/episode.hpp"
 #include "api/agent_host.hpp"
 #include "api/metrics.hpp"
 #include "api/stream.hpp"
+#include "api/values.hpp"
+#include "sim/map.hpp"
+#include "sim/navigation_world.hpp"
 #include "storage/store.hpp"
 #include "tests/support/process.hpp"
 
@@ -357,6 +362,90 @@ TEST_F(Router, AContinuousAgentTrainsAndItsTicksCarryTheReadings) {
   EXPECT_LT(static_cast<double>(continuous_decisions), continuous_time / 0.05);
 }
 
+// values: linear (docs/algorithm.md §6.6) on the continuous network: the agent shows it, a run
+// learns weights over the truths' features, /qtable shows them beside the visited pairs'
+// values, and /policy samples the values over a grid of readings.
+TEST_F(Router, ALinearAgentLearnsWeightsThatAreStoredAndSampled) {
+  auto agent = k_agent;
+  agent["network"] = "navigation-continuous";
+  agent["learner"] = "san-rl-vector";
+  agent["params"] = {{"values", "linear"}};
+  const auto created = post("/v1/agents", agent);
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(body(created)["params"]["values"], "linear");
+  EXPECT_EQ(body(get(agent_path(create_agent())))["params"]["values"], "table") << "the default";
+  const auto id = body(created)["id"].get<std::int64_t>();
+  const auto base = agent_path(id);
+  ASSERT_EQ(post(base + "/runs", {{"mode", "train"}, {"episodes", 20}}).status, 202);
+  EXPECT_EQ(executor_.drain(), 1);
+
+  const auto q = body(get(base + "/qtable"));
+  EXPECT_EQ(q["values"], "linear");
+  const auto& features = q["weights"]["features"];
+  ASSERT_TRUE(features.is_array()) << q;
+  const auto conditions = body(get("/v1/networks/navigation-continuous"))["network"]["conditions"].size();
+  EXPECT_EQ(features.size(), 1 + conditions + conditions * (conditions - 1) / 2) << features;
+  EXPECT_EQ(features[0], "bias");
+  double moved = 0;
+  for (const auto& [module, by_goal] : q["weights"]["modules"].items()) {
+    ASSERT_EQ(by_goal.size(), 2U) << module << ": a vector per goal";
+    for (const auto& [goal, w] : by_goal.items()) {
+      ASSERT_EQ(w.size(), features.size()) << module << " " << goal;
+      for (const auto& v : w) moved += std::abs(v.get<double>());
+    }
+  }
+  EXPECT_GT(moved, 0) << "the run moved the weights";
+  ASSERT_FALSE(q["entries"].empty()) << "the pairs the agent tried, valued by the weights";
+  for (const auto& e : q["entries"]) EXPECT_GT(e["visits"].get<double>(), 0) << e;
+
+  const auto policy = body(get(base + "/policy"));
+  const auto& samples = policy["samples"];
+  ASSERT_TRUE(samples.is_array()) << policy.dump().substr(0, 400);
+  ASSERT_FALSE(samples.empty());
+  EXPECT_LE(samples.size(), 1024U);
+  // A ramp is sampled at readings from its from to its to: distinct readings of enemy_distance.
+  std::set<double> distances;
+  for (const auto& sample : samples) {
+    ASSERT_EQ(sample["truths"].size(), conditions) << sample;
+    ASSERT_EQ(sample["values"].size(), q["modules"].size()) << sample;
+    if (sample["readings"].contains("enemy_distance")) distances.insert(sample["readings"]["enemy_distance"].get<double>());
+  }
+  EXPECT_GE(distances.size(), 3U);
+  // Values that vary with the readings: not one value per module everywhere.
+  std::set<double> hide_values;
+  for (const auto& sample : samples) hide_values.insert(sample["values"]["Hide"].get<double>());
+  EXPECT_GT(hide_values.size(), 2U);
+}
+
+// What the daemon stores of a linear learner after each episode (touched_rows, upserted as the
+// store does) gives back, loaded into a new learner, exactly its weights and visits: nothing
+// a run learnt is only in memory.
+TEST(LinearValuesStored, TheRowsOfEachEpisodeGiveBackTheWeights) {
+  auto net = std::make_shared<const agent::SpreadingNetwork>(
+      agent::parse_network(sim::builtin_network_json("navigation-continuous")).value());
+  for (const auto kind : {agent::LearnerKind::san_rl, agent::LearnerKind::san_rl_vector}) {
+    auto params = agent::default_params(kind);
+    params.values = agent::ValueKind::linear;
+    auto learner = agent::make_learner(kind, net, params, 5);
+    sim::NavigationWorld world(*sim::builtin_map("paper"));
+    const auto binding = agent::WorldBinding::bind(net->network(), world).value();
+    std::map<std::tuple<std::string, std::string, std::string, std::string>, storage::QValueRecord> stored;
+    for (std::uint64_t e = 0; e < 15; ++e) {
+      (void)agent::run_episode(*learner, world, binding, 40 + e, agent::EpisodeMode::train);
+      for (const auto& r : api::touched_rows(*learner)) stored[{r.state, r.module, r.goal, r.feature}] = r;
+    }
+    std::vector<storage::QValueRecord> rows;
+    for (const auto& [key, r] : stored) rows.push_back(r);
+    auto back = agent::make_learner(kind, net, params, 0);
+    api::load_values(*back, rows);
+    ASSERT_EQ(back->linear_values().size(), learner->linear_values().size());
+    EXPECT_GT(learner->linear_values()[0].weights().norm(), 0);
+    for (std::size_t t = 0; t < learner->linear_values().size(); ++t)
+      EXPECT_TRUE(back->linear_values()[t] == learner->linear_values()[t]) << agent::to_string(kind) << " table " << t;
+    EXPECT_TRUE(back->visits() == learner->visits()) << agent::to_string(kind);
+  }
+}
+
 // The list is paged as runs and episodes are: offset, limit, total; ids in order, whatever
 // was deleted between them; bad pages are 400 naming the parameter and change nothing.
 TEST_F(Router, AgentsAreListedAPageAtATime) {
@@ -484,6 +573,13 @@ TEST_F(Router, BadRequestsGetTheirStatusCodeAndPathAndChangeNothing) {
        "bad_request", "params.theta_decay"},
       {"SAN param pi", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"pi":0}})", true, 400, "bad_request",
        "params.pi"},
+      {"unknown values", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"values":"cubic"}})", true, 400,
+       "bad_request", "params.values"},
+      {"values not a name", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"params":{"values":1}})", true, 400,
+       "bad_request", "params.values"},
+      {"values of q-learning", "POST", "/v1/agents",
+       R"({"network":"navigation","learner":"q-learning",)" + sim + R"(,"params":{"values":"linear"}})", true, 400,
+       "bad_request", "params.values"},
       {"negative seed", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"seed":-1})", true, 400, "bad_request", "seed"},
       {"seed beyond 2^63", "POST", "/v1/agents", "{" + nav + "," + sim + R"(,"seed":18446744073709551615})", true, 400,
        "bad_request", "seed"},

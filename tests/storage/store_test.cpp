@@ -72,12 +72,16 @@ AgentRecord new_agent() {
 }
 
 // Migration 5 undone, to roll a database back further than it.
+// The migrations there are: a store opens at this version.
+constexpr int k_schema_version = 6;
+
+// Migrations 6 and 5 undone (a test then sets the version it goes back to).
 constexpr const char* k_undo_five_sqlite =
-    "DROP INDEX runs_one_unfinished; DROP TABLE replicas; ALTER TABLE runs DROP COLUMN owner; "
+    "DROP TABLE value_weights; DROP INDEX runs_one_unfinished; DROP TABLE replicas; ALTER TABLE runs DROP COLUMN owner; "
     "ALTER TABLE runs DROP COLUMN lease_expires; ALTER TABLE runs DROP COLUMN cancel_requested; "
     "ALTER TABLE agents DROP COLUMN revision; ";
 constexpr const char* k_undo_five_postgres =
-    "DROP INDEX runs_one_unfinished; DROP TABLE replicas; "
+    "DROP TABLE value_weights; DROP INDEX runs_one_unfinished; DROP TABLE replicas; "
     "ALTER TABLE runs DROP COLUMN owner, DROP COLUMN lease_expires, DROP COLUMN cancel_requested; "
     "ALTER TABLE agents DROP COLUMN revision; ";
 
@@ -101,7 +105,7 @@ TEST_P(Stores, KeepsEverythingAcrossReopen) {
   std::int64_t id = 0, run_id = 0;
   {
     auto store = open();
-    EXPECT_EQ(store->schema_version(), 5);
+    EXPECT_EQ(store->schema_version(), k_schema_version);
     EXPECT_TRUE(store->put_network({"navigation", json{{"name", "navigation"}}, true}));
     EXPECT_FALSE(store->put_network({"navigation", json{{"name", "other"}}, false})) << "names are unique";
     const auto agent = store->create_agent(new_agent());
@@ -109,12 +113,12 @@ TEST_P(Stores, KeepsEverythingAcrossReopen) {
     EXPECT_GT(id, 0);
     EXPECT_FALSE(agent.created_at.empty());
     run_id = store->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
-    store->record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02, ""}, {"[]", "GoToTarget", -0.03, ""}});
-    store->record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, ""}});
+    store->record_episode(episode(id, 0, run_id), {{R"(["Enemy"])", "Hide", -0.02, "", ""}, {"[]", "GoToTarget", -0.03, "", ""}});
+    store->record_episode(episode(id, 1, run_id), {{R"(["Enemy"])", "Hide", -0.05, "", ""}});
     store->set_priorities(id, {{"reach_target", 1.1}, {"stay_safe", 1.0}});
   }
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 5) << "migrations are applied once";
+  EXPECT_EQ(store->schema_version(), k_schema_version) << "migrations are applied once";
   const auto agent = store->agent(id);
   ASSERT_TRUE(agent);
   EXPECT_EQ(agent->episodes, 2);
@@ -151,7 +155,7 @@ TEST_P(Stores, DeletingAnAgentDeletesItsEpisodesAndValues) {
   auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
-  store->record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
+  store->record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, "", ""}});
   EXPECT_TRUE(store->delete_agent(id));
   EXPECT_FALSE(store->delete_agent(id));
   EXPECT_FALSE(store->agent(id));
@@ -165,10 +169,10 @@ TEST_P(Stores, PerGoalValuesAreKeptApart) {
   auto store = open();
   ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
   const auto id = store->create_agent(new_agent()).id;
-  store->record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target"},
-                                                      {R"(["Enemy"])", "Hide", -0.01, "stay_safe"}});
-  store->record_episode(episode(id, 1, std::nullopt), {{R"(["Enemy"])", "Hide", -0.04, "stay_safe"},
-                                                      {R"(["Enemy"])", "Hide", -0.3, ""}});
+  store->record_episode(episode(id, 0, std::nullopt), {{R"(["Enemy"])", "Hide", -0.02, "reach_target", ""},
+                                                      {R"(["Enemy"])", "Hide", -0.01, "stay_safe", ""}});
+  store->record_episode(episode(id, 1, std::nullopt), {{R"(["Enemy"])", "Hide", -0.04, "stay_safe", ""},
+                                                      {R"(["Enemy"])", "Hide", -0.3, "", ""}});
   const auto q = store->q_values(id);
   ASSERT_EQ(q.size(), 3U);
   EXPECT_EQ(q[0].goal, "");
@@ -199,6 +203,57 @@ TEST_P(Stores, AgentIdsAreNeverReused) {
   EXPECT_GT(store->create_agent(new_agent()).id, third) << "nor is it when no agent is left";
 }
 
+// A linear value's weights (values: linear) are kept beside the table's rows, by module, goal
+// and feature, an update replacing the weight; they come back after the table rows.
+TEST_P(Stores, LinearWeightsAreKeptBesideTheTable) {
+  std::int64_t id = 0;
+  {
+    auto store = open();
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    id = store->create_agent(new_agent()).id;
+    store->record_episode(episode(id, 0, std::nullopt), {{"[]", "Hide", 0.0, "@visits", ""},
+                                                        {"", "Hide", 0.25, "stay_safe", "bias"},
+                                                        {"", "Hide", -0.5, "stay_safe", "EnemyNear*HealthLow"}});
+    store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.75, "stay_safe", "bias"},
+                                                        {"", "GoToTarget", 1.0 / 3, "", "bias"}});
+  }
+  auto store = open();
+  const auto q = store->q_values(id);
+  ASSERT_EQ(q.size(), 4U);
+  EXPECT_EQ(q[0].goal, "@visits");
+  EXPECT_EQ(q[0].feature, "");
+  EXPECT_EQ(q[1].module, "GoToTarget");
+  EXPECT_EQ(q[1].state, "");
+  EXPECT_EQ(q[1].value, 1.0 / 3);
+  EXPECT_EQ(q[2].feature, "bias");
+  EXPECT_EQ(q[2].value, 0.75) << "the later episode's weight";
+  EXPECT_EQ(q[3].feature, "EnemyNear*HealthLow");
+  EXPECT_EQ(q[3].goal, "stay_safe");
+  EXPECT_EQ(q[3].value, -0.5);
+  EXPECT_EQ(store->integrity_check(), "ok");
+}
+
+// A database from before migration 6 (no weights table) keeps its values and takes weights.
+TEST_P(Stores, MigrationSixAddsTheWeights) {
+  std::int64_t id = 0;
+  {
+    auto store = open();
+    ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
+    id = store->create_agent(new_agent()).id;
+    store->record_episode(episode(id, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, "", ""}});
+  }
+  behind_its_back("DROP TABLE value_weights; PRAGMA user_version = 5",
+                  "DROP TABLE value_weights; UPDATE schema_version SET version = 5");
+  auto store = open();
+  EXPECT_EQ(store->schema_version(), k_schema_version);
+  store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.5, "", "bias"}});
+  const auto q = store->q_values(id);
+  ASSERT_EQ(q.size(), 2U);
+  EXPECT_EQ(q[0].value, -0.03);
+  EXPECT_EQ(q[1].feature, "bias");
+  EXPECT_EQ(store->integrity_check(), "ok");
+}
+
 // A file from before migration 3 (user_version 2, no id counter) keeps its agents and their
 // ids, and new agents follow the highest id it had.
 TEST_P(Stores, MigrationThreeKeepsExistingAgents) {
@@ -208,13 +263,13 @@ TEST_P(Stores, MigrationThreeKeepsExistingAgents) {
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     (void)store->create_agent(new_agent());
     kept = store->create_agent(new_agent()).id;
-    store->record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, ""}});
+    store->record_episode(episode(kept, 0, std::nullopt), {{"[]", "GoToTarget", -0.03, "", ""}});
   }
   // Back to version 2, as a daemon before this change left the database.
   behind_its_back(std::string(k_undo_five_sqlite) + "DROP TABLE counters; PRAGMA user_version = 2",
                   std::string(k_undo_five_postgres) + "DROP TABLE counters; UPDATE schema_version SET version = 2");
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 5);
+  EXPECT_EQ(store->schema_version(), k_schema_version);
   ASSERT_TRUE(store->agent(kept));
   EXPECT_EQ(store->episode_count(kept, std::nullopt), 1);
   EXPECT_EQ(store->q_values(kept).size(), 1U);
@@ -239,7 +294,7 @@ TEST_P(Stores, MigrationFiveKeepsTheNewestUnfinishedRun) {
   behind_its_back(std::string(k_undo_five_sqlite) + insert + "PRAGMA user_version = 4",
                   std::string(k_undo_five_postgres) + insert + "UPDATE schema_version SET version = 4");
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 5);
+  EXPECT_EQ(store->schema_version(), k_schema_version);
   EXPECT_EQ(store->run(agent, older)->status, RunStatus::interrupted);
   EXPECT_EQ(store->run(agent, newer)->status, RunStatus::queued);
   EXPECT_THROW((void)store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}),
@@ -284,7 +339,7 @@ TEST_P(Stores, MigrationFourFollowsTheRunsThere) {
                   std::string(k_undo_five_postgres) +
                       "DELETE FROM counters WHERE name = 'run_id'; UPDATE schema_version SET version = 3");
   auto store = open();
-  EXPECT_EQ(store->schema_version(), 5);
+  EXPECT_EQ(store->schema_version(), k_schema_version);
   EXPECT_EQ(store->run_count(agent), 3);
   EXPECT_EQ(store->create_run({0, agent, RunMode::test, Pace::max, 1, 0, RunStatus::queued, "", "", ""}).id, last + 1);
 }
@@ -334,7 +389,7 @@ TEST_P(Stores, EpisodesStoredTogetherAreAllOrNothing) {
   const auto id = store->create_agent(new_agent()).id;
   const auto run = store->create_run({0, id, RunMode::test, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
   std::vector<sanrl::storage::Store::EpisodeWrite> writes;
-  for (int i = 0; i < 3; ++i) writes.push_back({episode(id, i, run), {{"[]", "GoToTarget", -0.1 * i, ""}}});
+  for (int i = 0; i < 3; ++i) writes.push_back({episode(id, i, run), {{"[]", "GoToTarget", -0.1 * i, "", ""}}});
   store->record_episodes(writes);
   EXPECT_EQ(store->episode_count(id, std::nullopt), 3);
   EXPECT_EQ(store->agent(id)->episodes, 3);
@@ -415,7 +470,7 @@ TEST_P(Stores, ValuesComeBackBitForBit) {
   e.duration = values[1];
   std::vector<QValueRecord> q;
   const auto module = [](std::size_t i) { return std::string("m").append(std::to_string(i)); };  // GCC 12: no "m" + s
-  for (std::size_t i = 0; i < values.size(); ++i) q.push_back({"[]", module(i), values[i], ""});
+  for (std::size_t i = 0; i < values.size(); ++i) q.push_back({"[]", module(i), values[i], "", ""});
   store->record_episode(e, q);
   const auto back = store->episodes(id, std::nullopt, 0, 10).at(0);
   EXPECT_EQ(back.reward, values[0]);
@@ -459,7 +514,7 @@ TEST(PostgresCluster, ARunIsClaimedByOneReplicaOnceItsLeaseEnds) {
   ASSERT_TRUE(a->put_network({"navigation", json::object(), true}));
   const auto id = a->create_agent(new_agent()).id;
   const auto run = a->create_run({0, id, RunMode::train, Pace::max, 10, 0, RunStatus::running, "", "", ""}).id;
-  a->record_episode(episode(id, 0, run), {{"[]", "GoToTarget", -0.1, ""}});
+  a->record_episode(episode(id, 0, run), {{"[]", "GoToTarget", -0.1, "", ""}});
   EXPECT_EQ(a->cluster()->renew("http://a:8080"), std::vector<std::int64_t>{run});
   EXPECT_TRUE(b->cluster()->claim_runs(10).empty()) << "a's lease is live";
   const auto owner = b->cluster()->owner_of(run);
@@ -484,7 +539,7 @@ TEST(PostgresCluster, ARunIsClaimedByOneReplicaOnceItsLeaseEnds) {
   EXPECT_FALSE(claimed.cancel_requested);
 
   // a comes back: its writes are refused and leave nothing.
-  EXPECT_THROW(a->record_episode(episode(id, 1, run), {{"[]", "GoToTarget", -9.0, ""}}), LeaseLost);
+  EXPECT_THROW(a->record_episode(episode(id, 1, run), {{"[]", "GoToTarget", -9.0, "", ""}}), LeaseLost);
   EXPECT_EQ(a->episode_count(id, std::nullopt), 1);
   EXPECT_DOUBLE_EQ(a->q_values(id).at(0).value, -0.1);
   EXPECT_THROW(a->set_run_status(run, RunStatus::completed), LeaseLost);
@@ -587,7 +642,7 @@ TEST(PostgresCluster, TheListenerComesBackAndAsksForAResync) {
   pg.drop_connections();
   ASSERT_TRUE(sanrl::test::eventually([&] { return resyncs > 0; }));
   // And the stores' own connections come back by themselves: a read is tried again once.
-  EXPECT_EQ(a->schema_version(), 5);
+  EXPECT_EQ(a->schema_version(), k_schema_version);
   const int before = pings;
   ASSERT_TRUE(sanrl::test::eventually([&] {
     try {
