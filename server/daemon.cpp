@@ -138,8 +138,8 @@ constexpr const char* k_usage =
     "Usage: sanrld [--listen ADDR:PORT] [--db PATH|URI] [--token-file PATH] [--threads N] [--log-level LEVEL] "
     "[--config FILE]\n\n"
     "Hosts SAN-RL agents behind a REST and WebSocket API (see api/openapi.yaml). With no flags it serves\n"
-    "127.0.0.1:8080 from ./sanrl.db, with the built-in networks `navigation`, `office` and `jobs`, maps\n"
-    "`paper`, `fig6` and `ambush`, and symbolic worlds `office` and `jobs`;\n"
+    "127.0.0.1:8080 from ./sanrl.db, with the built-in networks `navigation`, `navigation-continuous`, `office` and `jobs`,\n"
+    "maps `paper`, `fig6` and `ambush`, and symbolic worlds `office` and `jobs`;\n"
     "the dashboard is at http://127.0.0.1:8080/.\n";
 
 }  // namespace
