@@ -332,8 +332,9 @@ std::optional<std::size_t> SanRlLearner::greedy_choice(const State& s) const {
 
 std::optional<std::size_t> SanRlLearner::greedy_choice_at(std::span<const double> truths) const {
   State s(network().conditions.size());
+  if (truths.size() != s.size()) throw std::invalid_argument("greedy_choice_at: expected a truth per condition");
   discretise(truths, s);
-  if (!network().continuous() || truths.size() != s.size()) return greedy_choice(s);
+  if (!network().continuous()) return greedy_choice(s);
   ActionSelector from_rest(net_);
   Rng tie_breaker(0);
   std::vector<double> values, input;

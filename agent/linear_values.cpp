@@ -12,7 +12,7 @@ LinearValues::LinearValues(std::size_t modules, std::size_t conditions)
 
 std::vector<std::string> LinearValues::feature_names(const Network& network) {
   const auto& c = network.conditions;
-  std::vector<std::string> names{"bias"};
+  std::vector<std::string> names{"@bias"};  // "@": in no condition's name
   for (const auto& condition : c) names.push_back(condition);
   for (std::size_t i = 0; i < c.size(); ++i)
     for (std::size_t j = i + 1; j < c.size(); ++j) names.push_back(c[i] + "*" + c[j]);

@@ -24,7 +24,7 @@ class LinearValues {
   [[nodiscard]] static std::size_t feature_count(std::size_t conditions) {
     return 1 + conditions + conditions * (conditions - (conditions > 0 ? 1 : 0)) / 2;
   }
-  // "bias", then each condition's name, then "A*B" for each pair A before B.
+  // "@bias", then each condition's name, then "A*B" for each pair A before B.
   [[nodiscard]] static std::vector<std::string> feature_names(const Network& network);
 
   [[nodiscard]] std::size_t modules() const { return static_cast<std::size_t>(w_.rows()); }

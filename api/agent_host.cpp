@@ -27,6 +27,9 @@ void put_learner_params(agent::LearnerKind kind, const agent::LearnerParams& par
   }
 }
 
+// The most weights a linear agent may have (100 modules over 140 conditions have 987,100).
+constexpr double k_max_linear_weights = 1e6;
+
 json entry(const storage::NamedDocument& d, const char* field) {
   return {{"name", d.name}, {"builtin", d.builtin}, {field, d.document}};
 }
@@ -152,6 +155,18 @@ Expected<std::shared_ptr<AgentHost::Hosted>> AgentHost::build(storage::AgentReco
   if (auto e = agent::validate(params)) return bad_request("params." + e->path, e->message);
   auto net = compiled_network(record.network, spreading);
   if (!net.ok()) return net.error();
+  if (params.values == agent::ValueKind::linear) {
+    // A weight per feature, module and table: the features grow with the square of the
+    // conditions, and each episode stores a touched module's every weight.
+    const auto& n = net.value()->network();
+    const double weights = static_cast<double>(agent::LinearValues::feature_count(n.conditions.size())) *
+                           static_cast<double>(n.modules.size()) *
+                           static_cast<double>(*kind == agent::LearnerKind::san_rl ? 1 : std::max<std::size_t>(n.goals.size(), 1));
+    if (weights > k_max_linear_weights)
+      return bad_request("params.values", "linear values on this network would take " + std::to_string(static_cast<long long>(weights)) +
+                                              " weights, more than " + std::to_string(static_cast<long long>(k_max_linear_weights)) +
+                                              " (fewer conditions, or values \"table\")");
+  }
   auto h = std::make_shared<Hosted>();
   h->kind = *kind;
   h->params = params;

@@ -2624,7 +2624,7 @@ components:
       properties:
         features:
           type: array
-          description: The features in order, "bias", each condition, then "A*B" for each pair.
+          description: The features in order, "@bias", each condition, then "A*B" for each pair.
           items:
             type: string
         modules:

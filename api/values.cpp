@@ -277,6 +277,8 @@ std::optional<json> policy_json(const agent::Learner& learner, const std::functi
       for (std::size_t c = 0; c < n; ++c) s.set(c, ((bits >> c) & 1U) != 0);
       states.push_back(s);
     }
+  } else if (learner.linear()) {  // too many to list: the ones it has tried (its tables stay empty)
+    for (const auto& [state, row] : learner.visits().rows()) states.push_back(state);
   } else {  // too many states to list: the ones the agent has learned about
     for (const auto& table : learner.q_tables())
       for (const auto& [state, row] : table.rows())

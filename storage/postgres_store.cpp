@@ -444,18 +444,17 @@ std::int64_t PostgresStore::set_world(std::int64_t agent_id, const json& world) 
 std::vector<QValueRecord> PostgresStore::q_values(std::int64_t agent_id) {
   return read([&](PgConnection& db) {
     // COLLATE "C": the order SQLite's byte comparison gives, whatever the database's locale.
+    // One statement, so that the values and the weights are of the same episode (another
+    // replica may commit one between two); the weights after the values, in features' order.
     const auto r = db.prepared(
-        "SELECT state, module, value, goal FROM q_values WHERE agent_id = $1 "
-        "ORDER BY state COLLATE \"C\", module COLLATE \"C\", goal COLLATE \"C\"",
+        "SELECT state, module, value, goal, feature FROM ("
+        "SELECT state, module, value, goal, '' AS feature, 0 AS part, 0::BIGINT AS seq FROM q_values WHERE agent_id = $1 "
+        "UNION ALL SELECT '', module, weight, goal, feature, 1, seq FROM value_weights WHERE agent_id = $1) AS v "
+        "ORDER BY part, state COLLATE \"C\", module COLLATE \"C\", goal COLLATE \"C\", seq",
         {agent_id});
     std::vector<QValueRecord> out;
     out.reserve(static_cast<std::size_t>(r.rows()));
-    for (int i = 0; i < r.rows(); ++i) out.push_back({r.text(i, 0), r.text(i, 1), r.real(i, 2), r.text(i, 3), {}});
-    const auto w = db.prepared(
-        "SELECT module, weight, goal, feature FROM value_weights WHERE agent_id = $1 "
-        "ORDER BY module COLLATE \"C\", goal COLLATE \"C\", seq",
-        {agent_id});
-    for (int i = 0; i < w.rows(); ++i) out.push_back({"", w.text(i, 0), w.real(i, 1), w.text(i, 2), w.text(i, 3)});
+    for (int i = 0; i < r.rows(); ++i) out.push_back({r.text(i, 0), r.text(i, 1), r.real(i, 2), r.text(i, 3), r.text(i, 4)});
     return out;
   });
 }

@@ -385,7 +385,7 @@ TEST_F(Router, ALinearAgentLearnsWeightsThatAreStoredAndSampled) {
   ASSERT_TRUE(features.is_array()) << q;
   const auto conditions = body(get("/v1/networks/navigation-continuous"))["network"]["conditions"].size();
   EXPECT_EQ(features.size(), 1 + conditions + conditions * (conditions - 1) / 2) << features;
-  EXPECT_EQ(features[0], "bias");
+  EXPECT_EQ(features[0], "@bias");
   double moved = 0;
   for (const auto& [module, by_goal] : q["weights"]["modules"].items()) {
     ASSERT_EQ(by_goal.size(), 2U) << module << ": a vector per goal";
@@ -415,6 +415,24 @@ TEST_F(Router, ALinearAgentLearnsWeightsThatAreStoredAndSampled) {
   std::set<double> hide_values;
   for (const auto& sample : samples) hide_values.insert(sample["values"]["Hide"].get<double>());
   EXPECT_GT(hide_values.size(), 2U);
+}
+
+// Linear values on a network too large for them (the features grow with the square of the
+// conditions) are refused naming params.values, and the same network with a table is fine.
+TEST_F(Router, LinearValuesTooLargeForTheNetworkAreRefused) {
+  json net = {{"name", "wide"}, {"conditions", json::array()}, {"modules", json::array()}, {"goals", json::array()}};
+  for (int c = 0; c < 150; ++c) net["conditions"].push_back("C" + std::to_string(c));
+  for (int m = 0; m < 100; ++m)
+    net["modules"].push_back({{"name", "M" + std::to_string(m)}, {"pre", json::array()}, {"add", {"C" + std::to_string(m)}}});
+  ASSERT_EQ(post("/v1/networks", net).status, 201);
+  json agent = {{"network", "wide"}, {"learner", "san-rl"}, {"world", {{"kind", "symbolic"}, {"domain", "office"}}}};
+  agent["params"] = {{"values", "linear"}};
+  const auto before = body(get("/v1/agents"))["total"];
+  const auto refused = post("/v1/agents", agent);
+  ASSERT_EQ(refused.status, 400) << refused.body;
+  EXPECT_EQ(body(refused)["error"]["path"], "params.values");
+  EXPECT_NE(body(refused)["error"]["message"].get<std::string>().find("1132600 weights"), std::string::npos) << refused.body;
+  EXPECT_EQ(body(get("/v1/agents"))["total"], before) << "nothing was created";
 }
 
 // What the daemon stores of a linear learner after each episode (touched_rows, upserted as the

@@ -30,7 +30,7 @@ TEST(LinearValues, FeaturesAreABiasTheTruthsAndTheirPairwiseProducts) {
   const std::size_t n = conditions.size();
   ASSERT_EQ(names.size(), LinearValues::feature_count(n));
   EXPECT_EQ(names.size(), 1 + n + n * (n - 1) / 2);
-  EXPECT_EQ(names[0], "bias");
+  EXPECT_EQ(names[0], "@bias");
   EXPECT_EQ(names[1], conditions[0]);
   EXPECT_EQ(names[1 + n], conditions[0] + "*" + conditions[1]);
   EXPECT_EQ(LinearValues::feature_count(0), 1U);

@@ -212,10 +212,10 @@ TEST_P(Stores, LinearWeightsAreKeptBesideTheTable) {
     ASSERT_TRUE(store->put_network({"navigation", json::object(), true}));
     id = store->create_agent(new_agent()).id;
     store->record_episode(episode(id, 0, std::nullopt), {{"[]", "Hide", 0.0, "@visits", ""},
-                                                        {"", "Hide", 0.25, "stay_safe", "bias"},
+                                                        {"", "Hide", 0.25, "stay_safe", "@bias"},
                                                         {"", "Hide", -0.5, "stay_safe", "EnemyNear*HealthLow"}});
-    store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.75, "stay_safe", "bias"},
-                                                        {"", "GoToTarget", 1.0 / 3, "", "bias"}});
+    store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.75, "stay_safe", "@bias"},
+                                                        {"", "GoToTarget", 1.0 / 3, "", "@bias"}});
   }
   auto store = open();
   const auto q = store->q_values(id);
@@ -225,7 +225,7 @@ TEST_P(Stores, LinearWeightsAreKeptBesideTheTable) {
   EXPECT_EQ(q[1].module, "GoToTarget");
   EXPECT_EQ(q[1].state, "");
   EXPECT_EQ(q[1].value, 1.0 / 3);
-  EXPECT_EQ(q[2].feature, "bias");
+  EXPECT_EQ(q[2].feature, "@bias");
   EXPECT_EQ(q[2].value, 0.75) << "the later episode's weight";
   EXPECT_EQ(q[3].feature, "EnemyNear*HealthLow");
   EXPECT_EQ(q[3].goal, "stay_safe");
@@ -246,11 +246,11 @@ TEST_P(Stores, MigrationSixAddsTheWeights) {
                   "DROP TABLE value_weights; UPDATE schema_version SET version = 5");
   auto store = open();
   EXPECT_EQ(store->schema_version(), k_schema_version);
-  store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.5, "", "bias"}});
+  store->record_episode(episode(id, 1, std::nullopt), {{"", "Hide", 0.5, "", "@bias"}});
   const auto q = store->q_values(id);
   ASSERT_EQ(q.size(), 2U);
   EXPECT_EQ(q[0].value, -0.03);
-  EXPECT_EQ(q[1].feature, "bias");
+  EXPECT_EQ(q[1].feature, "@bias");
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
