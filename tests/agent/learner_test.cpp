@@ -654,3 +654,37 @@ TEST(ContinuousEpisode, ABindingNeedsEverySensor) {
   EXPECT_EQ(binding.error().message, R"(the world provides no sensor "battery" (it provides level))");
   EXPECT_FALSE(WorldBinding::bind(navigation()->network(), world).value().continuous());
 }
+
+// A held choice runs only while the executability gate lets it (docs/algorithm.md §6): in the
+// discretised state {A, B} the first decision, at truths 1 and 1, chooses X (both its
+// preconditions hold); the second, at 0.6 and 0.6, is in the same state, but X's
+// executability is 0.36, below θ_e 0.5, so the held X is dropped and Y, always executable, runs.
+TEST(ContinuousEpisode, AHeldChoiceTheGateRefusesIsNotRun) {
+  auto net = network_from_json(nlohmann::json::parse(R"({
+    "name": "gate",
+    "conditions": ["A", "B", "G"],
+    "modules": [
+      {"name": "X", "pre": ["A", "B"], "add": ["G"]},
+      {"name": "Y", "pre": [], "add": ["G"]}
+    ],
+    "goals": [{"name": "g", "literal": "G"}]
+  })"));
+  ASSERT_TRUE(net.ok());
+  const auto spreading = std::make_shared<const SpreadingNetwork>(std::move(net).value());
+  const auto& n = spreading->network();
+  for (const bool hold : {true, false}) {
+    LearnerParams p{0.9, 0.1, 0.0};
+    p.hold_choice = hold;
+    auto learner = make_learner(LearnerKind::san_rl, spreading, p, 3);
+    learner->begin_episode(1, EpisodeMode::train);
+    const auto s = state(n, "A,B");
+    learner->note_truths(std::vector<double>{1, 1, 0});
+    const auto first = learner->decide(s);
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->module, 0U) << "X, both preconditions true";
+    learner->note_truths(std::vector<double>{0.6, 0.6, 0});
+    const auto second = learner->decide(s);
+    ASSERT_TRUE(second) << "Y is executable";
+    EXPECT_EQ(second->module, 1U) << (hold ? "the held X is refused by the gate" : "X is refused by the gate");
+  }
+}
