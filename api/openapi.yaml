@@ -2647,7 +2647,7 @@ components:
       properties:
         readings:
           type: object
-          description: The sensors' readings at this point, for the ramp-sensed conditions.
+          description: The sensors' readings at this point, for the ramp-sensed conditions (not a sensor two ramps read, whose truths the grid varies apart).
           additionalProperties:
             type: number
         truths:

@@ -301,14 +301,19 @@ std::optional<json> policy_json(const agent::Learner& learner, const std::functi
   };
   const std::size_t levels = ramp_count(5) <= 1024 ? 5 : 3;
   std::vector<std::vector<double>> readings(n), truths_at(n);
+  std::unordered_map<std::string, int> ramps_of;  // sensor -> the ramps reading it
   for (std::size_t c = 0; c < n; ++c) {
     if (auto r = sampled_readings(network, c, levels)) {
       readings[c] = *r;
+      ++ramps_of[network.sensed(c)->sensor];
       for (const double v : *r) truths_at[c].push_back(network.sensed(c)->activator.truth(v));
     } else {
       truths_at[c] = {0.0, 1.0};
     }
   }
+  // The grid varies each ramp on its own: a sensor two ramps read has no one reading at a point.
+  for (std::size_t c = 0; c < n; ++c)
+    if (!readings[c].empty() && ramps_of[network.sensed(c)->sensor] > 1) readings[c].clear();
   const auto* san = dynamic_cast<const agent::SanRlLearner*>(&learner);
   json samples = json::array();
   std::vector<std::size_t> at(n, 0);  // an odometer over the conditions' levels

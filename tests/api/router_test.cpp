@@ -417,6 +417,29 @@ TEST_F(Router, ALinearAgentLearnsWeightsThatAreStoredAndSampled) {
   EXPECT_GT(hide_values.size(), 2U);
 }
 
+// Two ramps on one sensor: the grid varies their truths apart, so a sample gives no one reading
+// of that sensor, and the other ramp's sensor keeps its readings.
+TEST_F(Router, PolicySamplesLeaveOutASensorTwoRampsRead) {
+  auto net = body(get("/v1/networks/navigation-continuous"))["network"];
+  net["name"] = "two-ramps";
+  net["conditions"].push_back(
+      {{"name", "EnemyFar"}, {"sensor", "enemy_distance"}, {"activator", {{"kind", "ramp"}, {"from", 8}, {"to", 12}}}});
+  ASSERT_EQ(post("/v1/networks", net).status, 201);
+  auto agent = k_agent;
+  agent["network"] = "two-ramps";
+  agent["params"] = {{"values", "linear"}};
+  const auto id = create_agent(agent);
+  const auto samples = body(get(agent_path(id) + "/policy"))["samples"];
+  ASSERT_FALSE(samples.empty());
+  std::set<double> far;
+  for (const auto& sample : samples) {
+    EXPECT_FALSE(sample["readings"].contains("enemy_distance")) << sample;
+    EXPECT_TRUE(sample["readings"].contains("health")) << sample;
+    far.insert(sample["truths"]["EnemyFar"].get<double>());
+  }
+  EXPECT_GE(far.size(), 3U) << "its truths are still sampled";
+}
+
 // Linear values on a network too large for them (the features grow with the square of the
 // conditions) are refused naming params.values, and the same network with a table is fine.
 TEST_F(Router, LinearValuesTooLargeForTheNetworkAreRefused) {
