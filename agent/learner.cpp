@@ -116,9 +116,7 @@ void Learner::features_of(const State& s, std::span<const double> truths, Eigen:
     linear_.front().features_of(truths, phi);
     return;
   }
-  std::vector<double> bits(s.size());
-  for (std::size_t c = 0; c < s.size(); ++c) bits[c] = s.condition(c) ? 1.0 : 0.0;
-  linear_.front().features_of(bits, phi);
+  linear_.front().features_of(truths_of(s), phi);
 }
 
 std::span<const double> Learner::linear_row(const State& s, std::span<const double> truths,

@@ -70,6 +70,12 @@ void discretise(std::span<const double> truths, State& s) {
   for (std::size_t c = 0; c < truths.size(); ++c) s.set(c, truths[c] >= 0.5);
 }
 
+std::vector<double> truths_of(const State& s) {
+  std::vector<double> truths(s.size());
+  for (std::size_t c = 0; c < s.size(); ++c) truths[c] = s.condition(c) ? 1.0 : 0.0;
+  return truths;
+}
+
 bool World::run_ticks(const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks) {
   return run_ticks_on(*this, binding, s, ticks, max_ticks);
 }

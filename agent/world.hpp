@@ -96,6 +96,8 @@ void sense_truths(const WorldBinding& binding, const W& world, std::vector<doubl
 // The discretised state of truths: a condition holds when its truth is at least 1/2. The value
 // tables are over it, and a change of it is a decision, as a change of state is.
 void discretise(std::span<const double> truths, State& s);
+// The other way: a state's conditions as truths, 1 for each that holds and 0 for the rest.
+std::vector<double> truths_of(const State& s);
 
 // WorldBinding::sense over the concrete world, into a state of the binding's size: every
 // condition is written, so the episode loop senses each tick into the same State. Boolean

@@ -80,13 +80,6 @@ json weights_json(const agent::Learner& l) {
   return json{{"features", agent::LinearValues::feature_names(net)}, {"modules", std::move(modules)}};
 }
 
-// The conditions' truths from a state: 1 for each condition that holds.
-std::vector<double> truths_of(const agent::State& s) {
-  std::vector<double> t(s.size());
-  for (std::size_t c = 0; c < s.size(); ++c) t[c] = s.condition(c) ? 1.0 : 0.0;
-  return t;
-}
-
 }  // namespace
 
 void load_values(agent::Learner& learner, const std::vector<storage::QValueRecord>& rows) {
@@ -175,7 +168,7 @@ json linear_q_table_json(std::string_view learner_name, const agent::Learner& le
     if (r.goal != k_visits_row || !r.feature.empty()) continue;
     const auto x = network.find_module(r.module);
     if (!x) continue;
-    const auto truths = truths_of(parse_state_json(network, r.state));
+    const auto truths = agent::truths_of(parse_state_json(network, r.state));
     json entry{{"state", json::parse(r.state)},
                {"module", r.module},
                {"value", probe->values_at(truths)[*x]},
@@ -218,10 +211,10 @@ std::optional<std::vector<double>> sampled_readings(const agent::Network& net, s
 
 json q_table_json(std::string_view learner_name, const agent::Learner& learner,
                   const std::vector<storage::QValueRecord>& rows) {
+  if (learner.linear()) return linear_q_table_json(learner_name, learner, rows);
   const auto& network = learner.network();
   json modules = json::array();
   for (const auto& m : network.modules) modules.push_back(m.name);
-  if (learner.linear()) return linear_q_table_json(learner_name, learner, rows);
   json entries = json::array();
   // Rows come ordered by (state, module): each pair's values, its count, its moments.
   const bool per_goal = learner.per_goal_values() && !network.goals.empty();
