@@ -2,7 +2,7 @@
 # A soak: a real sanrld over loopback under steady mixed load for MINUTES, bounded in time, then
 # checked (issue 17).
 #   bash bench/soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE]
-#                              [--rate N] [--clients N] [--sanrld PATH] [--ws-load PATH]
+#                              [--rate N] [--clients N] [--rss-bound PCT] [--sanrld PATH] [--ws-load PATH]
 # (--build DIR: build/release by default; --sanrld and --ws-load name the binaries instead.)
 # The load, all of it on agent 1 and for the whole MINUTES:
 #   - about --rate (1,000) requests/s from wrk (bench/soak.lua), paced by a clock: of each 10,
@@ -19,14 +19,18 @@
 # fails (exit 1):
 #   errors        no request failed: every wrk response 2xx, no socket error or timeout, and
 #                 every request of the soak's own (runs, /metrics) answered;
-#   rss_growth    RSS at the end is under 5 % above the baseline, each the floor (the low decile)
+#   rss_growth    RSS at the end is under --rss-bound (5) % above the baseline, each the floor (the low decile)
 #                 of the samples, one a second, of a window: the minute after the warm-up and the
 #                 last minute when MINUTES is 3 or more (the suite's run is 3 minutes), else each
 #                 half of what follows the warm-up. Under this load RSS is a sawtooth of 1 to
 #                 1.5 MiB (5 to 7 %), so a single sample lands anywhere on it; a leak raises the
 #                 floor (30 min: each minute's floor 19.9 to 21.0 MiB, no trend;
 #                 rss_floor_by_minute_mib). SOAK_KEEP_FIG=FILE keeps the raw samples
-#                 (rss_per_second) as JSON;
+#                 (rss_per_second) as JSON. The floor itself wanders without a leak: a minute's
+#                 floor moved by -4.8 to +1.3 % against the minute before over a 6-minute soak,
+#                 and +5.45 % once in CI (minute 2 to 3, anon RSS falling meanwhile), so the
+#                 suite's 3-minute run passes --rss-bound 8 (a leak of 8 % in 2 minutes is 0.8 MiB
+#                 a minute, 14 bytes a request), while the 10-minute soak by hand keeps 5;
 #   stall_bound   sanrld closed the stalled client within the documented bound: 1.25 times
 #                 --stream-timeout (10 s; README "Watching: the stream") after its socket stopped
 #                 taking data (neither socket buffer changed for a second; `ss` on both ends),
@@ -53,11 +57,11 @@
 # MINUTES + 3 min; every process the soak starts is killed on exit.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-usage() { echo "usage: soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE] [--rate N] [--clients N] [--sanrld PATH] [--ws-load PATH]" >&2; exit 2; }
+usage() { echo "usage: soak.sh MINUTES [--db sqlite|postgres] [--build DIR] [--pg-uri-file FILE] [--rate N] [--clients N] [--rss-bound PCT] [--sanrld PATH] [--ws-load PATH]" >&2; exit 2; }
 [ $# -ge 1 ] || usage
 minutes=$1; shift
 [[ $minutes =~ ^[0-9]+([.][0-9]+)?$ ]] || usage
-backend=sqlite build=$here/build/release pg_file='' rate=1000 clients=100 sanrld='' ws_load=''
+backend=sqlite build=$here/build/release pg_file='' rate=1000 clients=100 rss_bound=5 sanrld='' ws_load=''
 while [ $# -gt 0 ]; do
   case $1 in
     --db) backend=${2:?}; shift 2 ;;
@@ -65,12 +69,14 @@ while [ $# -gt 0 ]; do
     --pg-uri-file) pg_file=${2:?}; shift 2 ;;
     --rate) rate=${2:?}; shift 2 ;;
     --clients) clients=${2:?}; shift 2 ;;
+    --rss-bound) rss_bound=${2:?}; shift 2 ;;
     --sanrld) sanrld=${2:?}; shift 2 ;;
     --ws-load) ws_load=${2:?}; shift 2 ;;
     *) usage ;;
   esac
 done
 [ "$backend" = sqlite ] || [ "$backend" = postgres ] || usage
+[[ $rss_bound =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "soak.sh: --rss-bound: expected a percentage, not \"$rss_bound\"" >&2; exit 2; }
 sanrld=${sanrld:-$build/server/sanrld} ws_load=${ws_load:-$build/bench/sanrl_ws_load}
 [ -x "$sanrld" ] && [ -x "$ws_load" ] || { echo "soak.sh: build sanrld and sanrl_ws_load first ($sanrld, $ws_load)" >&2; exit 2; }
 need=(wrk python3 ss)
@@ -161,11 +167,11 @@ else
 fi
 warnings=$(grep -v -E '^(Arena|Total|system bytes|in use bytes|max mmap)' "$dir/log" | grep -c -i 'error\|warn' || true)
 
-python3 - "$dir/fig.json" "$backend" "$minutes" "$code" "$stored" "$integrity" "$stream_timeout" "$rate" "$warnings" <<'PY'
+python3 - "$dir/fig.json" "$backend" "$minutes" "$code" "$stored" "$integrity" "$stream_timeout" "$rate" "$warnings" "$rss_bound" <<'PY'
 import json, sys
 f = json.load(open(sys.argv[1]))
-backend, minutes, code, stored, integrity, timeout, rate, warnings = sys.argv[2:]
-code, timeout, rate = int(code), float(timeout), int(rate)
+backend, minutes, code, stored, integrity, timeout, rate, warnings, rss_bound = sys.argv[2:]
+code, timeout, rate, rss_bound = int(code), float(timeout), int(rate), float(rss_bound)
 stored_count, stored_distinct = (int(x) for x in stored.split()) if len(stored.split()) == 2 else (None, None)
 w = f.get("wrk", {})
 ws = f.get("ws", {})
@@ -190,7 +196,7 @@ stall_growth = growths[len(growths) // 2] if growths else None  # the median (th
 ack = f.get("episodes_acknowledged")
 checks = {
     "errors": req_errors == 0 and not f["monitor_errors"],
-    "rss_growth": growth is not None and growth < 5,
+    "rss_growth": growth is not None and growth < rss_bound,
     "stall_bound": closed_after is not None and closed_after <= bound,
     "stall_rss": stall_growth is not None and stall_growth < 5,
     "health": f.get("health") == 200,
@@ -215,7 +221,7 @@ figures = {
     "rss_max_mib": mib(max((x[1] for x in f["rss_samples"] if x[1]), default=None)),
     "rss_anon_baseline_mib": mib(base[2].get("anon")), "rss_anon_end_mib": mib(end[2].get("anon")),
     "rss_file_baseline_mib": mib(base[2].get("file")), "rss_file_end_mib": mib(end[2].get("file")),
-    "rss_growth_pct": None if growth is None else round(growth, 2),
+    "rss_growth_pct": None if growth is None else round(growth, 2), "rss_growth_bound_pct": rss_bound,
     "rss_floor_by_minute_mib": f.get("rss_floor_by_minute_mib"),
     "stalled_clients": len(f.get("stalls", [])), "stalled_closed": len(stalls),
     "stalled_closed_after_s": [round(x["after"], 2) for x in stalls],
