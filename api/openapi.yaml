@@ -260,7 +260,7 @@ paths:
     get:
       tags: [maps]
       operationId: listMaps
-      summary: All maps, built-in ones (`paper`, `fig6`, `ambush`) first
+      summary: All maps, built-in ones (`paper`, `fig6`, `ambush`, `lookout`) first
       security: []
       responses:
         '200':

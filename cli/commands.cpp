@@ -194,7 +194,7 @@ int evaluate(const std::vector<std::string>& args, std::ostream& out) {
   std::string seed_text = "1", threads_text = std::to_string(experiments::default_threads());
   po::options_description desc("Options");
   desc.add_options()("help,h", "print this help")("map", po::value(&map_name)->required(),
-                                                   "a built-in map (paper, fig6, ambush) or a map file")(
+                                                   "a built-in map (paper, fig6, ambush, lookout) or a map file")(
       "policy", po::value(&policy_name)->required(), "always-go | hide-when-enemy")(
       "episodes", po::value(&episodes)->default_value(10000), "test episodes, 1 to 10000000")(
       "priorities", po::value(&priorities_text), "goal priorities NAME=VALUE,... (default 1.0 each)")(
@@ -229,6 +229,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   // Read signed, then checked: program_options reads "-1" into an unsigned as 2^64 - 1.
   long long policy_episodes = static_cast<long long>(options.policy_episodes);
   long long study_episodes = static_cast<long long>(options.study_episodes);
+  long long train_episodes = static_cast<long long>(options.continuous_train_episodes);
   std::string dir = "sanrl-reproduce", domain = "navigation", seed_text = "1", map_name = "paper";
   std::string threads_text = std::to_string(experiments::default_threads());
   bool no_study = false;
@@ -238,17 +239,22 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
                                                    "independent runs of each learner, 1 to 1000")(
       "domain", po::value(&domain)->default_value(domain),
       "navigation (the paper's section 4), office (the office robot of its introduction) or jobs (two jobs, "
-      "weighted shortest job first); each with every learner side by side")(
+      "weighted shortest job first), each with every learner side by side; or navigation-continuous (the "
+      "paper's network against navigation-continuous, with table and linear values, and the best fixed policy, "
+      "on paper, fig6 and lookout)")(
       "map", po::value(&map_name)->default_value(map_name),
-      "navigation: the map the learners train and are reconfigured on, built in (paper, fig6, ambush) or a file; "
-      "the paper's own experiments run on the paper map only")(
+      "navigation: the map the learners train and are reconfigured on, built in (paper, fig6, ambush, lookout) or "
+      "a file; the paper's own experiments run on the paper map only. navigation-continuous: the one map compared")(
       "seed", po::value(&seed_text)->default_value(seed_text), "seed of the whole reproduction")(
       "out", po::value(&dir)->default_value(dir), "directory for report.json, report.md, CSVs and SVG figures")(
       "policy-episodes", po::value(&policy_episodes)->default_value(policy_episodes),
       "episodes per fixed policy for their reward levels")(
       "no-study", po::bool_switch(&no_study), "the paper's experiments only (navigation on the paper map, office)")(
       "study-episodes", po::value(&study_episodes)->default_value(study_episodes),
-      "test episodes per run and priority vector in the study of every learner, 1 to 100000")(
+      "test episodes per run and priority vector in the study of every learner (navigation-continuous: per run), "
+      "1 to 100000")(
+      "train-episodes", po::value(&train_episodes)->default_value(train_episodes),
+      "navigation-continuous: training episodes per run, 1 to 1000000")(
       "omega", po::value(&omega), "the value-function weight omega of the network, 0 to 1000000 (default: the "
       "network's, 20): how much the learned values weigh against the goal activations")(
       "threads", po::value(&threads_text)->default_value(threads_text),
@@ -256,18 +262,27 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
       "each with its own seeded stream, so the report is the same for any count");
   po::variables_map vm;
   if (!parse_options(args, desc, vm, out,
-                     "Usage: sanrl reproduce [--domain navigation|office|jobs] [--map NAME|FILE] [--runs R] [--seed S] "
-                     "[--omega W] [--threads N] [--out DIR]\n\n"
+                     "Usage: sanrl reproduce [--domain navigation|navigation-continuous|office|jobs] [--map NAME|FILE] "
+                     "[--runs R] [--seed S] [--omega W] [--threads N] [--out DIR]\n\n"
                      "Reproduces section 4 of the paper (Figures 4-6, reconfiguration 4.4), or with --domain office "
                      "compares the learners on the office robot; then sets every learner side by side (the paper's, "
                      "the sound ones, san-rl-consistent, omega 0) against scripted references over a priority sweep. "
+                     "With --domain navigation-continuous it sets continuous conditions (table and linear values) "
+                     "beside the paper's network and its best fixed policy on each map. "
                      "Writes DIR/report.json, DIR/report.md, a CSV per curve and SVG figures.\n"))
     return k_exit_ok;
   if (runs < 1 || runs > 1000) throw UsageError("--runs: must be between 1 and 1000");
-  if (domain != "navigation" && domain != "office" && domain != "jobs")
-    throw UsageError("--domain: unknown domain \"" + domain + "\" (use navigation, office or jobs)");
+  if (domain != "navigation" && domain != "navigation-continuous" && domain != "office" && domain != "jobs")
+    throw UsageError("--domain: unknown domain \"" + domain +
+                     "\" (use navigation, navigation-continuous, office or jobs)");
+  const bool continuous = domain == "navigation-continuous";
   const bool map_given = vm.count("map") && !vm["map"].defaulted();
-  if (map_given && domain != "navigation") throw UsageError("--map: only with --domain navigation");
+  if (map_given && domain != "navigation" && !continuous)
+    throw UsageError("--map: only with --domain navigation or navigation-continuous");
+  if (no_study && continuous) throw UsageError("--no-study: navigation-continuous has no study, only its comparison");
+  if (vm.count("train-episodes") && !vm["train-episodes"].defaulted() && !continuous)
+    throw UsageError("--train-episodes: only with --domain navigation-continuous");
+  if (train_episodes < 1 || train_episodes > 1'000'000) throw UsageError("--train-episodes: must be between 1 and 1000000");
   // The built-in paper map unless --map names another (a file called "paper" is not it).
   const auto map = map_given ? load_map(map_name) : *sim::builtin_map("paper");
   const bool paper_map =
@@ -279,6 +294,7 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (study_episodes < 1 || study_episodes > 100'000) throw UsageError("--study-episodes: must be between 1 and 100000");
   options.policy_episodes = static_cast<std::size_t>(policy_episodes);
   options.study_episodes = static_cast<std::size_t>(study_episodes);
+  options.continuous_train_episodes = static_cast<std::size_t>(train_episodes);
   if (vm.count("omega")) {
     if (!std::isfinite(omega) || omega < 0 || omega > agent::k_max_weight) throw UsageError("--omega: must be a number from 0 to 1000000");
     options.omega = omega;
@@ -294,7 +310,9 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   const auto started = std::chrono::steady_clock::now();
   // The paper's experiments where they apply, then every learner side by side.
   const auto result =
-      experiments::reproduce({domain, map, domain == "office" || paper_map, !no_study}, options);
+      experiments::reproduce({domain, map, domain == "office" || paper_map, !no_study,
+                              continuous && map_given ? std::vector{map} : std::vector<sim::Map>{}},
+                             options);
   auto write = [&](const std::string& name, const std::string& contents) {
     const auto path = std::filesystem::path(dir) / name;
     std::ofstream file(path, std::ios::binary);

@@ -9,8 +9,10 @@ add_library(sanrl_experiments
   navigation.cpp
   office.cpp
   study.cpp
+  continuous.cpp
   reproduce.cpp
   render/json.cpp
+  render/continuous.cpp
   render/markdown.cpp
   render/csv.cpp
   render/figures.cpp

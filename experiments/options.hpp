@@ -26,6 +26,7 @@ struct ReproduceOptions {
   std::size_t transfer_episodes = 20;  // per run, on fig6
   std::size_t sweep_episodes = 20;     // per run and priority
   std::size_t study_episodes = 50;     // per run and priority in the study of every learner
+  std::size_t continuous_train_episodes = 2000;  // per run in the continuous comparison (issue 18)
   agent::LearnerParams learner;        // γ, α, ε
   std::optional<double> omega;         // ω, the value-function weight; default: the network's
   std::function<void(const std::string&)> progress;  // a line of progress, for stderr

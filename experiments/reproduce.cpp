@@ -63,7 +63,23 @@ ReproduceOutput reproduce_study(const Study& study, const ReproduceOptions& opti
   return out;
 }
 
+std::vector<std::string> continuous_map_names() { return {"paper", "fig6", "lookout"}; }
+
+ReproduceOutput reproduce_continuous(std::vector<sim::Map> maps, const ReproduceOptions& options) {
+  if (maps.empty())
+    for (const auto& name : continuous_map_names()) maps.push_back(*sim::builtin_map(name));
+  const auto result = run_continuous(maps, options);
+  ReproduceOutput out;
+  out.report["domain"] = "navigation-continuous";
+  out.report["continuous"] = to_json(result);
+  out.files = csv_files(result);
+  out.files.emplace_back("report.md", "# SAN-RL: continuous conditions (issue 18)\n\n" + markdown(result));
+  return out;
+}
+
 ReproduceOutput reproduce(const ReproduceRequest& request, const ReproduceOptions& options) {
+  // The continuous comparison is a domain of its own: its networks and maps, no study.
+  if (request.domain == "navigation-continuous") return reproduce_continuous(request.maps, options);
   const auto& table = domains();
   const auto domain = std::find_if(table.begin(), table.end(), [&](const Domain& d) { return d.name == request.domain; });
   if (domain == table.end()) throw std::invalid_argument("unknown domain " + request.domain);

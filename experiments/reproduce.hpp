@@ -7,6 +7,7 @@
 // A domain is a row of the table in reproduce.cpp: its experiment (optional) and its study,
 // built from the domain's built-ins (sim/). Adding one adds a row, nothing else here.
 #include <string>
+#include <vector>
 
 #include "experiments/options.hpp"
 #include "experiments/study.hpp"
@@ -15,15 +16,21 @@
 namespace sanrl::experiments {
 
 struct ReproduceRequest {
-  std::string domain = "navigation";  // navigation | office | jobs
+  std::string domain = "navigation";  // navigation | navigation-continuous | office | jobs
   sim::Map map;                       // navigation: the map the study trains on
   bool experiments = true;            // the domain's own experiments (navigation: on the paper map only)
   bool study = true;                  // every learner side by side
+  std::vector<sim::Map> maps;         // navigation-continuous: the maps compared (empty: the default three)
 };
 
 // std::invalid_argument for an unknown domain or one without experiments of its own when
 // they are asked for.
 ReproduceOutput reproduce(const ReproduceRequest& request, const ReproduceOptions& options);
+
+// The continuous comparison (continuous.hpp) on these maps, or on paper, fig6 and
+// lookout (the built-in map where health matters) when there are none; rendered.
+ReproduceOutput reproduce_continuous(std::vector<sim::Map> maps, const ReproduceOptions& options);
+std::vector<std::string> continuous_map_names();
 
 // The domains' experiments, rendered.
 ReproduceOutput reproduce_navigation(const ReproduceOptions& options);

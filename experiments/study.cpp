@@ -38,18 +38,22 @@ class PreferencePolicy final : public agent::ScriptedPolicy {
 
 }  // namespace
 
+agent::LearnerParams sound_san_rl_params() {
+  agent::LearnerParams p = agent::default_params(LearnerKind::san_rl);
+  p.gamma = 1;
+  p.first_visit = true;
+  p.alpha_min = 0.05;
+  p.centre = true;
+  p.fallback = true;
+  p.reward_to_go = true;
+  return p;
+}
+
 std::vector<Entrant> entrants() {
   using agent::default_params;
-  // The sound estimates of issue 13 on the paper's two: γ = 1, and for SAN-RL first-visit,
-  // visit-aware steps, the centred value term, the fallback and reward-to-go; for Q-learning
-  // the bootstrap maximum over the modules that can run and the reward as it accrues.
-  agent::LearnerParams sound_san = default_params(LearnerKind::san_rl);
-  sound_san.gamma = 1;
-  sound_san.first_visit = true;
-  sound_san.alpha_min = 0.05;
-  sound_san.centre = true;
-  sound_san.fallback = true;
-  sound_san.reward_to_go = true;
+  // The sound estimates of issue 13 on the paper's two (sound_san_rl_params for SAN-RL); for
+  // Q-learning the bootstrap maximum over the modules that can run and the reward as it accrues.
+  const agent::LearnerParams sound_san = sound_san_rl_params();
   agent::LearnerParams sound_q = default_params(LearnerKind::q_learning);
   sound_q.gamma = 1;
   sound_q.executable_max = true;

@@ -59,6 +59,9 @@ struct Entrant {
   std::string color;
 };
 std::vector<Entrant> entrants();
+// The sound estimates of issue 13 for SAN-RL: γ = 1, first-visit, visit-aware steps
+// (alpha_min 0.05), the centred value term, the fallback and reward-to-go.
+agent::LearnerParams sound_san_rl_params();
 
 inline constexpr std::size_t k_tests_per_block = 10, k_reference_episodes = 200;
 

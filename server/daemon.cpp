@@ -139,7 +139,7 @@ constexpr const char* k_usage =
     "[--config FILE]\n\n"
     "Hosts SAN-RL agents behind a REST and WebSocket API (see api/openapi.yaml). With no flags it serves\n"
     "127.0.0.1:8080 from ./sanrl.db, with the built-in networks `navigation`, `navigation-continuous`, `office` and `jobs`,\n"
-    "maps `paper`, `fig6` and `ambush`, and symbolic worlds `office` and `jobs`;\n"
+    "maps `paper`, `fig6`, `ambush` and `lookout`, and symbolic worlds `office` and `jobs`;\n"
     "the dashboard is at http://127.0.0.1:8080/.\n";
 
 }  // namespace

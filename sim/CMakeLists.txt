@@ -21,7 +21,7 @@ target_compile_options(sanrl_sim PRIVATE -fno-math-errno)
 # The built-ins are these files of examples/, generated into examples.cpp (sim/examples.hpp)
 # and regenerated when one changes; builtin.cpp says what each is.
 set(example_files)
-foreach(name maps/paper.json maps/fig6.json maps/ambush.json
+foreach(name maps/paper.json maps/fig6.json maps/ambush.json maps/lookout.json
              networks/navigation.json networks/navigation-continuous.json networks/office.json networks/jobs.json
              worlds/office.json worlds/jobs.json)
   list(APPEND example_files ${name} ${PROJECT_SOURCE_DIR}/examples/${name})

@@ -52,6 +52,16 @@ constexpr std::string_view k_fig6_map_file = "maps/fig6.json";
 // paper's goal-driven flip at reach_target 1.1 drives the robot into fire.
 constexpr std::string_view k_ambush_map_file = "maps/ambush.json";
 
+// examples/maps/lookout.json:
+// Where knowing how near the enemy is pays (issue 18): a robot that sees 10 m, an enemy astride
+// the path that fires only within 5 m (every 1.5 s, at most 0.3 a shot, half the health a
+// hit). Hiding at first sight (hide-when-enemy) circles the enemy at the edge of sight until
+// the time limit and never arrives; running straight takes fire; hiding only while EnemyNear
+// holds (within 5.5 m, its truth 1/2) skirts the fire range and gets round unhurt: at equal
+// priorities always-go −0.29, hide-when-enemy −0.50, the scripted hide-when-near −0.16
+// (`sanrl reproduce --domain navigation-continuous`).
+constexpr std::string_view k_lookout_map_file = "maps/lookout.json";
+
 // examples/networks/navigation.json: the paper's network (Figure 3).
 constexpr std::string_view k_navigation_network_file = "networks/navigation.json";
 
@@ -119,13 +129,14 @@ std::optional<Map> builtin_map(std::string_view name) {
   if (name == "paper") text = example(k_paper_map_file);
   else if (name == "fig6") text = example(k_fig6_map_file);
   else if (name == "ambush") text = example(k_ambush_map_file);
+  else if (name == "lookout") text = example(k_lookout_map_file);
   else return std::nullopt;
   auto map = parse_map(text);
   if (!map) throw std::logic_error("built-in map " + std::string(name) + " is invalid: " + map.error().what());
   return std::move(map).value();
 }
 
-std::vector<std::string> builtin_map_names() { return {"paper", "fig6", "ambush"}; }
+std::vector<std::string> builtin_map_names() { return {"paper", "fig6", "ambush", "lookout"}; }
 
 std::string_view builtin_network_json(std::string_view name) {
   if (name == "navigation") return example(k_navigation_network_file);

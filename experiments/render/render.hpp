@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "experiments/continuous.hpp"
 #include "experiments/navigation.hpp"
 #include "experiments/office.hpp"
 #include "experiments/options.hpp"
@@ -29,5 +30,11 @@ std::vector<File> csv_files(const StudyResult& result);
 std::vector<File> svg_files(const NavigationResult& result);
 std::vector<File> svg_files(const OfficeResult& result);
 std::vector<File> svg_files(const StudyResult& result);
+
+// The continuous comparison (render/continuous.cpp): report.json's "continuous", its
+// section of report.md, continuous.csv (a row per map and entrant).
+nlohmann::ordered_json to_json(const ContinuousResult& result);
+std::string markdown(const ContinuousResult& result);
+std::vector<File> csv_files(const ContinuousResult& result);
 
 }  // namespace sanrl::experiments

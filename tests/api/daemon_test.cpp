@@ -94,7 +94,7 @@ TEST(Daemon, TrainWatchReconfigureAndRestart) {
     ASSERT_EQ(networks["items"][0]["name"], "navigation");
     EXPECT_EQ(d.get("/v1/maps/fig6").status, 200);
     const auto maps = d.get("/v1/maps").json();
-    ASSERT_EQ(maps["items"].size(), 3U);
+    ASSERT_EQ(maps["items"].size(), 4U);
     EXPECT_EQ(maps["items"][0]["name"], "paper") << "built-ins first, in their order";
     EXPECT_EQ(maps["items"][1]["name"], "fig6");
     id = create_agent(d);

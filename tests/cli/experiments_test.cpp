@@ -397,6 +397,69 @@ TEST(ReproduceStudy, JobsSetsEveryLearnerSideBySideDeterministically) {
   EXPECT_NE(nowhere.err.find("--map: no built-in map \"nowhere\""), std::string::npos) << nowhere.err;
 }
 
+// Issue 18: on lookout (an enemy seen from 10 m that fires within 5 m) knowing the distance
+// pays. The scripted hide-when-near beats both of the paper's fixed policies on the same
+// episodes, and san-rl over the continuous network's table learns to use EnemyNear and beats
+// the best of them by more than both intervals, which boolean san-rl cannot (it ties always-go:
+// in {Enemy} its choice is one for every distance). The same twice; the files; bad flags.
+TEST(ReproduceContinuous, KnowingTheDistanceToTheEnemyPaysOnLookout) {
+  TempDir dir;
+  const std::vector<std::string> quick = {"--domain", "navigation-continuous", "--map", "lookout", "--runs", "6",
+                                          "--train-episodes", "1500", "--study-episodes", "40"};
+  const auto a = reproduce(dir.path() + "/a", quick);
+  auto two = quick;
+  two.insert(two.end(), {"--threads", "1"});
+  reproduce(dir.path() + "/b", two);
+  for (const char* name : {"report.json", "report.md", "continuous.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir.path() + "/a/" + name)) << name;
+    EXPECT_EQ(slurp(dir.path() + "/a/" + name), slurp(dir.path() + "/b/" + name)) << name;
+  }
+  EXPECT_EQ(a["domain"], "navigation-continuous");
+  const auto& c = a["continuous"];
+  EXPECT_EQ(c["settings"]["train_episodes"], 1500);
+  ASSERT_EQ(c["maps"].size(), 1U);
+  const auto& m = c["maps"][0];
+  EXPECT_EQ(m["map"], "lookout");
+  const double go = m["fixed"]["always-go"]["mean"], hide = m["fixed"]["hide-when-enemy"]["mean"];
+  EXPECT_EQ(m["best_fixed"], go > hide ? "always-go" : "hide-when-enemy");
+  const auto& best = m["fixed"][m["best_fixed"].get<std::string>()];
+  EXPECT_GT(m["scripted"]["hide-when-near"]["minus_best_fixed"]["ci95"][0].get<double>(), 0.05) << m.dump(1);
+  const auto& learners = m["learners"];
+  for (const char* l : {"san-rl (boolean)", "san-rl (continuous, table)", "san-rl (continuous, linear)"}) {
+    ASSERT_TRUE(learners.contains(l)) << l;
+    EXPECT_EQ(learners[l]["reward"]["n"], 6) << l;
+    EXPECT_GT(learners[l]["decisions_per_episode"]["mean"].get<double>(), 1.0) << l;
+  }
+  const auto& table = learners["san-rl (continuous, table)"];
+  EXPECT_TRUE(table["beats_best_fixed"].get<bool>()) << m.dump(1);
+  EXPECT_GT(table["reward"]["ci95"][0].get<double>(), best["ci95"][1].get<double>()) << m.dump(1);
+  EXPECT_FALSE(learners["san-rl (boolean)"]["beats_best_fixed"].get<bool>()) << m.dump(1);
+  EXPECT_GT(learners["san-rl (continuous, table)"]["decisions_per_episode"]["mean"].get<double>(),
+            learners["san-rl (boolean)"]["decisions_per_episode"]["mean"].get<double>())
+      << "a truth's move is a decision too";
+  EXPECT_EQ(c["beaten_on"], json::array({"lookout: san-rl (continuous, table)"})) << m.dump(1);
+  const auto md = slurp(dir.path() + "/a/report.md");
+  EXPECT_NE(md.find("| hide-when-near (scripted) | navigation-continuous |"), std::string::npos) << md;
+  EXPECT_NE(md.find("**Beats the best fixed policy:** lookout: san-rl (continuous, table)."), std::string::npos) << md;
+
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"--domain", "navigation-continuous", "--train-episodes", "0"}, "--train-episodes: must be between 1 and 1000000"},
+      {{"--domain", "navigation-continuous", "--train-episodes", "x"}, "train-episodes"},
+      {{"--domain", "jobs", "--train-episodes", "10"}, "--train-episodes: only with --domain navigation-continuous"},
+      {{"--domain", "navigation-continuous", "--no-study"}, "--no-study: navigation-continuous has no study"},
+      {{"--domain", "navigation-continuous", "--map", "nowhere"}, "--map: no built-in map \"nowhere\""},
+      {{"--domain", "continuous"}, "--domain: unknown domain \"continuous\" (use navigation, navigation-continuous"},
+  };
+  for (const auto& [args, message] : bad) {
+    auto full = args;
+    full.insert(full.begin(), {SANRL_CLI, "reproduce", "--out", dir.path() + "/bad"});
+    const auto r = run_process(full);
+    EXPECT_EQ(r.exit_code, 2) << args[1];
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path() + "/bad")) << "a bad flag writes nothing";
+}
+
 // Issue 13 on the paper map (the default run's study): Q-learning with time costing reward
 // as it passes (and the maximum over modules that can run) settles on the better fixed
 // policy where the paper's does not; no new learner is ever left without a choice.

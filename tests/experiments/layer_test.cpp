@@ -151,11 +151,11 @@ TEST(Study, TheMarkdownAndTheJsonDrawTheSameTypedResult) {
   EXPECT_EQ(j["sweep"].size(), result.points.size() * result.learners.size());
   EXPECT_EQ(j["best_reference"], result.best_reference);
   // The whole reproduction of a domain without experiments of its own: the study alone.
-  const auto out = reproduce({"jobs", {}, false, true}, o);
+  const auto out = reproduce({"jobs", {}, false, true, {}}, o);
   EXPECT_EQ(out.report["domain"], "jobs");
   EXPECT_EQ(out.report["study"], j);
-  EXPECT_THROW(reproduce({"jobs", {}, true, true}, o), std::invalid_argument);
-  EXPECT_THROW(reproduce({"nowhere", {}, false, true}, o), std::invalid_argument);
+  EXPECT_THROW(reproduce({"jobs", {}, true, true, {}}, o), std::invalid_argument);
+  EXPECT_THROW(reproduce({"nowhere", {}, false, true, {}}, o), std::invalid_argument);
 }
 
 }  // namespace

@@ -133,7 +133,7 @@ TEST(Parallel, AStudysReportIsTheSameForAnyThreadCount) {
   o.study_episodes = 3;
   auto with = [&](std::size_t threads) {
     o.threads = threads;
-    return reproduce({"jobs", {}, false, true}, o);
+    return reproduce({"jobs", {}, false, true, {}}, o);
   };
   const auto one = with(1), three = with(3);
   EXPECT_EQ(one.report.dump(), three.report.dump());

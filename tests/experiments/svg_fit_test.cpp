@@ -146,8 +146,8 @@ TEST(SvgFit, EveryFigureOfEveryDomainFits) {
   o.study_episodes = 2;
   const auto paper = *sanrl::sim::builtin_map("paper");
   std::size_t figures = 0;
-  for (const auto& request : {ReproduceRequest{"navigation", paper, true, true}, ReproduceRequest{"office", {}, true, true},
-                              ReproduceRequest{"jobs", {}, false, true}}) {
+  for (const auto& request : {ReproduceRequest{"navigation", paper, true, true, {}}, ReproduceRequest{"office", {}, true, true, {}},
+                              ReproduceRequest{"jobs", {}, false, true, {}}}) {
     for (const auto& [name, contents] : reproduce(request, o).files)
       if (name.ends_with(".svg")) {
         expect_fits(request.domain + "/" + name, contents);

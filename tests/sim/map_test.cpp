@@ -149,7 +149,7 @@ TEST(MapValidation, TheDocumentMustBeAnObjectOfJson) {
 }
 
 TEST(BuiltinMaps, AreThePaperMapAndTheTransferMap) {
-  EXPECT_EQ(builtin_map_names(), (std::vector<std::string>{"paper", "fig6", "ambush"}));
+  EXPECT_EQ(builtin_map_names(), (std::vector<std::string>{"paper", "fig6", "ambush", "lookout"}));
   EXPECT_FALSE(builtin_map("nowhere").has_value());
   const Map paper = *builtin_map("paper");
   EXPECT_EQ(paper.name, "paper");
