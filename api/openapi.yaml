@@ -1892,7 +1892,7 @@ components:
           $ref: '#/components/schemas/Name'
         builtin:
           type: boolean
-          description: True for the built-in `paper` and `fig6`.
+          description: True for the built-in `paper`, `fig6`, `ambush` and `lookout`.
         map:
           $ref: '#/components/schemas/Map'
     MapList:

@@ -280,6 +280,9 @@ int reproduce(const std::vector<std::string>& args, std::ostream& out, std::ostr
   if (map_given && domain != "navigation" && !continuous)
     throw UsageError("--map: only with --domain navigation or navigation-continuous");
   if (no_study && continuous) throw UsageError("--no-study: navigation-continuous has no study, only its comparison");
+  if (continuous && vm.count("policy-episodes") && !vm["policy-episodes"].defaulted())
+    throw UsageError("--policy-episodes: navigation-continuous tests the fixed policies on the learners' episodes "
+                     "(--study-episodes)");
   if (vm.count("train-episodes") && !vm["train-episodes"].defaulted() && !continuous)
     throw UsageError("--train-episodes: only with --domain navigation-continuous");
   if (train_episodes < 1 || train_episodes > 1'000'000) throw UsageError("--train-episodes: must be between 1 and 1000000");

@@ -140,7 +140,8 @@ ContinuousMapResult run_map(const sim::Map& map, const ReproduceOptions& o) {
     for (const auto& run : runs) decisions.push_back(run.decisions / static_cast<double>(o.continuous_train_episodes));
     ContinuousLearner l{e.name, e.network, e.color, estimate_of(rewards), paired_difference(rewards, best),
                         estimate_of(decisions), false};
-    l.beats = l.reward.low > best_estimate.high;
+    // One run has no interval (its half-width is 0): no verdict from it.
+    l.beats = o.runs >= 2 && l.reward.low > best_estimate.high;
     result.learners.push_back(std::move(l));
     o.note_progress("continuous " + map.name + ": " + e.name + " trained and tested");
   }
@@ -155,6 +156,8 @@ ContinuousResult run_continuous(const std::vector<sim::Map>& maps, const Reprodu
   ContinuousResult result;
   result.options = o;
   result.options.progress = nullptr;
+  result.omega = builtin_net("navigation-continuous", o)->network().params.omega;
+  result.learner = sound_san_rl_params();
   for (const auto& map : maps) {
     result.maps.push_back(run_map(map, o));
     for (const auto& l : result.maps.back().learners)

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "agent/learner.hpp"
 #include "experiments/estimate.hpp"
 #include "experiments/options.hpp"
 #include "sim/map.hpp"
@@ -23,7 +24,7 @@ struct ContinuousLearner {
   Estimate reward;             // greedy test reward, a mean per run, over runs
   Estimate minus_best_fixed;   // paired by run: the same test episodes
   Estimate decisions;          // per training episode, over runs
-  bool beats = false;          // its interval lies wholly above the best fixed policy's
+  bool beats = false;          // its interval lies wholly above the best fixed policy's (2 runs or more)
 };
 
 struct ContinuousMapResult {
@@ -43,12 +44,14 @@ struct ContinuousMapResult {
 
 struct ContinuousResult {
   ReproduceOptions options;
+  double omega = 0;               // the learners' ω: --omega, else navigation-continuous's
+  agent::LearnerParams learner;   // every learner's settings but the values (sound_san_rl_params)
   std::vector<ContinuousMapResult> maps;
   std::vector<std::string> beaten_on;  // "map: learner" for each learner that beats the best fixed policy
 };
 
-// The built-in maps unless maps names others. Uses runs, seed, continuous_train_episodes,
-// study_episodes (test episodes per run), omega and threads.
+// On each of maps (reproduce_continuous gives the default three). Uses runs, seed,
+// continuous_train_episodes, study_episodes (test episodes per run), omega and threads.
 ContinuousResult run_continuous(const std::vector<sim::Map>& maps, const ReproduceOptions& options);
 
 }  // namespace sanrl::experiments

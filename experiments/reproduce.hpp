@@ -5,7 +5,9 @@
 // the caller writes the files.
 //
 // A domain is a row of the table in reproduce.cpp: its experiment (optional) and its study,
-// built from the domain's built-ins (sim/). Adding one adds a row, nothing else here.
+// built from the domain's built-ins (sim/). Adding one adds a row, nothing else here. The one
+// exception is navigation-continuous, a comparison of its own (continuous.hpp) across maps and
+// networks, with neither experiments nor a study.
 #include <string>
 #include <vector>
 
@@ -28,7 +30,8 @@ struct ReproduceRequest {
 ReproduceOutput reproduce(const ReproduceRequest& request, const ReproduceOptions& options);
 
 // The continuous comparison (continuous.hpp) on these maps, or on paper, fig6 and
-// lookout (the built-in map where health matters) when there are none; rendered.
+// lookout (the built-in map where the distance to the enemy matters) when there are none;
+// rendered.
 ReproduceOutput reproduce_continuous(std::vector<sim::Map> maps, const ReproduceOptions& options);
 std::vector<std::string> continuous_map_names();
 

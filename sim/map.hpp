@@ -1,6 +1,6 @@
 #pragma once
 // The navigation world's maps (docs/navigation-world.md): every number of the world is a field of the map
-// JSON, so users can write their own; `paper` and `fig6` are built in.
+// JSON, so users can write their own; `paper`, `fig6`, `ambush` and `lookout` are built in.
 #include <optional>
 #include <string>
 #include <string_view>
@@ -54,7 +54,8 @@ agent::Result<Map> parse_map(std::string_view json_text);
 agent::Result<Map> map_from_json(const nlohmann::json& document);
 nlohmann::json to_json(const Map& map);
 
-// Built-in maps by name: "paper" (the calibrated map of §4.1) and "fig6" (the transfer map, several enemies).
+// Built-in maps by name: "paper" (the calibrated map of §4.1), "fig6" (the transfer map, several
+// enemies), "ambush" (a harsher enemy) and "lookout" (where the distance to the enemy matters).
 std::optional<Map> builtin_map(std::string_view name);
 std::vector<std::string> builtin_map_names();
 

@@ -15,7 +15,11 @@ ordered_json to_json(const ContinuousResult& r) {
                         {"seed", o.seed},
                         {"train_episodes", o.continuous_train_episodes},
                         {"test_episodes", o.study_episodes},
-                        {"omega", o.omega ? ordered_json(*o.omega) : ordered_json("the network's")}};
+                        {"omega", r.omega},
+                        {"gamma", r.learner.gamma},
+                        {"alpha", r.learner.alpha},
+                        {"alpha_min", r.learner.alpha_min},
+                        {"epsilon", r.learner.epsilon}};
   ordered_json maps = ordered_json::array();
   for (const auto& m : r.maps) {
     ordered_json fixed = ordered_json::object();
@@ -49,7 +53,8 @@ std::string markdown(const ContinuousResult& r) {
      << o.runs << " runs, then " << o.study_episodes
      << " greedy test episodes per run, the same episodes for every entrant of the run. Rewards are the mean over "
         "runs of each run's mean, with their 95 % interval; the difference to the best fixed policy is paired by "
-        "run. A learner *beats* the best fixed policy when its interval lies wholly above the fixed policy's. "
+        "run. A learner *beats* the best fixed policy when its interval lies wholly above the fixed policy's (with "
+        "two runs or more: one run has no interval). Decisions are per training episode. "
         "hide-when-near and hide-when-hurt (Hide when Enemy and EnemyNear, or HealthLow, hold) are scripted: what "
         "knowing distance or health buys on the map.\n\n";
   for (const auto& m : r.maps) {

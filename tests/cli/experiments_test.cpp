@@ -449,6 +449,7 @@ TEST(ReproduceContinuous, KnowingTheDistanceToTheEnemyPaysOnLookout) {
       {{"--domain", "navigation-continuous", "--no-study"}, "--no-study: navigation-continuous has no study"},
       {{"--domain", "navigation-continuous", "--map", "nowhere"}, "--map: no built-in map \"nowhere\""},
       {{"--domain", "continuous"}, "--domain: unknown domain \"continuous\" (use navigation, navigation-continuous"},
+      {{"--domain", "navigation-continuous", "--policy-episodes", "7"}, "--policy-episodes: navigation-continuous"},
   };
   for (const auto& [args, message] : bad) {
     auto full = args;
@@ -458,6 +459,14 @@ TEST(ReproduceContinuous, KnowingTheDistanceToTheEnemyPaysOnLookout) {
     EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
   }
   EXPECT_FALSE(std::filesystem::exists(dir.path() + "/bad")) << "a bad flag writes nothing";
+
+  // One run has no interval: no verdict, whatever its mean.
+  const auto one = reproduce(dir.path() + "/one", {"--domain", "navigation-continuous", "--map", "lookout", "--runs", "1",
+                                                   "--train-episodes", "300", "--study-episodes", "5"});
+  EXPECT_TRUE(one["continuous"]["beaten_on"].empty()) << one.dump(1);
+  for (const auto& [name, l] : one["continuous"]["maps"][0]["learners"].items())
+    EXPECT_FALSE(l["beats_best_fixed"].get<bool>()) << name;
+  EXPECT_EQ(one["continuous"]["settings"]["omega"], 20.0) << "navigation-continuous's own";
 }
 
 // Issue 13 on the paper map (the default run's study): Q-learning with time costing reward
