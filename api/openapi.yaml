@@ -2796,8 +2796,9 @@ components:
         readings:
           type: object
           description: |
-            Sensor name to its reading, every sensor the world provides (the simulator's:
-            enemy_distance m, in_fire_range 0 or 1, health, target_distance m, time_left s);
+            Sensor name to its reading, every sensor the world provides (the simulator's and a
+            robot's: enemy_distance m, in_fire_range 0 or 1, health, target_distance m, time_left
+            s; on a robot the nearest enemy is the nearest detected, 1000000 with none in sight);
             a continuous condition's truth is its reading through its activator (docs/algorithm.md §6).
           additionalProperties:
             type: number

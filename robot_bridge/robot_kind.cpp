@@ -33,12 +33,8 @@ class RobotSpec final : public api::ResolvedWorld {
 
   [[nodiscard]] const json& document() const override { return document_; }
   // The robot's task is the navigation task: the network binds as to the simulator's world,
-  // except that a robot provides no sensors yet (docs/algorithm.md §6), as RobotWorld has none.
+  // whose conditions, behaviours and sensors RobotWorld has by the same names and indices.
   [[nodiscard]] agent::Result<agent::WorldBinding> bind(const agent::Network& network) const override {
-    for (std::size_t c = 0; c < network.conditions.size(); ++c)
-      if (const auto* sensed = network.sensed(c))
-        return agent::Error{"conditions[" + std::to_string(c) + "].sensor",
-                            "the world provides no sensor \"" + sensed->sensor + "\" (a robot provides none yet)"};
     return agent::WorldBinding::bind(network, sim::NavigationWorld(task_));
   }
 
@@ -55,10 +51,14 @@ class RobotSpec final : public api::ResolvedWorld {
       for (const auto& e : w->enemies()) enemies.push_back({{"x", e.x}, {"y", e.y}});
       const auto& pose = w->pose();
       const auto behaviour = w->behaviour();
+      json readings = json::object();
+      const auto sensors = w->sensor_names();
+      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "robot"},
                   {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
                   {"health", w->health()}, {"enemies", enemies},
                   {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
+                  {"readings", std::move(readings)},
                   {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
                   {"paused", w->paused()}};
     };

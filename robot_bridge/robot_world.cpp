@@ -222,6 +222,36 @@ void RobotWorld::sense(const RobotSnapshot& s) {
   });
 }
 
+std::optional<double> RobotWorld::fire_range_of(const sim::Vec2& detection) const {
+  // The map knows the enemies' kind; a detection does not: the nearest of the map's.
+  std::optional<double> range;
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& known : task_.enemies)
+    if (const double d = distance(known.position, detection); d < best) {
+      best = d;
+      range = known.fire_range;
+    }
+  return range;
+}
+
+double RobotWorld::sensor(std::size_t i) const {
+  switch (i) {
+    case sim::k_enemy_distance: {
+      double nearest = sim::k_no_enemy_distance;
+      for (const auto& e : enemies_) nearest = std::min(nearest, distance(e, pose_.position));
+      return nearest;
+    }
+    case sim::k_in_fire_range:
+      for (const auto& e : enemies_)
+        if (const auto range = fire_range_of(e); range && distance(e, pose_.position) <= *range) return 1;
+      return 0;
+    case sim::k_health: return health_;
+    case sim::k_target_distance: return distance(pose_.position, task_.target);
+    case sim::k_time_left: return std::max(0.0, task_.time_limit - time_);
+    default: throw std::out_of_range("RobotWorld: no sensor " + std::to_string(i));
+  }
+}
+
 bool RobotWorld::executable(std::size_t behaviour) const {
   return behaviour == sim::k_go_to_target ? !at_target_ : enemy_visible_;
 }
@@ -241,14 +271,7 @@ sim::VelocityCommand RobotWorld::command() const {
     p.enemies.push_back(e);
     if (d < nearest) {
       nearest = d;
-      // The fire range of the map's enemy nearest to this detection (the map knows the
-      // enemies' kind; a detection does not).
-      double best = std::numeric_limits<double>::infinity();
-      for (const auto& known : task_.enemies)
-        if (distance(known.position, e) < best) {
-          best = distance(known.position, e);
-          c.fire_range = known.fire_range;
-        }
+      if (const auto range = fire_range_of(e)) c.fire_range = *range;
     }
   }
   return *behaviour_ == sim::k_go_to_target ? sim::go_to_target(p, c) : sim::hide(p, c);

@@ -48,6 +48,12 @@ class RobotWorld final : public agent::World {
   std::vector<std::string> condition_names() const override { return {"AtTarget", "Enemy"}; }
   std::vector<std::string> behaviour_names() const override { return {"GoToTarget", "Hide"}; }
   std::vector<std::string> reward_literals() const override { return {"AtTarget", "!Enemy"}; }
+  // The simulator's sensors, by name and index (sim::navigation_sensor_names), from what the
+  // robot reports: the nearest *detected* enemy (a robot knows no other; 1e6 with none in
+  // sight), inside the fire range of the map's enemy nearest that detection, the health of
+  // /sanrl/health, the odometry's distance to the task's target, the task's time left.
+  std::vector<std::string> sensor_names() const override { return sim::navigation_sensor_names(); }
+  double sensor(std::size_t i) const override;
   // Calls the reset service (args {"seed": episode_seed}) and waits for fresh odometry;
   // throws std::runtime_error if the robot does not answer.
   void reset(std::uint64_t episode_seed) override;
@@ -74,6 +80,7 @@ class RobotWorld final : public agent::World {
  private:
   void sense(const RobotSnapshot& s);
   bool executable(std::size_t behaviour) const;
+  std::optional<double> fire_range_of(const sim::Vec2& detection) const;
   sim::VelocityCommand command() const;
   void halt_robot();
 

@@ -31,6 +31,10 @@ inline constexpr std::size_t k_health = 2;           // health, 1 at the start, 
 inline constexpr std::size_t k_target_distance = 3;  // m to the target
 inline constexpr std::size_t k_time_left = 4;        // s to the time limit
 inline constexpr double k_no_enemy_distance = 1e6;
+// The names, by index; a robot's navigation task (robot_bridge::RobotWorld) has the same.
+inline std::vector<std::string> navigation_sensor_names() {
+  return {"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"};
+}
 inline constexpr std::size_t k_time_component = 0;    // goal literal AtTarget
 inline constexpr std::size_t k_health_component = 1;  // goal literal !Enemy
 
@@ -61,9 +65,7 @@ class NavigationWorld final : public agent::World {
   std::vector<std::string> condition_names() const override { return {"AtTarget", "Enemy"}; }
   std::vector<std::string> behaviour_names() const override { return {"GoToTarget", "Hide"}; }
   std::vector<std::string> reward_literals() const override { return {"AtTarget", "!Enemy"}; }
-  std::vector<std::string> sensor_names() const override {
-    return {"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"};
-  }
+  std::vector<std::string> sensor_names() const override { return navigation_sensor_names(); }
   double sensor(std::size_t i) const override;
   void reset(std::uint64_t episode_seed) override;
   bool condition(std::size_t i) const override { return i == k_at_target ? at_target_ : enemy_visible_; }

@@ -291,15 +291,19 @@ TEST_F(Router, ContinuousConditionsAreStoredAndNeedAWorldWithTheSensor) {
             std::string::npos)
       << refused.body;
   EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
-  // A robot has no sensors yet: refused when the agent is made, not when its run starts.
-  const auto robot = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"},
-                                         {"world", {{"kind", "robot"}, {"url", "ws://127.0.0.1:9"}, {"map", "paper"}}}});
+  // A robot's navigation task has the simulator's sensors; another is refused when the agent is
+  // made, not when its run starts.
+  const json robot_world = {{"kind", "robot"}, {"url", "ws://127.0.0.1:9"}, {"map", "paper"}};
+  const auto robot = post("/v1/agents", {{"network", "battery"}, {"learner", "san-rl"}, {"world", robot_world}});
   EXPECT_EQ(robot.status, 422) << robot.body;
   EXPECT_NE(body(robot)["error"]["message"].get<std::string>().find(
-                R"(conditions[2].sensor: the world provides no sensor "enemy_distance" (a robot provides none yet))"),
+                R"(conditions[2].sensor: the world provides no sensor "battery" (it provides enemy_distance, )"),
             std::string::npos)
       << robot.body;
   EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
+  const auto on_robot = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"}, {"world", robot_world}});
+  ASSERT_EQ(on_robot.status, 201) << on_robot.body;
+  ASSERT_EQ(request("DELETE", "/v1/agents/" + std::to_string(body(on_robot)["id"].get<std::int64_t>())).status, 204);
 
   const auto created = post("/v1/agents", {{"network", "sensed"}, {"learner", "san-rl"},
                                            {"world", {{"kind", "sim"}, {"map", "paper"}}}, {"seed", 3}});

@@ -3,7 +3,9 @@
 // (a rosbridge server in the test, so it can misbehave on cue).
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -217,6 +219,50 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
   }
   EXPECT_EQ(d.get(base).json()["episodes"], 204) << "the robot episodes are stored like any other";
   EXPECT_GT(metric(d, "sanrl_bridge_command_latency_seconds_count"), 50);
+}
+
+// Issue 18 on a robot: navigation-continuous runs on the robot's navigation task, whose sensors
+// are the simulator's, read from what the robot reports. Every tick frame carries the readings,
+// each what the frame's own pose, health and detections give.
+TEST(Bridge, AContinuousNetworkReadsTheRobotsSensors) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  Simbot bot(dir.path() + "/simbot.log");
+  const auto created = d.post("/v1/agents", {{"network", "navigation-continuous"}, {"learner", "san-rl"},
+                                             {"world", {{"kind", "robot"}, {"url", bot.url()}}}, {"seed", 7}});
+  ASSERT_EQ(created.status, 201) << created.body;
+  const auto id = created.json()["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  StreamClient stream(d.port(), base + "/stream?tick_hz=20&decision_hz=all&episode_hz=0");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  const auto distance = [](double x0, double y0, double x1, double y1) { return std::hypot(x1 - x0, y1 - y0); };
+  std::size_t ticks = 0, seen = 0, unseen = 0;
+  json episode;
+  ASSERT_TRUE(stream.until(
+      [&](const json& f) {
+        if (f["type"] == "episode") episode = f;
+        if (f["type"] != "tick") return !episode.is_null();
+        ++ticks;
+        const auto& r = f["readings"];
+        EXPECT_EQ(r.size(), 5U) << f.dump();
+        EXPECT_EQ(r["health"], f["health"]) << f.dump();
+        EXPECT_NEAR(r["time_left"].get<double>(), 60 - f["time"].get<double>(), 1e-9) << f.dump();
+        const double x = f["pose"]["x"], y = f["pose"]["y"];
+        EXPECT_NEAR(r["target_distance"].get<double>(), distance(x, y, 20, 0), 1e-9) << "the paper map's target";
+        double nearest = 1e6;
+        for (const auto& e : f["enemies"]) nearest = std::min(nearest, distance(x, y, e["x"], e["y"]));
+        EXPECT_NEAR(r["enemy_distance"].get<double>(), nearest, 1e-9) << f.dump();
+        EXPECT_EQ(r["in_fire_range"].get<double>(), nearest <= 6.0 ? 1.0 : 0.0) << "the paper enemy's 6 m";
+        (f["enemies"].empty() ? unseen : seen) += 1;
+        return false;
+      },
+      120s));
+  EXPECT_GT(ticks, 20U);
+  EXPECT_GT(seen, 0U) << "the enemy on the way is detected";
+  EXPECT_GT(unseen, 0U) << "and out of sight at the start (1e6)";
+  EXPECT_EQ(wait_run(d, id, run.json()["id"])["status"], "completed");
 }
 
 // The simbot dies mid-episode: the robot link reports it, the episode pauses, and when the
