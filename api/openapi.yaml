@@ -1959,6 +1959,15 @@ components:
           description: The conditions true at the start of an episode (literals; the rest false).
           items:
             type: string
+        quantities:
+          type: array
+          description: |
+            Numbers the world keeps beside its conditions, each a sensor of the world that a
+            continuous condition reads through its activator; a sensed condition's discretised
+            truth is what the world's preconditions, events and goals see, and no literal of
+            one may be set in `initial`, `effects` or `events`. Written out only when there are any.
+          items:
+            $ref: '#/components/schemas/SymbolicQuantity'
         modules:
           type: array
           items:
@@ -1998,6 +2007,33 @@ components:
           description: Literals made true on success, in place of the module's add and delete lists.
           items:
             type: string
+        changes:
+          type: object
+          description: Quantity name to the amount added on success (within its bounds).
+          additionalProperties:
+            type: number
+          example: {battery: 0.6}
+    SymbolicQuantity:
+      type: object
+      additionalProperties: false
+      required: [name]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        initial:
+          type: number
+          default: 0
+          description: Its value at the start of each episode, within min and max.
+        min:
+          type: number
+          description: The lowest it goes; none when left out.
+        max:
+          type: number
+          description: The highest it goes, not below min; none when left out.
+        rate:
+          type: number
+          default: 0
+          description: Its drift per second, applied every tick.
     SymbolicEvent:
       type: object
       additionalProperties: false
@@ -2798,7 +2834,8 @@ components:
           description: |
             Sensor name to its reading, every sensor the world provides (the simulator's and a
             robot's: enemy_distance m, in_fire_range 0 or 1, health, target_distance m, time_left
-            s; on a robot the nearest enemy is the nearest detected, 1000000 with none in sight);
+            s; on a robot the nearest enemy is the nearest detected, 1000000 with none in sight;
+            a symbolic world's: its quantities);
             a continuous condition's truth is its reading through its activator (docs/algorithm.md §6).
           additionalProperties:
             type: number

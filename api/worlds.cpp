@@ -100,7 +100,11 @@ class SymbolicWorldSpec final : public ResolvedWorld {
         achieved[net.goals[g].name] = t ? json(*t) : json(nullptr);
       }
       const auto behaviour = w->behaviour();
+      json readings = json::object();  // its quantities, what a continuous condition reads
+      const auto sensors = w->sensor_names();
+      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "symbolic"}, {"domain", w->domain().name}, {"conditions", conditions},
+                  {"readings", std::move(readings)},
                   {"behaviour", behaviour ? json(net.modules[*behaviour].name) : json(nullptr)},
                   {"achieved", achieved}};
     };

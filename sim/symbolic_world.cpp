@@ -23,11 +23,15 @@ class Checker : public DocumentChecker {
  public:
   explicit Checker(const agent::Network& net) : net_(net) {}
 
+  // A literal the world may set: not one of a sensed condition, whose truth is its sensor's.
   bool literal(const json& j, const std::string& path, LiteralIndex& out) {
     if (!string(j, path)) return false;
     const auto& text = j.get_ref<const std::string&>();
     auto l = net_.parse_literal(text);
     if (!l) return fail(path, "unknown condition " + quote(text.starts_with('!') ? text.substr(1) : text));
+    if (const auto* sensed = net_.sensed(agent::condition_of(*l)))
+      return fail(path, quote(net_.conditions[agent::condition_of(*l)]) + " is read from the sensor " +
+                            quote(sensed->sensor) + ": the world cannot set it");
     out = *l;
     return true;
   }
@@ -86,10 +90,58 @@ bool each(Checker& check, const json& doc, std::string_view key, Read read) {
   return true;
 }
 
+bool read_quantity(Checker& check, const json& j, const std::string& path, SymbolicDomain& d) {
+  Quantity q;
+  if (!check.object(j, path, {"name", "initial", "min", "max", "rate"}, {"name"}) ||
+      !check.string(j["name"], Checker::child(path, "name")))
+    return false;
+  q.name = j["name"].get<std::string>();
+  if (!agent::is_valid_name(q.name))
+    return check.fail(Checker::child(path, "name"), "invalid quantity name " + quote(q.name));
+  for (const auto& other : d.quantities)
+    if (other.name == q.name) return check.fail(Checker::child(path, "name"), "quantity " + quote(q.name) + " is listed twice");
+  double bound = 0;
+  if (j.contains("min")) {
+    if (!check.number(j["min"], Checker::child(path, "min"), bound)) return false;
+    q.min = bound;
+  }
+  if (j.contains("max")) {
+    if (!check.number(j["max"], Checker::child(path, "max"), bound)) return false;
+    if (q.min && bound < *q.min) return check.fail(Checker::child(path, "max"), "must not be below min");
+    q.max = bound;
+  }
+  if (!check.number(j, path, "initial", q.initial, Range::any) || !check.number(j, path, "rate", q.rate, Range::any))
+    return false;
+  if ((q.min && q.initial < *q.min) || (q.max && q.initial > *q.max))
+    return check.fail(Checker::child(path, "initial"), "must be within min and max");
+  d.quantities.push_back(std::move(q));
+  return true;
+}
+
+// {"quantity": amount, ...}: what a module adds to each on success.
+bool read_changes(Checker& check, const json& j, const std::string& path, const SymbolicDomain& d,
+                  std::vector<std::pair<std::size_t, double>>& out) {
+  if (!j.is_object()) return check.fail(path, "expected an object, got " + Checker::describe(j));
+  out.clear();
+  for (const auto& [name, amount] : j.items()) {
+    const auto q = std::find_if(d.quantities.begin(), d.quantities.end(), [&](const Quantity& x) { return x.name == name; });
+    if (q == d.quantities.end()) {
+      std::string known;
+      for (const auto& x : d.quantities) known += (known.empty() ? "" : ", ") + x.name;
+      return check.fail(Checker::child(path, name),
+                        "no quantity " + quote(name) + (known.empty() ? " (the world has none)" : " (it has " + known + ")"));
+    }
+    double v = 0;
+    if (!check.number(amount, Checker::child(path, name), v)) return false;
+    out.emplace_back(static_cast<std::size_t>(q - d.quantities.begin()), v);
+  }
+  return true;
+}
+
 bool read_module(Checker& check, const json& j, const std::string& path, SymbolicDomain& d,
                  std::vector<bool>& listed) {
   std::size_t x = 0;
-  if (!check.object(j, path, {"name", "duration", "success", "effects"}, {"name"}) ||
+  if (!check.object(j, path, {"name", "duration", "success", "effects", "changes"}, {"name"}) ||
       !check.named(j["name"], Checker::child(path, "name"), Checker::Part::module, x))
     return false;
   if (listed[x]) return check.fail(Checker::child(path, "name"), "module " + j["name"].dump() + " is listed twice");
@@ -97,6 +149,8 @@ bool read_module(Checker& check, const json& j, const std::string& path, Symboli
   auto& m = d.modules[x];
   if (!check.number(j, path, "duration", m.duration, Range::positive) ||
       !check.number(j, path, "success", m.success, Range::probability))
+    return false;
+  if (j.contains("changes") && !read_changes(check, j["changes"], Checker::child(path, "changes"), d, m.changes))
     return false;
   return !j.contains("effects") || check.literals(j["effects"], Checker::child(path, "effects"), m.effects);
 }
@@ -146,11 +200,15 @@ agent::Result<SymbolicDomain> symbolic_domain_from_json(const json& doc, const a
   d.network = network;
   d.initial = agent::State(network.conditions.size());
   d.modules.resize(network.modules.size());
-  for (std::size_t x = 0; x < network.modules.size(); ++x) d.modules[x].effects = network.modules[x].add;
+  // The default effects are the completed add list, but for a sensed condition's literals.
+  for (std::size_t x = 0; x < network.modules.size(); ++x)
+    for (const auto l : network.modules[x].add)
+      if (!network.sensed(agent::condition_of(l))) d.modules[x].effects.push_back(l);
   d.rewards.resize(network.goals.size());
 
   if (!check.object(doc, "",
-                    {"kind", "name", "tick", "horizon", "idle_time", "initial", "modules", "events", "rewards", "until"},
+                    {"kind", "name", "tick", "horizon", "idle_time", "initial", "quantities", "modules", "events",
+                     "rewards", "until"},
                     {"name", "horizon"}))
     return failed();
   std::size_t ignored = 0, until = 0;
@@ -172,7 +230,8 @@ agent::Result<SymbolicDomain> symbolic_domain_from_json(const json& doc, const a
     for (auto l : initial) d.initial.set(agent::condition_of(l), !agent::is_negated(l));
   }
   std::vector<bool> module_listed(network.modules.size(), false), goal_listed(network.goals.size(), false);
-  if (!each(check, doc, "modules", [&](const json& j, const std::string& p) {
+  if (!each(check, doc, "quantities", [&](const json& j, const std::string& p) { return read_quantity(check, j, p, d); }) ||
+      !each(check, doc, "modules", [&](const json& j, const std::string& p) {
         return read_module(check, j, p, d, module_listed);
       }) ||
       !each(check, doc, "events", [&](const json& j, const std::string& p) { return read_event(check, j, p, d); }) ||
@@ -192,12 +251,26 @@ json to_json(const SymbolicDomain& d) {
     for (auto l : ls) out.push_back(net.literal_name(l));
     return out;
   };
-  json modules = json::array(), events = json::array(), rewards = json::array();
-  for (std::size_t x = 0; x < d.modules.size(); ++x)
-    modules.push_back({{"name", net.modules[x].name},
-                       {"duration", d.modules[x].duration},
-                       {"success", d.modules[x].success},
-                       {"effects", literals(d.modules[x].effects)}});
+  json modules = json::array(), events = json::array(), rewards = json::array(), quantities = json::array();
+  for (const auto& q : d.quantities) {
+    json j = {{"name", q.name}, {"initial", q.initial}};
+    if (q.min) j["min"] = *q.min;
+    if (q.max) j["max"] = *q.max;
+    j["rate"] = q.rate;
+    quantities.push_back(std::move(j));
+  }
+  for (std::size_t x = 0; x < d.modules.size(); ++x) {
+    json m = {{"name", net.modules[x].name},
+              {"duration", d.modules[x].duration},
+              {"success", d.modules[x].success},
+              {"effects", literals(d.modules[x].effects)}};
+    if (!d.modules[x].changes.empty()) {
+      json changes = json::object();
+      for (const auto& [q, amount] : d.modules[x].changes) changes[d.quantities[q].name] = amount;
+      m["changes"] = std::move(changes);
+    }
+    modules.push_back(std::move(m));
+  }
   for (const auto& e : d.events)
     events.push_back({{"name", e.name}, {"literal", net.literal_name(e.literal)}, {"rate", e.rate}});
   for (std::size_t g = 0; g < d.rewards.size(); ++g) {
@@ -205,16 +278,18 @@ json to_json(const SymbolicDomain& d) {
     if (d.rewards[g].kind == RewardKind::count) r["target"] = d.rewards[g].target;
     rewards.push_back(std::move(r));
   }
-  return {{"kind", "symbolic"},
-          {"name", d.name},
-          {"tick", d.tick},
-          {"horizon", d.horizon},
-          {"idle_time", d.idle_time},
-          {"initial", net.true_conditions(d.initial)},
-          {"modules", modules},
-          {"events", events},
-          {"rewards", rewards},
-          {"until", d.until == Until::achieved ? "achieved" : "horizon"}};
+  json out = {{"kind", "symbolic"},
+              {"name", d.name},
+              {"tick", d.tick},
+              {"horizon", d.horizon},
+              {"idle_time", d.idle_time},
+              {"initial", net.true_conditions(d.initial)}};
+  if (!d.quantities.empty()) out["quantities"] = std::move(quantities);
+  out["modules"] = std::move(modules);
+  out["events"] = std::move(events);
+  out["rewards"] = std::move(rewards);
+  out["until"] = d.until == Until::achieved ? "achieved" : "horizon";
+  return out;
 }
 
 std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name) {
@@ -231,6 +306,11 @@ std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name) {
 
 SymbolicWorld::SymbolicWorld(SymbolicDomain domain) : domain_(std::move(domain)) {
   for (const auto& e : domain_.events) event_p_.push_back(-std::expm1(-e.rate * domain_.tick));
+  // A sensed condition whose sensor is a quantity of this world follows it.
+  for (std::size_t c = 0; c < domain_.network.conditions.size(); ++c)
+    if (const auto* sensed = domain_.network.sensed(c))
+      for (std::size_t q = 0; q < domain_.quantities.size(); ++q)
+        if (domain_.quantities[q].name == sensed->sensor) sensed_.emplace_back(c, q);
   horizon_ticks_ = ticks_for(domain_.horizon);
   reset(0);
 }
@@ -247,6 +327,24 @@ std::vector<std::string> SymbolicWorld::reward_literals() const {
   return literals;
 }
 
+std::vector<std::string> SymbolicWorld::sensor_names() const {
+  std::vector<std::string> names;
+  for (const auto& q : domain_.quantities) names.push_back(q.name);
+  return names;
+}
+
+void SymbolicWorld::change(std::size_t q, double amount) {
+  const auto& quantity = domain_.quantities[q];
+  double v = values_[q] + amount;
+  if (quantity.min) v = std::max(v, *quantity.min);
+  if (quantity.max) v = std::min(v, *quantity.max);
+  values_[q] = v;
+}
+
+void SymbolicWorld::sense_quantities() {
+  for (const auto& [c, q] : sensed_) state_.set(c, domain_.network.sensed(c)->activator.truth(values_[q]) >= 0.5);
+}
+
 std::size_t SymbolicWorld::ticks_for(double seconds) const {
   // A duration is whole ticks, at least one; the 1e-9 keeps 2.0 / 0.5 at 4, not 5. One longer
   // than any horizon (at most 10,000,000 ticks) is held at 1e15 ticks, a module that never
@@ -261,6 +359,9 @@ double SymbolicWorld::time() const { return static_cast<double>(ticks_) * domain
 void SymbolicWorld::reset(std::uint64_t episode_seed) {
   rng_.reseed(episode_seed);
   state_ = domain_.initial;
+  values_.clear();
+  for (const auto& q : domain_.quantities) values_.push_back(q.initial);
+  sense_quantities();
   ticks_ = 0;
   running_.reset();
   halted_ = over_ = false;
@@ -302,6 +403,7 @@ void SymbolicWorld::tick() {
       done = true;
       if (rng_.bernoulli(domain_.modules[x].success)) {
         for (auto l : domain_.modules[x].effects) state_.set(agent::condition_of(l), !agent::is_negated(l));
+        for (const auto& [q, amount] : domain_.modules[x].changes) change(q, amount);
       } else {
         ++failures_;
       }
@@ -311,6 +413,9 @@ void SymbolicWorld::tick() {
       halted_ = true;
     }
   }
+  for (std::size_t q = 0; q < domain_.quantities.size(); ++q)
+    if (domain_.quantities[q].rate != 0) change(q, domain_.quantities[q].rate * domain_.tick);
+  sense_quantities();
   for (std::size_t e = 0; e < domain_.events.size(); ++e) {
     const auto l = domain_.events[e].literal;
     if (!state_.holds(l) && rng_.bernoulli(event_p_[e])) {

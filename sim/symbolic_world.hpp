@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -26,6 +27,19 @@ struct SymbolicModule {
   double duration = 1.0;  // s it runs before its effects happen
   double success = 1.0;   // the probability that they do; a failure only costs the time
   std::vector<agent::LiteralIndex> effects;  // made true on success: by default the completed add list
+  std::vector<std::pair<std::size_t, double>> changes;  // (quantity, amount) added on success
+};
+
+// A number the world keeps beside its conditions (a battery, a stock, a temperature): its
+// value at the start of an episode, the bounds it is held within, and a drift per second;
+// modules change it on success. It is a sensor of the world, so a continuous condition of the
+// network reads it through an activator (docs/algorithm.md §6), and its discretised truth is
+// what the world's own preconditions, events and goals see.
+struct Quantity {
+  std::string name;
+  double initial = 0;
+  std::optional<double> min, max;  // none: unbounded on that side
+  double rate = 0;                 // per second, every tick
 };
 
 // Makes `literal` true at `rate` per second while it does not hold (a Poisson arrival,
@@ -57,6 +71,7 @@ struct SymbolicDomain {
   double horizon = 60;      // s
   double idle_time = 1.0;   // s a module that is not executable idles before it halts
   agent::State initial;     // the conditions at the start of an episode
+  std::vector<Quantity> quantities;
   std::vector<SymbolicModule> modules;  // by network module
   std::vector<ExogenousEvent> events;
   std::vector<GoalReward> rewards;      // by network goal
@@ -65,10 +80,12 @@ struct SymbolicDomain {
 
 // Validated against the network: errors name the field (`modules[2].success: must be in
 // [0, 1]`). Modules the document does not list take 1 s and always succeed; goals it gives
-// no reward take the time to achieve them.
+// no reward take the time to achieve them. A sensed condition's truth is its sensor's: no
+// literal of it may be set (initial, effects, events), and default effects leave it out.
 agent::Result<SymbolicDomain> parse_symbolic_domain(std::string_view json_text, const agent::Network& network);
 agent::Result<SymbolicDomain> symbolic_domain_from_json(const nlohmann::json& document, const agent::Network& network);
-// Every field written out (`"kind": "symbolic"` first).
+// Every field written out (`"kind": "symbolic"` first); `quantities` and a module's `changes`
+// only when there are any, so a world without numbers reads as it always has.
 nlohmann::json to_json(const SymbolicDomain& domain);
 
 // The built-in symbolic domains by name ("office"), as the JSON text a user would write, and
@@ -79,11 +96,12 @@ std::vector<std::string> builtin_symbolic_names();
 // The built-in domain over its built-in network (std::logic_error if either were invalid).
 std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name);
 
-// One tick: the running module ends (after its duration, its effects with probability
-// `success`; a module whose preconditions stopped holding halts at once without effect; one
-// that was not executable halts after idle_time), then every event whose literal does not hold
-// fires with probability 1 − exp(−rate · tick), then the goals are scored, then the episode
-// ends at the horizon or when everything is achieved. Starting the module that is already
+// One tick: the running module ends (after its duration, its effects and changes with
+// probability `success`; a module whose preconditions stopped holding halts at once without
+// effect; one that was not executable halts after idle_time), then every quantity drifts by
+// rate · tick within its bounds and the sensed conditions take their discretised truths, then
+// every event whose literal does not hold fires with probability 1 − exp(−rate · tick), then
+// the goals are scored, then the episode ends at the horizon or when everything is achieved. Starting the module that is already
 // running continues it (a decision forced by an event does not restart a walk).
 class SymbolicWorld final : public agent::World {
  public:
@@ -93,6 +111,9 @@ class SymbolicWorld final : public agent::World {
   std::vector<std::string> condition_names() const override { return domain_.network.conditions; }
   std::vector<std::string> behaviour_names() const override;
   std::vector<std::string> reward_literals() const override;
+  // The quantities, by name.
+  std::vector<std::string> sensor_names() const override;
+  double sensor(std::size_t i) const override { return values_.at(i); }
   void reset(std::uint64_t episode_seed) override;
   bool condition(std::size_t i) const override { return state_.condition(i); }
   void start(std::size_t behaviour) override;
@@ -121,6 +142,8 @@ class SymbolicWorld final : public agent::World {
 
  private:
   std::size_t ticks_for(double seconds) const;
+  void change(std::size_t q, double amount);  // within its bounds
+  void sense_quantities();  // the sensed conditions that read a quantity, discretised
   void score();
   // Goal g's component can gain no more: achieved (time), or its target reached (count).
   bool complete(std::size_t g) const;
@@ -130,6 +153,8 @@ class SymbolicWorld final : public agent::World {
   std::size_t horizon_ticks_ = 0;
   agent::Rng rng_;
   agent::State state_;
+  std::vector<double> values_;  // by quantity
+  std::vector<std::pair<std::size_t, std::size_t>> sensed_;  // (condition, quantity) it reads
   std::size_t ticks_ = 0;
   std::optional<std::size_t> running_;
   bool running_executable_ = true;

@@ -327,6 +327,50 @@ TEST_F(Router, ContinuousConditionsAreStoredAndNeedAWorldWithTheSensor) {
   }
 }
 
+// A symbolic world's quantities are its sensors (issue 18): a continuous condition reads one,
+// the run's ticks carry it, and the inline world is stored with them; a change of a quantity the
+// world lacks is a 422 naming the field, and nothing is stored.
+TEST_F(Router, ASymbolicWorldsQuantitiesAreSensors) {
+  const json rover = json::parse(R"({
+    "name": "rover",
+    "conditions": ["Done", {"name": "BatteryLow", "sensor": "battery",
+                            "activator": {"kind": "ramp", "from": 0.2, "to": 0.4, "inverse": true}}],
+    "modules": [{"name": "Work", "pre": ["!BatteryLow", "!Done"], "add": ["Done"]},
+                {"name": "Recharge", "pre": ["BatteryLow"], "add": ["!BatteryLow"]}],
+    "goals": [{"name": "done", "literal": "Done"}]})");
+  ASSERT_EQ(post("/v1/networks", rover).status, 201);
+  json world = json::parse(R"({"kind": "symbolic", "name": "rover", "tick": 0.5, "horizon": 30,
+    "quantities": [{"name": "battery", "initial": 0.25, "min": 0, "max": 1, "rate": -0.01}],
+    "modules": [{"name": "Work", "duration": 2, "changes": {"battery": -0.2}},
+                {"name": "Recharge", "duration": 1, "changes": {"battery": 0.6}}]})");
+  auto bad = world;
+  bad["modules"][1]["changes"] = {{"fuel", 1}};
+  const auto refused = post("/v1/agents", {{"network", "rover"}, {"learner", "san-rl"}, {"world", bad}});
+  EXPECT_EQ(refused.status, 422) << refused.body;
+  EXPECT_EQ(body(refused)["error"]["path"], "world.modules[1].changes.fuel");
+  EXPECT_TRUE(body(get("/v1/agents"))["items"].empty());
+
+  const auto created = post("/v1/agents", {{"network", "rover"}, {"learner", "san-rl"}, {"world", world}, {"seed", 5}});
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(body(created)["world"]["quantities"][0]["rate"], -0.01) << "stored whole";
+  const auto id = body(created)["id"].get<std::int64_t>();
+  ASSERT_EQ(post(agent_path(id) + "/runs", {{"mode", "train"}, {"episodes", 3}}).status, 202);
+  EXPECT_EQ(executor_.drain(), 1);
+  const auto episodes = body(get(agent_path(id) + "/episodes"));
+  ASSERT_EQ(episodes["total"], 3);
+  for (const auto& e : episodes["items"]) EXPECT_EQ(e["outcome"], "achieved") << e;
+  const auto ticks = sink_.of(id, api::FrameKind::tick);
+  ASSERT_FALSE(ticks.empty());
+  double low = 1, high = 0;
+  for (const auto& t : ticks) {
+    const double b = t.frame["readings"]["battery"].get<double>();
+    low = std::min(low, b), high = std::max(high, b);
+    EXPECT_EQ(t.frame["conditions"]["BatteryLow"].get<bool>(), b <= 0.3) << t.frame;
+  }
+  EXPECT_LT(low, 0.3) << "it starts low";
+  EXPECT_GT(high, 0.8) << "and recharges";
+}
+
 // The built-in navigation-continuous in the simulator: a run trains, its ticks carry every
 // sensor's reading, and it decides more often than the boolean network, on the truths' moves
 // and every decision_period, but a bounded number of times an episode.

@@ -229,6 +229,144 @@ TEST(SymbolicWorldFile, WrittenOutItReadsBackTheSame) {
   EXPECT_EQ(to_json(again.value()), written);
 }
 
+// ---- quantities: the declared numeric state ----
+
+// A rover works until its battery runs low, then recharges. BatteryLow is sensed from the
+// world's quantity battery (an inverse ramp, true below 0.3); Recharge adds !BatteryLow in the
+// network, and in the world it adds charge.
+constexpr const char* k_rover_network = R"({
+  "name": "rover",
+  "conditions": ["Done", {"name": "BatteryLow", "sensor": "battery",
+                          "activator": {"kind": "ramp", "from": 0.2, "to": 0.4, "inverse": true}}],
+  "modules": [
+    {"name": "Work", "pre": ["!BatteryLow", "!Done"], "add": ["Done"]},
+    {"name": "Recharge", "pre": ["BatteryLow"], "add": ["!BatteryLow"]}
+  ],
+  "goals": [{"name": "done", "literal": "Done"}]
+})";
+
+agent::Network rover_network() { return agent::parse_network(k_rover_network).value(); }
+
+json rover_world() {
+  return json::parse(R"({
+    "name": "rover", "tick": 0.5, "horizon": 30,
+    "quantities": [{"name": "battery", "initial": 0.25, "min": 0, "max": 1, "rate": -0.01}],
+    "modules": [{"name": "Work", "duration": 2, "changes": {"battery": -0.2}},
+                {"name": "Recharge", "duration": 1, "changes": {"battery": 0.6}}]
+  })");
+}
+
+constexpr std::size_t k_work = 0, k_recharge = 1, k_done = 0, k_battery_low = 1;
+
+TEST(SymbolicQuantities, DriftAndModulesChangeThemAndTheSensedConditionFollows) {
+  auto d = symbolic_domain_from_json(rover_world(), rover_network());
+  ASSERT_TRUE(d.ok()) << d.error().what();
+  EXPECT_TRUE(d.value().modules[k_recharge].effects.empty()) << "its add list is the sensor's, not the world's";
+  SymbolicWorld w(std::move(d).value());
+  EXPECT_EQ(w.sensor_names(), std::vector<std::string>{"battery"});
+  EXPECT_DOUBLE_EQ(w.sensor(0), 0.25);
+  EXPECT_TRUE(w.condition(k_battery_low)) << "0.25 on the ramp 0.4 -> 0.2 is 3/4 true";
+  w.start(k_recharge);
+  EXPECT_EQ(run_until_halted(w), 2);
+  EXPECT_NEAR(w.sensor(0), 0.25 - 2 * 0.005 + 0.6, 1e-12) << "two ticks of drift, then the charge";
+  EXPECT_FALSE(w.condition(k_battery_low));
+  w.start(k_recharge);  // not executable now: it idles its second, and only the drift changes
+  EXPECT_EQ(run_until_halted(w), 2);
+  EXPECT_NEAR(w.sensor(0), 0.84 - 2 * 0.005, 1e-12);
+  w.start(k_work);
+  EXPECT_EQ(run_until_halted(w), 4);
+  EXPECT_NEAR(w.sensor(0), 0.83 - 4 * 0.005 - 0.2, 1e-12);
+  EXPECT_TRUE(w.condition(k_done));
+  EXPECT_TRUE(w.episode_over()) << "everything achieved";
+  w.reset(1);
+  EXPECT_DOUBLE_EQ(w.sensor(0), 0.25) << "each episode starts from initial";
+  EXPECT_TRUE(w.condition(k_battery_low));
+  // Bounds hold: drained by the drift alone over the horizon, it stops at min.
+  auto drained = rover_world();
+  drained["quantities"][0]["rate"] = -1;
+  SymbolicWorld empty(symbolic_domain_from_json(drained, rover_network()).value());
+  for (int i = 0; i < 10; ++i) empty.tick();
+  EXPECT_EQ(empty.sensor(0), 0.0);
+  auto full = rover_world();
+  full["quantities"][0]["initial"] = 0.9;
+  full["modules"][1]["changes"]["battery"] = 5;
+  full["quantities"][0]["rate"] = 0;
+  SymbolicWorld capped(symbolic_domain_from_json(full, rover_network()).value());
+  capped.start(k_work);
+  run_until_halted(capped);
+  EXPECT_NEAR(capped.sensor(0), 0.7, 1e-12);
+}
+
+// The episode loop reads the quantity through the activator: a learner works, recharges when
+// low and finishes; a network that reads a sensor the world lacks is refused, naming it.
+TEST(SymbolicQuantities, ALearnerReadsThemAsSensors) {
+  const auto net = rover_network();
+  SymbolicWorld world(symbolic_domain_from_json(rover_world(), net).value());
+  const auto binding = agent::WorldBinding::bind(net, world);
+  ASSERT_TRUE(binding.ok()) << binding.error().what();
+  agent::Agent a(agent::make_learner(agent::LearnerKind::san_rl, std::make_shared<const agent::SpreadingNetwork>(net),
+                                     agent::default_params(agent::LearnerKind::san_rl), 3),
+                 3);
+  int done = 0;
+  for (int e = 0; e < 20; ++e) {
+    a.run_episode(world, binding.value(), agent::EpisodeMode::test);
+    done += world.outcome() == "achieved";
+    EXPECT_GT(world.sensor(0), 0.3) << "recharged before the work";
+  }
+  EXPECT_EQ(done, 20);
+  json other = json::parse(k_rover_network);
+  other["conditions"][1]["sensor"] = "fuel";
+  const auto fuel = agent::parse_network(other.dump()).value();
+  SymbolicWorld w(symbolic_domain_from_json(rover_world(), fuel).value());
+  const auto refused = agent::WorldBinding::bind(fuel, w);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().message, R"(the world provides no sensor "fuel" (it provides battery))");
+}
+
+TEST(SymbolicQuantities, ErrorsNameTheFieldAndTheyAreWrittenOut) {
+  auto error = [](auto edit) {
+    auto doc = rover_world();
+    edit(doc);
+    auto d = symbolic_domain_from_json(doc, rover_network());
+    return d.ok() ? std::string("ok") : d.error().what();
+  };
+  EXPECT_EQ(error([](json& d) { d["quantities"][0]["name"] = "bad name"; }),
+            "quantities[0].name: invalid quantity name \"bad name\"");
+  EXPECT_EQ(error([](json& d) { d["quantities"].push_back({{"name", "battery"}}); }),
+            "quantities[1].name: quantity \"battery\" is listed twice");
+  EXPECT_EQ(error([](json& d) { d["quantities"][0]["max"] = -1; }), "quantities[0].max: must not be below min");
+  EXPECT_EQ(error([](json& d) { d["quantities"][0]["initial"] = 2; }), "quantities[0].initial: must be within min and max");
+  EXPECT_EQ(error([](json& d) { d["quantities"][0]["rate"] = "fast"; }), "quantities[0].rate: expected a number, got a string");
+  EXPECT_EQ(error([](json& d) { d["quantities"][0]["unit"] = "V"; }).substr(0, 38), "quantities[0].unit: unknown key (expec");
+  EXPECT_EQ(error([](json& d) { d["quantities"] = json::object(); }), "quantities: expected an array, got an object");
+  EXPECT_EQ(error([](json& d) { d["modules"][1]["changes"] = {{"fuel", 1}}; }),
+            "modules[1].changes.fuel: no quantity \"fuel\" (it has battery)");
+  EXPECT_EQ(error([](json& d) { d["modules"][1]["changes"]["battery"] = nullptr; }),
+            "modules[1].changes.battery: expected a number, got null");
+  EXPECT_EQ(error([](json& d) { d["modules"][1]["changes"] = json::array(); }),
+            "modules[1].changes: expected an object, got an array");
+  EXPECT_EQ(error([](json& d) { d["initial"] = {"BatteryLow"}; }),
+            "initial[0]: \"BatteryLow\" is read from the sensor \"battery\": the world cannot set it");
+  EXPECT_EQ(error([](json& d) { d["modules"][1]["effects"] = {"!BatteryLow"}; }),
+            "modules[1].effects[0]: \"BatteryLow\" is read from the sensor \"battery\": the world cannot set it");
+  EXPECT_EQ(error([](json& d) { d["events"] = {{{"name", "drain"}, {"literal", "BatteryLow"}, {"rate", 1}}}; }),
+            "events[0].literal: \"BatteryLow\" is read from the sensor \"battery\": the world cannot set it");
+  auto none = rover_world();
+  none.erase("quantities");
+  none["modules"][1].erase("changes");
+  none["modules"][0].erase("changes");
+  EXPECT_EQ(error([&](json& d) { d = none; d["modules"][1]["changes"] = {{"battery", 1}}; }),
+            "modules[1].changes.battery: no quantity \"battery\" (the world has none)");
+
+  const auto d = symbolic_domain_from_json(rover_world(), rover_network()).value();
+  const auto written = to_json(d);
+  EXPECT_EQ(written["quantities"], json::parse(R"([{"name": "battery", "initial": 0.25, "min": 0, "max": 1, "rate": -0.01}])"));
+  EXPECT_EQ(written["modules"][1]["changes"], json({{"battery", 0.6}}));
+  EXPECT_EQ(to_json(symbolic_domain_from_json(written, rover_network()).value()), written);
+  EXPECT_FALSE(to_json(symbolic_domain_from_json(door_world(), door_network()).value()).contains("quantities"))
+      << "a world without numbers reads as it always has";
+}
+
 // ---- the office domain ----
 
 TEST(OfficeDomain, IsBuiltInWithItsNetworkAndBeforeLearningSanRlAchievesBothGoals) {
