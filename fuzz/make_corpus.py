@@ -115,6 +115,16 @@ door = {"kind": "symbolic", "name": "door", "tick": 0.5, "horizon": 10, "idle_ti
         "until": "horizon"}
 worlds.append(("door", dumps(door)))
 worlds.append(("door_events", dumps(patched(door, {"events": [{"name": "ring", "literal": "Bell", "rate": 1}]}))))
+# Quantities (the world's sensors) and a module's changes; a world for navigation-continuous's
+# sensed HealthLow, and one that tries to set it.
+quantities = [{"name": "health", "initial": 1, "min": 0, "max": 1, "rate": -0.01}, {"name": "stock", "rate": 0.5}]
+worlds.append(("door_quantities", dumps(patched(door, {
+    "quantities": quantities,
+    "modules": [{"name": "Walk", "duration": 2, "changes": {"health": -0.3, "stock": -1}}, {"name": "OpenDoor"}]}))))
+worlds.append(("nav_quantities", dumps({"name": "nav", "horizon": 20, "quantities": quantities[:1],
+                                        "modules": [{"name": "Hide", "changes": {"health": 0.2}}]})))
+worlds.append(("nav_sets_sensed", dumps({"name": "nav", "horizon": 20, "quantities": quantities[:1],
+                                         "initial": ["HealthLow"]})))
 for i, patch in enumerate([{"modules": [{"name": "Walk"}, {"name": "Fly"}]}, {"tick": 20}, {"kind": "sim"},
                            {"until": 3}, {"horizon": None}, {"initial": ["Open", "!Open"]},
                            {"rewards": [{"goal": "open", "kind": "money"}]},
