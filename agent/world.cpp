@@ -13,10 +13,18 @@ std::optional<std::size_t> find(const std::vector<std::string>& names, const std
 }
 }  // namespace
 
+WorldNames WorldNames::of(const World& world) {
+  return {world.condition_names(), world.behaviour_names(), world.reward_literals(), world.sensor_names()};
+}
+
 Result<WorldBinding> WorldBinding::bind(const Network& net, const World& world) {
+  return bind(net, WorldNames::of(world));
+}
+
+Result<WorldBinding> WorldBinding::bind(const Network& net, const WorldNames& world) {
   WorldBinding b;
-  const auto conditions = world.condition_names();
-  const auto sensors = net.continuous() ? world.sensor_names() : std::vector<std::string>{};
+  const auto& conditions = world.conditions;
+  const auto& sensors = world.sensors;
   for (std::size_t c = 0; c < net.conditions.size(); ++c) {
     // A continuous condition reads a sensor of the world's (docs/algorithm.md §6).
     if (const auto* sensed = net.sensed(c)) {
@@ -43,13 +51,13 @@ Result<WorldBinding> WorldBinding::bind(const Network& net, const World& world) 
     b.sensor.resize(net.conditions.size(), WorldBinding::k_sensed);
     b.activator.resize(net.conditions.size());
   }
-  const auto behaviours = world.behaviour_names();
+  const auto& behaviours = world.behaviours;
   for (std::size_t x = 0; x < net.modules.size(); ++x) {
     auto i = find(behaviours, net.modules[x].name);
     if (!i) return Error{"modules[" + std::to_string(x) + "].name", "the world has no behaviour \"" + net.modules[x].name + "\""};
     b.behaviour.push_back(*i);
   }
-  const auto rewards = world.reward_literals();
+  const auto& rewards = world.reward_literals;
   for (std::size_t g = 0; g < net.goals.size(); ++g) {
     const auto literal = net.literal_name(net.goals[g].literal);
     auto i = find(rewards, literal);

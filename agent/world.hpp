@@ -63,6 +63,13 @@ class World {
   virtual bool run_ticks(const WorldBinding& binding, State& s, std::size_t& ticks, std::size_t max_ticks);
 };
 
+// The names a world binds by: what WorldBinding::bind reads of it, so that a world described
+// before it exists (a robot not yet connected) binds as it will.
+struct WorldNames {
+  std::vector<std::string> conditions, behaviours, reward_literals, sensors;
+  static WorldNames of(const World& world);
+};
+
 // How a network's conditions, modules and goals map onto a world's names.
 struct WorldBinding {
   static constexpr std::size_t k_sensed = static_cast<std::size_t>(-1);
@@ -76,6 +83,7 @@ struct WorldBinding {
   std::vector<Activator> activator;
 
   static Result<WorldBinding> bind(const Network& network, const World& world);
+  static Result<WorldBinding> bind(const Network& network, const WorldNames& world);
 
   [[nodiscard]] bool continuous() const { return !sensor.empty(); }
   // A boolean network's state.

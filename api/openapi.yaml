@@ -2074,6 +2074,31 @@ components:
           enum: [sim]
         map:
           $ref: '#/components/schemas/Name'
+    RobotSensor:
+      type: object
+      additionalProperties: false
+      required: [name, topic, type]
+      properties:
+        name:
+          $ref: '#/components/schemas/Name'
+        topic:
+          type: string
+          description: A ROS name; not the command topic, and of one type wherever it is read.
+          example: /battery
+        type:
+          type: string
+          example: sensor_msgs/BatteryState
+        field:
+          type: string
+          default: data
+          description: The path to the reading, as `ros2 topic echo --field` names it (a number indexes an array); a number, or a boolean read as 1 or 0.
+          example: percentage
+        max_age:
+          type: number
+          minimum: 0.01
+          maximum: 600
+          default: 1
+          description: s
     RobotWorld:
       type: object
       additionalProperties: false
@@ -2106,6 +2131,17 @@ components:
           $ref: '#/components/schemas/Name'
         topics:
           $ref: '#/components/schemas/RobotTopics'
+        sensors:
+          type: array
+          description: |
+            Sensors of the robot's own, each a field of a topic's messages, after the navigation
+            task's five (enemy_distance, in_fire_range, health, target_distance, time_left): a
+            continuous condition reads one through its activator, and a Bool field read through
+            the boolean activator is a boolean condition. A sensor without a reading younger than
+            its `max_age` pauses the episode with the robot stopped, as stale odometry does, and
+            the episode starts once each has a reading. Written out only when there are any.
+          items:
+            $ref: '#/components/schemas/RobotSensor'
         control_rate:
           type: number
           minimum: 1

@@ -38,6 +38,9 @@ void decode_message(const json& msg) {
     fuzz::check(back.ok(), "a twist written out is read back");
   }
   (void)rb::parse_header_stamp(msg);
+  // A sensor's reading at a field, as a robot world declares it.
+  for (const char* field : {"data", "percentage", "pose.pose.position.x", "ranges.0"})
+    if (auto reading = rb::parse_field_reading(msg, field)) fuzz::check(std::isfinite(reading.value()), "a reading is finite");
 }
 
 std::string string_field(const json& body, const char* key) {

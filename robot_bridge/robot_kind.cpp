@@ -33,9 +33,12 @@ class RobotSpec final : public api::ResolvedWorld {
 
   [[nodiscard]] const json& document() const override { return document_; }
   // The robot's task is the navigation task: the network binds as to the simulator's world,
-  // whose conditions, behaviours and sensors RobotWorld has by the same names and indices.
+  // whose conditions, behaviours and sensors RobotWorld has by the same names and indices, and
+  // then to the sensors the document declares.
   [[nodiscard]] agent::Result<agent::WorldBinding> bind(const agent::Network& network) const override {
-    return agent::WorldBinding::bind(network, sim::NavigationWorld(task_));
+    auto names = agent::WorldNames::of(sim::NavigationWorld(task_));
+    names.sensors = RobotWorld::sensor_names_of(settings_);
+    return agent::WorldBinding::bind(network, names);
   }
 
   [[nodiscard]] api::RunWorld make_run(api::WorldLink* link, std::function<bool()> cancelled) const override {

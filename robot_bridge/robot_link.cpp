@@ -69,7 +69,10 @@ agent::Result<WsEndpoint> parse_ws_url(std::string_view text) {
 
 struct RobotLink::Impl {
   Impl(LinkSettings s, Handlers h, WsEndpoint e)
-      : settings(std::move(s)), handlers(std::move(h)), endpoint(std::move(e)), retry(ioc), closer(ioc) {}
+      : settings(std::move(s)), handlers(std::move(h)), endpoint(std::move(e)), retry(ioc), closer(ioc) {
+    snap.sensors.resize(settings.sensors.size());
+    snap.sensors_received.resize(settings.sensors.size());
+  }
 
   // ---- called from any thread ----
 
@@ -153,7 +156,11 @@ struct RobotLink::Impl {
 
   void send_subscriptions() {
     enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
-    for (const TopicSetting* t : {&settings.odom, &settings.enemies, &settings.health})
+    std::vector<const TopicSetting*> topics{&settings.odom, &settings.enemies, &settings.health};
+    for (const auto& s : settings.sensors)  // each topic once, however many fields of it are read
+      if (std::none_of(topics.begin(), topics.end(), [&](const TopicSetting* t) { return t->topic == s.topic.topic; }))
+        topics.push_back(&s.topic);
+    for (const TopicSetting* t : topics)
       enqueue(subscribe_op(t->topic, t->type, settings.throttle_rate, settings.queue_length, "sanrl_" + t->topic).dump(),
               false, {});
     // Whatever the robot was doing when the link went down, it stops now.
@@ -244,6 +251,7 @@ struct RobotLink::Impl {
       snap.odom.reset();
       snap.enemies.clear();
       snap.health.reset();
+      std::fill(snap.sensors.begin(), snap.sensors.end(), std::nullopt);
       calls.swap(pending);
     }
     cv.notify_all();
@@ -264,6 +272,18 @@ struct RobotLink::Impl {
       if (topic == body.end() || !topic->is_string()) return fault("bad_message", "publish: no string \"topic\"");
       if (msg == body.end() || !msg->is_object()) return fault("bad_message", "publish on " + topic->get<std::string>() + ": no object \"msg\"");
       const auto name = topic->get<std::string>();
+      for (std::size_t i = 0; i < settings.sensors.size(); ++i) {
+        const auto& s = settings.sensors[i];
+        if (s.topic.topic != name) continue;
+        auto reading = parse_field_reading(*msg, s.field);
+        if (!reading) {
+          fault("bad_message", name + ": sensor " + s.name + ": " + reading.error().what());
+          continue;
+        }
+        std::lock_guard lock(mutex);
+        snap.sensors[i] = reading.value();
+        snap.sensors_received[i] = Clock::now();
+      }
       if (name == settings.odom.topic) return on_odom(*msg);
       if (name == settings.enemies.topic) {
         auto enemies = parse_pose_array(*msg);

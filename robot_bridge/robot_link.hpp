@@ -30,6 +30,16 @@ struct TopicSetting {
   std::string type;
 };
 
+// A sensor read from a field of a topic's messages (docs/algorithm.md §6): the number there,
+// or 1 and 0 for a boolean, so that a Bool topic read through the boolean activator is a boolean
+// condition. One binding for both kinds; issue 20's conditions and modules on any robot extend it.
+struct SensorTopic {
+  std::string name;      // the sensor a network's condition names
+  TopicSetting topic;
+  std::string field = "data";  // ros2 topic echo --field style: "percentage", "pose.pose.position.x"
+  double max_age = 1.0;  // s: an older reading (or none yet) pauses the episode with the robot stopped
+};
+
 // Everything about reaching a robot: per agent, from its world document.
 struct LinkSettings {
   std::string url = "ws://127.0.0.1:9090";
@@ -37,6 +47,7 @@ struct LinkSettings {
   TopicSetting enemies{"/sanrl/enemies", "geometry_msgs/PoseArray"};
   TopicSetting health{"/sanrl/health", "std_msgs/Float32"};
   TopicSetting cmd_vel{"/cmd_vel", "geometry_msgs/Twist"};
+  std::vector<SensorTopic> sensors;  // besides the navigation task's own
   int throttle_rate = 0;  // ms between messages of a subscription (rosbridge subscribe option)
   int queue_length = 1;   // messages rosbridge may hold for the subscription
   double reconnect_min = 0.1;  // s: first retry after a lost link, doubling up to
@@ -61,6 +72,8 @@ struct RobotSnapshot {
   std::vector<sim::Vec2> enemies;
   Clock::time_point enemies_received{};
   std::optional<double> health;
+  std::vector<std::optional<double>> sensors;  // by LinkSettings::sensors, the latest reading
+  std::vector<Clock::time_point> sensors_received;
 };
 
 class RobotLink {

@@ -75,8 +75,8 @@ agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::
   RobotWorldSettings s;
   const auto at = [&](std::string_view key) { return agent::JsonChecker::child(path, key); };
   if (!c.object(doc, path,
-                {"kind", "url", "map", "topics", "control_rate", "throttle_rate", "queue_length", "odom_timeout",
-                 "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"},
+                {"kind", "url", "map", "topics", "sensors", "control_rate", "throttle_rate", "queue_length",
+                 "odom_timeout", "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"},
                 {"kind", "url"}))
     return *c.error;
   if (!doc["kind"].is_string() || doc["kind"] != "robot") return agent::Error{at("kind"), "expected \"robot\""};
@@ -100,6 +100,47 @@ agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::
       for (std::size_t j = i + 1; j < 4; ++j)
         if (all[i]->topic == all[j]->topic)
           return agent::Error{tp, "two roles share the topic \"" + all[i]->topic + "\""};
+  }
+  if (doc.contains("sensors")) {
+    const auto sp = at("sensors");
+    if (!c.array(doc["sensors"], sp)) return *c.error;
+    const auto builtin = sim::navigation_sensor_names();
+    for (std::size_t i = 0; i < doc["sensors"].size(); ++i) {
+      const auto& j = doc["sensors"][i];
+      const auto p = c.index(sp, i);
+      SensorTopic sensor;
+      if (!c.object(j, p, {"name", "topic", "type", "field", "max_age"}, {"name", "topic", "type"}) ||
+          !c.string(j["name"], c.child(p, "name")))
+        return *c.error;
+      sensor.name = j["name"].get<std::string>();
+      if (!agent::is_valid_name(sensor.name))
+        return agent::Error{c.child(p, "name"), "invalid sensor name \"" + sensor.name + "\""};
+      if (std::find(builtin.begin(), builtin.end(), sensor.name) != builtin.end())
+        return agent::Error{c.child(p, "name"), "\"" + sensor.name + "\" is a sensor of the navigation task already"};
+      for (const auto& other : s.link.sensors)
+        if (other.name == sensor.name)
+          return agent::Error{c.child(p, "name"), "sensor \"" + sensor.name + "\" is listed twice"};
+      if (!c.ros_name(j["topic"], c.child(p, "topic"), sensor.topic.topic) ||
+          !c.ros_type(j["type"], c.child(p, "type"), sensor.topic.type))
+        return *c.error;
+      if (j.contains("field")) {
+        if (!c.string(j["field"], c.child(p, "field"))) return *c.error;
+        sensor.field = j["field"].get<std::string>();
+        if (!valid_field_path(sensor.field))
+          return agent::Error{c.child(p, "field"), "expected a field path such as \"data\" or \"pose.pose.position.x\""};
+      }
+      if (j.contains("max_age") && !c.number_in(j["max_age"], c.child(p, "max_age"), 0.01, 600, sensor.max_age))
+        return *c.error;
+      for (const TopicSetting* t : {&s.link.odom, &s.link.enemies, &s.link.health, &s.link.cmd_vel})
+        if (t->topic == sensor.topic.topic && t->type != sensor.topic.type)
+          return agent::Error{c.child(p, "type"), "the topic \"" + t->topic + "\" is " + t->type + " already"};
+      for (const auto& other : s.link.sensors)
+        if (other.topic.topic == sensor.topic.topic && other.topic.type != sensor.topic.type)
+          return agent::Error{c.child(p, "type"), "the topic \"" + other.topic.topic + "\" is " + other.topic.type + " already"};
+      if (sensor.topic.topic == s.link.cmd_vel.topic)
+        return agent::Error{c.child(p, "topic"), "the command topic \"" + sensor.topic.topic + "\" is not a sensor"};
+      s.link.sensors.push_back(std::move(sensor));
+    }
   }
   if (doc.contains("control_rate") && !c.number_in(doc["control_rate"], at("control_rate"), 1, 200, s.control_rate))
     return *c.error;
@@ -133,7 +174,7 @@ agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::
 
 json to_json(const RobotWorldSettings& s) {
   const auto topic = [](const TopicSetting& t) { return json{{"topic", t.topic}, {"type", t.type}}; };
-  return {{"kind", "robot"},
+  json out = {{"kind", "robot"},
           {"url", s.link.url},
           {"map", s.map},
           {"topics",
@@ -150,6 +191,15 @@ json to_json(const RobotWorldSettings& s) {
           {"reset_timeout", s.reset_timeout},
           {"reconnect_min", s.link.reconnect_min},
           {"reconnect_max", s.link.reconnect_max}};
+  // Only when there are any: a world without them reads as it always has.
+  if (!s.link.sensors.empty()) {
+    json sensors = json::array();
+    for (const auto& x : s.link.sensors)
+      sensors.push_back({{"name", x.name}, {"topic", x.topic.topic}, {"type", x.topic.type}, {"field", x.field},
+                         {"max_age", x.max_age}});
+    out["sensors"] = std::move(sensors);
+  }
+  return out;
 }
 
 RobotWorld::RobotWorld(RobotLink& link, RobotWorldSettings settings, sim::Map task, double min_time,
@@ -159,7 +209,8 @@ RobotWorld::RobotWorld(RobotLink& link, RobotWorldSettings settings, sim::Map ta
       task_(std::move(task)),
       min_time_(min_time),
       cancelled_(std::move(cancelled)),
-      period_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / settings_.control_rate))) {}
+      period_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / settings_.control_rate))),
+      readings_(settings_.link.sensors.size(), 0.0) {}
 
 RobotWorld::~RobotWorld() { halt_robot(); }
 
@@ -205,6 +256,19 @@ void RobotWorld::reset(std::uint64_t episode_seed) {
       throw std::runtime_error("no odometry on " + settings_.link.odom.topic + " within " +
                                Checker::fmt(settings_.reset_timeout) + " s of the episode's start");
     }
+    // Every declared sensor's first reading, so that the first decision has it.
+    while (!sensors_fresh(s, Clock::now()) && Clock::now() < deadline && !cancelled_()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      s = link_.snapshot();
+    }
+    if (cancelled_()) return;
+    if (!sensors_fresh(s, Clock::now())) {
+      if (link_.status().state != LinkState::connected) continue;
+      const auto& missing = settings_.link.sensors[stale_sensor(s, Clock::now())];
+      throw std::runtime_error("no reading of the sensor " + missing.name + " (" + missing.topic.topic + " " +
+                               missing.field + ") within " + Checker::fmt(settings_.reset_timeout) +
+                               " s of the episode's start");
+    }
     odom_seq_ = s.odom_seq;
     last_tick_ = Clock::now();
     sense(s);
@@ -212,7 +276,24 @@ void RobotWorld::reset(std::uint64_t episode_seed) {
   }
 }
 
+std::vector<std::string> RobotWorld::sensor_names_of(const RobotWorldSettings& settings) {
+  auto names = sim::navigation_sensor_names();
+  for (const auto& s : settings.link.sensors) names.push_back(s.name);
+  return names;
+}
+
+std::size_t RobotWorld::stale_sensor(const RobotSnapshot& s, Clock::time_point now) const {
+  const auto& sensors = settings_.link.sensors;
+  for (std::size_t i = 0; i < sensors.size(); ++i)
+    if (i >= s.sensors.size() || !s.sensors[i] ||
+        now - s.sensors_received[i] > std::chrono::duration<double>(sensors[i].max_age))
+      return i;
+  return sensors.size();
+}
+
 void RobotWorld::sense(const RobotSnapshot& s) {
+  for (std::size_t i = 0; i < readings_.size() && i < s.sensors.size(); ++i)
+    if (s.sensors[i]) readings_[i] = *s.sensors[i];
   pose_ = s.odom->pose;
   if (s.health) health_ = *s.health;
   at_target_ = distance(pose_.position, task_.target) <= task_.target_radius;
@@ -248,7 +329,10 @@ double RobotWorld::sensor(std::size_t i) const {
     case sim::k_health: return health_;
     case sim::k_target_distance: return distance(pose_.position, task_.target);
     case sim::k_time_left: return std::max(0.0, task_.time_limit - time_);
-    default: throw std::out_of_range("RobotWorld: no sensor " + std::to_string(i));
+    default:
+      if (i - sim::navigation_sensor_names().size() < readings_.size())
+        return readings_[i - sim::navigation_sensor_names().size()];
+      throw std::out_of_range("RobotWorld: no sensor " + std::to_string(i));
   }
 }
 
@@ -317,9 +401,10 @@ void RobotWorld::tick() {
   last_tick_ = now;
   if (cancelled_()) return halt_robot();
 
-  const bool fresh = s.odom && now - s.odom_received <= std::chrono::duration<double>(settings_.odom_timeout);
+  const bool fresh = s.odom && now - s.odom_received <= std::chrono::duration<double>(settings_.odom_timeout) &&
+                     sensors_fresh(s, now);
   if (!fresh) {
-    // No recent pose: the robot stops and the episode's clock stops with it.
+    // No recent pose or reading: the robot stops and the episode's clock stops with it.
     if (!paused_) ++pauses_;
     paused_ = true;
     halt_robot();

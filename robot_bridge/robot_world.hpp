@@ -52,7 +52,9 @@ class RobotWorld final : public agent::World {
   // robot reports: the nearest *detected* enemy (a robot knows no other; 1e6 with none in
   // sight), inside the fire range of the map's enemy nearest that detection, the health of
   // /sanrl/health, the odometry's distance to the task's target, the task's time left.
-  std::vector<std::string> sensor_names() const override { return sim::navigation_sensor_names(); }
+  // Then each sensor the world document declares (`sensors`: a topic's field), by its name.
+  std::vector<std::string> sensor_names() const override { return sensor_names_of(settings_); }
+  static std::vector<std::string> sensor_names_of(const RobotWorldSettings& settings);
   double sensor(std::size_t i) const override;
   // Calls the reset service (args {"seed": episode_seed}) and waits for fresh odometry;
   // throws std::runtime_error if the robot does not answer.
@@ -81,6 +83,11 @@ class RobotWorld final : public agent::World {
   void sense(const RobotSnapshot& s);
   bool executable(std::size_t behaviour) const;
   std::optional<double> fire_range_of(const sim::Vec2& detection) const;
+  // The first declared sensor without a reading younger than its max_age; their count if none.
+  std::size_t stale_sensor(const RobotSnapshot& s, Clock::time_point now) const;
+  bool sensors_fresh(const RobotSnapshot& s, Clock::time_point now) const {
+    return stale_sensor(s, now) == settings_.link.sensors.size();
+  }
   sim::VelocityCommand command() const;
   void halt_robot();
 
@@ -103,6 +110,7 @@ class RobotWorld final : public agent::World {
   std::size_t pauses_ = 0;
   bool at_target_ = false, enemy_visible_ = false;
   std::vector<sim::Vec2> enemies_;
+  std::vector<double> readings_;  // by declared sensor, as last sensed
 };
 
 }  // namespace sanrl::robot_bridge

@@ -1,7 +1,10 @@
 #include "robot_bridge/rosbridge.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace sanrl::robot_bridge {
 
@@ -142,6 +145,39 @@ agent::Result<std::vector<sim::Vec2>> parse_pose_array(const json& msg) {
 }
 
 agent::Result<double> parse_float32(const json& msg) { return number(msg, "", "data"); }
+
+bool valid_field_path(std::string_view field) {
+  if (field.empty() || field.size() > 256 || field.front() == '.' || field.back() == '.') return false;
+  for (std::size_t i = 0; i < field.size(); ++i) {
+    const char ch = field[i];
+    if (ch == '.' ? field[i - 1] == '.' : !(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_')) return false;
+  }
+  return true;
+}
+
+agent::Result<double> parse_field_reading(const json& msg, std::string_view field) {
+  const json* at = &msg;
+  std::string path;
+  for (std::size_t start = 0; start <= field.size();) {
+    const auto dot = std::min(field.find('.', start), field.size());
+    const std::string key(field.substr(start, dot - start));
+    path = path.empty() ? key : path + "." + key;
+    if (at->is_object() && at->contains(key)) {
+      at = &(*at)[key];
+    } else if (at->is_array() && !key.empty() && std::all_of(key.begin(), key.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) != 0; }) && key.size() < 10 &&
+               std::stoul(key) < at->size()) {
+      at = &(*at)[std::stoul(key)];
+    } else {
+      return Error{path, "no such field"};
+    }
+    start = dot + 1;
+  }
+  if (at->is_boolean()) return at->get<bool>() ? 1.0 : 0.0;
+  if (!at->is_number()) return Error{path, "expected a number or a boolean"};
+  const double d = at->get<double>();
+  if (!std::isfinite(d)) return Error{path, "must be finite"};
+  return d;
+}
 
 agent::Result<sim::VelocityCommand> parse_twist(const json& msg) {
   auto linear = object(msg, "", "linear");

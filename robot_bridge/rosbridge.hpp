@@ -44,6 +44,12 @@ agent::Result<Frame> parse_frame(std::string_view text);
 agent::Result<Odometry> parse_odometry(const nlohmann::json& msg);
 agent::Result<std::vector<sim::Vec2>> parse_pose_array(const nlohmann::json& msg);  // positions
 agent::Result<double> parse_float32(const nlohmann::json& msg);
+// The reading at a field path of a message, as `ros2 topic echo --field` names it ("data",
+// "percentage", "pose.pose.position.x", "ranges.0": a number indexes an array): a number, or
+// 1 and 0 for a boolean (a std_msgs/Bool is a sensor too).
+agent::Result<double> parse_field_reading(const nlohmann::json& msg, std::string_view field);
+// Whether a field path is well formed: segments of letters, digits and _, between dots.
+bool valid_field_path(std::string_view field);
 agent::Result<sim::VelocityCommand> parse_twist(const nlohmann::json& msg);  // linear.x, angular.z
 agent::Result<std::optional<Stamp>> parse_header_stamp(const nlohmann::json& msg);
 

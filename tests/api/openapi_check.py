@@ -482,8 +482,9 @@ PROPERTIES = {
     "PrioritiesFrame": ["type", "agent_id", "wall_time", "priorities"],
     "RunFrame": ["type", "agent_id", "wall_time", "run"],
     "LinkFrame": ["type", "agent_id", "wall_time", "url", "state", "error", "connects", "since"],
-    "RobotWorld": ["kind", "url", "map", "topics", "control_rate", "throttle_rate", "queue_length", "odom_timeout",
-                   "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"],
+    "RobotWorld": ["kind", "url", "map", "topics", "sensors", "control_rate", "throttle_rate", "queue_length",
+                   "odom_timeout", "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"],
+    "RobotSensor": ["name", "topic", "type", "field", "max_age"],
     "RobotLink": ["url", "state", "error", "connects", "since"],
 }
 # Input schemas whose listed required keys are exactly these (the rest optional).
@@ -500,6 +501,7 @@ REQUIRED = {
     "LearnerParamsInput": set(),
     "RobotParamsDocument": set(),
     "RobotWorld": {"kind", "url"},
+    "RobotSensor": {"name", "topic", "type"},
     # Fields of one world only (sim: speed_factor, shots, hits; robot: paused; both: pose, health,
     # enemies; symbolic: domain, achieved) are optional.
     "TickFrame": {"type", "agent_id", "wall_time", "episode", "time", "world", "conditions", "behaviour"},

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <boost/asio.hpp>
@@ -90,6 +91,8 @@ class FakeRobot {
     server_.advertise("/odom", "nav_msgs/Odometry");
     server_.advertise("/sanrl/enemies", "geometry_msgs/PoseArray");
     server_.advertise("/sanrl/health", "std_msgs/Float32");
+    server_.advertise("/battery", "sensor_msgs/BatteryState");
+    server_.advertise("/docked", "std_msgs/Bool");
     server_.subscribe("/cmd_vel", "geometry_msgs/Twist", [this](const json& msg) {
       auto t = robot_bridge::parse_twist(msg);
       std::lock_guard lock(mutex_);
@@ -109,6 +112,7 @@ class FakeRobot {
 
   [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
   void publishing(bool on) { publishing_ = on; }
+  void battery(bool on) { battery_ = on; }  // /battery (percentage 0.35) and /docked (true)
   void send_raw(const std::string& text) {
     boost::asio::post(ioc_, [this, text] { server_.send_raw(text); });
   }
@@ -137,6 +141,10 @@ class FakeRobot {
         server_.publish("/odom", robot_bridge::odometry_message({}, {}, stamp, robot_bridge::StampStyle::ros1, ++seq_));
         server_.publish("/sanrl/enemies", robot_bridge::pose_array_message({}, stamp, robot_bridge::StampStyle::ros1, seq_));
         server_.publish("/sanrl/health", robot_bridge::float32_message(1.0));
+        if (battery_) {
+          server_.publish("/battery", json{{"percentage", 0.35}, {"voltage", 11.1}, {"cell_voltage", {3.7, 3.7, 3.7}}});
+          server_.publish("/docked", json{{"data", true}});
+        }
       }
       schedule();
     });
@@ -146,7 +154,7 @@ class FakeRobot {
   robot_bridge::RosbridgeServer server_;
   boost::asio::steady_timer timer_;
   std::thread thread_;
-  std::atomic<bool> publishing_{true};
+  std::atomic<bool> publishing_{true}, battery_{true};
   std::atomic<int> resets_{0};
   std::uint32_t seq_ = 0;
   mutable std::mutex mutex_;
@@ -358,6 +366,91 @@ TEST(Bridge, StaleOdometryStopsTheRobotWithinTheLimit) {
       5s))
       << "the last command is a zero Twist";
   EXPECT_EQ(d.get(base + "/episodes").json()["total"], 0) << "the cancelled episode is not stored";
+}
+
+// Issue 18: a robot's own topics as sensors, each a field of a message, a number or a Bool. A
+// continuous condition reads one through its activator (a Bool through the boolean activator:
+// a boolean condition by the same binding); the ticks carry the readings; a sensor whose
+// messages stop pauses the episode with the robot stopped, as stale odometry does. Bad
+// declarations are refused naming the field.
+TEST(Bridge, DeclaredSensorsReadTopicFieldsAndAStaleOnePausesTheEpisode) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  FakeRobot robot;
+  json network = d.get("/v1/networks/navigation").json()["network"];
+  network["name"] = "charged";
+  network["conditions"].push_back({{"name", "BatteryLow"}, {"sensor", "battery"},
+                                   {"activator", {{"kind", "ramp"}, {"from", 0.2}, {"to", 0.4}, {"inverse", true}}}});
+  network["conditions"].push_back({{"name", "Docked"}, {"sensor", "docked"}, {"activator", {{"kind", "boolean"}}}});
+  ASSERT_EQ(d.post("/v1/networks", network).status, 201);
+  const json sensors = json::parse(R"([
+    {"name": "battery", "topic": "/battery", "type": "sensor_msgs/BatteryState", "field": "percentage", "max_age": 0.4},
+    {"name": "docked", "topic": "/docked", "type": "std_msgs/Bool"}])");
+  const json world = {{"kind", "robot"}, {"url", robot.url()}, {"sensors", sensors}};
+  const std::vector<std::tuple<std::string, json, int, std::string>> bad = {
+      {"field", "cell_voltage..0", 400, "world.sensors[0].field"},
+      {"name", "health", 400, "world.sensors[0].name"},
+      {"topic", "not a topic", 400, "world.sensors[0].topic"},
+      {"max_age", 0, 400, "world.sensors[0].max_age"},
+      {"type", "std_msgs/Float32", 400, "world.sensors[1].type"},  // /battery read twice, as two types
+  };
+  for (const auto& [key, value, status, path] : bad) {
+    auto w = world;
+    w["sensors"][0][key] = value;
+    if (key == "type") w["sensors"][1]["topic"] = "/battery";
+    const auto r = d.post("/v1/agents", {{"network", "charged"}, {"learner", "san-rl"}, {"world", w}});
+    EXPECT_EQ(r.status, status) << key << ": " << r.body;
+    EXPECT_EQ(r.json()["error"]["path"], path) << r.body;
+  }
+  auto missing = world;
+  missing["sensors"].erase(1);
+  const auto unbound = d.post("/v1/agents", {{"network", "charged"}, {"learner", "san-rl"}, {"world", missing}});
+  EXPECT_EQ(unbound.status, 422) << unbound.body;
+  EXPECT_NE(unbound.json()["error"]["message"].get<std::string>().find(
+                R"(no sensor "docked" (it provides enemy_distance, in_fire_range, health, target_distance, time_left, battery))"),
+            std::string::npos)
+      << unbound.body;
+  EXPECT_TRUE(d.get("/v1/agents").json()["items"].empty()) << "nothing made of a bad request";
+
+  const auto created = d.post("/v1/agents", {{"network", "charged"}, {"learner", "san-rl"}, {"world", world}});
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(created.json()["world"]["sensors"][1]["field"], "data") << "defaults shown";
+  EXPECT_EQ(created.json()["world"]["sensors"][1]["max_age"], 1.0);
+  const auto id = created.json()["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  StreamClient stream(d.port(), base + "/stream?tick_hz=20&episode_hz=0");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  ASSERT_TRUE(stream.until(
+      [](const json& f) {
+        return f["type"] == "tick" && f["readings"].value("battery", -1.0) == 0.35 && f["readings"].value("docked", -1.0) == 1.0;
+      },
+      30s))
+      << "the percentage of the BatteryState, and a Bool as 1";
+  const auto started = Clock::now();
+  ASSERT_TRUE(eventually([&] { return robot.moving_since(started); }, 10s)) << "the robot is driven";
+
+  robot.battery(false);
+  const auto stopped = Clock::now();
+  EXPECT_TRUE(stream.until([](const json& f) { return f["type"] == "tick" && f.value("paused", false); }, 30s))
+      << "a stale sensor pauses the episode";
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto c = robot.commands();
+        return c.back().at > stopped && c.back().linear == 0 && c.back().angular == 0;
+      },
+      5s))
+      << "with the robot stopped";
+  const auto zero_at = robot.commands().back().at;
+  EXPECT_LT(std::chrono::duration<double>(zero_at - stopped).count(), 0.4 + 0.5) << "within max_age and a period";
+  std::this_thread::sleep_for(500ms);
+  EXPECT_FALSE(robot.moving_since(zero_at)) << "no motion while the battery's reading is stale";
+  const auto resumed = Clock::now();
+  robot.battery(true);
+  EXPECT_TRUE(eventually([&] { return robot.moving_since(resumed); }, 5s)) << "driven again";
+  ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<int>())).status, 202);
+  EXPECT_EQ(wait_run(d, id, run.json()["id"])["status"], "cancelled");
 }
 
 // Frames the bridge cannot use are counted in /metrics and never move the robot.

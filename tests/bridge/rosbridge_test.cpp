@@ -84,6 +84,19 @@ TEST(Rosbridge, MessagesOfTheWrongShapeNameTheField) {
   }
   EXPECT_EQ(parse_pose_array({{"poses", {{{"position", {{"x", 1}}}}}}}).error().path, "poses[0].position.y");
   EXPECT_EQ(parse_float32({{"data", "x"}}).error().path, "data");
+  // A sensor's field: a number, a boolean as 1 or 0, through objects and arrays.
+  const json battery = {{"percentage", 0.5}, {"present", true}, {"cell_voltage", {3.7, 3.6}},
+                        {"header", {{"frame_id", "base"}}}};
+  EXPECT_EQ(parse_field_reading(battery, "percentage").value(), 0.5);
+  EXPECT_EQ(parse_field_reading(battery, "present").value(), 1.0);
+  EXPECT_EQ(parse_field_reading({{"data", false}}, "data").value(), 0.0);
+  EXPECT_EQ(parse_field_reading(battery, "cell_voltage.1").value(), 3.6);
+  EXPECT_EQ(parse_field_reading(battery, "cell_voltage.2").error().path, "cell_voltage.2");
+  EXPECT_EQ(parse_field_reading(battery, "header.frame_id").error().message, "expected a number or a boolean");
+  EXPECT_EQ(parse_field_reading(battery, "header.stamp.sec").error().path, "header.stamp");
+  EXPECT_EQ(parse_field_reading(battery, "voltage").error().message, "no such field");
+  EXPECT_TRUE(valid_field_path("pose.pose.position.x"));
+  for (const char* bad : {"", ".x", "x.", "a..b", "a b", "a/b"}) EXPECT_FALSE(valid_field_path(bad)) << bad;
   EXPECT_EQ(parse_twist({{"linear", {{"x", 1}}}}).error().path, "angular");
   EXPECT_FALSE(parse_frame("{\"op\":1}"));
   EXPECT_FALSE(parse_frame("[]"));
@@ -97,6 +110,17 @@ TEST(Rosbridge, RobotSettingsAreCheckedNamingTheField) {
   EXPECT_EQ(ok.value().link.odom.topic, "/odom");
   EXPECT_EQ(ok.value().odom_timeout, 0.5);
   EXPECT_EQ(to_json(ok.value())["topics"]["cmd_vel"]["type"], "geometry_msgs/Twist");
+  EXPECT_FALSE(to_json(ok.value()).contains("sensors")) << "a world without them reads as it always has";
+  const auto sensed = parse_robot_world({{"kind", "robot"}, {"url", "ws://10.0.0.2:9090"},
+                                         {"sensors", {{{"name", "level"}, {"topic", "/odom"}, {"type", "nav_msgs/Odometry"},
+                                                       {"field", "pose.pose.position.z"}}}}},
+                                        "world");
+  ASSERT_TRUE(sensed) << sensed.error().what();
+  EXPECT_EQ(to_json(sensed.value())["sensors"],
+            json::parse(R"([{"name": "level", "topic": "/odom", "type": "nav_msgs/Odometry",
+                             "field": "pose.pose.position.z", "max_age": 1.0}])"))
+      << "a field of a topic the task reads already";
+  EXPECT_EQ(parse_robot_world(to_json(sensed.value()), "world").value().link.sensors.size(), 1U);
   EXPECT_EQ(parse_ws_url("ws://10.0.0.2:9090/ros").value().target, "/ros");
   EXPECT_EQ(parse_ws_url("ws://robot.local").value().port, "80");
   struct Case {
@@ -129,6 +153,16 @@ TEST(Rosbridge, RobotSettingsAreCheckedNamingTheField) {
       {with("topics", {{"odom", {{"topic", "/cmd_vel"}}}}), "world.topics"},
       {with("reconnect_min", 10), "world.reconnect_max"},
       {with("colour", "red"), "world.colour"},
+      {with("sensors", {{"name", "x"}}), "world.sensors"},
+      {with("sensors", {{{"name", "level"}, {"topic", "/level"}}}), "world.sensors[0].type"},
+      {with("sensors", {{{"name", "a b"}, {"topic", "/l"}, {"type", "std_msgs/Float32"}}}), "world.sensors[0].name"},
+      {with("sensors", {{{"name", "l"}, {"topic", "/cmd_vel"}, {"type", "geometry_msgs/Twist"}}}), "world.sensors[0].topic"},
+      {with("sensors", {{{"name", "l"}, {"topic", "/odom"}, {"type", "std_msgs/Float32"}}}), "world.sensors[0].type"},
+      {with("sensors", {{{"name", "l"}, {"topic", "/l"}, {"type", "std_msgs/Float32"}, {"unit", "V"}}}),
+       "world.sensors[0].unit"},
+      {with("sensors", {{{"name", "l"}, {"topic", "/l"}, {"type", "std_msgs/Float32"}},
+                        {{"name", "l"}, {"topic", "/m"}, {"type", "std_msgs/Float32"}}}),
+       "world.sensors[1].name"},
   };
   for (const auto& c : cases) {
     auto r = parse_robot_world(c.doc, "world");
