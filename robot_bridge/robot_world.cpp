@@ -131,14 +131,20 @@ agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::
       }
       if (j.contains("max_age") && !c.number_in(j["max_age"], c.child(p, "max_age"), 0.01, 600, sensor.max_age))
         return *c.error;
-      for (const TopicSetting* t : {&s.link.odom, &s.link.enemies, &s.link.health, &s.link.cmd_vel})
-        if (t->topic == sensor.topic.topic && t->type != sensor.topic.type)
-          return agent::Error{c.child(p, "type"), "the topic \"" + t->topic + "\" is " + t->type + " already"};
-      for (const auto& other : s.link.sensors)
-        if (other.topic.topic == sensor.topic.topic && other.topic.type != sensor.topic.type)
-          return agent::Error{c.child(p, "type"), "the topic \"" + other.topic.topic + "\" is " + other.topic.type + " already"};
       if (sensor.topic.topic == s.link.cmd_vel.topic)
         return agent::Error{c.child(p, "topic"), "the command topic \"" + sensor.topic.topic + "\" is not a sensor"};
+      // One type per topic, in either spelling ("std_msgs/Float32" is "std_msgs/msg/Float32").
+      const auto same_type = [](std::string a, std::string b) {
+        for (auto* t : {&a, &b})
+          if (const auto m = t->find("/msg/"); m != std::string::npos) t->erase(m, 4);
+        return a == b;
+      };
+      for (const TopicSetting* t : {&s.link.odom, &s.link.enemies, &s.link.health})
+        if (t->topic == sensor.topic.topic && !same_type(t->type, sensor.topic.type))
+          return agent::Error{c.child(p, "type"), "the topic \"" + t->topic + "\" is " + t->type + " already"};
+      for (const auto& other : s.link.sensors)
+        if (other.topic.topic == sensor.topic.topic && !same_type(other.topic.type, sensor.topic.type))
+          return agent::Error{c.child(p, "type"), "the topic \"" + other.topic.topic + "\" is " + other.topic.type + " already"};
       s.link.sensors.push_back(std::move(sensor));
     }
   }

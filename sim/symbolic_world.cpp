@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -110,6 +111,9 @@ bool read_quantity(Checker& check, const json& j, const std::string& path, Symbo
     if (q.min && bound < *q.min) return check.fail(Checker::child(path, "max"), "must not be below min");
     q.max = bound;
   }
+  // Left out, initial is 0 brought within the bounds.
+  if (q.min) q.initial = std::max(q.initial, *q.min);
+  if (q.max) q.initial = std::min(q.initial, *q.max);
   if (!check.number(j, path, "initial", q.initial, Range::any) || !check.number(j, path, "rate", q.rate, Range::any))
     return false;
   if ((q.min && q.initial < *q.min) || (q.max && q.initial > *q.max))
@@ -335,7 +339,8 @@ std::vector<std::string> SymbolicWorld::sensor_names() const {
 
 void SymbolicWorld::change(std::size_t q, double amount) {
   const auto& quantity = domain_.quantities[q];
-  double v = values_[q] + amount;
+  // Unbounded, it stays finite: a reading is a number in every frame.
+  double v = std::clamp(values_[q] + amount, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max());
   if (quantity.min) v = std::max(v, *quantity.min);
   if (quantity.max) v = std::min(v, *quantity.max);
   values_[q] = v;

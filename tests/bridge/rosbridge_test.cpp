@@ -121,6 +121,10 @@ TEST(Rosbridge, RobotSettingsAreCheckedNamingTheField) {
                              "field": "pose.pose.position.z", "max_age": 1.0}])"))
       << "a field of a topic the task reads already";
   EXPECT_EQ(parse_robot_world(to_json(sensed.value()), "world").value().link.sensors.size(), 1U);
+  EXPECT_TRUE(parse_robot_world({{"kind", "robot"}, {"url", "ws://10.0.0.2:9090"},
+                                 {"sensors", {{{"name", "hp"}, {"topic", "/sanrl/health"}, {"type", "std_msgs/msg/Float32"}}}}},
+                                "world"))
+      << "a type in its ROS 2 spelling is the same type";
   EXPECT_EQ(parse_ws_url("ws://10.0.0.2:9090/ros").value().target, "/ros");
   EXPECT_EQ(parse_ws_url("ws://robot.local").value().port, "80");
   struct Case {

@@ -287,6 +287,16 @@ TEST(SymbolicQuantities, DriftAndModulesChangeThemAndTheSensedConditionFollows) 
   SymbolicWorld empty(symbolic_domain_from_json(drained, rover_network()).value());
   for (int i = 0; i < 10; ++i) empty.tick();
   EXPECT_EQ(empty.sensor(0), 0.0);
+  // Unbounded, a quantity stays a finite number.
+  auto huge = rover_world();
+  huge["quantities"][0] = {{"name", "battery"}, {"rate", 1.7e308}};
+  SymbolicWorld overflowing(symbolic_domain_from_json(huge, rover_network()).value());
+  for (int i = 0; i < 10; ++i) overflowing.tick();
+  EXPECT_TRUE(std::isfinite(overflowing.sensor(0))) << overflowing.sensor(0);
+  auto above = rover_world();
+  above["quantities"][0] = {{"name", "battery"}, {"min", 1}, {"max", 2}};
+  EXPECT_EQ(symbolic_domain_from_json(above, rover_network()).value().quantities[0].initial, 1.0)
+      << "left out, initial is 0 within the bounds";
   auto full = rover_world();
   full["quantities"][0]["initial"] = 0.9;
   full["modules"][1]["changes"]["battery"] = 5;
