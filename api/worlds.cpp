@@ -36,15 +36,11 @@ class SimWorld final : public ResolvedWorld {
       }
       const auto& pose = w->pose();
       const auto behaviour = w->behaviour();
-      // What a continuous condition reads (docs/algorithm.md §6), every sensor of the world.
-      json readings = json::object();
-      const auto sensors = w->sensor_names();
-      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "sim"},
                   {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
                   {"health", w->health()}, {"speed_factor", w->speed_factor()}, {"enemies", enemies},
                   {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
-                  {"readings", std::move(readings)},
+                  {"readings", sensor_readings(*w)},
                   {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
                   {"shots", w->shots().size()}, {"hits", w->hits()}};
     };
@@ -100,11 +96,8 @@ class SymbolicWorldSpec final : public ResolvedWorld {
         achieved[net.goals[g].name] = t ? json(*t) : json(nullptr);
       }
       const auto behaviour = w->behaviour();
-      json readings = json::object();  // its quantities, what a continuous condition reads
-      const auto sensors = w->sensor_names();
-      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "symbolic"}, {"domain", w->domain().name}, {"conditions", conditions},
-                  {"readings", std::move(readings)},
+                  {"readings", sensor_readings(*w)},
                   {"behaviour", behaviour ? json(net.modules[*behaviour].name) : json(nullptr)},
                   {"achieved", achieved}};
     };
@@ -148,6 +141,13 @@ class SymbolicKind final : public WorldKind {
 };
 
 }  // namespace
+
+json sensor_readings(const agent::World& world) {
+  json readings = json::object();
+  const auto sensors = world.sensor_names();
+  for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = world.sensor(i);
+  return readings;
+}
 
 Expected<sim::Map> stored_map(storage::Store& store, const std::string& name, const std::string& path) {
   const auto map_path = JsonChecker::child(path, "map");

@@ -104,6 +104,10 @@ class WorldKinds {
 const WorldKinds& builtin_world_kinds();
 
 // A stored map by name, for the kinds that run on one: 404 or 422 at path.map.
+// A tick frame's `readings`: every sensor of the world by name, what a continuous condition
+// reads (docs/algorithm.md §6).
+[[nodiscard]] nlohmann::json sensor_readings(const agent::World& world);
+
 [[nodiscard]] Expected<sim::Map> stored_map(storage::Store& store, const std::string& name, const std::string& path);
 
 }  // namespace sanrl::api

@@ -54,14 +54,11 @@ class RobotSpec final : public api::ResolvedWorld {
       for (const auto& e : w->enemies()) enemies.push_back({{"x", e.x}, {"y", e.y}});
       const auto& pose = w->pose();
       const auto behaviour = w->behaviour();
-      json readings = json::object();
-      const auto sensors = w->sensor_names();
-      for (std::size_t i = 0; i < sensors.size(); ++i) readings[sensors[i]] = w->sensor(i);
       return json{{"world", "robot"},
                   {"pose", {{"x", pose.position.x}, {"y", pose.position.y}, {"heading", pose.heading}}},
                   {"health", w->health()}, {"enemies", enemies},
                   {"conditions", {{"AtTarget", w->condition(sim::k_at_target)}, {"Enemy", w->condition(sim::k_enemy)}}},
-                  {"readings", std::move(readings)},
+                  {"readings", api::sensor_readings(*w)},
                   {"behaviour", behaviour ? json(w->behaviour_names()[*behaviour]) : json(nullptr)},
                   {"paused", w->paused()}};
     };

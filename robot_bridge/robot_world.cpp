@@ -336,8 +336,8 @@ double RobotWorld::sensor(std::size_t i) const {
     case sim::k_target_distance: return distance(pose_.position, task_.target);
     case sim::k_time_left: return std::max(0.0, task_.time_limit - time_);
     default:
-      if (i - sim::navigation_sensor_names().size() < readings_.size())
-        return readings_[i - sim::navigation_sensor_names().size()];
+      // A declared sensor follows the navigation task's (read every tick: no names built here).
+      if (i - sim::k_navigation_sensors < readings_.size()) return readings_[i - sim::k_navigation_sensors];
       throw std::out_of_range("RobotWorld: no sensor " + std::to_string(i));
   }
 }

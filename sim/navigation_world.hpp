@@ -31,6 +31,7 @@ inline constexpr std::size_t k_health = 2;           // health, 1 at the start, 
 inline constexpr std::size_t k_target_distance = 3;  // m to the target
 inline constexpr std::size_t k_time_left = 4;        // s to the time limit
 inline constexpr double k_no_enemy_distance = 1e6;
+inline constexpr std::size_t k_navigation_sensors = 5;  // the count of the names below
 // The names, by index; a robot's navigation task (robot_bridge::RobotWorld) has the same.
 inline std::vector<std::string> navigation_sensor_names() {
   return {"enemy_distance", "in_fire_range", "health", "target_distance", "time_left"};
