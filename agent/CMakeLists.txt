@@ -4,6 +4,7 @@ add_library(sanrl_agent
   json_document.cpp
   network.cpp
   spreading.cpp
+  spread_trace.cpp
   policy.cpp
   learner.cpp
   linear_values.cpp

@@ -2,9 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <random>
+#include <sstream>
 
 #include "agent/network.hpp"
+#include "agent/random.hpp"
+#include "agent/spread_trace.hpp"
 #include "api/frames.hpp"
 #include "api/hosted.hpp"
 #include "api/requests.hpp"
@@ -252,9 +256,155 @@ Expected<AgentHost::json> AgentHost::get_network(const std::string& name) {
   return entry(*d, "network");
 }
 
+namespace {
+// The routes beside /v1/networks/{name}: no network may take their names.
+constexpr std::string_view k_reserved_network_names[] = {"validate", "spread", "policy"};
+
+// A network document as POST /v1/networks checks it; an error's path is under prefix
+// ("network." for a document inside a request).
+Expected<agent::Network> checked_network(const nlohmann::json& document, const std::string& prefix = "") {
+  const auto at = [&](const std::string& path) {
+    if (prefix.empty()) return path;
+    return path.empty() ? prefix.substr(0, prefix.size() - 1) : prefix + path;
+  };
+  auto net = agent::network_from_json(document);
+  if (!net.ok()) {
+    const agent::Error e{at(net.error().path), net.error().message};
+    return invalid(e.path, e.what());
+  }
+  for (const auto reserved : k_reserved_network_names)
+    if (net.value().name == reserved) {
+      const agent::Error e{at("name"), "\"" + std::string(reserved) + "\" is reserved (POST /v1/networks/" +
+                                           std::string(reserved) + "); choose another name"};
+      return invalid(e.path, e.what());
+    }
+  return std::move(net).value();
+}
+}  // namespace
+
+void AgentHost::forget_network(const std::string& name) {
+  std::lock_guard lock(networks_mutex_);
+  network_documents_.erase(name);
+  const auto prefix = name + '\n';
+  std::erase_if(compiled_, [&](const auto& entry) { return entry.first.starts_with(prefix); });
+}
+
+Expected<agent::Network> AgentHost::network_of(const json& ref) {
+  if (ref.is_object()) return checked_network(ref, "network.");
+  const auto name = ref.get<std::string>();
+  auto d = store_.network(name);
+  if (!d) return not_found("no network \"" + name + "\"", "network");
+  auto net = agent::network_from_json(d->document);
+  if (!net.ok()) return invalid("network", net.error().what());  // stored documents were checked
+  return std::move(net).value();
+}
+
+Expected<AgentHost::json> AgentHost::validate_network(const json& body) {
+  auto net = checked_network(body);
+  if (!net.ok()) return net.error();
+  // With the network as it would be stored (its lists completed, every parameter written
+  // out), so that a designer draws the links the daemon will use.
+  return json{{"valid", true}, {"network", agent::to_json(net.value())}};
+}
+
+Expected<AgentHost::json> AgentHost::replace_network(const std::string& name, const json& body) {
+  auto net = checked_network(body);
+  if (!net.ok()) return net.error();
+  if (net.value().name != name)
+    return invalid("name", "name: \"" + net.value().name + "\" is not the network's name in the path (\"" + name + "\")");
+  storage::NamedDocument doc{name, agent::to_json(net.value()), false};
+  using Outcome = storage::Store::Replaced::Outcome;
+  const auto replaced = store_.replace_network(doc);
+  switch (replaced.outcome) {
+    case Outcome::missing: return not_found("no network \"" + name + "\" (create it with POST /v1/networks)");
+    case Outcome::builtin: return conflict("\"" + name + "\" is built in: save a copy under another name", "name");
+    case Outcome::in_use:
+      return conflict("agent " + std::to_string(replaced.agent) + " uses network \"" + name +
+                          "\": delete its agents first, or save a copy under another name",
+                      "name");
+    case Outcome::replaced: break;
+  }
+  forget_network(name);
+  return entry(doc, "network");
+}
+
+Expected<std::string> AgentHost::spread(const json& body) {
+  auto request = parse_spread(body);
+  if (!request.ok()) return request.error();
+  auto& r = request.value();
+  auto network = network_of(r.network);
+  if (!network.ok()) return network.error();
+  const auto& net = network.value();
+  // Each literal alone first, so that an error names its item; then all of them, which finds a
+  // condition given twice. Truths ("C=0.7") take the truth-valued spreading, as in the CLI.
+  std::string text;
+  bool truths = false;
+  for (std::size_t i = 0; i < r.state.size(); ++i) {
+    if (auto one = agent::parse_truths(net, r.state[i]); !one.ok())
+      return bad_request("state[" + std::to_string(i) + "]", one.error().message);
+    text += (i ? "," : "") + r.state[i];
+    truths = truths || r.state[i].find('=') != std::string::npos;
+  }
+  agent::SpreadQuery query;
+  if (truths) {
+    auto parsed = agent::parse_truths(net, text);
+    if (!parsed.ok()) return bad_request("state", parsed.error().what());
+    query.truths = std::move(parsed).value();
+  } else {
+    auto parsed = agent::parse_state(net, text);
+    if (!parsed.ok()) return bad_request("state", parsed.error().what());
+    query.state = std::move(parsed).value();
+  }
+  query.priorities = net.default_priorities();
+  if (auto e = apply_priorities(net, r.priorities, "priorities.", query.priorities)) return *e;
+  query.cycles = r.cycles;
+  query.seed = r.seed;
+  std::ostringstream out;
+  agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(net), query);
+  return out.str();
+}
+
+Expected<AgentHost::json> AgentHost::network_policy(const json& body) {
+  auto request = parse_network_policy(body);
+  if (!request.ok()) return request.error();
+  auto network = network_of(request.value().network);
+  if (!network.ok()) return network.error();
+  auto shared = std::make_shared<const agent::SpreadingNetwork>(std::move(network).value());
+  const auto& net = shared->network();
+  auto priorities = net.default_priorities();
+  if (auto e = apply_priorities(net, request.value().priorities, "priorities.", priorities)) return *e;
+  agent::ActionSelector selector(shared);
+  agent::Rng rng(request.value().seed);
+  const auto n = net.conditions.size();
+  constexpr std::size_t k_listed = 1024;
+  const std::size_t listed = n >= 10 ? k_listed : std::size_t{1} << n;
+  auto names = [&](const auto& modules) {
+    json out = json::array();
+    for (const auto x : modules) out.push_back(net.modules[x].name);
+    return out;
+  };
+  json items = json::array();
+  for (std::size_t bits = 0; bits < listed; ++bits) {
+    // The states in binary order of the conditions as listed: the first condition is the lowest bit.
+    agent::State s(n);
+    for (std::size_t c = 0; c < n && c < 64; ++c) s.set(c, ((bits >> c) & 1U) != 0);
+    const auto choice = agent::choose_at_rest(selector, s, priorities, rng);
+    items.push_back({{"state", state_json(net, s)},
+                     {"selected", choice.module ? json(net.modules[*choice.module].name) : json(nullptr)},
+                     {"cycles", choice.cycles},
+                     {"executable", names(choice.executable)}});
+  }
+  return json{{"network", net.name},
+              {"priorities", priorities_json(net, priorities)},
+              {"conditions", net.conditions},
+              {"states", std::pow(2.0, static_cast<double>(n))},
+              {"cycle_bound", agent::ActionSelector::k_max_cycles},
+              {"policy", items}};
+}
+
 Expected<AgentHost::json> AgentHost::create_network(const json& body) {
-  auto net = agent::network_from_json(body);
-  if (!net.ok()) return invalid(net.error().path, net.error().what());
+  auto net = checked_network(body);
+  if (!net.ok()) return net.error();
   storage::NamedDocument doc{net.value().name, agent::to_json(net.value()), false};
   if (!store_.put_network(doc)) return conflict("a network \"" + doc.name + "\" exists", "name");
   return entry(doc, "network");

@@ -57,6 +57,14 @@ class AgentHost {
   json list_networks();
   Expected<json> get_network(const std::string& name);
   Expected<json> create_network(const json& body);
+  // The designer's tools. PUT /v1/networks/{name}: replaced while no agent uses it (409 then).
+  // POST /v1/networks/validate: checked as POST /v1/networks checks it, storing nothing.
+  // POST /v1/networks/spread: `sanrl spread`'s answer. POST /v1/networks/policy: the module
+  // chosen from rest in each state (the first 1,024).
+  Expected<json> replace_network(const std::string& name, const json& body);
+  Expected<json> validate_network(const json& body);
+  Expected<std::string> spread(const json& body);
+  Expected<json> network_policy(const json& body);
   json list_maps();
   Expected<json> get_map(const std::string& name);
   Expected<json> create_map(const json& body);
@@ -145,6 +153,10 @@ class AgentHost {
   Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const std::string& name,
                                                                             const json& spreading);
   const json* network_document_locked(const std::string& name);  // caller holds networks_mutex_
+  // A replaced network's document read again on next use (here, and by another replica's message).
+  void forget_network(const std::string& name);
+  // A request's "network": a stored network's name, or a document checked as POST /v1/networks does.
+  Expected<agent::Network> network_of(const json& ref);
   // The link an agent's world keeps open (a robot's), or nullptr.
   std::shared_ptr<WorldLink> connect(std::int64_t agent, const json& world);
 

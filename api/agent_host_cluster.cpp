@@ -107,6 +107,8 @@ void AgentHost::on_cluster_message(const std::string& payload) {
     }
     if (auto record = store_.agent(id)) reconcile_agent(*record);
     else drop_agent(id);
+  } else if (kind == "network") {
+    forget_network(m.value("name", ""));
   } else if (kind == "run") {
     mirror_run(run_from_message(m.at("run")), m.value("owner", ""), m.value("agent_episodes", std::int64_t{-1}));
   } else if (kind == "progress") {
@@ -129,6 +131,11 @@ void AgentHost::on_cluster_message(const std::string& payload) {
 }
 
 void AgentHost::resync() {
+  {
+    // A network replaced while the listener was away is read again.
+    std::lock_guard lock(networks_mutex_);
+    network_documents_.clear();
+  }
   std::set<std::int64_t> stored;
   for (auto& record : store_.agents()) {
     stored.insert(record.id);

@@ -154,8 +154,9 @@ paths:
         Validates the document (docs/algorithm.md §1) and stores it completed: every module's
         `del` is present and holds the negations of its `add` (and `add` the negations of its
         `del`), every goal has its `priority` (default 1.0) and `params` has all seven keys
-        (defaults π 20, θ 45, φ 20, ζ 70, δ 50, ω 20, θ decay 0.9). Networks are read-only
-        once stored.
+        (defaults π 20, θ 45, φ 20, ζ 70, δ 50, ω 20, θ decay 0.9). A stored network is
+        replaced with PUT while no agent uses it. The names `validate`, `spread` and `policy`
+        are reserved (422 at `name`): they are the designer's routes beside this one.
       requestBody:
         required: true
         content:
@@ -206,6 +207,121 @@ paths:
           $ref: '#/components/responses/UnsupportedMediaType'
         '422':
           $ref: '#/components/responses/InvalidDocument'
+  /v1/networks/validate:
+    post:
+      tags: [networks]
+      operationId: validateNetwork
+      summary: Check a network document as creating it would, storing nothing
+      description: |
+        The daemon's own validator, for the network designer's live validation: the same checks
+        and the same errors as `POST /v1/networks`, the first error with its `path`
+        (`modules[1].pre[0]: unknown condition "Enemi"`). Nothing is stored, so no token is
+        needed. A valid network is answered with the network as it would be stored.
+      security: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NetworkDocument'
+      responses:
+        '200':
+          description: The network is valid.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkValid'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
+  /v1/networks/spread:
+    post:
+      tags: [networks]
+      operationId: spreadNetwork
+      summary: Spreading cycles from rest, as `sanrl spread` prints them
+      description: |
+        K spreading cycles from rest (no value function, ε 0) in one state under the given
+        priorities, answered with exactly the bytes `sanrl spread` prints for the same inputs:
+        each cycle's activations after step 8, the threshold θ it was checked against, and the
+        module selected in it (null if none). A literal `C=0.7` gives a truth and takes the
+        truth-valued spreading, as `--state` does. The network is a stored network's name or a
+        whole document (checked as `POST /v1/networks` checks it; an error's path is under
+        `network.`). Nothing is stored, so no token is needed; the work runs off the network
+        threads, as `GET /v1/agents/{id}/policy` does.
+      security: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/SpreadRequest'
+            example:
+              network: navigation
+              state: [Enemy]
+              priorities: {reach_target: 1.1}
+              cycles: 12
+      responses:
+        '200':
+          description: The cycles.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SpreadTrace'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+  /v1/networks/policy:
+    post:
+      tags: [networks]
+      operationId: networkPolicyAtRest
+      summary: The module a network chooses from rest in every state, without values
+      description: |
+        For each state (all 2^n, or the first 1,024 when n > 10, in binary order with the
+        first condition as the lowest bit, from `[]`), the module chosen from rest under the
+        given priorities with no value function (ε 0), the cycles it took and the modules
+        executable there. `selected` is null when nothing is executable, or when something is
+        but none reached θ within `cycle_bound` cycles: the designer warns about those states.
+        Ties are broken by an RNG seeded with `seed` (default 0).
+      security: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NetworkPolicyRequest'
+      responses:
+        '200':
+          description: The policy at rest.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkPolicy'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
+        '503':
+          $ref: '#/components/responses/Unavailable'
   /v1/networks/{name}:
     parameters:
       - $ref: '#/components/parameters/NetworkName'
@@ -256,6 +372,53 @@ paths:
                     decision_period: 2.0
         '404':
           $ref: '#/components/responses/NotFound'
+    put:
+      tags: [networks]
+      operationId: replaceNetwork
+      summary: Replace a stored network while no agent uses it
+      description: |
+        Validates the document as `POST /v1/networks` does and replaces the stored one. An
+        agent holds its network's document from its creation on, so a network some agent uses
+        is not changed: 409, naming an agent (delete its agents first, or save a copy under
+        another name). A built-in network is 409 too. The document's `name` must be the path's
+        (422 at `name`). The check and the write are one transaction: no agent can be created
+        on the network between them.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NetworkDocument'
+      responses:
+        '200':
+          description: Replaced.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/NetworkEntry'
+        '400':
+          $ref: '#/components/responses/BadRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          description: Built in, or used by an agent.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: conflict
+                  message: 'agent 3 uses network "mine": delete its agents first, or save a copy under another name'
+                  path: name
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidDocument'
   /v1/maps:
     get:
       tags: [maps]
@@ -1694,6 +1857,122 @@ components:
           description: True for the built-in `navigation`.
         network:
           $ref: '#/components/schemas/Network'
+    NetworkValid:
+      type: object
+      required: [valid, network]
+      additionalProperties: false
+      properties:
+        valid:
+          type: boolean
+          enum: [true]
+        network:
+          $ref: '#/components/schemas/Network'
+    SpreadRequest:
+      type: object
+      required: [network]
+      additionalProperties: false
+      properties:
+        network:
+          description: A stored network's name, or a network document.
+          oneOf:
+            - $ref: '#/components/schemas/Name'
+            - $ref: '#/components/schemas/NetworkDocument'
+        state:
+          type: array
+          description: Literals, one each (`C`, `!C`, or `C=0.7` for a truth); unlisted conditions are false.
+          items:
+            type: string
+        priorities:
+          type: object
+          description: Goal priorities by name over the network's defaults.
+          additionalProperties:
+            type: number
+        cycles:
+          type: integer
+          minimum: 1
+          maximum: 10000
+          default: 10
+        seed:
+          type: integer
+          minimum: 0
+          default: 0
+    SpreadTrace:
+      type: object
+      required: [cycles]
+      additionalProperties: false
+      properties:
+        cycles:
+          type: array
+          items:
+            type: object
+            required: [activation, theta, selected]
+            properties:
+              activation:
+                type: object
+                additionalProperties:
+                  type: number
+              theta:
+                type: number
+              selected:
+                type: string
+                nullable: true
+    NetworkPolicyRequest:
+      type: object
+      required: [network]
+      additionalProperties: false
+      properties:
+        network:
+          description: A stored network's name, or a network document.
+          oneOf:
+            - $ref: '#/components/schemas/Name'
+            - $ref: '#/components/schemas/NetworkDocument'
+        priorities:
+          type: object
+          additionalProperties:
+            type: number
+        seed:
+          type: integer
+          minimum: 0
+          default: 0
+    NetworkPolicy:
+      type: object
+      required: [network, priorities, conditions, states, cycle_bound, policy]
+      additionalProperties: false
+      properties:
+        network:
+          type: string
+        priorities:
+          type: object
+          additionalProperties:
+            type: number
+        conditions:
+          type: array
+          items:
+            type: string
+        states:
+          type: number
+          description: 2^n, the states there are (the list holds at most the first 1,024).
+        cycle_bound:
+          type: integer
+        policy:
+          type: array
+          items:
+            type: object
+            required: [state, selected, cycles, executable]
+            properties:
+              state:
+                type: array
+                items:
+                  type: string
+              selected:
+                type: string
+                nullable: true
+              cycles:
+                type: integer
+              executable:
+                type: array
+                items:
+                  type: string
     NetworkList:
       type: object
       required: [items]

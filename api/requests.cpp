@@ -130,6 +130,54 @@ Expected<StartRunRequest> parse_start_run(const json& body) {
   return r;
 }
 
+namespace {
+Expected<SpreadRequest> parse_situation(const json& body, bool with_state) {
+  JsonChecker check;
+  const bool shaped = with_state ? check.object(body, "", {"network", "state", "priorities", "cycles", "seed"}, {})
+                                 : check.object(body, "", {"network", "priorities", "seed"}, {});
+  if (!shaped) return bad_request(*check.error);
+  SpreadRequest r;
+  if (!body.contains("network")) return bad_request("network", "missing required key");
+  r.network = body["network"];
+  if (!r.network.is_string() && !r.network.is_object())
+    return bad_request("network", "expected a network's name or a network document, got " + JsonChecker::describe(r.network));
+  if (body.contains("state")) {
+    const auto& state = body["state"];
+    if (!state.is_array()) return bad_request("state", "expected an array of literals, got " + JsonChecker::describe(state));
+    for (std::size_t i = 0; i < state.size(); ++i) {
+      const auto path = "state[" + std::to_string(i) + "]";
+      if (!state[i].is_string()) return bad_request(path, "expected a literal (\"C\", \"!C\" or \"C=0.7\"), got " + JsonChecker::describe(state[i]));
+      const auto& literal = state[i].get_ref<const std::string&>();
+      if (literal.empty() || literal.find(',') != std::string::npos)
+        return bad_request(path, "expected one literal (\"C\", \"!C\" or \"C=0.7\")");
+      r.state.push_back(literal);
+    }
+  }
+  r.priorities = json::object();
+  if (body.contains("priorities")) {
+    r.priorities = body["priorities"];
+    if (!r.priorities.is_object())
+      return bad_request("priorities", "expected an object, got " + JsonChecker::describe(r.priorities));
+  }
+  if (body.contains("cycles")) {
+    const auto& c = body["cycles"];
+    if (!c.is_number_integer() || c.get<std::int64_t>() < 1 || c.get<std::int64_t>() > k_max_api_spread_cycles)
+      return bad_request("cycles", "expected an integer from 1 to " + std::to_string(k_max_api_spread_cycles));
+    r.cycles = c.get<std::int64_t>();
+  }
+  if (body.contains("seed")) {
+    const auto& s = body["seed"];
+    if (!s.is_number_integer() || (!s.is_number_unsigned() && s.get<std::int64_t>() < 0))
+      return bad_request("seed", "expected an integer from 0 to 18446744073709551615");
+    r.seed = s.get<std::uint64_t>();
+  }
+  return r;
+}
+}  // namespace
+
+Expected<SpreadRequest> parse_spread(const json& body) { return parse_situation(body, true); }
+Expected<SpreadRequest> parse_network_policy(const json& body) { return parse_situation(body, false); }
+
 std::optional<ApiError> apply_priorities(const agent::Network& net, const json& body, const std::string& path_prefix,
                                          std::vector<double>& w) {
   if (!body.is_object())

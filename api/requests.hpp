@@ -39,6 +39,21 @@ struct StartRunRequest {
 inline constexpr std::int64_t k_max_run_episodes = 100000;
 [[nodiscard]] Expected<StartRunRequest> parse_start_run(const nlohmann::json& body);
 
+// POST /v1/networks/spread and POST /v1/networks/policy: a network by its stored name or as a
+// document, and the situation; what depends on the network is checked by the host.
+struct SpreadRequest {
+  nlohmann::json network;                   // a string (a stored network) or an object (a document)
+  std::vector<std::string> state;           // literals: "C", "!C", or "C=0.7" (a truth)
+  nlohmann::json priorities;                // an object, empty when absent
+  long long cycles = 10;                    // 1 to k_max_api_spread_cycles
+  std::uint64_t seed = 0;
+};
+// The API's bound on cycles: a 10,000-cycle answer of a 100-module network is 25 MB already.
+inline constexpr long long k_max_api_spread_cycles = 10000;
+[[nodiscard]] Expected<SpreadRequest> parse_spread(const nlohmann::json& body);
+// The policy at rest takes the network, the priorities and the seed (no state, no cycles).
+[[nodiscard]] Expected<SpreadRequest> parse_network_policy(const nlohmann::json& body);
+
 // A priorities object ({"goal": value}, PUT /v1/agents/{id}/priorities, or a new agent's
 // "priorities") applied over w, all or nothing: every name a goal of the network, every value a
 // valid priority. An error names the field: path_prefix + goal.

@@ -229,6 +229,21 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     if (h["database"] != "ok") return error_response(unavailable("the database is unreachable"));
     return json_response(200, json{{"status", "ready"}, {"database", "ok"}});
   }
+  // The designer's tools, before /v1/networks/{name} (no network may take these names).
+  for (const char* tool : {"/v1/networks/validate", "/v1/networks/spread", "/v1/networks/policy"}) {
+    if (!is(tool)) continue;
+    if (auto bad = bad_query({})) return *bad;
+    if (req.method != "POST") return method_not_allowed("POST");
+    // Nothing is stored, so a read-only daemon's token is not asked for.
+    auto body = parse_body(req);
+    if (!body.ok()) return error_response(body.error());
+    const std::string_view name = tool;
+    if (name.ends_with("validate")) return reply(host.validate_network(body.value()));
+    if (name.ends_with("policy")) return reply(host.network_policy(body.value()));
+    auto text = host.spread(body.value());
+    if (!text.ok()) return error_response(text.error());
+    return text_response(std::move(text).value());
+  }
   for (const char* kind : {"networks", "maps"}) {
     const bool networks = std::string(kind) == "networks";
     if (is(networks ? "/v1/networks" : "/v1/maps")) {
@@ -240,7 +255,9 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
     }
     if (is(networks ? "/v1/networks/{name}" : "/v1/maps/{name}")) {
       if (auto bad = bad_query({})) return *bad;
-      if (req.method != "GET") return method_not_allowed("GET");
+      if (networks && req.method == "PUT")
+        return with_body([&](const json& b) { return reply(host.replace_network(r->params[0], b)); });
+      if (req.method != "GET") return method_not_allowed(networks ? "GET, PUT" : "GET");
       return reply(networks ? host.get_network(r->params[0]) : host.get_map(r->params[0]));
     }
   }
@@ -335,13 +352,15 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
       return error_response(error(426, "upgrade_required", "the stream is a WebSocket: send an Upgrade request"));
     }
   }
-  // The dashboard: the page at `/`, its two bundles beside it.
+  // The dashboard: the page at `/` (and at `/designer`, the network designer's own address),
+  // its two bundles beside it.
   if (opts.web && segments.size() <= 1) {
     const std::string name = segments.empty() ? "index.html" : segments[0];
-    if (name == "index.html" || name == "app.js" || name == "app.css") {
+    if (name == "index.html" || name == "designer" || name == "app.js" || name == "app.css") {
       route_name = "/" + (segments.empty() ? std::string() : name);
       if (req.method != "GET" && req.method != "HEAD") return method_not_allowed("GET, HEAD");
-      if (auto file = opts.web(name)) return web_response(std::move(*file), req.if_none_match);
+      if (auto file = opts.web(name == "designer" ? "index.html" : name))
+        return web_response(std::move(*file), req.if_none_match);
     }
   }
   route_name = "unmatched";
@@ -393,9 +412,11 @@ Response handle_request(const Request& req, AgentHost& host, Metrics& metrics, c
 }
 
 bool is_computed(const Request& req) {
-  if (req.method != "GET") return false;
   std::string_view path(req.target);
   path = path.substr(0, path.find('?'));
+  // The designer's spreading (up to 10,000 cycles, or a decision in each of 1,024 states).
+  if (req.method == "POST") return path == "/v1/networks/spread" || path == "/v1/networks/policy";
+  if (req.method != "GET") return false;
   constexpr std::string_view prefix = "/v1/agents/", suffix = "/policy";
   if (!path.starts_with(prefix) || !path.ends_with(suffix) || path.size() <= prefix.size() + suffix.size()) return false;
   const auto id = path.substr(prefix.size(), path.size() - prefix.size() - suffix.size());

@@ -20,6 +20,7 @@
 
 #include "agent/network.hpp"
 #include "agent/random.hpp"
+#include "agent/spread_trace.hpp"
 #include "agent/spreading.hpp"
 #include "common/flags.hpp"
 #include "common/version.hpp"
@@ -130,7 +131,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
                      "[--priorities NAME=VALUE,...] [--cycles K]\n\nRuns K spreading cycles from rest (no value function, epsilon 0) and prints "
                      "each cycle's activations (after step 8), threshold and selected module as JSON.\n"))
     return k_exit_ok;
-  if (cycles < 1 || cycles > 100000) throw UsageError("--cycles: must be between 1 and 100000");
+  if (cycles < 1 || cycles > agent::k_max_spread_cycles) throw UsageError("--cycles: must be between 1 and 100000");
   const auto seed = parse_seed("--seed", seed_text);
 
   auto network = load_network(network_path);
@@ -153,38 +154,8 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   auto priorities = agent::parse_priorities(network, priorities_text);
   if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
 
-  auto shared = std::make_shared<const agent::SpreadingNetwork>(std::move(network));
-  const auto& net = shared->network();
-  agent::ActionSelector selector(shared);
-  if (state) {
-    selector.situate(*state, priorities.value());
-  } else {
-    selector.situate_truths(truth, priorities.value());
-  }
-  agent::Rng rng(seed);
-
-  // {"cycles": [...]}, written one cycle at a time: memory stays O(modules), not
-  // O(modules × cycles), and the bytes are those of the whole document dumped at once.
-  out << R"({"cycles":[)";
-  for (long long k = 0; k < cycles; ++k) {
-    selector.spread_cycle();
-    // Appended, not activation[name] = ...: an ordered_json object looks a key up by a linear
-    // search, which made a cycle O(modules²). Module names are unique (network_from_json).
-    ordered_json activation = ordered_json::object();
-    auto& by_name = activation.get_ref<ordered_json::object_t&>();
-    by_name.reserve(net.modules.size());
-    for (std::size_t x = 0; x < net.modules.size(); ++x)
-      by_name.emplace_back(net.modules[x].name, selector.activation()[static_cast<Eigen::Index>(x)]);
-    auto check = selector.check_candidates(0.0, rng);
-    ordered_json cycle;
-    cycle["activation"] = std::move(activation);
-    cycle["theta"] = check.theta;
-    cycle["selected"] = check.selected ? ordered_json(net.modules[*check.selected].name) : ordered_json(nullptr);
-    if (k > 0) out << ',';
-    out << cycle.dump();
-    if (!out) break;  // the reader is gone or the disk is full: run() says so
-  }
-  out << "]}\n";
+  agent::SpreadQuery query{std::move(state), std::move(truth), std::move(priorities).value(), cycles, seed};
+  agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(std::move(network)), query);
   return k_exit_ok;
 }
 

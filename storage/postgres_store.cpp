@@ -335,6 +335,24 @@ std::optional<NamedDocument> PostgresStore::network(const std::string& name) {
     return d.front();
   });
 }
+Store::Replaced PostgresStore::replace_network(const NamedDocument& doc) {
+  return write([&](PgConnection& db) -> Replaced {
+    PgTransaction tx(db);
+    // The network's row locked first: an agent another replica is creating on it (whose
+    // foreign key holds a share lock on the row) is committed, and seen below, before this
+    // goes on; one created after waits for this commit.
+    const auto found = db.prepared("SELECT builtin FROM networks WHERE name = $1 FOR UPDATE", {doc.name});
+    if (found.rows() == 0) return {};
+    if (found.int64(0, 0) != 0) return {Replaced::Outcome::builtin, 0};
+    const auto user = db.prepared("SELECT id FROM agents WHERE network = $1 ORDER BY id LIMIT 1", {doc.name});
+    if (user.rows() > 0) return {Replaced::Outcome::in_use, user.int64(0, 0)};
+    db.prepared("UPDATE networks SET document = $1 WHERE name = $2", {doc.document.dump(), doc.name});
+    // Every replica forgets the document it read (AgentHost::on_cluster_message).
+    db.prepared(k_notify, {json{{"kind", "network"}, {"from", options_.replica}, {"name", doc.name}}.dump()});
+    tx.commit();
+    return {Replaced::Outcome::replaced, 0};
+  });
+}
 std::vector<NamedDocument> PostgresStore::networks() {
   return read([](PgConnection& db) { return documents(db, "networks", nullptr); });
 }

@@ -212,6 +212,30 @@ std::optional<NamedDocument> SqliteStore::network(const std::string& name) {
   if (d.empty()) return std::nullopt;
   return d.front();
 }
+Store::Replaced SqliteStore::replace_network(const NamedDocument& doc) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Replaced out;
+  {
+    auto found_use = db_.prepared("SELECT builtin FROM networks WHERE name = ?");
+    auto& found = *found_use;
+    found.bind(1, doc.name);
+    if (!found.step()) return out;
+    if (found.column_int(0) != 0) return {Replaced::Outcome::builtin, 0};
+  }
+  {
+    auto user_use = db_.prepared("SELECT id FROM agents WHERE network = ? ORDER BY id LIMIT 1");
+    auto& user = *user_use;
+    user.bind(1, doc.name);
+    if (user.step()) return {Replaced::Outcome::in_use, user.column_int(0)};
+  }
+  auto update_use = db_.prepared("UPDATE networks SET document = ? WHERE name = ?");
+  auto& update = *update_use;
+  update.bind(1, doc.document.dump()).bind(2, doc.name);
+  update.run();
+  tx.commit();
+  return {Replaced::Outcome::replaced, 0};
+}
 std::vector<NamedDocument> SqliteStore::networks() {
   std::lock_guard lock(mutex_);
   return documents(db_, "networks", nullptr);

@@ -24,6 +24,7 @@ class SqliteStore final : public Store {
 
   bool put_network(const NamedDocument& doc) override;
   std::optional<NamedDocument> network(const std::string& name) override;
+  Replaced replace_network(const NamedDocument& doc) override;
   std::vector<NamedDocument> networks() override;
   bool put_map(const NamedDocument& doc) override;
   std::optional<NamedDocument> map(const std::string& name) override;

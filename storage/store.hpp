@@ -132,6 +132,14 @@ class Store {
   virtual bool put_network(const NamedDocument& doc) = 0;
   virtual std::optional<NamedDocument> network(const std::string& name) = 0;
   virtual std::vector<NamedDocument> networks() = 0;
+  // PUT /v1/networks/{name}: a stored network's document replaced, in one transaction with the
+  // checks, so that no agent can come to hold the network between them. An agent holds its
+  // network's document from its creation on, so a network some agent uses stays as it is.
+  struct Replaced {
+    enum class Outcome { replaced, missing, builtin, in_use } outcome = Outcome::missing;
+    std::int64_t agent = 0;  // in_use: an agent that uses it
+  };
+  virtual Replaced replace_network(const NamedDocument& doc) = 0;
   virtual bool put_map(const NamedDocument& doc) = 0;
   virtual std::optional<NamedDocument> map(const std::string& name) = 0;
   virtual std::vector<NamedDocument> maps() = 0;

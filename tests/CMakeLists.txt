@@ -63,7 +63,7 @@ gtest_discover_tests(split_run_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 
 
 # The daemon as a user meets it: a real sanrld over HTTP and WebSocket.
 find_package(SQLite3 REQUIRED)
-add_executable(api_tests api/daemon_test.cpp api/stream_test.cpp api/churn_test.cpp api/metrics_test.cpp support/daemon.cpp)
+add_executable(api_tests api/daemon_test.cpp api/designer_test.cpp api/stream_test.cpp api/churn_test.cpp api/metrics_test.cpp support/daemon.cpp)
 target_link_libraries(api_tests PRIVATE sanrl::agent sanrl::sim sanrl_test_support SQLite::SQLite3 Threads::Threads
                                         nlohmann_json::nlohmann_json GTest::gtest_main sanrl_options)
 # promtool (Debian's prometheus package) lints /metrics; missing, the test fails and says so.
@@ -72,8 +72,9 @@ if(NOT SANRL_PROMTOOL)
   set(SANRL_PROMTOOL /usr/bin/promtool)
 endif()
 target_compile_definitions(api_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>" $<$<CONFIG:Release>:SANRL_OPTIMIZED>
+                                             SANRL_CLI="$<TARGET_FILE:sanrl>" SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              SANRL_PROMTOOL="${SANRL_PROMTOOL}")
-add_dependencies(api_tests sanrld)
+add_dependencies(api_tests sanrld sanrl)
 # The churn test drives the stream with the load tool (bench/ws_load.cpp), built with the benchmarks.
 if(SANRL_BUILD_BENCHMARKS)
   target_compile_definitions(api_tests PRIVATE SANRL_WS_LOAD="$<TARGET_FILE:sanrl_ws_load>")

@@ -89,6 +89,38 @@ TEST(Cluster, AnyReplicaAnswersForAnyAgent) {
   for (const Daemon* d : {&a, &b}) EXPECT_TRUE(eventually([&] { return d->get(agent_path(id)).status == 404; }, 5s));
 }
 
+// A network replaced through one replica (PUT /v1/networks/{name}) is the one another replica
+// builds its next agent on, though it had read the network before: the replace tells every
+// replica to read it again.
+TEST(Cluster, ANetworkReplacedThroughOneReplicaIsReadAgainByTheOthers) {
+  TempPostgresDatabase pg;
+  Daemon a(pg.uri(), replica("a")), b(pg.uri(), replica("b"));
+  json doc = json::parse(a.get("/v1/networks/navigation").body)["network"];
+  doc["name"] = "mine";
+  ASSERT_EQ(a.post("/v1/networks", doc).status, 201);
+  json agent = k_agent;
+  agent["network"] = "mine";
+  const auto first = b.post("/v1/agents", agent);  // b reads (and keeps) the document
+  ASSERT_EQ(first.status, 201) << first.body;
+  EXPECT_EQ(first.json()["priorities"]["reach_target"], 1.0);
+  const auto first_id = first.json()["id"].get<std::int64_t>();
+  EXPECT_EQ(a.put("/v1/networks/mine", doc).status, 409) << "agent on b uses it";
+  ASSERT_EQ(b.request("DELETE", agent_path(first_id)).status, 204);
+  doc["goals"][0]["priority"] = 1.5;
+  const auto replaced = a.put("/v1/networks/mine", doc);
+  ASSERT_EQ(replaced.status, 200) << replaced.body;
+  EXPECT_TRUE(eventually(
+      [&] {
+        const auto created = b.post("/v1/agents", agent);
+        if (created.status != 201) return false;
+        const bool fresh = created.json()["priorities"]["reach_target"] == 1.5;
+        if (!fresh) (void)b.request("DELETE", agent_path(created.json()["id"].get<std::int64_t>()));
+        return fresh;
+      },
+      5s))
+      << "b still builds agents on the document it read before the replace";
+}
+
 // Two replicas changing different goals of one agent at the same moment: both changes hold,
 // on every replica and in the database.
 TEST(Cluster, ChangesOfTwoGoalsThroughTwoReplicasAtOnceBothHold) {

@@ -375,7 +375,10 @@ EXPECTED = {
     "/v1/health/live": {"get": {"200"}},
     "/v1/health/ready": {"get": {"200", "503"}},
     "/v1/networks": {"get": {"200"}, "post": {"201", "400", "401", "409", "413", "415", "422"}},
-    "/v1/networks/{name}": {"get": {"200", "404"}},
+    "/v1/networks/{name}": {"get": {"200", "404"}, "put": {"200", "400", "401", "404", "409", "413", "415", "422"}},
+    "/v1/networks/validate": {"post": {"200", "400", "413", "415", "422"}},
+    "/v1/networks/spread": {"post": {"200", "400", "404", "413", "415", "422", "503"}},
+    "/v1/networks/policy": {"post": {"200", "400", "404", "413", "415", "422", "503"}},
     "/v1/maps": {"get": {"200"}, "post": {"201", "400", "401", "409", "413", "415", "422"}},
     "/v1/maps/{name}": {"get": {"200", "404"}},
     "/v1/agents": {"get": {"200", "400"}, "post": {"201", "400", "401", "404", "413", "415", "422"}},
@@ -394,12 +397,19 @@ EXPECTED = {
     "/metrics": {"get": {"200"}},
 }
 
+# POSTs that compute from their body and store nothing: no token, no 401.
+READ_ONLY_POSTS = {("/v1/networks/validate", "post"), ("/v1/networks/spread", "post"), ("/v1/networks/policy", "post")}
+
 # The schema each success answer (and request body) must be.
 SUCCESS_SCHEMA = {
     ("/v1/health", "get"): "Health",
     ("/v1/networks", "get"): "NetworkList",
     ("/v1/networks", "post"): "NetworkEntry",
     ("/v1/networks/{name}", "get"): "NetworkEntry",
+    ("/v1/networks/{name}", "put"): "NetworkEntry",
+    ("/v1/networks/validate", "post"): "NetworkValid",
+    ("/v1/networks/spread", "post"): "SpreadTrace",
+    ("/v1/networks/policy", "post"): "NetworkPolicy",
     ("/v1/maps", "get"): "MapList",
     ("/v1/maps", "post"): "MapEntry",
     ("/v1/maps/{name}", "get"): "MapEntry",
@@ -419,6 +429,10 @@ SUCCESS_SCHEMA = {
 }
 REQUEST_SCHEMA = {
     ("/v1/networks", "post"): "NetworkDocument",
+    ("/v1/networks/{name}", "put"): "NetworkDocument",
+    ("/v1/networks/validate", "post"): "NetworkDocument",
+    ("/v1/networks/spread", "post"): "SpreadRequest",
+    ("/v1/networks/policy", "post"): "NetworkPolicyRequest",
     ("/v1/maps", "post"): "MapDocument",
     ("/v1/agents", "post"): "CreateAgentRequest",
     ("/v1/agents/{id}/priorities", "put"): "Priorities",
@@ -430,6 +444,11 @@ REQUEST_SCHEMA = {
 PROPERTIES = {
     "Health": ["status", "database", "replica", "version", "agents", "active_runs"],
     "NetworkEntry": ["name", "builtin", "network"],
+    "NetworkValid": ["valid", "network"],
+    "SpreadRequest": ["network", "state", "priorities", "cycles", "seed"],
+    "SpreadTrace": ["cycles"],
+    "NetworkPolicyRequest": ["network", "priorities", "seed"],
+    "NetworkPolicy": ["network", "priorities", "conditions", "states", "cycle_bound", "policy"],
     "MapEntry": ["name", "builtin", "map"],
     "NetworkDocument": ["name", "conditions", "modules", "goals", "params"],
     "ModuleDocument": ["name", "pre", "add", "del"],
@@ -491,6 +510,11 @@ PROPERTIES = {
 REQUIRED = {
     "Health": {"status", "database", "version", "agents", "active_runs"},
     "NetworkDocument": {"name", "conditions", "modules", "goals"},
+    "NetworkValid": {"valid", "network"},
+    "SpreadRequest": {"network"},
+    "SpreadTrace": {"cycles"},
+    "NetworkPolicyRequest": {"network"},
+    "NetworkPolicy": {"network", "priorities", "conditions", "states", "cycle_bound", "policy"},
     "ModuleDocument": {"name", "pre", "add"},
     "GoalDocument": {"name", "literal"},
     "MapDocument": {"name", "start", "target"},
@@ -793,7 +817,8 @@ def run(path: str) -> int:
             check(all(x.get("required") for x in params if x.get("in") == "path"),
                   f"{name}: path parameters are required")
             # Security and bodies.
-            mutating = m in ("post", "put", "delete")
+            # The designer's tools are POSTs that store nothing: reads, as far as the token goes.
+            mutating = m in ("post", "put", "delete") and (p, m) not in READ_ONLY_POSTS
             if mutating:
                 check("security" not in op or {"bearerAuth": []} in op["security"],
                       f"{name}: accepts the bearer token")

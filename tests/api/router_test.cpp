@@ -166,8 +166,9 @@ json body(const api::Response& r) { return json::parse(r.body); }
 
 std::string agent_path(std::int64_t id) { return "/v1/agents/" + std::to_string(id); }
 
-// The requests the server works out off its network threads: a policy, and nothing else.
-TEST(RouterComputed, OnlyGetOfAnAgentsPolicyIsComputed) {
+// The requests the server works out off its network threads: an agent's policy and the
+// designer's spreading, and nothing else.
+TEST(RouterComputed, OnlyPoliciesAndSpreadingAreComputed) {
   const auto computed = [](const char* method, const char* target) {
     sanrl::api::Request r;
     r.method = method;
@@ -182,6 +183,11 @@ TEST(RouterComputed, OnlyGetOfAnAgentsPolicyIsComputed) {
   EXPECT_FALSE(computed("GET", "/v1/agents/3/x/policy"));
   EXPECT_FALSE(computed("GET", "/v1/agents/3/qtable"));
   EXPECT_FALSE(computed("GET", "/v1/health"));
+  EXPECT_TRUE(computed("POST", "/v1/networks/spread"));
+  EXPECT_TRUE(computed("POST", "/v1/networks/policy?x=1"));
+  EXPECT_FALSE(computed("POST", "/v1/networks/validate"));
+  EXPECT_FALSE(computed("GET", "/v1/networks/spread"));
+  EXPECT_FALSE(computed("POST", "/v1/networks"));
 }
 
 TEST_F(Router, HealthSaysOkWithTheVersionAndOnlyAnswersGet) {
@@ -1014,6 +1020,7 @@ class SlowPriorityStore final : public storage::Store {
   }
   int schema_version() override { return inner_->schema_version(); }
   bool put_network(const storage::NamedDocument& d) override { return inner_->put_network(d); }
+  Replaced replace_network(const storage::NamedDocument& d) override { return inner_->replace_network(d); }
   std::optional<storage::NamedDocument> network(const std::string& n) override { return inner_->network(n); }
   std::vector<storage::NamedDocument> networks() override { return inner_->networks(); }
   bool put_map(const storage::NamedDocument& d) override { return inner_->put_map(d); }

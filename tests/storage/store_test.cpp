@@ -301,6 +301,31 @@ TEST_P(Stores, MigrationFiveKeepsTheNewestUnfinishedRun) {
                RunConflict);
 }
 
+// PUT /v1/networks/{name}: only a stored network no agent uses is replaced, and the new
+// document is what a reopened store reads.
+TEST_P(Stores, ANetworkIsReplacedOnlyWhileNoAgentUsesIt) {
+  using Outcome = sanrl::storage::Store::Replaced::Outcome;
+  std::int64_t id = 0;
+  {
+    auto store = open();
+    ASSERT_TRUE(store->put_network({"navigation", json{{"v", 1}}, false}));
+    ASSERT_TRUE(store->put_network({"paper", json{{"v", 1}}, true}));
+    EXPECT_EQ(store->replace_network({"nowhere", json{{"v", 2}}, false}).outcome, Outcome::missing);
+    EXPECT_EQ(store->replace_network({"paper", json{{"v", 2}}, false}).outcome, Outcome::builtin);
+    id = store->create_agent(new_agent()).id;
+    const auto in_use = store->replace_network({"navigation", json{{"v", 2}}, false});
+    EXPECT_EQ(in_use.outcome, Outcome::in_use);
+    EXPECT_EQ(in_use.agent, id);
+    EXPECT_EQ(store->network("navigation")->document, (json{{"v", 1}})) << "a refused replace changes nothing";
+    ASSERT_TRUE(store->delete_agent(id));
+    EXPECT_EQ(store->replace_network({"navigation", json{{"v", 3}}, false}).outcome, Outcome::replaced);
+  }
+  auto reopened = open();
+  EXPECT_EQ(reopened->network("navigation")->document, (json{{"v", 3}}));
+  EXPECT_FALSE(reopened->network("navigation")->builtin);
+  EXPECT_EQ(reopened->network("paper")->document, (json{{"v", 1}}));
+}
+
 TEST_P(Stores, AnAgentNeedsAKnownNetwork) {
   auto store = open();
   EXPECT_THROW(store->create_agent(new_agent()), std::runtime_error);

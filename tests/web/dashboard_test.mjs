@@ -2,9 +2,10 @@
 // playwright-core) against a real sanrld on 127.0.0.1, through the page only; the REST API is
 // read beside it to check that the page agrees.
 //
-//   node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch]
+//   node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch|designer]
 //
-// With `watch`, only the long story: a 100,000-episode training run watched for a minute.
+// With `watch`, only the long story: a 100,000-episode training run watched for a minute;
+// with `designer`, only the network designer's.
 // SANRLD serves the dashboard built into it, which must be DIST_DIR's files byte for byte
 // (the bundle this build made); screenshots go to ARTEFACT_DIR. Chromium is
 // $SANRL_CHROMIUM or /usr/bin/chromium; playwright-core is found through NODE_PATH.
@@ -586,7 +587,178 @@ async function symbolicStory(binary) {
   const hud = await page.locator(tid('hud-behaviour')).textContent();
   check(net.modules.some((m) => m.name === hud.trim()) || hud.includes('deciding'), `the HUD names no module of the network: "${hud}"`);
   await shot(page, '12-symbolic-office');
+  // The office's graph and its 1,024-row policy are cramped in their panels: enlarged, they read.
+  await dismissToasts(page);
+  await page.click(tid('network-expand'));
+  await sleep(300);
+  await shot(page, '12c-office-network-enlarged');
+  await page.keyboard.press('Escape');
+  await page.click(tid('priorities-expand'));
+  await sleep(300);
+  check(await page.locator(`${tid('policy-table')} th`).last().isVisible(), 'the enlarged policy table still hides its last column');
+  await shot(page, '12d-office-policy-enlarged');
+  await page.keyboard.press('Escape');
   log(`symbolic office world: ${frames} tick frames, HUD "${hud.trim()}"`);
+  checkNoPageErrors();
+  await daemon.stop();
+}
+
+// ---- the network designer -----------------------------------------------------------------
+//
+// The paper's navigation network built from blank through the designer's forms alone: a typo
+// shown on its field by the daemon's validator, undo and redo, the tie in {Enemy} at 1:1 and
+// the flip at reach_target 1.1 in the animation and the policy at rest, saved, then one click
+// to an agent in a symbolic world that trains 100 episodes and draws its curve. Then the
+// built-in office network, opened as a copy, with its 1,024-state policy at rest.
+async function designerStory(binary) {
+  const daemon = await new Daemon(binary, '', 'designer').ready();
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/designer`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  await page.locator(tid('designer')).waitFor({ state: 'visible', timeout: 10000 });
+  check(!(await page.locator('#layout').isVisible()), '/designer still shows the dashboard');
+  await page.click(tid('d-new'));
+  await page.fill(tid('d-name'), 'paper-nav');
+
+  const nth = (id, i) => page.locator(tid(id)).nth(i);
+  for (const name of ['AtTarget', 'Enemy']) {
+    const i = await page.locator(tid('d-condition-name')).count();
+    await page.click(tid('d-add-condition'));
+    await nth('d-condition-name', i).fill(name);
+  }
+  const modules = [['GoToTarget', '!AtTarget', 'AtTarget'], ['Hide', 'Enemi', '!Enemy']];
+  for (const [i, [name, pre, add]] of modules.entries()) {
+    await page.click(tid('d-add-module'));
+    await nth('d-module-name', i).fill(name);
+    await nth('d-module-pre', i).fill(pre);
+    await nth('d-module-add', i).fill(add);
+  }
+  for (const [i, [name, literal]] of [['reach_target', 'AtTarget'], ['stay_safe', '!Enemy']].entries()) {
+    await page.click(tid('d-add-goal'));
+    await nth('d-goal-name', i).fill(name);
+    await nth('d-goal-literal', i).fill(literal);
+    await nth('d-goal-priority', i).fill('1');
+  }
+  // The daemon's validator finds the typo and the page shows it on Hide's preconditions.
+  const fieldError = page.locator(tid('d-field-error'));
+  await fieldError.waitFor({ state: 'visible', timeout: 10000 });
+  check((await fieldError.getAttribute('data-path')) === 'modules[1].pre[0]', `the error is at ${await fieldError.getAttribute('data-path')}, not modules[1].pre[0]`);
+  check((await fieldError.textContent()).includes('Enemi'), `the error does not name the unknown condition: ${await fieldError.textContent()}`);
+  check(await nth('d-module-pre', 1).evaluate((n) => n.classList.contains('invalid')), 'Hide\'s preconditions are not marked invalid');
+  await shot(page, '20-designer-typo');
+  await nth('d-module-pre', 1).fill('Enemy');
+  for (const [key, value] of [['pi', 20], ['theta', 45], ['phi', 20], ['zeta', 70], ['delta', 50], ['omega', 20], ['theta_decay', 0.9]])
+    await page.fill(tid(`d-param-${key}`), String(value));
+  await waitFor('the network to be valid', async () => (await page.locator(tid('d-validity')).getAttribute('data-valid')) === 'true');
+  check((await fieldError.count()) === 0, 'the fixed typo is still shown');
+
+  // Undo and redo: a third condition added and named, taken back, brought back, taken back.
+  const conditions = () => page.locator(tid('d-condition-name')).count();
+  await page.click(tid('d-add-condition'));
+  await nth('d-condition-name', 2).fill('Extra');
+  await sleep(400);  // the edit is kept once the typing pauses
+  await page.click(tid('d-undo'));
+  await page.click(tid('d-undo'));
+  check((await conditions()) === 2, `two undos leave ${await conditions()} conditions, not 2`);
+  await page.click(tid('d-redo'));
+  await page.click(tid('d-redo'));
+  check((await conditions()) === 3 && (await nth('d-condition-name', 2).inputValue()) === 'Extra', 'redo did not bring the named condition back');
+  await page.click(tid('d-undo'));
+  await page.click(tid('d-undo'));
+  check((await conditions()) === 2, 'undo after redo did not take the condition back');
+  await waitFor('the network to be valid again', async () => (await page.locator(tid('d-validity')).getAttribute('data-valid')) === 'true');
+
+  // The graph the edits imply: two modules, each achieving its goal.
+  await waitFor('the graph of two modules', async () => (await page.locator(tid('d-graph')).getAttribute('data-modules')) === '2');
+  const graph = await page.evaluate(() => window.sanrlDashboard.designerGraph());
+  for (const id of ['ach:GoToTarget:reach_target', 'ach:Hide:stay_safe', 'pre:!AtTarget:GoToTarget', 'pre:Enemy:Hide'])
+    check(graph.edges.some((e) => e.id === id), `the graph has no edge ${id}: ${JSON.stringify(graph.edges.map((e) => e.id))}`);
+
+  // See it think: {Enemy} at 1:1 is a tie, at reach_target 1.1 GoToTarget wins.
+  const bars = page.locator(tid('d-bars'));
+  const settled = async (what) => {
+    await sleep(250);
+    await waitFor(what, async () => (await bars.getAttribute('data-playing')) === 'false' && Number(await bars.getAttribute('data-cycle')) > 1, 15000);
+  };
+  const activation = async (module) => Number(await page.locator(`${tid('d-bar')}[data-module="${module}"]`).getAttribute('data-activation'));
+  await page.check(tid('d-state-Enemy'));
+  await settled('the animation of {Enemy} at 1:1');
+  await page.locator(tid('d-scrub')).fill('0');
+  check((await page.locator(tid('d-spread-note')).getAttribute('data-tie')) === 'GoToTarget,Hide', `no tie shown in {Enemy} at 1:1: ${await page.locator(tid('d-spread-note')).textContent()}`);
+  check(await activation('GoToTarget') === await activation('Hide'), 'the bars differ at 1:1');
+  const policyRow = (key) => page.locator(`${tid('d-policy-row')}[data-state="${key}"] ${tid('d-policy-module')}`);
+  await waitFor('the policy at rest', async () => (await page.locator(`${tid('d-policy')}[data-loaded="true"] ${tid('d-policy-row')}`).count()) === 4);
+  await shot(page, '21-designer-tie');
+  await setSlider(page, 'reach_target', 1.1);
+  await waitFor('the flip in the animation', async () => (await bars.getAttribute('data-playing')) === 'false' && (await bars.getAttribute('data-chosen')) === 'GoToTarget', 15000);
+  await page.locator(tid('d-scrub')).fill('0');
+  check((await page.locator(tid('d-spread-note')).getAttribute('data-tie')) === '', 'still a tie at reach_target 1.1');
+  check(await activation('GoToTarget') > await activation('Hide'), 'GoToTarget is not ahead at reach_target 1.1');
+  await waitFor('the policy at rest to choose GoToTarget in {Enemy}', async () => (await policyRow('Enemy').textContent()) === 'GoToTarget');
+  check((await policyRow('AtTarget').textContent()) === 'nothing can run', 'the policy at rest offers a module in {AtTarget}');
+  check((await policyRow('AtTarget,Enemy').textContent()) === 'Hide', 'the policy at rest does not hide in {AtTarget, Enemy}');
+  await shot(page, '22-designer-flip');
+
+  // Save, then one click from the network to a learning curve.
+  await page.click(tid('d-save'));
+  await waitFor('the network saved', async () => (await page.locator(tid('d-save-status')).textContent()).includes('paper-nav'));
+  const saved = (await daemon.get('/v1/networks/paper-nav')).network;
+  const paper = (await daemon.get('/v1/networks/navigation')).network;
+  check(JSON.stringify({ ...saved, name: 'navigation' }) === JSON.stringify(paper), `the network built in the forms is not the paper's: ${JSON.stringify(saved)}`);
+  // Export writes the document as the forms hold it.
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click(tid('d-export'))]);
+  check(download.suggestedFilename() === 'paper-nav.json', `the export is named ${download.suggestedFilename()}`);
+  const exportedFile = path.join(tempDir('sanrl-web-export-'), 'paper-nav.json');
+  await download.saveAs(exportedFile);
+  const exported = JSON.parse(fs.readFileSync(exportedFile, 'utf8'));
+  check(exported.name === 'paper-nav' && exported.modules.length === 2 && exported.modules[1].pre[0] === 'Enemy', `the exported file is not the network: ${JSON.stringify(exported)}`);
+  await nth('d-module-duration', 0).fill('5');
+  await nth('d-module-duration', 1).fill('2');
+  await nth('d-module-success', 1).fill('0.9');
+  await page.fill(tid('d-events'), 'Enemy=0.2');
+  await page.fill(tid('d-episodes'), '100');
+  await page.fill(tid('d-agent-name'), 'from-the-designer');
+  await page.click(tid('d-try'));
+  await waitFor('the dashboard showing the new agent', async () => /#agent=\d+/.test(new URL(page.url()).hash) && (await page.evaluate(() => document.body.dataset.view)) === 'dashboard', 15000);
+  const agentId = Number(/#agent=(\d+)/.exec(new URL(page.url()).hash)[1]);
+  const agent = await daemon.get(`/v1/agents/${agentId}`);
+  check(agent.network === 'paper-nav' && agent.world.kind === 'symbolic', `the agent is not on paper-nav in a symbolic world: ${JSON.stringify(agent)}`);
+  const world = agent.world;
+  check(world.modules.find((m) => m.name === 'GoToTarget').duration === 5 && world.modules.find((m) => m.name === 'Hide').success === 0.9, `the module settings did not reach the world: ${JSON.stringify(world.modules)}`);
+  check(world.events.length === 1 && world.events[0].literal === 'Enemy' && world.events[0].rate === 0.2, `the events did not reach the world: ${JSON.stringify(world.events)}`);
+  await waitFor('the training run to complete', async () => (await runStatus(page)) === 'completed', 120000, 100);
+  await waitFor('the curve to hold the 100 episodes', async () => (await curvePoints(page)) === 100, 15000);
+  await shot(page, '23-designer-curve');
+
+  // A network an agent uses stays as it is: saving a change is refused, and says why.
+  await page.click(tid('nav-designer'));
+  await page.locator(tid('designer')).waitFor({ state: 'visible', timeout: 10000 });
+  await nth('d-goal-priority', 0).fill('1.5');
+  await page.click(tid('d-save'));
+  const refused = await lastToast(page);
+  check(refused.code === '409 conflict' && refused.message.includes(`agent ${agentId}`), `saving a network in use was not refused naming the agent: ${JSON.stringify(refused)}`);
+  await dismissToasts(page);
+
+  // Import reads a network file back into the forms, as a new document (nothing to undo).
+  await page.click(tid('d-new'));
+  check((await conditions()) === 0, 'New did not start from blank');
+  await page.setInputFiles(tid('d-import-file'), exportedFile);
+  await waitFor('the imported network', async () => (await page.inputValue(tid('d-name'))) === 'paper-nav' && (await conditions()) === 2);
+  check(await page.locator(tid('d-undo')).isDisabled(), 'an imported network has something to undo');
+  await waitFor('the imported network valid', async () => (await page.locator(tid('d-validity')).getAttribute('data-valid')) === 'true');
+
+  // The office, a built-in: opened as a copy, its 1,024 states in the policy at rest.
+  await waitFor('the list of networks', async () => (await page.locator(`${tid('d-open')} option[value="office"]`).count()) === 1);
+  await page.selectOption(tid('d-open'), 'office');
+  await waitFor('the copy of office', async () => (await page.inputValue(tid('d-name'))) === 'office-copy');
+  await waitFor('the office graph', async () => (await page.locator(tid('d-graph')).getAttribute('data-modules')) === '8');
+  await waitFor('the 1,024-state policy at rest', async () => (await page.locator(tid('d-policy-row')).count()) === 1024, 20000);
+  await shot(page, '24-designer-office');
+  // Enlarged, the office graph reads at full size.
+  await page.click(tid('d-graph-expand'));
+  await sleep(300);
+  await shot(page, '25-designer-office-graph');
+  await page.keyboard.press('Escape');
   checkNoPageErrors();
   await daemon.stop();
 }
@@ -744,8 +916,8 @@ let chromiumPath;
 
 async function main() {
   const [binary, dist, artefactDir, story] = process.argv.slice(2);
-  if (!binary || !dist || !artefactDir || (story && story !== 'watch')) {
-    console.error('usage: node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch]');
+  if (!binary || !dist || !artefactDir || (story && story !== 'watch' && story !== 'designer')) {
+    console.error('usage: node dashboard_test.mjs SANRLD DIST_DIR ARTEFACT_DIR [watch|designer]');
     process.exit(2);
   }
   chromiumPath = process.env.SANRL_CHROMIUM || '/usr/bin/chromium';
@@ -765,9 +937,14 @@ async function main() {
     await watchStory(path.resolve(binary));
     return;
   }
+  if (story === 'designer') {  // the designer's story alone, for work on the page
+    await designerStory(path.resolve(binary));
+    return;
+  }
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
   await symbolicStory(path.resolve(binary));
+  await designerStory(path.resolve(binary));
   await continuousStory(path.resolve(binary));
   await pagingStory(path.resolve(binary));
 }
@@ -775,7 +952,7 @@ async function main() {
 let code = 0;
 try {
   await main();
-  log(`PASS: web.${process.argv[5] === 'watch' ? 'watch' : 'dashboard'}`);
+  log(`PASS: web.${process.argv[5] || 'dashboard'}`);
 } catch (err) {
   code = 1;
   console.error(err instanceof Failure ? `FAIL: ${err.message}` : `FAIL: ${err.stack || err}`);

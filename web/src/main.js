@@ -9,6 +9,7 @@ import { WorldView } from './world.js';
 import { NetworkView, normaliseNetwork, tickConditions } from './network.js';
 import { PrioritiesView } from './priorities.js';
 import { CurveView } from './curve.js';
+import { Designer } from './designer.js';
 import { $, el, showError, showInfo } from './ui.js';
 
 const ACTIVE = new Set(['queued', 'running']);
@@ -610,13 +611,49 @@ $('agent-prev').addEventListener('click', () => turnAgentPage(-1));
 $('agent-next').addEventListener('click', () => turnAgentPage(1));
 $('new-world-kind').addEventListener('change', worldKindChanged);
 $('new-domain').addEventListener('change', domainChanged);
+// ---- the two views: the dashboard, and the designer at #designer (or /designer) -----------
+
+let designer = null;
+function designerWanted() {
+  return location.hash === '#designer' || (location.pathname === '/designer' && location.hash === '');
+}
+function showView() {
+  const wanted = designerWanted();
+  $('layout').hidden = wanted;
+  $('nav-dashboard').classList.toggle('current', !wanted);
+  $('nav-designer').classList.toggle('current', wanted);
+  document.body.dataset.view = wanted ? 'designer' : 'dashboard';
+  if (wanted) {
+    if (!designer) designer = new Designer();
+    designer.show();
+  } else if (designer) {
+    designer.hide();
+  }
+}
+
 window.addEventListener('hashchange', () => {
+  showView();
+  if (designerWanted()) return;
   const id = hashAgent();
   if (id && (!state.selected || state.selected.id !== id)) selectAgent(id);
   else if (!id && state.selected) deselect();
 });
 
+// A panel enlarged over the dashboard (a large network's graph, a 1,024-row policy), and back.
+for (const button of document.querySelectorAll('[data-expand]')) {
+  button.addEventListener('click', () => {
+    const panel = button.closest('.panel');
+    const open = !panel.classList.contains('expanded');
+    for (const p of document.querySelectorAll('.panel.expanded')) p.classList.remove('expanded');
+    panel.classList.toggle('expanded', open);
+  });
+}
+document.addEventListener('keydown', (e) => {
+  if (e.key === 'Escape') for (const p of document.querySelectorAll('.panel.expanded')) p.classList.remove('expanded');
+});
+
 async function start() {
+  showView();
   renderRun();
   worldKindChanged();
   pollHealth();
@@ -643,4 +680,5 @@ window.sanrlDashboard = {
   get streamLagMs() { return state.streamLagMs; },
   get curveRenderMs() { return curve.renderMs; },
   graph: () => network.snapshot(),
+  designerGraph: () => (designer ? designer.graphSnapshot() : { nodes: [], edges: [] }),
 };

@@ -71,6 +71,111 @@ function literalTrue(literal, conditions) {
   return literal.startsWith('!') ? !conditions[c] : conditions[c];
 }
 
+// The graph of a network (normaliseNetwork): conditions, modules and goals in three columns,
+// precondition and goal edges, and one edge per linked pair of modules and kind, labelled with
+// every literal that makes it. links: how many module links. rowHeight: the space between the
+// rows of a column (the designer packs large networks closer).
+export function graphElements(network, rowHeight = ROW_H) {
+  const elements = [];
+  // More than four modules go round a ring, so that the links between them are chords that
+  // can be told apart (in one column they pile up between neighbours); the conditions stay on
+  // its left, the goals on its right.
+  const ring = network.modules.length > 4;
+  const radius = ring ? Math.max(130, network.modules.length * 24) : 0;
+  const colX = ring ? [-radius - 170, 0, radius + 170] : COL_X;
+  const column = (items, col, make) => {
+    items.forEach((item, i) => {
+      const step = col === 2 ? Math.max(rowHeight, 66) : rowHeight;  // a goal's tag is 52 high
+      let position = { x: colX[col], y: (i - (items.length - 1) / 2) * step };
+      if (ring && col === 1) {
+        const angle = -Math.PI / 2 + (2 * Math.PI * i) / items.length;
+        position = { x: radius * Math.cos(angle), y: radius * Math.sin(angle) };
+      }
+      elements.push({ group: 'nodes', position, ...make(item) });
+    });
+  };
+  column(network.conditions, 0, (c) => ({
+    data: { id: `c:${c}`, label: `${c}\n–`, kind: 'condition', truth: 0 },
+    classes: network.sensing && network.sensing[c] ? 'condition sensed' : 'condition',
+  }));
+  column(network.modules, 1, (m) => ({ data: { id: `m:${m.name}`, label: m.name, kind: 'module', level: 0 }, classes: 'module' }));
+  column(network.goals, 2, (g) => ({ data: { id: `g:${g.name}`, label: '', kind: 'goal' }, classes: 'goal' }));
+  for (const m of network.modules) {
+    for (const lit of m.pre) {
+      // The condition is named by its node; the edge says only when it must be false.
+      elements.push({ group: 'edges', data: { id: `pre:${lit}:${m.name}`, source: `c:${conditionOf(lit)}`, target: `m:${m.name}`, label: lit.startsWith('!') ? 'not' : '' }, classes: lit.startsWith('!') ? 'pre negated' : 'pre' });
+    }
+    for (const g of network.goals) {
+      if (m.add.includes(g.literal)) {
+        elements.push({ group: 'edges', data: { id: `ach:${m.name}:${g.name}`, source: `m:${m.name}`, target: `g:${g.name}`, label: '' }, classes: 'achieves' });
+      }
+    }
+  }
+  // One edge per pair and kind, labelled with every literal that makes it.
+  const merged = new Map();
+  for (const l of networkLinks(network)) {
+    const key = `${l.kind}:${l.source}:${l.target}`;
+    if (merged.has(key)) merged.get(key).literals.push(l.literal);
+    else merged.set(key, { ...l, literals: [l.literal] });
+  }
+  // Many links' literals are shown only while the pointer is on the link (hoverLabels).
+  const quiet = merged.size > 10;
+  for (const [key, l] of merged) {
+    const literals = l.literals.join(', ');
+    elements.push({ group: 'edges', data: { id: key, source: `m:${l.source}`, target: `m:${l.target}`, label: quiet ? '' : literals, literals, quiet }, classes: `link ${l.kind}${ring ? ' ring' : ''}` });
+  }
+  return { elements, links: merged.size };
+}
+
+// A link's literals while the pointer is on it, for graphs too full to label every link.
+export function hoverLabels(cy) {
+  cy.on('mouseover', 'edge.link', (e) => e.target.data('label', e.target.data('literals')));
+  cy.on('mouseout', 'edge.link', (e) => {
+    if (e.target.data('quiet')) e.target.data('label', '');
+  });
+}
+
+// The graph's look, from the theme's colours.
+export function graphStyle() {
+  const col = (n) => themeColor(n);
+  return [
+    { selector: 'node', style: {
+      label: 'data(label)', 'text-wrap': 'wrap', 'text-valign': 'center', 'text-halign': 'center',
+      color: col('--text'), 'font-size': 12, 'font-family': 'system-ui, sans-serif',
+      'border-width': 1.5, 'border-color': col('--border-strong'), 'background-color': col('--panel-2'),
+    } },
+    { selector: 'node.condition', style: { shape: 'round-rectangle', width: 86, height: 36 } },
+    { selector: 'node.condition.true', style: { 'background-color': col('--ok-bg'), 'border-color': col('--ok') } },
+    { selector: 'node.condition.false', style: { 'background-color': col('--panel-2'), 'border-color': col('--text-dim') } },
+    // A continuous condition's tile is shaded by its truth, from the panel's colour at 0 to
+    // the true colour at 1.
+    { selector: 'node.condition.sensed', style: { 'border-style': 'double', 'border-width': 3 } },
+    { selector: 'node.condition.sensed.shaded', style: { 'background-color': `mapData(truth, 0, 1, ${col('--panel-2')}, ${col('--ok-bg')})` } },
+    { selector: 'node.module', style: {
+      shape: 'round-rectangle', width: 104, height: 44, 'border-width': 2,
+      'background-color': `mapData(level, 0, 1, ${col('--panel-2')}, ${col('--accent-strong')})`,
+    } },
+    { selector: 'node.module.not-executable', style: { 'border-style': 'dashed', color: col('--text-dim') } },
+    { selector: 'node.module.running', style: { 'border-width': 4, 'border-color': col('--running'), 'underlay-color': col('--running'), 'underlay-opacity': 0.25, 'underlay-padding': 6 } },
+    { selector: 'node.goal', style: { shape: 'round-tag', width: 104, height: 52, 'font-size': 11, 'background-color': col('--panel-2'), 'border-color': col('--goal') } },
+    { selector: 'node.goal.satisfied', style: { 'background-color': col('--goal-bg') } },
+    { selector: 'edge', style: {
+      width: 1.5, 'curve-style': 'bezier', 'target-arrow-shape': 'triangle', 'arrow-scale': 0.9,
+      label: 'data(label)', 'font-size': 10, color: col('--text-dim'), 'text-background-color': col('--panel'),
+      'text-background-opacity': 0.9, 'text-background-padding': 2, 'font-family': 'ui-monospace, monospace',
+    } },
+    { selector: 'edge.pre', style: { 'line-color': col('--edge-pre'), 'target-arrow-color': col('--edge-pre'), 'line-style': 'dotted' } },
+    { selector: 'edge.pre.negated', style: { color: col('--warn') } },
+    { selector: 'edge.achieves', style: { 'line-color': col('--goal'), 'target-arrow-color': col('--goal'), 'line-style': 'solid', width: 1.25 } },
+    { selector: 'edge.link', style: { 'curve-style': 'unbundled-bezier', 'control-point-distances': 46, 'control-point-weights': 0.5, width: 2.25 } },
+    { selector: 'edge.successor', style: { 'line-color': col('--edge-succ'), 'target-arrow-color': col('--edge-succ'), 'line-style': 'solid' } },
+    { selector: 'edge.predecessor', style: { 'line-color': col('--edge-pred'), 'target-arrow-color': col('--edge-pred'), 'line-style': 'dashed', 'line-dash-pattern': [7, 4] } },
+    // Round the ring, a link is a gentle curve between its modules.
+    { selector: 'edge.link.ring', style: { 'curve-style': 'bezier', 'control-point-step-size': 24 } },
+    { selector: 'edge.conflictor', style: { 'line-color': col('--edge-conf'), 'target-arrow-color': col('--edge-conf'), 'target-arrow-shape': 'tee', 'line-style': 'dashed', 'line-dash-pattern': [2, 4], 'control-point-distances': 80 } },
+  ];
+}
+
 export class NetworkView {
   constructor() {
     this.container = $('network-graph');
@@ -112,44 +217,10 @@ export class NetworkView {
     this.network = network;
     this.empty.hidden = true;
     this.nameLabel.textContent = network.name;
-    const elements = [];
-    const column = (items, col, make) => {
-      items.forEach((item, i) => {
-        const y = (i - (items.length - 1) / 2) * ROW_H;
-        elements.push({ group: 'nodes', position: { x: COL_X[col], y }, ...make(item) });
-      });
-    };
-    column(network.conditions, 0, (c) => ({
-      data: { id: `c:${c}`, label: `${c}\n–`, kind: 'condition', truth: 0 },
-      classes: network.sensing && network.sensing[c] ? 'condition sensed' : 'condition',
-    }));
-    column(network.modules, 1, (m) => ({ data: { id: `m:${m.name}`, label: m.name, kind: 'module', level: 0 }, classes: 'module' }));
-    column(network.goals, 2, (g) => ({ data: { id: `g:${g.name}`, label: '', kind: 'goal' }, classes: 'goal' }));
-    for (const m of network.modules) {
-      for (const lit of m.pre) {
-        // The condition is named by its node; the edge says only when it must be false.
-        elements.push({ group: 'edges', data: { id: `pre:${lit}:${m.name}`, source: `c:${conditionOf(lit)}`, target: `m:${m.name}`, label: lit.startsWith('!') ? 'not' : '' }, classes: lit.startsWith('!') ? 'pre negated' : 'pre' });
-      }
-      for (const g of network.goals) {
-        if (m.add.includes(g.literal)) {
-          elements.push({ group: 'edges', data: { id: `ach:${m.name}:${g.name}`, source: `m:${m.name}`, target: `g:${g.name}`, label: '' }, classes: 'achieves' });
-        }
-      }
-    }
-    // One edge per pair and kind, labelled with every literal that makes it.
-    const merged = new Map();
-    for (const l of networkLinks(network)) {
-      const key = `${l.kind}:${l.source}:${l.target}`;
-      if (merged.has(key)) merged.get(key).literals.push(l.literal);
-      else merged.set(key, { ...l, literals: [l.literal] });
-    }
-    for (const [key, l] of merged) {
-      elements.push({ group: 'edges', data: { id: key, source: `m:${l.source}`, target: `m:${l.target}`, label: l.literals.join(', ') }, classes: `link ${l.kind}` });
-    }
+    const { elements, links } = graphElements(network);
     this.container.dataset.modules = String(network.modules.length);
-    this.container.dataset.links = String(merged.size);
+    this.container.dataset.links = String(links);
 
-    const col = (n) => themeColor(n);
     this.cy = cytoscape({
       container: this.container,
       elements,
@@ -158,42 +229,10 @@ export class NetworkView {
       maxZoom: 2.5,
       boxSelectionEnabled: false,
       autounselectify: true,
-      style: [
-        { selector: 'node', style: {
-          label: 'data(label)', 'text-wrap': 'wrap', 'text-valign': 'center', 'text-halign': 'center',
-          color: col('--text'), 'font-size': 12, 'font-family': 'system-ui, sans-serif',
-          'border-width': 1.5, 'border-color': col('--border-strong'), 'background-color': col('--panel-2'),
-        } },
-        { selector: 'node.condition', style: { shape: 'round-rectangle', width: 86, height: 36 } },
-        { selector: 'node.condition.true', style: { 'background-color': col('--ok-bg'), 'border-color': col('--ok') } },
-        { selector: 'node.condition.false', style: { 'background-color': col('--panel-2'), 'border-color': col('--text-dim') } },
-        // A continuous condition's tile is shaded by its truth, from the panel's colour at 0 to
-        // the true colour at 1.
-        { selector: 'node.condition.sensed', style: { 'border-style': 'double', 'border-width': 3 } },
-        { selector: 'node.condition.sensed.shaded', style: { 'background-color': `mapData(truth, 0, 1, ${col('--panel-2')}, ${col('--ok-bg')})` } },
-        { selector: 'node.module', style: {
-          shape: 'round-rectangle', width: 104, height: 44, 'border-width': 2,
-          'background-color': `mapData(level, 0, 1, ${col('--panel-2')}, ${col('--accent-strong')})`,
-        } },
-        { selector: 'node.module.not-executable', style: { 'border-style': 'dashed', color: col('--text-dim') } },
-        { selector: 'node.module.running', style: { 'border-width': 4, 'border-color': col('--running'), 'underlay-color': col('--running'), 'underlay-opacity': 0.25, 'underlay-padding': 6 } },
-        { selector: 'node.goal', style: { shape: 'round-tag', width: 104, height: 52, 'font-size': 11, 'background-color': col('--panel-2'), 'border-color': col('--goal') } },
-        { selector: 'node.goal.satisfied', style: { 'background-color': col('--goal-bg') } },
-        { selector: 'edge', style: {
-          width: 1.5, 'curve-style': 'bezier', 'target-arrow-shape': 'triangle', 'arrow-scale': 0.9,
-          label: 'data(label)', 'font-size': 10, color: col('--text-dim'), 'text-background-color': col('--panel'),
-          'text-background-opacity': 0.9, 'text-background-padding': 2, 'font-family': 'ui-monospace, monospace',
-        } },
-        { selector: 'edge.pre', style: { 'line-color': col('--edge-pre'), 'target-arrow-color': col('--edge-pre'), 'line-style': 'dotted' } },
-        { selector: 'edge.pre.negated', style: { color: col('--warn') } },
-        { selector: 'edge.achieves', style: { 'line-color': col('--goal'), 'target-arrow-color': col('--goal'), 'line-style': 'solid', width: 1.25 } },
-        { selector: 'edge.link', style: { 'curve-style': 'unbundled-bezier', 'control-point-distances': 46, 'control-point-weights': 0.5, width: 2.25 } },
-        { selector: 'edge.successor', style: { 'line-color': col('--edge-succ'), 'target-arrow-color': col('--edge-succ'), 'line-style': 'solid' } },
-        { selector: 'edge.predecessor', style: { 'line-color': col('--edge-pred'), 'target-arrow-color': col('--edge-pred'), 'line-style': 'dashed', 'line-dash-pattern': [7, 4] } },
-        { selector: 'edge.conflictor', style: { 'line-color': col('--edge-conf'), 'target-arrow-color': col('--edge-conf'), 'target-arrow-shape': 'tee', 'line-style': 'dashed', 'line-dash-pattern': [2, 4], 'control-point-distances': 80 } },
-      ],
+      style: graphStyle(),
     });
     this.cy.nodes().ungrabify();
+    hoverLabels(this.cy);
     this.updatePriorities(agent.priorities);
     this.updateConditions({});
     this.updateActivation(null);
