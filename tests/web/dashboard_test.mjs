@@ -747,6 +747,35 @@ async function designerStory(binary) {
   check(await page.locator(tid('d-undo')).isDisabled(), 'an imported network has something to undo');
   await waitFor('the imported network valid', async () => (await page.locator(tid('d-validity')).getAttribute('data-valid')) === 'true');
 
+  // A continuous network: its sensed conditions are edited in their own fields, a bad ramp is
+  // shown on its bound, and a truth given in the state is the truth-valued spreading the API
+  // answers for "EnemyNear=0.7".
+  await waitFor('the list of networks', async () => (await page.locator(`${tid('d-open')} option[value="navigation-continuous"]`).count()) === 1);
+  await page.selectOption(tid('d-open'), 'navigation-continuous');
+  await waitFor('the copy of navigation-continuous', async () => (await page.inputValue(tid('d-name'))) === 'navigation-continuous-copy');
+  const sensedRow = page.locator(tid('d-condition')).nth(2);
+  check(await sensedRow.locator(tid('d-condition-sensed')).isChecked(), 'EnemyNear is not shown as sensed');
+  check((await sensedRow.locator(tid('d-condition-sensor')).inputValue()) === 'enemy_distance', 'EnemyNear\'s sensor is not shown');
+  check((await sensedRow.locator(tid('d-activator-kind')).inputValue()) === 'ramp', 'EnemyNear\'s activator is not a ramp');
+  await sensedRow.locator(tid('d-activator-to')).fill('2');
+  await waitFor('the bad ramp shown on its bound', async () => (await page.locator(tid('d-field-error')).getAttribute('data-path')) === 'conditions[2].activator.to', 10000);
+  await sensedRow.locator(tid('d-activator-to')).fill('8');
+  await waitFor('the network valid again', async () => (await page.locator(tid('d-validity')).getAttribute('data-valid')) === 'true');
+  await page.check(tid('d-state-Enemy'));
+  const asked = page.waitForRequest((r) => r.url().endsWith('/v1/networks/spread') && JSON.parse(r.postData()).state.includes('EnemyNear=0.7'), { timeout: 10000 });
+  await page.locator(tid('d-state-EnemyNear')).fill('0.7');
+  const body = JSON.parse((await asked).postData());
+  check(JSON.stringify(body.state) === JSON.stringify(['Enemy', 'EnemyNear=0.7']), `the page asked to spread in ${JSON.stringify(body.state)}`);
+  const want = await daemon.rest('POST', '/v1/networks/spread', { network: body.network, state: body.state, priorities: body.priorities, cycles: body.cycles });
+  check(want.status === 200, `the API's spread answered ${want.status}`);
+  await waitFor('the truth on the graph and the answer in the bars', async () => {
+    const node = (await page.evaluate(() => window.sanrlDashboard.designerGraph())).nodes.find((n) => n.id === 'c:EnemyNear');
+    const last = want.body.cycles.length - 1;
+    await page.locator(tid('d-scrub')).fill(String(last));
+    return node && node.label.endsWith('0.70') && Math.abs((await activation('Hide')) - want.body.cycles[last].activation.Hide) < 1e-9;
+  }, 15000);
+  await shot(page, '24a-designer-continuous');
+
   // The office, a built-in: opened as a copy, its 1,024 states in the policy at rest.
   await waitFor('the list of networks', async () => (await page.locator(`${tid('d-open')} option[value="office"]`).count()) === 1);
   await page.selectOption(tid('d-open'), 'office');

@@ -79,6 +79,11 @@ export class Designer {
     this.history = [this.snapshot()];
     this.at = 0;
     $('d-save-status').textContent = '';
+    // A new network starts at rest: no condition true, its own default priorities.
+    $('d-state').replaceChildren();
+    $('d-sliders').replaceChildren();
+    this.trace = null;
+    this.valid = null;
     this.renderForms();
     this.afterEdit();
   }
@@ -208,13 +213,7 @@ export class Designer {
     $('d-name').dataset.path = 'name';
 
     const conditions = $('d-conditions');
-    conditions.replaceChildren(...(d.conditions || []).map((c, i) => el('div', { class: 'd-row', 'data-testid': 'd-condition', 'data-path': `conditions[${i}]` },
-      this.input(`conditions[${i}]`, conditionName(c), (v) => {
-        if (typeof d.conditions[i] === 'string') d.conditions[i] = v;
-        else d.conditions[i] = { ...d.conditions[i], name: v };
-      }, { testid: 'd-condition-name', placeholder: 'condition' }),
-      typeof c === 'object' && c ? el('span', { class: 'muted d-sensed', title: 'a continuous condition: its sensor and activator are kept as they are' }, `sensor ${c.sensor}`) : null,
-      this.removeButton(`condition ${conditionName(c)}`, () => d.conditions.splice(i, 1)))));
+    conditions.replaceChildren(...(d.conditions || []).map((c, i) => this.conditionRow(c, i)));
 
     const modules = $('d-modules');
     modules.replaceChildren(...(d.modules || []).map((m, i) => {
@@ -265,6 +264,54 @@ export class Designer {
     this.renderUndo();
   }
 
+  // A condition: its name, and, when it is sensed (a continuous condition, docs/algorithm.md
+  // §6), the sensor it reads and the activator that maps a reading to its truth.
+  conditionRow(c, i) {
+    const d = this.doc;
+    const sensed = typeof c === 'object' && c !== null;
+    const path = `conditions[${i}]`;
+    const setSensed = (on) => {
+      const name = conditionName(d.conditions[i]) ?? '';
+      d.conditions[i] = on ? { name, sensor: '', activator: { kind: 'boolean' } } : name;
+      this.edited({ structural: true });
+    };
+    const head = el('div', { class: 'd-row' },
+      this.input(sensed ? `${path}.name` : path, conditionName(c), (v) => {
+        if (typeof d.conditions[i] === 'string') d.conditions[i] = v;
+        else d.conditions[i] = { ...d.conditions[i], name: v };
+      }, { testid: 'd-condition-name', placeholder: 'condition' }),
+      el('label', { class: 'd-check', title: 'a continuous condition, its truth in [0, 1] from a sensor\'s reading' },
+        el('input', { type: 'checkbox', checked: sensed, 'data-testid': 'd-condition-sensed', onchange: (e) => setSensed(e.target.checked) }), 'sensed'),
+      this.removeButton(`condition ${conditionName(c)}`, () => d.conditions.splice(i, 1)));
+    if (!sensed) return el('div', { class: 'd-condition', 'data-testid': 'd-condition', 'data-path': path }, head);
+    const activator = c.activator || (c.activator = { kind: 'boolean' });
+    const number = (key, label) => el('label', { class: 'd-field' }, label,
+      this.input(`${path}.activator.${key}`, activator[key] ?? '', (v) => {
+        if (v === '') delete activator[key];
+        else activator[key] = Number(v);
+      }, { type: 'number', step: 'any', testid: `d-activator-${key}` }));
+    const kind = el('select', { 'data-path': `${path}.activator.kind`, 'data-testid': 'd-activator-kind',
+      onchange: (e) => {
+        const inverse = activator.inverse;
+        c.activator = { kind: e.target.value, ...(inverse ? { inverse } : {}) };
+        this.edited({ structural: true });
+      } }, ...['boolean', 'threshold', 'ramp'].map((k) => el('option', { value: k, selected: k === (activator.kind || 'boolean') }, k)));
+    const fields = el('div', { class: 'd-sensed-fields' },
+      el('label', { class: 'd-field' }, 'sensor', this.input(`${path}.sensor`, c.sensor, (v) => { c.sensor = v; }, { testid: 'd-condition-sensor', placeholder: 'sensor name' })),
+      el('label', { class: 'd-field' }, 'activator', kind),
+      ...(activator.kind === 'threshold' ? [number('at', 'at')] : []),
+      ...(activator.kind === 'ramp' ? [number('from', 'from'), number('to', 'to')] : []),
+      el('label', { class: 'd-check', title: 'the truth is 1 − τ(reading): "near" from a distance, "low" from a level' },
+        el('input', { type: 'checkbox', checked: !!activator.inverse, 'data-path': `${path}.activator.inverse`, 'data-testid': 'd-activator-inverse',
+          onchange: (e) => {
+            if (e.target.checked) activator.inverse = true;
+            else delete activator.inverse;
+            this.edited();
+            this.commit();
+          } }), 'inverse'));
+    return el('div', { class: 'd-condition d-card', 'data-testid': 'd-condition', 'data-path': path }, head, fields);
+  }
+
   // ---- the graph --------------------------------------------------------------------------
 
   drawGraph() {
@@ -299,11 +346,20 @@ export class Designer {
 
   // The state toggles and the priority sliders follow the network's conditions and goals.
   renderThinkControls() {
-    const conditions = (this.doc.conditions || []).map(conditionName).filter(Boolean);
     const box = $('d-state');
-    const was = new Set([...box.querySelectorAll('input:checked')].map((i) => i.value));
-    box.replaceChildren(...conditions.map((c) => el('label', { class: 'd-toggle', 'data-testid': 'd-state-toggle' },
-      el('input', { type: 'checkbox', value: c, checked: was.has(c), 'data-testid': `d-state-${c}`, onchange: () => this.think() }), c)));
+    const was = new Map([...box.querySelectorAll('input')].map((i) => [i.dataset.condition || i.value, i.type === 'checkbox' ? i.checked : i.value]));
+    box.replaceChildren(...(this.doc.conditions || []).filter((c) => conditionName(c)).map((c) => {
+      const name = conditionName(c);
+      if (typeof c === 'string')
+        return el('label', { class: 'd-toggle', 'data-testid': 'd-state-toggle' },
+          el('input', { type: 'checkbox', value: name, checked: was.get(name) === true, 'data-testid': `d-state-${name}`, onchange: () => this.think() }), name);
+      // A sensed condition is given a truth in [0, 1].
+      const value = typeof was.get(name) === 'string' ? was.get(name) : '0';
+      const shown = el('output', { class: 'd-truth-value' }, fmt(Number(value), 2));
+      return el('label', { class: 'd-toggle d-truth', 'data-testid': 'd-state-toggle', title: 'the condition\'s truth' }, name,
+        el('input', { type: 'range', min: '0', max: '1', step: '0.05', value, 'data-condition': name, 'data-testid': `d-state-${name}`,
+          oninput: (e) => { shown.textContent = fmt(Number(e.target.value), 2); this.thinkSoon(); } }), shown);
+    }));
     const sliders = $('d-sliders');
     const old = new Map([...sliders.querySelectorAll('input[type=range]')].map((i) => [i.dataset.goal, i.value]));
     sliders.replaceChildren(...(this.doc.goals || []).filter((g) => g.name).map((g) => {
@@ -316,7 +372,10 @@ export class Designer {
   }
 
   situation() {
-    const state = [...$('d-state').querySelectorAll('input:checked')].map((i) => i.value);
+    const state = [...$('d-state').querySelectorAll('input[type=checkbox]:checked')].map((i) => i.value);
+    // A truth of 0 is the condition unlisted; any other is given as "C=0.7" (truth-valued spreading).
+    for (const r of $('d-state').querySelectorAll('input[type=range]'))
+      if (Number(r.value) > 0) state.push(`${r.dataset.condition}=${Number(r.value)}`);
     const priorities = {};
     for (const r of $('d-sliders').querySelectorAll('input[type=range]')) priorities[r.dataset.goal] = Number(r.value);
     return { state, priorities };
@@ -405,11 +464,22 @@ export class Designer {
           n.data('level', (cycle.activation[m] - lo) / (hi - lo));
           n.toggleClass('running', m === chosen);
         }
+        const truth = new Map(t.state.map((l) => {
+          const [name, value] = l.split('=');
+          return [name, value === undefined ? 1 : Number(value)];
+        }));
         for (const c of this.valid.conditions.map(conditionName)) {
           const n = this.cy.getElementById(`c:${c}`);
-          const on = t.state.includes(c);
-          n.removeClass('true false').addClass(on ? 'true' : 'false');
-          n.data('label', `${c}\n${on}`);
+          const v = truth.get(c) ?? 0;
+          n.removeClass('true false shaded');
+          if (n.hasClass('sensed')) {
+            n.addClass('shaded');
+            n.data('truth', v);
+            n.data('label', `${c}\n${fmt(v, 2)}`);
+          } else {
+            n.addClass(v >= 1 ? 'true' : 'false');
+            n.data('label', `${c}\n${v >= 1}`);
+          }
         }
       });
     }
