@@ -8,7 +8,8 @@ namespace sanrl::agent {
 
 using nlohmann::ordered_json;
 
-void write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwork>& network, const SpreadQuery& query) {
+bool write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwork>& network, const SpreadQuery& query,
+                  const std::function<bool()>& stop) {
   const auto& net = network->network();
   ActionSelector selector(network);
   if (query.state) {
@@ -19,6 +20,7 @@ void write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwor
   Rng rng(query.seed);
   out << R"({"cycles":[)";
   for (long long k = 0; k < query.cycles; ++k) {
+    if (stop && k % 64 == 63 && stop()) return false;
     selector.spread_cycle();
     // Appended, not activation[name] = ...: an ordered_json object looks a key up by a linear
     // search, which made a cycle O(modules²). Module names are unique (network_from_json).
@@ -34,9 +36,10 @@ void write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwor
     cycle["selected"] = check.selected ? ordered_json(net.modules[*check.selected].name) : ordered_json(nullptr);
     if (k > 0) out << ',';
     out << cycle.dump();
-    if (!out) return;
+    if (!out) return false;
   }
   out << "]}\n";
+  return true;
 }
 
 RestChoice choose_at_rest(ActionSelector& selector, const State& state, const std::vector<double>& priorities, Rng& rng) {

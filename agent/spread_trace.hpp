@@ -4,6 +4,7 @@
 // (the designer's "policy at rest", POST /v1/networks/policy). One implementation, so the
 // CLI and the API give the same bytes for the same inputs.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -25,8 +26,10 @@ inline constexpr long long k_max_spread_cycles = 100000;
 
 // Writes {"cycles":[{"activation":{module: α, ...},"theta":θ,"selected":name|null}, ...]}
 // and a newline, one cycle at a time (memory O(modules), not O(modules × cycles)). Stops early
-// when the stream fails (the reader is gone).
-void write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwork>& network, const SpreadQuery& query);
+// when the stream fails (the reader is gone), or when `stop` (asked every 64 cycles) says so:
+// then it returns false and what it wrote is not a whole answer.
+bool write_spread(std::ostream& out, const std::shared_ptr<const SpreadingNetwork>& network, const SpreadQuery& query,
+                  const std::function<bool()>& stop = {});
 
 // The decision from rest in one state, as an agent without values makes it (ε = 0, at most
 // ActionSelector::k_max_cycles cycles, no fallback).

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <random>
 #include <sstream>
 
@@ -257,12 +256,19 @@ Expected<AgentHost::json> AgentHost::get_network(const std::string& name) {
 }
 
 namespace {
+// The designer's bounds: the values in one spread answer (a cycle holds one per module), and
+// the time a policy at rest may take.
+constexpr std::size_t k_max_spread_values = 1'000'000;
+constexpr auto k_policy_budget = std::chrono::seconds(5);
+
 // The routes beside /v1/networks/{name}: no network may take their names.
 constexpr std::string_view k_reserved_network_names[] = {"validate", "spread", "policy"};
 
 // A network document as POST /v1/networks checks it; an error's path is under prefix
-// ("network." for a document inside a request).
-Expected<agent::Network> checked_network(const nlohmann::json& document, const std::string& prefix = "") {
+// ("network." for a document inside a request). `stored`: it is to be stored (or checked as
+// such), so the routes' names are refused too; a document only spread is not.
+Expected<agent::Network> checked_network(const nlohmann::json& document, const std::string& prefix = "",
+                                         bool stored = true) {
   const auto at = [&](const std::string& path) {
     if (prefix.empty()) return path;
     return path.empty() ? prefix.substr(0, prefix.size() - 1) : prefix + path;
@@ -273,7 +279,7 @@ Expected<agent::Network> checked_network(const nlohmann::json& document, const s
     return invalid(e.path, e.what());
   }
   for (const auto reserved : k_reserved_network_names)
-    if (net.value().name == reserved) {
+    if (stored && net.value().name == reserved) {
       const agent::Error e{at("name"), "\"" + std::string(reserved) + "\" is reserved (POST /v1/networks/" +
                                            std::string(reserved) + "); choose another name"};
       return invalid(e.path, e.what());
@@ -290,7 +296,7 @@ void AgentHost::forget_network(const std::string& name) {
 }
 
 Expected<agent::Network> AgentHost::network_of(const json& ref) {
-  if (ref.is_object()) return checked_network(ref, "network.");
+  if (ref.is_object()) return checked_network(ref, "network.", false);
   const auto name = ref.get<std::string>();
   auto d = store_.network(name);
   if (!d) return not_found("no network \"" + name + "\"", "network");
@@ -310,8 +316,13 @@ Expected<AgentHost::json> AgentHost::validate_network(const json& body) {
 Expected<AgentHost::json> AgentHost::replace_network(const std::string& name, const json& body) {
   auto net = checked_network(body);
   if (!net.ok()) return net.error();
-  if (net.value().name != name)
+  if (net.value().name != name) {
+    // What the path names is answered for first: a network that is not there, or built in.
+    const auto there = store_.network(name);
+    if (!there) return not_found("no network \"" + name + "\" (create it with POST /v1/networks)");
+    if (there->builtin) return conflict("\"" + name + "\" is built in: save a copy under another name", "name");
     return invalid("name", "name: \"" + net.value().name + "\" is not the network's name in the path (\"" + name + "\")");
+  }
   storage::NamedDocument doc{name, agent::to_json(net.value()), false};
   using Outcome = storage::Store::Replaced::Outcome;
   const auto replaced = store_.replace_network(doc);
@@ -335,33 +346,44 @@ Expected<std::string> AgentHost::spread(const json& body) {
   auto network = network_of(r.network);
   if (!network.ok()) return network.error();
   const auto& net = network.value();
-  // Each literal alone first, so that an error names its item; then all of them, which finds a
-  // condition given twice. Truths ("C=0.7") take the truth-valued spreading, as in the CLI.
+  // The answer is held whole before it is sent: its size is bounded (about 25 bytes a value).
+  if (static_cast<double>(r.cycles) * static_cast<double>(net.modules.size()) > k_max_spread_values)
+    return bad_request("cycles", "at most " + std::to_string(k_max_spread_values) +
+                                     " activations in one answer: this network has " + std::to_string(net.modules.size()) +
+                                     " modules, so at most " +
+                                     std::to_string(std::max<std::size_t>(1, k_max_spread_values / net.modules.size())) +
+                                     " cycles");
+  // The literals one at a time and then together, so that an error names the first item that
+  // makes it (a condition given twice, or both ways, is only seen together). Truths ("C=0.7")
+  // take the truth-valued spreading, as in the CLI.
+  const bool truths = std::any_of(r.state.begin(), r.state.end(),
+                                  [](const std::string& l) { return l.find('=') != std::string::npos; });
   std::string text;
-  bool truths = false;
-  for (std::size_t i = 0; i < r.state.size(); ++i) {
-    if (auto one = agent::parse_truths(net, r.state[i]); !one.ok())
-      return bad_request("state[" + std::to_string(i) + "]", one.error().message);
-    text += (i ? "," : "") + r.state[i];
-    truths = truths || r.state[i].find('=') != std::string::npos;
-  }
   agent::SpreadQuery query;
-  if (truths) {
-    auto parsed = agent::parse_truths(net, text);
-    if (!parsed.ok()) return bad_request("state", parsed.error().what());
-    query.truths = std::move(parsed).value();
-  } else {
-    auto parsed = agent::parse_state(net, text);
-    if (!parsed.ok()) return bad_request("state", parsed.error().what());
-    query.state = std::move(parsed).value();
+  for (std::size_t i = 0; i < r.state.size(); ++i) {
+    text += (i ? "," : "") + r.state[i];
+    if (truths) {
+      auto parsed = agent::parse_truths(net, text);
+      if (!parsed.ok()) return bad_request("state[" + std::to_string(i) + "]", parsed.error().message);
+      if (i + 1 == r.state.size()) query.truths = std::move(parsed).value();
+    } else {
+      auto parsed = agent::parse_state(net, text);
+      if (!parsed.ok()) return bad_request("state[" + std::to_string(i) + "]", parsed.error().message);
+      if (i + 1 == r.state.size()) query.state = std::move(parsed).value();
+    }
   }
+  if (r.state.empty()) query.state = agent::State(net.conditions.size());
   query.priorities = net.default_priorities();
   if (auto e = apply_priorities(net, r.priorities, "priorities.", query.priorities)) return *e;
   query.cycles = r.cycles;
   query.seed = r.seed;
   std::ostringstream out;
-  agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(net), query);
-  return out.str();
+  const bool whole = agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(net), query, [this] {
+    std::lock_guard lock(mutex_);
+    return stopping_;
+  });
+  if (!whole) return unavailable("the daemon is shutting down");
+  return std::move(out).str();
 }
 
 Expected<AgentHost::json> AgentHost::network_policy(const json& body) {
@@ -377,14 +399,22 @@ Expected<AgentHost::json> AgentHost::network_policy(const json& body) {
   agent::Rng rng(request.value().seed);
   const auto n = net.conditions.size();
   constexpr std::size_t k_listed = 1024;
-  const std::size_t listed = n >= 10 ? k_listed : std::size_t{1} << n;
+  const std::size_t all = n >= 10 ? k_listed : std::size_t{1} << n;
   auto names = [&](const auto& modules) {
     json out = json::array();
     for (const auto x : modules) out.push_back(net.modules[x].name);
     return out;
   };
+  // Each state is a decision of up to 1,000 cycles: a large network's list ends at the time
+  // budget, and a shutdown does not wait for it.
+  const auto deadline = std::chrono::steady_clock::now() + k_policy_budget;
   json items = json::array();
-  for (std::size_t bits = 0; bits < listed; ++bits) {
+  for (std::size_t bits = 0; bits < all; ++bits) {
+    if (std::chrono::steady_clock::now() > deadline) break;
+    {
+      std::lock_guard lock(mutex_);
+      if (stopping_) return unavailable("the daemon is shutting down");
+    }
     // The states in binary order of the conditions as listed: the first condition is the lowest bit.
     agent::State s(n);
     for (std::size_t c = 0; c < n && c < 64; ++c) s.set(c, ((bits >> c) & 1U) != 0);
@@ -394,10 +424,13 @@ Expected<AgentHost::json> AgentHost::network_policy(const json& body) {
                      {"cycles", choice.cycles},
                      {"executable", names(choice.executable)}});
   }
+  // complete: every one of the 2^n states is listed (so not past ten conditions, nor when the
+  // budget ran out).
+  const bool complete = n <= 10 && items.size() == (std::size_t{1} << n);
   return json{{"network", net.name},
               {"priorities", priorities_json(net, priorities)},
               {"conditions", net.conditions},
-              {"states", std::pow(2.0, static_cast<double>(n))},
+              {"complete", complete},
               {"cycle_bound", agent::ActionSelector::k_max_cycles},
               {"policy", items}};
 }
@@ -496,9 +529,22 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   auto request = parse_create_agent(body);
   if (!request.ok()) return request.error();
   auto& req = request.value();
-  if (!store_.network(req.network)) return not_found("no network \"" + req.network + "\"", "network");
+  auto stored_network = store_.network(req.network);
+  if (!stored_network) return not_found("no network \"" + req.network + "\"", "network");
+  // The agent is checked against the network as stored now, and created only if it is still
+  // stored so (a PUT of the network may fall between the two).
+  {
+    std::lock_guard lock(networks_mutex_);
+    if (auto it = network_documents_.find(req.network);
+        it != network_documents_.end() && it->second != stored_network->document) {
+      network_documents_.erase(it);
+      const auto prefix = req.network + '\n';
+      std::erase_if(compiled_, [&](const auto& entry) { return entry.first.starts_with(prefix); });
+    }
+  }
   storage::AgentRecord r;
   r.network = req.network;
+  r.network_document = stored_network->document;
   r.learner = std::string(agent::to_string(req.learner));
   r.name = req.name.value_or(req.network);
   r.params = req.params;
@@ -527,7 +573,13 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   std::vector<double> w = network.default_priorities();
   if (auto e = apply_priorities(network, req.priorities, "priorities.", w)) return *e;
   r.priorities = priorities_json(network, w);
-  auto stored = store_.create_agent(r);
+  storage::AgentRecord stored;
+  try {
+    stored = store_.create_agent(r);
+  } catch (const storage::NetworkChanged& e) {
+    forget_network(r.network);
+    return conflict(std::string(e.what()) + ": try again", "network");
+  }
   auto hosted = build(stored);
   if (!hosted.ok()) return hosted.error();
   if (!cluster_) hosted.value()->link = connect(stored.id, stored.world);

@@ -216,7 +216,8 @@ paths:
         The daemon's own validator, for the network designer's live validation: the same checks
         and the same errors as `POST /v1/networks`, the first error with its `path`
         (`modules[1].pre[0]: unknown condition "Enemi"`). Nothing is stored, so no token is
-        needed. A valid network is answered with the network as it would be stored.
+        needed. A valid network is answered with the network as it would be stored. It is
+        worked out off the network threads, as spreading is.
       security: []
       requestBody:
         required: true
@@ -252,7 +253,8 @@ paths:
         truth-valued spreading, as `--state` does. The network is a stored network's name or a
         whole document (checked as `POST /v1/networks` checks it; an error's path is under
         `network.`). Nothing is stored, so no token is needed; the work runs off the network
-        threads, as `GET /v1/agents/{id}/policy` does.
+        threads, as `GET /v1/agents/{id}/policy` does. One answer holds at most 1,000,000
+        activations (cycles × modules; 400 at `cycles` beyond), and a shutdown ends it (503).
       security: []
       requestBody:
         required: true
@@ -295,7 +297,9 @@ paths:
         given priorities with no value function (ε 0), the cycles it took and the modules
         executable there. `selected` is null when nothing is executable, or when something is
         but none reached θ within `cycle_bound` cycles: the designer warns about those states.
-        Ties are broken by an RNG seeded with `seed` (default 0).
+        Ties are broken by an RNG seeded with `seed` (default 0). The list ends after 5 s of
+        work (a large network's decisions take up to 1,000 cycles each): `complete` says whether
+        it holds every one of the 2^n states.
       security: []
       requestBody:
         required: true
@@ -1083,7 +1087,7 @@ paths:
               example:
                 error:
                   code: unavailable
-                  message: "busy: 256 policies (--max-policies) are being worked out or waiting; try again shortly"
+                  message: "busy: 256 computed requests (policies, spreading, validation; --max-policies) are being worked out or waiting; try again shortly"
   /v1/agents/{id}/stream:
     parameters:
       - $ref: '#/components/parameters/AgentId'
@@ -1936,7 +1940,7 @@ components:
           default: 0
     NetworkPolicy:
       type: object
-      required: [network, priorities, conditions, states, cycle_bound, policy]
+      required: [network, priorities, conditions, complete, cycle_bound, policy]
       additionalProperties: false
       properties:
         network:
@@ -1949,9 +1953,9 @@ components:
           type: array
           items:
             type: string
-        states:
-          type: number
-          description: 2^n, the states there are (the list holds at most the first 1,024).
+        complete:
+          type: boolean
+          description: The list holds all 2^n states (false past ten conditions, or when the time budget ended it).
         cycle_bound:
           type: integer
         policy:

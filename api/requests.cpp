@@ -148,7 +148,7 @@ Expected<SpreadRequest> parse_situation(const json& body, bool with_state) {
       const auto path = "state[" + std::to_string(i) + "]";
       if (!state[i].is_string()) return bad_request(path, "expected a literal (\"C\", \"!C\" or \"C=0.7\"), got " + JsonChecker::describe(state[i]));
       const auto& literal = state[i].get_ref<const std::string&>();
-      if (literal.empty() || literal.find(',') != std::string::npos)
+      if (literal.find_first_not_of(" \t") == std::string::npos || literal.find(',') != std::string::npos)
         return bad_request(path, "expected one literal (\"C\", \"!C\" or \"C=0.7\")");
       r.state.push_back(literal);
     }

@@ -233,7 +233,9 @@ Response route(const Request& req, AgentHost& host, Metrics& metrics, const Rout
   for (const char* tool : {"/v1/networks/validate", "/v1/networks/spread", "/v1/networks/policy"}) {
     if (!is(tool)) continue;
     if (auto bad = bad_query({})) return *bad;
-    if (req.method != "POST") return method_not_allowed("POST");
+    // A network stored under one of these names before they were taken is still read here.
+    if (req.method == "GET") return reply(host.get_network(segments[2]));
+    if (req.method != "POST") return method_not_allowed("GET, POST");
     // Nothing is stored, so a read-only daemon's token is not asked for.
     auto body = parse_body(req);
     if (!body.ok()) return error_response(body.error());
@@ -412,15 +414,21 @@ Response handle_request(const Request& req, AgentHost& host, Metrics& metrics, c
 }
 
 bool is_computed(const Request& req) {
-  std::string_view path(req.target);
-  path = path.substr(0, path.find('?'));
-  // The designer's spreading (up to 10,000 cycles, or a decision in each of 1,024 states).
-  if (req.method == "POST") return path == "/v1/networks/spread" || path == "/v1/networks/policy";
-  if (req.method != "GET") return false;
-  constexpr std::string_view prefix = "/v1/agents/", suffix = "/policy";
-  if (!path.starts_with(prefix) || !path.ends_with(suffix) || path.size() <= prefix.size() + suffix.size()) return false;
-  const auto id = path.substr(prefix.size(), path.size() - prefix.size() - suffix.size());
-  return id.find('/') == std::string_view::npos;
+  // The path as the router reads it (decoded, a trailing slash dropped), so that no spelling
+  // of a computed route runs on a network thread.
+  auto parsed = boost::urls::parse_origin_form(req.target);
+  if (!parsed) return false;
+  std::vector<std::string> segments;
+  for (auto seg : parsed->segments()) segments.push_back(seg);
+  if (!segments.empty() && segments.back().empty()) segments.pop_back();
+  // The designer's tools: up to a million activations, a decision in each of 1,024 states,
+  // or a large document checked.
+  if (req.method == "POST")
+    return segments.size() == 3 && segments[0] == "v1" && segments[1] == "networks" &&
+           (segments[2] == "spread" || segments[2] == "policy" || segments[2] == "validate");
+  // An agent's policy: a decision in every state.
+  return req.method == "GET" && segments.size() == 4 && segments[0] == "v1" && segments[1] == "agents" &&
+         !segments[2].empty() && segments[3] == "policy";
 }
 
 std::variant<StreamTarget, Response> stream_target(const std::string& target, AgentHost& host) {

@@ -155,7 +155,7 @@ int spread(const std::vector<std::string>& args, std::ostream& out) {
   if (!priorities) throw UsageError("--priorities: " + priorities.error().what());
 
   agent::SpreadQuery query{std::move(state), std::move(truth), std::move(priorities).value(), cycles, seed};
-  agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(std::move(network)), query);
+  (void)agent::write_spread(out, std::make_shared<const agent::SpreadingNetwork>(std::move(network)), query);
   return k_exit_ok;
 }
 

@@ -91,7 +91,8 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
     } else {
       auto busy = error(503, "unavailable",
                         "busy: " + std::to_string(context_.compute->max_taken()) +
-                            " policies (--max-policies) are being worked out or waiting; try again shortly");
+                            " computed requests (policies, spreading, validation; --max-policies) are being worked out "
+                            "or waiting; try again shortly");
       busy.headers["Retry-After"] = "1";
       send(std::move(busy), keep_alive);
     }

@@ -373,6 +373,12 @@ std::vector<NamedDocument> PostgresStore::maps() {
 AgentRecord PostgresStore::create_agent(AgentRecord a) {
   return write([&](PgConnection& db) {
     PgTransaction tx(db);
+    if (a.network_document) {
+      // Shared-locked: a replace (FOR UPDATE) waits for this commit, and then sees the agent.
+      const auto doc = db.prepared("SELECT document FROM networks WHERE name = $1 FOR SHARE", {a.network});
+      if (doc.rows() == 1 && json::parse(doc.text(0, 0)) != *a.network_document)
+        throw NetworkChanged("network \"" + a.network + "\" was replaced while the agent was being created");
+    }
     const auto next = db.prepared("UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
     if (next.rows() != 1) throw PostgresError("", "storage: the agent id counter is missing");
     const auto id = next.int64(0, 0);

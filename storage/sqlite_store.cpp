@@ -277,6 +277,13 @@ constexpr const char* k_agent_columns =
 AgentRecord SqliteStore::create_agent(AgentRecord a) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
+  if (a.network_document) {
+    auto doc_use = db_.prepared("SELECT document FROM networks WHERE name = ?");
+    auto& doc = *doc_use;
+    doc.bind(1, a.network);
+    if (doc.step() && json::parse(doc.column_text(0)) != *a.network_document)
+      throw NetworkChanged("network \"" + a.network + "\" was replaced while the agent was being created");
+  }
   auto next_use = db_.prepared("UPDATE counters SET value = value + 1 WHERE name = 'agent_id' RETURNING value");
   auto& next = *next_use;
   if (!next.step()) throw SqliteError(1 /* SQLITE_ERROR */, "the agent id counter is missing");

@@ -58,6 +58,9 @@ struct AgentRecord {
   // Counts the changes of its priorities and world: replicas apply another's change only when
   // it is newer than the one they have (messages of two changes may cross).
   std::int64_t revision = 0;
+  // Not stored. create_agent: the network's document the agent was checked against; when
+  // given, the agent is created only if the stored network still has it (NetworkChanged).
+  std::optional<nlohmann::json> network_document;
 };
 
 struct QValueRecord {
@@ -111,6 +114,12 @@ class StoreUnavailable : public std::runtime_error {
 // A run's write refused because this daemon no longer holds the run's lease (another replica
 // took it over while this one could not reach the database): nothing was written.
 class LeaseLost : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+// An agent's creation refused because its network was replaced (PUT /v1/networks/{name})
+// after the agent was checked against it: nothing was written.
+class NetworkChanged : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

@@ -1,8 +1,13 @@
 // The network designer's tools through a real sanrld: POST /v1/networks/validate, spread and
 // policy, and PUT /v1/networks/{name}. spread must give `sanrl spread`'s bytes for the same
 // inputs; validate must answer as POST /v1/networks does, storing nothing.
+#include <signal.h>
+
 #include <algorithm>
+#include <chrono>
 #include <fstream>
+#include <future>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -17,6 +22,7 @@ using nlohmann::json;
 using sanrl::test::Daemon;
 using sanrl::test::run_process;
 using sanrl::test::TempDir;
+using namespace std::chrono_literals;
 
 json read_json(const std::string& path) {
   std::ifstream in(path);
@@ -122,8 +128,8 @@ TEST(Designer, ValidateAnswersAsCreatingWouldAndStoresNothing) {
   EXPECT_EQ(d.request("POST", "/v1/networks/validate", "{", {{"Content-Type", "application/json"}}).status, 400);
   EXPECT_EQ(d.request("POST", "/v1/networks/validate", "{}", {{"Content-Type", "text/plain"}}).status, 415);
   EXPECT_EQ(d.post("/v1/networks/validate", json::array()).status, 422);
-  EXPECT_EQ(d.get("/v1/networks/validate").status, 405);
-  EXPECT_EQ(d.get("/v1/networks/validate").headers.at("Allow"), "POST");
+  EXPECT_EQ(d.request("DELETE", "/v1/networks/validate").status, 405);
+  EXPECT_EQ(d.request("DELETE", "/v1/networks/validate").headers.at("Allow"), "GET, POST");
   EXPECT_EQ(d.get("/v1/networks").json(), before) << "validating stores nothing";
   EXPECT_EQ(d.get("/v1/networks/draft").status, 404);
   // What validate answered is what creating stores.
@@ -161,6 +167,9 @@ TEST(Designer, BadSpreadAndPolicyBodiesNameTheField) {
       {{{"network", "navigation"}, {"seed", -1}}, 400, "seed"},
       {{{"network", "navigation"}, {"seed", "x"}}, 400, "seed"},
       {{{"network", "navigation"}, {"steps", 3}}, 400, "steps"},
+      {{{"network", "navigation"}, {"state", {"Enemy", "!Enemy"}}}, 400, "state[1]"},
+      {{{"network", "navigation"}, {"state", {"Enemy=0.5", "!Enemy"}}}, 400, "state[1]"},
+      {{{"network", "navigation"}, {"state", {"Enemy", " "}}}, 400, "state[1]"},
   };
   for (const auto& c : cases) {
     const auto r = d.post("/v1/networks/spread", c.body);
@@ -177,8 +186,15 @@ TEST(Designer, BadSpreadAndPolicyBodiesNameTheField) {
       EXPECT_EQ(error_of(p).value("path", ""), c.body.contains("state") ? "state" : "cycles") << p.body;
     }
   }
-  EXPECT_EQ(d.get("/v1/networks/spread").status, 405);
+  // GET there reads a network of that name, which only a database from before these routes
+  // can hold.
+  EXPECT_EQ(d.get("/v1/networks/spread").status, 404);
   EXPECT_EQ(d.request("PUT", "/v1/networks/policy", "{}", {{"Content-Type", "application/json"}}).status, 405);
+  // A document that is only spread may have any name; one that is stored may not.
+  auto named = read_json(k_examples + "navigation.json");
+  named["name"] = "spread";
+  EXPECT_EQ(d.post("/v1/networks/spread", {{"network", named}}).status, 200);
+  EXPECT_EQ(d.post("/v1/networks/policy", {{"network", named}}).status, 200);
 }
 
 TEST(Designer, ThePolicyAtRestIsTheChoiceInEveryStateAndSaysWhereNoneIsChosen) {
@@ -191,7 +207,7 @@ TEST(Designer, ThePolicyAtRestIsTheChoiceInEveryStateAndSaysWhereNoneIsChosen) {
     ASSERT_EQ(r.status, 200) << r.body;
     const auto p = r.json();
     EXPECT_EQ(p["conditions"], (json{"AtTarget", "Enemy"}));
-    EXPECT_EQ(p["states"], 4);
+    EXPECT_EQ(p["complete"], true);
     ASSERT_EQ(p["policy"].size(), 4U);
     EXPECT_EQ(p["policy"][0]["state"], json::array());
     EXPECT_EQ(p["policy"][0]["selected"], "GoToTarget");
@@ -232,7 +248,7 @@ TEST(Designer, ThePolicyAtRestIsTheChoiceInEveryStateAndSaysWhereNoneIsChosen) {
   const auto office = d.post("/v1/networks/policy", {{"network", "office"}});
   ASSERT_EQ(office.status, 200) << office.body;
   EXPECT_EQ(office.json()["policy"].size(), 1024U);
-  EXPECT_EQ(office.json()["states"], 1024);
+  EXPECT_EQ(office.json()["complete"], true) << "ten conditions: all 1,024 states";
 }
 
 TEST(Designer, PutReplacesANetworkThatNoAgentUses) {
@@ -248,6 +264,8 @@ TEST(Designer, PutReplacesANetworkThatNoAgentUses) {
     auto nobody = doc;
     nobody["name"] = "nobody";
     EXPECT_EQ(d.put("/v1/networks/nobody", nobody).status, 404);
+    EXPECT_EQ(d.put("/v1/networks/nobody", doc).status, 404) << "the path's network is answered for first";
+    EXPECT_EQ(d.put("/v1/networks/navigation", doc).status, 409) << "built in, whatever the body's name";
     auto other = changed;
     other["name"] = "theirs";
     const auto mismatch = d.put("/v1/networks/mine", other);
@@ -282,6 +300,48 @@ TEST(Designer, PutReplacesANetworkThatNoAgentUses) {
   }
   Daemon again(db);  // committed: kept across a restart
   EXPECT_EQ(again.get("/v1/networks/mine").json()["network"]["goals"][0]["priority"], 1.5);
+}
+
+// A network of many modules, each of which can run in some state and none of which is ever
+// chosen (θ far above what normalisation lets an activation reach).
+json heavy_network(int modules) {
+  json conditions = json::array(), list = json::array();
+  for (int c = 0; c < 11; ++c) conditions.push_back("c" + std::to_string(c));
+  conditions.push_back("z");
+  for (int x = 0; x < modules; ++x)
+    list.push_back({{"name", "m" + std::to_string(x)}, {"pre", {"c" + std::to_string(x % 11)}}, {"add", {"z"}}});
+  return {{"name", "heavy"}, {"conditions", conditions}, {"modules", list},
+          {"goals", {{{"name", "g"}, {"literal", "z"}}}}, {"params", {{"theta", 1e6}}}};
+}
+
+// The designer's heavy requests are worked out off the network threads (whatever the path's
+// spelling), bounded in size, and ended by a shutdown.
+TEST(Designer, HeavyRequestsHoldUpNoOtherRequestAndEndAtShutdown) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db", {"--threads", "2", "--max-policies", "4"});
+  const auto heavy = heavy_network(3000);
+  const auto too_big = d.post("/v1/networks/spread", {{"network", heavy}, {"cycles", 1000}});
+  EXPECT_EQ(too_big.status, 400) << too_big.body.substr(0, 300);
+  EXPECT_EQ(error_of(too_big)["path"], "cycles");
+  EXPECT_NE(error_of(too_big)["message"].get<std::string>().find("at most 333 cycles"), std::string::npos) << too_big.body;
+  // Policies at rest of 12 conditions and 3,000 modules: 1,000 cycles in every state.
+  std::vector<std::future<sanrl::test::HttpResult>> asked;
+  for (const char* target : {"/v1/networks/policy", "/v1/networks/policy/", "/v1/networks/%70olicy"})
+    asked.push_back(std::async(std::launch::async, [&, target] {
+      return d.request("POST", target, json{{"network", heavy}}.dump(), {{"Content-Type", "application/json"}});
+    }));
+  std::this_thread::sleep_for(300ms);
+  for (const auto* target : {"/v1/health/live", "/v1/health", "/v1/networks"}) EXPECT_EQ(d.get(target).status, 200) << target;
+  int running = 0;
+  for (auto& f : asked) running += f.wait_for(0s) == std::future_status::timeout;
+  EXPECT_EQ(running, 3) << "a policy of 3,000 stalled modules was done before the other requests";
+  d.signal(SIGTERM);
+  for (auto& f : asked) {
+    const auto r = f.get();
+    EXPECT_EQ(r.status, 503) << r.body.substr(0, 200);
+    EXPECT_NE(r.body.find("shutting down"), std::string::npos) << r.body.substr(0, 200);
+  }
+  EXPECT_EQ(d.wait(30s), 0) << d.log();
 }
 
 }  // namespace

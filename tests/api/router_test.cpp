@@ -185,7 +185,10 @@ TEST(RouterComputed, OnlyPoliciesAndSpreadingAreComputed) {
   EXPECT_FALSE(computed("GET", "/v1/health"));
   EXPECT_TRUE(computed("POST", "/v1/networks/spread"));
   EXPECT_TRUE(computed("POST", "/v1/networks/policy?x=1"));
-  EXPECT_FALSE(computed("POST", "/v1/networks/validate"));
+  EXPECT_TRUE(computed("POST", "/v1/networks/validate"));
+  EXPECT_TRUE(computed("POST", "/v1/networks/spread/")) << "as the router reads it";
+  EXPECT_TRUE(computed("POST", "/v1/networks/%73pread"));
+  EXPECT_TRUE(computed("GET", "/v1/agents/3/policy/"));
   EXPECT_FALSE(computed("GET", "/v1/networks/spread"));
   EXPECT_FALSE(computed("POST", "/v1/networks"));
 }

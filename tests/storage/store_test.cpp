@@ -320,6 +320,18 @@ TEST_P(Stores, ANetworkIsReplacedOnlyWhileNoAgentUsesIt) {
     ASSERT_TRUE(store->delete_agent(id));
     EXPECT_EQ(store->replace_network({"navigation", json{{"v", 3}}, false}).outcome, Outcome::replaced);
   }
+  {
+    // An agent checked against the document before the replace is not created on the new one.
+    auto store = open();
+    auto stale = new_agent();
+    stale.network_document = json{{"v", 1}};
+    EXPECT_THROW(store->create_agent(stale), sanrl::storage::NetworkChanged);
+    EXPECT_TRUE(store->agents().empty()) << "the refused agent left nothing behind";
+    auto fresh = new_agent();
+    fresh.network_document = json{{"v", 3}};
+    EXPECT_EQ(store->create_agent(fresh).network, "navigation");
+    EXPECT_EQ(store->replace_network({"navigation", json{{"v", 4}}, false}).outcome, Outcome::in_use);
+  }
   auto reopened = open();
   EXPECT_EQ(reopened->network("navigation")->document, (json{{"v", 3}}));
   EXPECT_FALSE(reopened->network("navigation")->builtin);

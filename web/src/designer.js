@@ -513,7 +513,10 @@ export class Designer {
     if (seq !== this.policySeq) return;
     const rows = answer.policy;
     const stalled = rows.filter((r) => r.selected === null && r.executable.length > 0);
-    $('d-policy-summary').textContent = `${rows.length === answer.states ? `all ${rows.length} states` : `the first ${rows.length} of ${answer.states} states`} · ${stalled.length ? `${stalled.length} with no choice` : 'a choice wherever a module can run'}`;
+    const n = answer.conditions.length;
+    const total = n <= 52 ? String(2 ** n) : `2^${n}`;
+    const listed = answer.complete ? `all ${rows.length} states` : `the first ${rows.length} of ${total} states${rows.length < 1024 && n <= 10 ? ' (the time budget ended the list)' : ''}`;
+    $('d-policy-summary').textContent = `${listed} · ${stalled.length ? `${stalled.length} with no choice` : 'a choice wherever a module can run'}`;
     const warnings = $('d-policy-warnings');
     warnings.dataset.count = String(stalled.length);
     warnings.replaceChildren(...stalled.slice(0, 20).map((r) => el('div', { class: 'd-warning', 'data-testid': 'd-policy-warning' },
