@@ -613,6 +613,12 @@ async function symbolicStory(binary) {
 async function designerStory(binary) {
   const daemon = await new Daemon(binary, '', 'designer').ready();
   const { page } = await openBrowser(daemon);
+  // New, Open and Import ask before they drop unsaved changes: the user says yes.
+  const dialogs = [];
+  page.on('dialog', (dialog) => {
+    dialogs.push(dialog.message());
+    dialog.accept();
+  });
   await page.goto(`${daemon.base}/designer`);
   await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
   await page.locator(tid('designer')).waitFor({ state: 'visible', timeout: 10000 });
@@ -712,6 +718,37 @@ async function designerStory(binary) {
   await download.saveAs(exportedFile);
   const exported = JSON.parse(fs.readFileSync(exportedFile, 'utf8'));
   check(exported.name === 'paper-nav' && exported.modules.length === 2 && exported.modules[1].pre[0] === 'Enemy', `the exported file is not the network: ${JSON.stringify(exported)}`);
+  // A name another network has is not overwritten unasked: Save of a new document is a POST.
+  check((await daemon.rest('POST', '/v1/networks', { ...paper, name: 'taken' })).status === 201, 'could not store "taken"');
+  await page.fill(tid('d-name'), 'taken');
+  await page.click(tid('d-save'));
+  const taken = await lastToast(page);
+  check(taken.code === '409 conflict' && taken.message.includes('exists'), `saving under a taken name was not refused: ${JSON.stringify(taken)}`);
+  check(JSON.stringify((await daemon.get('/v1/networks/taken')).network) === JSON.stringify({ ...paper, name: 'taken' }), 'the stored "taken" was changed');
+  await dismissToasts(page);
+  await page.fill(tid('d-name'), 'paper-nav');
+  // Try it checks its settings before it makes anything.
+  const agentsBefore = (await daemon.get('/v1/agents')).total;
+  await page.fill(tid('d-episodes'), '-3');
+  await page.click(tid('d-try'));
+  const badEpisodes = await lastToast(page);
+  check(badEpisodes.path === 'episodes', `a bad episode count was not refused on its field: ${JSON.stringify(badEpisodes)}`);
+  check(await page.locator(tid('d-episodes')).evaluate((n) => n.classList.contains('invalid')), 'the episodes field is not marked');
+  await page.fill(tid('d-events'), 'Enemy=abc');
+  await page.fill(tid('d-episodes'), '100');
+  await dismissToasts(page);
+  await page.click(tid('d-try'));
+  const badEvent = await lastToast(page);
+  check(badEvent.message.includes('events[0]'), `a bad event was not refused: ${JSON.stringify(badEvent)}`);
+  await dismissToasts(page);
+  await nth('d-module-success', 1).fill('2');
+  await page.fill(tid('d-events'), 'Enemy=0.2');
+  await page.click(tid('d-try'));
+  const badSuccess = await lastToast(page);
+  check(badSuccess.path === 'world.modules[1].success', `a success rate of 2 was not refused at its module: ${JSON.stringify(badSuccess)}`);
+  check(await nth('d-module-success', 1).evaluate((n) => n.classList.contains('invalid')), 'Hide\'s success field is not marked');
+  check((await daemon.get('/v1/agents')).total === agentsBefore, 'a refused Try it left an agent behind');
+  await dismissToasts(page);
   await nth('d-module-duration', 0).fill('5');
   await nth('d-module-duration', 1).fill('2');
   await nth('d-module-success', 1).fill('0.9');
@@ -734,6 +771,7 @@ async function designerStory(binary) {
   await page.click(tid('nav-designer'));
   await page.locator(tid('designer')).waitFor({ state: 'visible', timeout: 10000 });
   await nth('d-goal-priority', 0).fill('1.5');
+  await waitFor('the slider to follow the goal\'s priority', async () => (await page.inputValue(`${tid('d-sliders')} input[type="range"][data-goal="reach_target"]`)) === '1.5');
   await page.click(tid('d-save'));
   const refused = await lastToast(page);
   check(refused.code === '409 conflict' && refused.message.includes(`agent ${agentId}`), `saving a network in use was not refused naming the agent: ${JSON.stringify(refused)}`);
@@ -775,11 +813,19 @@ async function designerStory(binary) {
     return node && node.label.endsWith('0.70') && Math.abs((await activation('Hide')) - want.body.cycles[last].activation.Hide) < 1e-9;
   }, 15000);
   await shot(page, '24a-designer-continuous');
+  // Renamed, a sensed condition keeps the edits of its sensor that follow.
+  await sensedRow.locator(tid('d-condition-name')).fill('EnemyClose');
+  await sensedRow.locator(tid('d-condition-sensor')).fill('enemy_range');
+  await page.click(tid('d-save'));
+  await waitFor('the continuous copy saved', async () => (await page.locator(tid('d-save-status')).textContent()).includes('navigation-continuous-copy'));
+  const close = (await daemon.get('/v1/networks/navigation-continuous-copy')).network.conditions[2];
+  check(close.name === 'EnemyClose' && close.sensor === 'enemy_range' && close.activator.kind === 'ramp', `the renamed sensed condition lost its edits: ${JSON.stringify(close)}`);
 
   // The office, a built-in: opened as a copy, its 1,024 states in the policy at rest.
   await waitFor('the list of networks', async () => (await page.locator(`${tid('d-open')} option[value="office"]`).count()) === 1);
   await page.selectOption(tid('d-open'), 'office');
   await waitFor('the copy of office', async () => (await page.inputValue(tid('d-name'))) === 'office-copy');
+  check(dialogs.some((m) => m.includes('unsaved')), `opening over unsaved changes did not ask: ${JSON.stringify(dialogs)}`);
   await waitFor('the office graph', async () => (await page.locator(tid('d-graph')).getAttribute('data-modules')) === '8');
   await waitFor('the 1,024-state policy at rest', async () => (await page.locator(tid('d-policy-row')).count()) === 1024, 20000);
   await shot(page, '24-designer-office');

@@ -36,7 +36,7 @@ function fieldFor(root, path) {
   for (const node of root.querySelectorAll('[data-path]')) {
     const p = node.dataset.path;
     const at = path === p || (path.startsWith(p) && (path[p.length] === '.' || path[p.length] === '['));
-    if (at && p.length > bestLen) {
+    if (at && (p.length > bestLen || (p.length === bestLen && node.tagName === 'INPUT'))) {
       best = node;
       bestLen = p.length;
     }
@@ -48,7 +48,9 @@ export class Designer {
   constructor() {
     this.root = $('designer');
     this.doc = blank();
-    this.extras = { modules: {} };  // per module: {duration, success} for the symbolic world
+    this.extras = { modules: [] };  // per module, by its place: {duration, success} in the symbolic world
+    this.savedName = null;          // the stored network this document is (opened or saved here): Save replaces it
+    this.saving = false;
     this.stored = new Map();        // name -> {builtin} of the daemon's networks
     this.history = [];
     this.at = -1;
@@ -73,9 +75,12 @@ export class Designer {
   }
 
   // A new document: the history starts again from it.
-  reset(doc, extras) {
+  reset(doc, extras, savedName = null) {
     this.doc = doc;
-    this.extras = { modules: { ...(extras.modules || {}) } };
+    this.doc.params = this.doc.params || {};
+    this.extras = { modules: (doc.modules || []).map((_, i) => ({ ...((extras.modules || [])[i] || {}) })) };
+    this.savedName = savedName;
+    this.dirty = false;
     this.history = [this.snapshot()];
     this.at = 0;
     $('d-save-status').textContent = '';
@@ -101,6 +106,7 @@ export class Designer {
   }
 
   edited({ structural = false } = {}) {
+    this.dirty = true;
     $('d-save-status').textContent = 'unsaved changes';
     if (structural) {
       this.commit();
@@ -118,16 +124,25 @@ export class Designer {
   }
 
   redo() {
+    this.commit();  // typing since the undo is a new edit: it ends the redo branch
     if (this.at >= this.history.length - 1) return;
     this.restore(this.history[++this.at]);
   }
 
   restore(text) {
     const { doc, extras } = JSON.parse(text);
+    // The field being typed in keeps the focus across the forms' redrawing.
+    const focused = document.activeElement && document.activeElement.dataset ? document.activeElement.dataset.path : null;
     this.doc = doc;
     this.extras = extras;
+    this.dirty = true;
     this.renderForms();
     this.afterEdit();
+    const again = focused ? this.root.querySelector(`.d-forms [data-path="${CSS.escape(focused)}"]`) : null;
+    if (again && again.tagName === 'INPUT') {
+      again.focus();
+      if (again.type === 'text') again.setSelectionRange(again.value.length, again.value.length);
+    }
   }
 
   afterEdit() {
@@ -157,10 +172,12 @@ export class Designer {
     this.clearFieldErrors();
     const status = $('d-validity');
     if (answer) {
+      const changed = JSON.stringify(answer.network) !== JSON.stringify(this.valid);
       this.valid = answer.network;
+      $('d-think-note').textContent = '';
       status.textContent = 'valid: the daemon accepts this network';
       status.dataset.valid = 'true';
-      this.drawGraph();
+      if (changed || !this.cy) this.drawGraph();  // an unchanged network keeps the view's zoom
       this.thinkSoon();
       return;
     }
@@ -181,6 +198,7 @@ export class Designer {
       else field.after(note);
     }
     $('d-graph-note').textContent = this.valid ? 'the graph shows the last valid network' : '';
+    $('d-think-note').textContent = this.valid ? 'showing the last valid network' : '';
   }
 
   clearFieldErrors() {
@@ -217,31 +235,27 @@ export class Designer {
 
     const modules = $('d-modules');
     modules.replaceChildren(...(d.modules || []).map((m, i) => {
-      const extra = this.extras.modules[m.name] || {};
+      // The module's settings in the symbolic world go with its card, whatever its name.
+      const extra = this.extras.modules[i] || (this.extras.modules[i] = {});
       const setExtra = (key, v) => {
-        const e = this.extras.modules[m.name] || (this.extras.modules[m.name] = {});
-        if (v === '') delete e[key];
-        else e[key] = Number(v);
+        if (v === '') delete extra[key];
+        else extra[key] = Number(v);
       };
       const list = (key, label) => el('label', { class: 'd-field d-inline' }, el('span', {}, label),
         this.input(`modules[${i}].${key}`, listText(m[key]), (v) => { m[key] = parseList(v); }, { testid: `d-module-${key}`, placeholder: 'literals: C, !C' }));
       return el('div', { class: 'd-card', 'data-testid': 'd-module', 'data-path': `modules[${i}]` },
         el('div', { class: 'd-row' },
-          this.input(`modules[${i}].name`, m.name, (v) => {
-            const old = m.name;
-            m.name = v;
-            if (this.extras.modules[old]) {
-              this.extras.modules[v] = this.extras.modules[old];
-              delete this.extras.modules[old];
-            }
-          }, { testid: 'd-module-name', placeholder: 'module' }),
-          this.removeButton(`module ${m.name}`, () => d.modules.splice(i, 1))),
+          this.input(`modules[${i}].name`, m.name, (v) => { m.name = v; }, { testid: 'd-module-name', placeholder: 'module' }),
+          this.removeButton(`module ${m.name}`, () => {
+            d.modules.splice(i, 1);
+            this.extras.modules.splice(i, 1);
+          })),
         list('pre', 'pre'), list('add', 'add'), list('del', 'delete'),
         el('div', { class: 'd-lists d-world-fields', title: 'how the module behaves in the symbolic world the designer creates an agent in' },
           el('label', { class: 'd-field' }, 'duration s',
-            this.input(`world.modules.${m.name}.duration`, extra.duration ?? '', (v) => setExtra('duration', v), { type: 'number', step: '0.1', placeholder: '1', testid: 'd-module-duration' })),
+            this.input(`world.modules[${i}].duration`, extra.duration ?? '', (v) => setExtra('duration', v), { type: 'number', step: '0.1', placeholder: '1', testid: 'd-module-duration' })),
           el('label', { class: 'd-field' }, 'success',
-            this.input(`world.modules.${m.name}.success`, extra.success ?? '', (v) => setExtra('success', v), { type: 'number', step: '0.05', placeholder: '1', testid: 'd-module-success' }))));
+            this.input(`world.modules[${i}].success`, extra.success ?? '', (v) => setExtra('success', v), { type: 'number', step: '0.05', placeholder: '1', testid: 'd-module-success' }))));
     }));
 
     const goals = $('d-goals');
@@ -277,8 +291,9 @@ export class Designer {
     };
     const head = el('div', { class: 'd-row' },
       this.input(sensed ? `${path}.name` : path, conditionName(c), (v) => {
+        // A sensed condition is renamed in place: its sensor and activator fields edit the same object.
         if (typeof d.conditions[i] === 'string') d.conditions[i] = v;
-        else d.conditions[i] = { ...d.conditions[i], name: v };
+        else d.conditions[i].name = v;
       }, { testid: 'd-condition-name', placeholder: 'condition' }),
       el('label', { class: 'd-check', title: 'a continuous condition, its truth in [0, 1] from a sensor\'s reading' },
         el('input', { type: 'checkbox', checked: sensed, 'data-testid': 'd-condition-sensed', onchange: (e) => setSensed(e.target.checked) }), 'sensed'),
@@ -361,11 +376,15 @@ export class Designer {
           oninput: (e) => { shown.textContent = fmt(Number(e.target.value), 2); this.thinkSoon(); } }), shown);
     }));
     const sliders = $('d-sliders');
-    const old = new Map([...sliders.querySelectorAll('input[type=range]')].map((i) => [i.dataset.goal, i.value]));
+    // A slider keeps where the user moved it, until the goal's own priority is changed.
+    const old = new Map([...sliders.querySelectorAll('input[type=range]')].map((i) => [i.dataset.goal, i]));
     sliders.replaceChildren(...(this.doc.goals || []).filter((g) => g.name).map((g) => {
-      const value = old.get(g.name) ?? String(g.priority ?? 1);
+      const base = String(Number.isFinite(g.priority) ? g.priority : 1);
+      const before = old.get(g.name);
+      const value = before && before.dataset.base === base ? before.value : base;
+      const max = String(Math.max(3, Math.ceil(Number(value))));
       const shown = el('output', { class: 'slider-value', 'data-testid': `d-priority-value-${g.name}` }, fmt(Number(value), 2));
-      const range = el('input', { type: 'range', min: '0', max: '3', step: '0.05', value, 'data-goal': g.name, 'data-testid': `d-priority-${g.name}`, 'aria-label': `priority of ${g.name}`,
+      const range = el('input', { type: 'range', min: '0', max, step: '0.05', value, 'data-goal': g.name, 'data-base': base, 'data-testid': `d-priority-${g.name}`, 'aria-label': `priority of ${g.name}`,
         oninput: (e) => { shown.textContent = fmt(Number(e.target.value), 2); this.thinkSoon(); } });
       return el('div', { class: 'slider-row' }, el('label', { class: 'slider-label' }, el('span', { class: 'goal-name' }, g.name), el('span', { class: 'goal-literal' }, g.literal)), range, shown);
     }));
@@ -390,6 +409,10 @@ export class Designer {
     const known = new Set(this.valid.goals.map((g) => g.name));
     for (const g of Object.keys(priorities)) if (!known.has(g)) delete priorities[g];
     const cycles = Math.max(1, Math.min(10000, Math.round(Number($('d-cycles').value) || 20)));
+    $('d-cycles').value = String(cycles);
+    // The state of the network being shown (a condition just added is not in it yet).
+    const conditionsKnown = new Set(this.valid.conditions.map(conditionName));
+    state.splice(0, state.length, ...state.filter((l) => conditionsKnown.has(l.split('=')[0])));
     const network = this.valid;
     const seq = ++this.spreadSeq;
     this.refreshPolicy(network, priorities);
@@ -440,7 +463,7 @@ export class Designer {
     bars.replaceChildren(...t.modules.map((m) => {
       const a = cycle.activation[m];
       return el('div', { class: `d-bar-row${m === chosen ? ' chosen' : ''}`, 'data-testid': 'd-bar', dataset: { module: m, activation: String(a) } },
-        el('span', { class: 'd-bar-name' }, m),
+        el('span', { class: 'd-bar-name', title: m }, m),
         el('span', { class: 'd-bar-track' },
           el('span', { class: 'd-bar-fill', style: `width:${Math.max(0, (100 * a) / top).toFixed(2)}%` }),
           el('span', { class: 'd-bar-theta', style: `left:${Math.min(100, (100 * cycle.theta) / top).toFixed(2)}%`, title: `θ ${fmt(cycle.theta, 2)}` })),
@@ -516,7 +539,8 @@ export class Designer {
     const n = answer.conditions.length;
     const total = n <= 52 ? String(2 ** n) : `2^${n}`;
     const listed = answer.complete ? `all ${rows.length} states` : `the first ${rows.length} of ${total} states${rows.length < 1024 && n <= 10 ? ' (the time budget ended the list)' : ''}`;
-    $('d-policy-summary').textContent = `${listed} · ${stalled.length ? `${stalled.length} with no choice` : 'a choice wherever a module can run'}`;
+    const verdict = stalled.length ? `${stalled.length} with no choice` : `a choice wherever a module can run${answer.complete ? '' : ' in these'}`;
+    $('d-policy-summary').textContent = `${listed} · ${verdict}`;
     const warnings = $('d-policy-warnings');
     warnings.dataset.count = String(stalled.length);
     warnings.replaceChildren(...stalled.slice(0, 20).map((r) => el('div', { class: 'd-warning', 'data-testid': 'd-policy-warning' },
@@ -550,27 +574,73 @@ export class Designer {
       ...list.items.map((n) => el('option', { value: n.name }, `${n.name}${n.builtin ? ' (built-in: opens as a copy)' : ''}`)));
   }
 
+  // Replacing the document in the forms loses what was not saved: asked first.
+  discardOk() {
+    return !this.dirty || window.confirm('Discard the unsaved changes to this network?');
+  }
+
   open(name) {
     const n = this.stored.get(name);
-    if (!n) return;
+    if (!n || !this.discardOk()) return;
     const doc = JSON.parse(JSON.stringify(n.document));
     if (n.builtin) {
       let copy = `${name}-copy`;
       for (let k = 2; this.stored.has(copy); k += 1) copy = `${name}-copy-${k}`;
       doc.name = copy;
     }
-    this.reset(doc, {});
-    showInfo(n.builtin ? `Opened a copy of the built-in "${name}" as "${doc.name}".` : `Opened "${name}".`);
+    this.reset(doc, {}, n.builtin ? null : name);
+    showInfo(n.builtin ? `Opened a copy of the built-in "${name}" as "${doc.name}".` : `Opened "${name}": Save replaces it.`);
+  }
+
+  // A file's network, its missing lists filled in and what the format does not have left out
+  // (said so), or an error that leaves the forms as they are.
+  static normalise(doc) {
+    if (!doc || typeof doc !== 'object' || Array.isArray(doc)) throw new Error('the file is not a network document (a JSON object)');
+    const dropped = [];
+    const only = (object, keys, path) => {
+      for (const k of Object.keys(object)) {
+        if (!keys.includes(k)) {
+          dropped.push(path ? `${path}.${k}` : k);
+          delete object[k];
+        }
+      }
+    };
+    only(doc, ['name', 'conditions', 'modules', 'goals', 'params'], '');
+    for (const key of ['conditions', 'modules', 'goals']) {
+      if (doc[key] === undefined) doc[key] = [];
+      if (!Array.isArray(doc[key])) throw new Error(`${key}: expected an array`);
+    }
+    doc.conditions.forEach((c, i) => {
+      if (typeof c === 'object' && c !== null && !Array.isArray(c)) only(c, ['name', 'sensor', 'activator'], `conditions[${i}]`);
+      else if (typeof c !== 'string') throw new Error(`conditions[${i}]: expected a name or a sensed condition`);
+    });
+    doc.modules.forEach((m, i) => {
+      if (!m || typeof m !== 'object' || Array.isArray(m)) throw new Error(`modules[${i}]: expected an object`);
+      only(m, ['name', 'pre', 'add', 'del'], `modules[${i}]`);
+      for (const key of ['pre', 'add', 'del']) {
+        if (m[key] === undefined) m[key] = [];
+        if (!Array.isArray(m[key])) throw new Error(`modules[${i}].${key}: expected an array of literals`);
+      }
+    });
+    doc.goals.forEach((g, i) => {
+      if (!g || typeof g !== 'object' || Array.isArray(g)) throw new Error(`goals[${i}]: expected an object`);
+      only(g, ['name', 'literal', 'priority'], `goals[${i}]`);
+    });
+    if (doc.params === undefined) doc.params = {};
+    if (!doc.params || typeof doc.params !== 'object' || Array.isArray(doc.params)) throw new Error('params: expected an object');
+    if (typeof doc.name !== 'string') doc.name = doc.name === undefined ? 'untitled' : String(doc.name);
+    return dropped;
   }
 
   importFile(file) {
+    if (!this.discardOk()) return;
     const reader = new FileReader();
     reader.onload = () => {
       try {
         const doc = JSON.parse(String(reader.result));
-        if (!doc || typeof doc !== 'object' || Array.isArray(doc)) throw new Error('the file is not a network document (a JSON object)');
+        const dropped = Designer.normalise(doc);
         this.reset(doc, {});
-        showInfo(`Imported ${file.name}.`);
+        showInfo(`Imported ${file.name}.${dropped.length ? ` Left out what a network does not have: ${dropped.join(', ')}.` : ''}`);
       } catch (err) {
         showError(err, `importing ${file.name}`);
       }
@@ -578,6 +648,7 @@ export class Designer {
     reader.readAsText(file);
   }
 
+  // The network file (the world's settings of Try it are not part of it).
   exportFile() {
     const blob = new Blob([`${JSON.stringify(this.doc, null, 2)}\n`], { type: 'application/json' });
     const a = el('a', { href: URL.createObjectURL(blob), download: `${this.doc.name || 'network'}.json` });
@@ -587,61 +658,113 @@ export class Designer {
     setTimeout(() => URL.revokeObjectURL(a.href), 1000);
   }
 
-  // Stores the network under its name: created, or replaced when this designer saved it before
-  // (a stored network no agent uses; the daemon answers 409 otherwise). Resolves to its name.
+  // Stores the network under its name: replaced (PUT) when it is the stored network this
+  // document was opened from or saved as here, else created (POST: a name another network has
+  // is a 409, never overwritten unasked). The daemon refuses to replace one an agent uses.
+  // Resolves to its name.
   async save() {
+    if (this.saving) throw new ApiError(0, 'busy', 'the network is being saved already');
     this.commit();
-    const doc = JSON.parse(JSON.stringify(this.doc));
-    const name = doc.name;
-    const known = this.stored.get(name);
-    const saved = known && !known.builtin
-      ? await request('PUT', `/v1/networks/${encodeURIComponent(name)}`, doc)
-      : await request('POST', '/v1/networks', doc);
-    this.stored.set(name, { builtin: false, document: saved.network });
-    $('d-save-status').textContent = `saved as "${name}"`;
-    await this.loadList();
-    return name;
+    this.saving = true;
+    $('d-save').disabled = true;
+    try {
+      const doc = JSON.parse(JSON.stringify(this.doc));
+      const name = doc.name;
+      let saved;
+      try {
+        saved = this.savedName === name
+          ? await request('PUT', `/v1/networks/${encodeURIComponent(name)}`, doc)
+          : await request('POST', '/v1/networks', doc);
+      } catch (err) {
+        if (err instanceof ApiError && err.status === 409 && this.savedName !== name && this.stored.has(name))
+          err.message += ` (to replace it, open "${name}" and save there, or choose another name)`;
+        throw err;
+      }
+      this.savedName = name;
+      this.dirty = false;
+      this.stored.set(name, { builtin: false, document: saved.network });
+      $('d-save-status').textContent = `saved as "${name}"`;
+      await this.loadList();
+      return name;
+    } finally {
+      this.saving = false;
+      $('d-save').disabled = false;
+    }
   }
 
   // ---- try it ---------------------------------------------------------------------------------
 
+  // The symbolic world of the Try it settings, or the first field that is wrong (marked).
   world() {
     const d = this.doc;
-    const horizon = Number($('d-horizon').value) || 60;
-    const world = {
+    const wrong = (id, message) => {
+      $(id).classList.add('invalid');
+      throw new ApiError(400, 'bad_request', message, `world.${id.replace('d-', '')}`);
+    };
+    for (const id of ['d-horizon', 'd-tick', 'd-episodes', 'd-events']) $(id).classList.remove('invalid');
+    const positive = (id, what) => {
+      const v = Number($(id).value);
+      if ($(id).value.trim() === '' || !Number.isFinite(v) || v <= 0) wrong(id, `${what}: expected a number above 0`);
+      return v;
+    };
+    const horizon = positive('d-horizon', 'horizon');
+    const tick = positive('d-tick', 'tick');
+    // Events "Enemy=0.2, !AtTarget=0.05": a literal and its rate per second each.
+    const events = $('d-events').value.split(',').map((t) => t.trim()).filter((t) => t !== '').map((item, i) => {
+      const [literal, rate, extra] = item.split('=').map((t) => t.trim());
+      const r = Number(rate);
+      if (!literal || rate === undefined || extra !== undefined || rate === '' || !Number.isFinite(r) || r < 0)
+        wrong('d-events', `events[${i}]: expected LITERAL=RATE with a rate per second of 0 or more, got "${item}"`);
+      return { name: `${literal.replace(/^!/, 'not-')}-event-${i + 1}`, literal, rate: r };
+    });
+    return {
       kind: 'symbolic',
       name: d.name,
       horizon,
-      tick: Number($('d-tick').value) || 0.5,
+      tick,
       initial: parseList($('d-initial').value),
-      modules: (d.modules || []).map((m) => ({ name: m.name, ...(this.extras.modules[m.name] || {}) })),
-      events: parseList($('d-events').value).map((item) => {
-        const [literal, rate] = item.split('=');
-        const name = `${literal.replace(/^!/, 'not-')}-event`;
-        return { name, literal, rate: rate === undefined ? 0.1 : Number(rate) };
-      }),
+      modules: (d.modules || []).map((m, i) => ({ name: m.name, ...(this.extras.modules[i] || {}) })),
+      events,
     };
-    return world;
+  }
+
+  // An error of the world the daemon names by its path, shown on its field too.
+  markWorldError(err) {
+    if (!(err instanceof ApiError) || !err.path) return;
+    const module = /^world\.modules\[(\d+)\]\.(duration|success)/.exec(err.path);
+    const field = module
+      ? this.root.querySelector(`.d-forms [data-path="world.modules[${module[1]}].${module[2]}"]`)
+      : err.path.startsWith('world.events') ? $('d-events')
+        : err.path.startsWith('world.initial') ? $('d-initial')
+          : err.path === 'world.horizon' ? $('d-horizon') : err.path === 'world.tick' ? $('d-tick') : null;
+    if (field) {
+      field.classList.add('invalid');
+      field.scrollIntoView({ block: 'nearest' });
+    }
   }
 
   // One click from a network to a learning curve: saved, an agent created on it in the
-  // symbolic world, a training run started, and the dashboard showing the agent.
+  // symbolic world, a training run started, and the dashboard showing the agent. Everything
+  // is checked before anything is made, and an agent whose run is refused is deleted again.
   async tryIt() {
     const button = $('d-try');
     button.disabled = true;
+    for (const n of this.root.querySelectorAll('.d-try .invalid, .d-world-fields .invalid')) n.classList.remove('invalid');
+    let agent = null;
     try {
-      const name = await this.save();
-      const agent = await api.createAgent({
-        name: $('d-agent-name').value.trim() || name,
-        network: name,
-        learner: $('d-learner').value,
-        world: this.world(),
-        seed: 1,
-      });
-      const episodes = Math.round(Number($('d-episodes').value) || 100);
+      const episodes = Number($('d-episodes').value);
+      if (!Number.isInteger(episodes) || episodes < 1 || episodes > 100000) {
+        $('d-episodes').classList.add('invalid');
+        throw new ApiError(400, 'bad_request', 'episodes: expected an integer from 1 to 100000', 'episodes');
+      }
+      const world = this.world();
+      const name = this.dirty || this.savedName !== this.doc.name ? await this.save() : this.doc.name;
+      agent = await api.createAgent({ name: $('d-agent-name').value.trim() || name, network: name, learner: $('d-learner').value, world, seed: 1 });
       await api.startRun(agent.id, { mode: 'train', episodes });
       location.hash = `#agent=${agent.id}`;
     } catch (err) {
+      if (agent) await api.deleteAgent(agent.id).catch(() => {});
+      this.markWorldError(err);
       showError(err, 'trying the network');
     } finally {
       button.disabled = false;
@@ -651,7 +774,9 @@ export class Designer {
   // ---- wiring -----------------------------------------------------------------------------------
 
   bind() {
-    $('d-new').addEventListener('click', () => this.reset(blank(), {}));
+    $('d-new').addEventListener('click', () => {
+      if (this.discardOk()) this.reset(blank(), {});
+    });
     $('d-open').addEventListener('change', (e) => {
       if (e.target.value) this.open(e.target.value);
       e.target.value = '';
@@ -670,7 +795,10 @@ export class Designer {
     $('d-name').addEventListener('change', () => this.commit());
     const add = (id, make) => $(id).addEventListener('click', () => { make(); this.edited({ structural: true }); });
     add('d-add-condition', () => this.doc.conditions.push(''));
-    add('d-add-module', () => this.doc.modules.push({ name: '', pre: [], add: [], del: [] }));
+    add('d-add-module', () => {
+      this.doc.modules.push({ name: '', pre: [], add: [], del: [] });
+      this.extras.modules[this.doc.modules.length - 1] = {};
+    });
     add('d-add-goal', () => this.doc.goals.push({ name: '', literal: '', priority: 1 }));
     $('d-cycles').addEventListener('change', () => this.think());
     $('d-replay').addEventListener('click', () => this.think());
@@ -680,8 +808,12 @@ export class Designer {
       this.frame = Number(e.target.value);
       this.paintFrame();
     });
-    this.root.addEventListener('keydown', (e) => {
-      if (!(e.ctrlKey || e.metaKey) || e.altKey) return;
+    // Ctrl+Z / Ctrl+Y step through the network's edits, except in the fields that are not the
+    // network (the world's settings, the cycles), where the browser's own undo applies.
+    document.addEventListener('keydown', (e) => {
+      if (this.root.hidden || !(e.ctrlKey || e.metaKey) || e.altKey) return;
+      const t = e.target;
+      if (t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA' || t.tagName === 'SELECT') && !t.closest('.d-forms')) return;
       const key = e.key.toLowerCase();
       if (key === 'z' && !e.shiftKey) {
         e.preventDefault();
