@@ -24,6 +24,9 @@ include(cmake/embed.cmake)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS program_options)
+# Boost.Asio and Boost.Beast are compiled once, in sanrl::asio (common/asio.cpp), not inline in
+# every file that includes them; set for every file so that no two of them disagree.
+add_compile_definitions(BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION)
 
 # Libraries first (one per folder, arrows one way: agent <- sim <- api <- server, sim <-
 # experiments for the command line, and common/ beneath them all), then the thin executables

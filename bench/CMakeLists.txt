@@ -12,7 +12,7 @@ target_link_libraries(sanrl_sim_bench PRIVATE sanrl::agent sanrl::sim benchmark:
 # sanrl_ws_load: many stream clients of one agent, frame latency (bench/load.sh runs it).
 find_package(Threads REQUIRED)
 add_executable(sanrl_ws_load ws_load.cpp)
-target_link_libraries(sanrl_ws_load PRIVATE nlohmann_json::nlohmann_json Threads::Threads sanrl_options)
+target_link_libraries(sanrl_ws_load PRIVATE sanrl::asio nlohmann_json::nlohmann_json Threads::Threads sanrl_options)
 
 # sanrl_bridge_latency: /odom in to /cmd_vel out through the robot bridge, p50/p99, CPU.
 add_executable(sanrl_bridge_latency bridge_latency.cpp)

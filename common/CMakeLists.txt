@@ -7,3 +7,10 @@ add_library(sanrl_common INTERFACE)
 add_library(sanrl::common ALIAS sanrl_common)
 target_include_directories(sanrl_common INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(sanrl_common INTERFACE sanrl_options_public)
+
+# sanrl::asio — the compiled part of Boost.Asio and Boost.Beast (common/asio.cpp), which every
+# program that includes them links.
+find_package(Threads REQUIRED)
+add_library(sanrl_asio STATIC asio.cpp)
+add_library(sanrl::asio ALIAS sanrl_asio)
+target_link_libraries(sanrl_asio PUBLIC Boost::headers Threads::Threads PRIVATE sanrl_options_public)

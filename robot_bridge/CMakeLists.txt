@@ -9,7 +9,7 @@ add_library(sanrl_robot_bridge
   robot_world.cpp)
 add_library(sanrl::robot_bridge ALIAS sanrl_robot_bridge)
 target_link_libraries(sanrl_robot_bridge
-  PUBLIC sanrl::agent sanrl::sim Boost::headers nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC sanrl::agent sanrl::sim sanrl::asio nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE Boost::url sanrl_options)
 
 # sanrl::robot_kind — the robot as a kind of world for the daemon's agents (api/worlds); the

@@ -13,7 +13,7 @@ add_library(sanrl_server
   daemon.cpp)
 add_library(sanrl::server ALIAS sanrl_server)
 target_link_libraries(sanrl_server
-  PUBLIC sanrl::api
+  PUBLIC sanrl::api sanrl::asio
   PRIVATE sanrl::robot_kind sanrl::common Boost::program_options Threads::Threads sanrl_options)
 
 # The dashboard bundle goes into the binary: web_embedded.cpp, generated from web/dist

@@ -3,7 +3,7 @@ find_package(Threads REQUIRED)
 include(GoogleTest)
 
 add_library(sanrl_test_support STATIC support/process.cpp support/postgres.cpp)
-target_link_libraries(sanrl_test_support PUBLIC sanrl_options_public PRIVATE sanrl::storage sanrl_options)
+target_link_libraries(sanrl_test_support PUBLIC sanrl::asio sanrl_options_public PRIVATE sanrl::storage sanrl_options)
 
 # Engine suites against the agent library's public interface.
 add_executable(agent_tests
