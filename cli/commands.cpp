@@ -23,6 +23,7 @@
 #include "agent/spread_trace.hpp"
 #include "agent/spreading.hpp"
 #include "common/flags.hpp"
+#include "common/read_file.hpp"
 #include "common/version.hpp"
 #include "experiments/evaluate.hpp"
 #include "experiments/parallel.hpp"
@@ -50,16 +51,6 @@ Options:
   -h, --help     print this help
   --version      print the version
 )";
-
-std::string read_file(const std::string& option, const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw UsageError(option + ": \"" + path + "\" is a directory, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError(option + ": cannot read \"" + path + "\": " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 // A seed: an integer from 0 to 2^64 - 1, as digits (program_options would read "-5" into an
 // unsigned as 2^64 - 5).
@@ -90,7 +81,7 @@ constexpr const char* k_threads_help =
 agent::Network load_network(const std::string& path) {
   const auto builtin = sim::builtin_network_json(path);
   const bool is_file = builtin.empty() || std::filesystem::exists(path);
-  auto network = agent::parse_network(is_file ? read_file("--network", path) : std::string(builtin));
+  auto network = agent::parse_network(is_file ? read_option_file("--network", path) : std::string(builtin));
   if (!network) throw UsageError(path + ": " + network.error().what());
   return std::move(network).value();
 }

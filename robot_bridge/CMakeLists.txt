@@ -5,6 +5,7 @@ find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS url)
 add_library(sanrl_robot_bridge
   rosbridge.cpp
   rosbridge_server.cpp
+  robot_names.cpp
   robot_link.cpp
   robot_world.cpp)
 add_library(sanrl::robot_bridge ALIAS sanrl_robot_bridge)

@@ -283,4 +283,44 @@ json status_op(std::string_view level, std::string_view msg, std::string_view id
   return op;
 }
 
+const char* to_string(GoalStatus s) {
+  switch (s) {
+    case GoalStatus::unknown: return "unknown";
+    case GoalStatus::accepted: return "accepted";
+    case GoalStatus::executing: return "executing";
+    case GoalStatus::canceling: return "canceling";
+    case GoalStatus::succeeded: return "succeeded";
+    case GoalStatus::canceled: return "canceled";
+    case GoalStatus::aborted: return "aborted";
+  }
+  return "unknown";
+}
+
+json send_action_goal_op(std::string_view action, std::string_view action_type, json args, std::string_view id,
+                         bool feedback) {
+  json op = {{"op", "send_action_goal"}, {"action", action}, {"action_type", action_type}, {"args", std::move(args)},
+             {"feedback", feedback}};
+  with_id(op, id);
+  return op;
+}
+
+json cancel_action_goal_op(std::string_view action, std::string_view id) {
+  json op = {{"op", "cancel_action_goal"}, {"action", action}};
+  with_id(op, id);
+  return op;
+}
+
+json action_feedback_op(std::string_view action, std::string_view id, json values) {
+  json op = {{"op", "action_feedback"}, {"action", action}, {"values", std::move(values)}};
+  with_id(op, id);
+  return op;
+}
+
+json action_result_op(std::string_view action, std::string_view id, json values, GoalStatus status, bool result) {
+  json op = {{"op", "action_result"}, {"action", action}, {"values", std::move(values)},
+             {"status", static_cast<int>(status)}, {"result", result}};
+  with_id(op, id);
+  return op;
+}
+
 }  // namespace sanrl::robot_bridge

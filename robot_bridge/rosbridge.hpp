@@ -71,4 +71,18 @@ nlohmann::json call_service_op(std::string_view service, nlohmann::json args, st
 nlohmann::json service_response_op(std::string_view service, std::string_view id, nlohmann::json values, bool result);
 nlohmann::json status_op(std::string_view level, std::string_view msg, std::string_view id = {});
 
+// ROS 2 actions, as rosbridge 2.x carries them (ROSBRIDGE_PROTOCOL.md, "Actions"): the client
+// sends a goal under an id and may cancel it; the server sends feedback (only when the goal
+// asked for it) and exactly one result. A result with `result: true` is a final status;
+// `result: false` means the bridge could not run the goal at all, and values is why.
+// action_msgs/msg/GoalStatus, as action_result's status carries it.
+enum class GoalStatus : int { unknown = 0, accepted = 1, executing = 2, canceling = 3, succeeded = 4, canceled = 5, aborted = 6 };
+const char* to_string(GoalStatus s);
+nlohmann::json send_action_goal_op(std::string_view action, std::string_view action_type, nlohmann::json args,
+                                   std::string_view id, bool feedback);
+nlohmann::json cancel_action_goal_op(std::string_view action, std::string_view id);
+nlohmann::json action_feedback_op(std::string_view action, std::string_view id, nlohmann::json values);
+nlohmann::json action_result_op(std::string_view action, std::string_view id, nlohmann::json values, GoalStatus status,
+                                bool result);
+
 }  // namespace sanrl::robot_bridge

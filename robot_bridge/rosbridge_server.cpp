@@ -19,16 +19,18 @@ using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
 constexpr std::size_t k_write_queue_limit = 1024;  // per client, oldest dropped beyond it
-const char* const k_operations = "['advertise', 'unadvertise', 'publish', 'subscribe', 'unsubscribe', 'call_service']";
+const char* const k_operations =
+    "['advertise', 'unadvertise', 'publish', 'subscribe', 'unsubscribe', 'call_service', 'send_action_goal', "
+    "'cancel_action_goal']";
 
 std::string canonical_type(const std::string& t) {
-  // pkg/msg/Name -> pkg/Name
+  // pkg/msg/Name (srv, action) -> pkg/Name
   const auto first = t.find('/');
   if (first == std::string::npos) return t;
   const auto second = t.find('/', first + 1);
   if (second == std::string::npos) return t;
   const auto middle = t.substr(first + 1, second - first - 1);
-  if (middle == "msg" || middle == "srv") return t.substr(0, first) + t.substr(second);
+  if (middle == "msg" || middle == "srv" || middle == "action") return t.substr(0, first) + t.substr(second);
   return t;
 }
 
@@ -36,11 +38,33 @@ std::string canonical_type(const std::string& t) {
 
 bool same_ros_type(const std::string& a, const std::string& b) { return canonical_type(a) == canonical_type(b); }
 
+void ActionGoal::feedback(const json& values) {
+  if (done_ || !feedback_) return;
+  send_(action_feedback_op(action_, id_, values));
+}
+
+void ActionGoal::finish(GoalStatus status, const json& values) {
+  if (done_) return;
+  done_ = true;
+  send_(action_result_op(action_, id_, values, status, true));
+}
+
+void ActionGoal::refuse(const std::string& why) {
+  if (done_) return;
+  done_ = true;
+  send_(action_result_op(action_, id_, why, GoalStatus::unknown, false));
+}
+
 struct RosbridgeServer::Impl : std::enable_shared_from_this<RosbridgeServer::Impl> {
   struct Topic {
     std::string type;
     TopicHandler handler;  // the server listens to it
     std::size_t received = 0;
+  };
+  struct Action {
+    std::string type;
+    ActionHandlers handlers;
+    std::size_t goals = 0, cancels = 0;
   };
 
   Impl(net::io_context& c, Logger l) : ioc(c), acceptor(c), log(std::move(l)) {}
@@ -56,6 +80,7 @@ struct RosbridgeServer::Impl : std::enable_shared_from_this<RosbridgeServer::Imp
   Logger log;
   std::map<std::string, Topic> topics;
   std::map<std::string, ServiceHandler> services;
+  std::map<std::string, Action> actions;
   std::vector<std::weak_ptr<Session>> sessions;
   std::size_t next_client = 1;
   bool stopped = false;
@@ -172,6 +197,11 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
     closed_ = true;
     for (auto& [topic, s] : subscriptions_) s->timer.cancel();
     subscriptions_.clear();
+    // Its goals are cancelled: nobody is left to stop them (their results go nowhere).
+    auto goals = std::move(goals_);
+    goals_.clear();
+    if (!server_.stopped)
+      for (auto& [key, goal] : goals) cancel(goal);
     server_.say("[Client " + std::to_string(id_) + "] disconnected");
   }
 
@@ -262,9 +292,49 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
       const json args = op.contains("args") ? op["args"] : json::object();
       auto [ok, values] = handler->second(args);
       send(service_response_op(service, id, std::move(values), ok));
+    } else if (name == "send_action_goal") {
+      send_action_goal(op, id);
+    } else if (name == "cancel_action_goal") {
+      const std::string action = string_field(op, "action");
+      if (action.empty()) return error("cancel_action_goal: Expected a string \"action\"", id);
+      if (auto a = server_.actions.find(action); a != server_.actions.end()) ++a->second.cancels;
+      auto g = goals_.find({action, id});
+      if (g == goals_.end()) return;  // finished (or never sent): nothing left to cancel
+      auto goal = g->second;
+      goals_.erase(g);
+      cancel(goal);
     } else {
       error("Unknown operation: " + name + ".  Allowed operations: " + k_operations, id);
     }
+  }
+
+  void send_action_goal(const json& op, const std::string& id) {
+    const std::string action = string_field(op, "action");
+    if (action.empty()) return error("send_action_goal: Expected a string \"action\"", id);
+    const std::string type = string_field(op, "action_type");
+    auto f = op.find("feedback");
+    const bool feedback = f != op.end() && f->is_boolean() && f->get<bool>();
+    auto goal = std::make_shared<ActionGoal>(action, id, op.contains("args") ? op["args"] : json::object(), feedback,
+                                             [weak = weak_from_this()](const json& frame) {
+                                               if (auto self = weak.lock()) self->send(frame);
+                                             });
+    auto it = server_.actions.find(action);
+    if (it == server_.actions.end()) return goal->refuse("Action " + action + " does not exist");
+    ++it->second.goals;
+    if (!type.empty() && !same_ros_type(type, it->second.type))
+      return goal->refuse("Action " + action + " has type " + it->second.type + ", not " + type);
+    if (!goal->args().is_object()) return goal->refuse("args: expected an object (the goal message)");
+    std::erase_if(goals_, [](const auto& kv) { return kv.second->done(); });
+    if (goals_.contains({action, id})) return goal->refuse("a goal of " + action + " with id " + id + " is running");
+    goals_[{action, id}] = goal;
+    if (it->second.handlers.on_goal) it->second.handlers.on_goal(goal);
+  }
+
+  void cancel(const std::shared_ptr<ActionGoal>& goal) {
+    if (goal->done()) return;
+    goal->cancel_requested_ = true;
+    auto a = server_.actions.find(goal->action());
+    if (a != server_.actions.end() && a->second.handlers.on_cancel) a->second.handlers.on_cancel(goal);
   }
 
   void write() {
@@ -291,6 +361,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   bool writing_ = false, closed_ = false, accepted_ = false;
   std::map<std::string, std::shared_ptr<Subscription>> subscriptions_;
   std::map<std::string, std::string> advertised_;
+  std::map<std::pair<std::string, std::string>, std::shared_ptr<ActionGoal>> goals_;  // (action, id), not yet done
 };
 
 void RosbridgeServer::Impl::accept() {
@@ -363,6 +434,22 @@ std::size_t RosbridgeServer::clients() const {
   std::size_t n = 0;
   for (const auto& w : impl_->sessions) n += w.expired() ? 0U : 1U;
   return n;
+}
+
+void RosbridgeServer::add_action(const std::string& name, const std::string& type, ActionHandlers handlers) {
+  auto& a = impl_->actions[name];
+  a.type = type;
+  a.handlers = std::move(handlers);
+}
+
+std::size_t RosbridgeServer::goals(const std::string& action) const {
+  auto it = impl_->actions.find(action);
+  return it == impl_->actions.end() ? 0 : it->second.goals;
+}
+
+std::size_t RosbridgeServer::cancels(const std::string& action) const {
+  auto it = impl_->actions.find(action);
+  return it == impl_->actions.end() ? 0 : it->second.cancels;
 }
 
 std::size_t RosbridgeServer::received(const std::string& topic) const {

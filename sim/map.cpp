@@ -13,6 +13,7 @@
 
 #include "agent/json_document.hpp"
 #include "agent/network.hpp"
+#include "common/read_file.hpp"
 #include "common/usage_error.hpp"
 #include "sim/document_checker.hpp"
 #include "sim/navigation_world.hpp"
@@ -53,17 +54,6 @@ bool read_robot(Checker& check, const json& j, RobotParams& r) {
          check.number(j, path, "hit_damage", r.hit_damage, Range::non_negative) &&
          check.number(j, path, "hit_slowdown", r.hit_slowdown, Range::slowdown) &&
          check.number(j, path, "hide_beta", r.hide_beta, Range::beta);
-}
-
-// The text of a --map file; UsageError if it is not a readable file.
-std::string read_map_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw UsageError("--map: \"" + path + "\" is a directory, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError("--map: cannot read \"" + path + "\": " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
 }
 
 json point_json(const Vec2& p) { return {{"x", p.x}, {"y", p.y}}; }
@@ -162,7 +152,7 @@ Map load_map(const std::string& path) {
     for (const auto& n : builtin_map_names()) names += (names.empty() ? "" : ", ") + n;
     throw UsageError("--map: no built-in map \"" + path + "\" (built in: " + names + ") and no such file");
   }
-  auto map = parse_map(read_map_file(path));
+  auto map = parse_map(read_option_file("--map", path));
   if (!map) throw UsageError(path + ": " + map.error().what());
   return std::move(map).value();
 }

@@ -308,6 +308,21 @@ std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name) {
 
 // ---- the world ----
 
+const char* to_string(ModuleEnd e) {
+  switch (e) {
+    case ModuleEnd::none: return "none";
+    case ModuleEnd::succeeded: return "succeeded";
+    case ModuleEnd::failed: return "failed";
+    case ModuleEnd::interrupted: return "interrupted";
+    case ModuleEnd::idled: return "idled";
+  }
+  return "none";
+}
+
+double SymbolicWorld::running_for() const {
+  return running_ ? static_cast<double>(ticks_ - started_) * domain_.tick : 0.0;
+}
+
 SymbolicWorld::SymbolicWorld(SymbolicDomain domain) : domain_(std::move(domain)) {
   for (const auto& e : domain_.events) event_p_.push_back(-std::expm1(-e.rate * domain_.tick));
   // A sensed condition whose sensor is a quantity of this world follows it.
@@ -371,6 +386,7 @@ void SymbolicWorld::reset(std::uint64_t episode_seed) {
   running_.reset();
   halted_ = over_ = false;
   failures_ = 0;
+  last_end_ = ModuleEnd::none;
   const auto goals = domain_.network.goals.size();
   held_.assign(goals, false);
   first_achieved_.assign(goals, std::nullopt);
@@ -396,21 +412,26 @@ void SymbolicWorld::stop() {
 void SymbolicWorld::tick() {
   if (over_) return;
   ++ticks_;
+  last_end_ = ModuleEnd::none;
   if (running_) {
     const auto x = *running_;
     const auto ran = ticks_ - started_;
     bool done = false;
     if (!running_executable_) {
       done = static_cast<double>(ran) * domain_.tick >= domain_.idle_time - 1e-9;
+      if (done) last_end_ = ModuleEnd::idled;
     } else if (!domain_.network.executable(x, state_)) {
       done = true;  // an event took a precondition away: it cannot finish
+      last_end_ = ModuleEnd::interrupted;
     } else if (ran >= ticks_for(domain_.modules[x].duration)) {
       done = true;
       if (rng_.bernoulli(domain_.modules[x].success)) {
         for (auto l : domain_.modules[x].effects) state_.set(agent::condition_of(l), !agent::is_negated(l));
         for (const auto& [q, amount] : domain_.modules[x].changes) change(q, amount);
+        last_end_ = ModuleEnd::succeeded;
       } else {
         ++failures_;
+        last_end_ = ModuleEnd::failed;
       }
     }
     if (done) {

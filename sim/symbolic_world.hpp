@@ -96,6 +96,11 @@ std::vector<std::string> builtin_symbolic_names();
 // The built-in domain over its built-in network (std::logic_error if either were invalid).
 std::optional<SymbolicDomain> builtin_symbolic_domain(std::string_view name);
 
+// How a module's run ended: its effects happened, they failed (its success rate), its
+// preconditions were taken away while it ran, or it was not executable and idled.
+enum class ModuleEnd { none, succeeded, failed, interrupted, idled };
+const char* to_string(ModuleEnd e);
+
 // One tick: the running module ends (after its duration, its effects and changes with
 // probability `success`; a module whose preconditions stopped holding halts at once without
 // effect; one that was not executable halts after idle_time), then every quantity drifts by
@@ -139,6 +144,10 @@ class SymbolicWorld final : public agent::World {
   const std::vector<std::size_t>& event_counts() const { return event_counts_; }
   // Modules that ran to their end this episode and whose effects failed.
   std::size_t failures() const { return failures_; }
+  // How the module that halted at the last tick ended (none if none did).
+  ModuleEnd last_end() const { return last_end_; }
+  // s the running module has run (0 if none).
+  double running_for() const;
 
  private:
   std::size_t ticks_for(double seconds) const;
@@ -164,6 +173,7 @@ class SymbolicWorld final : public agent::World {
   std::vector<std::optional<double>> first_achieved_;
   std::vector<std::size_t> achievements_, event_counts_;
   std::size_t failures_ = 0;
+  ModuleEnd last_end_ = ModuleEnd::none;
 };
 
 }  // namespace sanrl::sim

@@ -162,6 +162,41 @@ add_test(NAME simbot.nan_cmd_timeout COMMAND sanrl-simbot --port 0 --cmd-timeout
 set_tests_properties(simbot.nan_cmd_timeout PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: --cmd-timeout: must be between 0 and 3600")
 add_test(NAME simbot.bare_word COMMAND sanrl-simbot --port 0 paper)
 set_tests_properties(simbot.bare_word PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: unexpected argument \"paper\"")
+# A symbolic world served as a robot (--domain, --world with --network): its flags, and names that
+# cannot be ROS names refused before anything is served.
+foreach(case
+    "unknown_domain|--domain;nowhere|--domain: unknown domain \"nowhere\" \\(built in: "
+    "world_without_network|--world;${PROJECT_SOURCE_DIR}/examples/worlds/office.json|--world: needs --network"
+    "network_without_world|--domain;office;--network;office|--network: only with --world"
+    "domain_and_world|--domain;office;--world;w.json;--network;office|--world: cannot be combined with --domain"
+    "domain_and_map|--domain;office;--map;paper|--domain: cannot be combined with --map"
+    "time_scale_range|--domain;office;--time-scale;0|--time-scale: must be between 0.01 and 1000"
+    "time_scale_nan|--domain;office;--time-scale;nan|--time-scale: must be between 0.01 and 1000"
+    "time_scale_map|--time-scale;2|--time-scale: only with --domain or --world"
+    "rate_symbolic|--domain;office;--rate;5|--rate: only with --map"
+    "missing_world|--world;nowhere.json;--network;office|--world: cannot read \"nowhere.json\""
+    "world_of_another_network|--world;${PROJECT_SOURCE_DIR}/examples/worlds/office.json;--network;navigation|--world: .*office.json: "
+    "not_a_ros_name|--world;${CMAKE_CURRENT_BINARY_DIR}/dashed_world.json;--network;${CMAKE_CURRENT_BINARY_DIR}/dashed_network.json|--network: condition \"At-Desk\" cannot be served as a ROS name: a ROS name component has only letters, digits and '_'")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(LENGTH parts n)
+  math(EXPR last "${n} - 1")
+  list(GET parts ${last} expected)
+  list(SUBLIST parts 1 -1 args)
+  list(REMOVE_AT args -1)
+  string(REPLACE ";" "|" args "${args}")
+  string(REPLACE "|" ";" args "${args}")
+  add_test(NAME simbot.${name} COMMAND sanrl-simbot --port 0 ${args})
+  set_tests_properties(simbot.${name} PROPERTIES PASS_REGULAR_EXPRESSION "sanrl-simbot: ${expected}")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/dashed_network.json [=[{"name": "dashed", "conditions": ["At-Desk"],
+  "modules": [{"name": "Sit", "pre": [], "add": ["At-Desk"]}], "goals": [{"name": "sit", "literal": "At-Desk"}]}]=])
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/dashed_world.json [=[{"kind": "symbolic", "name": "dashed", "tick": 0.5, "horizon": 10}]=])
+# A world file is served (and then stopped by timeout).
+add_test(NAME simbot.world_file COMMAND timeout 2 $<TARGET_FILE:sanrl-simbot> --port 0
+         --world ${PROJECT_SOURCE_DIR}/examples/worlds/office.json --network office --time-scale 4)
+set_tests_properties(simbot.world_file PROPERTIES PASS_REGULAR_EXPRESSION
+  "serving world \"[^\"]*office.json\" as a rosbridge v2 robot on ws://127.0.0.1:[0-9]+")
 
 # Protocol fidelity: roslibjs (a rosbridge client nobody here wrote) against sanrl-simbot.
 add_subdirectory(roslib)

@@ -305,5 +305,111 @@ TEST_F(ServerTest, UnknownOpsAndBadRequestsAreAnsweredWithAStatusAndTheConnectio
   EXPECT_EQ(data_of(c.read_for(300ms)).size(), 2U);
 }
 
+// An action the server offers: goals kept until the test answers them, cancels finished canceled.
+class ActionTest : public ServerTest {
+ protected:
+  void SetUp() override {
+    ServerTest::SetUp();
+    std::promise<void> added;
+    net::post(ioc_, [&] {
+      RosbridgeServer::ActionHandlers h;
+      h.on_goal = [this](const RosbridgeServer::GoalPtr& g) { goals_.push_back(g); };
+      h.on_cancel = [this](const RosbridgeServer::GoalPtr& g) {
+        ++cancelled_;
+        g->finish(GoalStatus::canceled, {{"success", false}});
+      };
+      server_->add_action("/fib", "example_interfaces/action/Fibonacci", std::move(h));
+      added.set_value();
+    });
+    added.get_future().wait();
+  }
+  // Runs f on the server's thread and waits for it.
+  template <class F>
+  void on_server(F f) {
+    std::promise<void> done;
+    net::post(ioc_, [&] {
+      f();
+      done.set_value();
+    });
+    done.get_future().wait();
+  }
+  std::vector<RosbridgeServer::GoalPtr> goals_;  // the server's thread only
+  int cancelled_ = 0;
+};
+
+TEST_F(ActionTest, AGoalGetsFeedbackWhenAskedAndExactlyOneResult) {
+  Client c(server_->port());
+  c.send(send_action_goal_op("/fib", "example_interfaces/Fibonacci", {{"order", 3}}, "g1", true));
+  c.send(send_action_goal_op("/fib", "example_interfaces/action/Fibonacci", {{"order", 4}}, "g2", false));
+  std::this_thread::sleep_for(100ms);
+  on_server([&] {
+    ASSERT_EQ(goals_.size(), 2U);
+    EXPECT_EQ(goals_[0]->args(), json({{"order", 3}}));
+    for (auto& g : goals_) g->feedback({{"partial", {0, 1}}});
+    for (auto& g : goals_) g->finish(GoalStatus::succeeded, {{"sequence", {0, 1, 1}}});
+    for (auto& g : goals_) g->finish(GoalStatus::aborted, json::object());  // dropped: one result per goal
+    for (auto& g : goals_) g->feedback({{"late", true}});                   // dropped too
+  });
+  auto frames = c.read_for(200ms);
+  ASSERT_EQ(frames.size(), 3U) << json(frames).dump();
+  EXPECT_EQ(frames[0], action_feedback_op("/fib", "g1", {{"partial", {0, 1}}}));  // g2 asked for none
+  EXPECT_EQ(frames[1], action_result_op("/fib", "g1", {{"sequence", {0, 1, 1}}}, GoalStatus::succeeded, true));
+  EXPECT_EQ(frames[2]["id"], "g2");
+  EXPECT_EQ(frames[2]["status"], 4);
+  EXPECT_EQ(server_->goals("/fib"), 2U);
+}
+
+TEST_F(ActionTest, ACancelOrTheClientGoingCancelsOnlyGoalsStillRunning) {
+  {
+    Client c(server_->port());
+    c.send(send_action_goal_op("/fib", "", json::object(), "a", true));
+    c.send(send_action_goal_op("/fib", "", json::object(), "b", true));
+    c.send(send_action_goal_op("/fib", "", json::object(), "done", true));
+    std::this_thread::sleep_for(100ms);
+    on_server([&] { goals_.at(2)->finish(GoalStatus::succeeded, json::object()); });
+    c.send(cancel_action_goal_op("/fib", "a"));
+    c.send(cancel_action_goal_op("/fib", "done"));  // finished: nothing to cancel
+    c.send(cancel_action_goal_op("/fib", "never"));
+    auto frames = c.read_for(200ms);
+    ASSERT_EQ(frames.size(), 2U) << json(frames).dump();
+    EXPECT_EQ(frames[0]["id"], "done");
+    EXPECT_EQ(frames[1], action_result_op("/fib", "a", {{"success", false}}, GoalStatus::canceled, true));
+    on_server([&] { EXPECT_EQ(cancelled_, 1); });
+    EXPECT_EQ(server_->cancels("/fib"), 3U);
+  }  // the client goes with "b" running: the robot stops it
+  std::this_thread::sleep_for(200ms);
+  on_server([&] {
+    EXPECT_EQ(cancelled_, 2);
+    EXPECT_TRUE(goals_.at(1)->done());
+    EXPECT_TRUE(goals_.at(1)->cancel_requested());
+  });
+}
+
+TEST_F(ActionTest, GoalsTheServerCannotRunGetAResultFalseSayingWhy) {
+  Client c(server_->port());
+  c.send(send_action_goal_op("/nope", "", json::object(), "unknown", true));
+  c.send(send_action_goal_op("/fib", "nav2_msgs/action/NavigateToPose", json::object(), "type", true));
+  c.send(send_action_goal_op("/fib", "", json::array({1}), "args", true));
+  c.send(send_action_goal_op("/fib", "", json::object(), "twice", true));
+  c.send(send_action_goal_op("/fib", "", json::object(), "twice", true));
+  c.send({{"op", "send_action_goal"}, {"id", "noname"}});
+  auto frames = c.read_for(300ms);
+  ASSERT_EQ(frames.size(), 5U) << json(frames).dump();
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"unknown", "Action /nope does not exist"},
+      {"type", "has type example_interfaces/action/Fibonacci, not nav2_msgs/action/NavigateToPose"},
+      {"args", "args: expected an object"},
+      {"twice", "with id twice is running"}};
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(frames[i]["op"], "action_result");
+    EXPECT_EQ(frames[i]["id"], expected[i].first);
+    EXPECT_EQ(frames[i]["result"], false);
+    EXPECT_NE(frames[i]["values"].get<std::string>().find(expected[i].second), std::string::npos) << frames[i].dump();
+  }
+  EXPECT_EQ(frames[4]["op"], "status");
+  EXPECT_EQ(frames[4]["id"], "noname");
+  on_server([&] { EXPECT_EQ(goals_.size(), 1U); });
+}
+
 }  // namespace
 }  // namespace sanrl::robot_bridge

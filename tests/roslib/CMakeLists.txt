@@ -24,3 +24,13 @@ set_tests_properties(bridge.roslibjs PROPERTIES
   TIMEOUT 120
   LABELS bridge
   ENVIRONMENT "SANRL_NODE=${SANRL_NODE_EXECUTABLE}")
+
+# The same against a symbolic world served as a robot: its conditions as topics, its modules as
+# ROS 2 actions driven through ROSLIB.Action (roslib 2.x), ten times faster than real time.
+add_test(NAME bridge.roslibjs_office
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/run_roslib_test.py $<TARGET_FILE:sanrl-simbot>
+                 ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR} office --domain office --time-scale 10)
+set_tests_properties(bridge.roslibjs_office PROPERTIES
+  TIMEOUT 120
+  LABELS bridge
+  ENVIRONMENT "SANRL_NODE=${SANRL_NODE_EXECUTABLE}")

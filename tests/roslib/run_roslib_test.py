@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """bridge.roslibjs: sanrl-simbot against roslibjs, a third-party rosbridge v2 client.
 
-Usage: run_roslib_test.py SIMBOT NODE_MODULES_DIR SOURCE_DIR
+Usage: run_roslib_test.py SIMBOT NODE_MODULES_DIR SOURCE_DIR [MODE [SIMBOT_ARG ...]]
 
-Starts `SIMBOT --port 0 --verbose`, learns its port from the stderr line
-`... on ws://127.0.0.1:PORT`, runs `node SOURCE_DIR/roslib_client.js ws://127.0.0.1:PORT`
-with NODE_PATH=NODE_MODULES_DIR/node_modules (where `npm ci` installed roslib), and always
+Starts `SIMBOT --port 0 --verbose SIMBOT_ARG...`, learns its port from the stderr line
+`... on ws://127.0.0.1:PORT`, runs `node SOURCE_DIR/roslib_client.mjs ws://127.0.0.1:PORT MODE`
+(MODE map, the default, or office) with NODE_PATH=NODE_MODULES_DIR/node_modules (where
+`npm ci` installed roslib), and always
 stops the simbot. Fails (exit 1) if the client fails, if the simbot logs a protocol error
 about the client's requests, if the simbot dies, or after 60 s. The node executable is
 $SANRL_NODE, else `node` on PATH.
@@ -45,22 +46,24 @@ def stop(proc):
 
 
 def main(argv):
-    if len(argv) != 4:
+    if len(argv) < 4:
         print(__doc__, file=sys.stderr)
         return 2
-    simbot, modules_dir, source_dir = (os.path.abspath(a) for a in argv[1:])
-    client = os.path.join(source_dir, "roslib_client.js")
+    simbot, modules_dir, source_dir = (os.path.abspath(a) for a in argv[1:4])
+    mode = argv[4] if len(argv) > 4 else "map"
+    simbot_args = argv[5:]
+    client = os.path.join(source_dir, "roslib_client.mjs")
     node_modules = os.path.join(modules_dir, "node_modules")
     node = os.environ.get("SANRL_NODE") or shutil.which("node")
     if not node:
         return fail("node not found (set SANRL_NODE or put node on PATH; docker/install-deps.sh installs it)")
-    for path, what in ((simbot, "sanrl-simbot"), (client, "roslib_client.js"),
+    for path, what in ((simbot, "sanrl-simbot"), (client, "roslib_client.mjs"),
                        (os.path.join(node_modules, "roslib"), "roslib in node_modules (run the build: npm ci)")):
         if not os.path.exists(path):
             return fail(f"{what} not found at {path}")
 
     deadline = time.monotonic() + TIMEOUT
-    bot = subprocess.Popen([simbot, "--port", "0", "--verbose"], stdin=subprocess.DEVNULL,
+    bot = subprocess.Popen([simbot, "--port", "0", "--verbose", *simbot_args], stdin=subprocess.DEVNULL,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, bufsize=1)
     lines = queue.Queue()
     log = []
@@ -102,7 +105,7 @@ def main(argv):
 
         env = dict(os.environ, NODE_PATH=node_modules)
         try:
-            result = subprocess.run([node, client, url], cwd=modules_dir, env=env, stdin=subprocess.DEVNULL,
+            result = subprocess.run([node, client, url, mode], cwd=modules_dir, env=env, stdin=subprocess.DEVNULL,
                                     timeout=max(deadline - time.monotonic(), 1.0))
         except subprocess.TimeoutExpired:
             show_log()

@@ -111,6 +111,43 @@ TEST(SymbolicWorld, AModuleThatCannotRunIdlesForIdleTimeAndChangesNothing) {
   EXPECT_FALSE(w.condition(k_open));
 }
 
+// How a run ended, as sanrl-simbot reports it (an action's result): succeeded, failed (the success
+// rate), idled (not executable), or interrupted (a precondition taken away while it ran).
+TEST(SymbolicWorld, ItSaysHowTheModuleThatHaltedEnded) {
+  auto doc = door_world();
+  doc["modules"][1]["success"] = 0;
+  auto w = world_of(doc);
+  w.reset(1);
+  EXPECT_EQ(w.last_end(), ModuleEnd::none);
+  w.start(k_walk);
+  w.tick();
+  EXPECT_EQ(w.last_end(), ModuleEnd::none) << "still running";
+  EXPECT_DOUBLE_EQ(w.running_for(), 0.5);
+  run_until_halted(w);
+  EXPECT_EQ(w.last_end(), ModuleEnd::succeeded);
+  EXPECT_DOUBLE_EQ(w.running_for(), 0) << "nothing runs";
+  w.start(k_open_door);
+  run_until_halted(w);
+  EXPECT_EQ(w.last_end(), ModuleEnd::failed);
+  EXPECT_EQ(w.failures(), 1U);
+  w.start(k_walk);  // already at the door
+  run_until_halted(w);
+  EXPECT_EQ(w.last_end(), ModuleEnd::idled);
+  w.tick();
+  EXPECT_EQ(w.last_end(), ModuleEnd::none) << "only the tick a module halted at";
+
+  // An event that takes Walk's precondition (!AtDoor) away: a teleport to the door.
+  auto teleport = door_world();
+  teleport["events"] = {{{"name", "teleport"}, {"literal", "AtDoor"}, {"rate", 1e6}}};
+  auto t = world_of(teleport);
+  t.reset(1);
+  t.start(k_walk);
+  t.tick();  // the event fires at the end of this tick
+  run_until_halted(t);
+  EXPECT_EQ(t.last_end(), ModuleEnd::interrupted);
+  EXPECT_STREQ(to_string(ModuleEnd::interrupted), "interrupted");
+}
+
 TEST(SymbolicWorld, EffectsCanBeOverriddenAndTheEpisodeEndsWhenEverythingIsAchieved) {
   auto doc = door_world();
   doc["modules"][0]["effects"] = {"AtDoor", "Open"};  // a door that opens as you walk up

@@ -1,17 +1,28 @@
 #!/usr/bin/env node
-// sanrl-simbot as a third-party rosbridge v2 client sees it: roslibjs (the `roslib` npm package),
-// through its public API only (ROSLIB.Ros, ROSLIB.Topic, ROSLIB.Service, ROSLIB.ServiceRequest).
+// sanrl-simbot as a third-party rosbridge v2 client sees it: roslibjs 2.x (the `roslib` npm
+// package), through its public API only (ROSLIB.Ros, ROSLIB.Topic, ROSLIB.Service, ROSLIB.Action).
 //
-// Usage: node roslib_client.js ws://127.0.0.1:PORT
-// run_roslib_test.py starts the simbot (map `paper`) and runs this with NODE_PATH at the
-// node_modules that `npm ci` installed in the build tree. Exit 0 when every check holds, 1 otherwise.
-'use strict';
+// Usage: node roslib_client.mjs ws://127.0.0.1:PORT [map|office]
+// run_roslib_test.py starts the simbot (map `paper`, or `--domain office`) and runs this with
+// NODE_PATH at the node_modules that `npm ci` installed in the build tree. Exit 0 when every
+// check holds, 1 otherwise.
+import fs from 'node:fs';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
 
-const ROSLIB = require('roslib');
+// roslib 2 is an ES module, and ES modules do not look in NODE_PATH: import it from there by path.
+const roslibPath = (process.env.NODE_PATH || '').split(path.delimiter).filter(Boolean)
+  .map((dir) => path.join(dir, 'roslib', 'dist', 'RosLib.js')).find((file) => fs.existsSync(file));
+if (!roslibPath) {
+  console.error('roslib not found: set NODE_PATH to the node_modules that holds it');
+  process.exit(2);
+}
+const ROSLIB = await import(pathToFileURL(roslibPath).href);
 
 const url = process.argv[2];
-if (!url || !/^wss?:\/\//.test(url)) {
-  console.error('usage: node roslib_client.js ws://HOST:PORT');
+const mode = process.argv[3] || 'map';
+if (!url || !/^wss?:\/\//.test(url) || !['map', 'office'].includes(mode)) {
+  console.error('usage: node roslib_client.mjs ws://HOST:PORT [map|office]');
   process.exit(2);
 }
 
@@ -48,15 +59,15 @@ function call(service, args, ms = 5000) {
   return new Promise((resolve, reject) => {
     const timer = setTimeout(() => reject(new Error(`no service_response from ${service.name} in ${ms} ms`)), ms);
     service.callService(
-      new ROSLIB.ServiceRequest(args),
+      args,
       (response) => { clearTimeout(timer); resolve({ ok: true, response }); },
       (error) => { clearTimeout(timer); resolve({ ok: false, error }); });
   });
 }
 
-async function main() {
+// Connects a new ROSLIB.Ros; statuses collects the server's unsolicited status messages.
+async function connect(statuses) {
   const ros = new ROSLIB.Ros({ encoding: 'utf8' });
-  const statuses = [];
   ros.on('error', (e) => log('ros error:', e && e.message ? e.message : e));
   ros.on('close', () => log('connection closed'));
   // Status messages without an id (roslib emits those as 'status'): the server complaining about something.
@@ -68,6 +79,12 @@ async function main() {
   ros.connect(url);
   await connected;
   log(`connected to ${url}`);
+  return ros;
+}
+
+async function mapChecks() {
+  const statuses = [];
+  const ros = await connect(statuses);
 
   // 1. /odom: every position, in order of arrival.
   const odom = [];
@@ -184,12 +201,134 @@ async function main() {
   log(`${odom.length} /odom, ${health.length} /sanrl/health messages received, ${sent} /cmd_vel sent`);
 }
 
+// The built-in office domain (examples/worlds/office.json) served by `sanrl-simbot --domain office
+// --time-scale 10`: conditions on /sanrl/conditions/C (std_msgs/Bool), modules as the ROS 2
+// actions /sanrl/modules/M (sanrl_msgs/action/RunModule), the world's time on /clock.
+const OFFICE_CONDITIONS = ['AtMailroom', 'AtOffice', 'AtTrashBin', 'HasMail', 'HasTrash', 'MailWaiting',
+  'TrashInOffice', 'MailDelivered', 'TrashCollected', 'HandsFree'];
+const RUN_MODULE = 'sanrl_msgs/action/RunModule';
+const TIME_SCALE = 10;
+
+// One goal through ROSLIB.Action, as a promise of how it ended: {ok: true, result} from the result
+// callback (status succeeded), {ok: false, error} from the failure callback, with the feedback seen
+// and the goal's id. onFeedback(id, values) runs on each feedback (to cancel, say).
+function runGoal(action, goal, { onFeedback, ms = 10000 } = {}) {
+  return new Promise((resolve, reject) => {
+    const feedback = [];
+    let id;
+    const timer = setTimeout(() => reject(new Error(`no action_result from ${action.name} in ${ms} ms`)), ms);
+    id = action.sendGoal(
+      goal,
+      (result) => { clearTimeout(timer); resolve({ ok: true, result, feedback, id }); },
+      (values) => { feedback.push(values); if (onFeedback) onFeedback(id, values); },
+      (error) => { clearTimeout(timer); resolve({ ok: false, error, feedback, id }); });
+  });
+}
+
+async function officeChecks() {
+  const statuses = [];
+  const ros = await connect(statuses);
+  const module = (name, actionType = RUN_MODULE) =>
+    new ROSLIB.Action({ ros, name: `/sanrl/modules/${name}`, actionType });
+
+  // Every condition's latest value, and the clock with the wall time it arrived.
+  const state = {};
+  const topics = OFFICE_CONDITIONS.map((c) => {
+    const t = new ROSLIB.Topic({ ros, name: `/sanrl/conditions/${c}`, messageType: 'std_msgs/Bool' });
+    t.subscribe((msg) => {
+      if (typeof msg.data !== 'boolean') log(`/sanrl/conditions/${c}: data is not a boolean:`, JSON.stringify(msg));
+      state[c] = msg.data;
+    });
+    return t;
+  });
+  const clock = [];
+  const clockTopic = new ROSLIB.Topic({ ros, name: '/clock', messageType: 'rosgraph_msgs/msg/Clock' });
+  clockTopic.subscribe((msg) => clock.push({ t: msg.clock.sec + msg.clock.nanosec * 1e-9, wall: Date.now() }));
+
+  // 1. A reset: the world's initial state on the condition topics.
+  const reset = new ROSLIB.Service({ ros, name: '/sanrl/reset', serviceType: 'std_srvs/Trigger' });
+  const r = await call(reset, { seed: 1 });
+  check(r.ok && r.response.success === true, `/sanrl/reset {seed: 1} answers success (${JSON.stringify(r.ok ? r.response : r.error)})`);
+  await waitFor(() => OFFICE_CONDITIONS.every((c) => c in state) && clock.length > 0, 5000, 'every condition topic and /clock');
+  await sleep(100);
+  log('state after the reset:', JSON.stringify(state));
+  check(state.AtOffice === true && state.HandsFree === true && state.TrashInOffice === true && state.AtMailroom === false &&
+        state.HasMail === false, 'the condition topics show the initial state (AtOffice, HandsFree, TrashInOffice)');
+
+  // 2. /clock runs TIME_SCALE times faster than the wall.
+  const c0 = clock[clock.length - 1];
+  await sleep(1000);
+  const c1 = clock[clock.length - 1];
+  const scale = (c1.t - c0.t) / ((c1.wall - c0.wall) / 1000);
+  check(scale > TIME_SCALE * 0.6 && scale < TIME_SCALE * 1.4, `/clock runs about ${TIME_SCALE}x real time (${scale.toFixed(2)}x)`);
+
+  // 3. GoToMailroom: accepted (a first feedback), feedback with elapsed time, then the result:
+  // succeeded with {success: true} and AtMailroom on its topic, or aborted (its success rate is 0.9).
+  let moved = null;
+  for (let attempt = 1; attempt <= 6 && !moved; attempt++) {
+    const g = await runGoal(module('GoToMailroom'), {});
+    log(`GoToMailroom #${attempt}:`, g.ok ? JSON.stringify(g.result) : g.error, `feedback ${JSON.stringify(g.feedback)}`);
+    check(g.feedback.length >= 1 && g.feedback.every((f) => typeof f.elapsed === 'number'),
+          `GoToMailroom sends feedback {elapsed} (${g.feedback.length} messages)`);
+    check(typeof g.id === 'string' && g.id.startsWith('send_action_goal:/sanrl/modules/GoToMailroom:'), `the goal id is roslib's (${g.id})`);
+    if (g.ok) moved = g;
+    else check(/^GoalError: Action was aborted/.test(String(g.error)), `a failed run is aborted (${g.error})`);
+  }
+  if (check(moved !== null, 'GoToMailroom succeeds within six tries')) {
+    check(moved.result.success === true && typeof moved.result.message === 'string',
+          `its result is {success: true, message} (${JSON.stringify(moved.result)})`);
+    check(moved.feedback.length >= 2 && moved.feedback[moved.feedback.length - 1].elapsed > 0,
+          `feedback grew while it ran (${moved.feedback.map((f) => f.elapsed).join(', ')})`);
+    await sleep(200);
+    check(state.AtMailroom === true && state.AtOffice === false, 'after it, AtMailroom is true and AtOffice false on their topics');
+  }
+
+  // 4. A cancel (ROSLIB.Action.cancelGoal) stops GoToOffice before its effects: status canceled.
+  const goToOffice = module('GoToOffice');
+  const canceled = await runGoal(goToOffice, {}, { onFeedback: (id) => goToOffice.cancelGoal(id) });
+  log('GoToOffice, cancelled at its first feedback:', canceled.ok ? JSON.stringify(canceled.result) : canceled.error);
+  check(!canceled.ok && /^GoalError: Action was canceled/.test(String(canceled.error)), `the cancelled goal ends canceled (${canceled.error})`);
+  await sleep(1000);  // 10 s of the world's time: GoToOffice (4 s) would have arrived
+  check(state.AtOffice === false, 'the cancelled GoToOffice never arrived (AtOffice false)');
+
+  // 5. One body: a goal of another module aborts the running one.
+  const first = runGoal(goToOffice, {});
+  await sleep(50);
+  const second = runGoal(module('WaitForMail'), {});
+  const [a, b] = await Promise.all([first, second]);
+  log('GoToOffice then WaitForMail:', a.ok ? JSON.stringify(a.result) : a.error, '|', b.ok ? JSON.stringify(b.result) : b.error);
+  check(!a.ok && /aborted.*preempted by a goal of WaitForMail/.test(String(a.error)), `the first goal is aborted, preempted (${a.error})`);
+
+  // 6. Goals the server cannot run reach the failure callback: an unknown action, the wrong type,
+  // a goal with fields RunModule does not have.
+  const nope = await runGoal(module('Nope'), {});
+  check(!nope.ok && /does not exist/.test(String(nope.error)), `an unknown action fails (${nope.error})`);
+  const wrong = await runGoal(module('GoToOffice', 'nav2_msgs/action/NavigateToPose'), {});
+  check(!wrong.ok && /has type sanrl_msgs\/action\/RunModule/.test(String(wrong.error)), `the wrong action type fails (${wrong.error})`);
+  const fields = await runGoal(goToOffice, { pose: 1 });
+  check(!fields.ok && /has no fields/.test(String(fields.error)), `a goal with fields fails (${fields.error})`);
+
+  // 7. A client that goes away with a goal running: the robot stops it (GoToOffice never arrives).
+  const other = await connect(statuses);
+  new ROSLIB.Action({ ros: other, name: '/sanrl/modules/GoToOffice', actionType: RUN_MODULE })
+    .sendGoal({}, () => log('the orphaned goal succeeded'), undefined, () => {});
+  await sleep(50);
+  other.close();
+  await sleep(1000);
+  check(state.AtOffice === false, 'a goal whose client went away is cancelled (AtOffice still false)');
+
+  check(statuses.length === 0, `the server sent no unsolicited status (error) messages (${statuses.length})`);
+  for (const t of topics) t.unsubscribe();
+  clockTopic.unsubscribe();
+  ros.close();
+}
+
 const deadline = setTimeout(() => {
   console.error('[roslib] FAIL: the client did not finish in 45 s');
   process.exit(1);
 }, 45000);
 
-main().then(
+(mode === 'office' ? officeChecks() : mapChecks()).then(
   () => {
     clearTimeout(deadline);
     if (failures) console.error(`[roslib] FAIL: ${failures} check(s) failed`);
