@@ -51,6 +51,7 @@ std::optional<LiteralIndex> resolve_literal(const ConditionIndex& conditions, st
 bool read_literals(Checker& check, const Network& net, const ConditionIndex& conditions, const json& j,
                    const std::string& path, std::vector<LiteralIndex>& out) {
   if (!check.array(j, path)) return false;
+  std::unordered_set<LiteralIndex> seen;  // a list of thousands of literals loads in linear time too
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto item_path = Checker::index(path, i);
     if (!check.string(j[i], item_path)) return false;
@@ -60,16 +61,16 @@ bool read_literals(Checker& check, const Network& net, const ConditionIndex& con
       const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
       return check.fail(item_path, "unknown condition " + quote(cond));
     }
-    if (std::find(out.begin(), out.end(), negation_of(*literal)) != out.end())
+    if (seen.contains(negation_of(*literal)))
       return check.fail(item_path, quote(text) + " contradicts " + quote(net.literal_name(negation_of(*literal))) +
                                        " in the same list");
-    if (std::find(out.begin(), out.end(), *literal) == out.end()) out.push_back(*literal);
+    if (seen.insert(*literal).second) out.push_back(*literal);
   }
   return true;
 }
 
-void add_unique(std::vector<LiteralIndex>& list, LiteralIndex l) {
-  if (std::find(list.begin(), list.end(), l) == list.end()) list.push_back(l);
+void add_unique(std::vector<LiteralIndex>& list, std::unordered_set<LiteralIndex>& in_list, LiteralIndex l) {
+  if (in_list.insert(l).second) list.push_back(l);
 }
 
 bool read_params(Checker& check, const json& j, SpreadingParams& p) {
@@ -311,21 +312,25 @@ Result<Network> network_from_json(const json& doc) {
     if (m.contains("del") && !read_literals(check, net, condition_index, m["del"], path + ".del", module.del))
       return failed();
     // Completion: a_x implies deleting the negations, d_x implies adding them.
+    std::unordered_set<LiteralIndex> in_add(module.add.begin(), module.add.end());
+    std::unordered_set<LiteralIndex> in_del(module.del.begin(), module.del.end());
     for (std::size_t k = 0; k < module.del.size(); ++k) {
-      if (std::find(module.add.begin(), module.add.end(), module.del[k]) != module.add.end())
+      if (in_add.contains(module.del[k]))
         return Error{Checker::index(path + ".del", k),
                      quote(net.literal_name(module.del[k])) + " is also in add: a module cannot both make a "
                                                                "literal true and false"};
     }
     const auto add = module.add;
     const auto del = module.del;
-    for (auto l : add) add_unique(module.del, negation_of(l));
-    for (auto l : del) add_unique(module.add, negation_of(l));
+    for (auto l : add) add_unique(module.del, in_del, negation_of(l));
+    for (auto l : del) add_unique(module.add, in_add, negation_of(l));
     net.modules.push_back(std::move(module));
   }
 
   const auto& goals = doc["goals"];
   if (!check.array(goals, "goals")) return failed();
+  std::unordered_set<std::string> goal_names;
+  std::unordered_map<LiteralIndex, std::size_t> goal_of_literal;  // 20,000 goals load in linear time
   for (std::size_t i = 0; i < goals.size(); ++i) {
     const auto path = Checker::index("goals", i);
     const auto& g = goals[i];
@@ -333,7 +338,7 @@ Result<Network> network_from_json(const json& doc) {
     Goal goal;
     if (!check.name(g["name"], path + ".name", "goal")) return failed();
     goal.name = g["name"].get<std::string>();
-    if (net.find_goal(goal.name)) return Error{path + ".name", "duplicate goal name " + quote(goal.name)};
+    if (!goal_names.insert(goal.name).second) return Error{path + ".name", "duplicate goal name " + quote(goal.name)};
     if (!check.string(g["literal"], path + ".literal")) return failed();
     const auto& text = g["literal"].get_ref<const std::string&>();
     auto literal = resolve_literal(condition_index, text);
@@ -341,10 +346,10 @@ Result<Network> network_from_json(const json& doc) {
       const std::string_view cond = !text.empty() && text[0] == '!' ? std::string_view(text).substr(1) : text;
       return Error{path + ".literal", "unknown condition " + quote(cond)};
     }
-    for (const auto& other : net.goals) {
-      if (other.literal == *literal)
-        return Error{path + ".literal", "the goal " + quote(other.name) + " already has the literal " + quote(text)};
-    }
+    if (auto other = goal_of_literal.find(*literal); other != goal_of_literal.end())
+      return Error{path + ".literal",
+                   "the goal " + quote(net.goals[other->second].name) + " already has the literal " + quote(text)};
+    goal_of_literal.emplace(*literal, net.goals.size());
     goal.literal = *literal;
     if (g.contains("priority")) {
       if (!check.number(g["priority"], path + ".priority", goal.priority)) {

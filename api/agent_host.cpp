@@ -288,9 +288,11 @@ Expected<agent::Network> checked_network(const nlohmann::json& document, const s
 }
 }  // namespace
 
-void AgentHost::forget_network(const std::string& name) {
+void AgentHost::forget_network(const std::string& name, const json* unless_cached_is) {
   std::lock_guard lock(networks_mutex_);
-  network_documents_.erase(name);
+  auto it = network_documents_.find(name);
+  if (unless_cached_is && (it == network_documents_.end() || it->second == *unless_cached_is)) return;
+  if (it != network_documents_.end()) network_documents_.erase(it);
   const auto prefix = name + '\n';
   std::erase_if(compiled_, [&](const auto& entry) { return entry.first.starts_with(prefix); });
 }
@@ -533,15 +535,7 @@ Expected<AgentHost::json> AgentHost::create_agent(const json& body) {
   if (!stored_network) return not_found("no network \"" + req.network + "\"", "network");
   // The agent is checked against the network as stored now, and created only if it is still
   // stored so (a PUT of the network may fall between the two).
-  {
-    std::lock_guard lock(networks_mutex_);
-    if (auto it = network_documents_.find(req.network);
-        it != network_documents_.end() && it->second != stored_network->document) {
-      network_documents_.erase(it);
-      const auto prefix = req.network + '\n';
-      std::erase_if(compiled_, [&](const auto& entry) { return entry.first.starts_with(prefix); });
-    }
-  }
+  forget_network(req.network, &stored_network->document);
   storage::AgentRecord r;
   r.network = req.network;
   r.network_document = stored_network->document;

@@ -153,8 +153,9 @@ class AgentHost {
   Expected<std::shared_ptr<const agent::SpreadingNetwork>> compiled_network(const std::string& name,
                                                                             const json& spreading);
   const json* network_document_locked(const std::string& name);  // caller holds networks_mutex_
-  // A replaced network's document read again on next use (here, and by another replica's message).
-  void forget_network(const std::string& name);
+  // A replaced network's document read again on next use (here, and by another replica's
+  // message); with unless_cached_is, only if the cached document is not that one.
+  void forget_network(const std::string& name, const json* unless_cached_is = nullptr);
   // A request's "network": a stored network's name, or a document checked as POST /v1/networks does.
   Expected<agent::Network> network_of(const json& ref);
   // The link an agent's world keeps open (a robot's), or nullptr.
