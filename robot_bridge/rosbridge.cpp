@@ -80,7 +80,32 @@ agent::Result<Int> integer(const json& msg, const std::string& path, std::string
 
 }  // namespace
 
+namespace {
+// Whether JSON text nests arrays and objects deeper than limit (strings skipped). A frame nested
+// 30,000 deep parses, but copying or printing it recurses as deep and overflows the stack.
+bool nested_deeper_than(std::string_view text, std::size_t limit) {
+  std::size_t depth = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > limit) return true;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return false;
+}
+}  // namespace
+
 agent::Result<Frame> parse_frame(std::string_view text) {
+  if (nested_deeper_than(text, k_max_frame_depth))
+    return Error{"", "nested deeper than " + std::to_string(k_max_frame_depth) + " levels"};
   json body = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (body.is_discarded()) return Error{"", "not JSON"};
   if (!body.is_object()) return Error{"", "not a JSON object"};

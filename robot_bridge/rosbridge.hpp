@@ -2,6 +2,7 @@
 // The rosbridge v2 protocol (RobotWebTools' ROSBRIDGE_PROTOCOL.md) as values: the
 // operations a client and a server exchange, and the four ROS messages the navigation
 // world needs, decoded with their shape checked. Pure functions, no I/O.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -36,7 +37,9 @@ struct Frame {
   std::string op;
   nlohmann::json body;  // the whole frame
 };
-// Not JSON, not an object, or no string "op": the frame is malformed.
+// Not JSON, not an object, no string "op", or nested deeper than k_max_frame_depth (no ROS
+// message is): the frame is malformed.
+inline constexpr std::size_t k_max_frame_depth = 100;
 agent::Result<Frame> parse_frame(std::string_view text);
 
 // Messages, checked for the fields the bridge reads (other fields are ignored, as ROS

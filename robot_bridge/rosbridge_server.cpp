@@ -18,7 +18,10 @@ namespace websocket = beast::websocket;
 using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
-constexpr std::size_t k_write_queue_limit = 1024;  // per client, oldest dropped beyond it
+// Per client: topic messages past this many waiting are dropped, oldest first (replies never
+// are); a client that lets this many bytes pile up is disconnected.
+constexpr std::size_t k_write_queue_limit = 1024;
+constexpr std::size_t k_write_queue_bytes = 64 * 1024 * 1024;
 const char* const k_operations =
     "['advertise', 'unadvertise', 'publish', 'subscribe', 'unsubscribe', 'call_service', 'send_action_goal', "
     "'cancel_action_goal']";
@@ -113,7 +116,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
       // rosbridge's throttle handler: the latest message only, at most every throttle_rate ms.
       if (s.throttle.count() == 0 || now - s.last_sent >= s.throttle) {
         s.last_sent = now;
-        send(frame);
+        send(frame, true);
       }
       return;
     }
@@ -123,15 +126,32 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
     pump(it->second);
   }
 
-  void send(std::shared_ptr<const std::string> frame) {
+  // A frame for this client. A topic message (droppable) may be dropped for a newer one when the
+  // client reads slowly, as rosbridge's queues do; a reply (service response, action feedback
+  // and result, status) never is, since its client waits for it.
+  void send(std::shared_ptr<const std::string> frame, bool droppable) {
     // Nothing before the WebSocket handshake is done: a write then would corrupt its answer.
     if (closed_ || !accepted_) return;
-    if (queue_.size() >= k_write_queue_limit) queue_.erase(queue_.begin() + (writing_ ? 1 : 0));
-    queue_.push_back(std::move(frame));
+    if (droppable && queue_.size() >= k_write_queue_limit) {
+      auto oldest = std::find_if(queue_.begin() + (writing_ ? 1 : 0), queue_.end(),
+                                 [](const Outgoing& o) { return o.droppable; });
+      if (oldest != queue_.end()) {
+        queued_bytes_ -= oldest->frame->size();
+        queue_.erase(oldest);
+      }
+    }
+    queued_bytes_ += frame->size();
+    queue_.push_back({std::move(frame), droppable});
+    if (queued_bytes_ > k_write_queue_bytes) {
+      server_.say("[Client " + std::to_string(id_) + "] disconnected: more than " +
+                  std::to_string(k_write_queue_bytes) + " bytes waiting to be sent");
+      drop();
+      return;
+    }
     if (!writing_) write();
   }
 
-  void send(const json& op) { send(std::make_shared<const std::string>(op.dump())); }
+  void send(const json& op) { send(std::make_shared<const std::string>(op.dump()), false); }
 
   void drop() {
     closed_ = true;
@@ -168,7 +188,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
     const auto now = Clock::now();
     if (now - s->last_sent >= s->throttle) {
       s->last_sent = now;
-      send(s->pending.front());
+      send(s->pending.front(), true);
       s->pending.pop_front();
       if (s->pending.empty()) return;
     }
@@ -223,6 +243,7 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   }
 
   void incoming(const std::string& text) {
+    if (closed_ || server_.stopped) return;  // the server may be gone: its handlers with it
     auto frame = parse_frame(text);
     if (!frame) {
       error("Received a message without an op: " + frame.error().what(), "");
@@ -311,6 +332,9 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   void send_action_goal(const json& op, const std::string& id) {
     const std::string action = string_field(op, "action");
     if (action.empty()) return error("send_action_goal: Expected a string \"action\"", id);
+    if (op.contains("id") && !op["id"].is_string()) return error("send_action_goal: Expected a string \"id\"", "");
+    if (op.contains("action_type") && !op["action_type"].is_string())
+      return error("send_action_goal: Expected a string \"action_type\"", id);
     const std::string type = string_field(op, "action_type");
     auto f = op.find("feedback");
     const bool feedback = f != op.end() && f->is_boolean() && f->get<bool>();
@@ -325,7 +349,9 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
       return goal->refuse("Action " + action + " has type " + it->second.type + ", not " + type);
     if (!goal->args().is_object()) return goal->refuse("args: expected an object (the goal message)");
     std::erase_if(goals_, [](const auto& kv) { return kv.second->done(); });
-    if (goals_.contains({action, id})) return goal->refuse("a goal of " + action + " with id " + id + " is running");
+    // Not a result: that id's one result belongs to the goal running under it.
+    if (goals_.contains({action, id}))
+      return error("send_action_goal: a goal of " + action + " with id " + id + " is running", id);
     goals_[{action, id}] = goal;
     if (it->second.handlers.on_goal) it->second.handlers.on_goal(goal);
   }
@@ -340,12 +366,14 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   void write() {
     writing_ = true;
     ws_.text(true);
-    ws_.async_write(net::buffer(*queue_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    ws_.async_write(net::buffer(*queue_.front().frame), [self = shared_from_this()](beast::error_code ec, std::size_t) {
       self->writing_ = false;
+      self->queued_bytes_ -= self->queue_.front().frame->size();
       self->queue_.pop_front();
       if (ec) {
         self->closed_ = true;
         self->queue_.clear();
+        self->queued_bytes_ = 0;
         return;
       }
       if (!self->queue_.empty() && !self->closed_) self->write();
@@ -357,7 +385,12 @@ class RosbridgeServer::Session : public std::enable_shared_from_this<Session> {
   Impl& server_;
   std::size_t id_;
   beast::flat_buffer buffer_;
-  std::deque<std::shared_ptr<const std::string>> queue_;
+  struct Outgoing {
+    std::shared_ptr<const std::string> frame;
+    bool droppable;
+  };
+  std::deque<Outgoing> queue_;
+  std::size_t queued_bytes_ = 0;
   bool writing_ = false, closed_ = false, accepted_ = false;
   std::map<std::string, std::shared_ptr<Subscription>> subscriptions_;
   std::map<std::string, std::string> advertised_;
@@ -421,7 +454,7 @@ void RosbridgeServer::publish(const std::string& topic, const json& msg) {
 void RosbridgeServer::send_raw(const std::string& text) {
   auto frame = std::make_shared<const std::string>(text);
   for (auto& w : impl_->sessions)
-    if (auto s = w.lock()) s->send(frame);
+    if (auto s = w.lock()) s->send(frame, false);
 }
 
 void RosbridgeServer::drop_clients() {

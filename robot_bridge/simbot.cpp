@@ -1,6 +1,7 @@
 #include "robot_bridge/simbot.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <ctime>
@@ -91,8 +92,7 @@ struct Options {
 class Simbot {
  public:
   Simbot(net::io_context& ioc, const Options& o, sim::Map map)
-      : ioc_(ioc),
-        world_(std::move(map)),
+      : world_(std::move(map)),
         server_(ioc, o.address, o.port, o.verbose ? RosbridgeServer::Logger(log_line) : RosbridgeServer::Logger{}),
         timer_(ioc),
         period_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(world_.map().tick))),
@@ -162,7 +162,6 @@ class Simbot {
     server_.publish("/sanrl/health", float32_message(world_.health()));
   }
 
-  net::io_context& ioc_;
   sim::NavigationWorld world_;
   RosbridgeServer server_;
   net::steady_timer timer_;
@@ -220,9 +219,10 @@ class SymbolicBot {
   unsigned short port() const { return server_.port(); }
 
  private:
-  // The world as a robot lives it: no horizon of its own.
+  // The world as a robot lives it: no horizon of its own (1e15 ticks, the most a world counts:
+  // 158,000 years at 200 ticks a second).
   static sim::SymbolicDomain live(sim::SymbolicDomain d) {
-    d.horizon = 1e9;
+    d.horizon = d.tick * 1e15;
     d.until = sim::Until::horizon;
     return d;
   }
@@ -300,10 +300,16 @@ class SymbolicBot {
     const auto& quantities = world_.domain().quantities;
     for (std::size_t q = 0; q < quantities.size(); ++q)
       server_.publish(quantity_topic(quantities[q].name), json{{"data", world_.sensor(q)}});
+    // Rounded, not truncated: 32.4 s is 32 s 400000000 ns, not 399999999.
     const double t = world_.time();
-    const auto sec = static_cast<std::int64_t>(t);
-    const auto nanosec = static_cast<std::uint32_t>((t - static_cast<double>(sec)) * 1e9);
-    server_.publish("/clock", json{{"clock", stamp_json({sec, nanosec}, StampStyle::ros2)}});
+    auto sec = static_cast<std::int64_t>(std::floor(t));
+    auto nanosec = std::llround((t - static_cast<double>(sec)) * 1e9);
+    if (nanosec >= 1'000'000'000) {
+      ++sec;
+      nanosec = 0;
+    }
+    server_.publish("/clock",
+                    json{{"clock", stamp_json({sec, static_cast<std::uint32_t>(nanosec)}, StampStyle::ros2)}});
   }
 
   sim::SymbolicWorld world_;
@@ -318,9 +324,9 @@ class SymbolicBot {
 };
 
 // --domain, or --world with --network: the symbolic world, its names checked as ROS names.
-sim::SymbolicDomain load_symbolic(const Options& o) {
+sim::SymbolicDomain load_symbolic(const Options& o, bool builtin_domain) {
   std::optional<sim::SymbolicDomain> domain;
-  if (!o.domain.empty()) {
+  if (builtin_domain) {
     domain = sim::builtin_symbolic_domain(o.domain);
     if (!domain) {
       std::string names;
@@ -339,14 +345,20 @@ sim::SymbolicDomain load_symbolic(const Options& o) {
     domain = std::move(parsed).value();
   }
   const auto& net = domain->network;
-  const std::string option = o.domain.empty() ? "--network" : "--domain";
-  auto check = [&](const std::string& what, const std::string& name) {
+  auto check = [&](const std::string& option, const std::string& what, const std::string& name) {
     if (auto problem = ros_name_problem(name); !problem.empty())
       throw UsageError(option + ": " + what + " \"" + name + "\" cannot be served as a ROS name: " + problem);
   };
-  for (const auto& c : net.conditions) check("condition", c);
-  for (const auto& m : net.modules) check("module", m.name);
-  for (const auto& q : domain->quantities) check("quantity", q.name);
+  const std::string network_option = builtin_domain ? "--domain" : "--network";
+  for (const auto& c : net.conditions) check(network_option, "condition", c);
+  for (const auto& m : net.modules) check(network_option, "module", m.name);
+  for (const auto& q : domain->quantities) check(builtin_domain ? "--domain" : "--world", "quantity", q.name);
+  // A tick is a timer's period: at most an hour of real time (a longer one would overflow it).
+  const double period = domain->tick / o.time_scale;
+  if (!(period <= 3600))
+    throw UsageError("--time-scale: a tick of " + std::to_string(domain->tick) + " s at " +
+                     std::to_string(o.time_scale) + "x is " + std::to_string(period) +
+                     " s of real time; at most 3600 s");
   return std::move(*domain);
 }
 
@@ -404,8 +416,9 @@ int run_simbot(int argc, char** argv) {
     std::string what;
     try {
       if (symbolic) {
-        auto domain = load_symbolic(o);
-        what = (o.domain.empty() ? "world \"" + o.world : "domain \"" + o.domain) + "\"";
+        const bool builtin_domain = vm.count("domain") > 0;
+        auto domain = load_symbolic(o, builtin_domain);
+        what = (builtin_domain ? "domain \"" + o.domain : "world \"" + o.world) + "\"";
         served_world.emplace(ioc, o, std::move(domain));
       } else {
         sim::Map map = sim::load_map(o.map);

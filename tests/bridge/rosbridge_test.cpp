@@ -189,10 +189,11 @@ class Client {
     net::post(ioc_, [this] { beast::get_lowest_layer(ws_).close(); });
     thread_.join();
   }
-  void send(const json& op) {
+  void send(const json& op) { send_text(op.dump()); }
+  void send_text(std::string text) {
     std::promise<void> sent;
     net::post(ioc_, [&] {
-      text_ = op.dump();
+      text_ = std::move(text);
       ws_.async_write(net::buffer(text_), [&](beast::error_code, std::size_t) { sent.set_value(); });
     });
     sent.get_future().wait();
@@ -393,22 +394,50 @@ TEST_F(ActionTest, GoalsTheServerCannotRunGetAResultFalseSayingWhy) {
   c.send(send_action_goal_op("/fib", "", json::object(), "twice", true));
   c.send(send_action_goal_op("/fib", "", json::object(), "twice", true));
   c.send({{"op", "send_action_goal"}, {"id", "noname"}});
+  c.send({{"op", "send_action_goal"}, {"id", 7}, {"action", "/fib"}});
   auto frames = c.read_for(300ms);
-  ASSERT_EQ(frames.size(), 5U) << json(frames).dump();
+  ASSERT_EQ(frames.size(), 6U) << json(frames).dump();
   const std::vector<std::pair<std::string, std::string>> expected = {
       {"unknown", "Action /nope does not exist"},
       {"type", "has type example_interfaces/action/Fibonacci, not nav2_msgs/action/NavigateToPose"},
-      {"args", "args: expected an object"},
-      {"twice", "with id twice is running"}};
+      {"args", "args: expected an object"}};
   for (std::size_t i = 0; i < expected.size(); ++i) {
     EXPECT_EQ(frames[i]["op"], "action_result");
     EXPECT_EQ(frames[i]["id"], expected[i].first);
     EXPECT_EQ(frames[i]["result"], false);
     EXPECT_NE(frames[i]["values"].get<std::string>().find(expected[i].second), std::string::npos) << frames[i].dump();
   }
+  // The second goal under a running goal's id is refused by a status, not a result: that id's one
+  // result is the running goal's.
+  EXPECT_EQ(frames[3]["op"], "status");
+  EXPECT_EQ(frames[3]["id"], "twice");
+  EXPECT_NE(frames[3]["msg"].get<std::string>().find("with id twice is running"), std::string::npos);
   EXPECT_EQ(frames[4]["op"], "status");
   EXPECT_EQ(frames[4]["id"], "noname");
+  EXPECT_EQ(frames[5]["op"], "status");
   on_server([&] { EXPECT_EQ(goals_.size(), 1U); });
+}
+
+// Replies are never dropped for a client that reads slowly (only topic messages are), and a frame
+// nested too deep to copy safely is refused, the server staying up.
+TEST_F(ActionTest, EveryGoalOfABurstGetsItsResultAndDeepFramesAreRefused) {
+  Client c(server_->port());
+  for (int i = 0; i < 2000; ++i) c.send(send_action_goal_op("/nope", "", json::object(), std::to_string(i), false));
+  std::string deep = R"({"op":"send_action_goal","id":"deep","action":"/fib","args":{"a":)";
+  deep += std::string(30000, '[') + std::string(30000, ']') + "}}";
+  c.send_text(deep);
+  auto frames = c.read_for(1500ms);
+  std::size_t results = 0;
+  for (const auto& f : frames) results += f["op"] == "action_result" ? 1U : 0U;
+  EXPECT_EQ(results, 2000U);
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.back()["op"], "status");
+  EXPECT_NE(frames.back()["msg"].get<std::string>().find("nested deeper than 100 levels"), std::string::npos)
+      << frames.back().dump();
+  c.send(send_action_goal_op("/nope", "", json::object(), "after", false));
+  auto after = c.read_for(200ms);
+  ASSERT_EQ(after.size(), 1U);
+  EXPECT_EQ(after[0]["id"], "after");
 }
 
 }  // namespace
