@@ -31,6 +31,18 @@ Clock::duration seconds(double s) {
 
 }  // namespace
 
+const char* to_string(GoalState s) {
+  switch (s) {
+    case GoalState::sent: return "sent";
+    case GoalState::accepted: return "accepted";
+    case GoalState::canceling: return "canceling";
+    case GoalState::finished: return "finished";
+    case GoalState::failed: return "failed";
+    case GoalState::lost: return "lost";
+  }
+  return "?";
+}
+
 const char* to_string(LinkState s) {
   switch (s) {
     case LinkState::connecting: return "connecting";
@@ -155,8 +167,11 @@ struct RobotLink::Impl {
   }
 
   void send_subscriptions() {
-    enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
-    std::vector<const TopicSetting*> topics{&settings.odom, &settings.enemies, &settings.health};
+    const bool drives = !settings.cmd_vel.topic.empty();
+    if (drives) enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
+    std::vector<const TopicSetting*> topics;
+    for (const TopicSetting* t : {&settings.odom, &settings.enemies, &settings.health})
+      if (!t->topic.empty()) topics.push_back(t);
     for (const auto& s : settings.sensors)  // each topic once, however many fields of it are read
       if (std::none_of(topics.begin(), topics.end(), [&](const TopicSetting* t) { return t->topic == s.topic.topic; }))
         topics.push_back(&s.topic);
@@ -164,7 +179,22 @@ struct RobotLink::Impl {
       enqueue(subscribe_op(t->topic, t->type, settings.throttle_rate, settings.queue_length, "sanrl_" + t->topic).dump(),
               false, {});
     // Whatever the robot was doing when the link went down, it stops now.
-    enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+    if (drives) enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+  }
+
+  // Cancels of every goal still active, before the link closes: nothing runs on unattended.
+  void cancel_active_goals() {
+    std::vector<std::pair<std::string, std::string>> active;  // (id, action)
+    {
+      std::lock_guard lock(mutex);
+      for (auto& [id, g] : goals)
+        if (g.active() && g.state != GoalState::canceling) {
+          g.state = GoalState::canceling;
+          ++g.updates;
+          active.emplace_back(id, g.action);
+        }
+    }
+    for (const auto& [id, action] : active) enqueue(cancel_action_goal_op(action, id).dump(), false, {});
   }
 
   net::awaitable<void> run() {
@@ -248,6 +278,13 @@ struct RobotLink::Impl {
     std::map<std::string, std::promise<agent::Result<json>>> calls;
     {
       std::lock_guard lock(mutex);
+      for (auto& [id, g] : goals)
+        if (g.active()) {
+          g.state = GoalState::lost;
+          g.values = "the robot link went down: " + error;
+          g.updated_at = Clock::now();
+          ++g.updates;
+        }
       snap.odom.reset();
       snap.enemies.clear();
       snap.health.reset();
@@ -318,6 +355,31 @@ struct RobotLink::Impl {
       else p.set_value(values);
       return;
     }
+    if (op == "action_feedback" || op == "action_result") {
+      const std::string id = body.contains("id") && body["id"].is_string() ? body["id"].get<std::string>() : "";
+      {
+        std::lock_guard lock(mutex);
+        auto it = goals.find(id);
+        if (it == goals.end() || !it->second.active())
+          return fault("bad_message", op + " for no goal under way (id \"" + id + "\")");
+        auto& g = it->second;
+        g.values = body.contains("values") ? body["values"] : json::object();
+        g.updated_at = Clock::now();
+        ++g.updates;
+        if (op == "action_feedback") {
+          ++g.feedbacks;
+          if (g.state == GoalState::sent) g.state = GoalState::accepted;
+        } else if (body.contains("result") && body["result"] == false) {
+          g.state = GoalState::failed;
+        } else {
+          const auto code = body.contains("status") && body["status"].is_number_integer() ? body["status"].get<int>() : 0;
+          g.state = GoalState::finished;
+          g.status = code >= 0 && code <= 6 ? static_cast<GoalStatus>(code) : GoalStatus::unknown;
+        }
+      }
+      cv.notify_all();
+      return;
+    }
     if (op == "status") {
       if (handlers.log)
         handlers.log("warn", "robot link " + settings.url + ": rosbridge says: " + body.dump());
@@ -352,8 +414,11 @@ struct RobotLink::Impl {
     stopping = true;
     retry.cancel();
     if (up) {
-      enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
-      enqueue(unadvertise_op(settings.cmd_vel.topic, "sanrl_cmd_vel").dump(), false, {});
+      cancel_active_goals();
+      if (!settings.cmd_vel.topic.empty()) {
+        enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+        enqueue(unadvertise_op(settings.cmd_vel.topic, "sanrl_cmd_vel").dump(), false, {});
+      }
       closing = true;
       if (!writing) close_now();
     } else if (ws) {
@@ -397,7 +462,9 @@ struct RobotLink::Impl {
   std::optional<Stamp> last_stamp;
   std::map<std::string, std::promise<agent::Result<json>>> pending;
   std::map<std::string, std::uint64_t> faults;
-  std::uint64_t next_call = 0;
+  std::map<std::string, GoalProgress> goals;  // by id
+  std::deque<std::string> goal_order;         // oldest first, to forget all but the latest 256
+  std::uint64_t next_call = 0, next_goal = 0;
   std::uint64_t interrupts = 0;
 };
 
@@ -434,7 +501,7 @@ RobotSnapshot RobotLink::wait_for_odom(std::uint64_t seq, Clock::time_point dead
 }
 
 bool RobotLink::command(const sim::VelocityCommand& c, std::optional<Clock::time_point> computed_from) {
-  if (!impl_->up) return false;
+  if (!impl_->up || impl_->settings.cmd_vel.topic.empty()) return false;
   Impl* impl = impl_.get();
   std::string text = publish_op(impl->settings.cmd_vel.topic, twist_message(c)).dump();
   net::post(impl->ioc, [impl, text = std::move(text), computed_from]() mutable {
@@ -463,6 +530,70 @@ agent::Result<json> RobotLink::call_service(const std::string& service, const js
     return agent::Error{"", service + ": no response within " + std::to_string(timeout.count()) + " ms"};
   }
   return result.get();
+}
+
+agent::Result<std::string> RobotLink::send_goal(const std::string& action, const std::string& action_type,
+                                                const json& goal) {
+  if (!impl_->up) return agent::Error{"", "the robot link is down"};
+  Impl* impl = impl_.get();
+  std::string id;
+  {
+    std::lock_guard lock(impl->mutex);
+    id = "sanrl_goal_" + std::to_string(++impl->next_goal);
+    GoalProgress g;
+    g.action = action;
+    g.sent_at = g.updated_at = Clock::now();
+    impl->goals.emplace(id, std::move(g));
+    impl->goal_order.push_back(id);
+    while (impl->goal_order.size() > 256) {
+      auto oldest = impl->goals.find(impl->goal_order.front());
+      if (oldest != impl->goals.end() && oldest->second.active()) break;  // kept while it runs
+      if (oldest != impl->goals.end()) impl->goals.erase(oldest);
+      impl->goal_order.pop_front();
+    }
+  }
+  std::string text = send_action_goal_op(action, action_type, goal, id, true).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  return id;
+}
+
+bool RobotLink::cancel_goal(const std::string& id) {
+  if (!impl_->up) return false;
+  Impl* impl = impl_.get();
+  std::string action;
+  {
+    std::lock_guard lock(impl->mutex);
+    auto it = impl->goals.find(id);
+    if (it == impl->goals.end() || !it->second.active()) return false;
+    if (it->second.state != GoalState::canceling) {
+      it->second.state = GoalState::canceling;
+      ++it->second.updates;
+    }
+    action = it->second.action;
+  }
+  std::string text = cancel_action_goal_op(action, id).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  return true;
+}
+
+std::optional<GoalProgress> RobotLink::goal(const std::string& id) const {
+  std::lock_guard lock(impl_->mutex);
+  auto it = impl_->goals.find(id);
+  if (it == impl_->goals.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<GoalProgress> RobotLink::wait_for_goal(const std::string& id, std::size_t seen_updates,
+                                                     Clock::time_point deadline) {
+  std::unique_lock lock(impl_->mutex);
+  const auto interrupts = impl_->interrupts;
+  impl_->cv.wait_until(lock, deadline, [&] {
+    auto it = impl_->goals.find(id);
+    return it == impl_->goals.end() || it->second.updates > seen_updates || impl_->interrupts != interrupts;
+  });
+  auto it = impl_->goals.find(id);
+  if (it == impl_->goals.end()) return std::nullopt;
+  return it->second;
 }
 
 void RobotLink::interrupt() {

@@ -40,7 +40,8 @@ struct SensorTopic {
   double max_age = 1.0;  // s: an older reading (or none yet) pauses the episode with the robot stopped
 };
 
-// Everything about reaching a robot: per agent, from its world document.
+// Everything about reaching a robot: per agent, from its world document. A topic left empty is
+// not used (a robot whose skills are actions may have no /cmd_vel for the bridge to drive).
 struct LinkSettings {
   std::string url = "ws://127.0.0.1:9090";
   TopicSetting odom{"/odom", "nav_msgs/Odometry"};
@@ -52,6 +53,25 @@ struct LinkSettings {
   int queue_length = 1;   // messages rosbridge may hold for the subscription
   double reconnect_min = 0.1;  // s: first retry after a lost link, doubling up to
   double reconnect_max = 5.0;  // s
+};
+
+// A goal sent to one of the robot's ROS 2 actions (rosbridge 2.x's action ops), as last heard:
+// sent; accepted once feedback comes; canceling once a cancel went out; finished with the
+// action's final status; failed when rosbridge could not run it at all (result false); lost when
+// the link went down under it.
+enum class GoalState { sent, accepted, canceling, finished, failed, lost };
+const char* to_string(GoalState s);
+struct GoalProgress {
+  std::string action;
+  GoalState state = GoalState::sent;
+  GoalStatus status = GoalStatus::unknown;  // the result's, once finished
+  nlohmann::json values;                    // the result's values (or why it failed), else the last feedback
+  std::size_t feedbacks = 0;
+  std::size_t updates = 0;  // counts every change heard of (wait_for_goal waits for the next)
+  Clock::time_point sent_at{}, updated_at{};
+  [[nodiscard]] bool active() const {
+    return state == GoalState::sent || state == GoalState::accepted || state == GoalState::canceling;
+  }
 };
 
 enum class LinkState { connecting, connected, disconnected, closed };
@@ -109,6 +129,17 @@ class RobotLink {
   // Calls a rosbridge service and waits for its response's values.
   agent::Result<nlohmann::json> call_service(const std::string& service, const nlohmann::json& args,
                                              std::chrono::milliseconds timeout);
+  // Sends a goal to an action (asking for feedback); returns its id, or an error when the link is
+  // down. Its progress is goal(id). Every goal still active is cancelled when the link closes.
+  agent::Result<std::string> send_goal(const std::string& action, const std::string& action_type,
+                                       const nlohmann::json& goal);
+  // Asks the robot to cancel a goal still active; false if it is not (or the link is down).
+  bool cancel_goal(const std::string& id);
+  // The goal's progress (the latest 256 goals are kept).
+  [[nodiscard]] std::optional<GoalProgress> goal(const std::string& id) const;
+  // Waits until goal id is heard of again (feedback, a result, lost), the deadline passes, or
+  // interrupt(); returns its progress then.
+  std::optional<GoalProgress> wait_for_goal(const std::string& id, std::size_t seen_updates, Clock::time_point deadline);
   // Wakes every waiter (a cancelled run).
   void interrupt();
 

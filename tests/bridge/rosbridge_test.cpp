@@ -357,7 +357,7 @@ TEST_F(ActionTest, AGoalGetsFeedbackWhenAskedAndExactlyOneResult) {
   EXPECT_EQ(frames[1], action_result_op("/fib", "g1", {{"sequence", {0, 1, 1}}}, GoalStatus::succeeded, true));
   EXPECT_EQ(frames[2]["id"], "g2");
   EXPECT_EQ(frames[2]["status"], 4);
-  EXPECT_EQ(server_->goals("/fib"), 2U);
+  on_server([&] { EXPECT_EQ(server_->goals("/fib"), 2U); });
 }
 
 TEST_F(ActionTest, ACancelOrTheClientGoingCancelsOnlyGoalsStillRunning) {
@@ -375,8 +375,10 @@ TEST_F(ActionTest, ACancelOrTheClientGoingCancelsOnlyGoalsStillRunning) {
     ASSERT_EQ(frames.size(), 2U) << json(frames).dump();
     EXPECT_EQ(frames[0]["id"], "done");
     EXPECT_EQ(frames[1], action_result_op("/fib", "a", {{"success", false}}, GoalStatus::canceled, true));
-    on_server([&] { EXPECT_EQ(cancelled_, 1); });
-    EXPECT_EQ(server_->cancels("/fib"), 3U);
+    on_server([&] {
+      EXPECT_EQ(cancelled_, 1);
+      EXPECT_EQ(server_->cancels("/fib"), 3U);
+    });
   }  // the client goes with "b" running: the robot stops it
   std::this_thread::sleep_for(200ms);
   on_server([&] {
@@ -438,6 +440,79 @@ TEST_F(ActionTest, EveryGoalOfABurstGetsItsResultAndDeepFramesAreRefused) {
   auto after = c.read_for(200ms);
   ASSERT_EQ(after.size(), 1U);
   EXPECT_EQ(after[0]["id"], "after");
+}
+
+// The bridge's side: RobotLink sends goals, follows their feedback and results, cancels, and
+// cancels whatever still runs when it closes. This robot has no /cmd_vel or odometry: its skills
+// are actions.
+TEST_F(ActionTest, TheLinkFollowsItsGoalsAndCancelsWhatRunsWhenItCloses) {
+  LinkSettings settings;
+  settings.url = "ws://127.0.0.1:" + std::to_string(server_->port());
+  settings.odom = settings.enemies = settings.health = settings.cmd_vel = {};
+  auto link = std::make_unique<RobotLink>(settings, RobotLink::Handlers{});
+  const auto deadline = Clock::now() + 5s;
+  while (link->status().state != LinkState::connected && Clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  ASSERT_EQ(link->status().state, LinkState::connected);
+  EXPECT_FALSE(link->command({1.0, 0.0})) << "no /cmd_vel to drive";
+
+  auto id = link->send_goal("/fib", "example_interfaces/action/Fibonacci", {{"order", 3}});
+  ASSERT_TRUE(id) << id.error().what();
+  auto wait_goals = [&](std::size_t n) {
+    const auto until = Clock::now() + 2s;
+    std::size_t have = 0;
+    while (Clock::now() < until) {
+      on_server([&] { have = goals_.size(); });
+      if (have >= n) return true;
+      std::this_thread::sleep_for(5ms);
+    }
+    return false;
+  };
+  ASSERT_TRUE(wait_goals(1));
+  auto g = link->goal(id.value());
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->state, GoalState::sent);
+  on_server([&] {
+    EXPECT_EQ(goals_[0]->args(), json({{"order", 3}}));
+    goals_[0]->feedback({{"partial", {0}}});
+  });
+  g = link->wait_for_goal(id.value(), g->updates, Clock::now() + 2s);
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->state, GoalState::accepted);
+  EXPECT_EQ(g->feedbacks, 1U);
+  EXPECT_EQ(g->values, json({{"partial", {0}}}));
+  on_server([&] { goals_[0]->finish(GoalStatus::succeeded, {{"sequence", {0, 1, 1}}}); });
+  g = link->wait_for_goal(id.value(), g->updates, Clock::now() + 2s);
+  EXPECT_EQ(g->state, GoalState::finished);
+  EXPECT_EQ(g->status, GoalStatus::succeeded);
+  EXPECT_EQ(g->values, json({{"sequence", {0, 1, 1}}}));
+  EXPECT_FALSE(link->cancel_goal(id.value())) << "finished: nothing to cancel";
+
+  // A cancel: the robot finishes the goal canceled.
+  auto second = link->send_goal("/fib", "", json::object());
+  ASSERT_TRUE(wait_goals(2));
+  EXPECT_TRUE(link->cancel_goal(second.value()));
+  EXPECT_EQ(link->goal(second.value())->state, GoalState::canceling);
+  g = link->wait_for_goal(second.value(), link->goal(second.value())->updates, Clock::now() + 2s);
+  EXPECT_EQ(g->state, GoalState::finished);
+  EXPECT_EQ(g->status, GoalStatus::canceled);
+
+  // A goal the robot cannot run: failed, saying why.
+  auto unknown = link->send_goal("/nope", "", json::object());
+  g = link->wait_for_goal(unknown.value(), 0, Clock::now() + 2s);
+  EXPECT_EQ(g->state, GoalState::failed);
+  EXPECT_NE(g->values.get<std::string>().find("does not exist"), std::string::npos);
+
+  // Closing with a goal running sends its cancel before the link goes.
+  auto third = link->send_goal("/fib", "", json::object());
+  ASSERT_TRUE(wait_goals(3));
+  std::size_t cancels_before = 0;
+  on_server([&] { cancels_before = server_->cancels("/fib"); });
+  link.reset();
+  std::this_thread::sleep_for(100ms);
+  on_server([&] {
+    EXPECT_EQ(server_->cancels("/fib"), cancels_before + 1) << "a cancel_action_goal, not only the client going";
+    EXPECT_TRUE(goals_[2]->done());
+  });
 }
 
 }  // namespace
