@@ -2401,6 +2401,23 @@ components:
         backoff from `reconnect_min` doubling to `reconnect_max`. Stamps of ROS 1
         (`secs`/`nsecs`) and ROS 2 (`sec`/`nanosec`) are both read; odometry whose stamp does
         not move forward is refused. Shown with every setting filled in.
+
+        With `domain`, `conditions` or `modules` the robot runs any network instead of the
+        navigation task: each of the network's conditions is a field of a topic with a
+        `predicate`, each module a ROS 2 action (rosbridge 2.x's `send_action_goal`,
+        `cancel_action_goal`, `action_feedback`, `action_result`) whose goal is sent as written,
+        and each goal's reward is the time to achieve it or a count over the `horizon`, as in a
+        symbolic world. `domain` (a built-in symbolic world: `office`, `jobs`) binds everything
+        not listed by the names `sanrl-simbot --domain` serves (condition `C` on
+        `/sanrl/conditions/C` as `std_msgs/Bool`, module `M` the action `/sanrl/modules/M` of
+        type `sanrl_msgs/action/RunModule`, a sensed condition's sensor `S` on
+        `/sanrl/quantities/S`), takes that world's tick, horizon, `until` and rewards, and reads
+        the robot's time from `/clock`. Without a domain, a condition or module the bindings do
+        not cover is a 422 naming it. A signal older than its `max_age` pauses the episode and
+        cancels the running goal, decided again once every signal is fresh; the running goal is
+        also cancelled at the end of each episode and run, on a cancel, when the link closes and
+        on SIGTERM. The map, topics, control_rate and odom_timeout belong to the navigation task
+        and are not shown for such a world.
       required: [kind, url]
       properties:
         kind:
@@ -2410,6 +2427,48 @@ components:
           type: string
           description: The rosbridge server, `ws://host[:port][/path]` (no TLS; put a proxy in front for `wss`).
           example: ws://192.0.2.10:9090
+        domain:
+          type: string
+          description: A built-in symbolic world whose naming, task and rewards fill what is not listed.
+          example: office
+        conditions:
+          type: array
+          description: The network's boolean conditions, in its order once shown.
+          items:
+            $ref: '#/components/schemas/RobotCondition'
+        modules:
+          type: array
+          description: The network's modules, in its order once shown.
+          items:
+            $ref: '#/components/schemas/RobotModule'
+        rewards:
+          type: array
+          description: A reward per goal of the network (time by default), as a symbolic world's.
+          items:
+            $ref: '#/components/schemas/SymbolicReward'
+        tick:
+          type: number
+          minimum: 0.001
+          maximum: 3600
+          description: s of the robot's time between looks at the signals (0.5, or the domain's)
+        horizon:
+          type: number
+          minimum: 0.001
+          maximum: 10000000
+          description: s of the robot's time an episode lasts at most (60, or the domain's)
+        until:
+          type: string
+          enum: [achieved, horizon]
+          description: end the episode when every goal is achieved, or only at the horizon
+        clock:
+          type: string
+          description: a `rosgraph_msgs/Clock` topic that is the robot's time (`/clock` with a domain); empty for the wall clock
+        clock_max_age:
+          type: number
+          minimum: 0.01
+          maximum: 600
+          default: 1
+          description: s; an older clock pauses the episode as a stale signal does
         map:
           $ref: '#/components/schemas/Name'
         topics:
@@ -2473,6 +2532,62 @@ components:
           minimum: 0.05
           maximum: 600
           default: 5
+    RobotCondition:
+      type: object
+      additionalProperties: false
+      description: A condition of the network from a field of a topic.
+      required: [name]
+      properties:
+        name:
+          type: string
+        topic:
+          type: string
+          example: /docked
+        type:
+          type: string
+          example: std_msgs/Bool
+        field:
+          type: string
+          default: data
+          description: the field path, as `ros2 topic echo --field` names it; a boolean reads as 1 or 0
+        predicate:
+          type: object
+          additionalProperties: false
+          minProperties: 1
+          maxProperties: 1
+          description: 'when the reading makes the condition true: `{"equals": true}` (the default), `{"above": x}` or `{"below": x}`'
+          properties:
+            equals:
+              oneOf:
+                - type: number
+                - type: boolean
+            above:
+              type: number
+            below:
+              type: number
+        max_age:
+          type: number
+          minimum: 0.01
+          maximum: 600
+          default: 1
+          description: s; an older reading (or none) pauses the episode with the robot safe
+    RobotModule:
+      type: object
+      additionalProperties: false
+      description: A competence module of the network as a ROS 2 action of the robot.
+      required: [name]
+      properties:
+        name:
+          type: string
+        action:
+          type: string
+          example: /navigate_to_pose
+        action_type:
+          type: string
+          example: nav2_msgs/action/NavigateToPose
+        goal:
+          type: object
+          description: the goal message, sent as written at each start of the module
     RobotTopics:
       type: object
       additionalProperties: false
@@ -3172,7 +3287,17 @@ components:
           description: Shots that hit.
         paused:
           type: boolean
-          description: A robot's episode paused on stale odometry.
+          description: A robot's episode paused on stale odometry (or, binding a network, a stale signal).
+        ages:
+          type: object
+          description: A robot binding a network, each bound signal's age in s (null before its first reading).
+          additionalProperties:
+            type: number
+            nullable: true
+        action:
+          type: object
+          nullable: true
+          description: 'A robot binding a network, the running (or last) goal: `module`, `action`, `state` (sent, accepted, canceling, finished, failed, lost), `feedbacks`, and `status` once finished (succeeded, canceled, aborted).'
       example:
         type: tick
         agent_id: 1

@@ -7,7 +7,8 @@ add_library(sanrl_robot_bridge
   rosbridge_server.cpp
   robot_names.cpp
   robot_link.cpp
-  robot_world.cpp)
+  robot_world.cpp
+  bound_world.cpp)
 add_library(sanrl::robot_bridge ALIAS sanrl_robot_bridge)
 target_link_libraries(sanrl_robot_bridge
   PUBLIC sanrl::agent sanrl::sim sanrl::asio nlohmann_json::nlohmann_json Threads::Threads

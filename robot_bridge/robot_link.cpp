@@ -309,6 +309,7 @@ struct RobotLink::Impl {
       if (topic == body.end() || !topic->is_string()) return fault("bad_message", "publish: no string \"topic\"");
       if (msg == body.end() || !msg->is_object()) return fault("bad_message", "publish on " + topic->get<std::string>() + ": no object \"msg\"");
       const auto name = topic->get<std::string>();
+      bool read = false;
       for (std::size_t i = 0; i < settings.sensors.size(); ++i) {
         const auto& s = settings.sensors[i];
         if (s.topic.topic != name) continue;
@@ -320,6 +321,14 @@ struct RobotLink::Impl {
         std::lock_guard lock(mutex);
         snap.sensors[i] = reading.value();
         snap.sensors_received[i] = Clock::now();
+        read = true;
+      }
+      if (read) {
+        {
+          std::lock_guard lock(mutex);
+          ++snap.sensor_seq;
+        }
+        cv.notify_all();
       }
       if (name == settings.odom.topic) return on_odom(*msg);
       if (name == settings.enemies.topic) {
@@ -497,6 +506,14 @@ RobotSnapshot RobotLink::wait_for_odom(std::uint64_t seq, Clock::time_point dead
   std::unique_lock lock(impl_->mutex);
   const auto interrupts = impl_->interrupts;
   impl_->cv.wait_until(lock, deadline, [&] { return impl_->snap.odom_seq > seq || impl_->interrupts != interrupts; });
+  return impl_->snap;
+}
+
+RobotSnapshot RobotLink::wait_for_sensors(std::uint64_t seq, Clock::time_point deadline) {
+  std::unique_lock lock(impl_->mutex);
+  const auto interrupts = impl_->interrupts;
+  impl_->cv.wait_until(lock, deadline,
+                       [&] { return impl_->snap.sensor_seq > seq || impl_->interrupts != interrupts; });
   return impl_->snap;
 }
 

@@ -94,6 +94,7 @@ struct RobotSnapshot {
   std::optional<double> health;
   std::vector<std::optional<double>> sensors;  // by LinkSettings::sensors, the latest reading
   std::vector<Clock::time_point> sensors_received;
+  std::uint64_t sensor_seq = 0;  // counts messages that gave a sensor a reading
 };
 
 class RobotLink {
@@ -123,6 +124,8 @@ class RobotLink {
   // Waits until odometry newer than seq arrives, the deadline passes, or interrupt();
   // returns the snapshot then.
   RobotSnapshot wait_for_odom(std::uint64_t seq, Clock::time_point deadline);
+  // The same for a sensor's reading newer than sensor_seq.
+  RobotSnapshot wait_for_sensors(std::uint64_t seq, Clock::time_point deadline);
   // Publishes a Twist; computed_from is when the odometry it answers arrived (for the
   // latency measure). False when the link is down.
   bool command(const sim::VelocityCommand& c, std::optional<Clock::time_point> computed_from = std::nullopt);

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "agent/json_checker.hpp"
+#include "robot_bridge/settings_checker.hpp"
 
 namespace sanrl::robot_bridge {
 
@@ -18,55 +19,8 @@ using json = nlohmann::json;
 constexpr double k_degree = std::numbers::pi / 180;
 
 double distance(const sim::Vec2& a, const sim::Vec2& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+using Checker = SettingsChecker;
 
-class Checker : public agent::JsonChecker {
- public:
-  bool number_in(const json& j, const std::string& path, double lo, double hi, double& out) {
-    if (!number(j, path, out)) return false;
-    if (out < lo || out > hi) return fail(path, "must be between " + fmt(lo) + " and " + fmt(hi));
-    return true;
-  }
-  bool integer_in(const json& j, const std::string& path, int lo, int hi, int& out) {
-    if (!j.is_number_integer()) return fail(path, "expected an integer, got " + describe(j));
-    const auto v = j.get<std::int64_t>();
-    if (j.is_number_unsigned() ? j.get<std::uint64_t>() > static_cast<std::uint64_t>(hi) : v < lo || v > hi)
-      return fail(path, "must be an integer between " + std::to_string(lo) + " and " + std::to_string(hi));
-    out = static_cast<int>(v);
-    return true;
-  }
-  // A ROS name: "/odom", "/robot1/cmd_vel" (letters, digits, _ and /).
-  bool ros_name(const json& j, const std::string& path, std::string& out) {
-    if (!string(j, path)) return false;
-    out = j.get<std::string>();
-    const bool ok = !out.empty() && out.size() <= 256 && std::all_of(out.begin(), out.end(), [](char ch) {
-      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/' || ch == '~';
-    });
-    return ok || fail(path, "expected a ROS name such as \"/odom\" (letters, digits, _ and /)");
-  }
-  // "pkg/Type" or "pkg/msg/Type".
-  bool ros_type(const json& j, const std::string& path, std::string& out) {
-    if (!string(j, path)) return false;
-    out = j.get<std::string>();
-    const auto slash = out.find('/');
-    const bool ok = slash != std::string::npos && slash > 0 && out.back() != '/' && out.size() <= 256 &&
-                    std::all_of(out.begin(), out.end(), [](char ch) {
-                      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/';
-                    });
-    return ok || fail(path, "expected a message type such as \"nav_msgs/Odometry\" or \"nav_msgs/msg/Odometry\"");
-  }
-  bool topic(const json& j, const std::string& path, TopicSetting& t) {
-    if (!object(j, path, {"topic", "type"}, {})) return false;
-    if (j.contains("topic") && !ros_name(j["topic"], child(path, "topic"), t.topic)) return false;
-    if (j.contains("type") && !ros_type(j["type"], child(path, "type"), t.type)) return false;
-    return true;
-  }
-  static std::string fmt(double v) {
-    std::string s = std::to_string(v);
-    s.erase(s.find_last_not_of('0') + 1);
-    if (!s.empty() && s.back() == '.') s.pop_back();
-    return s;
-  }
-};
 
 }  // namespace
 

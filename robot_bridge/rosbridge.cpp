@@ -103,6 +103,21 @@ bool nested_deeper_than(std::string_view text, std::size_t limit) {
 }
 }  // namespace
 
+namespace {
+std::string canonical_type(const std::string& t) {
+  // pkg/msg/Name (srv, action) -> pkg/Name
+  const auto first = t.find('/');
+  if (first == std::string::npos) return t;
+  const auto second = t.find('/', first + 1);
+  if (second == std::string::npos) return t;
+  const auto middle = t.substr(first + 1, second - first - 1);
+  if (middle == "msg" || middle == "srv" || middle == "action") return t.substr(0, first) + t.substr(second);
+  return t;
+}
+}  // namespace
+
+bool same_ros_type(const std::string& a, const std::string& b) { return canonical_type(a) == canonical_type(b); }
+
 agent::Result<Frame> parse_frame(std::string_view text) {
   if (nested_deeper_than(text, k_max_frame_depth))
     return Error{"", "nested deeper than " + std::to_string(k_max_frame_depth) + " levels"};

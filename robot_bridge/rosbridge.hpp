@@ -32,6 +32,10 @@ struct Odometry {
   sim::Pose pose;
 };
 
+// "nav_msgs/Odometry" and ROS 2's "nav_msgs/msg/Odometry" name the same type (and so do
+// "pkg/srv/Name" and "pkg/action/Name" their ROS 1 spellings).
+bool same_ros_type(const std::string& a, const std::string& b);
+
 // An incoming frame, split into op and fields; errors say what is wrong with the frame.
 struct Frame {
   std::string op;

@@ -26,20 +26,9 @@ const char* const k_operations =
     "['advertise', 'unadvertise', 'publish', 'subscribe', 'unsubscribe', 'call_service', 'send_action_goal', "
     "'cancel_action_goal']";
 
-std::string canonical_type(const std::string& t) {
-  // pkg/msg/Name (srv, action) -> pkg/Name
-  const auto first = t.find('/');
-  if (first == std::string::npos) return t;
-  const auto second = t.find('/', first + 1);
-  if (second == std::string::npos) return t;
-  const auto middle = t.substr(first + 1, second - first - 1);
-  if (middle == "msg" || middle == "srv" || middle == "action") return t.substr(0, first) + t.substr(second);
-  return t;
-}
 
 }  // namespace
 
-bool same_ros_type(const std::string& a, const std::string& b) { return canonical_type(a) == canonical_type(b); }
 
 void ActionGoal::feedback(const json& values) {
   if (done_ || !feedback_) return;

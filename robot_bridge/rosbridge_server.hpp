@@ -105,8 +105,5 @@ class RosbridgeServer {
   unsigned short port_ = 0;
 };
 
-// "nav_msgs/Odometry" and ROS 2's "nav_msgs/msg/Odometry" name the same type (and so do
-// "pkg/srv/Name" and "pkg/action/Name" their ROS 1 spellings).
-bool same_ros_type(const std::string& a, const std::string& b);
 
 }  // namespace sanrl::robot_bridge

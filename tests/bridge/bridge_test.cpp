@@ -8,7 +8,10 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <iostream>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -161,6 +164,166 @@ class FakeRobot {
   std::vector<Command> commands_;
 };
 
+// ---- a robot whose skills are actions, played by the test: goals never finish by themselves,
+// and every goal and cancel is recorded with when it arrived ----
+
+class ActionRobot {
+ public:
+  // network: conditions "Ready" (true on /ready), modules "Work" and "Rest" (actions /work, /rest).
+  ActionRobot() : server_(ioc_, "127.0.0.1", 0), timer_(ioc_) {
+    server_.advertise("/ready", "std_msgs/Bool");
+    for (const char* action : {"/work", "/rest"}) {
+      robot_bridge::RosbridgeServer::ActionHandlers h;
+      h.on_goal = [this](const robot_bridge::RosbridgeServer::GoalPtr& g) {
+        std::lock_guard lock(mutex_);
+        goals_.push_back({Clock::now(), g->action()});
+        running_.push_back(g);
+      };
+      h.on_cancel = [this](const robot_bridge::RosbridgeServer::GoalPtr& g) {
+        {
+          std::lock_guard lock(mutex_);
+          cancels_.push_back({Clock::now(), g->action()});
+        }
+        g->finish(robot_bridge::GoalStatus::canceled, json::object());
+      };
+      server_.add_action(action, "example_msgs/action/Task", std::move(h));
+    }
+    server_.add_service("/sanrl/reset", [](const json&) -> std::pair<bool, json> { return {true, json::object()}; });
+    schedule();
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  ~ActionRobot() {
+    ioc_.stop();
+    thread_.join();
+  }
+  struct Event {
+    Clock::time_point at;
+    std::string action;
+  };
+  [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
+  void publishing(bool on) { publishing_ = on; }
+  [[nodiscard]] std::vector<Event> goals() const {
+    std::lock_guard lock(mutex_);
+    return goals_;
+  }
+  [[nodiscard]] std::vector<Event> cancels() const {
+    std::lock_guard lock(mutex_);
+    return cancels_;
+  }
+  // The first cancel after t, if any.
+  [[nodiscard]] std::optional<Clock::time_point> cancelled_after(Clock::time_point t) const {
+    for (const auto& c : cancels())
+      if (c.at >= t) return c.at;
+    return std::nullopt;
+  }
+  [[nodiscard]] bool goal_since(Clock::time_point t) const {
+    for (const auto& g : goals())
+      if (g.at >= t) return true;
+    return false;
+  }
+  static json network() {
+    return json::parse(R"({"name": "chores", "conditions": ["Ready", "Done"],
+      "modules": [{"name": "Work", "pre": ["Ready"], "add": ["Done"]}, {"name": "Rest", "pre": [], "add": ["Ready"]}],
+      "goals": [{"name": "done", "literal": "Done"}]})");
+  }
+  json world(double horizon = 600) const {
+    return {{"kind", "robot"}, {"url", url()}, {"horizon", horizon}, {"tick", 0.05},
+            {"conditions", {{{"name", "Ready"}, {"topic", "/ready"}, {"type", "std_msgs/Bool"}, {"max_age", 0.3}},
+                            {{"name", "Done"}, {"topic", "/ready"}, {"type", "std_msgs/Bool"}, {"predicate", {{"equals", false}}}}}},
+            {"modules", {{{"name", "Work"}, {"action", "/work"}, {"action_type", "example_msgs/Task"}},
+                         {{"name", "Rest"}, {"action", "/rest"}, {"action_type", "example_msgs/action/Task"}}}}};
+  }
+
+ private:
+  void schedule() {
+    timer_.expires_after(20ms);
+    timer_.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      if (publishing_) server_.publish("/ready", json{{"data", true}});
+      schedule();
+    });
+  }
+  boost::asio::io_context ioc_;
+  robot_bridge::RosbridgeServer server_;
+  boost::asio::steady_timer timer_;
+  std::thread thread_;
+  std::atomic<bool> publishing_{true};
+  mutable std::mutex mutex_;
+  std::vector<Event> goals_, cancels_;
+  std::vector<robot_bridge::RosbridgeServer::GoalPtr> running_;
+};
+
+// Every stop condition cancels the running goal at the robot: a cancelled run, stale signals,
+// the end of an episode, the world changing, the agent deleted, SIGTERM. Each is timed from the
+// trigger to the cancel arriving (printed; the bound is the safety limit, not a benchmark).
+TEST(Bridge, EveryStopCancelsTheRunningGoalAtTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  ActionRobot robot;
+  ASSERT_EQ(d.post("/v1/networks", ActionRobot::network()).status, 201);
+  const auto make = [&](const json& world) {
+    const auto r = d.post("/v1/agents", {{"network", "chores"}, {"learner", "san-rl"}, {"world", world}});
+    if (r.status != 201) throw std::runtime_error("create: " + r.body);
+    const auto id = r.json()["id"].get<std::int64_t>();
+    if (!eventually([&] { return link_state(d, id) == "connected"; }, 10s)) throw std::runtime_error(d.log());
+    return id;
+  };
+  // Starts a test run and waits for its first goal at the robot; returns the run's id.
+  const auto working = [&](std::int64_t id, int episodes = 1) {
+    const auto since = Clock::now();
+    const auto run = d.post("/v1/agents/" + std::to_string(id) + "/runs", {{"mode", "test"}, {"episodes", episodes}});
+    if (run.status != 202) throw std::runtime_error("run: " + run.body);
+    if (!eventually([&] { return robot.goal_since(since); }, 10s)) throw std::runtime_error("no goal\n" + d.log());
+    return run.json()["id"].get<std::int64_t>();
+  };
+  const auto timed = [&](const char* what, Clock::time_point trigger) {
+    std::optional<Clock::time_point> at;
+    EXPECT_TRUE(eventually([&] { return (at = robot.cancelled_after(trigger)).has_value(); }, 5s)) << what << "\n" << d.log();
+    if (at) std::cout << what << ": cancel at the robot " << std::chrono::duration<double, std::milli>(*at - trigger).count() << " ms after\n";
+  };
+
+  auto id = make(robot.world());
+  auto run = working(id);
+  auto t = Clock::now();
+  ASSERT_EQ(d.request("DELETE", "/v1/agents/" + std::to_string(id) + "/runs/" + std::to_string(run)).status, 202);
+  timed("a cancelled run", t);
+
+  run = working(id);
+  t = Clock::now();
+  robot.publishing(false);  // /ready goes stale (max_age 0.3 s)
+  timed("stale signals", t);
+  robot.publishing(true);
+  EXPECT_TRUE(eventually([&] { return robot.goal_since(Clock::now() - 50ms); }, 5s)) << "decided again once fresh";
+  ASSERT_EQ(d.request("DELETE", "/v1/agents/" + std::to_string(id) + "/runs/" + std::to_string(run)).status, 202);
+  (void)d.wait_run(id, run, 10s);
+
+  t = Clock::now();
+  ASSERT_EQ(d.put("/v1/agents/" + std::to_string(id) + "/world", robot.world(0.5)).status, 200);
+  run = working(id);
+  t = Clock::now();
+  timed("the end of an episode (horizon 0.5 s)", t);
+  EXPECT_EQ(d.wait_run(id, run, 10s)["status"], "completed");
+
+  // The world is not changed, nor the agent deleted, under a run (409): cancelling it first is
+  // what stops the robot, as above.
+  ASSERT_TRUE(eventually([&] { return d.put("/v1/agents/" + std::to_string(id) + "/world", robot.world()).status == 200; }, 5s));
+  run = working(id);
+  EXPECT_EQ(d.put("/v1/agents/" + std::to_string(id) + "/world", robot.world(100)).status, 409);
+  EXPECT_EQ(d.request("DELETE", "/v1/agents/" + std::to_string(id)).status, 409);
+  ASSERT_EQ(d.request("DELETE", "/v1/agents/" + std::to_string(id) + "/runs/" + std::to_string(run)).status, 202);
+  (void)d.wait_run(id, run, 10s);
+  ASSERT_TRUE(eventually([&] { return d.request("DELETE", "/v1/agents/" + std::to_string(id)).status == 204; }, 5s));
+
+  id = make(robot.world());
+  run = working(id);
+  t = Clock::now();
+  d.signal(SIGTERM);
+  timed("SIGTERM", t);
+  EXPECT_EQ(d.wait(10s), 0) << d.log();
+  // No goal was left running: the robot's goals never end by themselves, so each was cancelled.
+  EXPECT_EQ(robot.cancels().size(), robot.goals().size());
+}
+
 // ---- end to end with sanrl-simbot ----
 
 // Trained fast in the simulator, the same agent is then run on the robot: it hides at
@@ -227,6 +390,173 @@ TEST(Bridge, APolicyTrainedInTheSimulatorBehavesTheSameOnTheRobot) {
   }
   EXPECT_EQ(d.get(base).json()["episodes"], 204) << "the robot episodes are stored like any other";
   EXPECT_GT(metric(d, "sanrl_bridge_command_latency_seconds_count"), 50);
+}
+
+// Any network on a robot: an office agent trained in the symbolic world moves onto sanrl-simbot
+// serving that world as a robot ({"kind": "robot", "domain": "office"}: conditions from topics,
+// modules as ROS 2 actions), and there chooses as in simulation and earns the same rewards.
+struct Decided {
+  std::map<std::string, std::map<std::string, std::size_t>> by_state;  // the modules chosen in each state, how often
+  std::vector<double> rewards;
+};
+
+Decided run_test_episodes(const Daemon& d, std::int64_t id, int episodes) {
+  const auto base = "/v1/agents/" + std::to_string(id);
+  Decided out;
+  StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0&tick_hz=0");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", episodes}});
+  if (run.status != 202) throw std::runtime_error("run: " + run.body);
+  const auto run_id = run.json()["id"];
+  const auto done = stream.until(
+      [&](const json& f) {
+        if (f["type"] == "decision") ++out.by_state[f["state"].dump()][f["module"].get<std::string>()];
+        return f["type"] == "run" && f["run"]["id"] == run_id && f["run"]["status"] != "queued" &&
+               f["run"]["status"] != "running";
+      },
+      180s);
+  if (!done) throw std::runtime_error("stream: " + std::string(done.message()) + "\n" + d.log());
+  const auto finished = d.wait_run(id, run_id, 60s);
+  if (finished["status"] != "completed") throw std::runtime_error("run: " + finished.dump());
+  const auto stored = d.get(base + "/episodes?mode=test&limit=100").json();
+  for (const auto& e : stored["items"])
+    if (e["run_id"] == run_id) out.rewards.push_back(e["reward"].get<double>());
+  if (out.rewards.size() != static_cast<std::size_t>(episodes))
+    throw std::runtime_error("episodes of run " + run_id.dump() + ": " + std::to_string(out.rewards.size()) + " of " +
+                             std::to_string(episodes) + " stored");
+  return out;
+}
+
+std::pair<double, double> mean_and_variance(const std::vector<double>& v) {
+  double m = 0, s = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  for (double x : v) s += (x - m) * (x - m);
+  return {m, s / static_cast<double>(v.size() - 1)};
+}
+
+TEST(Bridge, AnOfficeAgentTrainedInTheSymbolicWorldChoosesTheSameOnTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  Simbot bot(dir.path() + "/simbot.log", {"--domain", "office", "--time-scale", "20"});
+  const auto r = d.post("/v1/agents", {{"network", "office"}, {"learner", "san-rl"}, {"seed", 11},
+                                       {"world", {{"kind", "symbolic"}, {"domain", "office"}}}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  const auto id = r.json()["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  auto train = d.post(base + "/runs", {{"mode", "train"}, {"episodes", 300}});
+  ASSERT_EQ(train.status, 202) << train.body;
+  ASSERT_EQ(wait_run(d, id, train.json()["id"])["status"], "completed");
+  const auto sim = run_test_episodes(d, id, 40);
+
+  const auto put = d.put(base + "/world", {{"kind", "robot"}, {"url", bot.url()}, {"domain", "office"}});
+  ASSERT_EQ(put.status, 200) << put.body;
+  const auto world = put.json()["world"];
+  ASSERT_EQ(world["conditions"].size(), 10U) << "every condition bound by the simbot's naming";
+  EXPECT_EQ(world["conditions"][0]["topic"], "/sanrl/conditions/AtMailroom");
+  EXPECT_EQ(world["modules"][0]["action"], "/sanrl/modules/GoToMailroom");
+  EXPECT_EQ(world["modules"][0]["action_type"], "sanrl_msgs/action/RunModule");
+  EXPECT_EQ(world["clock"], "/clock");
+  EXPECT_EQ(world["horizon"], 60.0) << "the domain's task";
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+  const auto robot = run_test_episodes(d, id, 12);
+
+  // The same module in the same state, wherever the simulation saw that state. A choice may
+  // depend on the activation left from earlier decisions, so a rare one the simulation did not
+  // make is allowed: at most one in ten.
+  std::size_t shared = 0, same = 0;
+  std::string differing;
+  for (const auto& [state, modules] : robot.by_state) {
+    auto in_sim = sim.by_state.find(state);
+    if (in_sim == sim.by_state.end()) continue;
+    for (const auto& [m, n] : modules) {
+      shared += n;
+      if (in_sim->second.contains(m)) same += n;
+      else differing += "\n  in " + state + " the robot chose " + m + " (" + std::to_string(n) + "x)";
+    }
+  }
+  EXPECT_GE(shared, 40U) << "decisions in states seen both in simulation and on the robot";
+  EXPECT_GE(10 * same, 9 * shared) << same << " of " << shared << " decisions as in simulation" << differing;
+  std::cout << same << " of " << shared << " robot decisions in shared states as in simulation" << differing << "\n";
+  // Rewards within the noise: the difference of the means inside four standard errors.
+  const auto [ms, vs] = mean_and_variance(sim.rewards);
+  const auto [mr, vr] = mean_and_variance(robot.rewards);
+  const double se = std::sqrt(vs / static_cast<double>(sim.rewards.size()) + vr / static_cast<double>(robot.rewards.size()));
+  EXPECT_LT(std::abs(ms - mr), 4 * se + 0.01) << "simulation " << ms << " (var " << vs << "), robot " << mr << " (var " << vr << ")";
+  const auto last = d.get(base + "/episodes?mode=test").json()["items"].back();
+  EXPECT_GT(last["duration"].get<double>(), 5.0) << "the robot's time, from /clock: " << last.dump();
+  EXPECT_NE(bot.log().find("sanrl-simbot"), std::string::npos);
+}
+
+// A robot world's bindings are checked as the daemon reads them: the document's shape is 400 and
+// what the network needs of it 422, each naming the field; nothing is stored.
+TEST(Bridge, BindingsAreCheckedNamingTheField) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  const json office = {{"kind", "robot"}, {"url", "ws://127.0.0.1:9"}, {"domain", "office"}};
+  const auto with = [&](const char* key, json value) {
+    json w = office;
+    w[key] = std::move(value);
+    return w;
+  };
+  json no_domain = office;
+  no_domain.erase("domain");
+  no_domain["conditions"] = json::array();
+  struct Case {
+    json world;
+    int status;
+    std::string path;
+  };
+  const std::vector<Case> cases = {
+      {with("domain", "kitchen"), 400, "world.domain"},
+      {with("modules", {{{"name", "GoToOffice"}, {"action", "/go"}, {"action_type", 5}}}), 400, "world.modules[0].action_type"},
+      {with("modules", {{{"name", "GoToOffice"}, {"action", "no spaces"}}}), 400, "world.modules[0].action"},
+      {with("modules", {{{"name", "GoToOffice"}, {"goal", "x"}}}), 400, "world.modules[0].goal"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "service"}}}), 400, "world.modules[0].kind"},
+      {with("conditions", {{{"name", "AtOffice"}, {"predicate", {{"above", "x"}}}}}), 400, "world.conditions[0].predicate.above"},
+      {with("conditions", {{{"name", "AtOffice"}, {"predicate", {{"above", 1}, {"below", 2}}}}}), 400, "world.conditions[0].predicate"},
+      {with("conditions", {{{"name", "AtOffice"}, {"max_age", 0}}}), 400, "world.conditions[0].max_age"},
+      {with("conditions", {{{"name", "AtOffice"}}, {{"name", "AtOffice"}}}), 400, "world.conditions[1].name"},
+      {with("tick", -1), 400, "world.tick"},
+      {with("rewards", {{{"goal", "deliver_mail"}, {"kind", "forever"}}}), 400, "world.rewards[0].kind"},
+      {with("conditions", {{{"name", "AtHome"}}}), 422, "world.conditions[0].name"},
+      {with("modules", {{{"name", "Fly"}}}), 422, "world.modules[0].name"},
+      {with("rewards", {{{"goal", "win"}}}), 422, "world.rewards[0].goal"},
+      {no_domain, 422, "world.conditions"},
+  };
+  for (const auto& c : cases) {
+    const auto r = d.post("/v1/agents", {{"network", "office"}, {"learner", "san-rl"}, {"world", c.world}});
+    EXPECT_EQ(r.status, c.status) << c.world.dump() << " -> " << r.body;
+    const auto body = json::parse(r.body, nullptr, false);
+    EXPECT_EQ(body["error"]["path"], c.path) << c.world.dump() << " -> " << r.body;
+  }
+  const auto unbound = d.post("/v1/agents", {{"network", "office"}, {"learner", "san-rl"}, {"world", no_domain}});
+  EXPECT_NE(unbound.json()["error"]["message"].get<std::string>().find("\"AtMailroom\" is not bound"), std::string::npos)
+      << unbound.body;
+  EXPECT_EQ(d.get("/v1/agents").json()["items"].size(), 0U) << "nothing stored";
+
+  // Bindings written out whole: a Nav2 robot's skill beside the simbot's naming.
+  json nav2 = office;
+  const json nav2_goal = json::parse(R"({"pose": {"header": {"frame_id": "map"}, "pose": {"position": {"x": 2.0, "y": 1.0}}}})");
+  nav2["modules"] = json::array({{{"name", "GoToOffice"},
+                                  {"action", "/navigate_to_pose"},
+                                  {"action_type", "nav2_msgs/action/NavigateToPose"},
+                                  {"goal", nav2_goal}}});
+  nav2["conditions"] = {{{"name", "AtOffice"}, {"topic", "/office_distance"}, {"type", "std_msgs/msg/Float64"},
+                         {"predicate", {{"below", 0.5}}}, {"max_age", 2}}};
+  const auto r = d.post("/v1/agents", {{"network", "office"}, {"learner", "san-rl"}, {"world", nav2}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  const auto world = r.json()["world"];
+  EXPECT_EQ(world["modules"][1]["action"], "/navigate_to_pose") << "in the network's order: " << world.dump();
+  EXPECT_EQ(world["modules"][1]["goal"]["pose"]["pose"]["position"]["x"], 2.0);
+  EXPECT_EQ(world["modules"][0]["action"], "/sanrl/modules/GoToMailroom");
+  EXPECT_EQ(world["conditions"][1]["predicate"], json({{"below", 0.5}}));
+  EXPECT_EQ(world["conditions"][0]["topic"], "/sanrl/conditions/AtMailroom");
+  // The stored document reads back the same after a restart.
+  const auto id = r.json()["id"].get<std::int64_t>();
+  d.signal(SIGTERM);
+  ASSERT_EQ(d.wait(10s), 0);
+  Daemon again(dir.path() + "/sanrl.db");
+  EXPECT_EQ(again.get("/v1/agents/" + std::to_string(id)).json()["world"], world);
 }
 
 // Issue 18 on a robot: navigation-continuous runs on the robot's navigation task, whose sensors
