@@ -222,6 +222,8 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
   if (doc.contains("tick") && !c.number_in(doc["tick"], at("tick"), 0.001, 3600, s.tick)) return *c.error;
   if (doc.contains("horizon") && !c.number_in(doc["horizon"], at("horizon"), 0.001, 1e7, s.horizon)) return *c.error;
   if (s.horizon < s.tick) return agent::Error{at("horizon"), "must be at least one tick"};
+  if (s.horizon / s.tick > 1e6)
+    return agent::Error{at("horizon"), "at most 1000000 ticks an episode (horizon / tick)"};
   if (doc.contains("until")) {
     if (!doc["until"].is_string() || (doc["until"] != "achieved" && doc["until"] != "horizon"))
       return agent::Error{at("until"), "expected \"achieved\" or \"horizon\""};
@@ -291,6 +293,13 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
     }
   } else {
     const auto& net = *network;
+    for (std::size_t i = 0; i < s.sensors.size(); ++i) {
+      const auto& conds = net.conditions;
+      const auto same = std::find(conds.begin(), conds.end(), s.sensors[i].name);
+      if (same != conds.end() && !net.sensed(static_cast<std::size_t>(same - conds.begin())))
+        return agent::Error{Checker::child(Checker::index(at("sensors"), i), "name"),
+                            "\"" + s.sensors[i].name + "\" is a condition of the network; name its sensor otherwise"};
+    }
     // What the lists leave out: the domain's naming, or an error naming it.
     for (std::size_t k = 0; k < net.conditions.size(); ++k) {
       const auto& name = net.conditions[k];
@@ -610,8 +619,15 @@ void BoundRobotWorld::tick() {
     cancelled_by_pause_ = false;
   }
   const auto t = clock_of(s);
-  if (settings_.clock.empty()) time_ += settings_.tick;
-  else if (t && last_clock_) time_ += std::max(0.0, *t - *last_clock_);
+  if (settings_.clock.empty()) {
+    time_ += settings_.tick;
+  } else if (t && last_clock_) {
+    // A clock that jumps (a simulator restarted, a bag replayed) counts as one tick, not as the
+    // jump; one that goes back counts nothing.
+    const double dt = *t - *last_clock_;
+    time_ += dt > 10 * settings_.tick ? settings_.tick : std::max(0.0, dt);
+  }
+  time_ = std::min(time_, settings_.horizon);
   last_clock_ = t;
   last_tick_ = now;
   sense(s);

@@ -178,8 +178,19 @@ struct RobotLink::Impl {
     for (const TopicSetting* t : topics)
       enqueue(subscribe_op(t->topic, t->type, settings.throttle_rate, settings.queue_length, "sanrl_" + t->topic).dump(),
               false, {});
-    // Whatever the robot was doing when the link went down, it stops now.
+    // Whatever the robot was doing when the link went down, it stops now: the zero Twist, and a
+    // cancel of each goal lost with the link (a robot may keep a goal across a dropped socket).
     if (drives) enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
+    std::vector<std::pair<std::string, std::string>> lost_goals;  // (id, action)
+    {
+      std::lock_guard lock(mutex);
+      for (auto& [id, g] : goals)
+        if (g.state == GoalState::lost && !g.cancel_sent_after_loss) {
+          g.cancel_sent_after_loss = true;
+          lost_goals.emplace_back(id, g.action);
+        }
+    }
+    for (const auto& [id, action] : lost_goals) enqueue(cancel_action_goal_op(action, id).dump(), false, {});
   }
 
   // Cancels of every goal still active, before the link closes: nothing runs on unattended.
@@ -366,27 +377,41 @@ struct RobotLink::Impl {
     }
     if (op == "action_feedback" || op == "action_result") {
       const std::string id = body.contains("id") && body["id"].is_string() ? body["id"].get<std::string>() : "";
+      // A result must say whether it is one (result) and, if so, how it ended (status 0 to 6).
+      const auto result = body.find("result");
+      const auto code = body.find("status");
+      const bool malformed =
+          op == "action_result" &&
+          ((result != body.end() && !result->is_boolean()) ||
+           ((result == body.end() || *result == true) &&
+            (code == body.end() || !code->is_number_integer() || *code < 0 || *code > 6)));
+      std::string refused;  // faults are reported outside the lock: fault() takes it too
       {
         std::lock_guard lock(mutex);
         auto it = goals.find(id);
-        if (it == goals.end() || !it->second.active())
-          return fault("bad_message", op + " for no goal under way (id \"" + id + "\")");
-        auto& g = it->second;
-        g.values = body.contains("values") ? body["values"] : json::object();
-        g.updated_at = Clock::now();
-        ++g.updates;
-        if (op == "action_feedback") {
-          ++g.feedbacks;
-          if (g.state == GoalState::sent) g.state = GoalState::accepted;
-        } else if (body.contains("result") && body["result"] == false) {
-          g.state = GoalState::failed;
+        if (it == goals.end() || !it->second.active()) {
+          refused = op + " for no goal under way (id \"" + id + "\")";
         } else {
-          const auto code = body.contains("status") && body["status"].is_number_integer() ? body["status"].get<int>() : 0;
-          g.state = GoalState::finished;
-          g.status = code >= 0 && code <= 6 ? static_cast<GoalStatus>(code) : GoalStatus::unknown;
+          auto& g = it->second;
+          g.values = body.contains("values") ? body["values"] : json::object();
+          g.updated_at = Clock::now();
+          ++g.updates;
+          if (op == "action_feedback") {
+            ++g.feedbacks;
+            if (g.state == GoalState::sent) g.state = GoalState::accepted;
+          } else if (malformed) {
+            g.state = GoalState::failed;  // what the robot did is unknown: not a success
+            refused = "action_result for " + id + ": expected a boolean \"result\" and a \"status\" from 0 to 6";
+          } else if (result != body.end() && *result == false) {
+            g.state = GoalState::failed;
+          } else {
+            g.state = GoalState::finished;
+            g.status = static_cast<GoalStatus>(code->get<int>());
+          }
         }
       }
       cv.notify_all();
+      if (!refused.empty()) fault("bad_message", refused);
       return;
     }
     if (op == "status") {
@@ -562,11 +587,18 @@ agent::Result<std::string> RobotLink::send_goal(const std::string& action, const
     g.sent_at = g.updated_at = Clock::now();
     impl->goals.emplace(id, std::move(g));
     impl->goal_order.push_back(id);
-    while (impl->goal_order.size() > 256) {
-      auto oldest = impl->goals.find(impl->goal_order.front());
-      if (oldest != impl->goals.end() && oldest->second.active()) break;  // kept while it runs
-      if (oldest != impl->goals.end()) impl->goals.erase(oldest);
-      impl->goal_order.pop_front();
+    // The latest 256 are kept, and older ones still sent or accepted (a canceling goal the robot
+    // never answers is forgotten all the same, so the map stays bounded).
+    for (auto it = impl->goal_order.begin(); impl->goal_order.size() > 256 && it != impl->goal_order.end();) {
+      auto old = impl->goals.find(*it);
+      const bool running = old != impl->goals.end() &&
+                           (old->second.state == GoalState::sent || old->second.state == GoalState::accepted);
+      if (running) {
+        ++it;
+        continue;
+      }
+      if (old != impl->goals.end()) impl->goals.erase(old);
+      it = impl->goal_order.erase(it);
     }
   }
   std::string text = send_action_goal_op(action, action_type, goal, id, true).dump();

@@ -68,6 +68,7 @@ struct GoalProgress {
   nlohmann::json values;                    // the result's values (or why it failed), else the last feedback
   std::size_t feedbacks = 0;
   std::size_t updates = 0;  // counts every change heard of (wait_for_goal waits for the next)
+  bool cancel_sent_after_loss = false;  // lost with the link: cancelled again once it is back
   Clock::time_point sent_at{}, updated_at{};
   [[nodiscard]] bool active() const {
     return state == GoalState::sent || state == GoalState::accepted || state == GoalState::canceling;

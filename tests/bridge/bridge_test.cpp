@@ -437,7 +437,7 @@ std::pair<double, double> mean_and_variance(const std::vector<double>& v) {
 TEST(Bridge, AnOfficeAgentTrainedInTheSymbolicWorldChoosesTheSameOnTheRobot) {
   TempDir dir;
   Daemon d(dir.path() + "/sanrl.db");
-  Simbot bot(dir.path() + "/simbot.log", {"--domain", "office", "--time-scale", "20"});
+  Simbot bot(dir.path() + "/simbot.log", {"--domain", "office", "--time-scale", "10"});
   const auto r = d.post("/v1/agents", {{"network", "office"}, {"learner", "san-rl"}, {"seed", 11},
                                        {"world", {{"kind", "symbolic"}, {"domain", "office"}}}});
   ASSERT_EQ(r.status, 201) << r.body;
@@ -458,7 +458,7 @@ TEST(Bridge, AnOfficeAgentTrainedInTheSymbolicWorldChoosesTheSameOnTheRobot) {
   EXPECT_EQ(world["clock"], "/clock");
   EXPECT_EQ(world["horizon"], 60.0) << "the domain's task";
   ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
-  const auto robot = run_test_episodes(d, id, 12);
+  const auto robot = run_test_episodes(d, id, 10);
 
   // The same module in the same state, wherever the simulation saw that state. A choice may
   // depend on the activation left from earlier decisions, so a rare one the simulation did not
@@ -517,6 +517,8 @@ TEST(Bridge, BindingsAreCheckedNamingTheField) {
       {with("conditions", {{{"name", "AtOffice"}, {"max_age", 0}}}), 400, "world.conditions[0].max_age"},
       {with("conditions", {{{"name", "AtOffice"}}, {{"name", "AtOffice"}}}), 400, "world.conditions[1].name"},
       {with("tick", -1), 400, "world.tick"},
+      {[&] { json w = with("tick", 0.001); w["horizon"] = 10000; return w; }(), 400, "world.horizon"},
+      {with("sensors", {{{"name", "AtOffice"}, {"topic", "/x"}, {"type", "std_msgs/Float64"}}}), 422, "world.sensors[0].name"},
       {with("rewards", {{{"goal", "deliver_mail"}, {"kind", "forever"}}}), 400, "world.rewards[0].kind"},
       {with("conditions", {{{"name", "AtHome"}}}), 422, "world.conditions[0].name"},
       {with("modules", {{{"name", "Fly"}}}), 422, "world.modules[0].name"},

@@ -502,16 +502,31 @@ TEST_F(ActionTest, TheLinkFollowsItsGoalsAndCancelsWhatRunsWhenItCloses) {
   EXPECT_EQ(g->state, GoalState::failed);
   EXPECT_NE(g->values.get<std::string>().find("does not exist"), std::string::npos);
 
+  // Results the link cannot use are refused and leave it working: one for no goal under way (it
+  // once deadlocked the link, and every request that asked it), one of the wrong shape (a goal
+  // whose end is unknown has failed, not succeeded).
+  auto shaky = link->send_goal("/fib", "", json::object());
+  ASSERT_TRUE(wait_goals(3));
+  on_server([&] {
+    server_->send_raw(action_result_op("/fib", "nope", json::object(), GoalStatus::succeeded, true).dump());
+    server_->send_raw(R"({"op": "action_result", "action": "/fib", "id": ")" + shaky.value() +
+                      R"(", "values": {}, "result": "false"})");
+  });
+  g = link->wait_for_goal(shaky.value(), link->goal(shaky.value())->updates, Clock::now() + 2s);
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->state, GoalState::failed);
+  EXPECT_EQ(link->status().state, LinkState::connected);
+
   // Closing with a goal running sends its cancel before the link goes.
   auto third = link->send_goal("/fib", "", json::object());
-  ASSERT_TRUE(wait_goals(3));
+  ASSERT_TRUE(wait_goals(4));
   std::size_t cancels_before = 0;
   on_server([&] { cancels_before = server_->cancels("/fib"); });
   link.reset();
   std::this_thread::sleep_for(100ms);
   on_server([&] {
     EXPECT_EQ(server_->cancels("/fib"), cancels_before + 1) << "a cancel_action_goal, not only the client going";
-    EXPECT_TRUE(goals_[2]->done());
+    EXPECT_TRUE(goals_[3]->done());
   });
 }
 
