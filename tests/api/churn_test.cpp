@@ -99,9 +99,10 @@ TEST(Churn, ReconnectingClientsRestLoadAndTrainingDoNotHangTheDaemon) {
   ASSERT_EQ(load.exit_code, 0) << load.err;
   const auto report = json::parse(load.out);
   EXPECT_EQ(failures.load(), 0) << "of " << requests.load() << " requests";
-  // The four clients pace 1,000 a second; on 2 cores shared with the run and the churn they get
-  // about half of that through (each waits for its answer).
-  EXPECT_GT(requests.load(), 20000) << "the load was not applied";
+  // The four clients pace 1,000 a second; alone on 2 cores they get all of it through, but a
+  // machine starved by its host got only 240 a second in one CI run (every request answered, the
+  // slowest within the bound). This only checks that the load was applied: a sixth of it.
+  EXPECT_GT(requests.load(), 10000) << "the load was not applied";
   RecordProperty("requests_per_second", static_cast<int>(requests.load() / k_seconds));
   RecordProperty("slowest_ms", static_cast<int>(slowest_ms.load()));
   RecordProperty("connections", static_cast<int>(report["connections"].get<long>()));
