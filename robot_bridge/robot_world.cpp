@@ -104,31 +104,9 @@ agent::Result<RobotWorldSettings> parse_robot_world(const json& doc, const std::
   }
   if (doc.contains("control_rate") && !c.number_in(doc["control_rate"], at("control_rate"), 1, 200, s.control_rate))
     return *c.error;
-  if (doc.contains("throttle_rate") &&
-      !c.integer_in(doc["throttle_rate"], at("throttle_rate"), 0, 60'000, s.link.throttle_rate))
-    return *c.error;
-  if (doc.contains("queue_length") && !c.integer_in(doc["queue_length"], at("queue_length"), 0, 1000, s.link.queue_length))
-    return *c.error;
   if (doc.contains("odom_timeout") && !c.number_in(doc["odom_timeout"], at("odom_timeout"), 0.01, 60, s.odom_timeout))
     return *c.error;
-  if (doc.contains("reset_service")) {
-    if (!c.string(doc["reset_service"], at("reset_service"))) return *c.error;
-    if (doc["reset_service"] == "") s.reset_service.clear();
-    else if (!c.ros_name(doc["reset_service"], at("reset_service"), s.reset_service)) return *c.error;
-  }
-  if (doc.contains("reset_seed")) {
-    if (!doc["reset_seed"].is_boolean()) return agent::Error{at("reset_seed"), "expected true or false"};
-    s.reset_seed = doc["reset_seed"].get<bool>();
-  }
-  if (doc.contains("reset_timeout") && !c.number_in(doc["reset_timeout"], at("reset_timeout"), 0.1, 600, s.reset_timeout))
-    return *c.error;
-  if (doc.contains("reconnect_min") &&
-      !c.number_in(doc["reconnect_min"], at("reconnect_min"), 0.05, 60, s.link.reconnect_min))
-    return *c.error;
-  if (doc.contains("reconnect_max") &&
-      !c.number_in(doc["reconnect_max"], at("reconnect_max"), 0.05, 600, s.link.reconnect_max))
-    return *c.error;
-  if (s.link.reconnect_max < s.link.reconnect_min) return agent::Error{at("reconnect_max"), "must be >= reconnect_min"};
+  if (!c.reset_and_link(doc, path, s.reset_service, s.reset_seed, s.reset_timeout, s.link)) return *c.error;
   return s;
 }
 

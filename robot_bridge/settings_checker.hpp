@@ -56,6 +56,36 @@ class SettingsChecker : public agent::JsonChecker {
     if (j.contains("type") && !ros_type(j["type"], child(path, "type"), t.type)) return false;
     return true;
   }
+  // What every robot world reads alike: the reset service (reset_service, "" for none; reset_seed;
+  // reset_timeout) and the link's options (throttle_rate, queue_length, reconnect_min/max).
+  bool reset_and_link(const json& doc, const std::string& path, std::string& reset_service, bool& reset_seed,
+                      double& reset_timeout, LinkSettings& link) {
+    const auto at = [&](std::string_view key) { return child(path, key); };
+    if (doc.contains("reset_service")) {
+      if (!string(doc["reset_service"], at("reset_service"))) return false;
+      if (doc["reset_service"] == "") reset_service.clear();
+      else if (!ros_name(doc["reset_service"], at("reset_service"), reset_service)) return false;
+    }
+    if (doc.contains("reset_seed")) {
+      if (!doc["reset_seed"].is_boolean()) return fail(at("reset_seed"), "expected true or false");
+      reset_seed = doc["reset_seed"].get<bool>();
+    }
+    if (doc.contains("reset_timeout") && !number_in(doc["reset_timeout"], at("reset_timeout"), 0.1, 600, reset_timeout))
+      return false;
+    if (doc.contains("throttle_rate") &&
+        !integer_in(doc["throttle_rate"], at("throttle_rate"), 0, 60'000, link.throttle_rate))
+      return false;
+    if (doc.contains("queue_length") && !integer_in(doc["queue_length"], at("queue_length"), 0, 1000, link.queue_length))
+      return false;
+    if (doc.contains("reconnect_min") &&
+        !number_in(doc["reconnect_min"], at("reconnect_min"), 0.05, 60, link.reconnect_min))
+      return false;
+    if (doc.contains("reconnect_max") &&
+        !number_in(doc["reconnect_max"], at("reconnect_max"), 0.05, 600, link.reconnect_max))
+      return false;
+    if (link.reconnect_max < link.reconnect_min) return fail(at("reconnect_max"), "must be >= reconnect_min");
+    return true;
+  }
   static std::string fmt(double v) {
     std::string s = std::to_string(v);
     s.erase(s.find_last_not_of('0') + 1);

@@ -75,6 +75,16 @@ Stamp wall_stamp() {
   return {ns / 1'000'000'000, static_cast<std::uint32_t>(ns % 1'000'000'000)};
 }
 
+// /sanrl/reset's args: {} (or none) leaves seed as it is, {"seed": N} sets it; why not, otherwise.
+std::optional<std::string> read_reset_seed(const json& args, std::uint64_t& seed) {
+  if (!args.is_object() && !args.is_array() && !args.is_null()) return "args: expected an object";
+  if (args.is_object() && args.contains("seed")) {
+    if (!args["seed"].is_number_unsigned()) return "args.seed: expected a non-negative integer";
+    seed = args["seed"].get<std::uint64_t>();
+  }
+  return std::nullopt;
+}
+
 struct Options {
   std::string address = "127.0.0.1";
   unsigned short port = 9090;
@@ -112,11 +122,7 @@ class Simbot {
     });
     server_.add_service("/sanrl/reset", [this](const json& args) -> std::pair<bool, json> {
       std::uint64_t seed = episode_;
-      if (!args.is_object() && !args.is_array() && !args.is_null()) return {false, "args: expected an object"};
-      if (args.is_object() && args.contains("seed")) {
-        if (!args["seed"].is_number_unsigned()) return {false, "args.seed: expected a non-negative integer"};
-        seed = args["seed"].get<std::uint64_t>();
-      }
+      if (auto bad = read_reset_seed(args, seed)) return {false, *bad};
       world_.reset(seed);
       command_ = {};
       ++episode_;
@@ -200,11 +206,7 @@ class SymbolicBot {
     }
     server_.add_service("/sanrl/reset", [this](const json& args) -> std::pair<bool, json> {
       std::uint64_t seed = episode_;
-      if (!args.is_object() && !args.is_array() && !args.is_null()) return {false, "args: expected an object"};
-      if (args.is_object() && args.contains("seed")) {
-        if (!args["seed"].is_number_unsigned()) return {false, "args.seed: expected a non-negative integer"};
-        seed = args["seed"].get<std::uint64_t>();
-      }
+      if (auto bad = read_reset_seed(args, seed)) return {false, *bad};
       end_goal(GoalStatus::aborted, "the episode was reset");
       world_.reset(seed);
       ++episode_;
