@@ -27,7 +27,13 @@ endif()
 file(GLOB experiments_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cpp)
 add_executable(experiments_tests ${experiments_test_sources})
 target_link_libraries(experiments_tests PRIVATE sanrl::experiments GTest::gtest_main sanrl_options)
-gtest_discover_tests(experiments_tests DISCOVERY_MODE PRE_TEST)
+# The checks that need an optimized build's speed (the statistical runs, a minute of load) skip
+# themselves in the others. They are discovered apart and labelled `long`, so that the release
+# preset runs them with the long checks and leaves the rest of the suite, which asan runs, alone.
+set(experiments_optimized "Calibration.TheCriteriaHoldWithPairedConfidenceOver100000EpisodesPerPolicy")
+gtest_discover_tests(experiments_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "-${experiments_optimized}")
+gtest_discover_tests(experiments_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "${experiments_optimized}"
+                     PROPERTIES LABELS long)
 
 # A real PostgreSQL 15 for the tests that need one: started once before them and stopped
 # after (CTest fixtures); its URI is in the file SANRL_TEST_POSTGRES_FILE names. Without
@@ -90,7 +96,9 @@ target_compile_definitions(bridge_tests PRIVATE SANRLD="$<TARGET_FILE:sanrld>"
 add_dependencies(bridge_tests sanrld sanrl-simbot)
 gtest_discover_tests(bridge_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300 LABELS concurrency FIXTURES_REQUIRED postgres
                      ENVIRONMENT SANRL_TEST_POSTGRES_FILE=${SANRL_TEST_POSTGRES_FILE})
-gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 180 LABELS concurrency)
+gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "-Churn.*" PROPERTIES TIMEOUT 180 LABELS concurrency)
+# Churn is a minute of load, in Release only (it skips itself elsewhere, the tsan preset too).
+gtest_discover_tests(api_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "Churn.*" PROPERTIES TIMEOUT 180 LABELS long)
 
 # sanrld on the real PostgreSQL (the fixture above): what it keeps across a kill, the same
 # values as on SQLite, and its start-up errors.
@@ -137,7 +145,11 @@ target_compile_definitions(cli_tests PRIVATE
   SANRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   $<$<CONFIG:Release>:SANRL_OPTIMIZED>)
 add_dependencies(cli_tests sanrl)
-gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST)
+set(cli_optimized "Reproduce.ThePapersClaimsHoldOnTheDefaultRun:Reproduce.TheSweepComparesTheLearnersOnTheDefaultRun:\
+ReproduceStudy.TheSoundQLearningBaselineSettlesOnThePaperMap:ReproduceStudy.TheConsistentLearnerChoosesByTheRewardOnJobsAndAmbush:\
+ReproduceOffice.SanRlLearnsFasterThanQLearningOnTheDefaultRun")
+gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "-${cli_optimized}")
+gtest_discover_tests(cli_tests DISCOVERY_MODE PRE_TEST TEST_FILTER "${cli_optimized}" PROPERTIES LABELS long)
 
 # api/openapi.yaml: every path, method, status, $ref and example of the contract.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
