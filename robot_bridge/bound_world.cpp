@@ -65,6 +65,16 @@ std::optional<agent::Error> unnamable(const std::string& path, const std::string
 
 }  // namespace
 
+const char* to_string(ModuleKind k) {
+  switch (k) {
+    case ModuleKind::action: return "action";
+    case ModuleKind::actionlib: return "actionlib";
+    case ModuleKind::service: return "service";
+    case ModuleKind::topic: return "topic";
+  }
+  return "?";
+}
+
 bool Predicate::holds(double reading) const {
   switch (kind) {
     case Kind::above: return reading > value;
@@ -86,7 +96,7 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
   const auto at = [&](std::string_view key) { return Checker::child(path, key); };
   if (!c.object(doc, path,
                 {"kind", "url", "domain", "conditions", "modules", "sensors", "rewards", "tick", "horizon", "until",
-                 "clock", "clock_max_age", "reset_service", "reset_seed", "reset_timeout", "throttle_rate",
+                 "clock", "clock_max_age", "cmd_vel", "reset_service", "reset_seed", "reset_timeout", "throttle_rate",
                  "queue_length", "reconnect_min", "reconnect_max"},
                 {"kind", "url"}))
     return *c.error;
@@ -154,36 +164,96 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
     }
   }
 
-  // Modules: each a ROS 2 action with its goal.
+  // Modules: each a ROS 2 action, a ROS 1 actionlib action, a service or a topic publish.
   if (doc.contains("modules")) {
     const auto mp = at("modules");
     if (!c.array(doc["modules"], mp)) return *c.error;
     for (std::size_t i = 0; i < doc["modules"].size(); ++i) {
       const auto& j = doc["modules"][i];
       const auto p = Checker::index(mp, i);
+      const auto key = [&](std::string_view k) { return Checker::child(p, k); };
       ModuleBinding b;
-      if (!c.object(j, p, {"name", "action", "action_type", "goal"}, {"name"}) ||
-          !c.string(j["name"], Checker::child(p, "name")))
+      if (!c.object(j, p, {"name", "kind", "action", "action_type", "goal", "service", "request", "topic", "type",
+                           "message", "until", "timeout", "repeat", "stop"},
+                    {"name"}) ||
+          !c.string(j["name"], key("name")))
         return *c.error;
       b.name = j["name"].get<std::string>();
       if (network && !network->find_module(b.name))
-        return agent::Error{Checker::child(p, "name"), "the network \"" + network->name + "\" has no module \"" + b.name + "\""};
-      if (named(s.modules, b.name)) return agent::Error{Checker::child(p, "name"), "module \"" + b.name + "\" is bound twice"};
-      if (!domain && (!j.contains("action") || !j.contains("action_type")))
-        return agent::Error{Checker::child(p, j.contains("action") ? "action_type" : "action"),
-                            "missing required key (or give a \"domain\")"};
-      b.action = module_action(b.name);
-      b.action_type = std::string(k_run_module_type);
-      if (j.contains("action") && !c.ros_name(j["action"], Checker::child(p, "action"), b.action)) return *c.error;
-      if (j.contains("action_type") && !c.ros_type(j["action_type"], Checker::child(p, "action_type"), b.action_type))
-        return *c.error;
-      if (!j.contains("action"))
-        if (auto e = unnamable(Checker::child(p, "name"), "module", b.name)) return *e;
-      if (j.contains("goal")) {
-        if (!j["goal"].is_object())
-          return agent::Error{Checker::child(p, "goal"), "expected an object (the action's goal message), got " +
-                                                            Checker::describe(j["goal"])};
-        b.goal = j["goal"];
+        return agent::Error{key("name"), "the network \"" + network->name + "\" has no module \"" + b.name + "\""};
+      if (named(s.modules, b.name)) return agent::Error{key("name"), "module \"" + b.name + "\" is bound twice"};
+      if (j.contains("kind")) {
+        const auto& k = j["kind"];
+        if (!k.is_string() || (k != "action" && k != "actionlib" && k != "service" && k != "topic"))
+          return agent::Error{key("kind"), "expected \"action\", \"actionlib\", \"service\" or \"topic\""};
+        b.kind = k == "actionlib" ? ModuleKind::actionlib : k == "service" ? ModuleKind::service
+                 : k == "topic"   ? ModuleKind::topic : ModuleKind::action;
+      }
+      // The keys each kind takes; another kind's key is a mistake worth naming.
+      const std::vector<std::string> own =
+          b.kind == ModuleKind::service ? std::vector<std::string>{"service", "request"}
+          : b.kind == ModuleKind::topic ? std::vector<std::string>{"topic", "type", "message", "until", "timeout", "repeat", "stop"}
+                                        : std::vector<std::string>{"action", "action_type", "goal"};
+      for (const auto& [k, v] : j.items())
+        if (k != "name" && k != "kind" && std::find(own.begin(), own.end(), k) == own.end())
+          return agent::Error{key(k), std::string("not a key of a module of kind \"") + to_string(b.kind) + "\""};
+      const auto message = [&](std::string_view k, const char* what) -> std::optional<agent::Error> {
+        if (!j[k].is_object())
+          return agent::Error{key(k), std::string("expected an object (") + what + "), got " + Checker::describe(j[k])};
+        return std::nullopt;
+      };
+      switch (b.kind) {
+        case ModuleKind::action:
+        case ModuleKind::actionlib: {
+          // Only a ROS 2 action has the domain's naming to fall back on.
+          if ((!domain || b.kind == ModuleKind::actionlib) && (!j.contains("action") || !j.contains("action_type")))
+            return agent::Error{key(j.contains("action") ? "action_type" : "action"),
+                                b.kind == ModuleKind::action ? "missing required key (or give a \"domain\")"
+                                                             : "missing required key"};
+          b.action = module_action(b.name);
+          b.action_type = std::string(k_run_module_type);
+          if (j.contains("action") && !c.ros_name(j["action"], key("action"), b.action)) return *c.error;
+          if (j.contains("action_type") && !c.ros_type(j["action_type"], key("action_type"), b.action_type))
+            return *c.error;
+          if (!j.contains("action"))
+            if (auto e = unnamable(key("name"), "module", b.name)) return *e;
+          if (j.contains("goal")) {
+            if (auto e = message("goal", "the action's goal message")) return *e;
+            b.goal = j["goal"];
+          }
+          break;
+        }
+        case ModuleKind::service:
+          if (!j.contains("service")) return agent::Error{key("service"), "missing required key"};
+          if (!c.ros_name(j["service"], key("service"), b.action)) return *c.error;
+          if (j.contains("request")) {
+            if (auto e = message("request", "the service's request")) return *e;
+            b.goal = j["request"];
+          }
+          break;
+        case ModuleKind::topic: {
+          for (const char* k : {"topic", "type", "message", "until"})
+            if (!j.contains(k)) return agent::Error{key(k), "missing required key"};
+          if (!c.ros_name(j["topic"], key("topic"), b.topic.topic) || !c.ros_type(j["type"], key("type"), b.topic.type))
+            return *c.error;
+          if (auto e = message("message", "the message published when the module starts")) return *e;
+          b.goal = j["message"];
+          if (!c.string(j["until"], key("until"))) return *c.error;
+          b.until = j["until"].get<std::string>();
+          if (network && !network->parse_literal(b.until))
+            return agent::Error{key("until"), "the network \"" + network->name + "\" has no condition \"" +
+                                                  b.until + "\" (a literal: \"AtDesk\" or \"!AtDesk\")"};
+          if (j.contains("timeout") && !c.number_in(j["timeout"], key("timeout"), 0, 1e7, b.timeout)) return *c.error;
+          if (j.contains("repeat")) {
+            if (!j["repeat"].is_boolean()) return agent::Error{key("repeat"), "expected true or false"};
+            b.repeat = j["repeat"].get<bool>();
+          }
+          if (j.contains("stop") && !j["stop"].is_null()) {
+            if (auto e = message("stop", "the message published at each stop")) return *e;
+            b.stop = j["stop"];
+          }
+          break;
+        }
       }
       s.modules.push_back(std::move(b));
     }
@@ -236,6 +306,10 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
   }
   if (doc.contains("clock_max_age") && !c.number_in(doc["clock_max_age"], at("clock_max_age"), 0.01, 600, s.clock_max_age))
     return *c.error;
+  if (doc.contains("cmd_vel")) {
+    if (!c.string(doc["cmd_vel"], at("cmd_vel"))) return *c.error;
+    if (doc["cmd_vel"] != "" && !c.ros_name(doc["cmd_vel"], at("cmd_vel"), s.cmd_vel)) return *c.error;
+  }
   if (!c.reset_and_link(doc, path, s.reset_service, s.reset_seed, s.reset_timeout, s.link)) return *c.error;
 
   // Rewards, by goal name: listed, else the domain's, else the time to achieve it.
@@ -326,6 +400,19 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
       modules.push_back(std::move(b));
     }
     s.modules = std::move(modules);
+    const auto term_of = [&](agent::LiteralIndex literal) {
+      GoalTerm term;
+      term.literal = net.literal_name(literal);
+      term.negated = agent::is_negated(literal);
+      const auto cond = agent::condition_of(literal);
+      if (const auto* sensed = net.sensed(cond)) {
+        term.sensor = named(s.sensors, sensed->sensor);
+        term.activator = sensed->activator;
+      } else {
+        term.condition = named(s.conditions, net.conditions[cond]);
+      }
+      return term;
+    };
     for (const auto& g : net.goals) {
       sim::GoalReward r;
       bool found = false;
@@ -338,19 +425,12 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
         if (auto dg = domain->network.find_goal(g.name)) r = domain->rewards[*dg];
       s.goals.push_back(g.name);
       s.rewards.push_back(r);
-      GoalTerm term;
+      GoalTerm term = term_of(g.literal);
       term.goal = g.name;
-      term.literal = net.literal_name(g.literal);
-      term.negated = agent::is_negated(g.literal);
-      const auto cond = agent::condition_of(g.literal);
-      if (const auto* sensed = net.sensed(cond)) {
-        term.sensor = named(s.sensors, sensed->sensor);
-        term.activator = sensed->activator;
-      } else {
-        term.condition = named(s.conditions, net.conditions[cond]);
-      }
       s.terms.push_back(std::move(term));
     }
+    for (auto& m : s.modules)
+      if (m.kind == ModuleKind::topic) m.until_term = term_of(*net.parse_literal(m.until));
   }
 
   // The link reads every binding: conditions, then sensors, then the clock's two fields.
@@ -361,11 +441,43 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
     s.link.sensors.push_back({"clock.sec", clock, "clock.sec", s.clock_max_age});
     s.link.sensors.push_back({"clock.nanosec", clock, "clock.nanosec", s.clock_max_age});
   }
+  // What the link advertises and talks to: the modules' topics and actionlib servers, cmd_vel.
+  std::vector<TopicSetting> topics;  // every topic read or written, for the check below
+  for (const auto& sensor : s.link.sensors) topics.push_back(sensor.topic);
+  if (!s.cmd_vel.empty()) {
+    s.link.cmd_vel = {s.cmd_vel, "geometry_msgs/Twist"};
+    topics.push_back(s.link.cmd_vel);
+  }
+  for (std::size_t i = 0; i < s.modules.size(); ++i) {
+    const auto& m = s.modules[i];
+    if (m.kind == ModuleKind::topic) {
+      if (m.topic.topic != s.cmd_vel &&
+          std::none_of(s.link.publishes.begin(), s.link.publishes.end(),
+                       [&](const TopicSetting& t) { return t.topic == m.topic.topic; }))
+        s.link.publishes.push_back(m.topic);
+      topics.push_back(m.topic);
+    } else if (m.kind == ModuleKind::actionlib) {
+      auto same = std::find_if(s.link.actionlib.begin(), s.link.actionlib.end(),
+                               [&](const ActionlibServer& a) { return a.ns == m.action; });
+      if (same == s.link.actionlib.end()) s.link.actionlib.push_back({m.action, m.action_type});
+      else if (actionlib_message_type(same->action_type, "") != actionlib_message_type(m.action_type, ""))
+        return agent::Error{Checker::child(Checker::index(at("modules"), i), "action_type"),
+                            "the actionlib server \"" + m.action + "\" is bound with two types, " + same->action_type +
+                                " and " + m.action_type};
+      for (const char* part : {"/goal", "/cancel", "/status", "/feedback", "/result"})
+        topics.push_back({m.action + part, part == std::string("/cancel") ? std::string(k_goal_id_type)
+                                           : part == std::string("/status")
+                                               ? std::string(k_goal_status_array_type)
+                                               : actionlib_message_type(m.action_type, part == std::string("/goal") ? "Goal"
+                                                                        : part == std::string("/feedback") ? "Feedback"
+                                                                                                           : "Result")});
+    }
+  }
   // One type per topic, in either spelling.
-  for (std::size_t i = 0; i < s.link.sensors.size(); ++i)
+  for (std::size_t i = 0; i < topics.size(); ++i)
     for (std::size_t k = 0; k < i; ++k) {
-      const auto& a = s.link.sensors[i].topic;
-      const auto& b = s.link.sensors[k].topic;
+      const auto& a = topics[i];
+      const auto& b = topics[k];
       if (a.topic == b.topic && !same_ros_type(a.type, b.type))
         return agent::Error{path, "the topic \"" + a.topic + "\" is bound with two types, " + b.type + " and " + a.type};
     }
@@ -377,8 +489,31 @@ json to_json(const BoundWorldSettings& s) {
   for (const auto& b : s.conditions)
     conditions.push_back({{"name", b.name}, {"topic", b.topic.topic}, {"type", b.topic.type}, {"field", b.field},
                           {"predicate", predicate_json(b.predicate)}, {"max_age", b.max_age}});
-  for (const auto& b : s.modules)
-    modules.push_back({{"name", b.name}, {"action", b.action}, {"action_type", b.action_type}, {"goal", b.goal}});
+  for (const auto& b : s.modules) {
+    json m = {{"name", b.name}, {"kind", to_string(b.kind)}};
+    switch (b.kind) {
+      case ModuleKind::action:
+      case ModuleKind::actionlib:
+        m["action"] = b.action;
+        m["action_type"] = b.action_type;
+        m["goal"] = b.goal;
+        break;
+      case ModuleKind::service:
+        m["service"] = b.action;
+        m["request"] = b.goal;
+        break;
+      case ModuleKind::topic:
+        m["topic"] = b.topic.topic;
+        m["type"] = b.topic.type;
+        m["message"] = b.goal;
+        m["until"] = b.until;
+        m["timeout"] = b.timeout;
+        m["repeat"] = b.repeat;
+        if (b.stop) m["stop"] = *b.stop;
+        break;
+    }
+    modules.push_back(std::move(m));
+  }
   for (const auto& t : s.sensors)
     sensors.push_back({{"name", t.name}, {"topic", t.topic.topic}, {"type", t.topic.type}, {"field", t.field},
                        {"max_age", t.max_age}});
@@ -398,6 +533,7 @@ json to_json(const BoundWorldSettings& s) {
   out["until"] = s.until == sim::Until::achieved ? "achieved" : "horizon";
   out["clock"] = s.clock;
   out["clock_max_age"] = s.clock_max_age;
+  if (!s.cmd_vel.empty()) out["cmd_vel"] = s.cmd_vel;
   out["reset_service"] = s.reset_service;
   out["reset_seed"] = s.reset_seed;
   out["reset_timeout"] = s.reset_timeout;
@@ -447,12 +583,27 @@ std::vector<std::string> BoundRobotWorld::sensor_names() const {
 }
 
 std::optional<GoalProgress> BoundRobotWorld::goal() const {
+  if (topic_goal_) return topic_goal_;
   if (goal_id_.empty()) return std::nullopt;
   return link_.goal(goal_id_);
 }
 
+// A topic module's end, whatever ended it: its stop message goes out.
+void BoundRobotWorld::finish_topic(GoalStatus status) {
+  if (!topic_goal_ || !topic_goal_->active()) return;
+  topic_goal_->state = GoalState::finished;
+  topic_goal_->status = status;
+  topic_goal_->updated_at = Clock::now();
+  ++topic_goal_->updates;
+  const auto& m = settings_.modules[*goal_module_];
+  if (m.stop) link_.publish(m.topic.topic, *m.stop);
+}
+
 void BoundRobotWorld::cancel_goal() {
+  const bool ran = running_.has_value();
   if (!goal_id_.empty()) link_.cancel_goal(goal_id_);  // nothing if it is over already
+  finish_topic(GoalStatus::canceled);
+  if (ran && !settings_.cmd_vel.empty()) link_.command({});  // the zero Twist, at every stop
   running_.reset();
 }
 
@@ -485,6 +636,7 @@ void BoundRobotWorld::sense(const RobotSnapshot& s) {
 void BoundRobotWorld::reset(std::uint64_t episode_seed) {
   cancel_goal();
   goal_id_.clear();
+  topic_goal_.reset();
   goal_module_.reset();
   time_ = 0;
   halted_ = over_ = paused_ = cancelled_by_pause_ = false;
@@ -547,12 +699,26 @@ void BoundRobotWorld::start(std::size_t behaviour) {
   }
   cancel_goal();
   const auto& m = settings_.modules[behaviour];
-  auto id = link_.send_goal(m.action, m.action_type, m.goal);
   goal_module_ = behaviour;
-  if (!id) {  // the link is down: the next tick finds the signals stale and pauses
-    goal_id_.clear();
+  goal_id_.clear();
+  topic_goal_.reset();
+  started_at_ = time_;
+  // The link down: nothing starts, and the next tick finds the signals stale and pauses.
+  if (m.kind == ModuleKind::topic) {
+    if (!link_.publish(m.topic.topic, m.goal)) return;
+    GoalProgress g;
+    g.kind = GoalKind::topic;
+    g.action = m.topic.topic;
+    g.state = GoalState::accepted;  // published: it runs until its completion holds
+    g.sent_at = g.updated_at = Clock::now();
+    topic_goal_ = std::move(g);
+    running_ = behaviour;
     return;
   }
+  auto id = m.kind == ModuleKind::actionlib ? link_.send_actionlib_goal(m.action, m.goal)
+            : m.kind == ModuleKind::service ? link_.start_service_call(m.action, m.goal)
+                                            : link_.send_goal(m.action, m.action_type, m.goal);
+  if (!id) return;
   goal_id_ = id.value();
   running_ = behaviour;
 }
@@ -612,6 +778,12 @@ void BoundRobotWorld::tick() {
   last_clock_ = t;
   last_tick_ = now;
   sense(s);
+  if (running_ && topic_goal_) {  // a topic module ends when its completion holds, or fails at its timeout
+    const auto& m = settings_.modules[*running_];
+    if (m.until_term && holds(*m.until_term)) finish_topic(GoalStatus::succeeded);
+    else if (m.timeout > 0 && time_ - started_at_ >= m.timeout - 1e-9) finish_topic(GoalStatus::aborted);
+    else if (m.repeat) link_.publish(m.topic.topic, m.goal);
+  }
   if (running_) {
     const auto g = goal();
     if (!g || !g->active()) {  // finished (whatever its status), failed or lost: a halt
@@ -623,8 +795,9 @@ void BoundRobotWorld::tick() {
   if (over_) cancel_goal();  // the end of the episode stops what runs
 }
 
-bool BoundRobotWorld::holds(std::size_t g) const {
-  const auto& t = settings_.terms[g];
+bool BoundRobotWorld::holds(std::size_t g) const { return holds(settings_.terms[g]); }
+
+bool BoundRobotWorld::holds(const GoalTerm& t) const {
   bool v = false;
   if (t.condition) v = truths_[*t.condition];
   else if (t.sensor) v = t.activator.truth(readings_[*t.sensor]) >= 0.5;

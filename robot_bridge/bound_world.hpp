@@ -43,15 +43,8 @@ struct ConditionBinding {
   double max_age = 1.0;  // s
 };
 
-struct ModuleBinding {
-  std::string name;  // the network's module
-  std::string action;
-  std::string action_type;
-  nlohmann::json goal = nlohmann::json::object();  // sent as is
-};
-
-// A goal's literal as the world scores it: a bound condition's truth, or a sensed condition's
-// (its sensor through its activator, true at 0.5), maybe negated. From the network.
+// A literal as the world reads it: a bound condition's truth, or a sensed condition's (its
+// sensor through its activator, true at 0.5), maybe negated. From the network.
 struct GoalTerm {
   std::string goal, literal;
   std::optional<std::size_t> condition;  // into BoundWorldSettings::conditions
@@ -59,6 +52,26 @@ struct GoalTerm {
   agent::Activator activator;
   bool negated = false;
 };
+
+// A competence module as the robot runs it, as BehaviorTree.ROS2 wires its nodes: a ROS 2 action
+// (RosActionNode), a ROS 1 actionlib action over its topics, a service call (RosServiceNode),
+// or a topic publish that runs until a completion condition holds (or its timeout passes).
+// Succeeded is the action's, actionlib's or service's success; the topic's completion literal.
+enum class ModuleKind { action, actionlib, service, topic };
+struct ModuleBinding {
+  std::string name;  // the network's module
+  ModuleKind kind = ModuleKind::action;
+  std::string action;       // action: its name; actionlib: its namespace; service: its name
+  std::string action_type;  // action, actionlib
+  nlohmann::json goal = nlohmann::json::object();  // the goal, the request or the message, sent as is
+  TopicSetting topic;                               // topic: where the message goes
+  std::string until;        // topic: the literal ("AtDesk", "!Busy") whose holding completes it
+  std::optional<GoalTerm> until_term;  // the same, read against the world; only with the network
+  double timeout = 0;       // topic: s of the robot's time before it fails; 0: none
+  bool repeat = false;      // topic: published again at every tick while it runs
+  std::optional<nlohmann::json> stop;  // topic: published at each stop (a zero Twist, say)
+};
+const char* to_string(ModuleKind k);
 
 struct BoundWorldSettings {
   LinkSettings link;      // no navigation topics; the bindings' topics as its sensors
@@ -74,6 +87,7 @@ struct BoundWorldSettings {
   sim::Until until = sim::Until::achieved;
   std::string clock;      // a rosgraph_msgs/Clock topic; empty: the wall clock
   double clock_max_age = 1.0;
+  std::string cmd_vel;    // a geometry_msgs/Twist topic zeroed at every stop; empty for none
   std::string reset_service = "/sanrl/reset";  // called at each episode's start; empty for none
   bool reset_seed = true;
   double reset_timeout = 5;
@@ -127,6 +141,9 @@ class BoundRobotWorld final : public agent::World {
 
  private:
   void cancel_goal();
+  bool holds(const GoalTerm& t) const;
+  void finish_topic(GoalStatus status);
+  void publish_module(const ModuleBinding& m);
   // The first binding without a fresh reading (an index into ages_), or none.
   std::optional<std::size_t> stale(const RobotSnapshot& s, Clock::time_point now);
   void sense(const RobotSnapshot& s);
@@ -147,6 +164,8 @@ class BoundRobotWorld final : public agent::World {
   Clock::time_point last_tick_{};
   std::optional<std::size_t> running_, goal_module_;
   std::string goal_id_;
+  std::optional<GoalProgress> topic_goal_;  // a topic module's, which the world runs itself
+  double started_at_ = 0;                   // episode time the running module started
   bool halted_ = false, over_ = false, paused_ = false, cancelled_by_pause_ = false;
   std::size_t pauses_ = 0;
   std::vector<bool> held_;

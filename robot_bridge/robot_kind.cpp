@@ -105,7 +105,9 @@ class BoundSpec final : public api::ResolvedWorld {
         ages[s.link.sensors[i].name] = a[i] < 0 ? json(nullptr) : json(a[i]);
       json action = nullptr;
       if (const auto m = w->goal_module()) {
-        action = {{"module", s.modules[*m].name}, {"action", s.modules[*m].action}, {"state", "sent"}};
+        const auto& module = s.modules[*m];
+        action = {{"module", module.name}, {"kind", to_string(module.kind)},
+                  {"action", module.kind == ModuleKind::topic ? module.topic.topic : module.action}, {"state", "sent"}};
         if (const auto g = w->goal()) {
           action["state"] = to_string(g->state);
           action["feedbacks"] = g->feedbacks;

@@ -1,5 +1,6 @@
 #include "robot_bridge/robot_link.hpp"
 
+#include <algorithm>
 #include <deque>
 #include <future>
 #include <map>
@@ -39,6 +40,16 @@ const char* to_string(GoalState s) {
     case GoalState::finished: return "finished";
     case GoalState::failed: return "failed";
     case GoalState::lost: return "lost";
+  }
+  return "?";
+}
+
+const char* to_string(GoalKind k) {
+  switch (k) {
+    case GoalKind::action: return "action";
+    case GoalKind::actionlib: return "actionlib";
+    case GoalKind::service: return "service";
+    case GoalKind::topic: return "topic";
   }
   return "?";
 }
@@ -84,6 +95,64 @@ struct RobotLink::Impl {
       : settings(std::move(s)), handlers(std::move(h)), endpoint(std::move(e)), retry(ioc), closer(ioc) {
     snap.sensors.resize(settings.sensors.size());
     snap.sensors_received.resize(settings.sensors.size());
+    // actionlib servers keep the ids of goals they have seen: a daemon restarted must not reuse one.
+    tag = std::to_string(static_cast<std::uint64_t>(wall_now() * 1000));
+  }
+
+  // ---- goals, under mutex ----
+
+  // A new goal's record; the latest 256 are kept, and older ones still sent or accepted (a
+  // canceling goal the robot never answers is forgotten all the same, so the map stays bounded).
+  std::string add_goal(GoalKind kind, const std::string& target) {
+    const std::string id = kind == GoalKind::actionlib ? "sanrl_" + tag + "_goal_" + std::to_string(++next_goal)
+                           : kind == GoalKind::service ? "sanrl_module_call_" + std::to_string(++next_goal)
+                                                       : "sanrl_goal_" + std::to_string(++next_goal);
+    GoalProgress g;
+    g.kind = kind;
+    g.action = target;
+    g.sent_at = g.updated_at = Clock::now();
+    goals.emplace(id, std::move(g));
+    goal_order.push_back(id);
+    for (auto it = goal_order.begin(); goal_order.size() > 256 && it != goal_order.end();) {
+      auto old = goals.find(*it);
+      const bool running =
+          old != goals.end() && (old->second.state == GoalState::sent || old->second.state == GoalState::accepted);
+      if (running) {
+        ++it;
+        continue;
+      }
+      if (old != goals.end()) goals.erase(old);
+      it = goal_order.erase(it);
+    }
+    return id;
+  }
+
+  // What cancels a goal at the robot; empty for a service call, which nothing cancels.
+  static std::string cancel_text(const std::string& id, const GoalProgress& g) {
+    switch (g.kind) {
+      case GoalKind::action: return cancel_action_goal_op(g.action, id).dump();
+      case GoalKind::actionlib: return publish_op(g.action + "/cancel", actionlib_cancel_message(id)).dump();
+      case GoalKind::service:
+      case GoalKind::topic: break;
+    }
+    return {};
+  }
+
+  // Marks a goal canceling (or, a service call, canceled at once); returns its cancel text.
+  static std::string begin_cancel(const std::string& id, GoalProgress& g) {
+    if (g.kind == GoalKind::service) {
+      g.state = GoalState::finished;
+      g.status = GoalStatus::canceled;
+      g.values = "a service call cannot be cancelled: its response is ignored";
+      g.updated_at = Clock::now();
+      ++g.updates;
+      return {};
+    }
+    if (g.state != GoalState::canceling) {
+      g.state = GoalState::canceling;
+      ++g.updates;
+    }
+    return cancel_text(id, g);
   }
 
   // ---- called from any thread ----
@@ -169,9 +238,20 @@ struct RobotLink::Impl {
   void send_subscriptions() {
     const bool drives = !settings.cmd_vel.topic.empty();
     if (drives) enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
+    for (const auto& t : settings.publishes) enqueue(advertise_op(t.topic, t.type, "sanrl_" + t.topic).dump(), false, {});
+    std::vector<TopicSetting> actionlib_topics;  // what the actionlib servers say
+    for (const auto& a : settings.actionlib) {
+      enqueue(advertise_op(a.ns + "/goal", actionlib_message_type(a.action_type, "Goal"), "sanrl_" + a.ns + "/goal").dump(),
+              false, {});
+      enqueue(advertise_op(a.ns + "/cancel", k_goal_id_type, "sanrl_" + a.ns + "/cancel").dump(), false, {});
+      actionlib_topics.push_back({a.ns + "/status", std::string(k_goal_status_array_type)});
+      actionlib_topics.push_back({a.ns + "/feedback", actionlib_message_type(a.action_type, "Feedback")});
+      actionlib_topics.push_back({a.ns + "/result", actionlib_message_type(a.action_type, "Result")});
+    }
     std::vector<const TopicSetting*> topics;
     for (const TopicSetting* t : {&settings.odom, &settings.enemies, &settings.health})
       if (!t->topic.empty()) topics.push_back(t);
+    for (const auto& t : actionlib_topics) topics.push_back(&t);
     for (const auto& s : settings.sensors)  // each topic once, however many fields of it are read
       if (std::none_of(topics.begin(), topics.end(), [&](const TopicSetting* t) { return t->topic == s.topic.topic; }))
         topics.push_back(&s.topic);
@@ -181,31 +261,29 @@ struct RobotLink::Impl {
     // Whatever the robot was doing when the link went down, it stops now: the zero Twist, and a
     // cancel of each goal lost with the link (a robot may keep a goal across a dropped socket).
     if (drives) enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
-    std::vector<std::pair<std::string, std::string>> lost_goals;  // (id, action)
+    std::vector<std::string> cancels;
     {
       std::lock_guard lock(mutex);
       for (auto& [id, g] : goals)
         if (g.state == GoalState::lost && !g.cancel_sent_after_loss) {
           g.cancel_sent_after_loss = true;
-          lost_goals.emplace_back(id, g.action);
+          if (auto text = cancel_text(id, g); !text.empty()) cancels.push_back(std::move(text));
         }
     }
-    for (const auto& [id, action] : lost_goals) enqueue(cancel_action_goal_op(action, id).dump(), false, {});
+    for (auto& text : cancels) enqueue(std::move(text), false, {});
   }
 
   // Cancels of every goal still active, before the link closes: nothing runs on unattended.
   void cancel_active_goals() {
-    std::vector<std::pair<std::string, std::string>> active;  // (id, action)
+    std::vector<std::string> cancels;
     {
       std::lock_guard lock(mutex);
       for (auto& [id, g] : goals)
-        if (g.active() && g.state != GoalState::canceling) {
-          g.state = GoalState::canceling;
-          ++g.updates;
-          active.emplace_back(id, g.action);
-        }
+        if (g.active() && g.state != GoalState::canceling)
+          if (auto text = begin_cancel(id, g); !text.empty()) cancels.push_back(std::move(text));
     }
-    for (const auto& [id, action] : active) enqueue(cancel_action_goal_op(action, id).dump(), false, {});
+    cv.notify_all();
+    for (auto& text : cancels) enqueue(std::move(text), false, {});
   }
 
   net::awaitable<void> run() {
@@ -341,6 +419,11 @@ struct RobotLink::Impl {
         }
         cv.notify_all();
       }
+      for (const auto& a : settings.actionlib)
+        if (name.size() > a.ns.size() && name.compare(0, a.ns.size(), a.ns) == 0) {
+          const auto part = name.substr(a.ns.size());
+          if (part == "/status" || part == "/feedback" || part == "/result") return on_actionlib(name, part, *msg);
+        }
       if (name == settings.odom.topic) return on_odom(*msg);
       if (name == settings.enemies.topic) {
         auto enemies = parse_pose_array(*msg);
@@ -365,7 +448,29 @@ struct RobotLink::Impl {
       {
         std::lock_guard lock(mutex);
         auto it = pending.find(id);
-        if (it == pending.end()) return fault("bad_message", "service_response for no pending call (id \"" + id + "\")");
+        if (it == pending.end()) {
+          auto g = goals.find(id);
+          if (g == goals.end() || g->second.kind != GoalKind::service)
+            return fault("bad_message", "service_response for no pending call (id \"" + id + "\")");
+          // A module's call: its response ends it (one cancelled meanwhile stays canceled).
+          if (g->second.active()) {
+            auto& goal = g->second;
+            const bool result = !body.contains("result") || body["result"] == true;
+            goal.values = body.contains("values") ? body["values"] : json::object();
+            goal.updated_at = Clock::now();
+            ++goal.updates;
+            if (!result) {
+              goal.state = GoalState::failed;
+            } else {
+              goal.state = GoalState::finished;
+              const bool refused = goal.values.is_object() && goal.values.contains("success") &&
+                                   goal.values["success"] == false;
+              goal.status = refused ? GoalStatus::aborted : GoalStatus::succeeded;
+            }
+          }
+          cv.notify_all();
+          return;
+        }
         p = std::move(it->second);
         pending.erase(it);
       }
@@ -422,6 +527,74 @@ struct RobotLink::Impl {
     if (op == "fragment" || op == "png" || op == "set_level" || op == "auth")
       return fault("unsupported_op", "op \"" + op + "\" is not supported (ask rosbridge for plain JSON)");
     fault("unknown_op", "unknown op \"" + op + "\"");
+  }
+
+  // A message on an actionlib server's status, feedback or result topic. Status and feedback
+  // mark a goal accepted (or canceling); only a result finishes it. Messages about goals that
+  // are not ours (another client's) are ignored, as actionlib clients do.
+  void on_actionlib(const std::string& topic, const std::string& part, const json& msg) {
+    const auto id_of = [](const json& st) -> std::optional<std::string> {
+      if (!st.is_object() || !st.contains("goal_id") || !st["goal_id"].is_object()) return std::nullopt;
+      const auto& id = st["goal_id"];
+      if (!id.contains("id") || !id["id"].is_string()) return std::nullopt;
+      return id["id"].get<std::string>();
+    };
+    const auto code_of = [](const json& st) -> std::optional<int> {
+      if (!st.contains("status") || !st["status"].is_number_integer()) return std::nullopt;
+      const auto c = st["status"].get<std::int64_t>();
+      if (c < 0 || c > 9) return std::nullopt;
+      return static_cast<int>(c);
+    };
+    std::string refused;
+    bool changed = false;
+    {
+      std::lock_guard lock(mutex);
+      if (part == "/status") {
+        if (!msg.contains("status_list") || !msg["status_list"].is_array()) {
+          refused = topic + ": expected an array \"status_list\"";
+        } else {
+          for (const auto& st : msg["status_list"]) {
+            const auto id = id_of(st);
+            const auto code = id ? code_of(st) : std::nullopt;
+            if (!code) continue;
+            auto it = goals.find(*id);
+            if (it == goals.end() || it->second.state != GoalState::sent) continue;
+            if (from_actionlib_status(*code) == GoalStatus::accepted) {
+              it->second.state = GoalState::accepted;
+              it->second.updated_at = Clock::now();
+              ++it->second.updates;
+              changed = true;
+            }
+          }
+        }
+      } else {
+        const auto said = msg.find("status");
+        const auto id = said != msg.end() ? id_of(*said) : std::nullopt;
+        const auto code = id ? code_of(*said) : std::nullopt;
+        if (!id || !code) {
+          refused = topic + ": expected status.goal_id.id (a string) and status.status (0 to 9)";
+        } else if (auto it = goals.find(*id); it != goals.end() && it->second.active() &&
+                                              it->second.kind == GoalKind::actionlib) {
+          auto& g = it->second;
+          const char* key = part == "/result" ? "result" : "feedback";
+          g.values = msg.contains(key) ? msg[key] : json::object();
+          g.updated_at = Clock::now();
+          ++g.updates;
+          changed = true;
+          if (part == "/feedback") {
+            ++g.feedbacks;
+            if (g.state == GoalState::sent) g.state = GoalState::accepted;
+          } else {
+            g.state = GoalState::finished;
+            const auto st = from_actionlib_status(*code);
+            // A result whose status is not final (a server bug): what the robot did is unknown.
+            g.status = st == GoalStatus::succeeded || st == GoalStatus::canceled ? st : GoalStatus::aborted;
+          }
+        }
+      }
+    }
+    if (changed) cv.notify_all();
+    if (!refused.empty()) fault("bad_message", refused);
   }
 
   void on_odom(const json& msg) {
@@ -499,6 +672,7 @@ struct RobotLink::Impl {
   std::map<std::string, GoalProgress> goals;  // by id
   std::deque<std::string> goal_order;         // oldest first, to forget all but the latest 256
   std::uint64_t next_call = 0, next_goal = 0;
+  std::string tag;  // this link's, in its actionlib goal ids
   std::uint64_t interrupts = 0;
 };
 
@@ -581,47 +755,67 @@ agent::Result<std::string> RobotLink::send_goal(const std::string& action, const
   std::string id;
   {
     std::lock_guard lock(impl->mutex);
-    id = "sanrl_goal_" + std::to_string(++impl->next_goal);
-    GoalProgress g;
-    g.action = action;
-    g.sent_at = g.updated_at = Clock::now();
-    impl->goals.emplace(id, std::move(g));
-    impl->goal_order.push_back(id);
-    // The latest 256 are kept, and older ones still sent or accepted (a canceling goal the robot
-    // never answers is forgotten all the same, so the map stays bounded).
-    for (auto it = impl->goal_order.begin(); impl->goal_order.size() > 256 && it != impl->goal_order.end();) {
-      auto old = impl->goals.find(*it);
-      const bool running = old != impl->goals.end() &&
-                           (old->second.state == GoalState::sent || old->second.state == GoalState::accepted);
-      if (running) {
-        ++it;
-        continue;
-      }
-      if (old != impl->goals.end()) impl->goals.erase(old);
-      it = impl->goal_order.erase(it);
-    }
+    id = impl->add_goal(GoalKind::action, action);
   }
   std::string text = send_action_goal_op(action, action_type, goal, id, true).dump();
   net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
   return id;
 }
 
+agent::Result<std::string> RobotLink::send_actionlib_goal(const std::string& ns, const json& goal) {
+  const auto& servers = impl_->settings.actionlib;
+  if (std::none_of(servers.begin(), servers.end(), [&](const ActionlibServer& a) { return a.ns == ns; }))
+    return agent::Error{"", "no actionlib server \"" + ns + "\" in the link's settings"};
+  if (!impl_->up) return agent::Error{"", "the robot link is down"};
+  Impl* impl = impl_.get();
+  std::string id;
+  {
+    std::lock_guard lock(impl->mutex);
+    id = impl->add_goal(GoalKind::actionlib, ns);
+  }
+  std::string text = publish_op(ns + "/goal", actionlib_goal_message(id, goal)).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  return id;
+}
+
+agent::Result<std::string> RobotLink::start_service_call(const std::string& service, const json& args) {
+  if (!impl_->up) return agent::Error{"", "the robot link is down"};
+  Impl* impl = impl_.get();
+  std::string id;
+  {
+    std::lock_guard lock(impl->mutex);
+    id = impl->add_goal(GoalKind::service, service);
+  }
+  std::string text = call_service_op(service, args, id).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  return id;
+}
+
+bool RobotLink::publish(const std::string& topic, const json& msg) {
+  const auto& listed = impl_->settings.publishes;
+  if ((topic.empty() || topic != impl_->settings.cmd_vel.topic) &&
+      std::none_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; }))
+    return false;
+  if (!impl_->up) return false;
+  Impl* impl = impl_.get();
+  std::string text = publish_op(topic, msg).dump();
+  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  return true;
+}
+
 bool RobotLink::cancel_goal(const std::string& id) {
   if (!impl_->up) return false;
   Impl* impl = impl_.get();
-  std::string action;
+  std::string text;
   {
     std::lock_guard lock(impl->mutex);
     auto it = impl->goals.find(id);
     if (it == impl->goals.end() || !it->second.active()) return false;
-    if (it->second.state != GoalState::canceling) {
-      it->second.state = GoalState::canceling;
-      ++it->second.updates;
-    }
-    action = it->second.action;
+    text = Impl::begin_cancel(id, it->second);
   }
-  std::string text = cancel_action_goal_op(action, id).dump();
-  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  impl->cv.notify_all();
+  if (!text.empty())
+    net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
   return true;
 }
 

@@ -40,6 +40,13 @@ struct SensorTopic {
   double max_age = 1.0;  // s: an older reading (or none yet) pauses the episode with the robot stopped
 };
 
+// A ROS 1 actionlib server the link talks to over its topics (rosbridge.hpp): it advertises
+// <ns>/goal and <ns>/cancel and subscribes to <ns>/status, <ns>/feedback and <ns>/result.
+struct ActionlibServer {
+  std::string ns;           // "/move_base"
+  std::string action_type;  // "move_base_msgs/MoveBaseAction", in any spelling
+};
+
 // Everything about reaching a robot: per agent, from its world document. A topic left empty is
 // not used (a robot whose skills are actions may have no /cmd_vel for the bridge to drive).
 struct LinkSettings {
@@ -49,20 +56,28 @@ struct LinkSettings {
   TopicSetting health{"/sanrl/health", "std_msgs/Float32"};
   TopicSetting cmd_vel{"/cmd_vel", "geometry_msgs/Twist"};
   std::vector<SensorTopic> sensors;  // besides the navigation task's own
+  std::vector<ActionlibServer> actionlib;  // ROS 1 action servers goals go to
+  std::vector<TopicSetting> publishes;     // topics the bridge advertises and publishes on
   int throttle_rate = 0;  // ms between messages of a subscription (rosbridge subscribe option)
   int queue_length = 1;   // messages rosbridge may hold for the subscription
   double reconnect_min = 0.1;  // s: first retry after a lost link, doubling up to
   double reconnect_max = 5.0;  // s
 };
 
-// A goal sent to one of the robot's ROS 2 actions (rosbridge 2.x's action ops), as last heard:
-// sent; accepted once feedback comes; canceling once a cancel went out; finished with the
-// action's final status; failed when rosbridge could not run it at all (result false); lost when
-// the link went down under it.
+// A goal sent to one of the robot's skills, as last heard: sent; accepted once feedback (or an
+// actionlib status saying it is active) comes; canceling once a cancel went out; finished with
+// the skill's final status; failed when rosbridge could not run it at all (result false); lost
+// when the link went down under it. A skill is a ROS 2 action (rosbridge 2.x's action ops), a
+// ROS 1 actionlib action (over its topics), or a service call, which cannot be cancelled: its
+// cancel finishes it canceled here at once, and its response is ignored. (A topic module's
+// progress is its world's, with kind topic.)
 enum class GoalState { sent, accepted, canceling, finished, failed, lost };
 const char* to_string(GoalState s);
+enum class GoalKind { action, actionlib, service, topic };
+const char* to_string(GoalKind k);
 struct GoalProgress {
-  std::string action;
+  GoalKind kind = GoalKind::action;
+  std::string action;  // the action, the actionlib namespace, the service or the topic
   GoalState state = GoalState::sent;
   GoalStatus status = GoalStatus::unknown;  // the result's, once finished
   nlohmann::json values;                    // the result's values (or why it failed), else the last feedback
@@ -137,6 +152,13 @@ class RobotLink {
   // down. Its progress is goal(id). Every goal still active is cancelled when the link closes.
   agent::Result<std::string> send_goal(const std::string& action, const std::string& action_type,
                                        const nlohmann::json& goal);
+  // Sends a goal to a ROS 1 actionlib server listed in the settings (on <ns>/goal); the same.
+  agent::Result<std::string> send_actionlib_goal(const std::string& ns, const nlohmann::json& goal);
+  // Calls a service without waiting: its response finishes the goal it returns, succeeded unless
+  // the response says {"success": false} (std_srvs/Trigger and SetBool) or the call failed.
+  agent::Result<std::string> start_service_call(const std::string& service, const nlohmann::json& args);
+  // Publishes msg on a topic listed in the settings' publishes; false when the link is down.
+  bool publish(const std::string& topic, const nlohmann::json& msg);
   // Asks the robot to cancel a goal still active; false if it is not (or the link is down).
   bool cancel_goal(const std::string& id);
   // The goal's progress (the latest 256 goals are kept).

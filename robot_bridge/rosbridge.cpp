@@ -363,4 +363,41 @@ json action_result_op(std::string_view action, std::string_view id, json values,
   return op;
 }
 
+std::string actionlib_message_type(std::string_view action_type, std::string_view part) {
+  std::string base = canonical_type(std::string(action_type));  // pkg/Name or pkg/NameAction
+  const std::string_view suffix = "Action";
+  if (base.size() < suffix.size() || base.compare(base.size() - suffix.size(), suffix.size(), suffix) != 0)
+    base += suffix;
+  return base + std::string(part);
+}
+
+GoalStatus from_actionlib_status(int code) {
+  switch (code) {
+    case 0:  // PENDING
+    case 1: return GoalStatus::accepted;  // ACTIVE
+    case 2:  // PREEMPTED
+    case 8: return GoalStatus::canceled;  // RECALLED
+    case 3: return GoalStatus::succeeded;
+    case 4:  // ABORTED
+    case 5:  // REJECTED
+    case 9: return GoalStatus::aborted;  // LOST
+    case 6:  // PREEMPTING
+    case 7: return GoalStatus::canceling;  // RECALLING
+    default: return GoalStatus::unknown;
+  }
+}
+
+namespace {
+// A zero stamp: actionlib's "now" for a goal, and "this id, whenever sent" for a cancel.
+json zero_ros1_time() { return {{"secs", 0}, {"nsecs", 0}}; }
+}  // namespace
+
+json actionlib_goal_message(std::string_view id, json goal) {
+  return {{"header", {{"seq", 0}, {"stamp", zero_ros1_time()}, {"frame_id", ""}}},
+          {"goal_id", {{"stamp", zero_ros1_time()}, {"id", id}}},
+          {"goal", std::move(goal)}};
+}
+
+json actionlib_cancel_message(std::string_view id) { return {{"stamp", zero_ros1_time()}, {"id", id}}; }
+
 }  // namespace sanrl::robot_bridge

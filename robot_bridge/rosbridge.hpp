@@ -92,4 +92,20 @@ nlohmann::json action_feedback_op(std::string_view action, std::string_view id, 
 nlohmann::json action_result_op(std::string_view action, std::string_view id, nlohmann::json values, GoalStatus status,
                                 bool result);
 
+// ROS 1 actionlib, which runs over five plain topics under the action server's namespace:
+// goal and cancel from the client, status, feedback and result from the server
+// (actionlib's "Detailed Description"). The action's type in any spelling
+// (move_base_msgs/MoveBaseAction, move_base_msgs/MoveBase, move_base_msgs/action/MoveBase)
+// gives each topic's message type: part "Goal" gives move_base_msgs/MoveBaseActionGoal.
+std::string actionlib_message_type(std::string_view action_type, std::string_view part);
+inline constexpr std::string_view k_goal_id_type = "actionlib_msgs/GoalID";
+inline constexpr std::string_view k_goal_status_array_type = "actionlib_msgs/GoalStatusArray";
+// actionlib_msgs/GoalStatus's codes as the ROS 2 status they mean: PENDING and ACTIVE are
+// accepted, PREEMPTING and RECALLING canceling, SUCCEEDED succeeded, PREEMPTED and RECALLED
+// canceled, ABORTED, REJECTED and LOST aborted; another code is unknown.
+GoalStatus from_actionlib_status(int code);
+// The <Name>ActionGoal a client publishes on <ns>/goal, and the GoalID on <ns>/cancel.
+nlohmann::json actionlib_goal_message(std::string_view id, nlohmann::json goal);
+nlohmann::json actionlib_cancel_message(std::string_view id);
+
 }  // namespace sanrl::robot_bridge

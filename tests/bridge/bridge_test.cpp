@@ -253,6 +253,251 @@ class ActionRobot {
   std::vector<robot_bridge::RosbridgeServer::GoalPtr> running_;
 };
 
+// ---- a robot whose skills are the other kinds, played by the test: a ROS 1 actionlib server
+// (/move_base over its five topics), a service (/lights/switch_on, std_srvs/Trigger) and a
+// topic (/sweeper/command, std_msgs/String) whose effect shows on /clean ----
+
+class ErrandRobot {
+ public:
+  ErrandRobot() : server_(ioc_, "127.0.0.1", 0), timer_(ioc_) {
+    for (const char* t : {"/at_desk", "/lit", "/clean"}) server_.advertise(t, "std_msgs/Bool");
+    server_.advertise("/move_base/status", "actionlib_msgs/GoalStatusArray");
+    server_.advertise("/move_base/feedback", "move_base_msgs/MoveBaseActionFeedback");
+    server_.advertise("/move_base/result", "move_base_msgs/MoveBaseActionResult");
+    server_.subscribe("/move_base/goal", "move_base_msgs/MoveBaseActionGoal", [this](const json& msg) {
+      std::lock_guard lock(mutex_);
+      goals_.push_back({Clock::now(), msg});
+      moving_ = msg["goal_id"]["id"].get<std::string>();
+      arrive_at_ = Clock::now() + 150ms;
+    });
+    server_.subscribe("/move_base/cancel", "actionlib_msgs/GoalID", [this](const json& msg) {
+      std::lock_guard lock(mutex_);
+      cancels_.push_back({Clock::now(), msg});
+      if (msg["id"] == moving_) {
+        result(moving_, 2);  // PREEMPTED
+        moving_.clear();
+      }
+    });
+    server_.subscribe("/sweeper/command", "std_msgs/String", [this](const json& msg) {
+      std::lock_guard lock(mutex_);
+      sweeps_.push_back({Clock::now(), msg});
+      if (msg["data"] == "sweep" && lit_ && sweeping_works_) clean_at_ = Clock::now() + 150ms;
+      if (msg["data"] == "stop") clean_at_.reset();
+    });
+    server_.subscribe("/cmd_vel", "geometry_msgs/Twist", [this](const json& msg) {
+      std::lock_guard lock(mutex_);
+      twists_.push_back({Clock::now(), msg});
+    });
+    server_.add_service("/lights/switch_on", [this](const json& args) -> std::pair<bool, json> {
+      std::lock_guard lock(mutex_);
+      calls_.push_back({Clock::now(), args});
+      if (!at_desk_) return {true, {{"success", false}, {"message", "no switch within reach"}}};
+      lit_ = true;
+      return {true, {{"success", true}, {"message", "on"}}};
+    });
+    server_.add_service("/sanrl/reset", [this](const json&) -> std::pair<bool, json> {
+      std::lock_guard lock(mutex_);
+      at_desk_ = lit_ = clean_ = false;
+      return {true, json::object()};
+    });
+    schedule();
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  ~ErrandRobot() {
+    ioc_.stop();
+    thread_.join();
+  }
+  struct Heard {
+    Clock::time_point at;
+    json msg;
+  };
+  [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
+  // Off: move_base never arrives, or sweeping never cleans (the module runs until cancelled).
+  void working(bool moving, bool sweeping) {
+    std::lock_guard lock(mutex_);
+    moving_works_ = moving;
+    sweeping_works_ = sweeping;
+  }
+#define SANRL_HEARD(name)                          \
+  [[nodiscard]] std::vector<Heard> name() const { \
+    std::lock_guard lock(mutex_);                 \
+    return name##_;                               \
+  }
+  SANRL_HEARD(goals)
+  SANRL_HEARD(cancels)
+  SANRL_HEARD(sweeps)
+  SANRL_HEARD(calls)
+  SANRL_HEARD(twists)
+#undef SANRL_HEARD
+  // The first message of list after t.
+  static std::optional<Heard> after(const std::vector<Heard>& list, Clock::time_point t) {
+    for (const auto& h : list)
+      if (h.at >= t) return h;
+    return std::nullopt;
+  }
+
+  static json network() {
+    return json::parse(R"({"name": "errands", "conditions": ["AtDesk", "Lit", "Clean"],
+      "modules": [{"name": "GoToDesk", "pre": ["!AtDesk"], "add": ["AtDesk"]},
+                  {"name": "SwitchOn", "pre": ["AtDesk", "!Lit"], "add": ["Lit"]},
+                  {"name": "Sweep", "pre": ["Lit", "!Clean"], "add": ["Clean"]}],
+      "goals": [{"name": "clean", "literal": "Clean"}]})");
+  }
+  json world() const {
+    const auto bool_topic = [](const char* name, const char* topic) {
+      return json{{"name", name}, {"topic", topic}, {"type", "std_msgs/msg/Bool"}, {"max_age", 0.5}};
+    };
+    return {{"kind", "robot"}, {"url", url()}, {"horizon", 60}, {"tick", 0.05}, {"clock", ""}, {"cmd_vel", "/cmd_vel"},
+            {"conditions", {bool_topic("AtDesk", "/at_desk"), bool_topic("Lit", "/lit"), bool_topic("Clean", "/clean")}},
+            {"modules",
+             {{{"name", "GoToDesk"}, {"kind", "actionlib"}, {"action", "/move_base"}, {"action_type", "move_base_msgs/MoveBaseAction"},
+               {"goal", {{"target_pose", {{"header", {{"frame_id", "map"}}}, {"pose", {{"position", {{"x", 2.0}, {"y", 1.0}}}}}}}}}},
+              {{"name", "SwitchOn"}, {"kind", "service"}, {"service", "/lights/switch_on"}, {"request", json::object()}},
+              {{"name", "Sweep"}, {"kind", "topic"}, {"topic", "/sweeper/command"}, {"type", "std_msgs/String"},
+               {"message", {{"data", "sweep"}}}, {"until", "Clean"}, {"stop", {{"data", "stop"}}}}}}};
+  }
+
+ private:
+  // Under mutex_.
+  void result(const std::string& id, int status) {
+    server_.publish("/move_base/result", {{"header", {{"seq", 0}}},
+                                          {"status", {{"goal_id", {{"id", id}}}, {"status", status}, {"text", ""}}},
+                                          {"result", json::object()}});
+  }
+  void schedule() {
+    timer_.expires_after(20ms);
+    timer_.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      {
+        std::lock_guard lock(mutex_);
+        const auto now = Clock::now();
+        if (!moving_.empty()) {
+          server_.publish("/move_base/status", {{"status_list", {{{"goal_id", {{"id", moving_}}}, {"status", 1}}}}});
+          server_.publish("/move_base/feedback", {{"status", {{"goal_id", {{"id", moving_}}}, {"status", 1}}},
+                                                  {"feedback", {{"base_position", json::object()}}}});
+          if (moving_works_ && now >= arrive_at_) {
+            at_desk_ = true;
+            result(moving_, 3);  // SUCCEEDED
+            moving_.clear();
+          }
+        }
+        if (clean_at_ && now >= *clean_at_) {
+          clean_ = true;
+          clean_at_.reset();
+        }
+        server_.publish("/at_desk", {{"data", at_desk_}});
+        server_.publish("/lit", {{"data", lit_}});
+        server_.publish("/clean", {{"data", clean_}});
+      }
+      schedule();
+    });
+  }
+  boost::asio::io_context ioc_;
+  robot_bridge::RosbridgeServer server_;
+  boost::asio::steady_timer timer_;
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  bool at_desk_ = false, lit_ = false, clean_ = false, moving_works_ = true, sweeping_works_ = true;
+  std::string moving_;
+  Clock::time_point arrive_at_{};
+  std::optional<Clock::time_point> clean_at_;
+  std::vector<Heard> goals_, cancels_, sweeps_, calls_, twists_;
+};
+
+// A network whose modules are a ROS 1 actionlib action, a service and a topic publish runs on
+// the robot: each skill is used in turn as its preconditions come true (the goal's template
+// reaching move_base, the service's response, the sweep until /clean), the episode achieves its
+// goal, and the stream shows each module's kind and state. A cancelled run stops each at the
+// robot: the actionlib goal cancelled on /move_base/cancel, the topic module's stop message, and
+// the zero Twist on the world's cmd_vel, each timed.
+TEST(Bridge, ActionlibServiceAndTopicModulesRunAndStopAtTheRobot) {
+  TempDir dir;
+  Daemon d(dir.path() + "/sanrl.db");
+  ErrandRobot robot;
+  ASSERT_EQ(d.post("/v1/networks", ErrandRobot::network()).status, 201);
+  const auto r = d.post("/v1/agents", {{"network", "errands"}, {"learner", "san-rl"}, {"world", robot.world()}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  EXPECT_EQ(r.json()["world"]["modules"][2]["until"], "Clean") << r.body;
+  const auto id = r.json()["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return link_state(d, id) == "connected"; }, 10s)) << d.log();
+
+  StreamClient stream(d.port(), base + "/stream?decision_hz=all&episode_hz=0");
+  auto run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  std::set<std::string> kinds;
+  Watched w;
+  const auto seen = stream.until(
+      [&](const json& f) {
+        if (f["type"] == "decision") w.modules.push_back(f["module"].get<std::string>());
+        if (f["type"] == "tick" && f.contains("action") && f["action"].is_object())
+          kinds.insert(f["action"]["kind"].get<std::string>() + " " + f["action"]["state"].get<std::string>());
+        if (f["type"] == "episode") w.episode = f;
+        return !w.episode.is_null();
+      },
+      60s);
+  ASSERT_TRUE(seen) << seen.message() << "\n" << d.log();
+  EXPECT_EQ(w.episode["outcome"], "achieved") << w.episode.dump();
+  EXPECT_EQ(wait_run(d, id, run.json()["id"])["status"], "completed");
+  std::vector<std::string> order;
+  for (const auto& m : w.modules)
+    if (order.empty() || order.back() != m) order.push_back(m);
+  EXPECT_EQ(order, (std::vector<std::string>{"GoToDesk", "SwitchOn", "Sweep"})) << w.episode.dump();
+
+  const auto goals = robot.goals();
+  ASSERT_EQ(goals.size(), 1U);
+  EXPECT_EQ(goals[0].msg["goal"]["target_pose"]["pose"]["position"]["x"], 2.0) << goals[0].msg.dump();
+  EXPECT_TRUE(goals[0].msg["goal_id"]["id"].is_string());
+  EXPECT_EQ(robot.calls().size(), 1U) << "called once it could succeed";
+  const auto sweeps = robot.sweeps();
+  ASSERT_GE(sweeps.size(), 2U);
+  EXPECT_EQ(sweeps.front().msg["data"], "sweep");
+  EXPECT_EQ(sweeps.back().msg["data"], "stop") << "its stop message once it completed";
+  for (const char* k : {"actionlib accepted", "actionlib finished", "service finished", "topic accepted", "topic finished"})
+    EXPECT_TRUE(kinds.count(k)) << k << " never shown; seen: " << json(kinds).dump();
+
+  // Each stop at the robot, from a cancelled run: move_base never arrives this time.
+  robot.working(false, true);
+  auto since = Clock::now();
+  run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202);
+  ASSERT_TRUE(eventually([&] { return ErrandRobot::after(robot.goals(), since).has_value(); }, 10s)) << d.log();
+  auto t = Clock::now();
+  ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
+  std::optional<ErrandRobot::Heard> cancel, twist;
+  EXPECT_TRUE(eventually([&] { return (cancel = ErrandRobot::after(robot.cancels(), t)).has_value(); }, 5s)) << d.log();
+  EXPECT_TRUE(eventually([&] { return (twist = ErrandRobot::after(robot.twists(), t)).has_value(); }, 5s)) << d.log();
+  if (cancel) {
+    EXPECT_EQ(cancel->msg["id"], ErrandRobot::after(robot.goals(), since)->msg["goal_id"]["id"]);
+    std::cout << "a cancelled run: actionlib cancel at the robot "
+              << std::chrono::duration<double, std::milli>(cancel->at - t).count() << " ms after\n";
+  }
+  if (twist) {
+    EXPECT_EQ(twist->msg["linear"]["x"], 0.0);
+    std::cout << "a cancelled run: zero Twist at the robot " << std::chrono::duration<double, std::milli>(twist->at - t).count()
+              << " ms after\n";
+  }
+  (void)d.wait_run(id, run.json()["id"].get<std::int64_t>(), 10s);
+
+  // Sweeping never cleans: the cancel publishes the topic module's stop message.
+  robot.working(true, false);
+  since = Clock::now();
+  run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202);
+  ASSERT_TRUE(eventually([&] { return ErrandRobot::after(robot.sweeps(), since).has_value(); }, 10s)) << d.log();
+  t = Clock::now();
+  ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
+  std::optional<ErrandRobot::Heard> stop;
+  EXPECT_TRUE(eventually([&] {
+    stop = ErrandRobot::after(robot.sweeps(), t);
+    return stop && stop->msg["data"] == "stop";
+  }, 5s)) << d.log();
+  if (stop)
+    std::cout << "a cancelled run: the topic module's stop message at the robot "
+              << std::chrono::duration<double, std::milli>(stop->at - t).count() << " ms after\n";
+  (void)d.wait_run(id, run.json()["id"].get<std::int64_t>(), 10s);
+}
+
 // Every stop condition cancels the running goal at the robot: a cancelled run, stale signals,
 // the end of an episode, the world changing, the agent deleted, SIGTERM. Each is timed from the
 // trigger to the cancel arriving (printed; the bound is the safety limit, not a benchmark).
@@ -511,7 +756,23 @@ TEST(Bridge, BindingsAreCheckedNamingTheField) {
       {with("modules", {{{"name", "GoToOffice"}, {"action", "/go"}, {"action_type", 5}}}), 400, "world.modules[0].action_type"},
       {with("modules", {{{"name", "GoToOffice"}, {"action", "no spaces"}}}), 400, "world.modules[0].action"},
       {with("modules", {{{"name", "GoToOffice"}, {"goal", "x"}}}), 400, "world.modules[0].goal"},
-      {with("modules", {{{"name", "GoToOffice"}, {"kind", "service"}}}), 400, "world.modules[0].kind"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "teleport"}}}), 400, "world.modules[0].kind"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "service"}}}), 400, "world.modules[0].service"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "service"}, {"service", "/go"}, {"action", "/go"}}}), 400,
+       "world.modules[0].action"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "service"}, {"service", "/go"}, {"request", 1}}}), 400,
+       "world.modules[0].request"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "actionlib"}, {"action", "/move_base"}}}), 400,
+       "world.modules[0].action_type"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "topic"}, {"topic", "/go"}, {"type", "std_msgs/Empty"},
+                         {"message", json::object()}}}), 400, "world.modules[0].until"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "topic"}, {"topic", "/go"}, {"type", "std_msgs/Empty"},
+                         {"message", json::object()}, {"until", "AtOffice"}, {"stop", "halt"}}}), 400, "world.modules[0].stop"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "topic"}, {"topic", "/go"}, {"type", "std_msgs/Empty"},
+                         {"message", json::object()}, {"until", "AtOffice"}, {"timeout", -1}}}), 400, "world.modules[0].timeout"},
+      {with("modules", {{{"name", "GoToOffice"}, {"kind", "topic"}, {"topic", "/go"}, {"type", "std_msgs/Empty"},
+                         {"message", json::object()}, {"until", "!AtHome"}}}), 422, "world.modules[0].until"},
+      {with("cmd_vel", "cmd vel"), 400, "world.cmd_vel"},
       {with("conditions", {{{"name", "AtOffice"}, {"predicate", {{"above", "x"}}}}}), 400, "world.conditions[0].predicate.above"},
       {with("conditions", {{{"name", "AtOffice"}, {"predicate", {{"above", 1}, {"below", 2}}}}}), 400, "world.conditions[0].predicate"},
       {with("conditions", {{{"name", "AtOffice"}, {"max_age", 0}}}), 400, "world.conditions[0].max_age"},
