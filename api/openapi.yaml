@@ -2508,6 +2508,10 @@ components:
           maximum: 60
           default: 0.5
           description: s; older odometry stops the robot (zero Twist) and pauses the episode
+        cmd_vel:
+          type: string
+          description: A robot world binding a network, a geometry_msgs/Twist topic that gets the zero Twist at every stop.
+          example: /cmd_vel
         reset_service:
           type: string
           default: /sanrl/reset
@@ -2574,11 +2578,15 @@ components:
     RobotModule:
       type: object
       additionalProperties: false
-      description: A competence module of the network as a ROS 2 action of the robot.
+      description: 'A competence module of the network as one of the robot''s skills, by `kind`: a ROS 2 action (`action`, `action_type`, `goal`; rosbridge 2.x''s action ops), a ROS 1 actionlib action over its topics (`action` is the server''s namespace, `<action>/goal`, `/cancel`, `/status`, `/feedback`, `/result`; `action_type` such as move_base_msgs/MoveBaseAction), a service call (`service`, `request`; it ends with its response, succeeded unless the response says `"success": false`; a service call cannot be cancelled, so a stop only stops waiting for it), or a topic publish (`topic`, `type`, `message`) that runs until the literal `until` holds, fails after `timeout` s of the robot''s time (0, the default: never), is published again at every tick with `repeat`, and publishes `stop` whenever it ends or is stopped. A key of another kind is a 400 naming it.'
       required: [name]
       properties:
         name:
           type: string
+        kind:
+          type: string
+          enum: [action, actionlib, service, topic]
+          default: action
         action:
           type: string
           example: /navigate_to_pose
@@ -2588,6 +2596,34 @@ components:
         goal:
           type: object
           description: the goal message, sent as written at each start of the module
+        service:
+          type: string
+          example: /dock
+        request:
+          type: object
+          description: the service's request, sent as written
+        topic:
+          type: string
+          example: /cmd_vel
+        type:
+          type: string
+          example: geometry_msgs/Twist
+        message:
+          type: object
+          description: the message published when the module starts
+        until:
+          type: string
+          description: the network's literal whose holding completes a topic module
+          example: AtDesk
+        timeout:
+          type: number
+          minimum: 0
+        repeat:
+          type: boolean
+          default: false
+        stop:
+          type: object
+          description: published whenever a topic module ends or is stopped (a zero Twist, say)
     RobotTopics:
       type: object
       additionalProperties: false
@@ -3297,7 +3333,7 @@ components:
         action:
           type: object
           nullable: true
-          description: 'A robot binding a network, the running (or last) goal: `module`, `action`, `state` (sent, accepted, canceling, finished, failed, lost), `feedbacks`, and `status` once finished (succeeded, canceled, aborted).'
+          description: 'A robot binding a network, the running (or last) goal: `module`, `kind` (action, actionlib, service, topic), `action` (its action, namespace, service or topic), `state` (sent, accepted, canceling, finished, failed, lost), `feedbacks`, and `status` once finished (succeeded, canceled, aborted).'
       example:
         type: tick
         agent_id: 1

@@ -504,9 +504,10 @@ PROPERTIES = {
     "LinkFrame": ["type", "agent_id", "wall_time", "url", "state", "error", "connects", "since"],
     "RobotWorld": ["kind", "url", "domain", "conditions", "modules", "rewards", "tick", "horizon", "until", "clock",
                    "clock_max_age", "map", "topics", "sensors", "control_rate", "throttle_rate", "queue_length",
-                   "odom_timeout", "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"],
+                   "odom_timeout", "cmd_vel", "reset_service", "reset_seed", "reset_timeout", "reconnect_min", "reconnect_max"],
     "RobotCondition": ["name", "topic", "type", "field", "predicate", "max_age"],
-    "RobotModule": ["name", "action", "action_type", "goal"],
+    "RobotModule": ["name", "kind", "action", "action_type", "goal", "service", "request", "topic", "type", "message",
+                    "until", "timeout", "repeat", "stop"],
     "RobotSensor": ["name", "topic", "type", "field", "max_age"],
     "RobotLink": ["url", "state", "error", "connects", "since"],
 }

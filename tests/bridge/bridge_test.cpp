@@ -814,6 +814,34 @@ TEST(Bridge, BindingsAreCheckedNamingTheField) {
   EXPECT_EQ(world["modules"][0]["action"], "/sanrl/modules/GoToMailroom");
   EXPECT_EQ(world["conditions"][1]["predicate"], json({{"below", 0.5}}));
   EXPECT_EQ(world["conditions"][0]["topic"], "/sanrl/conditions/AtMailroom");
+  // The README's ROS 1 robot: move_base through actionlib, a docking service, a fan on a topic.
+  ASSERT_EQ(d.post("/v1/networks", json::parse(R"({"name": "dock", "conditions": ["AtDock", "Docked", "Cool"],
+      "modules": [{"name": "GoToDock", "pre": ["!AtDock"], "add": ["AtDock"]},
+                  {"name": "Dock", "pre": ["AtDock", "!Docked"], "add": ["Docked"]},
+                  {"name": "CoolDown", "pre": ["!Cool"], "add": ["Cool"]}],
+      "goals": [{"name": "docked", "literal": "Docked"}, {"name": "cool", "literal": "Cool"}]})")).status, 201);
+  const json ros1 = json::parse(R"({"kind": "robot", "url": "ws://robot:9090", "clock": "", "reset_service": "", "cmd_vel": "/cmd_vel",
+   "tick": 0.2, "horizon": 600,
+   "conditions": [{"name": "AtDock", "topic": "/dock_distance", "type": "std_msgs/Float64", "predicate": {"below": 0.1}},
+                  {"name": "Docked", "topic": "/docked", "type": "std_msgs/Bool"},
+                  {"name": "Cool", "topic": "/temperature", "type": "sensor_msgs/Temperature",
+                   "field": "temperature", "predicate": {"below": 40}, "max_age": 5}],
+   "modules": [{"name": "GoToDock", "kind": "actionlib", "action": "/move_base", "action_type": "move_base_msgs/MoveBaseAction",
+                "goal": {"target_pose": {"header": {"frame_id": "map"}, "pose": {"position": {"x": 0.5, "y": 0.0},
+                                                                                  "orientation": {"w": 1.0}}}}},
+               {"name": "Dock", "kind": "service", "service": "/dock", "request": {}},
+               {"name": "CoolDown", "kind": "topic", "topic": "/fan", "type": "std_msgs/Bool", "message": {"data": true},
+                "until": "Cool", "timeout": 120, "stop": {"data": false}}]})");
+  const auto docking = d.post("/v1/agents", {{"network", "dock"}, {"learner", "san-rl"}, {"world", ros1}});
+  ASSERT_EQ(docking.status, 201) << docking.body;
+  EXPECT_EQ(docking.json()["world"]["modules"][2]["stop"], json({{"data", false}}));
+  EXPECT_EQ(docking.json()["world"]["cmd_vel"], "/cmd_vel");
+  json clash = ros1;
+  clash["modules"][2]["type"] = "std_msgs/Float64";
+  clash["modules"][2]["topic"] = "/docked";
+  EXPECT_EQ(d.post("/v1/agents", {{"network", "dock"}, {"learner", "san-rl"}, {"world", clash}}).status, 400)
+      << "a topic read as a Bool and published as a Float64";
+
   // The stored document reads back the same after a restart.
   const auto id = r.json()["id"].get<std::int64_t>();
   d.signal(SIGTERM);
