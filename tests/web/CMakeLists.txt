@@ -31,16 +31,16 @@ add_test(NAME web.dashboard
 set_tests_properties(web.dashboard PROPERTIES
   TIMEOUT 300
   LABELS web
-  ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_BINARY_DIR}/node_modules;SANRL_CHROMIUM=${SANRL_CHROMIUM_EXECUTABLE}")
+  ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_BINARY_DIR}/node_modules;SANRL_CHROMIUM=${SANRL_CHROMIUM_EXECUTABLE};SANRL_SIMBOT=$<TARGET_FILE:sanrl-simbot>")
 
-# web.watch: a 100,000-episode training run at pace max watched for a minute (Release only:
-# the long checks run in one preset).
+# web.watch: a 100,000-episode training run at pace max watched for a minute (Release only, label
+# long: the long checks run in one preset).
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_test(NAME web.watch
            COMMAND ${SANRL_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_test.mjs $<TARGET_FILE:sanrld>
                    ${SANRL_WEB_DIST_DIR} ${CMAKE_CURRENT_BINARY_DIR}/artefacts watch)
   set_tests_properties(web.watch PROPERTIES
     TIMEOUT 300
-    LABELS web
+    LABELS "web;long"
     ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_BINARY_DIR}/node_modules;SANRL_CHROMIUM=${SANRL_CHROMIUM_EXECUTABLE}")
 endif()

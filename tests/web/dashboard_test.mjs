@@ -603,6 +603,72 @@ async function symbolicStory(binary) {
   await daemon.stop();
 }
 
+// A robot binding the office network, served by sanrl-simbot --domain office: the world panel
+// lists every binding (each condition's topic, the clock, each module's skill), and while a test
+// episode runs it shows each signal's age and the running goal's kind and state, in the HUD and
+// on the module's row.
+async function boundRobotStory(binary) {
+  const simbotBinary = process.env.SANRL_SIMBOT;
+  check(simbotBinary && fs.existsSync(simbotBinary), `no sanrl-simbot (SANRL_SIMBOT=${simbotBinary || ''})`);
+  const bot = { name: 'simbot', output: '', proc: spawn(simbotBinary, ['--port', '0', '--domain', 'office', '--time-scale', '10'], { stdio: ['ignore', 'pipe', 'pipe'] }) };
+  bot.exited = new Promise((resolve) => bot.proc.on('exit', () => { daemons.delete(bot); resolve(); }));
+  bot.stop = async () => {
+    if (bot.proc.exitCode !== null || bot.proc.signalCode !== null) return;
+    bot.proc.kill('SIGTERM');
+    await Promise.race([bot.exited, sleep(5000)]);
+  };
+  daemons.add(bot);
+  bot.proc.stdout.on('data', (d) => { bot.output += d; });
+  bot.proc.stderr.on('data', (d) => { bot.output += d; });
+  const url = await waitFor('sanrl-simbot to say where it serves', async () => {
+    if (bot.proc.exitCode !== null) fail(`sanrl-simbot exited with ${bot.proc.exitCode}:\n${bot.output}`);
+    const m = /(ws:\/\/127\.0\.0\.1:\d+)/.exec(bot.output);
+    return m ? m[1] : null;
+  }, 15000, 50);
+  const daemon = await new Daemon(binary, '', 'robot').ready();
+  const { page } = await openBrowser(daemon);
+  await page.goto(`${daemon.base}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 15000 });
+  const created = await daemon.rest('POST', '/v1/agents', { name: 'courier-robot', network: 'office', learner: 'san-rl', world: { kind: 'robot', url, domain: 'office' } });
+  check(created.status === 201, `creating the office robot agent answered ${created.status}: ${JSON.stringify(created.body)}`);
+  const world = created.body.world;
+  const item = page.locator(`${tid('agent-item')}[data-agent-id="${created.body.id}"]`);
+  await item.waitFor({ timeout: 10000 });
+  await item.click();
+  await waitFor('the link to the simbot', async () => ((await item.locator(tid('agent-link')).textContent()) || '').trim() === 'connected', 15000);
+  check(/its topics and skills/.test(await page.locator(tid('world-kind')).textContent()), 'the world panel does not say it binds a network');
+  const signals = page.locator(tid('binding-signal'));
+  const modules = page.locator(tid('binding-module'));
+  check((await signals.count()) === world.conditions.length + (world.sensors?.length ?? 0) + 1,
+    `${await signals.count()} signals listed for ${world.conditions.length} conditions and the clock`);
+  check((await modules.count()) === world.modules.length, `${await modules.count()} modules listed of ${world.modules.length}`);
+  const firstTopic = await signals.first().locator('td').nth(1).textContent();
+  check(firstTopic.includes(world.conditions[0].topic), `the first condition's binding reads "${firstTopic}"`);
+
+  const run = await daemon.rest('POST', `/v1/agents/${created.body.id}/runs`, { mode: 'test', episodes: 1 });
+  check(run.status === 202, `the robot's test run answered ${run.status}`);
+  const action = await waitFor('the running goal in the HUD', async () => {
+    const t = ((await page.locator(tid('hud-action')).textContent()) || '').trim();
+    return / action (sent|accepted|finished)/.test(t) ? t : null;
+  }, 20000);
+  const age = await waitFor('a signal age', async () => {
+    const t = ((await signals.first().locator(tid('binding-age')).textContent()) || '').trim();
+    return /^[0-9.]+ s$/.test(t) ? t : null;
+  }, 10000);
+  const running = await waitFor('the running module\'s row', async () => {
+    const rows = page.locator(`${tid('binding-module')}.running`);
+    if ((await rows.count()) !== 1) return null;
+    const state = ((await rows.first().locator(tid('binding-state')).textContent()) || '').trim();
+    return state ? `${await rows.first().getAttribute('data-name')}: ${state}` : null;
+  }, 10000);
+  await shot(page, '12e-robot-bindings');
+  log(`office robot: HUD "${action}", ${world.conditions[0].name} ${age} old, running ${running}`);
+  check((await daemon.rest('DELETE', `/v1/agents/${created.body.id}/runs/${run.body.id}`)).status === 202, 'cancelling the robot run failed');
+  checkNoPageErrors();
+  await daemon.stop();
+  await bot.stop();
+}
+
 // ---- the network designer -----------------------------------------------------------------
 //
 // The paper's navigation network built from blank through the designer's forms alone: a typo
@@ -1019,6 +1085,7 @@ async function main() {
   await mainStory(path.resolve(binary), path.resolve(dist));
   await tokenStory(path.resolve(binary), '');
   await symbolicStory(path.resolve(binary));
+  await boundRobotStory(path.resolve(binary));
   await designerStory(path.resolve(binary));
   await continuousStory(path.resolve(binary));
   await pagingStory(path.resolve(binary));

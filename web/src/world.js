@@ -9,6 +9,28 @@ const SHOT_MS = 350;
 const HIT_MS = 700;
 
 const lerp = (a, b, t) => a + (b - a) * t;
+
+// A robot world that binds a network (conditions from topics, modules as the robot's skills),
+// rather than running the navigation task: its stored document lists both.
+export const isBoundRobot = (agent) => agent?.world?.kind === 'robot' && Array.isArray(agent.world.modules);
+
+// The topic and field a condition or sensor reads, and when a condition is true.
+function bindingText(b) {
+  const field = b.field && b.field !== 'data' ? `.${b.field}` : '';
+  const p = b.predicate ?? {};
+  // A Bool read as is (equals true, the default) needs no predicate shown.
+  const when = 'above' in p ? ` > ${p.above}` : 'below' in p ? ` < ${p.below}` : 'equals' in p && p.equals !== 1 ? ` = ${p.equals === 0 ? 'false' : p.equals}` : '';
+  return `${b.topic}${field}${when}`;
+}
+
+// Where a module goes on the robot, by its kind.
+function moduleTarget(m) {
+  switch (m.kind) {
+    case 'service': return m.service;
+    case 'topic': return `${m.topic} until ${m.until}`;
+    default: return m.action;
+  }
+}
 function lerpAngle(a, b, t) {
   let d = ((b - a + 540) % 360) - 180;
   return a + d * t;
@@ -22,6 +44,7 @@ export class WorldView {
     this.banner = $('world-banner');
     this.empty = $('world-empty');
     this.kindLabel = $('world-kind');
+    this.bindings = $('world-bindings');
     this.reset(null);
     this.colors = null;
     this.frameCount = 0;
@@ -50,8 +73,10 @@ export class WorldView {
     if (this.empty) this.empty.hidden = !!agent;
     if (this.hud) this.renderHud();
     if (this.banner) this.banner.hidden = true;
+    if (this.bindings) this.renderBindings();
     if (this.kindLabel) {
       if (!agent) this.kindLabel.textContent = '';
+      else if (isBoundRobot(agent)) this.kindLabel.textContent = `robot · ${agent.world.url}${agent.world.domain ? ` · domain ${agent.world.domain}` : ''} · its topics and skills`;
       else if (agent.world.kind === 'sim') this.kindLabel.textContent = `sim · map ${agent.world.map}`;
       else if (agent.world.kind === 'symbolic') this.kindLabel.textContent = `symbolic · ${agent.world.domain ?? agent.world.name ?? 'inline'} · conditions and the running module`;
       else this.kindLabel.textContent = `robot · ${agent.world.url}${agent.world.map ? ` · task of map ${agent.world.map}` : ''}`;
@@ -86,12 +111,18 @@ export class WorldView {
 
   onTick(frame) {
     const now = performance.now();
-    if (frame.world === 'symbolic') {
+    const bound = frame.world === 'robot' && !frame.pose;
+    if (frame.world === 'symbolic' || bound) {
       // No space to draw: the state is the conditions, the running module and the goals.
       this.cur = frame;
       this.t0 = now;
       this.frameCount += 1;
       this.canvas.dataset.frames = String(this.frameCount);
+      if (bound) {
+        this.banner.hidden = !frame.paused;
+        if (frame.paused) this.banner.textContent = 'PAUSED: a signal is stale, the running goal is cancelled and the episode clock stopped';
+        this.updateBindings(frame);
+      }
       this.renderHud();
       this.dirty = true;
       return;
@@ -187,6 +218,21 @@ export class WorldView {
       if (linkChip) this.hud.append(linkChip);
       return;
     }
+    if (f.world === 'robot' && !f.pose) {
+      const horizon = this.agent.world.horizon;
+      const a = f.action;
+      this.hud.append(
+        el('span', { class: 'chip', 'data-testid': 'hud-episode' }, 'episode ', el('b', {}, String(f.episode))),
+        el('span', { class: 'chip', 'data-testid': 'hud-time' }, 't ', el('b', {}, fmt(f.time, 1)), horizon ? ` / ${horizon} s` : ' s'),
+        el('span', { class: 'chip', 'data-testid': 'hud-behaviour' }, el('b', {}, f.behaviour ?? 'deciding…')),
+        a ? el('span', { class: 'chip', 'data-testid': 'hud-action', title: `${a.kind} ${a.action}` },
+          `${a.module} · ${a.kind} `, el('b', {}, a.state), a.status ? ` ${a.status}` : '', a.feedbacks ? ` · ${a.feedbacks} feedback` : '')
+          : el('span', { class: 'chip muted', 'data-testid': 'hud-action' }, 'no goal yet'),
+      );
+      if (f.paused) this.hud.append(el('span', { class: 'chip warn' }, 'paused'));
+      if (linkChip) this.hud.append(linkChip);
+      return;
+    }
     if (f.world === 'symbolic') {
       const horizon = this.agent.world.horizon;
       this.hud.append(
@@ -237,7 +283,7 @@ export class WorldView {
     ctx.fillStyle = c.bg;
     ctx.fillRect(0, 0, W, H);
     if (!this.agent) return;
-    if (this.agent.world.kind === 'symbolic') return this.drawSymbolic(ctx, W, H, c);
+    if (this.agent.world.kind === 'symbolic' || isBoundRobot(this.agent)) return this.drawSymbolic(ctx, W, H, c);
     if (!this.bounds) this.bounds = this.computeBounds();
     const b = this.bounds;
     // Room at the top for the HUD chips, at the bottom for the scale bar.
@@ -353,6 +399,53 @@ export class WorldView {
       ctx.restore();
     }
     this.drawScale(ctx, W, H, s, c);
+  }
+
+  // A bound robot world's bindings, as a table under the canvas: each condition's topic and
+  // predicate, each sensor's topic, the clock, each with its signal's age (stale past its
+  // max_age), and each module's kind and target, the running one with its goal's state.
+  renderBindings() {
+    const box = this.bindings;
+    box.replaceChildren();
+    this.ageCells = new Map();
+    this.moduleRows = new Map();
+    box.hidden = !isBoundRobot(this.agent);
+    if (box.hidden) return;
+    const w = this.agent.world;
+    const signals = el('tbody');
+    const signal = (name, binding, maxAge) => {
+      const age = el('td', { class: 'age muted', 'data-testid': 'binding-age' }, '–');
+      this.ageCells.set(name, { cell: age, maxAge });
+      signals.append(el('tr', { 'data-testid': 'binding-signal', 'data-name': name }, el('td', {}, name), el('td', { class: 'mono' }, binding), age));
+    };
+    for (const c of w.conditions ?? []) signal(c.name, bindingText(c), c.max_age);
+    for (const s of w.sensors ?? []) signal(s.name, bindingText(s), s.max_age);
+    if (w.clock) signal('clock.sec', `${w.clock} (the robot's time)`, w.clock_max_age);
+    const modules = el('tbody');
+    for (const m of w.modules ?? []) {
+      const state = el('td', { class: 'muted', 'data-testid': 'binding-state' }, '');
+      const row = el('tr', { 'data-testid': 'binding-module', 'data-name': m.name }, el('td', {}, m.name), el('td', { class: 'mono' }, `${m.kind ?? 'action'} ${moduleTarget(m)}`), state);
+      this.moduleRows.set(m.name, { row, state });
+      modules.append(row);
+    }
+    box.append(
+      el('table', { class: 'bindings' }, el('thead', {}, el('tr', {}, el('th', {}, 'signal'), el('th', {}, 'topic'), el('th', {}, 'age'))), signals),
+      el('table', { class: 'bindings' }, el('thead', {}, el('tr', {}, el('th', {}, 'module'), el('th', {}, 'skill'), el('th', {}, 'goal'))), modules),
+    );
+  }
+
+  updateBindings(f) {
+    for (const [name, { cell, maxAge }] of this.ageCells ?? []) {
+      const age = f.ages?.[name];
+      cell.textContent = age === null || age === undefined ? 'none' : `${fmt(age, 2)} s`;
+      const stale = age === null || age === undefined || (maxAge !== undefined && age > maxAge);
+      cell.className = `age${stale ? ' stale' : ''}`;
+    }
+    for (const [name, { row, state }] of this.moduleRows ?? []) {
+      const a = f.action && f.action.module === name ? f.action : null;
+      row.classList.toggle('running', f.behaviour === name);
+      state.textContent = a ? `${a.state}${a.status ? ` ${a.status}` : ''}${a.feedbacks ? ` · ${a.feedbacks} feedback` : ''}` : '';
+    }
   }
 
   // A symbolic world: one tile per condition (lit while true), the running module beneath.
