@@ -248,7 +248,7 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
             if (!j["repeat"].is_boolean()) return agent::Error{key("repeat"), "expected true or false"};
             b.repeat = j["repeat"].get<bool>();
           }
-          if (j.contains("stop") && !j["stop"].is_null()) {
+          if (j.contains("stop")) {
             if (auto e = message("stop", "the message published at each stop")) return *e;
             b.stop = j["stop"];
           }
@@ -705,12 +705,20 @@ void BoundRobotWorld::start(std::size_t behaviour) {
   started_at_ = time_;
   // The link down: nothing starts, and the next tick finds the signals stale and pauses.
   if (m.kind == ModuleKind::topic) {
-    if (!link_.publish(m.topic.topic, m.goal)) return;
     GoalProgress g;
     g.kind = GoalKind::topic;
     g.action = m.topic.topic;
-    g.state = GoalState::accepted;  // published: it runs until its completion holds
     g.sent_at = g.updated_at = Clock::now();
+    if (m.until_term && holds(*m.until_term)) {
+      // Complete already: nothing is published, and the next tick halts it.
+      g.state = GoalState::finished;
+      g.status = GoalStatus::succeeded;
+      topic_goal_ = std::move(g);
+      running_ = behaviour;
+      return;
+    }
+    if (!link_.publish(m.topic.topic, m.goal)) return;
+    g.state = GoalState::accepted;  // published: it runs until its completion holds
     topic_goal_ = std::move(g);
     running_ = behaviour;
     return;
@@ -789,6 +797,7 @@ void BoundRobotWorld::tick() {
     if (!g || !g->active()) {  // finished (whatever its status), failed or lost: a halt
       running_.reset();
       halted_ = true;
+      if (!settings_.cmd_vel.empty()) link_.command({});  // the zero Twist, as at every stop
     }
   }
   score();

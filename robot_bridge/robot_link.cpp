@@ -96,7 +96,9 @@ struct RobotLink::Impl {
     snap.sensors.resize(settings.sensors.size());
     snap.sensors_received.resize(settings.sensors.size());
     // actionlib servers keep the ids of goals they have seen: a daemon restarted must not reuse one.
-    tag = std::to_string(static_cast<std::uint64_t>(wall_now() * 1000));
+    // Links made in the same millisecond (stored agents reconnecting at start-up) differ by a count.
+    static std::atomic<std::uint64_t> links{0};
+    tag = std::to_string(static_cast<std::uint64_t>(wall_now() * 1000)) + "_" + std::to_string(++links);
   }
 
   // ---- goals, under mutex ----
@@ -255,9 +257,15 @@ struct RobotLink::Impl {
     for (const auto& s : settings.sensors)  // each topic once, however many fields of it are read
       if (std::none_of(topics.begin(), topics.end(), [&](const TopicSetting* t) { return t->topic == s.topic.topic; }))
         topics.push_back(&s.topic);
-    for (const TopicSetting* t : topics)
-      enqueue(subscribe_op(t->topic, t->type, settings.throttle_rate, settings.queue_length, "sanrl_" + t->topic).dump(),
+    for (const TopicSetting* t : topics) {
+      // An actionlib result or status must not be throttled away: each says how a goal ended.
+      const bool actionlib = std::any_of(actionlib_topics.begin(), actionlib_topics.end(),
+                                         [&](const TopicSetting& a) { return a.topic == t->topic; });
+      enqueue(subscribe_op(t->topic, t->type, actionlib ? 0 : settings.throttle_rate,
+                           actionlib ? std::max(settings.queue_length, 10) : settings.queue_length, "sanrl_" + t->topic)
+                  .dump(),
               false, {});
+    }
     // Whatever the robot was doing when the link went down, it stops now: the zero Twist, and a
     // cancel of each goal lost with the link (a robot may keep a goal across a dropped socket).
     if (drives) enqueue(publish_op(settings.cmd_vel.topic, twist_message({})).dump(), true, {});
@@ -444,40 +452,41 @@ struct RobotLink::Impl {
     }
     if (op == "service_response") {
       const std::string id = body.contains("id") && body["id"].is_string() ? body["id"].get<std::string>() : "";
-      std::promise<agent::Result<json>> p;
+      const bool result = !body.contains("result") || body["result"] == true;
+      const json values = body.contains("values") ? body["values"] : json::object();
+      std::optional<std::promise<agent::Result<json>>> p;  // a call waited for
+      bool unknown = false;  // reported outside the lock: fault() takes it too
       {
         std::lock_guard lock(mutex);
-        auto it = pending.find(id);
-        if (it == pending.end()) {
-          auto g = goals.find(id);
-          if (g == goals.end() || g->second.kind != GoalKind::service)
-            return fault("bad_message", "service_response for no pending call (id \"" + id + "\")");
+        if (auto it = pending.find(id); it != pending.end()) {
+          p = std::move(it->second);
+          pending.erase(it);
+        } else if (auto g = goals.find(id); g != goals.end() && g->second.kind == GoalKind::service) {
           // A module's call: its response ends it (one cancelled meanwhile stays canceled).
-          if (g->second.active()) {
-            auto& goal = g->second;
-            const bool result = !body.contains("result") || body["result"] == true;
-            goal.values = body.contains("values") ? body["values"] : json::object();
+          auto& goal = g->second;
+          if (goal.active()) {
+            goal.values = values;
             goal.updated_at = Clock::now();
             ++goal.updates;
             if (!result) {
               goal.state = GoalState::failed;
             } else {
               goal.state = GoalState::finished;
-              const bool refused = goal.values.is_object() && goal.values.contains("success") &&
-                                   goal.values["success"] == false;
+              const bool refused = values.is_object() && values.contains("success") && values["success"] == false;
               goal.status = refused ? GoalStatus::aborted : GoalStatus::succeeded;
             }
           }
-          cv.notify_all();
-          return;
+        } else {
+          unknown = true;
         }
-        p = std::move(it->second);
-        pending.erase(it);
       }
-      const bool result = !body.contains("result") || body["result"] == true;
-      const json values = body.contains("values") ? body["values"] : json::object();
-      if (!result) p.set_value(agent::Error{"", values.is_string() ? values.get<std::string>() : values.dump()});
-      else p.set_value(values);
+      if (unknown) return fault("bad_message", "service_response for no pending call (id \"" + id + "\")");
+      if (!p) {
+        cv.notify_all();
+        return;
+      }
+      if (!result) p->set_value(agent::Error{"", values.is_string() ? values.get<std::string>() : values.dump()});
+      else p->set_value(values);
       return;
     }
     if (op == "action_feedback" || op == "action_result") {
@@ -558,13 +567,21 @@ struct RobotLink::Impl {
             const auto code = id ? code_of(st) : std::nullopt;
             if (!code) continue;
             auto it = goals.find(*id);
-            if (it == goals.end() || it->second.state != GoalState::sent) continue;
-            if (from_actionlib_status(*code) == GoalStatus::accepted) {
-              it->second.state = GoalState::accepted;
-              it->second.updated_at = Clock::now();
-              ++it->second.updates;
-              changed = true;
+            if (it == goals.end() || !it->second.active() || it->second.kind != GoalKind::actionlib) continue;
+            auto& g = it->second;
+            const auto said = from_actionlib_status(*code);
+            if (said == GoalStatus::accepted && g.state == GoalState::sent) {
+              g.state = GoalState::accepted;
+            } else if (said == GoalStatus::succeeded || said == GoalStatus::canceled || said == GoalStatus::aborted) {
+              // A final status with its result lost (or never sent): the goal is over all the same.
+              g.state = GoalState::finished;
+              g.status = said;
+            } else {
+              continue;
             }
+            g.updated_at = Clock::now();
+            ++g.updates;
+            changed = true;
           }
         }
       } else {
@@ -799,7 +816,9 @@ bool RobotLink::publish(const std::string& topic, const json& msg) {
   if (!impl_->up) return false;
   Impl* impl = impl_.get();
   std::string text = publish_op(topic, msg).dump();
-  net::post(impl->ioc, [impl, text = std::move(text)]() mutable { impl->enqueue(std::move(text), false, {}); });
+  // On cmd_vel a message is a command: only the newest waits to be sent, as for the zero Twist.
+  const bool is_command = topic == impl->settings.cmd_vel.topic;
+  net::post(impl->ioc, [impl, text = std::move(text), is_command]() mutable { impl->enqueue(std::move(text), is_command, {}); });
   return true;
 }
 

@@ -1097,6 +1097,8 @@ TEST(Bridge, MalformedAndUnknownFramesAreCountedAndNeverCommandTheRobot) {
       R"({"op":"publish","topic":"/sanrl/enemies","msg":{"poses":[{"position":{"x":1}}]}})",
       R"({"op":"publish","topic":"/odom"})",
       R"({"op":"publish","topic":"/odom","msg":{"header":{"stamp":{"sec":"now","nanosec":0}}}})",
+      // A response nobody waits for (a reset answered after its timeout): it once deadlocked the link.
+      R"({"op":"service_response","service":"/sanrl/reset","id":"sanrl_call_999","result":true,"values":{}})",
   };
   for (int round = 0; round < 3; ++round) {
     for (const char* m : malformed) robot.send_raw(m);
@@ -1107,10 +1109,10 @@ TEST(Bridge, MalformedAndUnknownFramesAreCountedAndNeverCommandTheRobot) {
   const auto refused = [&](const char* kind) {
     return metric(d, "sanrl_bridge_frames_refused_total{" + agent + ",kind=\"" + kind + "\"}");
   };
-  ASSERT_TRUE(eventually([&] { return refused("bad_message") >= 24; }, 10s)) << d.get("/metrics").body;
+  ASSERT_TRUE(eventually([&] { return refused("bad_message") >= 27; }, 10s)) << d.get("/metrics").body;
   EXPECT_EQ(refused("malformed_frame"), 15);
   EXPECT_EQ(refused("unknown_op"), 6);
-  EXPECT_EQ(refused("bad_message"), 24);
+  EXPECT_EQ(refused("bad_message"), 27);
   for (const auto& c : robot.commands()) {
     EXPECT_EQ(c.linear, 0) << "only the zero Twist sent on connecting";
     EXPECT_EQ(c.angular, 0);

@@ -51,8 +51,11 @@ export class WorldView {
     new ResizeObserver(() => this.resize()).observe(this.canvas.parentElement);
     this.resize();
     const loop = () => {
-      this.draw();
-      requestAnimationFrame(loop);
+      try {
+        this.draw();
+      } finally {
+        requestAnimationFrame(loop);  // one bad frame must not stop the view
+      }
     };
     requestAnimationFrame(loop);
   }
@@ -283,7 +286,8 @@ export class WorldView {
     ctx.fillStyle = c.bg;
     ctx.fillRect(0, 0, W, H);
     if (!this.agent) return;
-    if (this.agent.world.kind === 'symbolic' || isBoundRobot(this.agent)) return this.drawSymbolic(ctx, W, H, c);
+    // By the frame too: a world changed under the page sends frames of its new shape.
+    if (this.agent.world.kind === 'symbolic' || isBoundRobot(this.agent) || (this.cur && !this.cur.pose)) return this.drawSymbolic(ctx, W, H, c);
     if (!this.bounds) this.bounds = this.computeBounds();
     const b = this.bounds;
     // Room at the top for the HUD chips, at the bottom for the scale bar.
