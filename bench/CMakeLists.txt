@@ -17,3 +17,8 @@ target_link_libraries(sanrl_ws_load PRIVATE sanrl::asio nlohmann_json::nlohmann_
 # sanrl_bridge_latency: /odom in to /cmd_vel out through the robot bridge, p50/p99, CPU.
 add_executable(sanrl_bridge_latency bridge_latency.cpp)
 target_link_libraries(sanrl_bridge_latency PRIVATE sanrl::robot_bridge Threads::Threads sanrl_options)
+
+# sanrl_bound_latency: a robot world binding a network, ten signals at 50 Hz: condition to
+# decision, decision to goal, stop to cancel (p50, p99), and the bridge's CPU.
+add_executable(sanrl_bound_latency bound_latency.cpp)
+target_link_libraries(sanrl_bound_latency PRIVATE sanrl::robot_bridge Threads::Threads sanrl_options)

@@ -1193,6 +1193,45 @@ TEST(Bridge, AmongReplicasTheRobotLinkMovesWithTheRun) {
   EXPECT_EQ(last.angular, 0);
 }
 
+// A robot whose skills are actions, among replicas: the replica handing its run over (SIGTERM)
+// cancels the running goal at the robot as its link closes, and the replica taking the run
+// over with the lease sends the next goal over its own link.
+TEST(Bridge, AmongReplicasTheRunningGoalIsCancelledWhenTheLinkMoves) {
+  sanrl::test::TempPostgresDatabase pg;
+  auto a = std::make_unique<Daemon>(pg.uri(), std::vector<std::string>{"--replica", "a", "--lease", "1"});
+  Daemon b(pg.uri(), {"--replica", "b", "--lease", "1"});
+  ActionRobot robot;
+  ASSERT_EQ(a->post("/v1/networks", ActionRobot::network()).status, 201);
+  const auto r = a->post("/v1/agents", {{"network", "chores"}, {"learner", "san-rl"}, {"world", robot.world()}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  const auto id = r.json()["id"].get<std::int64_t>();
+  const auto path = "/v1/agents/" + std::to_string(id);
+  ASSERT_TRUE(eventually([&] { return b.get(path).status == 200; }, 5s));
+  const auto started = Clock::now();
+  const auto run = a->post(path + "/runs", {{"mode", "test"}, {"episodes", 50}});
+  ASSERT_EQ(run.status, 202) << run.body;
+  const auto run_id = run.json()["id"].get<std::int64_t>();
+  ASSERT_TRUE(eventually([&] { return robot.goal_since(started); }, 10s)) << a->log();
+  EXPECT_EQ(link_state(b, id), "none") << "only the replica running it holds the link";
+
+  const auto handed = Clock::now();
+  a->signal(SIGTERM);
+  std::optional<Clock::time_point> cancelled;
+  EXPECT_TRUE(eventually([&] { return (cancelled = robot.cancelled_after(handed)).has_value(); }, 5s)) << a->log();
+  if (cancelled)
+    std::cout << "the link moving: cancel at the robot "
+              << std::chrono::duration<double, std::milli>(*cancelled - handed).count() << " ms after SIGTERM\n";
+  ASSERT_TRUE(cancelled.has_value());
+  EXPECT_EQ(a->wait(10s), 0) << a->log();
+  ASSERT_TRUE(eventually([&] { return link_state(b, id) == "connected"; }, 15s)) << b.log();
+  EXPECT_TRUE(eventually([&] { return robot.goal_since(handed + 1ms) && robot.goals().back().at > *cancelled; }, 15s))
+      << "b runs the next goal: " << b.log();
+  EXPECT_EQ(b.request("DELETE", path + "/runs/" + std::to_string(run_id)).status, 202);
+  EXPECT_EQ(b.wait_run(id, run_id, 20s)["status"], "cancelled");
+  EXPECT_TRUE(eventually([&] { return robot.cancels().size() == robot.goals().size(); }, 5s))
+      << robot.cancels().size() << " cancels for " << robot.goals().size() << " goals: none left running";
+}
+
 // Deleting the agent, or giving it another world, closes its robot link.
 TEST(Bridge, ChangingOrDeletingTheWorldClosesTheLink) {
   TempDir dir;
