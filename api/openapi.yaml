@@ -2462,7 +2462,7 @@ components:
           description: end the episode when every goal is achieved, or only at the horizon
         clock:
           type: string
-          description: a `rosgraph_msgs/Clock` topic that is the robot's time (`/clock` with a domain); empty for the wall clock
+          description: a `rosgraph_msgs/Clock` topic that is the robot's time, in ROS 2's spelling (sec, nanosec) or ROS 1's (secs, nsecs) (`/clock` with a domain); empty for the wall clock
         clock_max_age:
           type: number
           minimum: 0.01

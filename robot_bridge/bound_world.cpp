@@ -434,12 +434,13 @@ agent::Result<BoundWorldSettings> parse_bound_robot_world(const json& doc, const
   }
 
   // The link reads every binding: conditions, then sensors, then the clock's two fields.
-  for (const auto& b : s.conditions) s.link.sensors.push_back({b.name, b.topic, b.field, b.max_age});
+  for (const auto& b : s.conditions) s.link.sensors.push_back({b.name, b.topic, b.field, b.max_age, ""});
   for (const auto& sensor : s.sensors) s.link.sensors.push_back(sensor);
   if (!s.clock.empty()) {
     const TopicSetting clock{s.clock, std::string(k_clock_type)};
-    s.link.sensors.push_back({"clock.sec", clock, "clock.sec", s.clock_max_age});
-    s.link.sensors.push_back({"clock.nanosec", clock, "clock.nanosec", s.clock_max_age});
+    // rosgraph_msgs/Clock's time in ROS 2's spelling, or ROS 1's (secs, nsecs).
+    s.link.sensors.push_back({"clock.sec", clock, "clock.sec", s.clock_max_age, "clock.secs"});
+    s.link.sensors.push_back({"clock.nanosec", clock, "clock.nanosec", s.clock_max_age, "clock.nsecs"});
   }
   // What the link advertises and talks to: the modules' topics and actionlib servers, cmd_vel.
   std::vector<TopicSetting> topics;  // every topic read or written, for the check below

@@ -411,6 +411,7 @@ struct RobotLink::Impl {
         const auto& s = settings.sensors[i];
         if (s.topic.topic != name) continue;
         auto reading = parse_field_reading(*msg, s.field);
+        if (!reading && !s.ros1_field.empty()) reading = parse_field_reading(*msg, s.ros1_field);
         if (!reading) {
           fault("bad_message", name + ": sensor " + s.name + ": " + reading.error().what());
           continue;

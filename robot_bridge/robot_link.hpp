@@ -38,6 +38,7 @@ struct SensorTopic {
   TopicSetting topic;
   std::string field = "data";  // ros2 topic echo --field style: "percentage", "pose.pose.position.x"
   double max_age = 1.0;  // s: an older reading (or none yet) pauses the episode with the robot stopped
+  std::string ros1_field;  // read when field is not in the message: ROS 1's spelling ("clock.secs")
 };
 
 // A ROS 1 actionlib server the link talks to over its topics (rosbridge.hpp): it advertises

@@ -261,6 +261,7 @@ class ErrandRobot {
  public:
   ErrandRobot() : server_(ioc_, "127.0.0.1", 0), timer_(ioc_) {
     for (const char* t : {"/at_desk", "/lit", "/clean"}) server_.advertise(t, "std_msgs/Bool");
+    server_.advertise("/clock", "rosgraph_msgs/Clock");
     server_.advertise("/move_base/status", "actionlib_msgs/GoalStatusArray");
     server_.advertise("/move_base/feedback", "move_base_msgs/MoveBaseActionFeedback");
     server_.advertise("/move_base/result", "move_base_msgs/MoveBaseActionResult");
@@ -347,7 +348,7 @@ class ErrandRobot {
     const auto bool_topic = [](const char* name, const char* topic) {
       return json{{"name", name}, {"topic", topic}, {"type", "std_msgs/msg/Bool"}, {"max_age", 0.5}};
     };
-    return {{"kind", "robot"}, {"url", url()}, {"horizon", 60}, {"tick", 0.05}, {"clock", ""}, {"cmd_vel", "/cmd_vel"},
+    return {{"kind", "robot"}, {"url", url()}, {"horizon", 60}, {"tick", 0.05}, {"clock", "/clock"}, {"cmd_vel", "/cmd_vel"},
             {"conditions", {bool_topic("AtDesk", "/at_desk"), bool_topic("Lit", "/lit"), bool_topic("Clean", "/clean")}},
             {"modules",
              {{{"name", "GoToDesk"}, {"kind", "actionlib"}, {"action", "/move_base"}, {"action_type", "move_base_msgs/MoveBaseAction"},
@@ -385,6 +386,9 @@ class ErrandRobot {
           clean_ = true;
           clean_at_.reset();
         }
+        // ROS 1's time: secs and nsecs.
+        const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now - born_).count();
+        server_.publish("/clock", {{"clock", {{"secs", ns / 1'000'000'000}, {"nsecs", ns % 1'000'000'000}}}});
         server_.publish("/at_desk", {{"data", at_desk_}});
         server_.publish("/lit", {{"data", lit_}});
         server_.publish("/clean", {{"data", clean_}});
@@ -401,6 +405,7 @@ class ErrandRobot {
   std::string moving_;
   Clock::time_point arrive_at_{};
   std::optional<Clock::time_point> clean_at_;
+  Clock::time_point born_ = Clock::now();
   std::vector<Heard> goals_, cancels_, sweeps_, calls_, twists_;
 };
 
