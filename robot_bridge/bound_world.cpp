@@ -590,14 +590,14 @@ std::optional<GoalProgress> BoundRobotWorld::goal() const {
 }
 
 // A topic module's end, whatever ended it: its stop message goes out.
-void BoundRobotWorld::finish_topic(GoalStatus status) {
+void BoundRobotWorld::finish_topic(GoalStatus status, GoalState state) {
   if (!topic_goal_ || !topic_goal_->active()) return;
-  topic_goal_->state = GoalState::finished;
+  topic_goal_->state = state;
   topic_goal_->status = status;
   topic_goal_->updated_at = Clock::now();
   ++topic_goal_->updates;
   const auto& m = settings_.modules[*goal_module_];
-  if (m.stop) link_.publish(m.topic.topic, *m.stop);
+  if (m.stop) link_.publish_or_keep(m.topic.topic, *m.stop);
 }
 
 void BoundRobotWorld::cancel_goal() {
@@ -647,22 +647,11 @@ void BoundRobotWorld::reset(std::uint64_t episode_seed) {
   achievements_.assign(settings_.terms.size(), 0);
   // Wait for the robot, reset it, and take the readings that arrive after the reset.
   for (;;) {
-    if (cancelled_()) return;
-    if (link_.status().state != LinkState::connected) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      continue;
-    }
-    const auto asked = Clock::now();
-    if (!settings_.reset_service.empty()) {
-      json args = json::object();
-      if (settings_.reset_seed) args["seed"] = episode_seed & 0x7FFFFFFFFFFFFFFFULL;
-      auto r = link_.call_service(settings_.reset_service, args,
-                                  std::chrono::milliseconds(static_cast<long>(settings_.reset_timeout * 1000)));
-      if (!r) {
-        if (link_.status().state != LinkState::connected) continue;
-        throw std::runtime_error("reset service " + settings_.reset_service + ": " + r.error().message);
-      }
-    }
+    const auto reset = reset_robot(link_, settings_.reset_service,
+                                   settings_.reset_seed ? std::optional(episode_seed) : std::nullopt,
+                                   settings_.reset_timeout, cancelled_);
+    if (!reset) return;
+    const auto asked = reset->asked;
     const auto deadline = Clock::now() + seconds(settings_.reset_timeout);
     RobotSnapshot s = link_.snapshot();
     const auto fresh = [&] {
@@ -720,6 +709,7 @@ void BoundRobotWorld::start(std::size_t behaviour) {
     }
     if (!link_.publish(m.topic.topic, m.goal)) return;
     g.state = GoalState::accepted;  // published: it runs until its completion holds
+    topic_connects_ = link_.status().connects;
     topic_goal_ = std::move(g);
     running_ = behaviour;
     return;
@@ -789,7 +779,11 @@ void BoundRobotWorld::tick() {
   sense(s);
   if (running_ && topic_goal_) {  // a topic module ends when its completion holds, or fails at its timeout
     const auto& m = settings_.modules[*running_];
-    if (m.until_term && holds(*m.until_term)) finish_topic(GoalStatus::succeeded);
+    const auto link = link_.status();
+    // Lost with the link, however briefly, as an action's goal is: its stop goes out once it is back.
+    if (link.state != LinkState::connected || link.connects != topic_connects_)
+      finish_topic(GoalStatus::unknown, GoalState::lost);
+    else if (m.until_term && holds(*m.until_term)) finish_topic(GoalStatus::succeeded);
     else if (m.timeout > 0 && time_ - started_at_ >= m.timeout - 1e-9) finish_topic(GoalStatus::aborted);
     else if (m.repeat) link_.publish(m.topic.topic, m.goal);
   }

@@ -142,7 +142,7 @@ class BoundRobotWorld final : public agent::World {
  private:
   void cancel_goal();
   bool holds(const GoalTerm& t) const;
-  void finish_topic(GoalStatus status);
+  void finish_topic(GoalStatus status, GoalState state = GoalState::finished);
   void publish_module(const ModuleBinding& m);
   // The first binding without a fresh reading (an index into ages_), or none.
   std::optional<std::size_t> stale(const RobotSnapshot& s, Clock::time_point now);
@@ -166,6 +166,7 @@ class BoundRobotWorld final : public agent::World {
   std::string goal_id_;
   std::optional<GoalProgress> topic_goal_;  // a topic module's, which the world runs itself
   double started_at_ = 0;                   // episode time the running module started
+  std::uint64_t topic_connects_ = 0;        // the link's connections when the topic module started
   bool halted_ = false, over_ = false, paused_ = false, cancelled_by_pause_ = false;
   std::size_t pauses_ = 0;
   std::vector<bool> held_;

@@ -241,6 +241,13 @@ struct RobotLink::Impl {
     const bool drives = !settings.cmd_vel.topic.empty();
     if (drives) enqueue(advertise_op(settings.cmd_vel.topic, settings.cmd_vel.type, "sanrl_cmd_vel").dump(), false, {});
     for (const auto& t : settings.publishes) enqueue(advertise_op(t.topic, t.type, "sanrl_" + t.topic).dump(), false, {});
+    // What had to reach the robot while the link was down (a module's stop message).
+    std::map<std::string, std::string> owed;
+    {
+      std::lock_guard lock(mutex);
+      owed.swap(kept);
+    }
+    for (auto& [topic, text] : owed) enqueue(std::move(text), topic == settings.cmd_vel.topic, {});
     std::vector<TopicSetting> actionlib_topics;  // what the actionlib servers say
     for (const auto& a : settings.actionlib) {
       enqueue(advertise_op(a.ns + "/goal", actionlib_message_type(a.action_type, "Goal"), "sanrl_" + a.ns + "/goal").dump(),
@@ -691,6 +698,7 @@ struct RobotLink::Impl {
   std::deque<std::string> goal_order;         // oldest first, to forget all but the latest 256
   std::uint64_t next_call = 0, next_goal = 0;
   std::string tag;  // this link's, in its actionlib goal ids
+  std::map<std::string, std::string> kept;  // by topic: publishes owed to the robot once the link is back
   std::uint64_t interrupts = 0;
 };
 
@@ -839,6 +847,16 @@ bool RobotLink::cancel_goal(const std::string& id) {
   return true;
 }
 
+void RobotLink::publish_or_keep(const std::string& topic, const json& msg) {
+  if (publish(topic, msg)) return;
+  const auto& listed = impl_->settings.publishes;
+  const bool allowed = (!topic.empty() && topic == impl_->settings.cmd_vel.topic) ||
+                       std::any_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; });
+  if (!allowed) return;
+  std::lock_guard lock(impl_->mutex);
+  impl_->kept[topic] = publish_op(topic, msg).dump();
+}
+
 std::optional<GoalProgress> RobotLink::goal(const std::string& id) const {
   std::lock_guard lock(impl_->mutex);
   auto it = impl_->goals.find(id);
@@ -865,6 +883,25 @@ void RobotLink::interrupt() {
     ++impl_->interrupts;
   }
   impl_->cv.notify_all();
+}
+
+std::optional<RobotReset> reset_robot(RobotLink& link, const std::string& service, std::optional<std::uint64_t> seed,
+                                      double timeout, const std::function<bool()>& cancelled) {
+  for (;;) {
+    if (cancelled()) return std::nullopt;
+    if (link.status().state != LinkState::connected) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    RobotReset r{Clock::now(), link.snapshot().odom_seq};
+    if (service.empty()) return r;
+    json args = json::object();
+    if (seed) args["seed"] = *seed & 0x7FFFFFFFFFFFFFFFULL;  // a ROS int64
+    auto answer = link.call_service(service, args, std::chrono::milliseconds(static_cast<long>(timeout * 1000)));
+    if (answer) return r;
+    if (link.status().state != LinkState::connected) continue;  // went down meanwhile: wait for it
+    throw std::runtime_error("reset service " + service + ": " + answer.error().message);
+  }
 }
 
 }  // namespace sanrl::robot_bridge

@@ -160,6 +160,9 @@ class RobotLink {
   agent::Result<std::string> start_service_call(const std::string& service, const nlohmann::json& args);
   // Publishes msg on a topic listed in the settings' publishes; false when the link is down.
   bool publish(const std::string& topic, const nlohmann::json& msg);
+  // The same for a message that must reach the robot (a topic module's stop): with the link
+  // down it is kept, the latest per topic, and sent first thing once the link is back.
+  void publish_or_keep(const std::string& topic, const nlohmann::json& msg);
   // Asks the robot to cancel a goal still active; false if it is not (or the link is down).
   bool cancel_goal(const std::string& id);
   // The goal's progress (the latest 256 goals are kept).
@@ -175,6 +178,18 @@ class RobotLink {
   LinkSettings settings_;
   std::shared_ptr<Impl> impl_;
 };
+
+// The start of every robot episode: waits for the link (a robot still connecting, or restarting),
+// then calls the reset service (none when empty) with the seed, if given. Returns when it asked
+// and the odometry count just before, so that the world takes only what arrives after; nullopt
+// once cancelled. A link lost meanwhile is waited for again; the service failing on a live link
+// throws, saying so.
+struct RobotReset {
+  Clock::time_point asked;
+  std::uint64_t odom_seq = 0;
+};
+std::optional<RobotReset> reset_robot(RobotLink& link, const std::string& service, std::optional<std::uint64_t> seed,
+                                      double timeout, const std::function<bool()>& cancelled);
 
 // A ws:// URL checked and split (Boost.URL); errors say what is wrong with it.
 struct WsEndpoint {

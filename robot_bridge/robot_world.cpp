@@ -167,22 +167,11 @@ void RobotWorld::reset(std::uint64_t episode_seed) {
   // Wait for the robot (a link still connecting, a robot restarting), then reset it and
   // take the first odometry that arrives after the reset.
   for (;;) {
-    if (cancelled_()) return;
-    if (link_.status().state != LinkState::connected) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      continue;
-    }
-    const auto before = link_.snapshot().odom_seq;
-    if (!settings_.reset_service.empty()) {
-      json args = json::object();
-      if (settings_.reset_seed) args["seed"] = episode_seed & 0x7FFFFFFFFFFFFFFFULL;
-      auto r = link_.call_service(settings_.reset_service, args,
-                                  std::chrono::milliseconds(static_cast<long>(settings_.reset_timeout * 1000)));
-      if (!r) {
-        if (link_.status().state != LinkState::connected) continue;  // went down meanwhile: wait for it
-        throw std::runtime_error("reset service " + settings_.reset_service + ": " + r.error().message);
-      }
-    }
+    const auto reset = reset_robot(link_, settings_.reset_service,
+                                   settings_.reset_seed ? std::optional(episode_seed) : std::nullopt,
+                                   settings_.reset_timeout, cancelled_);
+    if (!reset) return;
+    const auto before = reset->odom_seq;
     const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                              std::chrono::duration<double>(settings_.reset_timeout));
     RobotSnapshot s = link_.snapshot();

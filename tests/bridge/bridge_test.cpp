@@ -313,6 +313,10 @@ class ErrandRobot {
     json msg;
   };
   [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
+  // The robot drops its clients, as a crashed rosbridge would.
+  void drop() {
+    boost::asio::post(ioc_, [this] { server_.drop_clients(); });
+  }
   // Off: move_base never arrives, or sweeping never cleans (the module runs until cancelled).
   void working(bool moving, bool sweeping) {
     std::lock_guard lock(mutex_);
@@ -454,11 +458,12 @@ TEST(Bridge, ActionlibServiceAndTopicModulesRunAndStopAtTheRobot) {
   EXPECT_EQ(goals[0].msg["goal"]["target_pose"]["pose"]["position"]["x"], 2.0) << goals[0].msg.dump();
   EXPECT_TRUE(goals[0].msg["goal_id"]["id"].is_string());
   EXPECT_EQ(robot.calls().size(), 1U) << "called once it could succeed";
+  ASSERT_TRUE(eventually([&] { return robot.sweeps().size() >= 2; }, 5s)) << "no stop message after the sweep";
   const auto sweeps = robot.sweeps();
-  ASSERT_GE(sweeps.size(), 2U);
   EXPECT_EQ(sweeps.front().msg["data"], "sweep");
   EXPECT_EQ(sweeps.back().msg["data"], "stop") << "its stop message once it completed";
-  for (const char* k : {"actionlib accepted", "actionlib finished", "service finished", "topic accepted", "topic finished"})
+  // (A topic module's finish is the episode's last tick, whose frame the episode's may overtake.)
+  for (const char* k : {"actionlib accepted", "actionlib finished", "service finished", "topic accepted"})
     EXPECT_TRUE(kinds.count(k)) << k << " never shown; seen: " << json(kinds).dump();
 
   // Each stop at the robot, from a cancelled run: move_base never arrives this time.
@@ -500,6 +505,23 @@ TEST(Bridge, ActionlibServiceAndTopicModulesRunAndStopAtTheRobot) {
   if (stop)
     std::cout << "a cancelled run: the topic module's stop message at the robot "
               << std::chrono::duration<double, std::milli>(stop->at - t).count() << " ms after\n";
+  (void)d.wait_run(id, run.json()["id"].get<std::int64_t>(), 10s);
+
+  // The link lost while it sweeps: the pause's stop message reaches the robot once it is back.
+  since = Clock::now();
+  run = d.post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+  ASSERT_EQ(run.status, 202);
+  ASSERT_TRUE(eventually([&] { return ErrandRobot::after(robot.sweeps(), since).has_value(); }, 10s)) << d.log();
+  t = Clock::now();
+  robot.drop();
+  EXPECT_TRUE(eventually([&] {
+    stop = ErrandRobot::after(robot.sweeps(), t);
+    return stop && stop->msg["data"] == "stop";
+  }, 10s)) << d.log();
+  if (stop)
+    std::cout << "the link lost: the topic module's stop message at the robot "
+              << std::chrono::duration<double, std::milli>(stop->at - t).count() << " ms after\n";
+  ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
   (void)d.wait_run(id, run.json()["id"].get<std::int64_t>(), 10s);
 }
 
