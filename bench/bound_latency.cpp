@@ -84,7 +84,7 @@ double now_s() { return std::chrono::duration<double>(Clock::now().time_since_ep
       if (Clock::now() >= flip_at) {
         c0 = !c0;
         flip_at += k_flip;
-        std::fprintf(events, "flip %.9f\n", now_s());
+        std::fprintf(events, "flip %.9f %d\n", now_s(), c0 ? 1 : 0);
         std::fflush(events);
       }
       for (int i = 0; i < k_signals; ++i) server.publish("/c" + std::to_string(i), {{"data", i == 0 ? c0 : i % 2 == 0}});
@@ -164,6 +164,7 @@ int main(int argc, char** argv) {
   }
 
   std::vector<double> seen, started, stopped;  // when the parent saw a flip, started a goal, stopped it
+  std::vector<int> seen_value;                 // what it saw
   double cpu = 0, wall = 0;
   std::size_t ticks = 0;
   {
@@ -181,6 +182,12 @@ int main(int argc, char** argv) {
       if (world.condition(0) != last) {
         last = world.condition(0);
         seen.push_back(now_s());
+        seen_value.push_back(last ? 1 : 0);
+        if (stop_at) {  // a stop due in the same look comes first, so each goal has its own cancel
+          stopped.push_back(now_s());
+          world.stop();
+          stop_at.reset();
+        }
         started.push_back(now_s());
         world.start(last ? 0 : 1);  // the decision: Work once C0 holds, else Rest
         stop_at = Clock::now() + k_stop_after;
@@ -202,17 +209,39 @@ int main(int argc, char** argv) {
   ::waitpid(child, nullptr, 0);
 
   std::vector<double> flips, goals, cancels;
+  std::vector<int> flip_value;
   std::ifstream in(events_path);
   std::string kind;
   double t = 0;
-  while (in >> kind >> t) (kind == "flip" ? flips : kind == "goal" ? goals : cancels).push_back(t);
+  while (in >> kind >> t) {
+    if (kind == "flip") {
+      int v = 0;
+      in >> v;
+      flips.push_back(t);
+      flip_value.push_back(v);
+    } else {
+      (kind == "goal" ? goals : cancels).push_back(t);
+    }
+  }
   std::remove(events_path);
 
-  std::vector<double> to_decision, to_goal, to_cancel;
-  for (double s : seen) {  // from the latest flip before it
-    const auto it = std::upper_bound(flips.begin(), flips.end(), s);
-    if (it != flips.begin()) to_decision.push_back(s - *(it - 1));
+  // Each change the world saw, from the flip that set the value it saw (the latest such before
+  // it); a flip undone before the world looked is never seen, and counted as missed.
+  std::vector<double> to_decision;
+  std::size_t matched = 0;
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    const auto it = std::upper_bound(flips.begin(), flips.end(), seen[i]);
+    for (auto k = static_cast<std::ptrdiff_t>(it - flips.begin()) - 1; k >= 0; --k)
+      if (flip_value[static_cast<std::size_t>(k)] == seen_value[i]) {
+        to_decision.push_back(seen[i] - flips[static_cast<std::size_t>(k)]);
+        ++matched;
+        break;
+      }
   }
+  std::size_t flips_in_run = 0;
+  for (double f : flips)
+    if (!seen.empty() && f <= seen.back()) ++flips_in_run;
+  std::vector<double> to_goal, to_cancel;
   // The reset's goals: none; each start sends one goal, each stop one cancel, in order.
   for (std::size_t i = 0; i < std::min(started.size(), goals.size()); ++i) to_goal.push_back(goals[i] - started[i]);
   for (std::size_t i = 0; i < std::min(stopped.size(), cancels.size()); ++i) to_cancel.push_back(cancels[i] - stopped[i]);
@@ -222,8 +251,8 @@ int main(int argc, char** argv) {
   print("condition -> decision", to_decision);
   print("decision -> goal", to_goal);
   print("stop -> cancel", to_cancel);
-  std::printf("%-22s %zu goals for %zu starts, %zu cancels for %zu stops, %zu ticks\n", "counts", goals.size(),
-              started.size(), cancels.size(), stopped.size(), ticks);
+  std::printf("%-22s %zu goals for %zu starts, %zu cancels for %zu stops, %zu of %zu flips seen, %zu ticks\n", "counts",
+              goals.size(), started.size(), cancels.size(), stopped.size(), matched, flips_in_run, ticks);
   std::printf("%-22s %.1f %% of a core (%.3f s CPU over %.1f s)\n", "bridge CPU", 100 * cpu / wall, cpu, wall);
   return goals.size() == started.size() && cancels.size() == stopped.size() ? 0 : 1;
 }

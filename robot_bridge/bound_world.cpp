@@ -707,9 +707,11 @@ void BoundRobotWorld::start(std::size_t behaviour) {
       running_ = behaviour;
       return;
     }
-    if (!link_.publish(m.topic.topic, m.goal)) return;
+    // The connection it runs on, read first: a link that comes back meanwhile counts as lost.
+    const auto link = link_.status();
+    if (link.state != LinkState::connected || !link_.publish(m.topic.topic, m.goal)) return;
     g.state = GoalState::accepted;  // published: it runs until its completion holds
-    topic_connects_ = link_.status().connects;
+    topic_connects_ = link.connects;
     topic_goal_ = std::move(g);
     running_ = behaviour;
     return;

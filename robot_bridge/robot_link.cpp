@@ -194,19 +194,29 @@ struct RobotLink::Impl {
 
   // ---- the link's thread ----
 
-  void enqueue(std::string text, bool is_command, std::optional<Clock::time_point> from) {
+  // keep: the topic of a frame that must reach the robot (a module's stop message): kept for the
+  // next link if this one goes down before it is surely written.
+  void enqueue(std::string text, bool is_command, std::optional<Clock::time_point> from, std::string keep = {}) {
     if (!up || closing) return;  // closing: the zero Twist is already the last command
     if (is_command) {
       // Only the newest command matters: replace one still waiting (never the one being written).
       for (auto it = out.begin() + (writing ? 1 : 0); it != out.end(); ++it) {
         if (it->is_command) {
-          *it = {std::move(text), true, from};
+          *it = {std::move(text), true, from, std::move(keep)};
           return;
         }
       }
     }
-    out.push_back({std::move(text), is_command, from});
+    out.push_back({std::move(text), is_command, from, std::move(keep)});
     if (!writing) write();
+  }
+
+  // The frames waiting (or being written) that must reach the robot, kept for the next link (a
+  // stop that may have reached it already is safe to send again).
+  void keep_unsent() {
+    std::lock_guard lock(mutex);
+    for (const auto& frame : out)
+      if (!frame.keep.empty()) kept[frame.keep] = frame.text;
   }
 
   void write() {
@@ -215,12 +225,13 @@ struct RobotLink::Impl {
     ws->async_write(net::buffer(out.front().text), [this](beast::error_code ec, std::size_t) {
       writing = false;
       if (out.empty()) return;  // the link went down meanwhile
-      auto sent = std::move(out.front());
-      out.pop_front();
       if (ec) {
+        keep_unsent();
         out.clear();
         return;  // the read side sees the failure and reconnects
       }
+      auto sent = std::move(out.front());
+      out.pop_front();
       if (sent.from && handlers.on_command_latency)
         handlers.on_command_latency(std::chrono::duration<double>(Clock::now() - *sent.from).count());
       if (!out.empty()) write();
@@ -247,7 +258,7 @@ struct RobotLink::Impl {
       std::lock_guard lock(mutex);
       owed.swap(kept);
     }
-    for (auto& [topic, text] : owed) enqueue(std::move(text), topic == settings.cmd_vel.topic, {});
+    for (auto& [topic, text] : owed) enqueue(std::move(text), topic == settings.cmd_vel.topic, {}, topic);
     std::vector<TopicSetting> actionlib_topics;  // what the actionlib servers say
     for (const auto& a : settings.actionlib) {
       enqueue(advertise_op(a.ns + "/goal", actionlib_message_type(a.action_type, "Goal"), "sanrl_" + a.ns + "/goal").dump(),
@@ -373,6 +384,7 @@ struct RobotLink::Impl {
   // The link went down: nothing it knew still holds.
   void lost(const std::string& error) {
     up = false;
+    keep_unsent();
     // The frame being written stays until its handler runs (it holds the buffer).
     out.erase(out.begin() + (writing && !out.empty() ? 1 : 0), out.end());
     if (ws) {
@@ -678,6 +690,7 @@ struct RobotLink::Impl {
     std::string text;
     bool is_command = false;
     std::optional<Clock::time_point> from;
+    std::string keep;
   };
   std::optional<websocket::stream<beast::tcp_stream>> ws;
   std::deque<Out> out;
@@ -848,13 +861,20 @@ bool RobotLink::cancel_goal(const std::string& id) {
 }
 
 void RobotLink::publish_or_keep(const std::string& topic, const json& msg) {
-  if (publish(topic, msg)) return;
   const auto& listed = impl_->settings.publishes;
-  const bool allowed = (!topic.empty() && topic == impl_->settings.cmd_vel.topic) ||
-                       std::any_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; });
-  if (!allowed) return;
-  std::lock_guard lock(impl_->mutex);
-  impl_->kept[topic] = publish_op(topic, msg).dump();
+  const bool is_command = !topic.empty() && topic == impl_->settings.cmd_vel.topic;
+  if (!is_command && std::none_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; }))
+    return;
+  Impl* impl = impl_.get();
+  // Decided on the link's thread, where the link goes down and comes back: sent, or kept.
+  net::post(impl->ioc, [impl, topic, text = publish_op(topic, msg).dump(), is_command]() mutable {
+    if (impl->up && !impl->closing) {
+      impl->enqueue(std::move(text), is_command, {}, topic);
+    } else {
+      std::lock_guard lock(impl->mutex);
+      impl->kept[topic] = std::move(text);
+    }
+  });
 }
 
 std::optional<GoalProgress> RobotLink::goal(const std::string& id) const {
