@@ -313,6 +313,11 @@ class ErrandRobot {
     json msg;
   };
   [[nodiscard]] std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_.port()); }
+  // Off: the condition topics go quiet (the clock goes on).
+  void publishing(bool on) {
+    std::lock_guard lock(mutex_);
+    publishing_ = on;
+  }
   // The robot drops its clients, as a crashed rosbridge would.
   void drop() {
     boost::asio::post(ioc_, [this] { server_.drop_clients(); });
@@ -348,11 +353,11 @@ class ErrandRobot {
                   {"name": "Sweep", "pre": ["Lit", "!Clean"], "add": ["Clean"]}],
       "goals": [{"name": "clean", "literal": "Clean"}]})");
   }
-  json world() const {
+  json world(double horizon = 60) const {
     const auto bool_topic = [](const char* name, const char* topic) {
       return json{{"name", name}, {"topic", topic}, {"type", "std_msgs/msg/Bool"}, {"max_age", 0.5}};
     };
-    return {{"kind", "robot"}, {"url", url()}, {"horizon", 60}, {"tick", 0.05}, {"clock", "/clock"}, {"cmd_vel", "/cmd_vel"},
+    return {{"kind", "robot"}, {"url", url()}, {"horizon", horizon}, {"tick", 0.05}, {"clock", "/clock"}, {"cmd_vel", "/cmd_vel"},
             {"conditions", {bool_topic("AtDesk", "/at_desk"), bool_topic("Lit", "/lit"), bool_topic("Clean", "/clean")}},
             {"modules",
              {{{"name", "GoToDesk"}, {"kind", "actionlib"}, {"action", "/move_base"}, {"action_type", "move_base_msgs/MoveBaseAction"},
@@ -393,9 +398,11 @@ class ErrandRobot {
         // ROS 1's time: secs and nsecs.
         const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now - born_).count();
         server_.publish("/clock", {{"clock", {{"secs", ns / 1'000'000'000}, {"nsecs", ns % 1'000'000'000}}}});
-        server_.publish("/at_desk", {{"data", at_desk_}});
-        server_.publish("/lit", {{"data", lit_}});
-        server_.publish("/clean", {{"data", clean_}});
+        if (publishing_) {
+          server_.publish("/at_desk", {{"data", at_desk_}});
+          server_.publish("/lit", {{"data", lit_}});
+          server_.publish("/clean", {{"data", clean_}});
+        }
       }
       schedule();
     });
@@ -405,7 +412,7 @@ class ErrandRobot {
   boost::asio::steady_timer timer_;
   std::thread thread_;
   mutable std::mutex mutex_;
-  bool at_desk_ = false, lit_ = false, clean_ = false, moving_works_ = true, sweeping_works_ = true;
+  bool at_desk_ = false, lit_ = false, clean_ = false, moving_works_ = true, sweeping_works_ = true, publishing_ = true;
   std::string moving_;
   Clock::time_point arrive_at_{};
   std::optional<Clock::time_point> clean_at_;
@@ -523,6 +530,84 @@ TEST(Bridge, ActionlibServiceAndTopicModulesRunAndStopAtTheRobot) {
               << std::chrono::duration<double, std::milli>(stop->at - t).count() << " ms after\n";
   ASSERT_EQ(d.request("DELETE", base + "/runs/" + std::to_string(run.json()["id"].get<std::int64_t>())).status, 202);
   (void)d.wait_run(id, run.json()["id"].get<std::int64_t>(), 10s);
+}
+
+// The stops of Bridge.EveryStopCancelsTheRunningGoalAtTheRobot for the other kinds: stale
+// signals, the end of an episode and SIGTERM cancel a ROS 1 actionlib goal on <ns>/cancel, with
+// the zero Twist on cmd_vel; the end of an episode and SIGTERM publish a topic module's stop
+// message. Each timed from its trigger to the robot.
+TEST(Bridge, EveryStopReachesAnActionlibGoalAndATopicModuleAtTheRobot) {
+  TempDir dir;
+  auto d = std::make_unique<Daemon>(dir.path() + "/sanrl.db");
+  ErrandRobot robot;
+  ASSERT_EQ(d->post("/v1/networks", ErrandRobot::network()).status, 201);
+  const auto r = d->post("/v1/agents", {{"network", "errands"}, {"learner", "san-rl"}, {"world", robot.world()}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  const auto id = r.json()["id"].get<std::int64_t>();
+  const auto base = "/v1/agents/" + std::to_string(id);
+  const auto timed = [&](const char* what, auto heard, Clock::time_point trigger, const char* data = nullptr) {
+    std::optional<ErrandRobot::Heard> h;
+    EXPECT_TRUE(eventually([&] {
+      for (const auto& m : heard())
+        if (m.at >= trigger && (!data || m.msg["data"] == data)) {
+          h = m;
+          return true;
+        }
+      return false;
+    }, 5s)) << what << "\n" << d->log();
+    if (h) std::cout << what << ": at the robot " << std::chrono::duration<double, std::milli>(h->at - trigger).count() << " ms after\n";
+  };
+  const auto cancels = [&] { return robot.cancels(); };
+  const auto twists = [&] { return robot.twists(); };
+  const auto sweeps = [&] { return robot.sweeps(); };
+  // Starts a test run and waits until list (goals or sweeps) hears from it.
+  const auto running = [&](auto list) {
+    const auto since = Clock::now();
+    const auto run = d->post(base + "/runs", {{"mode", "test"}, {"episodes", 1}});
+    if (run.status != 202) throw std::runtime_error("run: " + run.body);
+    if (!eventually([&] { return ErrandRobot::after(list(), since).has_value(); }, 10s)) throw std::runtime_error(d->log());
+    return run.json()["id"].get<std::int64_t>();
+  };
+  const auto goals = [&] { return robot.goals(); };
+
+  robot.working(false, false);  // move_base never arrives; sweeping never cleans
+  auto run = running(goals);
+  auto t = Clock::now();
+  robot.publishing(false);  // the conditions go stale (max_age 0.5 s)
+  timed("stale signals: actionlib cancel", cancels, t);
+  timed("stale signals: zero Twist", twists, t);
+  robot.publishing(true);
+  ASSERT_EQ(d->request("DELETE", base + "/runs/" + std::to_string(run)).status, 202);
+  (void)d->wait_run(id, run, 10s);
+
+  ASSERT_EQ(d->put(base + "/world", robot.world(0.5)).status, 200);
+  run = running(goals);
+  t = Clock::now();
+  timed("the end of an episode (horizon 0.5 s): actionlib cancel", cancels, t);
+  EXPECT_EQ(d->wait_run(id, run, 10s)["status"], "completed");
+
+  robot.working(true, false);  // to the desk, lights on, then a sweep that never ends
+  ASSERT_TRUE(eventually([&] { return d->put(base + "/world", robot.world(1.0)).status == 200; }, 5s));
+  run = running(sweeps);
+  t = Clock::now();
+  timed("the end of an episode (horizon 1 s): the topic module's stop", sweeps, t, "stop");
+  EXPECT_EQ(d->wait_run(id, run, 10s)["status"], "completed");
+
+  ASSERT_TRUE(eventually([&] { return d->put(base + "/world", robot.world()).status == 200; }, 5s));
+  run = running(sweeps);
+  t = Clock::now();
+  d->signal(SIGTERM);
+  timed("SIGTERM: the topic module's stop", sweeps, t, "stop");
+  EXPECT_EQ(d->wait(10s), 0) << d->log();
+
+  robot.working(false, false);
+  d = std::make_unique<Daemon>(dir.path() + "/sanrl.db");
+  run = running(goals);
+  t = Clock::now();
+  d->signal(SIGTERM);
+  timed("SIGTERM: actionlib cancel", cancels, t);
+  timed("SIGTERM: zero Twist", twists, t);
+  EXPECT_EQ(d->wait(10s), 0) << d->log();
 }
 
 // Every stop condition cancels the running goal at the robot: a cancelled run, stale signals,
