@@ -31,6 +31,7 @@
 
 #include "agent/network.hpp"
 #include "robot_bridge/bound_world.hpp"
+#include "bench/measure.hpp"
 #include "robot_bridge/robot_link.hpp"
 #include "robot_bridge/rosbridge_server.hpp"
 
@@ -96,18 +97,8 @@ double now_s() { return std::chrono::duration<double>(Clock::now().time_since_ep
   std::_Exit(0);
 }
 
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
-}
+using sanrl::bench::cpu_seconds;
+using sanrl::bench::percentile;
 
 void print(const char* what, const std::vector<double>& v) {
   std::printf("%-22s %5zu samples  p50 %7.2f ms  p99 %7.2f ms  max %7.2f ms\n", what, v.size(), percentile(v, 0.5) * 1e3,

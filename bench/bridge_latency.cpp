@@ -24,6 +24,7 @@
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
 
+#include "bench/measure.hpp"
 #include "robot_bridge/robot_link.hpp"
 #include "robot_bridge/robot_world.hpp"
 #include "robot_bridge/rosbridge.hpp"
@@ -124,18 +125,8 @@ void dashboard(unsigned short port, double seconds, std::size_t& frames) {
   }
 }
 
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
-}
+using sanrl::bench::cpu_seconds;
+using sanrl::bench::percentile;
 
 void run_case(const char* name, bool others, bool same_socket, double seconds) {
   int fds[2];

@@ -129,6 +129,16 @@ struct RobotLink::Impl {
     return id;
   }
 
+  // A message on cmd_vel is a command: only the newest waits to be sent, as for the zero Twist.
+  [[nodiscard]] bool is_cmd_vel(const std::string& topic) const {
+    return !topic.empty() && topic == settings.cmd_vel.topic;
+  }
+  // The topics the link advertised to publish on: cmd_vel and the settings' publishes.
+  [[nodiscard]] bool may_publish(const std::string& topic) const {
+    return is_cmd_vel(topic) || std::any_of(settings.publishes.begin(), settings.publishes.end(),
+                                            [&](const TopicSetting& t) { return t.topic == topic; });
+  }
+
   // What cancels a goal at the robot; empty for a service call, which nothing cancels.
   static std::string cancel_text(const std::string& id, const GoalProgress& g) {
     switch (g.kind) {
@@ -258,7 +268,7 @@ struct RobotLink::Impl {
       std::lock_guard lock(mutex);
       owed.swap(kept);
     }
-    for (auto& [topic, text] : owed) enqueue(std::move(text), topic == settings.cmd_vel.topic, {}, topic);
+    for (auto& [topic, text] : owed) enqueue(std::move(text), is_cmd_vel(topic), {}, topic);
     std::vector<TopicSetting> actionlib_topics;  // what the actionlib servers say
     for (const auto& a : settings.actionlib) {
       enqueue(advertise_op(a.ns + "/goal", actionlib_message_type(a.action_type, "Goal"), "sanrl_" + a.ns + "/goal").dump(),
@@ -831,15 +841,10 @@ agent::Result<std::string> RobotLink::start_service_call(const std::string& serv
 }
 
 bool RobotLink::publish(const std::string& topic, const json& msg) {
-  const auto& listed = impl_->settings.publishes;
-  if ((topic.empty() || topic != impl_->settings.cmd_vel.topic) &&
-      std::none_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; }))
-    return false;
-  if (!impl_->up) return false;
+  if (!impl_->may_publish(topic) || !impl_->up) return false;
   Impl* impl = impl_.get();
   std::string text = publish_op(topic, msg).dump();
-  // On cmd_vel a message is a command: only the newest waits to be sent, as for the zero Twist.
-  const bool is_command = topic == impl->settings.cmd_vel.topic;
+  const bool is_command = impl->is_cmd_vel(topic);
   net::post(impl->ioc, [impl, text = std::move(text), is_command]() mutable { impl->enqueue(std::move(text), is_command, {}); });
   return true;
 }
@@ -861,11 +866,9 @@ bool RobotLink::cancel_goal(const std::string& id) {
 }
 
 void RobotLink::publish_or_keep(const std::string& topic, const json& msg) {
-  const auto& listed = impl_->settings.publishes;
-  const bool is_command = !topic.empty() && topic == impl_->settings.cmd_vel.topic;
-  if (!is_command && std::none_of(listed.begin(), listed.end(), [&](const TopicSetting& t) { return t.topic == topic; }))
-    return;
+  if (!impl_->may_publish(topic)) return;
   Impl* impl = impl_.get();
+  const bool is_command = impl->is_cmd_vel(topic);
   // Decided on the link's thread, where the link goes down and comes back: sent, or kept.
   net::post(impl->ioc, [impl, topic, text = publish_op(topic, msg).dump(), is_command]() mutable {
     if (impl->up && !impl->closing) {
